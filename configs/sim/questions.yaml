@@ -1,0 +1,44 @@
+# Multiple-choice quiz questions in the manner of the paper's Table 2: a question, 3 or 4 choices, the correct one.
+questions:
+  - {question: "What is a typical magic instrument?", choices: [guitar, drums, violin, flute], answer: flute}
+  - {question: "What does water become at the temperature of zero degrees?", choices: [condensation, ice, steam], answer: ice}
+  - {question: "How many legs does a spider have?", choices: [six, eight, ten, twelve], answer: eight}
+  - {question: "Which planet is known as the red planet?", choices: [Venus, Mars, Jupiter], answer: Mars}
+  - {question: "What is the largest ocean on Earth?", choices: [Atlantic, Indian, Pacific, Arctic], answer: Pacific}
+  - {question: "Which animal is known as the king of the jungle?", choices: [tiger, lion, elephant], answer: lion}
+  - {question: "How many days are there in a leap year?", choices: ["365", "366", "367"], answer: "366"}
+  - {question: "What colour do you get by mixing blue and yellow?", choices: [green, purple, orange], answer: green}
+  - {question: "Which gas do plants take in from the air?", choices: [oxygen, carbon dioxide, nitrogen, helium], answer: carbon dioxide}
+  - {question: "What is the capital of France?", choices: [Madrid, Paris, Rome, Berlin], answer: Paris}
+  - {question: "How many continents are there?", choices: [five, six, seven, eight], answer: seven}
+  - {question: "Which is the fastest land animal?", choices: [cheetah, horse, lion], answer: cheetah}
+  - {question: "What do bees make?", choices: [milk, honey, silk], answer: honey}
+  - {question: "Which instrument has 88 keys?", choices: [piano, organ, accordion, harp], answer: piano}
+  - {question: "What is the freezing point of water in Fahrenheit?", choices: ["0", "32", "100"], answer: "32"}
+  - {question: "Which bird is a symbol of peace?", choices: [eagle, dove, crow, parrot], answer: dove}
+  - {question: "How many minutes are there in an hour?", choices: ["30", "60", "100"], answer: "60"}
+  - {question: "What is the tallest animal?", choices: [elephant, giraffe, camel, horse], answer: giraffe}
+  - {question: "Which planet is closest to the sun?", choices: [Mercury, Earth, Neptune], answer: Mercury}
+  - {question: "What is the main language spoken in Brazil?", choices: [Spanish, Portuguese, French, English], answer: Portuguese}
+  - {question: "How many sides does a hexagon have?", choices: [five, six, eight], answer: six}
+  - {question: "Which fruit keeps the doctor away, according to the saying?", choices: [banana, apple, orange, pear], answer: apple}
+  - {question: "What is the hardest natural substance?", choices: [gold, iron, diamond], answer: diamond}
+  - {question: "Which animal lays the largest eggs?", choices: [ostrich, eagle, crocodile, chicken], answer: ostrich}
+  - {question: "In which country are the pyramids of Giza?", choices: [Mexico, Egypt, Peru], answer: Egypt}
+  - {question: "How many strings does a standard guitar have?", choices: [four, five, six, seven], answer: six}
+  - {question: "What do caterpillars turn into?", choices: [butterflies, bees, spiders], answer: butterflies}
+  - {question: "Which is the largest planet in our solar system?", choices: [Saturn, Jupiter, Uranus, Earth], answer: Jupiter}
+  - {question: "What is the boiling point of water in Celsius?", choices: ["90", "100", "120"], answer: "100"}
+  - {question: "Which sport is played at Wimbledon?", choices: [golf, tennis, cricket, rugby], answer: tennis}
+  - {question: "What is the opposite of north?", choices: [east, south, west], answer: south}
+  - {question: "How many players are there in a football team on the pitch?", choices: [nine, ten, eleven, twelve], answer: eleven}
+  - {question: "Which metal is liquid at room temperature?", choices: [mercury, lead, tin], answer: mercury}
+  - {question: "What is the biggest mammal?", choices: [elephant, blue whale, hippopotamus, giraffe], answer: blue whale}
+  - {question: "Which month has the fewest days?", choices: [January, February, April], answer: February}
+  - {question: "Who wrote Romeo and Juliet?", choices: [Dickens, Shakespeare, Austen, Tolstoy], answer: Shakespeare}
+  - {question: "What shape has three sides?", choices: [square, triangle, circle], answer: triangle}
+  - {question: "Which vegetable do rabbits famously love?", choices: [potato, carrot, onion, pepper], answer: carrot}
+  - {question: "What is frozen rain called?", choices: [hail, fog, dew], answer: hail}
+  - {question: "How many colours are in a rainbow?", choices: [five, six, seven, eight], answer: seven}
+  - {question: "Which organ pumps blood through the body?", choices: [lungs, heart, liver], answer: heart}
+  - {question: "What is the name of our galaxy?", choices: [Andromeda, Milky Way, Orion, Pegasus], answer: Milky Way}

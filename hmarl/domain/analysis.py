@@ -1,0 +1,235 @@
+"""The dialogue states a domain can reach, and what its constraints allow in them.
+
+A breadth-first search over (call stack, state) from the initial state: in the active subtask, every allowed
+verbal action or child (gestures do not change the dialogue state), then every user turn that can follow it:
+each response the action expects, any other act (understood as nothing), and each user initiative that may
+come. A response records its recognition confidence, so every confidence value is a possible outcome.
+
+This yields the figures of section 3 (the propositional state-action space, ~10^12 for the Quiz, against the
+constrained one, ~10^4) and the checks that need reachability: a reachable state of a subtask where nothing
+is allowed, a child allowed where it has already ended, a constraint that matches no reachable state.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+
+from hmarl.domain.conditions import Condition, State
+from hmarl.domain.errors import DomainError
+from hmarl.domain.hierarchy import Stack, settle
+from hmarl.domain.spec import Domain, Effect
+
+
+@dataclass(frozen=True)
+class DomainStats:
+    variables: int
+    verbal_actions: int
+    nonverbal_actions: int
+    subtasks: int
+    propositional_states: int
+    propositional_state_actions: int
+    reachable_states: int
+    constrained_states: int
+    constrained_state_actions: int
+    per_subtask: dict[str, tuple[int, int]]
+    """Subtask label -> (reachable projected states, allowed state-action pairs in them)."""
+
+    def as_json(self) -> dict[str, object]:
+        return {
+            "variables": self.variables,
+            "verbal_actions": self.verbal_actions,
+            "nonverbal_actions": self.nonverbal_actions,
+            "subtasks": self.subtasks,
+            "propositional_state_actions": self.propositional_state_actions,
+            "constrained_state_actions": self.constrained_state_actions,
+            "propositional_states": self.propositional_states,
+            "reachable_states": self.reachable_states,
+            "constrained_states": self.constrained_states,
+            "per_subtask": {
+                name: {"states": states, "state_actions": pairs}
+                for name, (states, pairs) in self.per_subtask.items()
+            },
+        }
+
+
+_CACHE: dict[int, tuple[Domain, DomainStats]] = {}
+"""Results by domain object; the object is kept beside them, so that a reused id cannot hit."""
+
+
+def user_turn_outcomes(domain: Domain, action_index: int, state: State, levels: Sequence[int]) -> list[State]:
+    """Every state a user turn can lead to after the system's verbal action (its own effect already applied).
+
+    A recognised response records its confidence (one of `levels`) and then applies its effect, so an effect
+    that assigns the confidence variable itself has the last word.
+    """
+    action = domain.verbal[action_index]
+    confidence = domain.confidence_variable
+
+    def recorded(effect: Effect) -> list[State]:
+        if confidence is None:
+            return [effect.apply(state)]
+        return [effect.apply((*state[:confidence], level, *state[confidence + 1 :])) for level in levels]
+
+    outcomes = [state]  # an act the system does not expect changes nothing
+    for _, effect in action.responses:
+        outcomes.extend(recorded(effect))
+    for initiative in domain.user_initiatives:
+        if initiative.when.holds(state):
+            outcomes.extend(recorded(initiative.effect))
+    return outcomes
+
+
+def confidence_classes(domain: Domain) -> list[list[int]]:
+    """The recordable confidence values, grouped so that no condition of the domain tells a group apart.
+
+    A value that is the initial one or that some effect assigns stays alone. Every member of a group leads to the
+    same dialogue as the others, so the search follows one member and counts the group's size.
+    """
+    index = domain.confidence_variable
+    if index is None:
+        return []
+    variable = domain.variables[index]
+    signature: dict[int, list[bool]] = {value: [] for value in range(1, len(variable.values))}
+    alone = {variable.initial}
+    for condition in _conditions(domain):
+        for tested, allowed in condition.tests:
+            if tested == index:
+                for value, marks in signature.items():
+                    marks.append(value in allowed)
+    for effect in _effects(domain):
+        for _, assignment in effect.cases:
+            alone.update(value for tested, value in assignment if tested == index)
+    groups: dict[tuple[bool, ...] | int, list[int]] = {}
+    for value, marks in signature.items():
+        groups.setdefault(value if value in alone else tuple(marks), []).append(value)
+    return list(groups.values())
+
+
+def _effects(domain: Domain) -> Iterator[Effect]:
+    for action in domain.verbal:
+        yield action.effect
+        yield from (effect for _, effect in action.responses)
+    yield from (initiative.effect for initiative in domain.user_initiatives)
+
+
+def _conditions(domain: Domain) -> Iterator[Condition]:
+    for effect in _effects(domain):
+        yield from (condition for condition, _ in effect.cases)
+    for subtask in domain.subtasks:
+        yield subtask.terminal
+        yield from (rule.when for rule in subtask.rules)
+    yield from (transition.when for transition in domain.transitions)
+    yield from (initiative.when for initiative in domain.user_initiatives)
+    yield from (event.entering for event in domain.reward.events)
+
+
+def analyse(domain: Domain) -> DomainStats:
+    """Search the reachable states, raise `DomainError` on what the constraints get wrong, and count."""
+    cached = _CACHE.get(id(domain))
+    if cached is not None and cached[0] is domain:
+        return cached[1]
+    classes = confidence_classes(domain)
+    levels = [group[0] for group in classes]
+    weight = {group[0]: len(group) for group in classes}
+    confidence = domain.confidence_variable
+
+    def multiplicity(variables: Sequence[int], state: State) -> int:
+        if confidence is None or confidence not in variables:
+            return 1
+        return weight.get(state[confidence], 1)
+
+    start: tuple[Stack, State] = ((domain.root,), domain.initial_state())
+    seen = {start}
+    queue = deque([start])
+    projected: dict[int, set[State]] = {s.index: set() for s in domain.subtasks}
+    matched: set[str] = set()
+    while queue:
+        stack, state = queue.popleft()
+        subtask = domain.subtasks[stack[-1]]
+        projected[subtask.index].add(subtask.project(state))
+        allowed = subtask.allowed(state)
+        if not allowed:
+            raise DomainError(
+                domain.file,
+                f"subtasks.{subtask.name}.constraints",
+                f"no joint action is allowed in a reachable state: {_shown(domain, subtask.variables, state)}",
+            )
+        for rule in subtask.rules:
+            if rule.when.holds(state):
+                matched.add(rule.key)
+        successors: list[tuple[Stack, State]] = []
+        for verbal_slot in sorted({v for v, _ in allowed}):
+            child = subtask.slot_child(verbal_slot)
+            if child is not None:
+                if domain.subtasks[child].terminal.holds(state):
+                    raise DomainError(
+                        domain.file,
+                        f"subtasks.{subtask.name}.constraints",
+                        f"child {domain.subtasks[child].name!r} is allowed where it has already ended: "
+                        f"{_shown(domain, subtask.variables, state)}",
+                    )
+                successors.append(((*stack, child), state))
+                continue
+            action = subtask.verbal[verbal_slot]
+            after_system = domain.verbal[action].effect.apply(state)
+            for outcome in user_turn_outcomes(domain, action, after_system, levels):
+                change = settle(domain, stack, outcome)
+                if change.stack:
+                    successors.append((change.stack, outcome))
+        for successor in successors:
+            if successor not in seen:
+                seen.add(successor)
+                queue.append(successor)
+    for subtask in domain.subtasks:
+        for rule in subtask.rules:
+            if rule.key not in matched:
+                raise DomainError(
+                    domain.file, f"{rule.key}.when", f"matches no reachable state ({rule.when.text})"
+                )
+    per_subtask: dict[str, tuple[int, int]] = {}
+    for subtask in domain.subtasks:
+        count = pairs = 0
+        for state in projected[subtask.index]:
+            full = _full(domain, subtask.variables, state)
+            times = multiplicity(subtask.variables, full)
+            count += times
+            pairs += times * len(subtask.allowed(full))
+        per_subtask[subtask.label] = (count, pairs)
+    observed = [domain.variables[i] for i in domain.observed]
+    propositional_states = math.prod(len(v.values) for v in observed)
+    stats = DomainStats(
+        variables=len(observed),
+        verbal_actions=len(domain.verbal),
+        nonverbal_actions=len(domain.nonverbal),
+        subtasks=len(domain.subtasks),
+        propositional_states=propositional_states,
+        propositional_state_actions=propositional_states * len(domain.verbal) * len(domain.nonverbal),
+        reachable_states=sum(
+            multiplicity(range(len(domain.variables)), s) for s in {state for _, state in seen}
+        ),
+        constrained_states=sum(states for states, _ in per_subtask.values()),
+        constrained_state_actions=sum(pairs for _, pairs in per_subtask.values()),
+        per_subtask=per_subtask,
+    )
+    _CACHE[id(domain)] = (domain, stats)
+    return stats
+
+
+def _full(domain: Domain, variables: tuple[int, ...], projected: State) -> State:
+    """A full state carrying `projected` on `variables` (the rest at their initial values): enough to ask a
+    subtask's constraints, which test only the variables it sees."""
+    state = list(domain.initial_state())
+    for index, value in zip(variables, projected, strict=True):
+        state[index] = value
+    return tuple(state)
+
+
+def _shown(domain: Domain, variables: tuple[int, ...], state: State) -> str:
+    return (
+        "{"
+        + ", ".join(f"{domain.variables[i].name}: {domain.variables[i].values[state[i]]}" for i in variables)
+        + "}"
+    )

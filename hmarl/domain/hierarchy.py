@@ -1,0 +1,83 @@
+"""Control flow over the subtask hierarchy: the call stack, model transitions F, and subtask termination.
+
+After each primitive step the executor applies the model transitions F = P(m' | m, s) of section 2 (here
+deterministic rules over the state, the user's stochastic acts making them stochastic): a rule whose source
+subtask is on the stack either unwinds to an ancestor or moves to a sibling through the common parent. Then every
+subtask on top of the stack whose terminal condition holds returns to its parent. The stack is a tuple of subtask
+indices, root first; the empty stack means the episode has ended.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from hmarl.domain.conditions import State
+from hmarl.domain.spec import Domain, Transition
+
+Stack = tuple[int, ...]
+
+
+@dataclass(frozen=True, slots=True)
+class ControlChange:
+    """What happened to the stack after a primitive step: the subtasks left, and the transitions taken."""
+
+    stack: Stack
+    left: tuple[int, ...]
+    transitions: tuple[str, ...]
+
+
+def move_to(domain: Domain, stack: Stack, target: int) -> Stack | None:
+    """The stack after a transition to `target`: unwind to it, or to the nearest parent of it, and push it."""
+    for depth in range(len(stack) - 1, -1, -1):
+        if stack[depth] == target:
+            return stack[: depth + 1]
+        if target in domain.subtasks[stack[depth]].children:
+            return (*stack[: depth + 1], target)
+    return None
+
+
+def settle(domain: Domain, stack: Stack, state: State) -> ControlChange:
+    """Apply the model transitions, then pop terminated subtasks, after one primitive step."""
+    left: list[int] = []
+    taken: list[str] = []
+    if _any_applies(domain.transitions, stack, state):
+        fired: set[int] = set()
+        changed = True
+        while changed:
+            changed = False
+            for number, transition in enumerate(domain.transitions):
+                if number in fired or not _applies(transition, stack, state):
+                    continue
+                moved = move_to(domain, stack, transition.target)
+                if moved is None:
+                    continue
+                left.extend(_left(stack, moved))
+                stack = moved
+                taken.append(transition.name)
+                fired.add(number)
+                changed = True
+                break
+    while stack and domain.subtasks[stack[-1]].terminal.holds(state):
+        left.append(stack[-1])
+        stack = stack[:-1]
+    return ControlChange(stack=stack, left=tuple(left), transitions=tuple(taken))
+
+
+def _any_applies(transitions: tuple[Transition, ...], stack: Stack, state: State) -> bool:
+    # A plain loop, not any(...): settle runs after every primitive step.
+    for transition in transitions:  # noqa: SIM110
+        if _applies(transition, stack, state):
+            return True
+    return False
+
+
+def _applies(transition: Transition, stack: Stack, state: State) -> bool:
+    return not transition.sources.isdisjoint(stack) and transition.when.holds(state)
+
+
+def _left(before: Stack, after: Stack) -> list[int]:
+    """The subtasks of `before` that are not on `after` (innermost first)."""
+    common = 0
+    while common < min(len(before), len(after)) and before[common] == after[common]:
+        common += 1
+    return list(reversed(before[common:]))

@@ -1,0 +1,606 @@
+"""Loading and validating a domain file (the format of docs/domain-format.md) into a `Domain`.
+
+Every mistake is one `DomainError` that names the file, the key path and the bad value. The structural checks
+(names, references, cycles, shapes) run here; the checks that need the dialogue's reachable states (a rule that
+never matches, a reachable state with no allowed action) run in `hmarl.domain.analysis`.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from hmarl.domain.conditions import ALWAYS, Condition, parse_condition, value_text
+from hmarl.domain.errors import DomainError
+from hmarl.domain.spec import (
+    NO_EFFECT,
+    Domain,
+    Effect,
+    NonverbalAction,
+    RewardEvent,
+    RewardSpec,
+    Rule,
+    Subtask,
+    Transition,
+    UserInitiative,
+    Variable,
+    VerbalAction,
+)
+from hmarl.yamlio import load_yaml
+
+_TOP_KEYS = {
+    "domain",
+    "description",
+    "variables",
+    "verbal_actions",
+    "nonverbal_actions",
+    "nonverbal_groups",
+    "no_gesture",
+    "user_acts",
+    "user_initiatives",
+    "confidence",
+    "subtasks",
+    "transitions",
+    "reward",
+}
+_ACTION_NAME = re.compile(r"^(?P<act>[A-Za-z][A-Za-z0-9_]*)(?:\((?P<param>[A-Za-z][A-Za-z0-9_]*)\))?$")
+
+
+class _Reader:
+    """Carries the file name and the names seen so far, so that every check can say where it failed."""
+
+    def __init__(self, file: str) -> None:
+        self.file = file
+        self.variable_index: dict[str, int] = {}
+        self.values: list[tuple[str, ...]] = []
+        self.names: list[str] = []
+        self.hidden: set[int] = set()
+
+    def fail(self, key: str, message: str) -> DomainError:
+        return DomainError(self.file, key, message)
+
+    def mapping(self, raw: Any, key: str) -> Mapping[Any, Any]:
+        if not isinstance(raw, Mapping):
+            raise self.fail(key, f"expected a mapping, got {_shown(raw)}")
+        return raw
+
+    def listing(self, raw: Any, key: str) -> list[Any]:
+        if not isinstance(raw, list):
+            raise self.fail(key, f"expected a list, got {_shown(raw)}")
+        return raw
+
+    def text(self, raw: Any, key: str) -> str:
+        if not isinstance(raw, str) or not raw:
+            raise self.fail(key, f"expected a non-empty string, got {_shown(raw)}")
+        return raw
+
+    def number(self, raw: Any, key: str) -> float:
+        if isinstance(raw, bool) or not isinstance(raw, int | float):
+            raise self.fail(key, f"expected a number, got {_shown(raw)}")
+        return float(raw)
+
+    def condition(self, raw: Any, key: str) -> Condition:
+        return parse_condition(
+            raw, file=self.file, key=key, variable_index=self.variable_index, values=self.values
+        )
+
+    def assignment(self, raw: Any, key: str) -> tuple[tuple[int, int], ...]:
+        pairs = []
+        for name, value in self.mapping(raw, key).items():
+            if name not in self.variable_index:
+                raise self.fail(f"{key}.{name}", f"unknown variable {name!r}")
+            index = self.variable_index[name]
+            text = value_text(value)
+            if text not in self.values[index]:
+                raise self.fail(
+                    f"{key}.{name}", f"unknown value {text!r} (allowed: {', '.join(self.values[index])})"
+                )
+            pairs.append((index, self.values[index].index(text)))
+        return tuple(pairs)
+
+    def effect(self, raw: Any, key: str) -> Effect:
+        """An effect is a mapping `{variable: value}` or a list of cases `{when: ..., set: {...}}`."""
+        if raw is None:
+            return NO_EFFECT
+        if isinstance(raw, Mapping):
+            return Effect(cases=((ALWAYS, self.assignment(raw, key)),))
+        cases = []
+        # A list may hold lists (YAML aliases of shared cases): they are spliced in place.
+        flat: list[Any] = []
+        for item in self.listing(raw, key):
+            flat.extend(item if isinstance(item, list) else [item])
+        for number, case in enumerate(flat):
+            where = f"{key}[{number}]"
+            case = self.mapping(case, where)
+            _known_keys(self, case, {"when", "set"}, where)
+            if "set" not in case:
+                raise self.fail(where, "a case needs `set`")
+            cases.append(
+                (
+                    self.condition(case.get("when"), f"{where}.when"),
+                    self.assignment(case["set"], f"{where}.set"),
+                )
+            )
+        return Effect(cases=tuple(cases))
+
+
+def _shown(raw: Any) -> str:
+    text = repr(raw)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _known_keys(reader: _Reader, raw: Mapping[Any, Any], allowed: set[str], key: str) -> None:
+    for name in raw:
+        if name not in allowed:
+            prefix = f"{key}." if key else ""
+            raise reader.fail(
+                f"{prefix}{name}", f"unknown key (expected one of: {', '.join(sorted(allowed))})"
+            )
+
+
+_LOADED: dict[tuple[str, int, int, bool], Domain] = {}
+
+
+def load_domain(path: str | Path, *, analyse: bool = True) -> Domain:
+    """Load a domain file; with `analyse`, also check it against its reachable dialogue states.
+
+    A `Domain` is immutable, so a file loaded once is not parsed and searched again while it is unchanged.
+    """
+    file = str(path)
+    try:
+        status = Path(path).stat()
+        key: tuple[str, int, int, bool] | None = (
+            str(Path(path).resolve()),
+            status.st_mtime_ns,
+            status.st_size,
+            analyse,
+        )
+    except OSError:
+        key = None
+    if key is not None and key in _LOADED:
+        return _LOADED[key]
+    domain = parse_domain(load_yaml(path), file=file)
+    if analyse:
+        from hmarl.domain.analysis import analyse as run_analysis
+
+        run_analysis(domain)
+    if key is not None:
+        _LOADED[key] = domain
+    return domain
+
+
+def parse_domain(raw: Any, *, file: str) -> Domain:
+    reader = _Reader(file)
+    top = reader.mapping(raw, "<document>")
+    # Keys starting with `x-` hold YAML anchors for reuse, as in other YAML formats.
+    _known_keys(reader, {k: v for k, v in top.items() if not str(k).startswith("x-")}, _TOP_KEYS, "")
+    for required in ("domain", "variables", "verbal_actions", "nonverbal_actions", "subtasks", "reward"):
+        if required not in top:
+            raise reader.fail(required, "missing")
+    name = reader.text(top["domain"], "domain")
+
+    variables = _variables(reader, top["variables"])
+    user_acts = {
+        reader.text(act, f"user_acts.{act}"): str(text)
+        for act, text in reader.mapping(top.get("user_acts") or {}, "user_acts").items()
+    }
+    verbal = _verbal_actions(reader, top["verbal_actions"], user_acts)
+    nonverbal, gesture_index = _nonverbal_actions(reader, top["nonverbal_actions"])
+    no_gesture = value_text(top.get("no_gesture", "None"))
+    if no_gesture not in gesture_index:
+        raise reader.fail("no_gesture", f"unknown non-verbal action {no_gesture!r}")
+    groups = _groups(reader, top.get("nonverbal_groups", {}), gesture_index)
+
+    initiatives = _initiatives(reader, top.get("user_initiatives", {}), user_acts)
+    confidence = _confidence(reader, top.get("confidence"))
+
+    subtasks, root = _subtasks(
+        reader, top["subtasks"], verbal, gesture_index, groups, gesture_index[no_gesture]
+    )
+    parents: dict[int, tuple[int, ...]] = {s.index: () for s in subtasks}
+    for subtask in subtasks:
+        for child in subtask.children:
+            parents[child] = (*parents[child], subtask.index)
+    transitions = _transitions(reader, top.get("transitions", []), subtasks, parents)
+    reward = _reward(reader, top["reward"])
+    return Domain(
+        name=name,
+        file=file,
+        variables=variables,
+        verbal=verbal,
+        nonverbal=nonverbal,
+        nonverbal_groups=groups,
+        none_gesture=gesture_index[no_gesture],
+        user_acts=user_acts,
+        user_initiatives=initiatives,
+        confidence_variable=confidence,
+        subtasks=subtasks,
+        root=root,
+        transitions=transitions,
+        reward=reward,
+        parents=parents,
+    )
+
+
+def _variables(reader: _Reader, raw: Any) -> tuple[Variable, ...]:
+    variables: list[Variable] = []
+    for name, spec in reader.mapping(raw, "variables").items():
+        key = f"variables.{name}"
+        name = reader.text(name, key)
+        hidden = False
+        initial_raw: Any = None
+        if isinstance(spec, Mapping):
+            _known_keys(reader, spec, {"values", "initial", "hidden"}, key)
+            hidden = bool(spec.get("hidden", False))
+            initial_raw = spec.get("initial")
+            spec = spec.get("values")
+        listed = [value_text(v) for v in reader.listing(spec, key)]
+        if not listed:
+            raise reader.fail(key, "a variable needs at least one value")
+        seen: set[str] = set()
+        for value in listed:
+            if value in seen:
+                raise reader.fail(key, f"duplicate value {value!r}")
+            seen.add(value)
+        initial = 0
+        if initial_raw is not None:
+            text = value_text(initial_raw)
+            if text not in listed:
+                raise reader.fail(f"{key}.initial", f"unknown value {text!r} (allowed: {', '.join(listed)})")
+            initial = listed.index(text)
+        if hidden:
+            reader.hidden.add(len(variables))
+        reader.variable_index[name] = len(variables)
+        reader.names.append(name)
+        reader.values.append(tuple(listed))
+        variables.append(Variable(name=name, values=tuple(listed), initial=initial, hidden=hidden))
+    return tuple(variables)
+
+
+def _verbal_actions(reader: _Reader, raw: Any, user_acts: Mapping[str, str]) -> tuple[VerbalAction, ...]:
+    actions: list[VerbalAction] = []
+    for name, spec in reader.mapping(raw, "verbal_actions").items():
+        key = f"verbal_actions.{name}"
+        match = _ACTION_NAME.match(str(name))
+        if match is None:
+            raise reader.fail(key, f"an action is named `Act` or `Act(Parameter)`, got {name!r}")
+        spec = reader.mapping(spec if spec is not None else {}, key)
+        _known_keys(reader, spec, {"say", "effects", "responses"}, key)
+        responses = []
+        for act, effect in reader.mapping(spec.get("responses") or {}, f"{key}.responses").items():
+            act = value_text(act)
+            if act not in user_acts:
+                raise reader.fail(f"{key}.responses.{act}", f"unknown user act {act!r}")
+            responses.append((act, reader.effect(effect, f"{key}.responses.{act}")))
+        actions.append(
+            VerbalAction(
+                name=str(name),
+                speech_act=match["act"],
+                parameter=match["param"] or "",
+                utterance=str(spec.get("say", name)),
+                effect=reader.effect(spec.get("effects"), f"{key}.effects"),
+                responses=tuple(responses),
+            )
+        )
+    return tuple(actions)
+
+
+def _nonverbal_actions(reader: _Reader, raw: Any) -> tuple[tuple[NonverbalAction, ...], dict[str, int]]:
+    actions: list[NonverbalAction] = []
+    index: dict[str, int] = {}
+    for name, description in reader.mapping(raw, "nonverbal_actions").items():
+        name = value_text(name)
+        index[name] = len(actions)
+        actions.append(NonverbalAction(name=name, description=str(description or name)))
+    if not actions:
+        raise reader.fail(
+            "nonverbal_actions", "at least one non-verbal action (the no-gesture one) is needed"
+        )
+    return tuple(actions), index
+
+
+def _groups(reader: _Reader, raw: Any, gesture_index: Mapping[str, int]) -> dict[str, tuple[int, ...]]:
+    groups: dict[str, tuple[int, ...]] = {}
+    for name, members in reader.mapping(raw or {}, "nonverbal_groups").items():
+        key = f"nonverbal_groups.{name}"
+        if name in gesture_index:
+            raise reader.fail(
+                key, f"duplicate name {name!r}: a group may not share a non-verbal action's name"
+            )
+        chosen = []
+        for member in reader.listing(members, key):
+            member = value_text(member)
+            if member not in gesture_index:
+                raise reader.fail(key, f"unknown non-verbal action {member!r}")
+            chosen.append(gesture_index[member])
+        groups[name] = tuple(chosen)
+    return groups
+
+
+def _initiatives(reader: _Reader, raw: Any, user_acts: Mapping[str, str]) -> tuple[UserInitiative, ...]:
+    initiatives = []
+    for act, spec in reader.mapping(raw or {}, "user_initiatives").items():
+        act = value_text(act)
+        key = f"user_initiatives.{act}"
+        if act not in user_acts:
+            raise reader.fail(key, f"unknown user act {act!r}")
+        spec = reader.mapping(spec, key)
+        _known_keys(reader, spec, {"when", "effects"}, key)
+        initiatives.append(
+            UserInitiative(
+                act=act,
+                when=reader.condition(spec.get("when"), f"{key}.when"),
+                effect=reader.effect(spec.get("effects"), f"{key}.effects"),
+            )
+        )
+    return tuple(initiatives)
+
+
+def _confidence(reader: _Reader, raw: Any) -> int | None:
+    """The variable that holds the discretised recognition confidence: `null` then numbers in (0, 1]."""
+    if raw is None:
+        return None
+    name = reader.text(raw, "confidence")
+    if name not in reader.variable_index:
+        raise reader.fail("confidence", f"unknown variable {name!r}")
+    index = reader.variable_index[name]
+    for value in reader.values[index][1:]:
+        try:
+            number = float(value)
+        except ValueError:
+            number = -1.0
+        if not 0.0 < number <= 1.0:
+            raise reader.fail(
+                f"variables.{name}", f"a confidence value must be a number in (0, 1], got {value!r}"
+            )
+    return index
+
+
+def _names(reader: _Reader, raw: Any, key: str, known: Mapping[str, int], what: str) -> tuple[int, ...]:
+    chosen: list[int] = []
+    for name in reader.listing(raw, key):
+        name = value_text(name)
+        if name not in known:
+            raise reader.fail(key, f"unknown {what} {name!r}")
+        if known[name] in chosen:
+            raise reader.fail(key, f"duplicate {what} {name!r}")
+        chosen.append(known[name])
+    return tuple(chosen)
+
+
+def _gestures(
+    reader: _Reader,
+    raw: Any,
+    key: str,
+    gesture_index: Mapping[str, int],
+    groups: Mapping[str, tuple[int, ...]],
+) -> tuple[int, ...]:
+    """Non-verbal actions named one by one or by group, in order, without repeats."""
+    chosen: list[int] = []
+    for name in reader.listing(raw, key):
+        name = value_text(name)
+        if name in groups:
+            members = groups[name]
+        elif name in gesture_index:
+            members = (gesture_index[name],)
+        else:
+            raise reader.fail(key, f"unknown non-verbal action or group {name!r}")
+        chosen.extend(m for m in members if m not in chosen)
+    return tuple(chosen)
+
+
+def _subtasks(
+    reader: _Reader,
+    raw: Any,
+    verbal: tuple[VerbalAction, ...],
+    gesture_index: Mapping[str, int],
+    groups: Mapping[str, tuple[int, ...]],
+    no_gesture: int,
+) -> tuple[tuple[Subtask, ...], int]:
+    specs = reader.mapping(raw, "subtasks")
+    if not specs:
+        raise reader.fail("subtasks", "at least one subtask is needed")
+    subtask_index = {str(name): number for number, name in enumerate(specs)}
+    verbal_index = {action.name: number for number, action in enumerate(verbal)}
+    ids: dict[tuple[int, int], str] = {}
+    subtasks = []
+    for number, (name, spec) in enumerate(specs.items()):
+        key = f"subtasks.{name}"
+        spec = reader.mapping(spec, key)
+        _known_keys(
+            reader,
+            spec,
+            {"id", "description", "variables", "verbal", "nonverbal", "children", "terminal", "constraints"},
+            key,
+        )
+        for required in ("id", "variables", "verbal", "nonverbal", "terminal", "constraints"):
+            if required not in spec:
+                raise reader.fail(f"{key}.{required}", "missing")
+        level_position = spec["id"]
+        if (
+            not isinstance(level_position, list)
+            or len(level_position) != 2
+            or not all(isinstance(x, int) and not isinstance(x, bool) and x >= 0 for x in level_position)
+        ):
+            raise reader.fail(
+                f"{key}.id", f"expected [level, index] of two whole numbers, got {_shown(level_position)}"
+            )
+        subtask_id = (level_position[0], level_position[1])
+        if subtask_id in ids:
+            raise reader.fail(f"{key}.id", f"duplicate id {list(subtask_id)} (also {ids[subtask_id]})")
+        ids[subtask_id] = str(name)
+        seen = _names(reader, spec["variables"], f"{key}.variables", reader.variable_index, "variable")
+        for index in seen:
+            if index in reader.hidden:
+                raise reader.fail(
+                    f"{key}.variables", f"{reader.names[index]!r} is hidden: no subtask may observe it"
+                )
+        own_verbal = _names(reader, spec["verbal"], f"{key}.verbal", verbal_index, "verbal action")
+        own_nonverbal = _gestures(reader, spec["nonverbal"], f"{key}.nonverbal", gesture_index, groups)
+        children = _names(reader, spec.get("children") or [], f"{key}.children", subtask_index, "subtask")
+        if number in children:
+            raise reader.fail(f"{key}.children", f"a subtask cannot be its own child ({name!r})")
+        if children and no_gesture not in own_nonverbal:
+            raise reader.fail(f"{key}.nonverbal", "a subtask with children must allow the no-gesture action")
+        terminal = reader.condition(spec["terminal"], f"{key}.terminal")
+        _only_seen(reader, terminal, seen, f"{key}.terminal")
+        rules = []
+        for rule_number, rule_raw in enumerate(reader.listing(spec["constraints"], f"{key}.constraints")):
+            rule_key = f"{key}.constraints[{rule_number}]"
+            rule_raw = reader.mapping(rule_raw, rule_key)
+            _known_keys(reader, rule_raw, {"when", "verbal", "nonverbal", "children"}, rule_key)
+            when = reader.condition(rule_raw.get("when"), f"{rule_key}.when")
+            _only_seen(reader, when, seen, f"{rule_key}.when")
+            rule_verbal = _names(
+                reader, rule_raw.get("verbal") or [], f"{rule_key}.verbal", verbal_index, "verbal action"
+            )
+            for v in rule_verbal:
+                if v not in own_verbal:
+                    raise reader.fail(
+                        f"{rule_key}.verbal", f"{verbal[v].name!r} is not among {name}'s verbal actions"
+                    )
+            rule_nonverbal = (
+                _gestures(reader, rule_raw["nonverbal"], f"{rule_key}.nonverbal", gesture_index, groups)
+                if "nonverbal" in rule_raw
+                else (no_gesture,)
+            )
+            for nv in rule_nonverbal:
+                if nv not in own_nonverbal:
+                    raise reader.fail(
+                        f"{rule_key}.nonverbal", f"non-verbal action {nv} is not among {name}'s"
+                    )
+            rule_children = _names(
+                reader, rule_raw.get("children") or [], f"{rule_key}.children", subtask_index, "subtask"
+            )
+            for c in rule_children:
+                if c not in children:
+                    raise reader.fail(f"{rule_key}.children", f"{list(specs)[c]!r} is not a child of {name}")
+            if not rule_verbal and not rule_children:
+                raise reader.fail(rule_key, "a constraint must allow at least one verbal action or child")
+            rules.append(
+                Rule(
+                    when=when,
+                    verbal=tuple(own_verbal.index(v) for v in rule_verbal),
+                    nonverbal=tuple(own_nonverbal.index(nv) for nv in rule_nonverbal),
+                    children=tuple(children.index(c) for c in rule_children),
+                    key=rule_key,
+                )
+            )
+        subtasks.append(
+            Subtask(
+                index=number,
+                level=subtask_id[0],
+                position=subtask_id[1],
+                name=str(name),
+                variables=seen,
+                verbal=own_verbal,
+                nonverbal=own_nonverbal,
+                children=children,
+                terminal=terminal,
+                rules=tuple(rules),
+                none_slot=own_nonverbal.index(no_gesture) if no_gesture in own_nonverbal else -1,
+            )
+        )
+    _check_acyclic(reader, subtasks)
+    roots = [s for s in subtasks if not any(s.index in other.children for other in subtasks)]
+    if len(roots) != 1:
+        raise reader.fail("subtasks", f"exactly one root subtask is needed, found {[s.name for s in roots]}")
+    return tuple(subtasks), roots[0].index
+
+
+def _only_seen(reader: _Reader, condition: Condition, seen: tuple[int, ...], key: str) -> None:
+    """A subtask decides on its own state: its conditions may test only the variables it sees."""
+    for index in condition.variables:
+        if index not in seen:
+            raise reader.fail(f"{key}.{reader.names[index]}", "the subtask does not see this variable")
+
+
+def _check_acyclic(reader: _Reader, subtasks: list[Subtask]) -> None:
+    done: set[int] = set()
+
+    def visit(index: int, path: list[int]) -> None:
+        for child in subtasks[index].children:
+            if child in path or child == index:
+                cycle = [*path[path.index(child) :], index, child] if child in path else [index, child]
+                names = " -> ".join(subtasks[i].name for i in cycle)
+                raise reader.fail(
+                    f"subtasks.{subtasks[index].name}.children", f"a cycle of children: {names}"
+                )
+            if child not in done:
+                visit(child, [*path, index])
+        done.add(index)
+
+    for subtask in subtasks:
+        if subtask.index not in done:
+            visit(subtask.index, [])
+
+
+def _transitions(
+    reader: _Reader, raw: Any, subtasks: tuple[Subtask, ...], parents: Mapping[int, tuple[int, ...]]
+) -> tuple[Transition, ...]:
+    index = {s.name: s.index for s in subtasks}
+    transitions: list[Transition] = []
+    for number, spec in enumerate(reader.listing(raw or [], "transitions")):
+        key = f"transitions[{number}]"
+        spec = reader.mapping(spec, key)
+        _known_keys(reader, spec, {"name", "from", "when", "to"}, key)
+        for required in ("name", "from", "when", "to"):
+            if required not in spec:
+                raise reader.fail(f"{key}.{required}", "missing")
+        name = reader.text(spec["name"], f"{key}.name")
+        if any(t.name == name for t in transitions):
+            raise reader.fail(f"{key}.name", f"duplicate transition name {name!r}")
+        sources = _names(reader, spec["from"], f"{key}.from", index, "subtask")
+        target_name = value_text(spec["to"])
+        if target_name not in index:
+            raise reader.fail(f"{key}.to", f"unknown subtask {target_name!r}")
+        target = index[target_name]
+        for source in sources:
+            above = _ancestors(source, parents)
+            if target not in above and not any(target in subtasks[a].children for a in above):
+                raise reader.fail(
+                    f"{key}.to",
+                    f"{target_name!r} is neither an ancestor of {subtasks[source].name!r} nor a child of one",
+                )
+        when = reader.condition(spec["when"], f"{key}.when")
+        transitions.append(Transition(name=name, sources=frozenset(sources), when=when, target=target))
+    return tuple(transitions)
+
+
+def _ancestors(index: int, parents: Mapping[int, tuple[int, ...]]) -> set[int]:
+    """The subtask itself and every subtask above it on some path to the root."""
+    found = {index}
+    frontier = [index]
+    while frontier:
+        for parent in parents[frontier.pop()]:
+            if parent not in found:
+                found.add(parent)
+                frontier.append(parent)
+    return found
+
+
+def _reward(reader: _Reader, raw: Any) -> RewardSpec:
+    spec = reader.mapping(raw, "reward")
+    _known_keys(reader, spec, {"events", "terminal", "repeated_state", "imitation"}, "reward")
+    events = []
+    for name, event in reader.mapping(spec.get("events") or {}, "reward.events").items():
+        key = f"reward.events.{name}"
+        event = reader.mapping(event, key)
+        _known_keys(reader, event, {"value", "entering"}, key)
+        if "value" not in event or "entering" not in event:
+            raise reader.fail(key, "an event needs `value` and `entering`")
+        events.append(
+            RewardEvent(
+                name=str(name),
+                value=reader.number(event["value"], f"{key}.value"),
+                entering=reader.condition(event["entering"], f"{key}.entering"),
+            )
+        )
+    return RewardSpec(
+        events=tuple(events),
+        terminal=reader.number(spec.get("terminal", 0.0), "reward.terminal"),
+        repeated_state=reader.number(spec.get("repeated_state", 0.0), "reward.repeated_state"),
+        imitation=reader.number(spec.get("imitation", 0.0), "reward.imitation"),
+    )

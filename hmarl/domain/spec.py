@@ -1,0 +1,240 @@
+"""The compiled form of a domain: the MSMDP hierarchy M(i,j) of the paper's section 2, as plain data.
+
+A `Domain` holds the state variables, the verbal and non-verbal actions, the subtasks with their constraints
+L(i,j) (which joint actions are allowed in which state), the model transitions F, the effects that update the
+dialogue state, and the reward of section 3. States are tuples of value indices over all variables.
+
+Inside a subtask a joint action is a pair of *slots* `(v, nv)`: `v` indexes the subtask's verbal actions followed
+by its children (the multi-step actions), `nv` indexes its non-verbal actions. A child is always paired with the
+domain's "no gesture" action, as a sub-dialogue is chosen by the verbal learner alone.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from hmarl.domain.conditions import Condition, State
+
+Assignment = tuple[tuple[int, int], ...]
+
+
+@dataclass(frozen=True, slots=True)
+class Variable:
+    name: str
+    values: tuple[str, ...]
+    initial: int = 0
+    hidden: bool = False
+    """A hidden variable is the environment's memory (e.g. a question counter): no subtask observes it."""
+
+
+@dataclass(frozen=True, slots=True)
+class Effect:
+    """State updates as cases: every case whose condition holds in the state *before* the update applies."""
+
+    cases: tuple[tuple[Condition, Assignment], ...] = ()
+
+    def apply(self, state: State) -> State:
+        if not self.cases:
+            return state
+        updated = list(state)
+        for condition, assignment in self.cases:
+            if condition.holds(state):
+                for index, value in assignment:
+                    updated[index] = value
+        return tuple(updated)
+
+    @property
+    def written(self) -> frozenset[int]:
+        return frozenset(index for _, assignment in self.cases for index, _ in assignment)
+
+
+NO_EFFECT = Effect()
+
+
+@dataclass(frozen=True, slots=True)
+class VerbalAction:
+    name: str
+    speech_act: str
+    parameter: str
+    utterance: str
+    effect: Effect = NO_EFFECT
+    responses: tuple[tuple[str, Effect], ...] = ()
+    """The user acts this action expects, each with the update it makes once recognised."""
+
+    def response(self, user_act: str) -> Effect | None:
+        for act, effect in self.responses:
+            if act == user_act:
+                return effect
+        return None
+
+
+@dataclass(frozen=True, slots=True)
+class NonverbalAction:
+    name: str
+    description: str
+
+
+@dataclass(frozen=True, slots=True)
+class UserInitiative:
+    """A user act that may come at any user turn where `when` holds (a role switch, a request to stop)."""
+
+    act: str
+    when: Condition
+    effect: Effect
+
+
+@dataclass(frozen=True, slots=True)
+class Rule:
+    """One constraint of L(i,j): where `when` holds, these verbal x non-verbal pairs and children are allowed."""
+
+    when: Condition
+    verbal: tuple[int, ...]
+    nonverbal: tuple[int, ...]
+    children: tuple[int, ...]
+    key: str
+
+
+@dataclass(frozen=True, slots=True)
+class Subtask:
+    """One MSMDP M(i,j) of the hierarchy: its view of the state, its actions, children and constraints."""
+
+    index: int
+    level: int
+    position: int
+    name: str
+    variables: tuple[int, ...]
+    verbal: tuple[int, ...]
+    nonverbal: tuple[int, ...]
+    children: tuple[int, ...]
+    terminal: Condition
+    rules: tuple[Rule, ...]
+    none_slot: int
+    _allowed_cache: dict[State, tuple[tuple[int, int], ...]] = field(
+        default_factory=dict, compare=False, repr=False
+    )
+
+    @property
+    def id(self) -> tuple[int, int]:
+        """The paper's (level, index) pair; printed as M(level,index)."""
+        return (self.level, self.position)
+
+    @property
+    def label(self) -> str:
+        return f"M({self.level},{self.position}) {self.name}"
+
+    @property
+    def n_verbal_slots(self) -> int:
+        return len(self.verbal) + len(self.children)
+
+    @property
+    def n_nonverbal_slots(self) -> int:
+        return len(self.nonverbal)
+
+    def project(self, state: State) -> State:
+        """The subtask's own state: the values of the variables it sees."""
+        return tuple(state[index] for index in self.variables)
+
+    def child_slot(self, child: int) -> int:
+        return len(self.verbal) + self.children.index(child)
+
+    def slot_child(self, verbal_slot: int) -> int | None:
+        """The child subtask behind a verbal slot, or None for a primitive verbal action."""
+        offset = verbal_slot - len(self.verbal)
+        return self.children[offset] if offset >= 0 else None
+
+    def allowed(self, state: State) -> tuple[tuple[int, int], ...]:
+        """The joint actions `(verbal_slot, nonverbal_slot)` that L(i,j) allows in `state`, in a fixed order."""
+        projected = self.project(state)
+        cached = self._allowed_cache.get(projected)
+        if cached is not None:
+            return cached
+        pairs: set[tuple[int, int]] = set()
+        for rule in self.rules:
+            if rule.when.holds(state):
+                pairs.update((v, nv) for v in rule.verbal for nv in rule.nonverbal)
+                pairs.update((len(self.verbal) + c, self.none_slot) for c in rule.children)
+        result = tuple(sorted(pairs))
+        self._allowed_cache[projected] = result
+        return result
+
+
+@dataclass(frozen=True, slots=True)
+class Transition:
+    """A model transition of F: while a `sources` subtask is on the stack and `when` holds, go to `target`."""
+
+    name: str
+    sources: frozenset[int]
+    when: Condition
+    target: int
+
+
+@dataclass(frozen=True, slots=True)
+class RewardEvent:
+    name: str
+    value: float
+    entering: Condition
+    """The event fires on a step whose state does not satisfy `entering` before and does after."""
+
+
+@dataclass(frozen=True, slots=True)
+class RewardSpec:
+    """Section 3's reward: events (+10 for a correct answer), terminal (+10), repeated state (-10), imitation (+1)."""
+
+    events: tuple[RewardEvent, ...]
+    terminal: float
+    repeated_state: float
+    imitation: float
+
+
+@dataclass(frozen=True)
+class Domain:
+    name: str
+    file: str
+    variables: tuple[Variable, ...]
+    verbal: tuple[VerbalAction, ...]
+    nonverbal: tuple[NonverbalAction, ...]
+    nonverbal_groups: dict[str, tuple[int, ...]]
+    none_gesture: int
+    user_acts: dict[str, str]
+    user_initiatives: tuple[UserInitiative, ...]
+    confidence_variable: int | None
+    subtasks: tuple[Subtask, ...]
+    root: int
+    transitions: tuple[Transition, ...]
+    reward: RewardSpec
+    parents: dict[int, tuple[int, ...]] = field(default_factory=dict)
+
+    @property
+    def observed(self) -> tuple[int, ...]:
+        """Indices of the variables that make the observation (all but the hidden ones)."""
+        return tuple(i for i, v in enumerate(self.variables) if not v.hidden)
+
+    def initial_state(self) -> State:
+        return tuple(v.initial for v in self.variables)
+
+    def variable(self, name: str) -> int:
+        for index, variable in enumerate(self.variables):
+            if variable.name == name:
+                return index
+        raise KeyError(name)
+
+    def subtask(self, name: str) -> Subtask:
+        for subtask in self.subtasks:
+            if subtask.name == name:
+                return subtask
+        raise KeyError(name)
+
+    def verbal_index(self, name: str) -> int:
+        for index, action in enumerate(self.verbal):
+            if action.name == name:
+                return index
+        raise KeyError(name)
+
+    def nonverbal_index(self, name: str) -> int:
+        for index, action in enumerate(self.nonverbal):
+            if action.name == name:
+                return index
+        raise KeyError(name)
+
+    def describe(self, state: State) -> dict[str, str]:
+        return {v.name: v.values[state[i]] for i, v in enumerate(self.variables)}

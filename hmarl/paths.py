@@ -1,0 +1,10 @@
+"""Where the shipped configuration files live (the repository's `configs/`, next to the package)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+CONFIGS = ROOT / "configs"
+QUIZ_DOMAIN = CONFIGS / "domains" / "quiz.yaml"
+QUIZ_USERS = CONFIGS / "sim" / "quiz_users.yaml"

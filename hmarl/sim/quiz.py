@@ -1,0 +1,160 @@
+"""The Quiz user simulator: what a user says and does in reply to the robot, as the robot recognises it.
+
+Section 3 of the paper: user acts drawn from P(user verbal act | system verbal act), gestures from
+P(user gesture | system gesture), an equally distributed 20 % recognition error for speech and for gestures,
+and confidence scores from Beta(6, 2) for a good recognition and Beta(2, 6) for a bad one. Users differ
+(section 4): each has its own preferred gesture per dialogue situation, its own ability to answer, its own
+inclination to switch roles or stop. All randomness comes from the generator passed in.
+"""
+
+from __future__ import annotations
+
+from bisect import bisect_right
+from dataclasses import dataclass
+from itertools import accumulate
+
+import numpy as np
+
+from hmarl.domain.conditions import State
+from hmarl.sim.config import SAME_GESTURE, Distribution, Question, SimConfig
+
+
+@dataclass(frozen=True, slots=True)
+class UserProfile:
+    """One simulated user, drawn once: the per-user parameters of the simulation."""
+
+    name: str
+    p_correct_with_answers: float
+    p_correct_without_answers: float
+    initiatives: tuple[float, ...]
+    """Per-turn probability of each of the domain's user initiatives, in the domain's order."""
+    expressiveness: float
+    preferred: dict[str, int]
+    """Situation (speech act of the robot's utterance, or `default`) -> preferred gesture index."""
+
+
+@dataclass(frozen=True, slots=True)
+class UserTurn:
+    """The user's reply as it happened and as the robot recognised it."""
+
+    act: str
+    recognised_act: str
+    act_confidence: float
+    gesture: int
+    recognised_gesture: int
+    gesture_confidence: float
+
+
+class _Sampler:
+    """Draws from a finite distribution with one uniform number (faster than `Generator.choice`)."""
+
+    __slots__ = ("cumulative", "outcomes")
+
+    def __init__(self, distribution: Distribution) -> None:
+        self.outcomes = tuple(outcome for outcome, _ in distribution)
+        self.cumulative = tuple(accumulate(p for _, p in distribution))
+
+    def draw(self, rng: np.random.Generator) -> str:
+        position = bisect_right(self.cumulative, rng.random() * self.cumulative[-1])
+        return self.outcomes[min(position, len(self.outcomes) - 1)]
+
+
+class QuizUserSimulator:
+    """Replies to the robot's joint actions in the Quiz domain of `config.domain`."""
+
+    def __init__(self, config: SimConfig) -> None:
+        self.config = config
+        domain = config.domain
+        self.domain = domain
+        self._acts = tuple(domain.user_acts)
+        self._gesture_names = tuple(g.name for g in domain.nonverbal)
+        default = config.verbal_responses["default"]
+        self._verbal = tuple(_Sampler(config.verbal_responses.get(a.name, default)) for a in domain.verbal)
+        self._situation = tuple(a.speech_act for a in domain.verbal)
+        gesture_default = config.gesture_responses["default"]
+        self._gesture = tuple(
+            _Sampler(config.gesture_responses.get(name, gesture_default)) for name in self._gesture_names
+        )
+        self._preferences = {s: _Sampler(d) for s, d in config.preferred_gestures.items()}
+        self._initiatives = domain.user_initiatives
+        question = domain.variable("QuestionState")
+        with_answers = {
+            domain.variables[question].values.index(v) for v in ("askedWithAnswers", "reaskedWithAnswers")
+        }
+        self._question_variable = question
+        self._with_answers = frozenset(with_answers)
+
+    def new_user(self, rng: np.random.Generator) -> UserProfile:
+        """Draw a user: every range's value uniformly, one preferred gesture per situation."""
+        config = self.config
+
+        def uniform(span: tuple[float, float]) -> float:
+            return float(span[0] + (span[1] - span[0]) * rng.random())
+
+        gestures = self._gesture_names
+        preferred = {
+            situation: gestures.index(sampler.draw(rng)) for situation, sampler in self._preferences.items()
+        }
+        return UserProfile(
+            name=config.names[int(rng.integers(len(config.names)))],
+            p_correct_with_answers=uniform(config.p_correct_with_answers),
+            p_correct_without_answers=uniform(config.p_correct_without_answers),
+            initiatives=tuple(uniform(config.initiatives.get(i.act, (0.0, 0.0))) for i in self._initiatives),
+            expressiveness=uniform(config.expressiveness),
+            preferred=preferred,
+        )
+
+    def next_question(self, rng: np.random.Generator) -> Question:
+        return self.config.questions[int(rng.integers(len(self.config.questions)))]
+
+    def respond(
+        self, user: UserProfile, state: State, verbal: int, gesture: int, rng: np.random.Generator
+    ) -> UserTurn:
+        """The user's reply to the robot's joint action `(verbal, gesture)`, given the state it produced."""
+        act = self._verbal_act(user, state, verbal, rng)
+        recognised_act, act_confidence = self._recognise(act, self._acts, self.config.speech_error, rng)
+        if rng.random() < user.expressiveness:
+            situation = self._situation[verbal]
+            user_gesture = user.preferred.get(situation, user.preferred["default"])
+        else:
+            drawn = self._gesture[gesture].draw(rng)
+            user_gesture = gesture if drawn == SAME_GESTURE else self._gesture_names.index(drawn)
+        recognised_name, gesture_confidence = self._recognise(
+            self._gesture_names[user_gesture], self._gesture_names, self.config.gesture_error, rng
+        )
+        return UserTurn(
+            act=act,
+            recognised_act=recognised_act,
+            act_confidence=act_confidence,
+            gesture=user_gesture,
+            recognised_gesture=self._gesture_names.index(recognised_name),
+            gesture_confidence=gesture_confidence,
+        )
+
+    def _verbal_act(self, user: UserProfile, state: State, verbal: int, rng: np.random.Generator) -> str:
+        for initiative, probability in zip(self._initiatives, user.initiatives, strict=True):
+            if probability > 0.0 and initiative.when.holds(state) and rng.random() < probability:
+                return initiative.act
+        act = self._verbal[verbal].draw(rng)
+        with_answers = state[self._question_variable] in self._with_answers
+        if act == "answer":
+            p = user.p_correct_with_answers if with_answers else user.p_correct_without_answers
+            return "answer_correct" if rng.random() < p else "answer_incorrect"
+        if act == "feedback":
+            config = self.config
+            p = config.robot_accuracy_with_answers if with_answers else config.robot_accuracy_without_answers
+            return "feedback_correct" if rng.random() < p else "feedback_incorrect"
+        return act
+
+    def _recognise(
+        self, truth: str, vocabulary: tuple[str, ...], error: float, rng: np.random.Generator
+    ) -> tuple[str, float]:
+        """A recognition error replaces the truth by another item, uniformly, and gives a bad confidence."""
+        if rng.random() < error:
+            other = int(rng.integers(len(vocabulary) - 1))
+            if other >= vocabulary.index(truth):
+                other += 1
+            alpha, beta = self.config.bad_confidence
+            return vocabulary[other], float(rng.beta(alpha, beta))
+        alpha, beta = self.config.good_confidence
+        return truth, float(rng.beta(alpha, beta))
