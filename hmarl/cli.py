@@ -11,8 +11,8 @@ import sys
 from collections.abc import Sequence
 
 from hmarl.domain.analysis import analyse
-from hmarl.domain.errors import DomainError
 from hmarl.domain.loader import load_domain
+from hmarl.errors import DomainError
 from hmarl.paths import QUIZ_DOMAIN, QUIZ_USERS
 
 

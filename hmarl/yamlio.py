@@ -13,7 +13,7 @@ from typing import Any
 
 import yaml
 
-from hmarl.domain.errors import DomainError
+from hmarl.errors import DomainError
 
 
 class _StrictLoader(yaml.SafeLoader):

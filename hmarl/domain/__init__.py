@@ -1,10 +1,10 @@
 """Domains: the declarative MSMDP hierarchy (variables, actions, subtasks, constraints, transitions, reward)."""
 
 from hmarl.domain.analysis import DomainStats, analyse
-from hmarl.domain.errors import DomainError
 from hmarl.domain.hierarchy import ControlChange, Stack, settle
 from hmarl.domain.loader import load_domain, parse_domain
 from hmarl.domain.spec import Domain, Subtask
+from hmarl.errors import DomainError
 
 __all__ = [
     "ControlChange",

@@ -18,9 +18,9 @@ from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 from hmarl.domain.conditions import Condition, State
-from hmarl.domain.errors import DomainError
 from hmarl.domain.hierarchy import Stack, settle
 from hmarl.domain.spec import Domain, Effect
+from hmarl.errors import DomainError
 
 
 @dataclass(frozen=True)

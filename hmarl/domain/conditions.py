@@ -14,7 +14,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from hmarl.domain.errors import DomainError
+from hmarl.errors import DomainError
 
 State = tuple[int, ...]
 

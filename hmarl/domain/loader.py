@@ -13,7 +13,6 @@ from pathlib import Path
 from typing import Any
 
 from hmarl.domain.conditions import ALWAYS, Condition, parse_condition, value_text
-from hmarl.domain.errors import DomainError
 from hmarl.domain.spec import (
     NO_EFFECT,
     Domain,
@@ -28,6 +27,7 @@ from hmarl.domain.spec import (
     Variable,
     VerbalAction,
 )
+from hmarl.errors import DomainError
 from hmarl.yamlio import load_yaml
 
 _TOP_KEYS = {

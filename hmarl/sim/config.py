@@ -11,9 +11,9 @@ from pathlib import Path
 from typing import Any
 
 from hmarl.domain.conditions import value_text
-from hmarl.domain.errors import DomainError
 from hmarl.domain.loader import load_domain
 from hmarl.domain.spec import Domain
+from hmarl.errors import DomainError
 from hmarl.yamlio import load_yaml
 
 PSEUDO_ACTS = ("answer", "feedback")

@@ -1,0 +1,129 @@
+"""QuizEnv: gymnasium's checker, seeded reproducibility, users kept or renewed, truncation, the CLI's dialogue."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+from hmarl.cli import main
+from hmarl.dialogue import play_dialogue, random_choice
+from hmarl.envs.quiz import QuizEnv
+
+
+def test_check_env_passes() -> None:
+    check_env(QuizEnv(), skip_render_check=True)
+
+
+def test_observation_is_the_seventeen_variables() -> None:
+    env = QuizEnv()
+    observation, _ = env.reset(seed=0)
+    assert observation.shape == (17,)
+    assert env.observation_space.contains(observation)
+    assert list(env.action_space.nvec) == [80, 20]
+
+
+def dialogue(seed: int) -> list[tuple[object, ...]]:
+    env = QuizEnv(max_steps=150)
+    return [
+        (
+            t.subtask,
+            t.verbal,
+            t.gesture,
+            t.user_act,
+            t.recognised_act,
+            t.act_confidence,
+            t.user_gesture,
+            t.reward,
+        )
+        for t in play_dialogue(env, random_choice, seed=seed)
+    ]
+
+
+def test_same_seed_same_dialogue_bit_for_bit() -> None:
+    first, second = dialogue(11), dialogue(11)
+    assert first == second
+    assert len(first) > 5
+
+
+def test_other_seed_other_dialogue() -> None:
+    assert dialogue(11) != dialogue(12)
+
+
+def test_fixed_user_is_kept_across_episodes_and_renewed_per_episode() -> None:
+    fixed = QuizEnv(users="fixed")
+    fixed.reset(seed=5)
+    first = fixed.user
+    fixed.reset()
+    assert fixed.user is first
+    renewed = QuizEnv(users="per_episode")
+    renewed.reset(seed=5)
+    profiles = [renewed.user]
+    for _ in range(5):
+        renewed.reset()
+        profiles.append(renewed.user)
+    assert len({id(p) for p in profiles}) == 6
+    assert len({p.p_correct_with_answers for p in profiles if p is not None}) == 6
+
+
+def test_episode_is_truncated_at_the_step_cap() -> None:
+    env = QuizEnv(max_steps=3)
+    env.reset(seed=0)
+    stay = (env.domain.verbal_index("Express(Play)"), env.domain.none_gesture)
+    flags = [env.step(stay)[2:4] for _ in range(3)]
+    assert flags == [(False, False), (False, False), (False, True)]
+
+
+def test_info_carries_the_users_act_gesture_and_reward_parts() -> None:
+    env = QuizEnv()
+    env.reset(seed=0)
+    _, reward, *_, info = env.step(
+        (env.domain.verbal_index("Salutation(Greeting)"), env.domain.nonverbal_index("Hello"))
+    )
+    assert set(info) >= {
+        "user_act",
+        "recognised_act",
+        "act_confidence",
+        "user_gesture",
+        "recognised_gesture",
+        "gesture_confidence",
+        "reward_components",
+    }
+    assert info["reward_components"].total == reward
+
+
+def test_an_action_outside_the_space_is_refused() -> None:
+    env = QuizEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="outside"):
+        env.step((80, 0))
+
+
+def test_simulate_prints_a_dialogue(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["simulate", "--seed", "3"]) == 0
+    out = capsys.readouterr().out
+    assert "robot: Hi, my name is NAO, what is your name?" in out
+    assert "total reward" in out
+
+
+def test_domain_stats_json(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["domain", "stats", "configs/domains/quiz.yaml", "--json"]) == 0
+    stats = json.loads(capsys.readouterr().out)
+    for key in (
+        "variables",
+        "verbal_actions",
+        "nonverbal_actions",
+        "subtasks",
+        "propositional_state_actions",
+        "constrained_state_actions",
+    ):
+        assert isinstance(stats[key], int), key
+    assert (stats["variables"], stats["verbal_actions"], stats["nonverbal_actions"], stats["subtasks"]) == (
+        17,
+        80,
+        20,
+        5,
+    )
+    assert np.log10(stats["propositional_state_actions"]) > np.log10(stats["constrained_state_actions"]) + 7

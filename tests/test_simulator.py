@@ -1,0 +1,107 @@
+"""The user simulator's statistics match its configuration, and users differ."""
+
+from __future__ import annotations
+
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from hmarl.domain.spec import Domain
+from hmarl.envs.quiz import QuizEnv
+from hmarl.errors import DomainError
+from hmarl.paths import QUIZ_USERS
+from hmarl.sim.config import SimConfig, load_sim_config
+from hmarl.sim.quiz import QuizUserSimulator
+
+SAMPLES = 40_000
+
+
+@pytest.fixture(scope="module")
+def turns(quiz: Domain, quiz_sim: SimConfig) -> list:  # type: ignore[type-arg]
+    simulator = QuizUserSimulator(quiz_sim)
+    rng = np.random.default_rng(12345)
+    user = simulator.new_user(rng)
+    state = quiz.verbal[quiz.verbal_index("Request(PlayGame)")].effect.apply(quiz.initial_state())
+    verbal, gesture = quiz.verbal_index("Request(PlayGame)"), quiz.nonverbal_index("OpenRightArm")
+    return [simulator.respond(user, state, verbal, gesture, rng) for _ in range(SAMPLES)]
+
+
+def test_speech_recognition_error_rate(turns: list) -> None:  # type: ignore[type-arg]
+    error = np.mean([t.recognised_act != t.act for t in turns])
+    assert abs(error - 0.20) <= 0.01
+
+
+def test_gesture_recognition_error_rate(turns: list) -> None:  # type: ignore[type-arg]
+    error = np.mean([t.recognised_gesture != t.gesture for t in turns])
+    assert abs(error - 0.20) <= 0.01
+
+
+def test_confidence_means_follow_the_beta_distributions(turns: list) -> None:  # type: ignore[type-arg]
+    good = [t.act_confidence for t in turns if t.recognised_act == t.act]
+    bad = [t.act_confidence for t in turns if t.recognised_act != t.act]
+    assert abs(np.mean(good) - 0.75) <= 0.01  # Beta(6, 2)
+    assert abs(np.mean(bad) - 0.25) <= 0.01  # Beta(2, 6)
+    good_gesture = [t.gesture_confidence for t in turns if t.recognised_gesture == t.gesture]
+    assert abs(np.mean(good_gesture) - 0.75) <= 0.01
+
+
+def test_discretised_confidence_keeps_the_means(turns: list) -> None:  # type: ignore[type-arg]
+    env = QuizEnv()
+    values = np.array([float(v) for v in env.domain.variables[env.domain.confidence_variable].values[1:]])  # type: ignore[index]
+    good = [values[env.discretise(t.act_confidence) - 1] for t in turns if t.recognised_act == t.act]
+    bad = [values[env.discretise(t.act_confidence) - 1] for t in turns if t.recognised_act != t.act]
+    assert abs(np.mean(good) - 0.75) <= 0.01
+    assert abs(np.mean(bad) - 0.25) <= 0.015  # scores below 0.05 round up to ConfScore's lowest value, 0.1
+
+
+def test_user_acts_follow_the_response_table(turns: list, quiz_sim: SimConfig) -> None:  # type: ignore[type-arg]
+    counts = Counter(t.act for t in turns)
+    for act, probability in quiz_sim.verbal_responses["Request(PlayGame)"]:
+        assert abs(counts[act] / SAMPLES - probability) <= 0.01, act
+
+
+def test_users_differ_in_their_preferred_gestures(quiz: Domain, quiz_sim: SimConfig) -> None:
+    simulator = QuizUserSimulator(quiz_sim)
+    rng = np.random.default_rng(7)
+    users = [simulator.new_user(rng) for _ in range(400)]
+    greetings = Counter(quiz.nonverbal[u.preferred["Salutation"]].name for u in users)
+    for gesture, probability in quiz_sim.preferred_gestures["Salutation"]:
+        assert abs(greetings[gesture] / len(users) - probability) <= 0.08, gesture
+    abilities = [u.p_correct_with_answers for u in users]
+    low, high = quiz_sim.p_correct_with_answers
+    assert low <= min(abilities) < max(abilities) <= high
+    assert len({tuple(sorted(u.preferred.items())) for u in users}) > 300
+
+
+def test_answers_follow_the_users_ability(quiz: Domain, quiz_sim: SimConfig) -> None:
+    simulator = QuizUserSimulator(quiz_sim)
+    rng = np.random.default_rng(3)
+    user = simulator.new_user(rng)
+    ask = quiz.verbal_index("Provide(Answers)")
+    state = quiz.verbal[ask].effect.apply(
+        quiz.verbal[quiz.verbal_index("Provide(StartGame)")].effect.apply(quiz.initial_state())
+    )
+    acts = Counter(simulator.respond(user, state, ask, quiz.none_gesture, rng).act for _ in range(SAMPLES))
+    answered = acts["answer_correct"] + acts["answer_incorrect"]
+    assert abs(acts["answer_correct"] / answered - user.p_correct_with_answers) <= 0.015
+
+
+def test_a_bad_simulator_file_names_the_key(tmp_path: Path, quiz: Domain) -> None:
+    raw = yaml.safe_load(QUIZ_USERS.read_text())
+    raw["verbal_responses"]["Request(PlayGame)"] = {"yes": 0.9, "no": 0.2}
+    raw["questions"] = str(QUIZ_USERS.parent / raw["questions"])
+    path = tmp_path / "users.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    with pytest.raises(DomainError) as caught:
+        load_sim_config(path, domain=quiz)
+    assert caught.value.key == "verbal_responses.Request(PlayGame)"
+    assert "sum to 1.1" in caught.value.message
+
+
+def test_the_question_bank(quiz_sim: SimConfig) -> None:
+    assert len(quiz_sim.questions) >= 40
+    for question in quiz_sim.questions:
+        assert 3 <= len(question.choices) <= 4 and question.answer in question.choices

@@ -1,0 +1,156 @@
+"""A scripted policy and a scripted user play the paper's Table 2 dialogue end to end through QuizEnv.
+
+Each robot turn is checked against the constraints of the subtask in control (tracked with the hierarchy's
+transitions and terminations), and each step's reward against section 3's function, computed by hand.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hmarl.domain.hierarchy import Stack, settle
+from hmarl.domain.spec import Domain
+from hmarl.envs.quiz import QuizEnv
+from hmarl.sim.config import Question
+from hmarl.sim.quiz import UserProfile, UserTurn
+
+
+@dataclass
+class ScriptedUser:
+    """A simulator that replies with a fixed list of (act, gesture), recognised perfectly with confidence 0.9."""
+
+    domain: Domain
+    replies: list[tuple[str, str]]
+
+    def new_user(self, rng: np.random.Generator) -> UserProfile:
+        return UserProfile("Charles", 1.0, 1.0, (0.0, 0.0), 1.0, {"default": 0})
+
+    def next_question(self, rng: np.random.Generator) -> Question:
+        return Question(
+            "What is a typical magic instrument?", ("guitar", "drums", "violin", "flute"), "flute"
+        )
+
+    def respond(
+        self, user: UserProfile, state: tuple[int, ...], verbal: int, gesture: int, rng: object
+    ) -> UserTurn:
+        act, gesture_name = self.replies.pop(0)
+        index = self.domain.nonverbal_index(gesture_name)
+        return UserTurn(act, act, 0.9, index, index, 0.9)
+
+
+# (subtask in control, verbal action or child, robot gesture, user act, user gesture, expected reward)
+# Rewards: +1 when the gestures match (and are not None), +10 on a correct answer, +10 on closing.
+TABLE_2 = [
+    ("root", "Salutation(Greeting)", "Hello", "name", "Hello", 1),  # Hi, my name is NAO, what is your name?
+    ("root", "Salutation(Name)", "HandShake", "ack", "HandShake", 1),  # Nice to meet you Charles.
+    ("root", "Request(PlayGame)", "OpenRightArm", "yes", "None", 0),  # Do you want to play a Quiz game?
+    ("root", "Provide(Play)", "None", "ack", "None", 0),  # One of us asks questions ...
+    ("root", "Request(Asker)", "OpenLeftArm", "robot_asks", "OpenLeftArm", 1),  # ... or shall I ask you?
+    ("root", "Accept(Asker)", "NodYes", "ack", "NodYes", 1),
+    ("root", "robot_asks", None, None, None, None),
+    ("robot_asks", "Provide(StartGame)", "None", "ack", "None", 0),
+    ("robot_asks", "ask_question", None, None, None, None),
+    (
+        "ask_question",
+        "Provide(Answers)",
+        "OpenRightArm",
+        "answer_incorrect",
+        "Thinking",
+        0,
+    ),  # What is a typical...
+    ("ask_question", "Classify(Answer)", "Thinking", "ack", "Thinking", 1),
+    (
+        "ask_question",
+        "Feedback(IncorrectAnswer)",
+        "NodNo",
+        "answer_correct",
+        "None",
+        0,
+    ),  # not quite right ...
+    ("ask_question", "Classify(Answer)", "Thinking", "ack", "Wait", 10),
+    (
+        "ask_question",
+        "Feedback(CorrectAnswer)",
+        "NodYes",
+        "switch_role",
+        "NodYes",
+        1,
+    ),  # Good / Now I want to ask you
+    ("user_asks", "Provide(StartGame)", "OpenRightArm", "ack", "None", 0),  # Let's do it like that.
+    ("user_asks", "answer_question", None, None, None, None),
+    (
+        "answer_question",
+        "Request(Question)",
+        "OpenLeftArm",
+        "question_with_answers",
+        "None",
+        0,
+    ),  # What does water ...
+    ("answer_question", "Retrieve(Answer)", "Thinking", "ack", "Thinking", 1),
+    (
+        "answer_question",
+        "Provide(Answer)",
+        "OpenRightArm",
+        "feedback_correct",
+        "None",
+        10,
+    ),  # That is correct.
+    ("answer_question", "Acknowledgement(CorrectAnswer)", "Success", "ack", "Success", 1),
+    ("user_asks", "Request(ContinuePlaying)", "OpenLeftArm", "stop", "None", 0),  # I want to stop playing.
+    ("root", "Request(GameFun)", "OpenRightArm", "yes", "None", 0),  # Did you like playing the Quiz Game?
+    ("root", "Accept(Fun)", "NodYes", "ack", "NodYes", 1),  # I am glad to hear that.
+    ("root", "Salutation(Closing)", "Bye", "ack", "Bye", 11),  # It was nice playing with you ... Bye!
+]
+
+
+def test_table_2_dialogue_end_to_end(quiz: Domain) -> None:
+    replies = [(act, gesture) for _, _, _, act, gesture, _ in TABLE_2 if act is not None]
+    env = QuizEnv(simulator=ScriptedUser(quiz, replies))  # type: ignore[arg-type]
+    env.reset(seed=0)
+    stack: Stack = (quiz.root,)
+    rewards, transitions = [], []
+    terminated = False
+    for expected_subtask, choice, gesture, _, _, expected_reward in TABLE_2:
+        subtask = quiz.subtasks[stack[-1]]
+        assert subtask.name == expected_subtask, (choice, [quiz.subtasks[s].name for s in stack])
+        allowed = subtask.allowed(env.state)
+        if gesture is None:
+            child = quiz.subtask(choice)
+            assert (subtask.child_slot(child.index), subtask.none_slot) in allowed, choice
+            stack = (*stack, child.index)
+            continue
+        verbal, nonverbal = quiz.verbal_index(choice), quiz.nonverbal_index(gesture)
+        joint = (subtask.verbal.index(verbal), subtask.nonverbal.index(nonverbal))
+        assert joint in allowed, f"{choice} with {gesture} is not allowed in {subtask.name}"
+        _, reward, terminated, truncated, info = env.step((verbal, nonverbal))
+        assert not truncated
+        parts = info["reward_components"]
+        assert parts.repeated_state == 0, choice
+        rewards.append(reward)
+        assert reward == expected_reward, (choice, parts)
+        change = settle(quiz, stack, env.state)
+        stack = change.stack
+        transitions.extend(change.transitions)
+    assert terminated
+    assert stack == ()
+    assert transitions == ["switch_to_user_asks", "stop_playing"]
+    assert sum(rewards) == sum(r for *_, r in TABLE_2 if r is not None) == 40
+    described = quiz.describe(env.state)
+    assert described["Salutation"] == "closing" and described["GameFun"] == "yes"
+
+
+def test_repeating_a_state_costs_ten(quiz: Domain) -> None:
+    env = QuizEnv(simulator=ScriptedUser(quiz, [("ack", "None")] * 4))  # type: ignore[arg-type]
+    env.reset(seed=0)
+    greeting, again = (
+        quiz.verbal_index("Salutation(Greeting)"),
+        quiz.verbal_index("Salutation(ContinuePlaying)"),
+    )
+    none = quiz.none_gesture
+    _, first, *_ = env.step((greeting, none))  # none -> greeting (the user's name is not heard)
+    _, same, *_ = env.step((greeting, none))  # greeting -> greeting: s[t+1] = s[t]
+    _, away, *_ = env.step((again, none))  # greeting -> regreeting
+    _, back, *_ = env.step((greeting, none))  # regreeting -> greeting: s[t+1] = s[t-1]
+    assert (first, same, away, back) == (0, -10, 0, -10)
