@@ -79,6 +79,8 @@ def _simulate(args: argparse.Namespace) -> int:
     for number, turn in enumerate(play_dialogue(env, random_choice, seed=args.seed), start=1):
         total += turn.reward.total
         heard = "" if turn.recognised_act == turn.user_act else f" [heard as {turn.recognised_act}]"
+        if turn.recognised_gesture != turn.user_gesture:
+            heard += f" [seen as <{turn.recognised_gesture}>]"
         print(f"{number:3d} {turn.subtask}")
         print(f"    robot: {turn.robot_says}  <{turn.gesture}>")
         print(
