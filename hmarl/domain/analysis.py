@@ -95,7 +95,7 @@ def confidence_classes(domain: Domain) -> list[list[int]]:
     signature: dict[int, list[bool]] = {value: [] for value in range(1, len(variable.values))}
     alone = {variable.initial}
     for condition in _conditions(domain):
-        for tested, allowed in condition.tests:
+        for tested, allowed in condition.all_tests():
             if tested == index:
                 for value, marks in signature.items():
                     marks.append(value in allowed)
@@ -141,9 +141,22 @@ def analyse(domain: Domain) -> DomainStats:
             return 1
         return weight.get(state[confidence], 1)
 
-    start: tuple[Stack, State] = ((domain.root,), domain.initial_state())
-    seen = {start}
-    queue = deque([start])
+    if domain.environment is not None:
+        from hmarl.envs.bound import BoundEnv
+
+        model = BoundEnv(domain)
+        starts = list(model.start_states)
+
+        def primitive_outcomes(action: int, state: State) -> list[State]:
+            return model.outcomes(state, action)
+    else:
+        starts = [domain.initial_state()]
+
+        def primitive_outcomes(action: int, state: State) -> list[State]:
+            return user_turn_outcomes(domain, action, domain.verbal[action].effect.apply(state), levels)
+
+    seen: set[tuple[Stack, State]] = {((domain.root,), state) for state in starts}
+    queue = deque(sorted(seen))
     projected: dict[int, set[State]] = {s.index: set() for s in domain.subtasks}
     matched: set[str] = set()
     while queue:
@@ -173,9 +186,7 @@ def analyse(domain: Domain) -> DomainStats:
                     )
                 successors.append(((*stack, child), state))
                 continue
-            action = subtask.verbal[verbal_slot]
-            after_system = domain.verbal[action].effect.apply(state)
-            for outcome in user_turn_outcomes(domain, action, after_system, levels):
+            for outcome in primitive_outcomes(subtask.verbal[verbal_slot], state):
                 change = settle(domain, stack, outcome)
                 if change.stack:
                     successors.append((change.stack, outcome))

@@ -4,8 +4,10 @@ A condition is written in YAML as a mapping from variable to the values it may t
 
     {Salutation: greeting, UserName: [unknown, filled], QuizGame: {not: [played, stopPlaying]}}
 
-It holds when every listed variable takes one of its listed values (an empty mapping always holds). It is
-compiled into index sets, so that evaluating it on a state tuple costs a few membership tests.
+It holds when every listed variable takes one of its listed values (an empty mapping always holds). The key
+`any` takes a list of conditions of which at least one must hold as well (a disjunction, e.g. "the passenger
+is at its destination" as one alternative per place). A condition is compiled into index sets, so that
+evaluating it on a state tuple costs a few membership tests.
 """
 
 from __future__ import annotations
@@ -21,22 +23,30 @@ State = tuple[int, ...]
 
 @dataclass(frozen=True, slots=True)
 class Condition:
-    """A conjunction of `state[variable] in allowed` tests, on variable indices."""
+    """A conjunction of `state[variable] in allowed` tests, on variable indices, and of one of `alternatives`."""
 
     tests: tuple[tuple[int, frozenset[int]], ...] = ()
     text: str = "always"
+    alternatives: tuple[Condition, ...] = ()
 
     def holds(self, state: State) -> bool:
         # A plain loop, not all(...): this is the innermost test of the executor and the reachability
         # search, and a generator costs about twice as much here.
-        for index, allowed in self.tests:  # noqa: SIM110
+        for index, allowed in self.tests:
             if state[index] not in allowed:
                 return False
+        if self.alternatives:
+            return any(alternative.holds(state) for alternative in self.alternatives)
         return True
+
+    def all_tests(self) -> tuple[tuple[int, frozenset[int]], ...]:
+        """Every variable test, in the alternatives too."""
+        nested = tuple(test for alternative in self.alternatives for test in alternative.all_tests())
+        return self.tests + nested
 
     @property
     def variables(self) -> frozenset[int]:
-        return frozenset(index for index, _ in self.tests)
+        return frozenset(index for index, _ in self.all_tests())
 
 
 ALWAYS = Condition()
@@ -56,7 +66,20 @@ def parse_condition(
     if not isinstance(raw, Mapping):
         raise DomainError(file, key, f"a condition must be a mapping of variable to values, got {raw!r}")
     tests: list[tuple[int, frozenset[int]]] = []
+    alternatives: list[Condition] = []
     for name, spec in raw.items():
+        if name == "any":
+            if not isinstance(spec, list) or not spec:
+                raise DomainError(
+                    file, f"{key}.any", f"expected a non-empty list of conditions, got {spec!r}"
+                )
+            alternatives.extend(
+                parse_condition(
+                    item, file=file, key=f"{key}.any[{n}]", variable_index=variable_index, values=values
+                )
+                for n, item in enumerate(spec)
+            )
+            continue
         if name not in variable_index:
             raise DomainError(file, f"{key}.{name}", f"unknown variable {name!r}")
         index = variable_index[name]
@@ -83,7 +106,7 @@ def parse_condition(
             chosen = set(range(len(values[index]))) - chosen
         tests.append((index, frozenset(chosen)))
     text = ", ".join(f"{name}={raw[name]}" for name in raw) or "always"
-    return Condition(tests=tuple(tests), text=text)
+    return Condition(tests=tuple(tests), text=text, alternatives=tuple(alternatives))
 
 
 def _value_text(value: Any) -> str:

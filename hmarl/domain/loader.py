@@ -17,6 +17,7 @@ from hmarl.domain.spec import (
     NO_EFFECT,
     Domain,
     Effect,
+    EnvironmentBinding,
     NonverbalAction,
     RewardEvent,
     RewardSpec,
@@ -44,6 +45,7 @@ _TOP_KEYS = {
     "subtasks",
     "transitions",
     "reward",
+    "environment",
 }
 _ACTION_NAME = re.compile(r"^(?P<act>[A-Za-z][A-Za-z0-9_]*)(?:\((?P<param>[A-Za-z][A-Za-z0-9_]*)\))?$")
 
@@ -205,6 +207,7 @@ def parse_domain(raw: Any, *, file: str) -> Domain:
             parents[child] = (*parents[child], subtask.index)
     transitions = _transitions(reader, top.get("transitions", []), subtasks, parents)
     reward = _reward(reader, top["reward"])
+    environment = _environment(reader, top.get("environment"), verbal)
     return Domain(
         name=name,
         file=file,
@@ -221,6 +224,7 @@ def parse_domain(raw: Any, *, file: str) -> Domain:
         transitions=transitions,
         reward=reward,
         parents=parents,
+        environment=environment,
     )
 
 
@@ -581,9 +585,43 @@ def _ancestors(index: int, parents: Mapping[int, tuple[int, ...]]) -> set[int]:
     return found
 
 
+def _environment(reader: _Reader, raw: Any, verbal: tuple[VerbalAction, ...]) -> EnvironmentBinding | None:
+    if raw is None:
+        return None
+    spec = reader.mapping(raw, "environment")
+    _known_keys(reader, spec, {"gymnasium", "observation", "actions"}, "environment")
+    for required in ("gymnasium", "observation", "actions"):
+        if required not in spec:
+            raise reader.fail(f"environment.{required}", "missing")
+    observation = _names(
+        reader, spec["observation"], "environment.observation", reader.variable_index, "variable"
+    )
+    actions = reader.mapping(spec["actions"], "environment.actions")
+    mapped = []
+    for action in verbal:
+        number = actions.get(action.name)
+        if isinstance(number, bool) or not isinstance(number, int) or number < 0:
+            raise reader.fail(
+                f"environment.actions.{action.name}",
+                f"expected the environment's action number, got {number!r}",
+            )
+        mapped.append(number)
+    for name in actions:
+        if name not in {a.name for a in verbal}:
+            raise reader.fail(f"environment.actions.{name}", f"unknown verbal action {name!r}")
+    return EnvironmentBinding(
+        gymnasium_id=reader.text(spec["gymnasium"], "environment.gymnasium"),
+        observation=observation,
+        actions=tuple(mapped),
+    )
+
+
 def _reward(reader: _Reader, raw: Any) -> RewardSpec:
     spec = reader.mapping(raw, "reward")
-    _known_keys(reader, spec, {"events", "terminal", "repeated_state", "imitation"}, "reward")
+    _known_keys(reader, spec, {"events", "terminal", "repeated_state", "imitation", "source"}, "reward")
+    source = spec.get("source", "domain")
+    if source not in ("domain", "environment"):
+        raise reader.fail("reward.source", f"expected `domain` or `environment`, got {source!r}")
     events = []
     for name, event in reader.mapping(spec.get("events") or {}, "reward.events").items():
         key = f"reward.events.{name}"
@@ -603,4 +641,5 @@ def _reward(reader: _Reader, raw: Any) -> RewardSpec:
         terminal=reader.number(spec.get("terminal", 0.0), "reward.terminal"),
         repeated_state=reader.number(spec.get("repeated_state", 0.0), "reward.repeated_state"),
         imitation=reader.number(spec.get("imitation", 0.0), "reward.imitation"),
+        from_environment=source == "environment",
     )

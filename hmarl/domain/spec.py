@@ -178,12 +178,30 @@ class RewardEvent:
 
 @dataclass(frozen=True, slots=True)
 class RewardSpec:
-    """Section 3's reward: events (+10 for a correct answer), terminal (+10), repeated state (-10), imitation (+1)."""
+    """Section 3's reward: events (+10 for a correct answer), terminal (+10), repeated state (-10), imitation (+1).
+
+    With `from_environment`, the reward is the bound environment's own (Taxi's, say) and the rest is unused.
+    """
 
     events: tuple[RewardEvent, ...]
     terminal: float
     repeated_state: float
     imitation: float
+    from_environment: bool = False
+
+
+@dataclass(frozen=True, slots=True)
+class EnvironmentBinding:
+    """A domain whose dynamics are a gymnasium environment's: how its observations and actions map to ours.
+
+    The observation is an integer in mixed radix over `observation` (most significant variable first, each
+    variable's values in order), as gymnasium's toy-text environments encode theirs.
+    """
+
+    gymnasium_id: str
+    observation: tuple[int, ...]
+    actions: tuple[int, ...]
+    """The environment's action for each verbal action, by verbal index."""
 
 
 @dataclass(frozen=True)
@@ -203,6 +221,7 @@ class Domain:
     transitions: tuple[Transition, ...]
     reward: RewardSpec
     parents: dict[int, tuple[int, ...]] = field(default_factory=dict)
+    environment: EnvironmentBinding | None = None
 
     @property
     def observed(self) -> tuple[int, ...]:

@@ -1,0 +1,76 @@
+"""The paper's baselines (section 4): the same learner with its non-verbal slot fixed.
+
+- verbal-only: the robot never gestures (the non-verbal slot is always the no-gesture action);
+- hand-coded non-verbal: each verbal action comes with one gesture from a mapping in a config file, e.g.
+  Salutation(Greeting) -> Hello, Feedback(CorrectAnswer) -> NodYes.
+
+A restriction narrows the joint actions the constraints allow to one gesture per verbal action: the fixed one
+if the constraints allow it with that verbal action in that state, else no gesture if allowed, else the first
+allowed gesture. Children (always paired with no gesture) pass unchanged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from hmarl.domain.spec import Domain, Subtask
+from hmarl.errors import DomainError
+from hmarl.learners.base import JointAction
+from hmarl.yamlio import load_yaml
+
+
+@dataclass(frozen=True)
+class GestureRestriction:
+    """The non-verbal slot fixed per verbal action: `gestures[v]` is verbal action v's gesture (global indices)."""
+
+    name: str
+    gestures: tuple[int, ...]
+    none_gesture: int
+
+    def restrict(self, subtask: Subtask, allowed: tuple[JointAction, ...]) -> tuple[JointAction, ...]:
+        by_verbal: dict[int, list[int]] = {}
+        for verbal_slot, nonverbal_slot in allowed:
+            by_verbal.setdefault(verbal_slot, []).append(nonverbal_slot)
+        kept: list[JointAction] = []
+        for verbal_slot, slots in by_verbal.items():
+            if verbal_slot >= len(subtask.verbal):
+                kept.append((verbal_slot, subtask.none_slot))
+                continue
+            wanted = self.gestures[subtask.verbal[verbal_slot]]
+            gestures = [subtask.nonverbal[s] for s in slots]
+            for choice in (wanted, self.none_gesture):
+                if choice in gestures:
+                    kept.append((verbal_slot, slots[gestures.index(choice)]))
+                    break
+            else:
+                kept.append((verbal_slot, slots[0]))
+        return tuple(kept)
+
+
+def verbal_only(domain: Domain) -> GestureRestriction:
+    return GestureRestriction("verbal_only", (domain.none_gesture,) * len(domain.verbal), domain.none_gesture)
+
+
+def handcoded(domain: Domain, path: str | Path) -> GestureRestriction:
+    """Load a mapping file `{gestures: {VerbalAction: Gesture, ...}}` that covers every verbal action."""
+    file = str(path)
+    raw = load_yaml(path)
+    if not isinstance(raw, dict) or not isinstance(raw.get("gestures"), dict):
+        raise DomainError(file, "gestures", "expected a mapping from every verbal action to a gesture")
+    mapping = raw["gestures"]
+    gesture_index = {g.name: i for i, g in enumerate(domain.nonverbal)}
+    gestures = []
+    for action in domain.verbal:
+        if action.name not in mapping:
+            raise DomainError(
+                file, f"gestures.{action.name}", "missing: the mapping must cover every verbal action"
+            )
+        name = str(mapping[action.name])
+        if name not in gesture_index:
+            raise DomainError(file, f"gestures.{action.name}", f"unknown non-verbal action {name!r}")
+        gestures.append(gesture_index[name])
+    for name in mapping:
+        if name not in {a.name for a in domain.verbal}:
+            raise DomainError(file, f"gestures.{name}", f"unknown verbal action {name!r}")
+    return GestureRestriction("handcoded", tuple(gestures), domain.none_gesture)
