@@ -88,10 +88,21 @@ class Executor:
         self.max_steps = max_steps
         self.restriction = restriction
         self._discounts = [learner.gamma**k for k in range(max_steps + 1)]
+        self._last: tuple[int, State, State, tuple[JointAction, ...]] = (-1, (), (), ())
 
     def allowed(self, subtask: Subtask, state: State) -> tuple[JointAction, ...]:
         allowed = subtask.allowed(state)
         return allowed if self.restriction is None else self.restriction.restrict(subtask, allowed)
+
+    def _view(self, subtask: Subtask, full: State) -> tuple[State, tuple[JointAction, ...]]:
+        """A subtask's projected state and allowed joint actions, remembered for the last (subtask, state):
+        the bootstrap after a step and the next choice usually ask the same."""
+        index, last_full, projected, allowed = self._last
+        if index == subtask.index and last_full is full:
+            return projected, allowed
+        projected, allowed = subtask.project(full), self.allowed(subtask, full)
+        self._last = (subtask.index, full, projected, allowed)
+        return projected, allowed
 
     def run_episode(
         self,
@@ -108,24 +119,24 @@ class Executor:
             env.reset_to(start)  # type: ignore[attr-defined]
         else:
             env.reset(seed=seed)
-        stack: list[int] = [domain.root]
+        stack: tuple[int, ...] = (domain.root,)
         frames: list[_Frame] = []
         discounts = self._discounts
         steps, total = 0, 0.0
-        components: dict[str, float] = {}
+        sums: list[float] = []
+        named: Any = None
         terminated = truncated = False
         while stack:
             subtask = domain.subtasks[stack[-1]]
             full = env.state
-            allowed = self.allowed(subtask, full)
+            projected, allowed = self._view(subtask, full)
             if not allowed:
                 raise RuntimeError(f"{subtask.label} allows no joint action in {domain.describe(full)}")
-            projected = subtask.project(full)
             action = learner.act(subtask, projected, allowed, rng, explore=explore)
             frames.append(_Frame(subtask, projected, action))
             child = subtask.slot_child(action[0])
             if child is not None:
-                stack.append(child)
+                stack = (*stack, child)
                 continue
 
             _, reward, terminated, truncated, info = env.step(
@@ -135,19 +146,19 @@ class Executor:
             total += reward
             parts = info.get("reward_components")
             if parts is not None:
-                for name in ("correct_answer", "terminal", "repeated_state", "imitation"):
-                    components[name] = components.get(name, 0.0) + getattr(parts, name)
+                sums = [a + b for a, b in zip(sums, parts, strict=True)] if sums else list(parts)
+                named = parts
             for frame in frames:
                 frame.reward += discounts[frame.tau] * reward
                 frame.tau += 1
             full = env.state
 
-            new_stack = () if terminated else settle(domain, tuple(stack), full).stack
+            new_stack = () if terminated else settle(domain, stack, full).stack
             if new_stack and (truncated or steps >= self.max_steps):
                 truncated = True
                 if learn:
                     for frame in frames:
-                        self._learn(frame, full, self.allowed(frame.subtask, full), terminal=False)
+                        self._learn(frame, full, None, terminal=False)
                 break
             kept = _common_prefix(stack, new_stack)
             if learn:
@@ -159,20 +170,23 @@ class Executor:
                         forced = (frame.subtask.child_slot(new_stack[kept]), frame.subtask.none_slot)
                         self._learn(frame, full, (forced,), terminal=False)
                     else:
-                        self._learn(frame, full, self.allowed(frame.subtask, full), terminal=False)
+                        self._learn(frame, full, None, terminal=False)
             frames = frames[: max(kept - 1, 0)]
             for depth in range(max(kept, 1), len(new_stack)):
                 parent = domain.subtasks[new_stack[depth - 1]]
                 forced = (parent.child_slot(new_stack[depth]), parent.none_slot)
                 frames.append(_Frame(parent, parent.project(full), forced))
-            stack = list(new_stack)
+            stack = new_stack
+        components = dict(zip(named._fields, sums, strict=True)) if named is not None else {}
         return EpisodeStats(
             reward=total, steps=steps, terminated=terminated, truncated=truncated, components=components
         )
 
     def _learn(
-        self, frame: _Frame, full: State, next_allowed: tuple[JointAction, ...], *, terminal: bool
+        self, frame: _Frame, full: State, next_allowed: tuple[JointAction, ...] | None, *, terminal: bool
     ) -> None:
+        """Hand a finished frame to the learner; `next_allowed=None` bootstraps over what it may do next."""
+        projected, allowed = self._view(frame.subtask, full)
         self.learner.learn(
             frame.subtask,
             SubtaskTransition(
@@ -180,14 +194,16 @@ class Executor:
                 action=frame.action,
                 reward=frame.reward,
                 tau=frame.tau,
-                next_state=frame.subtask.project(full),
-                next_allowed=next_allowed,
+                next_state=projected,
+                next_allowed=allowed if next_allowed is None else next_allowed,
                 terminal=terminal,
             ),
         )
 
 
 def _common_prefix(before: Sequence[int], after: Sequence[int]) -> int:
+    if before == after:
+        return len(before)
     common = 0
     while common < min(len(before), len(after)) and before[common] == after[common]:
         common += 1

@@ -2,9 +2,15 @@
 
     python scripts/bench.py [--steps N] [--repeats R]
 
-Rows: QuizEnv.step with random joint actions, and, as the anchor measured in the same run, gymnasium Taxi's
-raw `env.step` (the unwrapped environment, no wrappers), with the ratio of the two. Each rate is the best of
-R interleaved repeats, so that a burst of load on a shared machine does not decide the figure.
+Two pairs, each a measurement of hmarl and an anchor taken in the same run, with their ratio:
+
+- environment: QuizEnv.step with random joint actions, against gymnasium Taxi's raw `env.step` (the
+  unwrapped environment, no wrappers);
+- learning: primitive steps/s of hierarchical tabular HSMQ training on the Quiz (executor, simulator and
+  learning together), against plain-Python flat tabular Q-learning on Taxi (the simplest thing a user could
+  write: a numpy Q-table, epsilon-greedy, one update per step).
+
+Each rate is the best of R interleaved repeats, so that a burst of load on a shared machine does not decide it.
 """
 
 from __future__ import annotations
@@ -17,6 +23,8 @@ import gymnasium as gym
 import numpy as np
 
 from hmarl.envs.quiz import QuizEnv
+from hmarl.executor import Executor
+from hmarl.learners.tabular import TabularLearner
 
 
 def quiz_steps(steps: int) -> Callable[[], float]:
@@ -56,6 +64,45 @@ def taxi_steps(steps: int) -> Callable[[], float]:
     return run
 
 
+def quiz_training(steps: int) -> Callable[[], float]:
+    env = QuizEnv(max_steps=200)
+    learner = TabularLearner(env.domain)
+    executor = Executor(env, learner, max_steps=200)
+    rng = np.random.default_rng(0)
+    executor.run_episode(rng, seed=0)
+
+    def run() -> float:
+        done = 0
+        start = time.perf_counter()
+        while done < steps:
+            done += executor.run_episode(rng).steps
+        return done / (time.perf_counter() - start)
+
+    return run
+
+
+def taxi_flat_q_learning(steps: int) -> Callable[[], float]:
+    env = gym.make("Taxi-v4").unwrapped
+    q = np.zeros((500, 6))
+    rng = np.random.default_rng(0)
+    alpha, gamma, epsilon = 0.1, 0.99, 0.1
+
+    def run() -> float:
+        state, _ = env.reset(seed=int(rng.integers(2**31)))
+        start = time.perf_counter()
+        for _ in range(steps):
+            action = int(rng.integers(6)) if rng.random() < epsilon else int(np.argmax(q[state]))
+            next_state, reward, terminated, truncated, _ = env.step(action)
+            future = 0.0 if terminated else gamma * q[next_state].max()
+            q[state, action] += alpha * (float(reward) + future - q[state, action])
+            state = next_state
+            if terminated or truncated:
+                state, _ = env.reset()
+        return steps / (time.perf_counter() - start)
+
+    return run
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -63,16 +110,27 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=100_000)
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
-    benches = {"QuizEnv.step": quiz_steps(args.steps), "Taxi-v4 env.step (anchor)": taxi_steps(args.steps)}
-    best = dict.fromkeys(benches, 0.0)
-    for _ in range(args.repeats):
-        for name, run in benches.items():
-            best[name] = max(best[name], run())
-    quiz, taxi = best["QuizEnv.step"], best["Taxi-v4 env.step (anchor)"]
-    print(f"{'benchmark':<28} {'steps/s':>12} {'us/step':>9}")
-    for name, rate in best.items():
-        print(f"{name:<28} {rate:>12,.0f} {1e6 / rate:>9.1f}")
-    print(f"{'ratio QuizEnv / Taxi':<28} {quiz / taxi:>12.2f}")
+    pairs = [
+        ("QuizEnv.step", quiz_steps(args.steps), "Taxi-v4 env.step", taxi_steps(args.steps)),
+        (
+            "Quiz HSMQ training",
+            quiz_training(args.steps),
+            "Taxi flat Q-learning",
+            taxi_flat_q_learning(args.steps),
+        ),
+    ]
+    print(
+        f"{'measured':<22} {'steps/s':>10} {'us/step':>8}   {'anchor, same run':<22} {'steps/s':>10} {'ratio':>6}"
+    )
+    for name, run, anchor_name, anchor in pairs:
+        best = anchor_best = 0.0
+        for _ in range(args.repeats):
+            best = max(best, run())
+            anchor_best = max(anchor_best, anchor())
+        print(
+            f"{name:<22} {best:>10,.0f} {1e6 / best:>8.1f}   {anchor_name:<22} {anchor_best:>10,.0f}"
+            f" {best / anchor_best:>6.2f}"
+        )
 
 
 if __name__ == "__main__":

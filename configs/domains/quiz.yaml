@@ -519,7 +519,7 @@ subtasks:
         nonverbal: [open, postures, calm]
       - &start
         when: {QuizGame: *before_round}
-        verbal: [Provide(StartGame)]
+        verbal: [Provide(StartGame), Acknowledgement(GameInstructions)]
         nonverbal: [positive, calm]
       - when: {QuizGame: playing, QuestionState: unasked, MaxQuestions: no}
         children: [ask_question]

@@ -9,7 +9,7 @@ indices, root first; the empty stack means the episode has ended.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from hmarl.domain.conditions import State
 from hmarl.domain.spec import Domain, Transition
@@ -17,8 +17,7 @@ from hmarl.domain.spec import Domain, Transition
 Stack = tuple[int, ...]
 
 
-@dataclass(frozen=True, slots=True)
-class ControlChange:
+class ControlChange(NamedTuple):
     """What happened to the stack after a primitive step: the subtasks left, and the transitions taken."""
 
     stack: Stack

@@ -11,11 +11,23 @@ domain's "no gesture" action, as a sub-dialogue is chosen by the verbal learner 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from operator import itemgetter
 
 from hmarl.domain.conditions import Condition, State
 
 Assignment = tuple[tuple[int, int], ...]
+
+
+def projector(indices: tuple[int, ...]) -> Callable[[State], State]:
+    """A fast `state -> tuple(state[i] for i in indices)` (itemgetter, which returns a bare value for one)."""
+    if len(indices) == 1:
+        only = indices[0]
+        return lambda state: (state[only],)
+    if not indices:
+        return lambda state: ()
+    return itemgetter(*indices)
 
 
 @dataclass(frozen=True, slots=True)
@@ -112,6 +124,10 @@ class Subtask:
     _allowed_cache: dict[State, tuple[tuple[int, int], ...]] = field(
         default_factory=dict, compare=False, repr=False
     )
+    _projector: Callable[[State], State] = field(init=False, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_projector", projector(self.variables))
 
     @property
     def id(self) -> tuple[int, int]:
@@ -132,7 +148,7 @@ class Subtask:
 
     def project(self, state: State) -> State:
         """The subtask's own state: the values of the variables it sees."""
-        return tuple(state[index] for index in self.variables)
+        return self._projector(state)
 
     def child_slot(self, child: int) -> int:
         return len(self.verbal) + self.children.index(child)

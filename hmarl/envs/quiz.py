@@ -14,9 +14,10 @@ executor's business (`hmarl.domain.hierarchy`). The observation is Table 1's 17 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from bisect import bisect_left
+from itertools import pairwise
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, NamedTuple
 
 import gymnasium as gym
 import numpy as np
@@ -24,7 +25,7 @@ from gymnasium import spaces
 
 from hmarl.domain.conditions import State
 from hmarl.domain.loader import load_domain
-from hmarl.domain.spec import Domain
+from hmarl.domain.spec import Domain, projector
 from hmarl.paths import QUIZ_DOMAIN, QUIZ_USERS
 from hmarl.sim.config import Question, load_sim_config
 from hmarl.sim.quiz import QuizUserSimulator, UserProfile, UserTurn
@@ -32,8 +33,7 @@ from hmarl.sim.quiz import QuizUserSimulator, UserProfile, UserTurn
 UserMode = Literal["fixed", "per_episode"]
 
 
-@dataclass(frozen=True, slots=True)
-class RewardComponents:
+class RewardComponents(NamedTuple):
     """Section 3's reward, kept apart so that each part can be logged."""
 
     correct_answer: float = 0.0
@@ -53,8 +53,11 @@ class QuizEnv(gym.Env[np.ndarray, np.ndarray]):
         domain: path of the domain file (default: the shipped Quiz domain).
         sim: path of the simulator file (default: the shipped Quiz users).
         simulator: a simulator object to use instead of `sim` (for scripted users in tests).
-        users: `fixed` keeps one user (drawn on the first reset, and again on every seeded reset) so that a
-            learner can adapt to it, as in the paper; `per_episode` meets a new user every episode.
+        users: `fixed` keeps one user so that a learner can adapt to it, as in the paper; `per_episode` meets
+            a new user every episode.
+        user_seed: with `fixed`, the seed that draws the user, apart from the dialogues' randomness (so that a
+            policy trained with one user can be evaluated on other dialogues with the same user). Without it,
+            the user is drawn on the first reset and again on every seeded reset.
         max_steps: a cap on steps per episode; reaching it truncates the episode.
     """
 
@@ -67,6 +70,7 @@ class QuizEnv(gym.Env[np.ndarray, np.ndarray]):
         sim: str | Path = QUIZ_USERS,
         simulator: QuizUserSimulator | None = None,
         users: UserMode = "fixed",
+        user_seed: int | None = None,
         max_steps: int = 200,
         render_mode: str | None = None,
     ) -> None:
@@ -80,10 +84,13 @@ class QuizEnv(gym.Env[np.ndarray, np.ndarray]):
         self.simulator = simulator
         self.domain: Domain = simulator.domain
         self.users = users
+        self.user_seed = user_seed
         self.max_steps = max_steps
         self.render_mode = render_mode
         domain_ = self.domain
         self._observed = domain_.observed
+        self._seen = projector(self._observed)
+        self._gesture_names = tuple(g.name for g in domain_.nonverbal)
         self.observation_space = spaces.MultiDiscrete(
             [len(domain_.variables[i].values) for i in self._observed], dtype=np.int64
         )
@@ -91,11 +98,12 @@ class QuizEnv(gym.Env[np.ndarray, np.ndarray]):
             [len(domain_.verbal), len(domain_.nonverbal)], dtype=np.int64
         )
         self._confidence = domain_.confidence_variable
-        self._levels = (
-            tuple(float(v) for v in domain_.variables[self._confidence].values[1:])
+        levels = (
+            [float(v) for v in domain_.variables[self._confidence].values[1:]]
             if self._confidence is not None
-            else ()
+            else []
         )
+        self._midpoints = tuple((a + b) / 2 for a, b in pairwise(levels))
         self._root_terminal = domain_.subtasks[domain_.root].terminal
         self._question_variable = domain_.variable("QuestionState")
         self._unasked = domain_.variables[self._question_variable].values.index("unasked")
@@ -110,15 +118,20 @@ class QuizEnv(gym.Env[np.ndarray, np.ndarray]):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        if self.user is None or seed is not None or self.users == "per_episode":
+        if self.users == "per_episode":
+            self.user = self.simulator.new_user(self.np_random)
+        elif self.user_seed is not None:
+            if self.user is None:
+                self.user = self.simulator.new_user(np.random.default_rng(self.user_seed))
+        elif self.user is None or seed is not None:
             self.user = self.simulator.new_user(self.np_random)
         self.state = self.domain.initial_state()
         self.question = None
         self.last_turn = None
         self._steps = 0
-        observation = self._observe(self.state)
-        self._history = [tuple(observation)]
-        return observation, {"user": self.user.name}
+        seen = self._seen(self.state)
+        self._history = [seen]
+        return np.array(seen, dtype=np.int64), {"user": self.user.name}
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self.user is None:
@@ -137,8 +150,8 @@ class QuizEnv(gym.Env[np.ndarray, np.ndarray]):
         self.last_turn = turn
         self._steps += 1
 
-        observation = self._observe(after)
-        seen = tuple(observation)
+        seen = self._seen(after)
+        observation = np.array(seen, dtype=np.int64)
         reward = self._reward(before, after, seen, gesture, turn)
         self._history = [*self._history[-1:], seen]
         terminated = self._root_terminal.holds(after)
@@ -147,8 +160,8 @@ class QuizEnv(gym.Env[np.ndarray, np.ndarray]):
             "user_act": turn.act,
             "recognised_act": turn.recognised_act,
             "act_confidence": turn.act_confidence,
-            "user_gesture": self.domain.nonverbal[turn.gesture].name,
-            "recognised_gesture": self.domain.nonverbal[turn.recognised_gesture].name,
+            "user_gesture": self._gesture_names[turn.gesture],
+            "recognised_gesture": self._gesture_names[turn.recognised_gesture],
             "gesture_confidence": turn.gesture_confidence,
             "reward_components": reward,
         }
@@ -178,9 +191,7 @@ class QuizEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def discretise(self, confidence: float) -> int:
         """The ConfScore value index nearest to a confidence score (0.1 for anything below 0.15)."""
-        levels = self._levels
-        nearest = min(range(len(levels)), key=lambda i: abs(levels[i] - confidence))
-        return nearest + 1
+        return bisect_left(self._midpoints, confidence) + 1
 
     def _reward(
         self, before: State, after: State, seen: tuple[int, ...], gesture: int, turn: UserTurn
@@ -198,9 +209,6 @@ class QuizEnv(gym.Env[np.ndarray, np.ndarray]):
             repeated_state=repeated,
             imitation=spec.imitation if imitated else 0.0,
         )
-
-    def _observe(self, state: State) -> np.ndarray:
-        return np.fromiter((state[i] for i in self._observed), dtype=np.int64, count=len(self._observed))
 
     def render(self) -> str | None:
         if self.render_mode != "ansi":

@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -14,8 +13,7 @@ JointAction = tuple[int, int]
 """A subtask's joint action: (verbal slot, non-verbal slot); a verbal slot past the verbal actions is a child."""
 
 
-@dataclass(frozen=True, slots=True)
-class SubtaskTransition:
+class SubtaskTransition(NamedTuple):
     """One SMDP experience of a subtask: from `state`, `action` ran `tau` primitive steps and earned
     `reward` = sum_k gamma^k r[t+k+1]; then came `next_state`, where `next_allowed` is allowed. With `terminal`
     the subtask's episode ended there (no bootstrap); otherwise the target bootstraps from `next_state`."""

@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from itertools import repeat
 from typing import Literal
 
 import numpy as np
@@ -93,7 +94,7 @@ class TabularLearner:
             return allowed[int(rng.integers(len(allowed)))]
         row = self.tables[subtask.index].get(state)
         initial = self.config.initial_q
-        values = [initial] * len(allowed) if row is None else [row.get(a, initial) for a in allowed]
+        values = [initial] * len(allowed) if row is None else list(map(row.get, allowed, repeat(initial)))
         best = max(values)
         ties = [a for a, v in zip(allowed, values, strict=True) if v == best]
         return ties[0] if len(ties) == 1 else ties[int(rng.integers(len(ties)))]
@@ -104,7 +105,7 @@ class TabularLearner:
             return transition.reward
         row = self.tables[subtask.index].get(transition.next_state)
         initial = self.config.initial_q
-        future = initial if row is None else max(row.get(a, initial) for a in transition.next_allowed)
+        future = initial if row is None else max(map(row.get, transition.next_allowed, repeat(initial)))
         return transition.reward + self.gamma**transition.tau * future
 
     def alpha(self, subtask: Subtask, state: State, action: JointAction) -> float:

@@ -12,11 +12,13 @@ from __future__ import annotations
 from bisect import bisect_right
 from dataclasses import dataclass
 from itertools import accumulate
+from typing import NamedTuple
 
 import numpy as np
 
 from hmarl.domain.conditions import State
 from hmarl.sim.config import SAME_GESTURE, Distribution, Question, SimConfig
+from hmarl.sim.draws import Draws
 
 
 @dataclass(frozen=True, slots=True)
@@ -33,8 +35,7 @@ class UserProfile:
     """Situation (speech act of the robot's utterance, or `default`) -> preferred gesture index."""
 
 
-@dataclass(frozen=True, slots=True)
-class UserTurn:
+class UserTurn(NamedTuple):
     """The user's reply as it happened and as the robot recognised it."""
 
     act: str
@@ -54,9 +55,14 @@ class _Sampler:
         self.outcomes = tuple(outcome for outcome, _ in distribution)
         self.cumulative = tuple(accumulate(p for _, p in distribution))
 
-    def draw(self, rng: np.random.Generator) -> str:
-        position = bisect_right(self.cumulative, rng.random() * self.cumulative[-1])
+    def draw(self, uniform: float) -> str:
+        """The outcome at `uniform`, a number in [0, 1)."""
+        position = bisect_right(self.cumulative, uniform * self.cumulative[-1])
         return self.outcomes[min(position, len(self.outcomes) - 1)]
+
+
+_GOOD, _BAD = 0, 1
+"""Which Beta parameters of `Draws`: a correct recognition's, a wrong one's."""
 
 
 class QuizUserSimulator:
@@ -67,7 +73,11 @@ class QuizUserSimulator:
         domain = config.domain
         self.domain = domain
         self._acts = tuple(domain.user_acts)
+        self._act_index = {act: number for number, act in enumerate(self._acts)}
+        self._draws = Draws((config.good_confidence, config.bad_confidence))
         self._gesture_names = tuple(g.name for g in domain.nonverbal)
+        self._gesture_index = {name: number for number, name in enumerate(self._gesture_names)}
+        self._gesture_index[SAME_GESTURE] = -1
         default = config.verbal_responses["default"]
         self._verbal = tuple(_Sampler(config.verbal_responses.get(a.name, default)) for a in domain.verbal)
         self._situation = tuple(a.speech_act for a in domain.verbal)
@@ -93,7 +103,8 @@ class QuizUserSimulator:
 
         gestures = self._gesture_names
         preferred = {
-            situation: gestures.index(sampler.draw(rng)) for situation, sampler in self._preferences.items()
+            situation: gestures.index(sampler.draw(float(rng.random())))
+            for situation, sampler in self._preferences.items()
         }
         return UserProfile(
             name=config.names[int(rng.integers(len(config.names)))],
@@ -111,50 +122,42 @@ class QuizUserSimulator:
         self, user: UserProfile, state: State, verbal: int, gesture: int, rng: np.random.Generator
     ) -> UserTurn:
         """The user's reply to the robot's joint action `(verbal, gesture)`, given the state it produced."""
-        act = self._verbal_act(user, state, verbal, rng)
-        recognised_act, act_confidence = self._recognise(act, self._acts, self.config.speech_error, rng)
-        if rng.random() < user.expressiveness:
+        config, draws = self.config, self._draws
+        draws.bind(rng)
+        act = self._verbal_act(user, state, verbal)
+        heard, act_confidence = self._recognise(self._act_index[act], len(self._acts), config.speech_error)
+        if draws.uniform() < user.expressiveness:
             situation = self._situation[verbal]
             user_gesture = user.preferred.get(situation, user.preferred["default"])
         else:
-            drawn = self._gesture[gesture].draw(rng)
-            user_gesture = gesture if drawn == SAME_GESTURE else self._gesture_names.index(drawn)
-        recognised_name, gesture_confidence = self._recognise(
-            self._gesture_names[user_gesture], self._gesture_names, self.config.gesture_error, rng
+            drawn = self._gesture_index[self._gesture[gesture].draw(draws.uniform())]
+            user_gesture = gesture if drawn < 0 else drawn
+        seen, gesture_confidence = self._recognise(
+            user_gesture, len(self._gesture_names), config.gesture_error
         )
-        return UserTurn(
-            act=act,
-            recognised_act=recognised_act,
-            act_confidence=act_confidence,
-            gesture=user_gesture,
-            recognised_gesture=self._gesture_names.index(recognised_name),
-            gesture_confidence=gesture_confidence,
-        )
+        return UserTurn(act, self._acts[heard], act_confidence, user_gesture, seen, gesture_confidence)
 
-    def _verbal_act(self, user: UserProfile, state: State, verbal: int, rng: np.random.Generator) -> str:
+    def _verbal_act(self, user: UserProfile, state: State, verbal: int) -> str:
+        uniform = self._draws.uniform
         for initiative, probability in zip(self._initiatives, user.initiatives, strict=True):
-            if probability > 0.0 and initiative.when.holds(state) and rng.random() < probability:
+            if probability > 0.0 and initiative.when.holds(state) and uniform() < probability:
                 return initiative.act
-        act = self._verbal[verbal].draw(rng)
+        act = self._verbal[verbal].draw(uniform())
         with_answers = state[self._question_variable] in self._with_answers
         if act == "answer":
             p = user.p_correct_with_answers if with_answers else user.p_correct_without_answers
-            return "answer_correct" if rng.random() < p else "answer_incorrect"
+            return "answer_correct" if uniform() < p else "answer_incorrect"
         if act == "feedback":
             config = self.config
             p = config.robot_accuracy_with_answers if with_answers else config.robot_accuracy_without_answers
-            return "feedback_correct" if rng.random() < p else "feedback_incorrect"
+            return "feedback_correct" if uniform() < p else "feedback_incorrect"
         return act
 
-    def _recognise(
-        self, truth: str, vocabulary: tuple[str, ...], error: float, rng: np.random.Generator
-    ) -> tuple[str, float]:
-        """A recognition error replaces the truth by another item, uniformly, and gives a bad confidence."""
-        if rng.random() < error:
-            other = int(rng.integers(len(vocabulary) - 1))
-            if other >= vocabulary.index(truth):
-                other += 1
-            alpha, beta = self.config.bad_confidence
-            return vocabulary[other], float(rng.beta(alpha, beta))
-        alpha, beta = self.config.good_confidence
-        return truth, float(rng.beta(alpha, beta))
+    def _recognise(self, truth: int, size: int, error: float) -> tuple[int, float]:
+        """A recognition error replaces the truth by another of the `size` items, uniformly, with a bad
+        confidence score; a correct recognition has a good one."""
+        draws = self._draws
+        if draws.uniform() < error:
+            other = draws.below(size - 1)
+            return other + (other >= truth), draws.beta(_BAD)
+        return truth, draws.beta(_GOOD)

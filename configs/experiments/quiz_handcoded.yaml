@@ -1,0 +1,18 @@
+# Baseline 2 of section 4: learnt verbal actions with hand-coded non-verbal ones.
+experiment: quiz_handcoded
+env:
+  domain: ../domains/quiz.yaml
+  sim: ../sim/quiz_users.yaml
+  users: fixed          # one user per run (each seed its own), as in the paper's per-user adaptation
+  max_steps: 200
+agent:
+  kind: tabular
+  nonverbal: handcoded
+  handcoded: ../baselines/quiz_handcoded_gestures.yaml
+  gamma: 0.99           # Figure 2's settings
+  epsilon: 0.01
+  initial_q: 0.01
+  alpha_schedule: subtask_updates   # alpha = 100 / (100 + tau), tau = the subtask's updates so far
+train:
+  episodes: 10000
+  seed: 0

@@ -1,0 +1,17 @@
+# The paper's multiagent learner: per subtask, joint (verbal, non-verbal) actions learnt together.
+experiment: quiz_joint_tabular
+env:
+  domain: ../domains/quiz.yaml
+  sim: ../sim/quiz_users.yaml
+  users: fixed          # one user per run (each seed its own), as in the paper's per-user adaptation
+  max_steps: 200
+agent:
+  kind: tabular
+  nonverbal: joint
+  gamma: 0.99           # Figure 2's settings
+  epsilon: 0.01
+  initial_q: 0.01
+  alpha_schedule: subtask_updates   # alpha = 100 / (100 + tau), tau = the subtask's updates so far
+train:
+  episodes: 10000
+  seed: 0
