@@ -62,7 +62,9 @@ class ExperimentConfig:
                 return {f.name: plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
             return str(value) if isinstance(value, Path) else value
 
-        return {"experiment": self.name, **{k: plain(getattr(self, k)) for k in ("env", "agent", "train")}}
+        agent = plain(self.agent)
+        agent.update(agent.pop("tabular"))  # the file format keeps the learner's settings beside the others
+        return {"experiment": self.name, "env": plain(self.env), "agent": agent, "train": plain(self.train)}
 
 
 def load_experiment(path: str | Path) -> ExperimentConfig:
@@ -103,10 +105,14 @@ def parse_experiment(raw: Any, *, file: str, base: Path) -> ExperimentConfig:
             file, "agent.handcoded", "missing: the hand-coded baseline needs its gesture mapping"
         )
     tabular_raw = {k: v for k, v in agent_raw.items() if k in tabular_fields}
-    try:
-        tabular = TabularConfig(**tabular_raw)
-    except (TypeError, ValueError) as error:
-        raise DomainError(file, "agent", str(error)) from None
+    for key, value in tabular_raw.items():  # one at a time, so that the error names the key
+        if key != "alpha_schedule" and (isinstance(value, bool) or not isinstance(value, int | float)):
+            raise DomainError(file, f"agent.{key}", f"expected a number, got {value!r}")
+        try:
+            TabularConfig(**{key: value})
+        except ValueError as error:
+            raise DomainError(file, f"agent.{key}", str(error)) from None
+    tabular = TabularConfig(**tabular_raw)
     agent = AgentConfig(
         kind=_choice(agent_raw.get("kind", "tabular"), ("tabular",), file, "agent.kind"),
         nonverbal=nonverbal,

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from hmarl.domain.conditions import Condition, State
 from hmarl.domain.hierarchy import Stack, settle
@@ -36,6 +36,8 @@ class DomainStats:
     constrained_state_actions: int
     per_subtask: dict[str, tuple[int, int]]
     """Subtask label -> (reachable projected states, allowed state-action pairs in them)."""
+    states: dict[str, frozenset[State]] = field(default_factory=dict, compare=False)
+    """Subtask name -> the projected states in which it is in control (one per group of equivalent confidences)."""
 
     def as_json(self) -> dict[str, object]:
         return {
@@ -204,7 +206,7 @@ def analyse(domain: Domain) -> DomainStats:
     for subtask in domain.subtasks:
         count = pairs = 0
         for state in projected[subtask.index]:
-            full = _full(domain, subtask.variables, state)
+            full = full_state(domain, subtask.variables, state)
             times = multiplicity(subtask.variables, full)
             count += times
             pairs += times * len(subtask.allowed(full))
@@ -224,12 +226,13 @@ def analyse(domain: Domain) -> DomainStats:
         constrained_states=sum(states for states, _ in per_subtask.values()),
         constrained_state_actions=sum(pairs for _, pairs in per_subtask.values()),
         per_subtask=per_subtask,
+        states={s.name: frozenset(projected[s.index]) for s in domain.subtasks},
     )
     _CACHE[id(domain)] = (domain, stats)
     return stats
 
 
-def _full(domain: Domain, variables: tuple[int, ...], projected: State) -> State:
+def full_state(domain: Domain, variables: tuple[int, ...], projected: State) -> State:
     """A full state carrying `projected` on `variables` (the rest at their initial values): enough to ask a
     subtask's constraints, which test only the variables it sees."""
     state = list(domain.initial_state())

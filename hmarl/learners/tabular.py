@@ -9,8 +9,8 @@ tau primitive steps from s with discounted reward R and led to s' (Dietterich's 
 without the bootstrap term when the subtask terminated at s'. Action selection is epsilon-greedy over the
 allowed joint actions, ties broken uniformly at random.
 
-The learning rate follows the paper, alpha = scale / (scale + tau) with scale 100, where the counter tau is, by
-`alpha_schedule`:
+The learning rate follows the paper, alpha = scale / (scale + tau) with scale 100 (optionally raised to a power
+below 1, see `alpha_power`), where the counter tau is, by `alpha_schedule`:
 
 - `subtask_updates` (the default): the number of updates that subtask's learner has made so far, our reading of
   the paper's "tau" as the elapsed learning steps of the subtask;
@@ -49,6 +49,9 @@ class TabularConfig:
     alpha_schedule: AlphaSchedule = "subtask_updates"
     """Which counter tau is in alpha = alpha_scale / (alpha_scale + tau); `constant` uses `alpha`."""
     alpha_scale: float = 100.0
+    alpha_power: float = 1.0
+    """alpha = (alpha_scale / (alpha_scale + tau)) ** alpha_power: 1 is the paper's; a power in (0.5, 1) still
+    meets Robbins-Monro and forgets early, poorly bootstrapped targets much faster (Even-Dar & Mansour, 2003)."""
     alpha: float = 0.1
     """The learning rate of the `constant` schedule."""
 
@@ -63,6 +66,8 @@ class TabularConfig:
             )
         if self.alpha_scale <= 0 or not 0.0 < self.alpha <= 1.0:
             raise ValueError("alpha_scale must be positive and alpha in (0, 1]")
+        if not 0.5 < self.alpha_power <= 1.0:
+            raise ValueError(f"alpha_power must be in (0.5, 1], got {self.alpha_power}")
 
 
 class TabularLearner:
@@ -116,7 +121,8 @@ class TabularLearner:
             count = self.updates[subtask.index]
         else:
             count = self.visits[subtask.index].get((state, action), 0)
-        return config.alpha_scale / (config.alpha_scale + count)
+        ratio = config.alpha_scale / (config.alpha_scale + count)
+        return ratio if config.alpha_power == 1.0 else ratio**config.alpha_power
 
     def learn(self, subtask: Subtask, transition: SubtaskTransition) -> None:
         index = subtask.index

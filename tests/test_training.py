@@ -1,0 +1,103 @@
+"""Training runs: seeded reproducibility, what a run writes, save/load round trips, evaluation, the CLI."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hmarl.cli import main
+from hmarl.config import load_experiment
+from hmarl.errors import DomainError
+from hmarl.paths import CONFIGS
+from hmarl.training import COLUMNS, evaluate, load_run, make_env, make_executor, train
+
+JOINT = CONFIGS / "experiments" / "quiz_joint_tabular.yaml"
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    base = tmp_path_factory.mktemp("runs")
+    config = load_experiment(JOINT)
+    out = {}
+    for name, seed in (("a", 3), ("b", 3), ("c", 4)):
+        out[name] = base / name
+        train(config, out=out[name], episodes=150, seed=seed)
+    return out
+
+
+def test_same_seed_identical_q_tables_and_episodes(runs: dict[str, Path]) -> None:
+    assert (runs["a"] / "qtables.json").read_bytes() == (runs["b"] / "qtables.json").read_bytes()
+    assert (runs["a"] / "episodes.csv").read_bytes() == (runs["b"] / "episodes.csv").read_bytes()
+
+
+def test_other_seed_other_q_tables(runs: dict[str, Path]) -> None:
+    assert (runs["a"] / "qtables.json").read_bytes() != (runs["c"] / "qtables.json").read_bytes()
+
+
+def test_episodes_csv_has_a_row_per_episode_with_the_reward_parts(runs: dict[str, Path]) -> None:
+    with (runs["a"] / "episodes.csv").open() as stream:
+        rows = list(csv.DictReader(stream))
+    assert tuple(rows[0]) == COLUMNS
+    assert [int(r["episode"]) for r in rows] == list(range(150))
+    for row in rows:
+        parts = sum(
+            float(row[name]) for name in ("correct_answer", "terminal", "repeated_state", "imitation")
+        )
+        assert parts == pytest.approx(float(row["reward"]))
+        assert int(row["length"]) >= 1
+
+
+def test_saved_tables_load_back_and_act_the_same(runs: dict[str, Path]) -> None:
+    config, seed, loaded = load_run(runs["a"])
+    assert seed == 3 and config.name == "quiz_joint_tabular"
+    saved = json.loads((runs["a"] / "qtables.json").read_text())
+    assert loaded.as_json() == saved
+    env = make_env(config, user_seed=seed)
+    greedy = [
+        make_executor(config, loaded, env).run_episode(
+            np.random.default_rng(0), explore=False, learn=False, seed=9
+        )
+        for _ in range(2)
+    ]
+    assert greedy[0] == greedy[1]
+    # Loaded tables keep training where they stopped.
+    make_executor(config, loaded, env).run_episode(np.random.default_rng(0), seed=1)
+    assert sum(loaded.updates) > sum(saved["updates"].values())
+
+
+def test_evaluate_reports_mean_and_interval(
+    runs: dict[str, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    evaluation = evaluate(runs["a"], episodes=30, seed=5)
+    assert evaluation.episodes == 30 and evaluation.ci95 > 0
+    assert evaluate(runs["a"], episodes=30, seed=5) == evaluation
+    assert main(["evaluate", str(runs["a"]), "--episodes", "30", "--seed", "5", "--json"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert printed == {"mean_reward": evaluation.mean_reward, "ci95": evaluation.ci95, "episodes": 30}
+
+
+def test_train_command_writes_the_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "run"
+    assert main(["train", str(JOINT), "--episodes", "20", "--seed", "1", "--out", str(out)]) == 0
+    assert "mean reward over the last 20" in capsys.readouterr().out
+    assert sorted(p.name for p in out.iterdir()) == ["episodes.csv", "qtables.json", "run.json"]
+
+
+def test_bad_experiment_file_names_the_key(tmp_path: Path) -> None:
+    path = tmp_path / "bad.yaml"
+    text = JOINT.read_text().replace("../", str(JOINT.parent.parent) + "/")
+    for wrong, key, value in (
+        (text.replace("epsilon: 0.01", "epsilon: 1.5"), "agent.epsilon", "1.5"),
+        (text.replace("nonverbal: joint", "nonverbal: sometimes"), "agent.nonverbal", "'sometimes'"),
+        (text.replace("episodes: 10000", "episodes: -3"), "train.episodes", "-3"),
+        (text.replace("quiz_users.yaml", "nobody.yaml"), "env.sim", "nobody.yaml"),
+    ):
+        path.write_text(wrong)
+        with pytest.raises(DomainError) as caught:
+            load_experiment(path)
+        assert caught.value.file == str(path)
+        assert caught.value.key == key and value in caught.value.message
