@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import time
 from collections.abc import Callable
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -27,13 +28,8 @@ from hmarl.executor import Executor
 from hmarl.learners.tabular import TabularLearner
 
 
-def quiz_steps(steps: int) -> Callable[[], float]:
-    env = QuizEnv(max_steps=200)
-    rng = np.random.default_rng(0)
-    actions = [
-        (int(v), int(g))
-        for v, g in zip(rng.integers(80, size=steps), rng.integers(20, size=steps), strict=True)
-    ]
+def stepping(env: gym.Env[Any, Any], actions: list[Any]) -> Callable[[], float]:
+    """Steps/s of `env.step` over a fixed list of actions, resetting at episode ends."""
     env.reset(seed=0)
 
     def run() -> float:
@@ -42,26 +38,20 @@ def quiz_steps(steps: int) -> Callable[[], float]:
             _, _, terminated, truncated, _ = env.step(action)
             if terminated or truncated:
                 env.reset()
-        return steps / (time.perf_counter() - start)
+        return len(actions) / (time.perf_counter() - start)
 
     return run
+
+
+def quiz_steps(steps: int) -> Callable[[], float]:
+    rng = np.random.default_rng(0)
+    verbal, gestures = rng.integers(80, size=steps), rng.integers(20, size=steps)
+    return stepping(QuizEnv(max_steps=200), [(int(v), int(g)) for v, g in zip(verbal, gestures, strict=True)])
 
 
 def taxi_steps(steps: int) -> Callable[[], float]:
-    env = gym.make("Taxi-v4").unwrapped
     rng = np.random.default_rng(0)
-    actions = [int(a) for a in rng.integers(6, size=steps)]
-    env.reset(seed=0)
-
-    def run() -> float:
-        start = time.perf_counter()
-        for action in actions:
-            _, _, terminated, truncated, _ = env.step(action)
-            if terminated or truncated:
-                env.reset()
-        return steps / (time.perf_counter() - start)
-
-    return run
+    return stepping(gym.make("Taxi-v4").unwrapped, [int(a) for a in rng.integers(6, size=steps)])
 
 
 def quiz_training(steps: int) -> Callable[[], float]:
