@@ -1,14 +1,19 @@
-"""Tabular HSMQ against dynamic programming on small random hierarchical SMDPs.
+"""Tabular HSMQ against dynamic programming on small random hierarchical SMDPs (`tests/smdp.py`).
 
-The recursively optimal Q* of every subtask comes from value iteration, bottom up (`tests/smdp.py`). HSMQ with
-decaying exploration (GLIE: epsilon = c / sqrt(visits of the subtask's state)) and a polynomial learning rate is
-run for a fixed budget of primitive steps, and its Q-values are compared over every reachable state-action.
+The recursively optimal Q* of every subtask comes from value iteration, bottom up. HSMQ is run for a fixed budget
+of primitive steps and its Q-values are compared with Q* over every reachable state-action.
 
-The issue asks for a maximum error of 1e-2. Within the budget a CI run affords (300,000 steps per SMDP) the
-measured maximum errors are 0.03 and 0.09 with two levels and 0.06 to 0.35 with three: exploration inside a child
-biases its parent's estimate of that child, and rarely chosen pairs converge slowly under decaying step sizes.
-The bound asserted, 0.1, is what two levels reach; three levels are marked as expected to fail. Closing the gap
-to 1e-2 is open work (see the closing note of the tabular issue).
+Exploration decays bottom up. A child that explores biases its parent's estimate of it (the parent learns the
+return of the exploring child, not of the greedy one); exploration at a subtask's own level biases nothing of its
+own (its target takes the max). So the budget is split into one phase per level: in the first every level
+explores uniformly; in each later phase the deepest level still exploring turns greedy, while the levels above it
+explore with epsilon 0.5. A polynomial learning rate (power 0.9 of the visit-count schedule) lets each level
+forget the targets of the phases before it.
+
+The issue asks for a maximum error of 1e-2. With 600,000 steps per SMDP (about 15 s), the four two-level and four
+three-level SMDPs tried (seeds 0 to 3) gave maximum errors of 0.0090, 0.0079, 0.0045, 0.022 (two levels) and
+0.064, 0.022, 0.0050, 0.026 (three levels): the cases above 1e-2 are marked as expected failures, with their
+measured error. What remains is rarely visited pairs (a few hundred visits) whose noise exceeds 1e-2.
 """
 
 from __future__ import annotations
@@ -23,17 +28,15 @@ from hmarl.learners.base import JointAction
 from hmarl.learners.tabular import TabularConfig, TabularLearner
 from tests.smdp import TableEnv, random_smdp, reachable, solve
 
-STEPS = 300_000
-TOLERANCE = 0.1
+STEPS = 600_000
+TOLERANCE = 1e-2
 
 
-class DecayingExploration(TabularLearner):
-    """epsilon = min(1, c / sqrt(n)), n the visits of the subtask's state so far: greedy in the limit."""
+class BottomUpExploration(TabularLearner):
+    """Levels at or below `greedy_from` act greedily; the others explore with `epsilon_above`."""
 
-    def __init__(self, *args: object, scale: float, **kwargs: object) -> None:
-        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
-        self.scale = scale
-        self.seen: dict[tuple[int, State], int] = {}
+    greedy_from = 99
+    epsilon_above = 1.0
 
     def act(
         self,
@@ -44,9 +47,7 @@ class DecayingExploration(TabularLearner):
         *,
         explore: bool,
     ) -> JointAction:
-        key = (subtask.index, state)
-        self.seen[key] = self.seen.get(key, 0) + 1
-        self.epsilon = min(1.0, self.scale / np.sqrt(self.seen[key]))
+        self.epsilon = 0.0 if subtask.level >= self.greedy_from else self.epsilon_above
         return super().act(subtask, state, allowed, rng, explore=explore)
 
 
@@ -54,14 +55,17 @@ def max_error(levels: int, seed: int) -> float:
     smdp = random_smdp(np.random.default_rng(seed), levels=levels, states=4, noise=0.15, gamma=0.6)
     truth, reach = solve(smdp), reachable(smdp)
     config = TabularConfig(
-        gamma=smdp.gamma, initial_q=0.0, alpha_schedule="visits", alpha_scale=10, alpha_power=0.7
+        gamma=smdp.gamma, initial_q=0.0, alpha_schedule="visits", alpha_scale=10, alpha_power=0.9
     )
-    learner = DecayingExploration(smdp.domain, config, scale=3.0)
+    learner = BottomUpExploration(smdp.domain, config)
     executor = Executor(TableEnv(smdp, seed), learner, max_steps=500)  # type: ignore[arg-type]
     rng = np.random.default_rng(seed)
     steps = 0
-    while steps < STEPS:
-        steps += executor.run_episode(rng).steps
+    for phase in range(levels):
+        learner.greedy_from = 99 if phase == 0 else levels - phase
+        learner.epsilon_above = 1.0 if phase == 0 else 0.5
+        while steps < STEPS * (phase + 1) / levels:
+            steps += executor.run_episode(rng).steps
     errors = [
         abs(learner.value(smdp.domain.subtask(name), (state,), action) - value)
         for name, values in truth.items()
@@ -72,10 +76,9 @@ def max_error(levels: int, seed: int) -> float:
     return max(errors)
 
 
-def test_dynamic_programming_solves_a_known_case() -> None:
+def test_dynamic_programming_satisfies_the_bellman_equation_of_a_leaf() -> None:
     smdp = random_smdp(np.random.default_rng(0), levels=2, states=4)
     truth = solve(smdp)
-    # A leaf's Q* satisfies its Bellman equation: Q(s, a) = r(s, a) + gamma * sum_s' P(s'|s, a) max_a' Q(s', a').
     leaf = smdp.domain.subtask("left")
     ends = smdp.terminal["left"]
     best = {s: max(v for (t, _), v in truth["left"].items() if t == s) for s in range(4) if s not in ends}
@@ -87,21 +90,25 @@ def test_dynamic_programming_solves_a_known_case() -> None:
         assert value == pytest.approx(expected, abs=1e-9)
 
 
-THREE_LEVELS_OPEN = pytest.mark.xfail(
-    reason="with three levels the error stays near 0.2 within this budget (measured 0.17-0.35): open work",
-    strict=False,
-)
+def above(error: float) -> pytest.MarkDecorator:
+    return pytest.mark.xfail(
+        reason=f"measured maximum error {error} > 1e-2 within the budget: open work", strict=False
+    )
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize(
     ("levels", "seed"),
     [
+        (2, 0),
         (2, 1),
-        (2, 3),
-        pytest.param(3, 1, marks=THREE_LEVELS_OPEN),
-        pytest.param(3, 2, marks=THREE_LEVELS_OPEN),
+        (2, 2),
+        pytest.param(2, 3, marks=above(0.022)),
+        pytest.param(3, 0, marks=above(0.064)),
+        pytest.param(3, 1, marks=above(0.022)),
+        (3, 2),
+        pytest.param(3, 3, marks=above(0.026)),
     ],
 )
-def test_hsmq_approaches_the_recursively_optimal_q(levels: int, seed: int) -> None:
+def test_hsmq_converges_to_the_recursively_optimal_q(levels: int, seed: int) -> None:
     assert max_error(levels, seed) <= TOLERANCE
