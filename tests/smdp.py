@@ -9,6 +9,7 @@ and the discounted exit distribution of the child's own optimal policy (a linear
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from dataclasses import dataclass
 from typing import Any
 
@@ -91,6 +92,7 @@ class TableEnv:
         self.rng = np.random.default_rng(seed)
         self.starts = [s for s in range(smdp.costs.shape[1]) if s not in smdp.terminal["root"]]
         self.state: tuple[int, ...] = (self.starts[0],)
+        self._cumulative = [[np.cumsum(row).tolist() for row in action] for action in smdp.transitions]
 
     def reset(self, *, seed: int | None = None, options: Any = None) -> tuple[Any, dict[str, Any]]:
         self.state = (self.starts[int(self.rng.integers(len(self.starts)))],)
@@ -99,13 +101,8 @@ class TableEnv:
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         verbal, state = int(action[0]), self.state[0]
         reward = float(self.smdp.costs[verbal, state])
-        self.state = (
-            int(
-                self.rng.choice(
-                    len(self.smdp.transitions[verbal, state]), p=self.smdp.transitions[verbal, state]
-                )
-            ),
-        )
+        cumulative = self._cumulative[verbal][state]
+        self.state = (min(bisect_right(cumulative, self.rng.random()), len(cumulative) - 1),)
         return self.state, reward, False, False, {}
 
 
