@@ -159,12 +159,12 @@ def reachable(smdp: RandomSMDP) -> set[tuple[str, int]]:
     domain = smdp.domain
     n = smdp.costs.shape[1]
     starts = [s for s in range(n) if s not in smdp.terminal["root"]]
-    frontier = [((domain.root,), s) for s in starts]
+    frontier: list[tuple[tuple[int, ...], int]] = [((domain.root,), s) for s in starts]
     seen = set(frontier)
     while frontier:
         stack, state = frontier.pop()
         subtask = domain.subtasks[stack[-1]]
-        successors = []
+        successors: list[tuple[tuple[int, ...], int]] = []
         for slot, _ in subtask.allowed((state,)):
             child = subtask.slot_child(slot)
             if child is not None:

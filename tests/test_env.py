@@ -22,7 +22,7 @@ def test_observation_is_the_seventeen_variables() -> None:
     observation, _ = env.reset(seed=0)
     assert observation.shape == (17,)
     assert env.observation_space.contains(observation)
-    assert list(env.action_space.nvec) == [80, 20]
+    assert list(env.action_space.nvec) == [80, 20]  # type: ignore[attr-defined]
 
 
 def dialogue(seed: int) -> list[tuple[object, ...]]:

@@ -112,7 +112,7 @@ def test_executor_never_picks_a_forbidden_joint_action(
     env = EffectsEnv(domain)
     learner = Watched(domain, env)
     restriction = verbal_only(domain) if fixed else None
-    executor = Executor(env, learner, max_steps=25, restriction=restriction)  # type: ignore[arg-type]
+    executor = Executor(env, learner, max_steps=25, restriction=restriction)
     rng = np.random.default_rng(seed)
     for _ in range(3):
         executor.run_episode(rng)

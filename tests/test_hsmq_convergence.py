@@ -61,7 +61,7 @@ def max_error(levels: int, seed: int) -> float:
         gamma=smdp.gamma, initial_q=0.0, alpha_schedule="visits", alpha_scale=10, alpha_power=0.9
     )
     learner = BottomUpExploration(smdp.domain, config)
-    executor = Executor(TableEnv(smdp, seed), learner, max_steps=500)  # type: ignore[arg-type]
+    executor = Executor(TableEnv(smdp, seed), learner, max_steps=500)
     rng = np.random.default_rng(seed)
     steps = 0
     # Later phases get more of the budget: each must outlast what the phases before it taught its level.

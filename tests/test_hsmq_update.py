@@ -123,7 +123,7 @@ def test_hand_computed_updates_over_two_episodes(toy: Domain) -> None:
     learner = TabularLearner(
         toy, TabularConfig(gamma=0.9, epsilon=0.0, initial_q=0.0, alpha_schedule="constant", alpha=0.5)
     )
-    executor = Executor(EffectsEnv(toy), learner, max_steps=10)  # type: ignore[arg-type]
+    executor = Executor(EffectsEnv(toy), learner, max_steps=10)
     rng = np.random.default_rng(0)
     expected = [
         {
@@ -158,7 +158,7 @@ def test_alpha_schedules_count_what_the_docs_say(toy: Domain) -> None:
     updates = TabularLearner(toy, TabularConfig(alpha_schedule="subtask_updates"))
     visits = TabularLearner(toy, TabularConfig(alpha_schedule="visits"))
     for learner in (updates, visits):
-        Executor(EffectsEnv(toy), learner, max_steps=10).run_episode(np.random.default_rng(0))  # type: ignore[arg-type]
+        Executor(EffectsEnv(toy), learner, max_steps=10).run_episode(np.random.default_rng(0))
     leaf = toy.subtask("leaf")
     a, b = leaf.project(toy.initial_state()), (1,)
     # The leaf made two updates, one per (s, a): the next update's tau is 2 per subtask, 1 per visit.
@@ -171,7 +171,7 @@ def test_truncation_bootstraps_and_termination_does_not(toy: Domain) -> None:
     learner = TabularLearner(
         toy, TabularConfig(gamma=0.9, epsilon=0.0, initial_q=1.0, alpha_schedule="constant", alpha=1.0)
     )
-    stats = Executor(EffectsEnv(toy), learner, max_steps=1).run_episode(np.random.default_rng(0))  # type: ignore[arg-type]
+    stats = Executor(EffectsEnv(toy), learner, max_steps=1).run_episode(np.random.default_rng(0))
     assert stats.truncated and stats.steps == 1
     # Cut after the leaf's first step, every frame bootstraps at Phase b: the leaf on Q(b, ring) = 1; mid and
     # root on nothing, as their constraints allow nothing at (b, off), so their target is the cost alone.
@@ -182,6 +182,6 @@ def test_truncation_bootstraps_and_termination_does_not(toy: Domain) -> None:
     learner_two = TabularLearner(
         toy, TabularConfig(gamma=0.9, epsilon=0.0, initial_q=1.0, alpha_schedule="constant", alpha=1.0)
     )
-    Executor(EffectsEnv(toy), learner_two, max_steps=10).run_episode(np.random.default_rng(0))  # type: ignore[arg-type]
+    Executor(EffectsEnv(toy), learner_two, max_steps=10).run_episode(np.random.default_rng(0))
     assert q(learner_two, toy, "root", {"Phase": "b", "Alarm": "on"}, "finish") == pytest.approx(5.0)
     assert q(learner_two, toy, "leaf", {"Phase": "b"}, "ring") == pytest.approx(-2.0)

@@ -110,7 +110,8 @@ def test_table_2_dialogue_end_to_end(quiz: Domain) -> None:
     env = QuizEnv(simulator=ScriptedUser(quiz, replies))  # type: ignore[arg-type]
     env.reset(seed=0)
     stack: Stack = (quiz.root,)
-    rewards, transitions = [], []
+    rewards: list[float] = []
+    transitions: list[str] = []
     terminated = False
     for expected_subtask, choice, gesture, _, _, expected_reward in TABLE_2:
         subtask = quiz.subtasks[stack[-1]]
