@@ -138,14 +138,6 @@ class Subtask:
     def label(self) -> str:
         return f"M({self.level},{self.position}) {self.name}"
 
-    @property
-    def n_verbal_slots(self) -> int:
-        return len(self.verbal) + len(self.children)
-
-    @property
-    def n_nonverbal_slots(self) -> int:
-        return len(self.nonverbal)
-
     def project(self, state: State) -> State:
         """The subtask's own state: the values of the variables it sees."""
         return self._projector(state)
