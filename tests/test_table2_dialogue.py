@@ -42,67 +42,34 @@ class ScriptedUser:
 
 # (subtask in control, verbal action or child, robot gesture, user act, user gesture, expected reward)
 # Rewards: +1 when the gestures match (and are not None), +10 on a correct answer, +10 on closing.
+# fmt: off
 TABLE_2 = [
-    ("root", "Salutation(Greeting)", "Hello", "name", "Hello", 1),  # Hi, my name is NAO, what is your name?
-    ("root", "Salutation(Name)", "HandShake", "ack", "HandShake", 1),  # Nice to meet you Charles.
-    ("root", "Request(PlayGame)", "OpenRightArm", "yes", "None", 0),  # Do you want to play a Quiz game?
-    ("root", "Provide(Play)", "None", "ack", "None", 0),  # One of us asks questions ...
-    ("root", "Request(Asker)", "OpenLeftArm", "robot_asks", "OpenLeftArm", 1),  # ... or shall I ask you?
+    ("root", "Salutation(Greeting)", "Hello", "name", "Hello", 1),           # Hi, my name is NAO, ...
+    ("root", "Salutation(Name)", "HandShake", "ack", "HandShake", 1),        # Nice to meet you Charles.
+    ("root", "Request(PlayGame)", "OpenRightArm", "yes", "None", 0),         # Do you want to play ...?
+    ("root", "Provide(Play)", "None", "ack", "None", 0),                     # One of us asks questions ...
+    ("root", "Request(Asker)", "OpenLeftArm", "robot_asks", "OpenLeftArm", 1),  # ... shall I ask you?
     ("root", "Accept(Asker)", "NodYes", "ack", "NodYes", 1),
     ("root", "robot_asks", None, None, None, None),
     ("robot_asks", "Provide(StartGame)", "None", "ack", "None", 0),
     ("robot_asks", "ask_question", None, None, None, None),
-    (
-        "ask_question",
-        "Provide(Answers)",
-        "OpenRightArm",
-        "answer_incorrect",
-        "Thinking",
-        0,
-    ),  # What is a typical...
+    ("ask_question", "Provide(Answers)", "OpenRightArm", "answer_incorrect", "Thinking", 0),  # magic instrument?
     ("ask_question", "Classify(Answer)", "Thinking", "ack", "Thinking", 1),
-    (
-        "ask_question",
-        "Feedback(IncorrectAnswer)",
-        "NodNo",
-        "answer_correct",
-        "None",
-        0,
-    ),  # not quite right ...
+    ("ask_question", "Feedback(IncorrectAnswer)", "NodNo", "answer_correct", "None", 0),  # not quite right ...
     ("ask_question", "Classify(Answer)", "Thinking", "ack", "Wait", 10),
-    (
-        "ask_question",
-        "Feedback(CorrectAnswer)",
-        "NodYes",
-        "switch_role",
-        "NodYes",
-        1,
-    ),  # Good / Now I want to ask you
-    ("user_asks", "Provide(StartGame)", "OpenRightArm", "ack", "None", 0),  # Let's do it like that.
+    ("ask_question", "Feedback(CorrectAnswer)", "NodYes", "switch_role", "NodYes", 1),  # Good / Now I ask you
+    ("user_asks", "Provide(StartGame)", "OpenRightArm", "ack", "None", 0),   # Let's do it like that.
     ("user_asks", "answer_question", None, None, None, None),
-    (
-        "answer_question",
-        "Request(Question)",
-        "OpenLeftArm",
-        "question_with_answers",
-        "None",
-        0,
-    ),  # What does water ...
+    ("answer_question", "Request(Question)", "OpenLeftArm", "question_with_answers", "None", 0),  # water ...?
     ("answer_question", "Retrieve(Answer)", "Thinking", "ack", "Thinking", 1),
-    (
-        "answer_question",
-        "Provide(Answer)",
-        "OpenRightArm",
-        "feedback_correct",
-        "None",
-        10,
-    ),  # That is correct.
+    ("answer_question", "Provide(Answer)", "OpenRightArm", "feedback_correct", "None", 10),  # That is correct.
     ("answer_question", "Acknowledgement(CorrectAnswer)", "Success", "ack", "Success", 1),
     ("user_asks", "Request(ContinuePlaying)", "OpenLeftArm", "stop", "None", 0),  # I want to stop playing.
-    ("root", "Request(GameFun)", "OpenRightArm", "yes", "None", 0),  # Did you like playing the Quiz Game?
-    ("root", "Accept(Fun)", "NodYes", "ack", "NodYes", 1),  # I am glad to hear that.
-    ("root", "Salutation(Closing)", "Bye", "ack", "Bye", 11),  # It was nice playing with you ... Bye!
+    ("root", "Request(GameFun)", "OpenRightArm", "yes", "None", 0),          # Did you like playing ...?
+    ("root", "Accept(Fun)", "NodYes", "ack", "NodYes", 1),                   # I am glad to hear that.
+    ("root", "Salutation(Closing)", "Bye", "ack", "Bye", 11),                # ... see you soon. Bye!
 ]
+# fmt: on
 
 
 def test_table_2_dialogue_end_to_end(quiz: Domain) -> None:
