@@ -13,7 +13,7 @@ from typing import Any, Literal
 
 from hmarl.errors import DomainError
 from hmarl.learners.tabular import TabularConfig
-from hmarl.yamlio import load_yaml
+from hmarl.yamlio import expect_mapping, load_yaml
 
 NonverbalMode = Literal["joint", "verbal_only", "handcoded"]
 
@@ -74,15 +74,15 @@ def load_experiment(path: str | Path) -> ExperimentConfig:
 
 
 def parse_experiment(raw: Any, *, file: str, base: Path) -> ExperimentConfig:
-    top = _mapping(raw, file, "<document>")
+    top = expect_mapping(raw, file, "<document>")
     _keys(top, {"experiment", "env", "agent", "train"}, file, "")
     if not isinstance(top.get("experiment"), str):
         raise DomainError(
             file, "experiment", f"expected the experiment's name, got {top.get('experiment')!r}"
         )
-    env_raw = _mapping(top.get("env"), file, "env")
-    agent_raw = _mapping(top.get("agent") or {}, file, "agent")
-    train_raw = _mapping(top.get("train") or {}, file, "train")
+    env_raw = expect_mapping(top.get("env"), file, "env")
+    agent_raw = expect_mapping(top.get("agent") or {}, file, "agent")
+    train_raw = expect_mapping(top.get("train") or {}, file, "train")
     _keys(env_raw, {f.name for f in dataclasses.fields(EnvConfig)}, file, "env")
     tabular_fields = {f.name for f in dataclasses.fields(TabularConfig)}
     _keys(agent_raw, {"kind", "nonverbal", "handcoded"} | tabular_fields, file, "agent")
@@ -124,12 +124,6 @@ def parse_experiment(raw: Any, *, file: str, base: Path) -> ExperimentConfig:
         seed=_whole(train_raw.get("seed", 0), file, "train.seed", minimum=0),
     )
     return ExperimentConfig(name=top["experiment"], file=file, env=env, agent=agent, train=train)
-
-
-def _mapping(raw: Any, file: str, key: str) -> Mapping[str, Any]:
-    if not isinstance(raw, Mapping):
-        raise DomainError(file, key, f"expected a mapping, got {raw!r}")
-    return raw
 
 
 def _keys(raw: Mapping[str, Any], allowed: set[str], file: str, key: str) -> None:

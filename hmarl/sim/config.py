@@ -5,7 +5,6 @@ Validated against its domain on load; a mistake is a `DomainError` naming the fi
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -14,7 +13,7 @@ from hmarl.domain.conditions import value_text
 from hmarl.domain.loader import load_domain
 from hmarl.domain.spec import Domain
 from hmarl.errors import DomainError
-from hmarl.yamlio import load_yaml
+from hmarl.yamlio import expect_mapping, load_yaml
 
 PSEUDO_ACTS = ("answer", "feedback")
 """Table entries resolved per user and question: `answer` by the user's ability, `feedback` by the robot's."""
@@ -71,7 +70,7 @@ _KEYS = {
 def load_sim_config(path: str | Path, *, domain: Domain | None = None) -> SimConfig:
     """Load a simulator file; its `domain` key (relative to the file) names the domain unless one is given."""
     file = str(path)
-    raw = _mapping(load_yaml(path), file, "<document>")
+    raw = expect_mapping(load_yaml(path), file, "<document>")
     for key in raw:
         if key not in _KEYS:
             raise DomainError(file, str(key), f"unknown key (expected one of: {', '.join(sorted(_KEYS))})")
@@ -91,9 +90,9 @@ def load_sim_config(path: str | Path, *, domain: Domain | None = None) -> SimCon
             raise DomainError(file, "domain", "missing")
         domain = load_domain(base / str(raw["domain"]))
 
-    recognition = _mapping(raw["recognition"], file, "recognition")
-    users = _mapping(raw["users"], file, "users")
-    accuracy = _mapping(raw["robot_accuracy"], file, "robot_accuracy")
+    recognition = expect_mapping(raw["recognition"], file, "recognition")
+    users = expect_mapping(raw["users"], file, "users")
+    accuracy = expect_mapping(raw["robot_accuracy"], file, "robot_accuracy")
     acts = set(domain.user_acts)
     gestures = {g.name for g in domain.nonverbal}
     verbal_names = {a.name for a in domain.verbal}
@@ -108,7 +107,7 @@ def load_sim_config(path: str | Path, *, domain: Domain | None = None) -> SimCon
     preferred = _rows(
         users.get("preferred_gestures"), file, "users.preferred_gestures", speech_acts, gestures
     )
-    initiatives_raw = _mapping(users.get("initiatives") or {}, file, "users.initiatives")
+    initiatives_raw = expect_mapping(users.get("initiatives") or {}, file, "users.initiatives")
     initiative_acts = {i.act for i in domain.user_initiatives}
     initiatives = {}
     for act, span in initiatives_raw.items():
@@ -151,12 +150,6 @@ def load_sim_config(path: str | Path, *, domain: Domain | None = None) -> SimCon
     )
 
 
-def _mapping(raw: Any, file: str, key: str) -> Mapping[Any, Any]:
-    if not isinstance(raw, Mapping):
-        raise DomainError(file, key, f"expected a mapping, got {raw!r}")
-    return raw
-
-
 def _probability(raw: Any, file: str, key: str) -> float:
     if isinstance(raw, bool) or not isinstance(raw, int | float) or not 0.0 <= raw <= 1.0:
         raise DomainError(file, key, f"expected a probability in [0, 1], got {raw!r}")
@@ -184,13 +177,13 @@ def _beta(raw: Any, file: str, key: str) -> tuple[float, float]:
 
 def _rows(raw: Any, file: str, key: str, row_names: set[str], outcomes: set[str]) -> dict[str, Distribution]:
     rows: dict[str, Distribution] = {}
-    for row, distribution in _mapping(raw, file, key).items():
+    for row, distribution in expect_mapping(raw, file, key).items():
         row = value_text(row)
         where = f"{key}.{row}"
         if row != "default" and row not in row_names:
             raise DomainError(file, where, f"unknown name {row!r}")
         entries = []
-        for outcome, probability in _mapping(distribution, file, where).items():
+        for outcome, probability in expect_mapping(distribution, file, where).items():
             outcome = value_text(outcome)
             if outcome not in outcomes:
                 raise DomainError(file, f"{where}.{outcome}", f"unknown outcome {outcome!r}")
@@ -206,14 +199,14 @@ def _rows(raw: Any, file: str, key: str, row_names: set[str], outcomes: set[str]
 
 def _questions(path: Path) -> tuple[Question, ...]:
     file = str(path)
-    raw = _mapping(load_yaml(path), file, "<document>")
+    raw = expect_mapping(load_yaml(path), file, "<document>")
     items = raw.get("questions")
     if not isinstance(items, list) or not items:
         raise DomainError(file, "questions", "expected a non-empty list of questions")
     questions = []
     for number, item in enumerate(items):
         key = f"questions[{number}]"
-        item = _mapping(item, file, key)
+        item = expect_mapping(item, file, key)
         choices = item.get("choices")
         if not isinstance(item.get("question"), str):
             raise DomainError(
