@@ -11,12 +11,11 @@ allowed gesture. Children (always paired with no gesture) pass unchanged.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
-from hmarl.domain.spec import Domain, Subtask
+from hmarl.domain.spec import AllowedActions, Domain, JointAction, Subtask
 from hmarl.errors import DomainError
-from hmarl.learners.base import JointAction
 from hmarl.yamlio import load_yaml
 
 
@@ -27,6 +26,15 @@ class GestureRestriction:
     name: str
     gestures: tuple[int, ...]
     none_gesture: int
+    _cache: dict[AllowedActions, AllowedActions] = field(default_factory=dict, compare=False, repr=False)
+
+    def restrict_actions(self, subtask: Subtask, allowed: AllowedActions) -> AllowedActions:
+        """`restrict` on a cached allowed set, itself cached (the constraints' sets are built once each)."""
+        restricted = self._cache.get(allowed)
+        if restricted is None:
+            restricted = AllowedActions.build(self.restrict(subtask, allowed.pairs), subtask.joint_shape)
+            self._cache[allowed] = restricted
+        return restricted
 
     def restrict(self, subtask: Subtask, allowed: tuple[JointAction, ...]) -> tuple[JointAction, ...]:
         by_verbal: dict[int, list[int]] = {}

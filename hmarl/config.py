@@ -1,21 +1,35 @@
 """Experiment configuration: frozen dataclasses filled from YAML, grouped by component (env, agent, train).
 
-A bad file gets a `DomainError` naming the file, the key and the value. Paths in a file are relative to it.
+    experiment: quiz_joint_neural
+    env: {domain: ../domains/quiz.yaml, sim: ../sim/quiz_users.yaml, users: fixed, max_steps: 200}
+    agent:
+      kind: neural            # tabular | neural: which group below configures the learner
+      nonverbal: joint        # joint | verbal_only | handcoded (+ handcoded: mapping file)
+      neural: {hidden: [64], head: factored, lr: 0.001}
+    train: {episodes: 10000, seed: 0}
+
+A bad file gets a `ConfigError` naming the file, the key and the value: an unknown key, a value of the wrong type
+or out of range. `read_settings` is the one reader of typed, ranged fields; paths in a file are relative to it.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import types
+import typing
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, TypeVar, Union
 
-from hmarl.errors import DomainError
+from hmarl.errors import ConfigError, DomainError
+from hmarl.learners.neural_config import NeuralConfig
 from hmarl.learners.tabular import TabularConfig
-from hmarl.yamlio import expect_mapping, load_yaml
+from hmarl.yamlio import load_yaml
 
 NonverbalMode = Literal["joint", "verbal_only", "handcoded"]
+LearnerKind = Literal["tabular", "neural"]
+Settings = TypeVar("Settings")
 
 
 @dataclass(frozen=True)
@@ -29,21 +43,40 @@ class EnvConfig:
     max_steps: int = 200
     """Cap on primitive steps per episode (a truncation)."""
 
+    def __post_init__(self) -> None:
+        if self.max_steps < 1:
+            raise ValueError(f"max_steps must be at least 1, got {self.max_steps}")
+
 
 @dataclass(frozen=True)
 class AgentConfig:
-    kind: Literal["tabular"] = "tabular"
+    kind: LearnerKind = "tabular"
+    """Which learner: the tabular reference or the neural variant, configured by the group of that name."""
     nonverbal: NonverbalMode = "joint"
     """`joint` learns gestures; `verbal_only` never gestures; `handcoded` takes them from `handcoded`."""
     handcoded: Path | None = None
     """The verbal-action-to-gesture mapping file of the hand-coded baseline."""
     tabular: TabularConfig = field(default_factory=TabularConfig)
+    neural: NeuralConfig = field(default_factory=NeuralConfig)
+
+    @property
+    def learner(self) -> TabularConfig | NeuralConfig:
+        """The settings of the learner `kind` names."""
+        return self.tabular if self.kind == "tabular" else self.neural
 
 
 @dataclass(frozen=True)
 class TrainConfig:
     episodes: int = 10_000
+    """Episodes to train for."""
     seed: int = 0
+    """Seeds the user, the dialogues, exploration and the networks' initial weights."""
+
+    def __post_init__(self) -> None:
+        if self.episodes < 1:
+            raise ValueError(f"episodes must be at least 1, got {self.episodes}")
+        if self.seed < 0:
+            raise ValueError(f"seed must be at least 0, got {self.seed}")
 
 
 @dataclass(frozen=True)
@@ -55,100 +88,155 @@ class ExperimentConfig:
     train: TrainConfig
 
     def as_dict(self) -> dict[str, Any]:
-        """Plain data (paths as text), for writing beside a run."""
+        """Plain data (paths as text) in the file's layout, with only the chosen learner's group."""
+        agent = _plain(self.agent)
+        agent.pop("neural" if self.agent.kind == "tabular" else "tabular")
+        return {"experiment": self.name, "env": _plain(self.env), "agent": agent, "train": _plain(self.train)}
 
-        def plain(value: Any) -> Any:
-            if dataclasses.is_dataclass(value) and not isinstance(value, type):
-                return {f.name: plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
-            return str(value) if isinstance(value, Path) else value
 
-        agent = plain(self.agent)
-        agent.update(agent.pop("tabular"))  # the file format keeps the learner's settings beside the others
-        return {"experiment": self.name, "env": plain(self.env), "agent": agent, "train": plain(self.train)}
+def _plain(value: Any) -> Any:
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, tuple):
+        return [_plain(item) for item in value]
+    return str(value) if isinstance(value, Path) else value
 
 
 def load_experiment(path: str | Path) -> ExperimentConfig:
     file = str(path)
-    raw = load_yaml(path)
+    try:
+        raw = load_yaml(path)
+    except DomainError as error:
+        raise ConfigError(error.file, error.key, error.message) from None
     return parse_experiment(raw, file=file, base=Path(path).parent)
 
 
 def parse_experiment(raw: Any, *, file: str, base: Path) -> ExperimentConfig:
-    top = expect_mapping(raw, file, "<document>")
+    top = _mapping(raw, file, "<document>")
     _keys(top, {"experiment", "env", "agent", "train"}, file, "")
-    if not isinstance(top.get("experiment"), str):
-        raise DomainError(
+    if not isinstance(top.get("experiment"), str) or not top["experiment"]:
+        raise ConfigError(
             file, "experiment", f"expected the experiment's name, got {top.get('experiment')!r}"
         )
-    env_raw = expect_mapping(top.get("env"), file, "env")
-    agent_raw = expect_mapping(top.get("agent") or {}, file, "agent")
-    train_raw = expect_mapping(top.get("train") or {}, file, "train")
-    _keys(env_raw, {f.name for f in dataclasses.fields(EnvConfig)}, file, "env")
-    tabular_fields = {f.name for f in dataclasses.fields(TabularConfig)}
-    _keys(agent_raw, {"kind", "nonverbal", "handcoded"} | tabular_fields, file, "agent")
-    _keys(train_raw, {f.name for f in dataclasses.fields(TrainConfig)}, file, "train")
+    env_raw = _mapping(top.get("env"), file, "env")
+    agent_raw = _mapping(top.get("agent") or {}, file, "agent")
+    train_raw = _mapping(top.get("train") or {}, file, "train")
 
+    _keys(env_raw, {f.name for f in dataclasses.fields(EnvConfig)}, file, "env")
     if "domain" not in env_raw:
-        raise DomainError(file, "env.domain", "missing")
-    env = EnvConfig(
+        raise ConfigError(file, "env.domain", "missing")
+    simple_env = {k: v for k, v in env_raw.items() if k in ("users", "max_steps")}
+    env = dataclasses.replace(
+        read_settings(EnvConfig, simple_env, file=file, key="env", defaults={"domain": Path()}),
         domain=_path(env_raw["domain"], base, file, "env.domain"),
         sim=_path(env_raw["sim"], base, file, "env.sim") if env_raw.get("sim") is not None else None,
-        users=_choice(env_raw.get("users", "fixed"), ("fixed", "per_episode"), file, "env.users"),
-        max_steps=_whole(env_raw.get("max_steps", 200), file, "env.max_steps"),
     )
-    nonverbal = _choice(
-        agent_raw.get("nonverbal", "joint"), ("joint", "verbal_only", "handcoded"), file, "agent.nonverbal"
-    )
+
+    _keys(agent_raw, {f.name for f in dataclasses.fields(AgentConfig)}, file, "agent")
+    simple_agent = {k: v for k, v in agent_raw.items() if k in ("kind", "nonverbal")}
+    agent = read_settings(AgentConfig, simple_agent, file=file, key="agent")
     handcoded = agent_raw.get("handcoded")
-    if nonverbal == "handcoded" and handcoded is None:
-        raise DomainError(
+    if agent.nonverbal == "handcoded" and handcoded is None:
+        raise ConfigError(
             file, "agent.handcoded", "missing: the hand-coded baseline needs its gesture mapping"
         )
-    tabular_raw = {k: v for k, v in agent_raw.items() if k in tabular_fields}
-    for key, value in tabular_raw.items():  # one at a time, so that the error names the key
-        if key != "alpha_schedule" and (isinstance(value, bool) or not isinstance(value, int | float)):
-            raise DomainError(file, f"agent.{key}", f"expected a number, got {value!r}")
-        try:
-            TabularConfig(**{key: value})
-        except ValueError as error:
-            raise DomainError(file, f"agent.{key}", str(error)) from None
-    tabular = TabularConfig(**tabular_raw)
-    agent = AgentConfig(
-        kind=_choice(agent_raw.get("kind", "tabular"), ("tabular",), file, "agent.kind"),
-        nonverbal=nonverbal,
+    agent = dataclasses.replace(
+        agent,
         handcoded=_path(handcoded, base, file, "agent.handcoded") if handcoded is not None else None,
-        tabular=tabular,
+        tabular=read_settings(TabularConfig, agent_raw.get("tabular"), file=file, key="agent.tabular"),
+        neural=read_settings(NeuralConfig, agent_raw.get("neural"), file=file, key="agent.neural"),
     )
-    train = TrainConfig(
-        episodes=_whole(train_raw.get("episodes", 10_000), file, "train.episodes"),
-        seed=_whole(train_raw.get("seed", 0), file, "train.seed", minimum=0),
-    )
+    train = read_settings(TrainConfig, train_raw, file=file, key="train")
     return ExperimentConfig(name=top["experiment"], file=file, env=env, agent=agent, train=train)
+
+
+def read_settings(
+    cls: type[Settings],
+    raw: Any,
+    *,
+    file: str,
+    key: str,
+    defaults: Mapping[str, Any] | None = None,
+) -> Settings:
+    """A frozen settings dataclass from a YAML mapping: every key must be a field, every value of the field's
+    type (numbers, whole numbers, booleans, one of a `Literal`'s values, lists of whole numbers, or null where
+    the field allows it), and in the range the class's own checks accept; otherwise a `ConfigError` naming the
+    key. `defaults` fills required fields that the caller sets afterwards."""
+    given = _mapping({} if raw is None else raw, file, key)
+    assert dataclasses.is_dataclass(cls)
+    hints = typing.get_type_hints(cls)
+    names = [f.name for f in dataclasses.fields(cls) if f.init]
+    _keys(given, set(names), file, key)
+    base = dict(defaults or {})
+    values: dict[str, Any] = {}
+    for name, value in given.items():
+        where = f"{key}.{name}"
+        values[name] = _typed(value, hints[name], file, where)
+        try:  # one setting at a time first, so that the error names the key that is out of range
+            cls(**{**base, name: values[name]})
+        except ValueError as error:
+            raise ConfigError(file, where, str(error)) from None
+    try:
+        return cls(**{**base, **values})
+    except ValueError as error:
+        raise ConfigError(file, key, str(error)) from None
+
+
+def _typed(value: Any, hint: Any, file: str, key: str) -> Any:
+    """`value` as the annotation `hint` wants it, or a `ConfigError`."""
+    origin = typing.get_origin(hint)
+    if origin in (Union, types.UnionType):
+        options = typing.get_args(hint)
+        if value is None and type(None) in options:
+            return None
+        others = [option for option in options if option is not type(None)]
+        if len(others) == 1:
+            return _typed(value, others[0], file, key)
+    if origin is Literal:
+        choices = typing.get_args(hint)
+        if value not in choices:
+            raise ConfigError(file, key, f"expected one of {', '.join(map(str, choices))}, got {value!r}")
+        return value
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(file, key, f"expected true or false, got {value!r}")
+        return value
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(file, key, f"expected a whole number, got {value!r}")
+        return value
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ConfigError(file, key, f"expected a number, got {value!r}")
+        return float(value)
+    if hint is str:
+        if not isinstance(value, str):
+            raise ConfigError(file, key, f"expected text, got {value!r}")
+        return value
+    if origin is tuple and typing.get_args(hint) == (int, ...):
+        if not isinstance(value, list) or any(isinstance(v, bool) or not isinstance(v, int) for v in value):
+            raise ConfigError(file, key, f"expected a list of whole numbers, got {value!r}")
+        return tuple(value)
+    raise ConfigError(file, key, f"cannot be set here (got {value!r})")
+
+
+def _mapping(raw: Any, file: str, key: str) -> Mapping[str, Any]:
+    if not isinstance(raw, Mapping):
+        raise ConfigError(file, key, f"expected a mapping, got {raw!r}")
+    return raw
 
 
 def _keys(raw: Mapping[str, Any], allowed: set[str], file: str, key: str) -> None:
     for name in raw:
         if name not in allowed:
             where = f"{key}.{name}" if key else str(name)
-            raise DomainError(file, where, f"unknown key (expected one of: {', '.join(sorted(allowed))})")
+            raise ConfigError(file, where, f"unknown key (expected one of: {', '.join(sorted(allowed))})")
 
 
 def _path(raw: Any, base: Path, file: str, key: str) -> Path:
     if not isinstance(raw, str):
-        raise DomainError(file, key, f"expected a file path, got {raw!r}")
+        raise ConfigError(file, key, f"expected a file path, got {raw!r}")
     path = (base / raw).resolve()
     if not path.is_file():
-        raise DomainError(file, key, f"no such file {raw!r}")
+        raise ConfigError(file, key, f"no such file {raw!r}")
     return path
-
-
-def _choice(raw: Any, allowed: tuple[str, ...], file: str, key: str) -> Any:
-    if raw not in allowed:
-        raise DomainError(file, key, f"expected one of {', '.join(allowed)}, got {raw!r}")
-    return raw
-
-
-def _whole(raw: Any, file: str, key: str, *, minimum: int = 1) -> int:
-    if isinstance(raw, bool) or not isinstance(raw, int) or raw < minimum:
-        raise DomainError(file, key, f"expected a whole number of at least {minimum}, got {raw!r}")
-    return raw

@@ -1,4 +1,4 @@
-"""The one error a domain or configuration file raises when it is wrong."""
+"""The errors a bad input file raises: each names the file, the key path and the bad value."""
 
 from __future__ import annotations
 
@@ -11,3 +11,10 @@ class DomainError(ValueError):
         self.key = key
         self.message = message
         super().__init__(f"{file}: {key}: {message}")
+
+
+class ConfigError(DomainError):
+    """A mistake in an experiment file, a setting given on the command line, or a run directory.
+
+    A kind of `DomainError`, so that whoever reports input errors reports both the same way.
+    """

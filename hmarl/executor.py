@@ -3,17 +3,20 @@
 A call stack of subtasks runs over a primitive environment. The subtask on top chooses a joint action among
 those its constraints allow in its own state; a child subtask is pushed, a primitive joint action is executed.
 Every subtask on the stack has an action in progress (a frame) that accumulates the primitive rewards with its
-own discount, R = sum_k gamma^k r[t+k+1], and counts its duration tau. After each primitive step:
+own discount, R = sum_k gamma^k r[t+k+1], and counts its duration tau. After each primitive step the model
+transitions F and the terminations apply (`hmarl.domain.hierarchy.settle`), and then:
 
-- the model transitions F and the terminations apply (`hmarl.domain.hierarchy.settle`);
 - every subtask that is left (it ended, or a transition took control away) learns (s, a, R, tau, s') as a
   termination: no bootstrap;
 - the deepest subtask that stays learns (s, a, R, tau, s') with a bootstrap over what it may do in s'; when a
   transition has pushed a sibling for it, what it does next is that sibling, so it bootstraps on that alone;
 - a pushed sibling becomes that subtask's new action in progress.
 
-A cap on primitive steps ends a runaway episode as a truncation: every subtask on the stack then learns with a
-bootstrap. The executor knows nothing about tables or networks: learners implement `hmarl.learners.Learner`.
+A cap on primitive steps (or the environment's own truncation) ends a runaway episode after the same updates,
+and then the subtasks above the deepest staying one, whose children are still running, learn too: each
+bootstraps on the child it is running, R + gamma**tau * Q(s', child), since that child is what it would go on
+doing; none takes an optimistic max over its own actions. The executor knows nothing about tables or networks:
+learners implement `hmarl.learners.Learner`.
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ from hmarl.baselines import GestureRestriction
 from hmarl.domain.conditions import State
 from hmarl.domain.hierarchy import settle
 from hmarl.domain.spec import Domain, Subtask
-from hmarl.learners.base import JointAction, Learner, SubtaskTransition
+from hmarl.learners.base import AllowedActions, JointAction, Learner, SubtaskTransition, UpdateStats
 
 
 class PrimitiveEnv(Protocol):
@@ -45,14 +48,27 @@ class PrimitiveEnv(Protocol):
 
 
 @dataclass(frozen=True, slots=True)
+class LearningSummary:
+    """A subtask's learning over one episode: how many updates its learner made, their mean absolute TD error
+    and mean Q(s, a), and the mean loss of those that minimised one (None if none did)."""
+
+    updates: int
+    td_error: float
+    q: float
+    loss: float | None
+
+
+@dataclass(frozen=True, slots=True)
 class EpisodeStats:
-    """One episode: the undiscounted sum of primitive rewards, its parts where the environment reports them."""
+    """One episode: the undiscounted sum of primitive rewards, its parts where the environment reports them,
+    and, by subtask name, what its learner measured while learning."""
 
     reward: float
     steps: int
     terminated: bool
     truncated: bool
     components: dict[str, float] = field(default_factory=dict)
+    learning: dict[str, LearningSummary] = field(default_factory=dict, compare=False)
 
 
 @dataclass(slots=True)
@@ -62,6 +78,32 @@ class _Frame:
     action: JointAction
     reward: float = 0.0
     tau: int = 0
+
+
+class _Measured:
+    """Running sums of one subtask's `UpdateStats` over an episode."""
+
+    __slots__ = ("loss", "losses", "q", "td", "updates")
+
+    def __init__(self) -> None:
+        self.updates = self.losses = 0
+        self.td = self.q = self.loss = 0.0
+
+    def add(self, stats: UpdateStats) -> None:
+        self.updates += 1
+        self.td += stats.td_error
+        self.q += stats.q
+        if stats.loss is not None:
+            self.losses += 1
+            self.loss += stats.loss
+
+    def summary(self) -> LearningSummary:
+        return LearningSummary(
+            updates=self.updates,
+            td_error=self.td / self.updates,
+            q=self.q / self.updates,
+            loss=self.loss / self.losses if self.losses else None,
+        )
 
 
 class Executor:
@@ -82,27 +124,43 @@ class Executor:
         max_steps: int = 200,
         restriction: GestureRestriction | None = None,
     ) -> None:
+        if max_steps < 1:
+            raise ValueError(f"max_steps must be at least 1, got {max_steps}")
         self.env = env
         self.domain = env.domain
         self.learner = learner
         self.max_steps = max_steps
         self.restriction = restriction
         self._discounts = [learner.gamma**k for k in range(max_steps + 1)]
-        self._last: tuple[int, State, State, tuple[JointAction, ...]] = (-1, (), (), ())
+        self._last: tuple[int, State, State, AllowedActions | None] = (-1, (), (), None)
+        self._nothing = [AllowedActions.build((), s.joint_shape) for s in self.domain.subtasks]
+        self._calls: dict[tuple[int, int], AllowedActions] = {}
+        self._measured: dict[int, _Measured] = {}
 
-    def allowed(self, subtask: Subtask, state: State) -> tuple[JointAction, ...]:
-        allowed = subtask.allowed(state)
-        return allowed if self.restriction is None else self.restriction.restrict(subtask, allowed)
+    def allowed(self, subtask: Subtask, state: State) -> AllowedActions:
+        """What the subtask may do in the full state `state` (under the baseline's restriction, if any)."""
+        allowed = subtask.allowed_actions(state)
+        return allowed if self.restriction is None else self.restriction.restrict_actions(subtask, allowed)
 
-    def _view(self, subtask: Subtask, full: State) -> tuple[State, tuple[JointAction, ...]]:
+    def _view(self, subtask: Subtask, full: State) -> tuple[State, AllowedActions]:
         """A subtask's projected state and allowed joint actions, remembered for the last (subtask, state):
         the bootstrap after a step and the next choice usually ask the same."""
         index, last_full, projected, allowed = self._last
-        if index == subtask.index and last_full is full:
+        if index == subtask.index and last_full is full and allowed is not None:
             return projected, allowed
         projected, allowed = subtask.project(full), self.allowed(subtask, full)
         self._last = (subtask.index, full, projected, allowed)
         return projected, allowed
+
+    def _calling(self, parent: Subtask, child: int) -> AllowedActions:
+        """The one joint action of `parent` that calls `child`: what it bootstraps on when the child is what it
+        does next (a transition pushed it, or it is still running at a truncation)."""
+        key = (parent.index, child)
+        calling = self._calls.get(key)
+        if calling is None:
+            pair = (parent.child_slot(child), parent.none_slot)
+            calling = self._calls[key] = AllowedActions.build((pair,), parent.joint_shape)
+        return calling
 
     def run_episode(
         self,
@@ -125,6 +183,7 @@ class Executor:
         steps, total = 0, 0.0
         sums: list[float] = []
         named: Any = None
+        self._measured = {}
         terminated = truncated = False
         while stack:
             subtask = domain.subtasks[stack[-1]]
@@ -154,51 +213,79 @@ class Executor:
             full = env.state
 
             new_stack = () if terminated else settle(domain, stack, full).stack
-            if new_stack and (truncated or steps >= self.max_steps):
-                truncated = True
-                if learn:
-                    for frame in frames:
-                        self._learn(frame, full, None, terminal=False)
-                break
-            kept = _common_prefix(stack, new_stack)
+            truncated = bool(new_stack) and (truncated or steps >= self.max_steps)
+            staying = _common_prefix(stack, new_stack)
             if learn:
-                for depth in range(len(frames) - 1, kept - 1, -1):
-                    self._learn(frames[depth], full, (), terminal=True)
-                if kept >= 1:
-                    frame = frames[kept - 1]
-                    if len(new_stack) > kept:
-                        forced = (frame.subtask.child_slot(new_stack[kept]), frame.subtask.none_slot)
-                        self._learn(frame, full, (forced,), terminal=False)
-                    else:
-                        self._learn(frame, full, None, terminal=False)
-            frames = frames[: max(kept - 1, 0)]
-            for depth in range(max(kept, 1), len(new_stack)):
+                self._learn_after_step(frames, new_stack, staying, full, cut=truncated)
+            if truncated:
+                break
+            # Keep the actions in progress of the subtasks that stay, less the deepest one's, which has just
+            # finished; then add those of the siblings that a transition pushed.
+            frames = frames[: max(staying - 1, 0)]
+            for depth in range(max(staying, 1), len(new_stack)):
                 parent = domain.subtasks[new_stack[depth - 1]]
-                forced = (parent.child_slot(new_stack[depth]), parent.none_slot)
-                frames.append(_Frame(parent, parent.project(full), forced))
+                called = (parent.child_slot(new_stack[depth]), parent.none_slot)
+                frames.append(_Frame(parent, parent.project(full), called))
             stack = new_stack
         components = dict(zip(named._fields, sums, strict=True)) if named is not None else {}
+        learning = {domain.subtasks[i].name: m.summary() for i, m in sorted(self._measured.items())}
         return EpisodeStats(
-            reward=total, steps=steps, terminated=terminated, truncated=truncated, components=components
+            reward=total,
+            steps=steps,
+            terminated=terminated,
+            truncated=truncated,
+            components=components,
+            learning=learning,
         )
 
+    def _learn_after_step(
+        self, frames: list[_Frame], new_stack: tuple[int, ...], staying: int, full: State, *, cut: bool
+    ) -> None:
+        """The updates after a primitive step. `frames[d]` is the action in progress of the subtask at depth d
+        of the stack before the step; the first `staying` of those subtasks are still on `new_stack`."""
+        for left in reversed(frames[staying:]):
+            self._learn(left, full, self._nothing[left.subtask.index], terminal=True)
+        if staying == 0:
+            return
+        deepest = frames[staying - 1]
+        pushed = new_stack[staying] if len(new_stack) > staying else None
+        self._learn(
+            deepest, full, None if pushed is None else self._calling(deepest.subtask, pushed), terminal=False
+        )
+        if cut:
+            for depth in range(staying - 2, -1, -1):
+                running = new_stack[depth + 1]
+                self._learn(
+                    frames[depth], full, self._calling(frames[depth].subtask, running), terminal=False
+                )
+
     def _learn(
-        self, frame: _Frame, full: State, next_allowed: tuple[JointAction, ...] | None, *, terminal: bool
+        self, frame: _Frame, full: State, next_allowed: AllowedActions | None, *, terminal: bool
     ) -> None:
         """Hand a finished frame to the learner; `next_allowed=None` bootstraps over what it may do next."""
-        projected, allowed = self._view(frame.subtask, full)
-        self.learner.learn(
-            frame.subtask,
+        subtask = frame.subtask
+        projected, allowed = self._view(subtask, full)
+        if next_allowed is None:
+            if not allowed:
+                raise RuntimeError(f"{subtask.label} allows no joint action in {self.domain.describe(full)}")
+            next_allowed = allowed
+        measured = self.learner.learn(
+            subtask,
             SubtaskTransition(
                 state=frame.state,
                 action=frame.action,
                 reward=frame.reward,
                 tau=frame.tau,
                 next_state=projected,
-                next_allowed=allowed if next_allowed is None else next_allowed,
+                next_allowed=next_allowed,
                 terminal=terminal,
             ),
         )
+        if measured is not None:
+            sums = self._measured.get(subtask.index)
+            if sums is None:
+                sums = self._measured[subtask.index] = _Measured()
+            sums.add(measured)
 
 
 def _common_prefix(before: Sequence[int], after: Sequence[int]) -> int:

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from hmarl.config import ExperimentConfig, load_experiment
-from hmarl.io import write_json_atomic
+from hmarl.files import write_json_atomic
 from hmarl.training import train
 
 # Two-sided 95 % critical values of Student's t for 1 to 30 degrees of freedom.

@@ -1,8 +1,9 @@
 """Training and evaluating one learner on one domain: the linear loop behind `hmarl train` and `evaluate`.
 
 `make_*` build the pieces from an `ExperimentConfig`; `train` runs the episodes and writes, atomically, the run's
-`run.json` (configuration and seed), `episodes.csv` (one row per episode: reward, length, each reward
-component) and `qtables.json`; `evaluate` runs the greedy policy of a saved run.
+`run.json` (the resolved configuration and seed), `episodes.csv` (one row per episode: reward, length, each
+reward component) and the learner's own files (`qtables.json` for the tabular learner, `weights.pt` for the
+neural one); `evaluate` runs the greedy policy of a saved run. Nothing here depends on which learner it is.
 """
 
 from __future__ import annotations
@@ -23,10 +24,10 @@ from hmarl.domain.loader import load_domain
 from hmarl.domain.spec import Domain
 from hmarl.envs.bound import BoundEnv
 from hmarl.envs.quiz import QuizEnv
-from hmarl.errors import DomainError
+from hmarl.errors import ConfigError
 from hmarl.executor import EpisodeStats, Executor, PrimitiveEnv
-from hmarl.io import write_json_atomic, write_text_atomic
-from hmarl.learners.tabular import TabularLearner
+from hmarl.files import write_json_atomic, write_text_atomic
+from hmarl.learners import Learner, make_learner
 
 COLUMNS = (
     "episode",
@@ -45,7 +46,7 @@ def make_env(config: ExperimentConfig, *, user_seed: int | None) -> PrimitiveEnv
     if domain.environment is not None:
         return BoundEnv(domain, max_steps=config.env.max_steps)
     if config.env.sim is None:
-        raise DomainError(
+        raise ConfigError(
             config.file, "env.sim", "missing: a domain without a bound environment needs a simulator"
         )
     return QuizEnv(
@@ -66,7 +67,7 @@ def make_restriction(config: ExperimentConfig, domain: Domain) -> GestureRestric
     return None
 
 
-def make_executor(config: ExperimentConfig, learner: TabularLearner, env: PrimitiveEnv) -> Executor:
+def make_executor(config: ExperimentConfig, learner: Learner, env: PrimitiveEnv) -> Executor:
     return Executor(
         env, learner, max_steps=config.env.max_steps, restriction=make_restriction(config, env.domain)
     )
@@ -76,7 +77,7 @@ def make_executor(config: ExperimentConfig, learner: TabularLearner, env: Primit
 class TrainResult:
     out: Path
     rewards: np.ndarray
-    learner: TabularLearner
+    learner: Learner
 
     def mean_last(self, count: int = 1000) -> float:
         return float(np.mean(self.rewards[-count:]))
@@ -89,7 +90,7 @@ def train(
     episodes = config.train.episodes if episodes is None else episodes
     seed = config.train.seed if seed is None else seed
     env = make_env(config, user_seed=seed)
-    learner = TabularLearner(env.domain, config.agent.tabular)
+    learner = make_learner(env.domain, config, seed=seed)
     executor = make_executor(config, learner, env)
     rng = np.random.default_rng([seed, 0])
     rows: list[EpisodeStats] = []
@@ -98,7 +99,7 @@ def train(
     out.mkdir(parents=True, exist_ok=True)
     write_json_atomic(out / "run.json", {"config": config.as_dict(), "seed": seed, "episodes": episodes})
     write_text_atomic(out / "episodes.csv", episodes_csv(rows))
-    write_json_atomic(out / "qtables.json", learner.as_json())
+    learner.save(out)
     return TrainResult(out=out, rewards=np.array([r.reward for r in rows]), learner=learner)
 
 
@@ -126,17 +127,24 @@ class Evaluation:
         return {"mean_reward": self.mean_reward, "ci95": self.ci95, "episodes": self.episodes}
 
 
-def load_run(run: Path) -> tuple[ExperimentConfig, int, TabularLearner]:
-    """The configuration, seed and learnt tables of a run directory written by `train`."""
+def load_run(run: Path) -> tuple[ExperimentConfig, int, Learner]:
+    """The configuration, seed and learner of a run directory written by `train`."""
     file = str(run / "run.json")
     try:
         saved = json.loads((run / "run.json").read_text())
-        tables = json.loads((run / "qtables.json").read_text())
-    except (OSError, json.JSONDecodeError) as error:
-        raise DomainError(file, "<file>", f"not a training run ({error})") from None
-    config = parse_experiment(saved["config"], file=file, base=run)
+        config = parse_experiment(saved["config"], file=file, base=run)
+        seed = saved["seed"]
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, TypeError, KeyError) as error:
+        raise ConfigError(file, "<file>", f"not a training run ({error})") from None
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(file, "seed", f"expected a whole number of at least 0, got {seed!r}")
     domain = load_domain(config.env.domain)
-    return config, int(saved["seed"]), TabularLearner.from_json(domain, tables)
+    learner = make_learner(domain, config, seed=seed)
+    try:
+        learner.load(run)
+    except ValueError as error:
+        raise ConfigError(str(run), config.agent.kind, str(error)) from None
+    return config, seed, learner
 
 
 def evaluate(run: Path, *, episodes: int | None = None, seed: int = 1_000_003) -> Evaluation:

@@ -29,8 +29,16 @@ class RandomSMDP:
 
 
 def random_smdp(
-    rng: np.random.Generator, *, states: int = 4, levels: int = 2, gamma: float = 0.9, noise: float = 0.2
+    rng: np.random.Generator,
+    *,
+    states: int = 4,
+    levels: int = 2,
+    gamma: float = 0.9,
+    noise: float = 0.2,
+    nested: bool = False,
 ) -> RandomSMDP:
+    """A random SMDP; with `nested`, a child also ends wherever its ancestors do, so that no child runs on
+    through a state where its parent has ended (where the parent never chooses, and never learns a value)."""
     actions = 3
     # Mostly one next state per (s, a), every other one possible.
     main = rng.integers(states, size=(actions, states))
@@ -53,6 +61,12 @@ def random_smdp(
         children["inner"] = []
         own["inner"] = primitive[:2]
         own["left"] = primitive[2:]
+    if nested:
+        for parent in ("root", "left"):
+            for child in children.get(parent, []):
+                terminal[child] |= terminal[parent]
+                for grandchild in children.get(child, []):
+                    terminal[grandchild] |= terminal[child]
     ids = {"root": [0, 0], "left": [1, 0], "right": [1, 1], "inner": [2, 0]}
     subtasks: dict[str, Any] = {}
     for name, ends in terminal.items():

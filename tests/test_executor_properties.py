@@ -13,7 +13,7 @@ from hmarl.domain.conditions import State
 from hmarl.domain.loader import parse_domain
 from hmarl.domain.spec import Domain, Subtask
 from hmarl.executor import Executor
-from hmarl.learners.base import JointAction
+from hmarl.learners.base import AllowedActions, JointAction
 from hmarl.learners.tabular import TabularConfig, TabularLearner
 from tests.test_hsmq_update import EffectsEnv
 
@@ -93,7 +93,7 @@ class Watched(TabularLearner):
         self,
         subtask: Subtask,
         state: State,
-        allowed: tuple[JointAction, ...],
+        allowed: AllowedActions,
         rng: np.random.Generator,
         *,
         explore: bool,

@@ -26,7 +26,7 @@ import pytest
 from hmarl.domain.conditions import State
 from hmarl.domain.spec import Subtask
 from hmarl.executor import Executor
-from hmarl.learners.base import JointAction
+from hmarl.learners.base import AllowedActions, JointAction
 from hmarl.learners.tabular import TabularConfig, TabularLearner
 from tests.smdp import TableEnv, random_smdp, reachable, solve
 
@@ -45,7 +45,7 @@ class BottomUpExploration(TabularLearner):
         self,
         subtask: Subtask,
         state: State,
-        allowed: tuple[JointAction, ...],
+        allowed: AllowedActions,
         rng: np.random.Generator,
         *,
         explore: bool,
@@ -54,23 +54,30 @@ class BottomUpExploration(TabularLearner):
         return super().act(subtask, state, allowed, rng, explore=explore)
 
 
-def max_error(levels: int, seed: int) -> float:
-    smdp = random_smdp(np.random.default_rng(seed), levels=levels, states=STATES, noise=0.15, gamma=0.6)
+def max_error(
+    levels: int, seed: int, *, steps: int = STEPS, max_steps: int = 500, nested: bool = False
+) -> tuple[float, float]:
+    """The largest |Q - Q*| over the reachable state-actions after `steps` primitive steps of HSMQ, and the
+    share of episodes that the cap of `max_steps` cut."""
+    smdp = random_smdp(
+        np.random.default_rng(seed), levels=levels, states=STATES, noise=0.15, gamma=0.6, nested=nested
+    )
     truth, reach = solve(smdp), reachable(smdp)
     config = TabularConfig(
         gamma=smdp.gamma, initial_q=0.0, alpha_schedule="visits", alpha_scale=10, alpha_power=0.9
     )
     learner = BottomUpExploration(smdp.domain, config)
-    executor = Executor(TableEnv(smdp, seed), learner, max_steps=500)
+    executor = Executor(TableEnv(smdp, seed), learner, max_steps=max_steps)
     rng = np.random.default_rng(seed)
-    steps = 0
+    done = episodes = truncated = 0
     # Later phases get more of the budget: each must outlast what the phases before it taught its level.
     shares = np.cumsum(np.arange(1, levels + 1)) / np.sum(np.arange(1, levels + 1))
     for phase in range(levels):
         learner.greedy_from = 99 if phase == 0 else levels - phase
         learner.epsilon_above = 1.0 if phase == 0 else 0.5
-        while steps < STEPS * shares[phase]:
-            steps += executor.run_episode(rng).steps
+        while done < steps * shares[phase]:
+            stats = executor.run_episode(rng)
+            done, episodes, truncated = done + stats.steps, episodes + 1, truncated + stats.truncated
     errors = [
         abs(learner.value(smdp.domain.subtask(name), (state,), action) - value)
         for name, values in truth.items()
@@ -78,7 +85,7 @@ def max_error(levels: int, seed: int) -> float:
         if (name, state) in reach
     ]
     assert len(errors) >= 6
-    return max(errors)
+    return max(errors), truncated / episodes
 
 
 def test_dynamic_programming_satisfies_the_bellman_equation_of_a_leaf() -> None:
@@ -98,7 +105,7 @@ def test_dynamic_programming_satisfies_the_bellman_equation_of_a_leaf() -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize(("levels", "seed"), [(2, 0), (2, 1), (2, 2), (2, 3), (3, 0), (3, 1), (3, 2), (3, 3)])
 def test_hsmq_converges_to_the_recursively_optimal_q(levels: int, seed: int) -> None:
-    assert max_error(levels, seed) <= TOLERANCE
+    assert max_error(levels, seed)[0] <= TOLERANCE
 
 
 def test_dynamic_programming_matches_rollouts_of_the_greedy_hierarchy() -> None:

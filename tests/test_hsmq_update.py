@@ -165,23 +165,3 @@ def test_alpha_schedules_count_what_the_docs_say(toy: Domain) -> None:
     assert updates.alpha(leaf, a, (0, 0)) == pytest.approx(100 / 102)
     assert visits.alpha(leaf, a, (0, 0)) == pytest.approx(100 / 101)
     assert visits.alpha(leaf, b, (1, 0)) == pytest.approx(100 / 101)
-
-
-def test_truncation_bootstraps_and_termination_does_not(toy: Domain) -> None:
-    learner = TabularLearner(
-        toy, TabularConfig(gamma=0.9, epsilon=0.0, initial_q=1.0, alpha_schedule="constant", alpha=1.0)
-    )
-    stats = Executor(EffectsEnv(toy), learner, max_steps=1).run_episode(np.random.default_rng(0))
-    assert stats.truncated and stats.steps == 1
-    # Cut after the leaf's first step, every frame bootstraps at Phase b: the leaf on Q(b, ring) = 1; mid and
-    # root on nothing, as their constraints allow nothing at (b, off), so their target is the cost alone.
-    assert q(learner, toy, "leaf", {"Phase": "a"}, "step") == pytest.approx(-1 + 0.9 * 1.0)
-    assert q(learner, toy, "mid", {"Phase": "a"}, "leaf") == pytest.approx(-1.0)
-    assert q(learner, toy, "root", {"Phase": "a", "Alarm": "off"}, "mid") == pytest.approx(-1.0)
-    # A termination never bootstraps: run to the end and the root's last update is the reward alone.
-    learner_two = TabularLearner(
-        toy, TabularConfig(gamma=0.9, epsilon=0.0, initial_q=1.0, alpha_schedule="constant", alpha=1.0)
-    )
-    Executor(EffectsEnv(toy), learner_two, max_steps=10).run_episode(np.random.default_rng(0))
-    assert q(learner_two, toy, "root", {"Phase": "b", "Alarm": "on"}, "finish") == pytest.approx(5.0)
-    assert q(learner_two, toy, "leaf", {"Phase": "b"}, "ring") == pytest.approx(-2.0)

@@ -55,7 +55,7 @@ def test_saved_tables_load_back_and_act_the_same(runs: dict[str, Path]) -> None:
     config, seed, loaded = load_run(runs["a"])
     assert seed == 3 and config.name == "quiz_joint_tabular"
     saved = json.loads((runs["a"] / "qtables.json").read_text())
-    assert loaded.as_json() == saved
+    assert loaded.state_dict() == saved
     env = make_env(config, user_seed=seed)
     greedy = [
         make_executor(config, loaded, env).run_episode(
@@ -66,7 +66,7 @@ def test_saved_tables_load_back_and_act_the_same(runs: dict[str, Path]) -> None:
     assert greedy[0] == greedy[1]
     # Loaded tables keep training where they stopped.
     make_executor(config, loaded, env).run_episode(np.random.default_rng(0), seed=1)
-    assert sum(loaded.updates) > sum(saved["updates"].values())
+    assert loaded.state_dict()["subtasks"] != saved["subtasks"]
 
 
 def test_evaluate_reports_mean_and_interval(
@@ -91,7 +91,7 @@ def test_bad_experiment_file_names_the_key(tmp_path: Path) -> None:
     path = tmp_path / "bad.yaml"
     text = JOINT.read_text().replace("../", str(JOINT.parent.parent) + "/")
     for wrong, key, value in (
-        (text.replace("epsilon: 0.01", "epsilon: 1.5"), "agent.epsilon", "1.5"),
+        (text.replace("epsilon: 0.01", "epsilon: 1.5"), "agent.tabular.epsilon", "1.5"),
         (text.replace("nonverbal: joint", "nonverbal: sometimes"), "agent.nonverbal", "'sometimes'"),
         (text.replace("episodes: 10000", "episodes: -3"), "train.episodes", "-3"),
         (text.replace("quiz_users.yaml", "nobody.yaml"), "env.sim", "nobody.yaml"),

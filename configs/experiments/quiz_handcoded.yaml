@@ -9,10 +9,11 @@ agent:
   kind: tabular
   nonverbal: handcoded
   handcoded: ../baselines/quiz_handcoded_gestures.yaml
-  gamma: 0.99           # Figure 2's settings
-  epsilon: 0.01
-  initial_q: 0.01
-  alpha_schedule: subtask_updates   # alpha = 100 / (100 + tau), tau = the subtask's updates so far
+  tabular:
+    gamma: 0.99           # Figure 2's settings
+    epsilon: 0.01
+    initial_q: 0.01
+    alpha_schedule: subtask_updates   # alpha = 100 / (100 + tau), tau = the subtask's updates so far
 train:
   episodes: 10000
   seed: 0

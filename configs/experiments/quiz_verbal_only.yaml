@@ -8,10 +8,11 @@ env:
 agent:
   kind: tabular
   nonverbal: verbal_only   # the robot never gestures
-  gamma: 0.99           # Figure 2's settings
-  epsilon: 0.01
-  initial_q: 0.01
-  alpha_schedule: subtask_updates   # alpha = 100 / (100 + tau), tau = the subtask's updates so far
+  tabular:
+    gamma: 0.99           # Figure 2's settings
+    epsilon: 0.01
+    initial_q: 0.01
+    alpha_schedule: subtask_updates   # alpha = 100 / (100 + tau), tau = the subtask's updates so far
 train:
   episodes: 10000
   seed: 0

@@ -6,11 +6,12 @@ env:
 agent:
   kind: tabular
   nonverbal: joint      # the only gesture is None
-  gamma: 1.0            # episodic and undiscounted, as Taxi's return is reported
-  epsilon: 0.1
-  initial_q: 0.0
-  alpha_schedule: constant
-  alpha: 0.5
+  tabular:
+    gamma: 1.0            # episodic and undiscounted, as Taxi's return is reported
+    epsilon: 0.1
+    initial_q: 0.0
+    alpha_schedule: constant
+    alpha: 0.5
 train:
   episodes: 3000
   seed: 0

@@ -38,6 +38,8 @@ class DomainStats:
     """Subtask label -> (reachable projected states, allowed state-action pairs in them)."""
     states: dict[str, frozenset[State]] = field(default_factory=dict, compare=False)
     """Subtask name -> the projected states in which it is in control (one per group of equivalent confidences)."""
+    stacked: dict[str, frozenset[State]] = field(default_factory=dict, compare=False)
+    """Subtask name -> the projected states in which it is on the call stack, in control or running a child."""
 
     def as_json(self) -> dict[str, object]:
         return {
@@ -160,11 +162,14 @@ def analyse(domain: Domain) -> DomainStats:
     seen: set[tuple[Stack, State]] = {((domain.root,), state) for state in starts}
     queue = deque(sorted(seen))
     projected: dict[int, set[State]] = {s.index: set() for s in domain.subtasks}
+    stacked: dict[int, set[State]] = {s.index: set() for s in domain.subtasks}
     matched: set[str] = set()
     while queue:
         stack, state = queue.popleft()
         subtask = domain.subtasks[stack[-1]]
         projected[subtask.index].add(subtask.project(state))
+        for below in stack[:-1]:
+            stacked[below].add(domain.subtasks[below].project(state))
         allowed = subtask.allowed(state)
         if not allowed:
             raise DomainError(
@@ -227,9 +232,31 @@ def analyse(domain: Domain) -> DomainStats:
         constrained_state_actions=sum(pairs for _, pairs in per_subtask.values()),
         per_subtask=per_subtask,
         states={s.name: frozenset(projected[s.index]) for s in domain.subtasks},
+        stacked={s.name: frozenset(projected[s.index] | stacked[s.index]) for s in domain.subtasks},
     )
     _CACHE[id(domain)] = (domain, stats)
     return stats
+
+
+def reachable_states(domain: Domain) -> dict[str, tuple[State, ...]]:
+    """Per subtask name, every projected state in which it can be on the call stack (so every state its values
+    are asked for: where it chooses, and where it bootstraps on a running child), sorted; the search's states
+    with each confidence value it followed for a whole group of equivalent values replaced by the group."""
+    stats = analyse(domain)
+    confidence = domain.confidence_variable
+    groups = {group[0]: group for group in confidence_classes(domain)}
+    out: dict[str, tuple[State, ...]] = {}
+    for subtask in domain.subtasks:
+        states = stats.stacked[subtask.name]
+        if confidence in subtask.variables:
+            at = subtask.variables.index(confidence)
+            states = frozenset(
+                (*state[:at], value, *state[at + 1 :])
+                for state in states
+                for value in groups.get(state[at], [state[at]])
+            )
+        out[subtask.name] = tuple(sorted(states))
+    return out
 
 
 def full_state(domain: Domain, variables: tuple[int, ...], projected: State) -> State:

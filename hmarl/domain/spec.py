@@ -11,13 +11,17 @@ domain's "no gesture" action, as a sub-dialogue is chosen by the verbal learner 
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from operator import itemgetter
+
+import numpy as np
 
 from hmarl.domain.conditions import Condition, State
 
 Assignment = tuple[tuple[int, int], ...]
+JointAction = tuple[int, int]
+"""A subtask's joint action: (verbal slot, non-verbal slot); a verbal slot past the verbal actions is a child."""
 
 
 def projector(indices: tuple[int, ...]) -> Callable[[State], State]:
@@ -106,6 +110,43 @@ class Rule:
     key: str
 
 
+@dataclass(frozen=True, eq=False, slots=True)
+class AllowedActions:
+    """The joint actions L(i,j) allows a subtask in one state, in two forms built once.
+
+    `pairs` lists them in a fixed order (what a table learner iterates); `mask` is the same set as a read-only
+    boolean grid over all of the subtask's verbal slots x non-verbal slots (what a network's joint output is
+    masked with), and `flat` holds each pair's position in that grid flattened row-major. The constraints are a
+    union of products of verbal and non-verbal actions, so the mask does not factor into a verbal mask and a
+    non-verbal one. Objects are compared by identity: each is built once per (subtask, state) and cached.
+    """
+
+    pairs: tuple[JointAction, ...]
+    mask: np.ndarray
+    flat: np.ndarray
+
+    @classmethod
+    def build(cls, pairs: tuple[JointAction, ...], shape: tuple[int, int]) -> AllowedActions:
+        mask = np.zeros(shape, dtype=bool)
+        flat = np.array([v * shape[1] + nv for v, nv in pairs], dtype=np.int64)
+        mask.reshape(-1)[flat] = True
+        mask.flags.writeable = False
+        flat.flags.writeable = False
+        return cls(pairs=pairs, mask=mask, flat=flat)
+
+    def __len__(self) -> int:
+        return len(self.pairs)
+
+    def __iter__(self) -> Iterator[JointAction]:
+        return iter(self.pairs)
+
+    def __getitem__(self, position: int) -> JointAction:
+        return self.pairs[position]
+
+    def __contains__(self, action: object) -> bool:
+        return action in self.pairs
+
+
 @dataclass(frozen=True, slots=True)
 class Subtask:
     """One MSMDP M(i,j) of the hierarchy: its view of the state, its actions, children and constraints."""
@@ -121,9 +162,7 @@ class Subtask:
     terminal: Condition
     rules: tuple[Rule, ...]
     none_slot: int
-    _allowed_cache: dict[State, tuple[tuple[int, int], ...]] = field(
-        default_factory=dict, compare=False, repr=False
-    )
+    _allowed_cache: dict[State, AllowedActions] = field(default_factory=dict, compare=False, repr=False)
     _projector: Callable[[State], State] = field(init=False, compare=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -150,18 +189,27 @@ class Subtask:
         offset = verbal_slot - len(self.verbal)
         return self.children[offset] if offset >= 0 else None
 
-    def allowed(self, state: State) -> tuple[tuple[int, int], ...]:
+    @property
+    def joint_shape(self) -> tuple[int, int]:
+        """(verbal slots, non-verbal slots): the verbal actions and children, by the non-verbal actions."""
+        return (len(self.verbal) + len(self.children), len(self.nonverbal))
+
+    def allowed(self, state: State) -> tuple[JointAction, ...]:
         """The joint actions `(verbal_slot, nonverbal_slot)` that L(i,j) allows in `state`, in a fixed order."""
+        return self.allowed_actions(state).pairs
+
+    def allowed_actions(self, state: State) -> AllowedActions:
+        """What L(i,j) allows in `state`, as pairs and as a mask; computed once per projected state."""
         projected = self.project(state)
         cached = self._allowed_cache.get(projected)
         if cached is not None:
             return cached
-        pairs: set[tuple[int, int]] = set()
+        pairs: set[JointAction] = set()
         for rule in self.rules:
             if rule.when.holds(state):
                 pairs.update((v, nv) for v in rule.verbal for nv in rule.nonverbal)
                 pairs.update((len(self.verbal) + c, self.none_slot) for c in rule.children)
-        result = tuple(sorted(pairs))
+        result = AllowedActions.build(tuple(sorted(pairs)), self.joint_shape)
         self._allowed_cache[projected] = result
         return result
 

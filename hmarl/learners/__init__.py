@@ -1,6 +1,34 @@
-"""Learners of the subtasks' joint-action values: the tabular reference (and, later, the neural variant)."""
+"""Learners of the subtasks' joint-action values: the exact tabular reference and the neural variant.
 
-from hmarl.learners.base import JointAction, Learner, SubtaskTransition
+`make_learner` builds either from its settings; nothing else needs to name a learner class. `NeuralLearner`
+(which imports torch) is loaded on first use, so that tabular work starts without it.
+"""
+
+from __future__ import annotations
+
+from hmarl.learners.base import (
+    AllowedActions,
+    JointAction,
+    Learner,
+    SubtaskTransition,
+    UpdateStats,
+    smdp_target,
+)
+from hmarl.learners.factory import make_learner
+from hmarl.learners.neural_config import NeuralConfig
 from hmarl.learners.tabular import AlphaSchedule, TabularConfig, TabularLearner
 
-__all__ = ["AlphaSchedule", "JointAction", "Learner", "SubtaskTransition", "TabularConfig", "TabularLearner"]
+__all__ = [
+    "AllowedActions",
+    "AlphaSchedule",
+    "JointAction",
+    "Learner",
+    "NeuralConfig",
+    "SubtaskTransition",
+    "TabularConfig",
+    "TabularLearner",
+    "UpdateStats",
+    "make_learner",
+    "smdp_target",
+]
+

@@ -1,42 +1,106 @@
-"""The one small interface between the hierarchy executor and any learner (tabular or neural)."""
+"""The one contract between the hierarchy executor and any learner (tabular or neural), and what they share.
+
+Both learners choose with the same epsilon-greedy draws (`explore_draw`, then `greedy_position`) and learn towards
+the same SMDP target (`smdp_target`), so that a neural learner built as a table makes exactly the tabular
+learner's choices and updates (the parity tests hold them to it).
+"""
 
 from __future__ import annotations
 
-from typing import NamedTuple, Protocol
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, NamedTuple, Protocol, TypeVar
 
 import numpy as np
 
 from hmarl.domain.conditions import State
-from hmarl.domain.spec import Subtask
+from hmarl.domain.spec import AllowedActions, JointAction, Subtask
 
-JointAction = tuple[int, int]
-"""A subtask's joint action: (verbal slot, non-verbal slot); a verbal slot past the verbal actions is a child."""
+__all__ = [
+    "AllowedActions",
+    "JointAction",
+    "Learner",
+    "SubtaskTransition",
+    "UpdateStats",
+    "explore_draw",
+    "greedy_position",
+    "smdp_target",
+]
 
 
 class SubtaskTransition(NamedTuple):
     """One SMDP experience of a subtask: from `state`, `action` ran `tau` primitive steps and earned
     `reward` = sum_k gamma^k r[t+k+1]; then came `next_state`, where `next_allowed` is allowed. With `terminal`
-    the subtask's episode ended there (no bootstrap); otherwise the target bootstraps from `next_state`."""
+    the subtask's episode ended there (no bootstrap); otherwise the target bootstraps from `next_state` over
+    `next_allowed`, which then is never empty."""
 
     state: State
     action: JointAction
     reward: float
     tau: int
     next_state: State
-    next_allowed: tuple[JointAction, ...]
+    next_allowed: AllowedActions
     terminal: bool
 
 
-class Learner(Protocol):
-    """What the executor asks of a learner. States are the subtask's own (projected) states."""
+@dataclass(frozen=True, slots=True)
+class UpdateStats:
+    """What one learning step measured, for logging: the mean absolute TD error and mean Q(s, a) of the samples
+    it learnt from, and the loss that was minimised (None for a table, which minimises none)."""
 
+    td_error: float
+    q: float
+    loss: float | None = None
+    samples: int = 1
+
+
+Number = TypeVar("Number")
+
+
+def smdp_target(reward: Number, tau: Number, terminal: Number, next_max: Number, *, gamma: float) -> Number:
+    """y = R + gamma**tau * (1 - terminal) * max_{a' allowed in s'} Q(s', a'), for floats or tensors alike.
+
+    `next_max` must be finite where `terminal` holds (pass 0 there): it is multiplied by zero, not skipped.
+    """
+    return reward + gamma**tau * (1 - terminal) * next_max  # type: ignore[operator, no-any-return]
+
+
+def explore_draw(count: int, rng: np.random.Generator, epsilon: float) -> int | None:
+    """Epsilon-greedy's exploring half: with probability epsilon a uniform position in [0, count), else None."""
+    if epsilon > 0.0 and rng.random() < epsilon:
+        return int(rng.integers(count))
+    return None
+
+
+def greedy_position(values: Sequence[float] | np.ndarray, rng: np.random.Generator) -> int:
+    """The position of the largest value, ties broken uniformly at random (one draw, only when tied)."""
+    if isinstance(values, np.ndarray):
+        best = values.max()
+        ties = np.flatnonzero(values == best)
+        return int(ties[0]) if len(ties) == 1 else int(ties[int(rng.integers(len(ties)))])
+    best = max(values)
+    tied = [position for position, value in enumerate(values) if value == best]
+    return tied[0] if len(tied) == 1 else tied[int(rng.integers(len(tied)))]
+
+
+class Learner(Protocol):
+    """What the executor, training and evaluation ask of a learner. States are the subtask's own (projected)."""
+
+    kind: str
+    """The `agent.kind` of the experiment file that builds this learner."""
     gamma: float
+
+    @property
+    def epsilon(self) -> float:
+        """The current exploration rate."""
+        ...
 
     def act(
         self,
         subtask: Subtask,
         state: State,
-        allowed: tuple[JointAction, ...],
+        allowed: AllowedActions,
         rng: np.random.Generator,
         *,
         explore: bool,
@@ -44,6 +108,26 @@ class Learner(Protocol):
         """Choose one of `allowed` (never anything else), exploring or greedily."""
         ...
 
-    def learn(self, subtask: Subtask, transition: SubtaskTransition) -> None:
-        """Update the subtask's values from one of its SMDP transitions."""
+    def learn(self, subtask: Subtask, transition: SubtaskTransition) -> UpdateStats | None:
+        """Learn from one of the subtask's SMDP transitions; what was measured, if it made an update."""
+        ...
+
+    def value(self, subtask: Subtask, state: State, action: JointAction) -> float:
+        """The learnt Q(state, action) of `subtask`."""
+        ...
+
+    def state_dict(self) -> dict[str, Any]:
+        """Everything needed to continue learning bit for bit."""
+        ...
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        """Restore what `state_dict` returned (raises `ValueError` on a mismatch with this learner)."""
+        ...
+
+    def save(self, directory: Path) -> None:
+        """Write the learnt values into a run directory, each file atomically."""
+        ...
+
+    def load(self, directory: Path) -> None:
+        """Read back what `save` wrote (raises `ValueError` on a file that does not fit this learner)."""
         ...

@@ -20,20 +20,34 @@ below 1, see `alpha_power`), where the counter tau is, by `alpha_schedule`:
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from itertools import repeat
-from typing import Literal
+from pathlib import Path
+from typing import Any, Literal
 
 import numpy as np
 
 from hmarl.domain.conditions import State
 from hmarl.domain.spec import Domain, Subtask
-from hmarl.learners.base import JointAction, SubtaskTransition
+from hmarl.files import write_json_atomic
+from hmarl.learners.base import (
+    AllowedActions,
+    JointAction,
+    SubtaskTransition,
+    UpdateStats,
+    explore_draw,
+    greedy_position,
+    smdp_target,
+)
 
 AlphaSchedule = Literal["subtask_updates", "visits", "constant"]
 Table = dict[State, dict[JointAction, float]]
+FILE = "qtables.json"
+"""The file a tabular learner writes into a run directory: its whole state, readable."""
 
 
 @dataclass(frozen=True)
@@ -49,6 +63,7 @@ class TabularConfig:
     alpha_schedule: AlphaSchedule = "subtask_updates"
     """Which counter tau is in alpha = alpha_scale / (alpha_scale + tau); `constant` uses `alpha`."""
     alpha_scale: float = 100.0
+    """The 100 of alpha = 100 / (100 + tau)."""
     alpha_power: float = 1.0
     """alpha = (alpha_scale / (alpha_scale + tau)) ** alpha_power: 1 is the paper's; a power in (0.5, 1) still
     meets Robbins-Monro and forgets early, poorly bootstrapped targets much faster (Even-Dar & Mansour, 2003)."""
@@ -60,18 +75,24 @@ class TabularConfig:
             raise ValueError(f"gamma must be in [0, 1], got {self.gamma}")
         if not 0.0 <= self.epsilon <= 1.0:
             raise ValueError(f"epsilon must be in [0, 1], got {self.epsilon}")
+        if not math.isfinite(self.initial_q):
+            raise ValueError(f"initial_q must be finite, got {self.initial_q}")
         if self.alpha_schedule not in ("subtask_updates", "visits", "constant"):
             raise ValueError(
                 f"alpha_schedule must be subtask_updates, visits or constant, got {self.alpha_schedule!r}"
             )
-        if self.alpha_scale <= 0 or not 0.0 < self.alpha <= 1.0:
-            raise ValueError("alpha_scale must be positive and alpha in (0, 1]")
+        if not self.alpha_scale > 0:
+            raise ValueError(f"alpha_scale must be positive, got {self.alpha_scale}")
+        if not 0.0 < self.alpha <= 1.0:
+            raise ValueError(f"alpha must be in (0, 1], got {self.alpha}")
         if not 0.5 < self.alpha_power <= 1.0:
             raise ValueError(f"alpha_power must be in (0.5, 1], got {self.alpha_power}")
 
 
 class TabularLearner:
     """Per-subtask sparse Q-tables and their HSMQ updates."""
+
+    kind = "tabular"
 
     def __init__(self, domain: Domain, config: TabularConfig | None = None) -> None:
         self.domain = domain
@@ -90,30 +111,36 @@ class TabularLearner:
         self,
         subtask: Subtask,
         state: State,
-        allowed: tuple[JointAction, ...],
+        allowed: AllowedActions,
         rng: np.random.Generator,
         *,
         explore: bool,
     ) -> JointAction:
-        if explore and self.epsilon > 0.0 and rng.random() < self.epsilon:
-            return allowed[int(rng.integers(len(allowed)))]
+        pairs = allowed.pairs
+        if explore:
+            position = explore_draw(len(pairs), rng, self.epsilon)
+            if position is not None:
+                return pairs[position]
         row = self.tables[subtask.index].get(state)
-        initial = self.config.initial_q
-        values = [initial] * len(allowed) if row is None else list(map(row.get, allowed, repeat(initial)))
-        best = max(values)
-        ties = [a for a, v in zip(allowed, values, strict=True) if v == best]
-        return ties[0] if len(ties) == 1 else ties[int(rng.integers(len(ties)))]
+        if row is None:
+            return pairs[greedy_position([self.config.initial_q] * len(pairs), rng)]
+        return pairs[greedy_position(list(map(row.get, pairs, repeat(self.config.initial_q))), rng)]
 
     def target(self, subtask: Subtask, transition: SubtaskTransition) -> float:
         """R + gamma**tau * max Q(s', a') over the allowed a' (only R at a termination)."""
-        if transition.terminal or not transition.next_allowed:
-            return transition.reward
-        row = self.tables[subtask.index].get(transition.next_state)
-        initial = self.config.initial_q
-        future = initial if row is None else max(map(row.get, transition.next_allowed, repeat(initial)))
-        return transition.reward + self.gamma**transition.tau * future
+        if transition.terminal:
+            future = 0.0
+        else:
+            row = self.tables[subtask.index].get(transition.next_state)
+            initial = self.config.initial_q
+            pairs = transition.next_allowed.pairs
+            future = initial if row is None else max(map(row.get, pairs, repeat(initial)))
+        return smdp_target(
+            transition.reward, transition.tau, int(transition.terminal), future, gamma=self.gamma
+        )
 
     def alpha(self, subtask: Subtask, state: State, action: JointAction) -> float:
+        """The learning rate of the next update of (state, action)."""
         config = self.config
         if config.alpha_schedule == "constant":
             return config.alpha
@@ -124,7 +151,7 @@ class TabularLearner:
         ratio = config.alpha_scale / (config.alpha_scale + count)
         return ratio if config.alpha_power == 1.0 else ratio**config.alpha_power
 
-    def learn(self, subtask: Subtask, transition: SubtaskTransition) -> None:
+    def learn(self, subtask: Subtask, transition: SubtaskTransition) -> UpdateStats:
         index = subtask.index
         state, action = transition.state, transition.action
         alpha = self.alpha(subtask, state, action)
@@ -136,43 +163,110 @@ class TabularLearner:
         if self.config.alpha_schedule == "visits":
             key = (state, action)
             self.visits[index][key] = self.visits[index].get(key, 0) + 1
+        return UpdateStats(td_error=abs(target - current), q=current)
 
-    def as_json(self) -> dict[str, object]:
-        """The Q-tables as plain data: per subtask, rows of [state values, verbal, non-verbal, q]."""
+    def state_dict(self) -> dict[str, Any]:
+        """The whole learner as plain data (JSON-ready, floats exact): per subtask its Q rows
+        [state values by name, verbal slot, non-verbal slot, q] and visit rows, the update counts, epsilon."""
         domain = self.domain
-        out: dict[str, object] = {}
-        for subtask, table in zip(domain.subtasks, self.tables, strict=True):
-            rows = []
-            for state, row in table.items():
-                named = [domain.variables[v].values[x] for v, x in zip(subtask.variables, state, strict=True)]
-                for (verbal, nonverbal), q in row.items():
-                    rows.append([named, verbal, nonverbal, q])
-            out[subtask.name] = {
+        subtasks: dict[str, Any] = {}
+        for subtask in domain.subtasks:
+            names = self._namer(subtask)
+            table, visits = self.tables[subtask.index], self.visits[subtask.index]
+            subtasks[subtask.name] = {
                 "variables": [domain.variables[v].name for v in subtask.variables],
-                "q": rows,
+                "updates": self.updates[subtask.index],
+                "q": [[names(s), v, nv, q] for s, row in table.items() for (v, nv), q in row.items()],
+                "visits": [[names(s), v, nv, count] for (s, (v, nv)), count in visits.items()],
             }
         return {
-            "config": self.config.__dict__,
-            "updates": dict(zip((s.name for s in domain.subtasks), self.updates, strict=True)),
-            "subtasks": out,
+            "kind": self.kind,
+            "domain": domain.name,
+            "config": dataclasses.asdict(self.config),
+            "epsilon": self.epsilon,
+            "subtasks": subtasks,
         }
 
-    @classmethod
-    def from_json(cls, domain: Domain, data: Mapping[str, object]) -> TabularLearner:
-        config = TabularConfig(**data["config"])  # type: ignore[arg-type]
-        learner = cls(domain, config)
-        subtasks = data["subtasks"]
-        updates = data["updates"]
-        assert isinstance(subtasks, Mapping) and isinstance(updates, Mapping)
-        for subtask in domain.subtasks:
-            saved = subtasks[subtask.name]
-            table = learner.tables[subtask.index]
-            for named, verbal, nonverbal, q in saved["q"]:
-                state = tuple(
-                    domain.variables[v].values.index(x) for v, x in zip(subtask.variables, named, strict=True)
-                )
-                if not math.isfinite(q):
-                    raise ValueError(f"non-finite Q-value for {subtask.name} {named}")
-                table.setdefault(state, {})[(int(verbal), int(nonverbal))] = float(q)
-            learner.updates[subtask.index] = int(updates[subtask.name])
-        return learner
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        try:
+            self._load(state)
+        except (KeyError, TypeError, IndexError, AttributeError) as error:
+            raise ValueError(f"not a tabular learner's state ({type(error).__name__}: {error})") from None
+
+    def _load(self, state: Mapping[str, Any]) -> None:
+        if state.get("kind") != self.kind:
+            raise ValueError(f"saved by a {state.get('kind')!r} learner, not a tabular one")
+        if state["domain"] != self.domain.name:
+            raise ValueError(f"saved for domain {state['domain']!r}, not {self.domain.name!r}")
+        if dict(state["config"]) != dataclasses.asdict(self.config):
+            raise ValueError(f"saved with other settings: {dict(state['config'])}")
+        saved = state["subtasks"]
+        if set(saved) != {s.name for s in self.domain.subtasks}:
+            raise ValueError(f"saved for the subtasks {sorted(saved)}, not this domain's")
+        tables: list[Table] = []
+        visits: list[dict[tuple[State, JointAction], int]] = []
+        updates: list[int] = []
+        for subtask in self.domain.subtasks:
+            mine = saved[subtask.name]
+            if list(mine["variables"]) != [self.domain.variables[v].name for v in subtask.variables]:
+                raise ValueError(f"{subtask.name}: saved over the variables {mine['variables']}")
+            parse = self._parser(subtask)
+            table: Table = {}
+            for named, verbal, nonverbal, q in mine["q"]:
+                if isinstance(q, bool) or not isinstance(q, int | float) or not math.isfinite(q):
+                    raise ValueError(f"{subtask.name}: Q-value {q!r} at {named} is not a finite number")
+                table.setdefault(parse(named), {})[self._slots(subtask, verbal, nonverbal)] = float(q)
+            counts: dict[tuple[State, JointAction], int] = {}
+            for named, verbal, nonverbal, count in mine["visits"]:
+                counts[(parse(named), self._slots(subtask, verbal, nonverbal))] = _count(count, subtask)
+            tables.append(table)
+            visits.append(counts)
+            updates.append(_count(mine["updates"], subtask))
+        epsilon = state["epsilon"]
+        if isinstance(epsilon, bool) or not isinstance(epsilon, int | float) or not 0.0 <= epsilon <= 1.0:
+            raise ValueError(f"epsilon {epsilon!r} is not in [0, 1]")
+        self.tables, self.visits, self.updates, self.epsilon = tables, visits, updates, float(epsilon)
+
+    def save(self, directory: Path) -> None:
+        write_json_atomic(directory / FILE, self.state_dict())
+
+    def load(self, directory: Path) -> None:
+        path = directory / FILE
+        try:
+            state = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+            raise ValueError(f"{path}: cannot be read as a tabular learner ({error})") from None
+        if not isinstance(state, dict):
+            raise ValueError(f"{path}: not a tabular learner's state")
+        self.load_state_dict(state)
+
+    def _namer(self, subtask: Subtask) -> Any:
+        values = [self.domain.variables[v].values for v in subtask.variables]
+        return lambda state: [names[x] for names, x in zip(values, state, strict=True)]
+
+    def _parser(self, subtask: Subtask) -> Any:
+        values = [self.domain.variables[v].values for v in subtask.variables]
+
+        def parse(named: Any) -> State:
+            if not isinstance(named, list) or len(named) != len(values):
+                raise ValueError(f"{subtask.name}: {named!r} is not a state of its variables")
+            try:
+                return tuple(names.index(x) for names, x in zip(values, named, strict=True))
+            except ValueError:
+                raise ValueError(f"{subtask.name}: {named!r} has a value its variables do not take") from None
+
+        return parse
+
+    @staticmethod
+    def _slots(subtask: Subtask, verbal: Any, nonverbal: Any) -> JointAction:
+        shape = subtask.joint_shape
+        for slot, size in ((verbal, shape[0]), (nonverbal, shape[1])):
+            if isinstance(slot, bool) or not isinstance(slot, int) or not 0 <= slot < size:
+                raise ValueError(f"{subtask.name}: joint action ({verbal!r}, {nonverbal!r}) is out of range")
+        return (verbal, nonverbal)
+
+
+def _count(raw: Any, subtask: Subtask) -> int:
+    if isinstance(raw, bool) or not isinstance(raw, int) or raw < 0:
+        raise ValueError(f"{subtask.name}: count {raw!r} is not a whole number")
+    return raw

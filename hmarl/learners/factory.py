@@ -1,0 +1,32 @@
+"""`make_learner`: the learner an experiment's `agent` settings describe, tabular or neural."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+from hmarl.domain.spec import Domain
+from hmarl.learners.base import Learner
+from hmarl.learners.neural_config import NeuralConfig
+from hmarl.learners.tabular import TabularConfig, TabularLearner
+
+if TYPE_CHECKING:
+    from hmarl.config import AgentConfig, ExperimentConfig
+
+
+def make_learner(
+    domain: Domain,
+    config: ExperimentConfig | AgentConfig | TabularConfig | NeuralConfig,
+    *,
+    seed: int | None = None,
+) -> Learner:
+    """A fresh learner for `domain`: from an experiment (its agent, seeded by its train seed unless `seed` is
+    given), from its `agent` settings (which pick the kind), or from one learner's own settings."""
+    settings: Any = config
+    if hasattr(settings, "agent"):
+        seed = settings.train.seed if seed is None else seed
+        settings = settings.agent
+    if hasattr(settings, "learner"):
+        settings = settings.learner
+    if isinstance(settings, TabularConfig):
+        return TabularLearner(domain, settings)
+    raise TypeError(f"no learner is configured by {type(config).__name__}")
