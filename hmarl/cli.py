@@ -20,6 +20,10 @@ from hmarl.paths import QUIZ_DOMAIN, QUIZ_USERS
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    # The per-subtask networks are small: one thread per process is fastest (measured several times faster
+    # than two on 2 cores), and `compare` runs a process per core. torch and TorchRL read these on import.
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    os.environ.setdefault("RL_LOGGING_LEVEL", "WARNING")  # TorchRL logs every replay storage it allocates
     parser = _parser()
     args = parser.parse_args(argv)
     try:

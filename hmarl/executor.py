@@ -80,30 +80,22 @@ class _Frame:
     tau: int = 0
 
 
-class _Measured:
-    """Running sums of one subtask's `UpdateStats` over an episode."""
-
-    __slots__ = ("loss", "losses", "q", "td", "updates")
-
-    def __init__(self) -> None:
-        self.updates = self.losses = 0
-        self.td = self.q = self.loss = 0.0
-
-    def add(self, stats: UpdateStats) -> None:
-        self.updates += 1
-        self.td += stats.td_error
-        self.q += stats.q
-        if stats.loss is not None:
-            self.losses += 1
-            self.loss += stats.loss
-
-    def summary(self) -> LearningSummary:
-        return LearningSummary(
-            updates=self.updates,
-            td_error=self.td / self.updates,
-            q=self.q / self.updates,
-            loss=self.loss / self.losses if self.losses else None,
+def _summaries(domain: Domain, measured: list[tuple[int, UpdateStats]]) -> dict[str, LearningSummary]:
+    """Per subtask name, the means of what its learner measured over an episode."""
+    by_subtask: dict[int, list[UpdateStats]] = {}
+    for index, stats in measured:
+        by_subtask.setdefault(index, []).append(stats)
+    summaries = {}
+    for index in sorted(by_subtask):
+        updates = by_subtask[index]
+        losses = [s.loss for s in updates if s.loss is not None]
+        summaries[domain.subtasks[index].name] = LearningSummary(
+            updates=len(updates),
+            td_error=sum(s.td_error for s in updates) / len(updates),
+            q=sum(s.q for s in updates) / len(updates),
+            loss=sum(losses) / len(losses) if losses else None,
         )
+    return summaries
 
 
 class Executor:
@@ -135,7 +127,7 @@ class Executor:
         self._last: tuple[int, State, State, AllowedActions | None] = (-1, (), (), None)
         self._nothing = [AllowedActions.build((), s.joint_shape) for s in self.domain.subtasks]
         self._calls: dict[tuple[int, int], AllowedActions] = {}
-        self._measured: dict[int, _Measured] = {}
+        self._measured: list[tuple[int, UpdateStats]] = []
 
     def allowed(self, subtask: Subtask, state: State) -> AllowedActions:
         """What the subtask may do in the full state `state` (under the baseline's restriction, if any)."""
@@ -183,7 +175,7 @@ class Executor:
         steps, total = 0, 0.0
         sums: list[float] = []
         named: Any = None
-        self._measured = {}
+        self._measured = []
         terminated = truncated = False
         while stack:
             subtask = domain.subtasks[stack[-1]]
@@ -228,7 +220,7 @@ class Executor:
                 frames.append(_Frame(parent, parent.project(full), called))
             stack = new_stack
         components = dict(zip(named._fields, sums, strict=True)) if named is not None else {}
-        learning = {domain.subtasks[i].name: m.summary() for i, m in sorted(self._measured.items())}
+        learning = _summaries(domain, self._measured)
         return EpisodeStats(
             reward=total,
             steps=steps,
@@ -243,7 +235,8 @@ class Executor:
     ) -> None:
         """The updates after a primitive step. `frames[d]` is the action in progress of the subtask at depth d
         of the stack before the step; the first `staying` of those subtasks are still on `new_stack`."""
-        for left in reversed(frames[staying:]):
+        for depth in range(len(frames) - 1, staying - 1, -1):  # the subtasks left, innermost first
+            left = frames[depth]
             self._learn(left, full, self._nothing[left.subtask.index], terminal=True)
         if staying == 0:
             return
@@ -282,10 +275,7 @@ class Executor:
             ),
         )
         if measured is not None:
-            sums = self._measured.get(subtask.index)
-            if sums is None:
-                sums = self._measured[subtask.index] = _Measured()
-            sums.add(measured)
+            self._measured.append((subtask.index, measured))
 
 
 def _common_prefix(before: Sequence[int], after: Sequence[int]) -> int:

@@ -1,30 +1,48 @@
 """Speed benchmarks: a table of rates measured side by side in one run (not a test; machines are noisy).
 
-    python scripts/bench.py [--steps N] [--repeats R]
+    python scripts/bench.py [--steps N] [--repeats R] [--json]
 
-Two pairs, each a measurement of hmarl and an anchor taken in the same run, with their ratio:
+Pairs, each a measurement of hmarl and an anchor taken in the same run, with their ratio:
 
 - environment: QuizEnv.step with random joint actions, against gymnasium Taxi's raw `env.step` (the
   unwrapped environment, no wrappers);
 - learning: primitive steps/s of hierarchical tabular HSMQ training on the Quiz (executor, simulator and
   learning together), against plain-Python flat tabular Q-learning on Taxi (the simplest thing a user could
-  write: a numpy Q-table, epsilon-greedy, one update per step).
+  write: a numpy Q-table, epsilon-greedy, one update per step);
+- neural updates/s on the Quiz root's network (the largest: 40 verbal slots x 20 gestures) at batch 64 and
+  256, against a plain PyTorch loop doing the same update on a copy of the same network (tensors preallocated
+  and indexed, the same target, loss, Adam, clipping and Polyak step);
+- neural `learn` per transition (storing in the replay buffer, an update every 4), against the plain loop
+  storing into its tensors;
+- choices/s of the neural learner on one state, against the tabular learner's.
 
 Each rate is the best of R interleaved repeats, so that a burst of load on a shared machine does not decide it.
+`--json` prints the rows as a JSON list of objects with keys name, rate, anchor, anchor_rate, ratio.
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
+import json
+import os
 import time
 from collections.abc import Callable
 from typing import Any
 
+os.environ.setdefault("OMP_NUM_THREADS", "1")  # small networks: one thread is fastest, and leaves a core free
+
 import gymnasium as gym
 import numpy as np
+import torch
 
+from hmarl.domain.analysis import analyse, full_state
+from hmarl.domain.spec import Subtask
 from hmarl.envs.quiz import QuizEnv
 from hmarl.executor import Executor
+from hmarl.learners.base import SubtaskTransition
+from hmarl.learners.neural import NeuralLearner
+from hmarl.learners.neural_config import NeuralConfig
 from hmarl.learners.tabular import TabularLearner
 
 
@@ -93,14 +111,177 @@ def taxi_flat_q_learning(steps: int) -> Callable[[], float]:
     return run
 
 
+class NeuralBench:
+    """The Quiz root's neural learner with a full replay buffer, and a plain PyTorch twin of its update."""
+
+    def __init__(self, batch: int) -> None:
+        env = QuizEnv()
+        domain = env.domain
+        self.root: Subtask = domain.subtask("root")
+        config = NeuralConfig(batch_size=batch, learning_starts=batch, update_every=4, buffer_size=20_000)
+        self.learner = NeuralLearner(domain, config, seed=0)
+        rng = np.random.default_rng(0)
+        states = sorted(analyse(domain).states["root"])
+        self.transitions = []
+        for _ in range(4096):
+            state, after = (states[int(rng.integers(len(states)))] for _ in range(2))
+            pairs = self.root.allowed_actions(full_state(domain, self.root.variables, state)).pairs
+            self.transitions.append(
+                SubtaskTransition(
+                    state=state,
+                    action=pairs[int(rng.integers(len(pairs)))],
+                    reward=float(rng.normal()),
+                    tau=int(rng.integers(1, 4)),
+                    next_state=after,
+                    next_allowed=self.root.allowed_actions(full_state(domain, self.root.variables, after)),
+                    terminal=bool(rng.random() < 0.1),
+                )
+            )
+        for transition in self.transitions * 4:
+            self.learner.learn(self.root, transition)
+        self.plain = PlainUpdate(self.learner, self.root, batch, self.transitions * 4)
+        self.state = self.transitions[0].state
+        self.allowed = self.transitions[0].next_allowed
+        self.rng = np.random.default_rng(1)
+
+    def updates(self, count: int) -> Callable[[], float]:
+        def run() -> float:
+            start = time.perf_counter()
+            for _ in range(count):
+                self.learner.update(self.root)
+            return count / (time.perf_counter() - start)
+
+        return run
+
+    def plain_updates(self, count: int) -> Callable[[], float]:
+        def run() -> float:
+            start = time.perf_counter()
+            for _ in range(count):
+                self.plain.update()
+            return count / (time.perf_counter() - start)
+
+        return run
+
+    def learning(self, count: int) -> Callable[[], float]:
+        def run() -> float:
+            transitions = self.transitions
+            start = time.perf_counter()
+            for number in range(count):
+                self.learner.learn(self.root, transitions[number % len(transitions)])
+            return count / (time.perf_counter() - start)
+
+        return run
+
+    def plain_learning(self, count: int) -> Callable[[], float]:
+        def run() -> float:
+            transitions = self.transitions
+            start = time.perf_counter()
+            for number in range(count):
+                self.plain.store(transitions[number % len(transitions)])
+                if number % 4 == 3:
+                    self.plain.update()
+            return count / (time.perf_counter() - start)
+
+        return run
+
+    def acting(self, count: int, learner: Any) -> Callable[[], float]:
+        def run() -> float:
+            state, allowed, rng = self.state, self.allowed, self.rng
+            start = time.perf_counter()
+            for _ in range(count):
+                learner.act(self.root, state, allowed, rng, explore=False)
+            return count / (time.perf_counter() - start)
+
+        return run
+
+
+class PlainUpdate:
+    """NeuralLearner's update written as a plain PyTorch loop over preallocated tensors, on copies of the same
+    network and target network: the anchor the library's bookkeeping (TensorDict, the TorchRL loss) is measured
+    against."""
+
+    def __init__(
+        self, learner: NeuralLearner, subtask: Subtask, batch: int, transitions: list[SubtaskTransition]
+    ) -> None:
+        self.network = copy.deepcopy(learner.network(subtask))
+        self.target = copy.deepcopy(self.network).requires_grad_(False)
+        self.parameters: list[torch.Tensor] = list(self.network.parameters())
+        self.target_parameters: list[torch.Tensor] = list(self.target.parameters())
+        self.optimizer = torch.optim.Adam(self.parameters, lr=1e-3, foreach=True)
+        self.batch, self.size, self.cursor, self.gamma = batch, 20_000, 0, 0.99
+        shape = subtask.joint_shape
+        inputs = len(subtask.variables)
+        self.observation = torch.zeros(self.size, inputs, dtype=torch.long)
+        self.next_observation = torch.zeros(self.size, inputs, dtype=torch.long)
+        self.action = torch.zeros(self.size, dtype=torch.long)
+        self.steps = torch.zeros(self.size, dtype=torch.long)
+        self.reward = torch.zeros(self.size)
+        self.mask = torch.zeros(self.size, shape[0] * shape[1], dtype=torch.bool)
+        self.terminated = torch.zeros(self.size, dtype=torch.bool)
+        self.nonverbal = shape[1]
+        self.filled = 0
+        self.generator = torch.Generator().manual_seed(0)
+        self.masks: dict[Any, torch.Tensor] = {}
+        for transition in transitions:
+            self.store(transition)
+
+    def store(self, transition: SubtaskTransition) -> None:
+        at = self.cursor
+        mask = self.masks.get(transition.next_allowed)
+        if mask is None:
+            mask = self.masks[transition.next_allowed] = torch.from_numpy(
+                transition.next_allowed.mask.reshape(-1).copy()
+            )
+        self.observation[at] = torch.tensor(transition.state)
+        self.next_observation[at] = torch.tensor(transition.next_state)
+        self.action[at] = transition.action[0] * self.nonverbal + transition.action[1]
+        self.steps[at] = transition.tau
+        self.reward[at] = transition.reward
+        self.mask[at] = mask
+        self.terminated[at] = transition.terminal
+        self.cursor = (at + 1) % self.size
+        self.filled = min(self.filled + 1, self.size)
+
+    def update(self) -> None:
+        index = torch.randint(self.filled, (self.batch,), generator=self.generator)
+        observation, action = self.observation[index], self.action[index]
+        steps, reward, terminated = self.steps[index], self.reward[index], self.terminated[index]
+        with torch.no_grad():
+            best = torch.where(self.mask[index], self.target(self.next_observation[index]), -torch.inf).amax(
+                1
+            )
+            target = reward + self.gamma ** steps.float() * (1 - terminated.float()) * torch.where(
+                terminated, 0.0, best
+            )
+        q = self.network.pair_values(self.network.head_values(observation), action)
+        loss = (0.5 * (q - target).square()).mean()
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()  # type: ignore[no-untyped-call]
+        torch.nn.utils.clip_grad_norm_(self.parameters, 10.0, foreach=True)
+        self.optimizer.step()
+        with torch.no_grad():
+            torch._foreach_lerp_(self.target_parameters, self.parameters, 0.01)
+
+
+def best_of(repeats: int, run: Callable[[], float], anchor: Callable[[], float]) -> tuple[float, float]:
+    best = anchor_best = 0.0
+    for _ in range(repeats):
+        best = max(best, run())
+        anchor_best = max(anchor_best, anchor())
+    return best, anchor_best
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--steps", type=int, default=100_000)
+    parser.add_argument("--steps", type=int, default=100_000, help="primitive steps per environment repeat")
+    parser.add_argument("--updates", type=int, default=300, help="neural updates per repeat")
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--json", action="store_true", help="print the rows as JSON")
     args = parser.parse_args()
-    pairs = [
+    torch.set_num_threads(1)
+    pairs: list[tuple[str, Callable[[], float], str, Callable[[], float]]] = [
         ("QuizEnv.step", quiz_steps(args.steps), "Taxi-v4 env.step", taxi_steps(args.steps)),
         (
             "Quiz HSMQ training",
@@ -109,17 +290,56 @@ def main() -> None:
             taxi_flat_q_learning(args.steps),
         ),
     ]
-    print(
-        f"{'measured':<22} {'steps/s':>10} {'us/step':>8}   {'anchor, same run':<22} {'steps/s':>10} {'ratio':>6}"
-    )
+    for batch in (64, 256):
+        bench = NeuralBench(batch)
+        pairs.append(
+            (
+                f"neural update, batch {batch}",
+                bench.updates(args.updates),
+                f"plain PyTorch, batch {batch}",
+                bench.plain_updates(args.updates),
+            )
+        )
+        if batch == 64:
+            pairs.append(
+                (
+                    "neural learn, per transition",
+                    bench.learning(4 * args.updates),
+                    "plain PyTorch, per transition",
+                    bench.plain_learning(4 * args.updates),
+                )
+            )
+            tabular = TabularLearner(bench.learner.domain)
+            pairs.append(
+                (
+                    "neural act, one state",
+                    bench.acting(20 * args.updates, bench.learner),
+                    "tabular act, one state",
+                    bench.acting(20 * args.updates, tabular),
+                )
+            )
+    rows: list[dict[str, Any]] = []
     for name, run, anchor_name, anchor in pairs:
-        best = anchor_best = 0.0
-        for _ in range(args.repeats):
-            best = max(best, run())
-            anchor_best = max(anchor_best, anchor())
+        rate, anchor_rate = best_of(args.repeats, run, anchor)
+        rows.append(
+            {
+                "name": name,
+                "rate": rate,
+                "anchor": anchor_name,
+                "anchor_rate": anchor_rate,
+                "ratio": rate / anchor_rate,
+            }
+        )
+    if args.json:
+        print(json.dumps(rows, indent=1))
+        return
+    print(
+        f"{'measured':<30} {'per s':>10} {'us each':>8}   {'anchor, same run':<30} {'per s':>10} {'ratio':>6}"
+    )
+    for row in rows:
         print(
-            f"{name:<22} {best:>10,.0f} {1e6 / best:>8.1f}   {anchor_name:<22} {anchor_best:>10,.0f}"
-            f" {best / anchor_best:>6.2f}"
+            f"{row['name']:<30} {row['rate']:>10,.0f} {1e6 / row['rate']:>8.1f}   {row['anchor']:<30}"
+            f" {row['anchor_rate']:>10,.0f} {row['ratio']:>6.2f}"
         )
 
 

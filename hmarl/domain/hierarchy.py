@@ -39,13 +39,13 @@ def settle(domain: Domain, stack: Stack, state: State) -> ControlChange:
     """Apply the model transitions, then pop terminated subtasks, after one primitive step."""
     left: list[int] = []
     taken: list[str] = []
-    if _any_applies(domain.transitions, stack, state):
+    if _any_holds(domain.transitions_on(stack), state):
         fired: set[int] = set()
         changed = True
         while changed:
             changed = False
-            for number, transition in enumerate(domain.transitions):
-                if number in fired or not _applies(transition, stack, state):
+            for number, transition in domain.transitions_on(stack):
+                if number in fired or not transition.when.holds(state):
                     continue
                 moved = move_to(domain, stack, transition.target)
                 if moved is None:
@@ -62,16 +62,12 @@ def settle(domain: Domain, stack: Stack, state: State) -> ControlChange:
     return ControlChange(stack=stack, left=tuple(left), transitions=tuple(taken))
 
 
-def _any_applies(transitions: tuple[Transition, ...], stack: Stack, state: State) -> bool:
+def _any_holds(transitions: tuple[tuple[int, Transition], ...], state: State) -> bool:
     # A plain loop, not any(...): settle runs after every primitive step.
-    for transition in transitions:  # noqa: SIM110
-        if _applies(transition, stack, state):
+    for _, transition in transitions:  # noqa: SIM110
+        if transition.when.holds(state):
             return True
     return False
-
-
-def _applies(transition: Transition, stack: Stack, state: State) -> bool:
-    return not transition.sources.isdisjoint(stack) and transition.when.holds(state)
 
 
 def _left(before: Stack, after: Stack) -> list[int]:

@@ -278,6 +278,17 @@ class Domain:
     reward: RewardSpec
     parents: dict[int, tuple[int, ...]] = field(default_factory=dict)
     environment: EnvironmentBinding | None = None
+    _on_stack: dict[tuple[int, ...], tuple[tuple[int, Transition], ...]] = field(
+        default_factory=dict, compare=False, repr=False
+    )
+
+    def transitions_on(self, stack: tuple[int, ...]) -> tuple[tuple[int, Transition], ...]:
+        """The model transitions (numbered in the file's order) that a subtask on `stack` can trigger."""
+        cached = self._on_stack.get(stack)
+        if cached is None:
+            cached = tuple((n, t) for n, t in enumerate(self.transitions) if not t.sources.isdisjoint(stack))
+            self._on_stack[stack] = cached
+        return cached
 
     @property
     def observed(self) -> tuple[int, ...]:

@@ -6,6 +6,8 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 from hmarl.learners.base import (
     AllowedActions,
     JointAction,
@@ -18,12 +20,16 @@ from hmarl.learners.factory import make_learner
 from hmarl.learners.neural_config import NeuralConfig
 from hmarl.learners.tabular import AlphaSchedule, TabularConfig, TabularLearner
 
+if TYPE_CHECKING:
+    from hmarl.learners.neural import NeuralLearner
+
 __all__ = [
     "AllowedActions",
     "AlphaSchedule",
     "JointAction",
     "Learner",
     "NeuralConfig",
+    "NeuralLearner",
     "SubtaskTransition",
     "TabularConfig",
     "TabularLearner",
@@ -32,3 +38,10 @@ __all__ = [
     "smdp_target",
 ]
 
+
+def __getattr__(name: str) -> Any:
+    if name == "NeuralLearner":
+        from hmarl.learners.neural import NeuralLearner
+
+        return NeuralLearner
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -7,8 +7,7 @@ learner's choices and updates (the parity tests hold them to it).
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, NamedTuple, Protocol, TypeVar
 
@@ -44,8 +43,7 @@ class SubtaskTransition(NamedTuple):
     terminal: bool
 
 
-@dataclass(frozen=True, slots=True)
-class UpdateStats:
+class UpdateStats(NamedTuple):
     """What one learning step measured, for logging: the mean absolute TD error and mean Q(s, a) of the samples
     it learnt from, and the loss that was minimised (None for a table, which minimises none)."""
 
@@ -73,15 +71,17 @@ def explore_draw(count: int, rng: np.random.Generator, epsilon: float) -> int | 
     return None
 
 
-def greedy_position(values: Sequence[float] | np.ndarray, rng: np.random.Generator) -> int:
+def greedy_position(values: list[float] | np.ndarray, rng: np.random.Generator) -> int:
     """The position of the largest value, ties broken uniformly at random (one draw, only when tied)."""
     if isinstance(values, np.ndarray):
         best = values.max()
         ties = np.flatnonzero(values == best)
         return int(ties[0]) if len(ties) == 1 else int(ties[int(rng.integers(len(ties)))])
     best = max(values)
+    if values.count(best) == 1:
+        return values.index(best)
     tied = [position for position, value in enumerate(values) if value == best]
-    return tied[0] if len(tied) == 1 else tied[int(rng.integers(len(tied)))]
+    return tied[int(rng.integers(len(tied)))]
 
 
 class Learner(Protocol):

@@ -29,4 +29,8 @@ def make_learner(
         settings = settings.learner
     if isinstance(settings, TabularConfig):
         return TabularLearner(domain, settings)
+    if isinstance(settings, NeuralConfig):
+        from hmarl.learners.neural import NeuralLearner
+
+        return NeuralLearner(domain, settings, seed=0 if seed is None else seed)
     raise TypeError(f"no learner is configured by {type(config).__name__}")

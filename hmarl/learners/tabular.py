@@ -163,7 +163,7 @@ class TabularLearner:
         if self.config.alpha_schedule == "visits":
             key = (state, action)
             self.visits[index][key] = self.visits[index].get(key, 0) + 1
-        return UpdateStats(td_error=abs(target - current), q=current)
+        return UpdateStats(abs(target - current), current)
 
     def state_dict(self) -> dict[str, Any]:
         """The whole learner as plain data (JSON-ready, floats exact): per subtask its Q rows

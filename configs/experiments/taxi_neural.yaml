@@ -1,0 +1,27 @@
+# Dietterich's Taxi hierarchy with a neural learner per subtask: its greedy return must reach the known optimum.
+experiment: taxi_neural
+env:
+  domain: ../domains/taxi.yaml
+  max_steps: 200
+agent:
+  kind: neural
+  nonverbal: joint      # the only gesture is None
+  neural:
+    gamma: 1.0          # episodic and undiscounted, as Taxi's return is reported
+    encoding: one_hot
+    hidden: [64]
+    head: factored
+    optimizer: adam
+    lr: 0.001
+    batch_size: 64
+    buffer_size: 50000
+    learning_starts: 500
+    update_every: 1
+    target: soft
+    target_rate: 0.01
+    epsilon: 0.05
+    epsilon_start: 1.0
+    epsilon_decay: 50000
+train:
+  episodes: 1500
+  seed: 0

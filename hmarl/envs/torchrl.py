@@ -1,0 +1,146 @@
+"""A domain's hierarchy as a flat TorchRL environment, with the joint action mask, for flat TorchRL agents.
+
+The agent chooses one primitive joint action a = verbal * G + gesture (80 x 20 = 1600 for the Quiz) per step, as
+one `Categorical`: the joint mask does not factor into a verbal and a gesture mask, and TorchRL's
+`MultiCategorical` would mask each part on its own. What is allowed is what the hierarchy allows now: the
+primitive joint actions that the subtask in control may take, and those that a child it may call could take
+first (recursively); choosing the latter enters that child, as the executor would. After each step the model
+transitions F and the terminations move control as in `hmarl.executor`.
+
+Observation keys: `observation` (the domain's observed variables as value indices), `subtask` (the index of the
+subtask in control) and `action_mask` (bool [V * G]). `make_torchrl_env` wraps it in TorchRL's `ActionMask`, so
+that `rand_action` and rollouts respect the mask; `check_env_specs` passes on it.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Binary, Categorical, Composite, MultiCategorical, Unbounded
+from torchrl.envs import EnvBase, TransformedEnv
+from torchrl.envs.transforms import ActionMask
+
+from hmarl.domain.conditions import State
+from hmarl.domain.hierarchy import Stack, settle
+from hmarl.executor import PrimitiveEnv
+
+
+class HierarchyEnv(EnvBase):  # type: ignore[misc]  # torchrl has no type hints
+    """A primitive environment and its domain's hierarchy as one flat TorchRL environment (module docstring).
+
+    Args:
+        env: the primitive environment (`QuizEnv`, `BoundEnv`, ...); its `domain` gives the hierarchy.
+    """
+
+    def __init__(self, env: PrimitiveEnv) -> None:
+        super().__init__(batch_size=torch.Size([]))
+        self.env = env
+        domain = self.domain = env.domain
+        self.gestures = len(domain.nonverbal)
+        self.actions = len(domain.verbal) * self.gestures
+        self._observed = domain.observed
+        self.observation_spec = Composite(
+            observation=MultiCategorical(
+                [len(domain.variables[i].values) for i in self._observed], dtype=torch.int64
+            ),
+            subtask=Categorical(len(domain.subtasks), shape=(), dtype=torch.int64),
+            action_mask=Binary(self.actions, dtype=torch.bool),
+        )
+        self.action_spec = Categorical(self.actions, shape=(), dtype=torch.int64)
+        self.reward_spec = Unbounded(shape=(1,), dtype=torch.float32)
+        self.full_done_spec = Composite(
+            {
+                flag: Categorical(2, shape=(1,), dtype=torch.bool)
+                for flag in ("done", "terminated", "truncated")
+            }
+        )
+        self._seed: int | None = None
+        self._stack: Stack = (domain.root,)
+        self._entries: dict[tuple[Stack, State], tuple[dict[int, Stack], torch.Tensor]] = {}
+
+    def executable(self, stack: Stack, state: State) -> dict[int, Stack]:
+        """Each primitive joint action the hierarchy allows now, with the stack that takes it: the subtask in
+        control's own first, then those of the children it may call, in slot order."""
+        return self._entry(stack, state)[0]
+
+    def _entry(self, stack: Stack, state: State) -> tuple[dict[int, Stack], torch.Tensor]:
+        key = (stack, state)
+        entry = self._entries.get(key)
+        if entry is None:
+            reach: dict[int, Stack] = {}
+            self._collect(stack, state, reach)
+            mask = torch.zeros(self.actions, dtype=torch.bool)
+            mask[list(reach)] = True
+            entry = self._entries[key] = (reach, mask)
+        return entry
+
+    def _collect(self, stack: Stack, state: State, reach: dict[int, Stack]) -> None:
+        subtask = self.domain.subtasks[stack[-1]]
+        allowed = subtask.allowed(state)
+        children = []
+        for verbal_slot, nonverbal_slot in allowed:
+            child = subtask.slot_child(verbal_slot)
+            if child is not None:
+                children.append(child)
+                continue
+            action = subtask.verbal[verbal_slot] * self.gestures + subtask.nonverbal[nonverbal_slot]
+            reach.setdefault(action, stack)
+        for child in children:
+            self._collect((*stack, child), state, reach)
+
+    def _observe(self, done: bool) -> TensorDict:
+        state = self.env.state
+        stack = self._stack if not done else (self.domain.root,)
+        mask = self._entry(stack, state)[1] if not done else torch.ones(self.actions, dtype=torch.bool)
+        return TensorDict(
+            observation=torch.tensor([state[i] for i in self._observed], dtype=torch.int64),
+            subtask=torch.tensor(stack[-1], dtype=torch.int64),
+            action_mask=mask.clone(),
+            batch_size=[],
+        )
+
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs: Any) -> TensorDict:
+        self.env.reset(seed=self._seed)
+        self._seed = None
+        self._stack = (self.domain.root,)
+        out = self._observe(done=False)
+        out.update(self._flags(False, False))
+        return out
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDict:
+        action = int(tensordict.get("action"))
+        reach = self.executable(self._stack, self.env.state)
+        if action not in reach:
+            raise ValueError(
+                f"joint action {action} (verbal {action // self.gestures}, gesture {action % self.gestures}) "
+                f"is not allowed in {self.domain.subtasks[self._stack[-1]].label} now"
+            )
+        stack = reach[action]
+        _, reward, terminated, truncated, _ = self.env.step((action // self.gestures, action % self.gestures))
+        self._stack = () if terminated else settle(self.domain, stack, self.env.state).stack
+        terminated = terminated or not self._stack
+        truncated = bool(truncated) and not terminated
+        out = self._observe(done=terminated or truncated)
+        out.set("reward", torch.tensor([reward], dtype=torch.float32))
+        out.update(self._flags(terminated, truncated))
+        return out
+
+    @staticmethod
+    def _flags(terminated: bool, truncated: bool) -> dict[str, torch.Tensor]:
+        return {
+            "done": torch.tensor([terminated or truncated]),
+            "terminated": torch.tensor([terminated]),
+            "truncated": torch.tensor([truncated]),
+        }
+
+    def _set_seed(self, seed: int | None) -> None:
+        """The seed of the next reset (the primitive environment's own generator)."""
+        self._seed = None if seed is None else int(np.int64(seed) % 2**32)
+
+
+def make_torchrl_env(env: PrimitiveEnv) -> TransformedEnv:
+    """`HierarchyEnv(env)` with TorchRL's `ActionMask`, so that sampled actions respect the joint mask."""
+    return TransformedEnv(HierarchyEnv(env), ActionMask())

@@ -1,0 +1,561 @@
+"""Neural HSMQ-learning on TorchRL and tensordict: per subtask a Q-network with verbal and non-verbal heads.
+
+Each subtask M(i,j) has its own network (`hmarl.learners.networks`), wrapped as a `TensorDictModule` that reads
+`observation` (the encoded projected state) and writes `action_value` (Q over the flattened joint grid, what
+TorchRL's `QValueActor` reads), a target network, an optimiser, and a `TensorDictReplayBuffer` over a
+`LazyTensorStorage` of its SMDP transitions. The update is `hmarl.learners.loss.SMDPQLoss`:
+
+    y = R + gamma**tau * (1 - terminal) * max_{a' allowed in s'} Q_target(s', a')
+
+Acting is epsilon-greedy over the allowed pairs with the same draws as the tabular learner, the greedy choice
+being the masked joint argmax; it runs in numpy on views of the live parameters (`NumpyQ`), as one choice through
+TorchRL's modules costs many times more. `NeuralLearner.table_equivalent` builds the network that equals the
+tabular learner, update for update.
+
+Randomness: the initial weights come from a torch generator seeded by the learner's seed, each subtask's replay
+sampling from a generator of its own; exploration uses the executor's numpy generator, as the tabular learner's.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from tensordict import TensorDict
+from tensordict.nn import TensorDictModule
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+
+from hmarl.domain.analysis import reachable_states
+from hmarl.domain.conditions import State
+from hmarl.domain.spec import Domain, Subtask
+from hmarl.files import write_atomic
+from hmarl.learners.base import (
+    AllowedActions,
+    JointAction,
+    SubtaskTransition,
+    UpdateStats,
+    explore_draw,
+    greedy_position,
+)
+from hmarl.learners.loss import (
+    ACTION,
+    NEXT_MASK,
+    NEXT_OBSERVATION,
+    OBSERVATION,
+    REWARD,
+    STEPS,
+    TERMINATED,
+    SMDPQLoss,
+)
+from hmarl.learners.networks import NetworkShape, NumpyQ, SubtaskQNetwork
+from hmarl.learners.neural_config import NeuralConfig
+from hmarl.learners.tabular import TabularConfig
+
+ACTION_VALUE = "action_value"
+_KEYS = (OBSERVATION, ACTION, STEPS, REWARD, NEXT_OBSERVATION, NEXT_MASK, TERMINATED)
+"""The keys of a stored transition."""
+FILE = "weights.pt"
+"""The torch-native file a neural learner writes into a run directory."""
+_DTYPES = {"float32": torch.float32, "float64": torch.float64}
+
+
+def _derived_seed(seed: int, stream: int) -> int:
+    """A 63-bit seed for stream `stream` of a run seeded `seed` (independent streams, reproducible)."""
+    return int(np.random.SeedSequence([seed, stream]).generate_state(2, np.uint64)[0] >> np.uint64(1))
+
+
+class _Record:
+    """One stored SMDP transition, in the replay buffer's layout, before it is written there."""
+
+    __slots__ = ("action", "next_mask", "next_observation", "observation", "reward", "tau", "terminal")
+
+    def __init__(
+        self,
+        observation: tuple[int, ...],
+        action: int,
+        reward: float,
+        tau: int,
+        next_observation: tuple[int, ...],
+        next_mask: torch.Tensor,
+        terminal: bool,
+    ) -> None:
+        self.observation, self.action, self.reward, self.tau = observation, action, reward, tau
+        self.next_observation, self.next_mask, self.terminal = next_observation, next_mask, terminal
+
+
+class _SubtaskLearner:
+    """Everything one subtask learns with: network, target, optimiser, loss, replay buffer, counters."""
+
+    def __init__(
+        self,
+        subtask: Subtask,
+        shape: NetworkShape,
+        config: NeuralConfig,
+        generator: torch.Generator,
+        seed: int,
+    ) -> None:
+        self.subtask = subtask
+        self.network = SubtaskQNetwork(shape)
+        self.network.initialise(generator, constant=config.initial_weight)
+        self.module = TensorDictModule(self.network, in_keys=[OBSERVATION], out_keys=[ACTION_VALUE])
+        self.target: SubtaskQNetwork | None = None
+        if config.target != "none":
+            self.target = copy.deepcopy(self.network).requires_grad_(False)
+        self.parameters: list[torch.Tensor] = list(self.network.parameters())
+        self.target_parameters: list[torch.Tensor] = (
+            [] if self.target is None else list(self.target.parameters())
+        )
+        self.optimizer: torch.optim.Optimizer = (
+            torch.optim.Adam(self.parameters, lr=config.lr, foreach=True)
+            if config.optimizer == "adam"
+            else torch.optim.SGD(self.parameters, lr=config.lr, foreach=True)
+        )
+        self.loss = SMDPQLoss(self.network, self.target, gamma=config.gamma, loss_function=config.loss)
+        self.sampling = torch.Generator().manual_seed(seed)
+        self.buffer = _buffer(config, self.sampling) if config.replay else None
+        self.numpy = NumpyQ(self.network)
+        self.batch: TensorDict | None = None
+        """The tensordict that every sampled batch is written into (see `NeuralLearner._sample`)."""
+        self.leaves: list[tuple[torch.Tensor, torch.Tensor]] = []
+        """Pairs (the replay storage's tensor, the batch's tensor) per stored key."""
+        self.pending: list[_Record] = []
+        self.stored = 0
+        self.updates = 0
+        self.visits: dict[tuple[tuple[int, ...], int], int] = {}
+
+
+class NeuralLearner:
+    """Per-subtask Q-networks trained by SMDP Q-learning from replay (see the module docstring).
+
+    Args:
+        domain: the domain whose subtasks get a network each.
+        config: the hyperparameters (defaults: `NeuralConfig()`).
+        seed: seeds the initial weights and the replay sampling.
+        states: per subtask name, the projected states `state_index` indexes (default: the reachability
+            search's); needed only for domains the search cannot explore (whose dynamics are not in the file).
+    """
+
+    kind = "neural"
+
+    def __init__(
+        self,
+        domain: Domain,
+        config: NeuralConfig | None = None,
+        *,
+        seed: int = 0,
+        states: Mapping[str, Iterable[State]] | None = None,
+    ) -> None:
+        self.domain = domain
+        self.config = config = config or NeuralConfig()
+        self.gamma = config.gamma
+        self.seed = seed
+        self.choices = 0
+        """Exploring choices made so far (the position of the epsilon schedule)."""
+        self._dtype = _DTYPES[config.dtype]
+        self._index: list[dict[State, int] | None] = [None] * len(domain.subtasks)
+        if config.encoding == "state_index":
+            listed = reachable_states(domain) if states is None else states
+            for subtask in domain.subtasks:
+                ordered = sorted(set(map(tuple, listed[subtask.name])))
+                self._index[subtask.index] = {state: number for number, state in enumerate(ordered)}
+        generator = torch.Generator().manual_seed(_derived_seed(seed, 0))
+        self._learners = [
+            _SubtaskLearner(s, self._shape(s), config, generator, _derived_seed(seed, 1 + s.index))
+            for s in domain.subtasks
+        ]
+        self._split: dict[AllowedActions, tuple[np.ndarray, np.ndarray]] = {}
+        self._masks: dict[AllowedActions, torch.Tensor] = {}
+
+    @classmethod
+    def table_equivalent(
+        cls,
+        domain: Domain,
+        tabular: TabularConfig | None = None,
+        *,
+        seed: int = 0,
+        states: Mapping[str, Iterable[State]] | None = None,
+    ) -> NeuralLearner:
+        """The neural learner that equals `TabularLearner(domain, tabular)` update for update: a one-hot code
+        over the indexed states, the `joint` head, no hidden layer and no bias, every weight at the initial Q,
+        plain SGD whose learning rate is the tabular alpha of each update, one sample per update (no replay),
+        no target network, float64, and epsilon-greedy with the same draws."""
+        tabular = tabular or TabularConfig()
+        schedule = {"constant": "constant", "subtask_updates": "subtask_updates", "visits": "visits"}
+        config = NeuralConfig(
+            gamma=tabular.gamma,
+            encoding="state_index",
+            hidden=(),
+            head="joint",
+            bias=False,
+            initial_weight=tabular.initial_q,
+            dtype="float64",
+            optimizer="sgd",
+            lr=tabular.alpha if tabular.alpha_schedule == "constant" else 1.0,
+            lr_schedule=schedule[tabular.alpha_schedule],  # type: ignore[arg-type]
+            lr_scale=tabular.alpha_scale,
+            lr_power=tabular.alpha_power,
+            loss="l2",
+            grad_clip=None,
+            replay=False,
+            target="none",
+            epsilon=tabular.epsilon,
+            epsilon_decay=0,
+        )
+        return cls(domain, config, seed=seed, states=states)
+
+    def _shape(self, subtask: Subtask) -> NetworkShape:
+        index = self._index[subtask.index]
+        sizes = (
+            (len(index),)
+            if index is not None
+            else tuple(len(self.domain.variables[v].values) for v in subtask.variables)
+        )
+        verbal, nonverbal = subtask.joint_shape
+        config = self.config
+        return NetworkShape(
+            sizes=sizes,
+            hidden=config.hidden,
+            verbal=verbal,
+            nonverbal=nonverbal,
+            head=config.head,
+            rank=config.rank,
+            bias=config.bias,
+            dtype=self._dtype,
+            # Plain SGD takes sparse gradients: over a state index the one-hot layer's dense gradient (all of
+            # its thousands of rows, every update) would cost far more than the update itself.
+            sparse=config.encoding == "state_index"
+            and config.optimizer == "sgd"
+            and config.grad_clip is None,
+        )
+
+    @property
+    def epsilon(self) -> float:
+        return self.config.epsilon_after(self.choices)
+
+    def module(self, subtask: Subtask) -> TensorDictModule:
+        """The subtask's network as a TensorDictModule: `observation` -> `action_value` [.., V * N]."""
+        return self._learners[subtask.index].module
+
+    def network(self, subtask: Subtask) -> SubtaskQNetwork:
+        return self._learners[subtask.index].network
+
+    def encode(self, subtask: Subtask, state: State) -> tuple[int, ...]:
+        """The network's input for a projected state: its values, or its number among the indexed states."""
+        index = self._index[subtask.index]
+        if index is None:
+            return state
+        number = index.get(state)
+        if number is None:
+            raise ValueError(
+                f"{subtask.label}: state {self._shown(subtask, state)} is not among the {len(index)} states "
+                "that the `state_index` encoding indexes"
+            )
+        return (number,)
+
+    def _shown(self, subtask: Subtask, state: State) -> str:
+        names = [self.domain.variables[v] for v in subtask.variables]
+        return "{" + ", ".join(f"{v.name}: {v.values[x]}" for v, x in zip(names, state, strict=True)) + "}"
+
+    def _parts(self, allowed: AllowedActions) -> tuple[np.ndarray, np.ndarray]:
+        split = self._split.get(allowed)
+        if split is None:
+            columns = allowed.mask.shape[1]
+            split = self._split[allowed] = (allowed.flat // columns, allowed.flat % columns)
+        return split
+
+    def act(
+        self,
+        subtask: Subtask,
+        state: State,
+        allowed: AllowedActions,
+        rng: np.random.Generator,
+        *,
+        explore: bool,
+    ) -> JointAction:
+        pairs = allowed.pairs
+        if explore:
+            position = explore_draw(len(pairs), rng, self.epsilon)
+            self.choices += 1
+            if position is not None:
+                return pairs[position]
+        verbal, nonverbal = self._parts(allowed)
+        values = self._learners[subtask.index].numpy.values(
+            self.encode(subtask, state), allowed.flat, verbal, nonverbal
+        )
+        return pairs[greedy_position(values, rng)]
+
+    def values(self, subtask: Subtask, state: State) -> np.ndarray:
+        """Q(state, ·) of every joint action, as the network computes it: [verbal slots, non-verbal slots]."""
+        network = self._learners[subtask.index].network
+        with torch.inference_mode():
+            q_A = network(torch.tensor([self.encode(subtask, state)]))[0]
+        values: np.ndarray = q_A.numpy().reshape(subtask.joint_shape).copy()
+        return values
+
+    def value(self, subtask: Subtask, state: State, action: JointAction) -> float:
+        return float(self.values(subtask, state)[action])
+
+    def _mask(self, allowed: AllowedActions) -> torch.Tensor:
+        mask = self._masks.get(allowed)
+        if mask is None:
+            mask = self._masks[allowed] = torch.from_numpy(allowed.mask.reshape(-1).copy())
+        return mask
+
+    def learn(self, subtask: Subtask, transition: SubtaskTransition) -> UpdateStats | None:
+        if not transition.terminal and not transition.next_allowed:
+            raise ValueError(
+                f"{subtask.label}: no joint action is allowed in the non-terminal state "
+                f"{self._shown(subtask, transition.next_state)}, so its value has nothing to take the max of"
+            )
+        learner = self._learners[subtask.index]
+        verbal, nonverbal = transition.action
+        observation = self.encode(subtask, transition.state)
+        # A terminal next state is never evaluated (and may be one the index does not hold): any input will do.
+        next_observation = (
+            observation
+            if transition.terminal and self._index[subtask.index] is not None
+            else self.encode(subtask, transition.next_state)
+        )
+        record = _Record(
+            observation,
+            verbal * subtask.joint_shape[1] + nonverbal,
+            transition.reward,
+            transition.tau,
+            next_observation,
+            self._mask(transition.next_allowed),
+            transition.terminal,
+        )
+        learner.stored += 1
+        config = self.config
+        if not config.replay:
+            return self._update(
+                learner, self._batch([record]), visits_key=(record.observation, record.action)
+            )
+        learner.pending.append(record)
+        if learner.stored < config.learning_starts or learner.stored % config.update_every:
+            return None
+        return self.update(subtask)
+
+    def update(self, subtask: Subtask) -> UpdateStats:
+        """One update of the subtask's network from a batch of its replay buffer (what `learn` does every
+        `update_every` transitions, once `learning_starts` are stored)."""
+        learner = self._learners[subtask.index]
+        if learner.buffer is None:
+            raise ValueError(f"{subtask.label}: a learner without replay updates only from each transition")
+        self._flush(learner)
+        if len(learner.buffer) == 0:
+            raise ValueError(f"{subtask.label}: the replay buffer is empty")
+        return self._update(learner, self._sample(learner), visits_key=None)
+
+    def _sample(self, learner: _SubtaskLearner) -> TensorDict:
+        """A batch drawn uniformly, with replacement, from the subtask's replay buffer by its own generator.
+
+        The same as `buffer.storage.get(index)`, read from the storage's tensors directly: TorchRL's sampling
+        path (`buffer.sample()`, or indexing the buffer or its storage) costs several times plain indexing
+        here, more than the rest of an update's bookkeeping. A `LazyTensorStorage` allocates its tensors once,
+        at the first write, and never again, so they are taken then.
+        """
+        buffer = learner.buffer
+        assert buffer is not None
+        if learner.batch is None or not learner.leaves:
+            stored = buffer.storage._storage
+            size = self.config.batch_size
+            learner.batch = TensorDict(
+                {key: stored.get(key)[:size].clone() for key in _KEYS}, batch_size=[size]
+            )
+            learner.leaves = [(stored.get(key), learner.batch.get(key)) for key in _KEYS]
+        index = torch.randint(len(buffer), (self.config.batch_size,), generator=learner.sampling)
+        for stored_tensor, batch_tensor in learner.leaves:
+            torch.index_select(stored_tensor, 0, index, out=batch_tensor)
+        return learner.batch
+
+    def _batch(self, records: list[_Record]) -> TensorDict:
+        """Records as a tensordict in the buffer's layout (TorchRL's keys)."""
+        dtype = self._dtype
+        return TensorDict(
+            {
+                OBSERVATION: torch.tensor([r.observation for r in records], dtype=torch.long),
+                ACTION: torch.tensor([r.action for r in records], dtype=torch.long),
+                STEPS: torch.tensor([r.tau for r in records], dtype=torch.long),
+                REWARD: torch.tensor([r.reward for r in records], dtype=dtype),
+                NEXT_OBSERVATION: torch.tensor([r.next_observation for r in records], dtype=torch.long),
+                NEXT_MASK: torch.stack([r.next_mask for r in records]),
+                TERMINATED: torch.tensor([r.terminal for r in records], dtype=torch.bool),
+            },
+            batch_size=[len(records)],
+        )
+
+    def _flush(self, learner: _SubtaskLearner) -> None:
+        """Write the transitions stored since the last update into the replay buffer, in order."""
+        if learner.pending and learner.buffer is not None:
+            learner.buffer.extend(self._batch(learner.pending))
+            learner.pending = []
+
+    def _learning_rate(
+        self, learner: _SubtaskLearner, visits_key: tuple[tuple[int, ...], int] | None
+    ) -> float:
+        config = self.config
+        if config.lr_schedule == "constant":
+            return config.lr
+        if config.lr_schedule == "subtask_updates":
+            count = learner.updates
+        else:
+            assert visits_key is not None
+            count = learner.visits.get(visits_key, 0)
+        ratio = config.lr_scale / (config.lr_scale + count)
+        return config.lr * (ratio if config.lr_power == 1.0 else ratio**config.lr_power)
+
+    def _update(
+        self, learner: _SubtaskLearner, batch: TensorDict, *, visits_key: tuple[tuple[int, ...], int] | None
+    ) -> UpdateStats:
+        config = self.config
+        if config.lr_schedule != "constant":
+            rate = self._learning_rate(learner, visits_key)
+            for group in learner.optimizer.param_groups:
+                group["lr"] = rate
+        out = learner.loss(batch)
+        learner.optimizer.zero_grad(set_to_none=True)
+        out["loss"].backward()
+        if config.grad_clip is not None:
+            torch.nn.utils.clip_grad_norm_(learner.parameters, config.grad_clip, foreach=True)
+        learner.optimizer.step()
+        learner.updates += 1
+        if visits_key is not None and config.lr_schedule == "visits":
+            learner.visits[visits_key] = learner.visits.get(visits_key, 0) + 1
+        if learner.target is not None:
+            if config.target == "soft":
+                torch._foreach_lerp_(learner.target_parameters, learner.parameters, config.target_rate)
+            elif learner.updates % config.target_every == 0:
+                torch._foreach_copy_(learner.target_parameters, learner.parameters)
+        return UpdateStats(
+            td_error=out["td_error"].item(),
+            q=out["q"].item(),
+            loss=out["loss"].item(),
+            samples=batch.batch_size[0],
+        )
+
+    def state_dict(self) -> dict[str, Any]:
+        """Everything needed to continue bit for bit: per subtask the network, target, optimiser, replay buffer
+        (with its sampling generator) and counters; the epsilon schedule's position; the settings."""
+        subtasks: dict[str, Any] = {}
+        for learner in self._learners:
+            self._flush(learner)
+            subtasks[learner.subtask.name] = {
+                "network": learner.network.state_dict(),
+                "target": None if learner.target is None else learner.target.state_dict(),
+                "optimizer": learner.optimizer.state_dict(),
+                "buffer": None if learner.buffer is None else _buffer_state(learner.buffer),
+                "sampling": learner.sampling.get_state(),
+                "stored": learner.stored,
+                "updates": learner.updates,
+                "visits": [[list(s), a, n] for (s, a), n in learner.visits.items()],
+            }
+        return {
+            "kind": self.kind,
+            "domain": self.domain.name,
+            "config": _plain(self.config),
+            "seed": self.seed,
+            "choices": self.choices,
+            "states": {
+                s.name: [list(state) for state in index]
+                if (index := self._index[s.index]) is not None
+                else None
+                for s in self.domain.subtasks
+            },
+            "subtasks": subtasks,
+        }
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        if state.get("kind") != self.kind:
+            raise ValueError(f"saved by a {state.get('kind')!r} learner, not a neural one")
+        if state.get("domain") != self.domain.name:
+            raise ValueError(f"saved for domain {state.get('domain')!r}, not {self.domain.name!r}")
+        if state.get("config") != _plain(self.config):
+            raise ValueError(f"saved with other settings: {state.get('config')}")
+        mine = {s.name: [list(x) for x in i] if (i := self._index[s.index]) is not None else None
+                for s in self.domain.subtasks}  # fmt: skip
+        if state.get("states") != mine:
+            raise ValueError("saved over another index of the subtasks' states")
+        saved = state.get("subtasks")
+        if not isinstance(saved, Mapping) or set(saved) != {s.name for s in self.domain.subtasks}:
+            raise ValueError("saved for other subtasks than this domain's")
+        for learner in self._learners:
+            part = saved[learner.subtask.name]
+            try:
+                self._load_subtask(learner, part)
+            except (KeyError, TypeError, RuntimeError) as error:
+                raise ValueError(f"{learner.subtask.label}: the saved state does not fit ({error})") from None
+        self.choices = int(state["choices"])
+
+    def _load_subtask(self, learner: _SubtaskLearner, part: Mapping[str, Any]) -> None:
+        for name, tensor in part["network"].items():
+            if not bool(torch.isfinite(tensor).all()):
+                raise ValueError(
+                    f"{learner.subtask.label}: the saved {name} holds values that are not finite"
+                )
+        learner.network.load_state_dict(part["network"])
+        if learner.target is not None:
+            learner.target.load_state_dict(part["target"])
+        learner.optimizer.load_state_dict(part["optimizer"])
+        if learner.buffer is not None:
+            learner.buffer = _buffer(self.config, learner.sampling)
+            saved = part["buffer"]
+            if saved["size"]:
+                data = {key: saved["data"][_name(key)] for key in _KEYS}
+                learner.buffer.extend(TensorDict(data, batch_size=[saved["size"]]))
+                learner.buffer.writer.load_state_dict(saved["writer"])
+            learner.batch, learner.leaves = None, []
+        learner.sampling.set_state(part["sampling"])
+        learner.pending = []
+        learner.stored = int(part["stored"])
+        learner.updates = int(part["updates"])
+        learner.visits = {(tuple(s), int(a)): int(n) for s, a, n in part["visits"]}
+
+    def save(self, directory: Path) -> None:
+        """Write the whole learner (networks, targets, optimisers, replay buffers) to `directory/weights.pt`."""
+        write_atomic(directory / FILE, lambda stream: torch.save(self.state_dict(), stream))
+
+    def load(self, directory: Path) -> None:
+        path = directory / FILE
+        try:
+            state = torch.load(path, weights_only=True)
+        except (OSError, RuntimeError, EOFError, ValueError) as error:
+            raise ValueError(f"{path}: cannot be read as a neural learner ({error})") from None
+        if not isinstance(state, dict):
+            raise ValueError(f"{path}: not a neural learner's state")
+        self.load_state_dict(state)
+
+
+def _buffer(config: NeuralConfig, sampling: torch.Generator) -> TensorDictReplayBuffer:
+    return TensorDictReplayBuffer(
+        storage=LazyTensorStorage(config.buffer_size), batch_size=config.batch_size, generator=sampling
+    )
+
+
+def _name(key: str | tuple[str, ...]) -> str:
+    return key if isinstance(key, str) else ".".join(key)
+
+
+def _buffer_state(buffer: TensorDictReplayBuffer) -> dict[str, Any]:
+    """The stored transitions (only the written rows: the storage's others hold whatever memory held) and the
+    writer's position, as plain tensors."""
+    size = len(buffer)
+    if size == 0:
+        return {"size": 0}
+    stored = buffer.storage.get(slice(None))
+    return {
+        "size": size,
+        "data": {_name(key): stored.get(key).clone() for key in _KEYS},
+        "writer": buffer.writer.state_dict(),
+    }
+
+
+def _plain(config: NeuralConfig) -> dict[str, Any]:
+    plain = dataclasses.asdict(config)
+    plain["hidden"] = list(config.hidden)
+    return plain
