@@ -223,8 +223,8 @@ def _visited(learner: Learner, subtask: Any) -> list[tuple[Any, ...]]:
         return [
             (tuple(values.index(x) for values, x in zip(names, row[0], strict=True)),) for row in state["q"]
         ]
-    stored = state["buffer"]
-    if not stored["size"]:
+    stored = state["replay"]
+    if not stored["stored"]:
         return []
     return [(tuple(int(x) for x in row),) for row in stored["data"]["observation"]]
 

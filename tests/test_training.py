@@ -11,7 +11,7 @@ import pytest
 
 from hmarl.cli import main
 from hmarl.config import load_experiment
-from hmarl.errors import DomainError
+from hmarl.errors import ConfigError
 from hmarl.paths import CONFIGS
 from hmarl.training import COLUMNS, evaluate, load_run, make_env, make_executor, train
 
@@ -95,9 +95,27 @@ def test_bad_experiment_file_names_the_key(tmp_path: Path) -> None:
         (text.replace("nonverbal: joint", "nonverbal: sometimes"), "agent.nonverbal", "'sometimes'"),
         (text.replace("episodes: 10000", "episodes: -3"), "train.episodes", "-3"),
         (text.replace("quiz_users.yaml", "nobody.yaml"), "env.sim", "nobody.yaml"),
+        (
+            text.replace("    epsilon: 0.01", "    epsilon: 0.01\n    eps: 3"),
+            "agent.tabular.eps",
+            "unknown key",
+        ),
+        (
+            text.replace("alpha_schedule: subtask_updates", "alpha_schedule: often"),
+            "agent.tabular.alpha_schedule",
+            "'often'",
+        ),
+        (text.replace("kind: tabular", "kind: deep"), "agent.kind", "'deep'"),
+        (text.replace("    gamma: 0.99", "    gamma: high"), "agent.tabular.gamma", "'high'"),
+        # The layout before the learner's settings had their own group: named, not silently ignored.
+        (
+            text.replace("  tabular:\n    gamma: 0.99", "  gamma: 0.99\n  tabular:"),
+            "agent.gamma",
+            "unknown key",
+        ),
     ):
         path.write_text(wrong)
-        with pytest.raises(DomainError) as caught:
+        with pytest.raises(ConfigError) as caught:
             load_experiment(path)
         assert caught.value.file == str(path)
         assert caught.value.key == key and value in caught.value.message

@@ -28,7 +28,6 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 from tensordict.nn import TensorDictModule
-from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from hmarl.domain.analysis import reachable_states
 from hmarl.domain.conditions import State
@@ -42,23 +41,13 @@ from hmarl.learners.base import (
     explore_draw,
     greedy_position,
 )
-from hmarl.learners.loss import (
-    ACTION,
-    NEXT_MASK,
-    NEXT_OBSERVATION,
-    OBSERVATION,
-    REWARD,
-    STEPS,
-    TERMINATED,
-    SMDPQLoss,
-)
+from hmarl.learners.loss import OBSERVATION, SMDPQLoss
 from hmarl.learners.networks import NetworkShape, NumpyQ, SubtaskQNetwork
 from hmarl.learners.neural_config import NeuralConfig
+from hmarl.learners.replay import Record, SubtaskReplay, as_batch
 from hmarl.learners.tabular import TabularConfig
 
 ACTION_VALUE = "action_value"
-_KEYS = (OBSERVATION, ACTION, STEPS, REWARD, NEXT_OBSERVATION, NEXT_MASK, TERMINATED)
-"""The keys of a stored transition."""
 FILE = "weights.pt"
 """The torch-native file a neural learner writes into a run directory."""
 _DTYPES = {"float32": torch.float32, "float64": torch.float64}
@@ -69,27 +58,10 @@ def _derived_seed(seed: int, stream: int) -> int:
     return int(np.random.SeedSequence([seed, stream]).generate_state(2, np.uint64)[0] >> np.uint64(1))
 
 
-class _Record:
-    """One stored SMDP transition, in the replay buffer's layout, before it is written there."""
-
-    __slots__ = ("action", "next_mask", "next_observation", "observation", "reward", "tau", "terminal")
-
-    def __init__(
-        self,
-        observation: tuple[int, ...],
-        action: int,
-        reward: float,
-        tau: int,
-        next_observation: tuple[int, ...],
-        next_mask: torch.Tensor,
-        terminal: bool,
-    ) -> None:
-        self.observation, self.action, self.reward, self.tau = observation, action, reward, tau
-        self.next_observation, self.next_mask, self.terminal = next_observation, next_mask, terminal
-
-
 class _SubtaskLearner:
-    """Everything one subtask learns with: network, target, optimiser, loss, replay buffer, counters."""
+    """Everything one subtask learns with: network, target, optimiser, loss, replay buffer, counters.
+
+    `generator` draws the initial weights; `seed` seeds the replay's sampling."""
 
     def __init__(
         self,
@@ -116,14 +88,12 @@ class _SubtaskLearner:
             else torch.optim.SGD(self.parameters, lr=config.lr, foreach=True)
         )
         self.loss = SMDPQLoss(self.network, self.target, gamma=config.gamma, loss_function=config.loss)
-        self.sampling = torch.Generator().manual_seed(seed)
-        self.buffer = _buffer(config, self.sampling) if config.replay else None
+        self.replay = (
+            SubtaskReplay(size=config.buffer_size, batch_size=config.batch_size, seed=seed, dtype=shape.dtype)
+            if config.replay
+            else None
+        )
         self.numpy = NumpyQ(self.network)
-        self.batch: TensorDict | None = None
-        """The tensordict that every sampled batch is written into (see `NeuralLearner._sample`)."""
-        self.leaves: list[tuple[torch.Tensor, torch.Tensor]] = []
-        """Pairs (the replay storage's tensor, the batch's tensor) per stored key."""
-        self.pending: list[_Record] = []
         self.stored = 0
         self.updates = 0
         self.visits: dict[tuple[tuple[int, ...], int], int] = {}
@@ -321,7 +291,7 @@ class NeuralLearner:
             if transition.terminal and self._index[subtask.index] is not None
             else self.encode(subtask, transition.next_state)
         )
-        record = _Record(
+        record = Record(
             observation,
             verbal * subtask.joint_shape[1] + nonverbal,
             transition.reward,
@@ -332,11 +302,10 @@ class NeuralLearner:
         )
         learner.stored += 1
         config = self.config
-        if not config.replay:
-            return self._update(
-                learner, self._batch([record]), visits_key=(record.observation, record.action)
-            )
-        learner.pending.append(record)
+        if learner.replay is None:
+            batch = as_batch([record], self._dtype)
+            return self._update(learner, batch, visits_key=(record.observation, record.action))
+        learner.replay.add(record)
         if learner.stored < config.learning_starts or learner.stored % config.update_every:
             return None
         return self.update(subtask)
@@ -345,56 +314,13 @@ class NeuralLearner:
         """One update of the subtask's network from a batch of its replay buffer (what `learn` does every
         `update_every` transitions, once `learning_starts` are stored)."""
         learner = self._learners[subtask.index]
-        if learner.buffer is None:
+        if learner.replay is None:
             raise ValueError(f"{subtask.label}: a learner without replay updates only from each transition")
-        self._flush(learner)
-        if len(learner.buffer) == 0:
-            raise ValueError(f"{subtask.label}: the replay buffer is empty")
-        return self._update(learner, self._sample(learner), visits_key=None)
-
-    def _sample(self, learner: _SubtaskLearner) -> TensorDict:
-        """A batch drawn uniformly, with replacement, from the subtask's replay buffer by its own generator.
-
-        The same as `buffer.storage.get(index)`, read from the storage's tensors directly: TorchRL's sampling
-        path (`buffer.sample()`, or indexing the buffer or its storage) costs several times plain indexing
-        here, more than the rest of an update's bookkeeping. A `LazyTensorStorage` allocates its tensors once,
-        at the first write, and never again, so they are taken then.
-        """
-        buffer = learner.buffer
-        assert buffer is not None
-        if learner.batch is None or not learner.leaves:
-            stored = buffer.storage._storage
-            size = self.config.batch_size
-            learner.batch = TensorDict(
-                {key: stored.get(key)[:size].clone() for key in _KEYS}, batch_size=[size]
-            )
-            learner.leaves = [(stored.get(key), learner.batch.get(key)) for key in _KEYS]
-        index = torch.randint(len(buffer), (self.config.batch_size,), generator=learner.sampling)
-        for stored_tensor, batch_tensor in learner.leaves:
-            torch.index_select(stored_tensor, 0, index, out=batch_tensor)
-        return learner.batch
-
-    def _batch(self, records: list[_Record]) -> TensorDict:
-        """Records as a tensordict in the buffer's layout (TorchRL's keys)."""
-        dtype = self._dtype
-        return TensorDict(
-            {
-                OBSERVATION: torch.tensor([r.observation for r in records], dtype=torch.long),
-                ACTION: torch.tensor([r.action for r in records], dtype=torch.long),
-                STEPS: torch.tensor([r.tau for r in records], dtype=torch.long),
-                REWARD: torch.tensor([r.reward for r in records], dtype=dtype),
-                NEXT_OBSERVATION: torch.tensor([r.next_observation for r in records], dtype=torch.long),
-                NEXT_MASK: torch.stack([r.next_mask for r in records]),
-                TERMINATED: torch.tensor([r.terminal for r in records], dtype=torch.bool),
-            },
-            batch_size=[len(records)],
-        )
-
-    def _flush(self, learner: _SubtaskLearner) -> None:
-        """Write the transitions stored since the last update into the replay buffer, in order."""
-        if learner.pending and learner.buffer is not None:
-            learner.buffer.extend(self._batch(learner.pending))
-            learner.pending = []
+        try:
+            batch = learner.replay.sample()
+        except ValueError as error:
+            raise ValueError(f"{subtask.label}: {error}") from None
+        return self._update(learner, batch, visits_key=None)
 
     def _learning_rate(
         self, learner: _SubtaskLearner, visits_key: tuple[tuple[int, ...], int] | None
@@ -444,13 +370,11 @@ class NeuralLearner:
         (with its sampling generator) and counters; the epsilon schedule's position; the settings."""
         subtasks: dict[str, Any] = {}
         for learner in self._learners:
-            self._flush(learner)
             subtasks[learner.subtask.name] = {
                 "network": learner.network.state_dict(),
                 "target": None if learner.target is None else learner.target.state_dict(),
                 "optimizer": learner.optimizer.state_dict(),
-                "buffer": None if learner.buffer is None else _buffer_state(learner.buffer),
-                "sampling": learner.sampling.get_state(),
+                "replay": None if learner.replay is None else learner.replay.state_dict(),
                 "stored": learner.stored,
                 "updates": learner.updates,
                 "visits": [[list(s), a, n] for (s, a), n in learner.visits.items()],
@@ -502,16 +426,8 @@ class NeuralLearner:
         if learner.target is not None:
             learner.target.load_state_dict(part["target"])
         learner.optimizer.load_state_dict(part["optimizer"])
-        if learner.buffer is not None:
-            learner.buffer = _buffer(self.config, learner.sampling)
-            saved = part["buffer"]
-            if saved["size"]:
-                data = {key: saved["data"][_name(key)] for key in _KEYS}
-                learner.buffer.extend(TensorDict(data, batch_size=[saved["size"]]))
-                learner.buffer.writer.load_state_dict(saved["writer"])
-            learner.batch, learner.leaves = None, []
-        learner.sampling.set_state(part["sampling"])
-        learner.pending = []
+        if learner.replay is not None:
+            learner.replay.load_state_dict(part["replay"])
         learner.stored = int(part["stored"])
         learner.updates = int(part["updates"])
         learner.visits = {(tuple(s), int(a)): int(n) for s, a, n in part["visits"]}
@@ -529,30 +445,6 @@ class NeuralLearner:
         if not isinstance(state, dict):
             raise ValueError(f"{path}: not a neural learner's state")
         self.load_state_dict(state)
-
-
-def _buffer(config: NeuralConfig, sampling: torch.Generator) -> TensorDictReplayBuffer:
-    return TensorDictReplayBuffer(
-        storage=LazyTensorStorage(config.buffer_size), batch_size=config.batch_size, generator=sampling
-    )
-
-
-def _name(key: str | tuple[str, ...]) -> str:
-    return key if isinstance(key, str) else ".".join(key)
-
-
-def _buffer_state(buffer: TensorDictReplayBuffer) -> dict[str, Any]:
-    """The stored transitions (only the written rows: the storage's others hold whatever memory held) and the
-    writer's position, as plain tensors."""
-    size = len(buffer)
-    if size == 0:
-        return {"size": 0}
-    stored = buffer.storage.get(slice(None))
-    return {
-        "size": size,
-        "data": {_name(key): stored.get(key).clone() for key in _KEYS},
-        "writer": buffer.writer.state_dict(),
-    }
 
 
 def _plain(config: NeuralConfig) -> dict[str, Any]:
