@@ -379,44 +379,55 @@ class NeuralLearner:
                 "updates": learner.updates,
                 "visits": [[list(s), a, n] for (s, a), n in learner.visits.items()],
             }
+        return {**self._header(), "subtasks": subtasks}
+
+    def _header(self) -> dict[str, Any]:
+        """What a saved state must match to be loaded here, and the epsilon schedule's position."""
         return {
             "kind": self.kind,
             "domain": self.domain.name,
             "config": _plain(self.config),
             "seed": self.seed,
             "choices": self.choices,
-            "states": {
-                s.name: [list(state) for state in index]
-                if (index := self._index[s.index]) is not None
-                else None
-                for s in self.domain.subtasks
-            },
-            "subtasks": subtasks,
+            "states": self._indexed(),
         }
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        for learner, part in self._matching(state).items():
+            try:
+                self._load_networks(learner, part)
+                learner.optimizer.load_state_dict(part["optimizer"])
+                if learner.replay is not None:
+                    learner.replay.load_state_dict(part["replay"])
+                learner.stored = int(part["stored"])
+                learner.updates = int(part["updates"])
+                learner.visits = {(tuple(s), int(a)): int(n) for s, a, n in part["visits"]}
+            except (KeyError, TypeError, RuntimeError) as error:
+                raise ValueError(f"{learner.subtask.label}: the saved state does not fit ({error})") from None
+        self.choices = int(state["choices"])
+
+    def _matching(self, state: Mapping[str, Any]) -> dict[_SubtaskLearner, Mapping[str, Any]]:
+        """Each subtask's part of a saved state, once the state is known to be this learner's."""
         if state.get("kind") != self.kind:
             raise ValueError(f"saved by a {state.get('kind')!r} learner, not a neural one")
         if state.get("domain") != self.domain.name:
             raise ValueError(f"saved for domain {state.get('domain')!r}, not {self.domain.name!r}")
         if state.get("config") != _plain(self.config):
             raise ValueError(f"saved with other settings: {state.get('config')}")
-        mine = {s.name: [list(x) for x in i] if (i := self._index[s.index]) is not None else None
-                for s in self.domain.subtasks}  # fmt: skip
-        if state.get("states") != mine:
+        if state.get("states") != self._indexed():
             raise ValueError("saved over another index of the subtasks' states")
         saved = state.get("subtasks")
         if not isinstance(saved, Mapping) or set(saved) != {s.name for s in self.domain.subtasks}:
             raise ValueError("saved for other subtasks than this domain's")
-        for learner in self._learners:
-            part = saved[learner.subtask.name]
-            try:
-                self._load_subtask(learner, part)
-            except (KeyError, TypeError, RuntimeError) as error:
-                raise ValueError(f"{learner.subtask.label}: the saved state does not fit ({error})") from None
-        self.choices = int(state["choices"])
+        return {learner: saved[learner.subtask.name] for learner in self._learners}
 
-    def _load_subtask(self, learner: _SubtaskLearner, part: Mapping[str, Any]) -> None:
+    def _indexed(self) -> dict[str, list[list[int]] | None]:
+        return {
+            s.name: None if (index := self._index[s.index]) is None else [list(state) for state in index]
+            for s in self.domain.subtasks
+        }
+
+    def _load_networks(self, learner: _SubtaskLearner, part: Mapping[str, Any]) -> None:
         for name, tensor in part["network"].items():
             if not bool(torch.isfinite(tensor).all()):
                 raise ValueError(
@@ -425,26 +436,36 @@ class NeuralLearner:
         learner.network.load_state_dict(part["network"])
         if learner.target is not None:
             learner.target.load_state_dict(part["target"])
-        learner.optimizer.load_state_dict(part["optimizer"])
-        if learner.replay is not None:
-            learner.replay.load_state_dict(part["replay"])
-        learner.stored = int(part["stored"])
-        learner.updates = int(part["updates"])
-        learner.visits = {(tuple(s), int(a)): int(n) for s, a, n in part["visits"]}
 
     def save(self, directory: Path) -> None:
-        """Write the whole learner (networks, targets, optimisers, replay buffers) to `directory/weights.pt`."""
-        write_atomic(directory / FILE, lambda stream: torch.save(self.state_dict(), stream))
+        """Write the networks (and target networks) to `directory/weights.pt`: what acting and evaluating need.
+        The optimisers and replay buffers, which continuing exactly needs too, are in `state_dict()`."""
+        state = self._header()
+        state["subtasks"] = {
+            learner.subtask.name: {
+                "network": learner.network.state_dict(),
+                "target": None if learner.target is None else learner.target.state_dict(),
+            }
+            for learner in self._learners
+        }
+        write_atomic(directory / FILE, lambda stream: torch.save(state, stream))
 
     def load(self, directory: Path) -> None:
+        """Read the networks that `save` wrote (the optimisers and replay buffers start afresh)."""
         path = directory / FILE
         try:
             state = torch.load(path, weights_only=True)
-        except (OSError, RuntimeError, EOFError, ValueError) as error:
+        except (OSError, RuntimeError, EOFError, ValueError, AttributeError) as error:
             raise ValueError(f"{path}: cannot be read as a neural learner ({error})") from None
         if not isinstance(state, dict):
             raise ValueError(f"{path}: not a neural learner's state")
-        self.load_state_dict(state)
+        for learner, part in self._matching(state).items():
+            try:
+                self._load_networks(learner, part)
+            except (KeyError, TypeError, RuntimeError) as error:
+                raise ValueError(
+                    f"{learner.subtask.label}: the saved network does not fit ({error})"
+                ) from None
 
 
 def _plain(config: NeuralConfig) -> dict[str, Any]:
