@@ -80,16 +80,14 @@ class _Frame:
     tau: int = 0
 
 
-def _summaries(domain: Domain, measured: list[tuple[int, UpdateStats]]) -> dict[str, LearningSummary]:
-    """Per subtask name, the means of what its learner measured over an episode."""
-    by_subtask: dict[int, list[UpdateStats]] = {}
-    for index, stats in measured:
-        by_subtask.setdefault(index, []).append(stats)
+def _summaries(domain: Domain, measured: list[list[UpdateStats]]) -> dict[str, LearningSummary]:
+    """Per subtask name, the means of what its learner measured over an episode (`measured[subtask index]`)."""
     summaries = {}
-    for index in sorted(by_subtask):
-        updates = by_subtask[index]
+    for subtask, updates in zip(domain.subtasks, measured, strict=True):
+        if not updates:
+            continue
         losses = [s.loss for s in updates if s.loss is not None]
-        summaries[domain.subtasks[index].name] = LearningSummary(
+        summaries[subtask.name] = LearningSummary(
             updates=len(updates),
             td_error=sum(s.td_error for s in updates) / len(updates),
             q=sum(s.q for s in updates) / len(updates),
@@ -127,7 +125,7 @@ class Executor:
         self._last: tuple[int, State, State, AllowedActions | None] = (-1, (), (), None)
         self._nothing = [AllowedActions.build((), s.joint_shape) for s in self.domain.subtasks]
         self._calls: dict[tuple[int, int], AllowedActions] = {}
-        self._measured: list[tuple[int, UpdateStats]] = []
+        self._measured: list[list[UpdateStats]] = [[] for _ in self.domain.subtasks]
 
     def allowed(self, subtask: Subtask, state: State) -> AllowedActions:
         """What the subtask may do in the full state `state` (under the baseline's restriction, if any)."""
@@ -175,13 +173,13 @@ class Executor:
         steps, total = 0, 0.0
         sums: list[float] = []
         named: Any = None
-        self._measured = []
+        self._measured = [[] for _ in domain.subtasks]
         terminated = truncated = False
         while stack:
             subtask = domain.subtasks[stack[-1]]
             full = env.state
             projected, allowed = self._view(subtask, full)
-            if not allowed:
+            if not allowed.pairs:
                 raise RuntimeError(f"{subtask.label} allows no joint action in {domain.describe(full)}")
             action = learner.act(subtask, projected, allowed, rng, explore=explore)
             frames.append(_Frame(subtask, projected, action))
@@ -259,7 +257,7 @@ class Executor:
         subtask = frame.subtask
         projected, allowed = self._view(subtask, full)
         if next_allowed is None:
-            if not allowed:
+            if not allowed.pairs:
                 raise RuntimeError(f"{subtask.label} allows no joint action in {self.domain.describe(full)}")
             next_allowed = allowed
         measured = self.learner.learn(
@@ -275,7 +273,7 @@ class Executor:
             ),
         )
         if measured is not None:
-            self._measured.append((subtask.index, measured))
+            self._measured[subtask.index].append(measured)
 
 
 def _common_prefix(before: Sequence[int], after: Sequence[int]) -> int:

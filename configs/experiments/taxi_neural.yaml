@@ -23,5 +23,5 @@ agent:
     epsilon_start: 1.0
     epsilon_decay: 50000
 train:
-  episodes: 1500
+  episodes: 1000
   seed: 0
