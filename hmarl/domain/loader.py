@@ -148,7 +148,8 @@ _LOADED: dict[tuple[str, int, int, bool], Domain] = {}
 def load_domain(path: str | Path, *, analyse: bool = True) -> Domain:
     """Load a domain file; with `analyse`, also check it against its reachable dialogue states.
 
-    A `Domain` is immutable, so a file loaded once is not parsed and searched again while it is unchanged.
+    A `Domain` is immutable, so a file loaded once is not parsed and searched again while it is unchanged; the
+    search's result is also kept on disk for the next process (`hmarl.domain.cache`).
     """
     file = str(path)
     try:
@@ -165,9 +166,16 @@ def load_domain(path: str | Path, *, analyse: bool = True) -> Domain:
         return _LOADED[key]
     domain = parse_domain(load_yaml(path), file=file)
     if analyse:
+        from hmarl.domain import cache
         from hmarl.domain.analysis import analyse as run_analysis
+        from hmarl.domain.analysis import remember
 
-        run_analysis(domain)
+        content = Path(path).read_bytes()
+        stats = cache.load(content)
+        if stats is not None:
+            remember(domain, stats)
+        else:
+            cache.store(content, run_analysis(domain))
     if key is not None:
         _LOADED[key] = domain
     return domain
