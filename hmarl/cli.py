@@ -1,6 +1,7 @@
-"""The `hmarl` command line. Thin: it parses arguments and calls the library.
+"""The `hmarl` command line. Thin: it parses arguments, calls the library and reports.
 
-Errors in input files are printed as one line naming the file, the key and the value, with exit code 2.
+A mistake in an input (a file, a setting, a flag) is one line naming where, the key and the value, with exit
+code 2; Ctrl-C stops training at the end of an episode with a checkpoint, exit code 130; no traceback either way.
 """
 
 from __future__ import annotations
@@ -12,11 +13,42 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any, NoReturn
 
-from hmarl.domain.analysis import analyse
-from hmarl.domain.loader import load_domain
-from hmarl.errors import DomainError
+from hmarl import __version__
+from hmarl.errors import ConfigError, DomainError
 from hmarl.paths import QUIZ_DOMAIN, QUIZ_USERS
+
+DESCRIPTION = """\
+Hierarchical multiagent reinforcement learning for robots that coordinate what they say with how they move
+(Cuayahuitl and Dethlefs): train, evaluate and compare learners on dialogue domains such as the Quiz."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage mistake is one line and exit code 2, like every other input mistake."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+class _Help(argparse.HelpFormatter):
+    """Help that shows each option's default where it has one, and keeps the descriptions' paragraphs."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ""
+        if action.default not in (None, False, [], argparse.SUPPRESS) and "%(default)" not in text:
+            text += " (default: %(default)s)"
+        return text
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        import textwrap
+
+        paragraphs = text.split("\n\n")
+        return "\n\n".join(
+            textwrap.fill(" ".join(p.split()), width, initial_indent=indent, subsequent_indent=indent,
+                          break_on_hyphens=False)
+            for p in paragraphs
+        )  # fmt: skip
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -24,13 +56,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     # than two on 2 cores), and `compare` runs a process per core. torch and TorchRL read these on import.
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     os.environ.setdefault("RL_LOGGING_LEVEL", "WARNING")  # TorchRL logs every replay storage it allocates
-    parser = _parser()
-    args = parser.parse_args(argv)
+    try:
+        args = _parser().parse_args(argv)
+    except SystemExit as stop:  # --help, --version, or a usage mistake (already reported on one line)
+        return stop.code if isinstance(stop.code, int) else 0
     try:
         return int(args.run(args))
     except DomainError as error:
         print(f"hmarl: error: {error}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("hmarl: interrupted", file=sys.stderr)
+        return 130
     except BrokenPipeError:
         # The reader of the output went away (`hmarl ... | head`): stop quietly, as other tools do.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
@@ -38,33 +75,80 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="hmarl", description=__doc__)
-    commands = parser.add_subparsers(dest="command", required=True)
+    formatter = _Help
+    parser = _Parser(prog="hmarl", description=DESCRIPTION, formatter_class=formatter)
+    parser.add_argument("--version", action="version", version=f"hmarl {__version__}")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
 
-    domain = commands.add_parser("domain", help="inspect a domain file")
-    domain_commands = domain.add_subparsers(dest="domain_command", required=True)
-    stats = domain_commands.add_parser("stats", help="count variables, actions, and state-action spaces")
+    domain = commands.add_parser("domain", help="inspect a domain file", description="Inspect a domain file.")
+    domain_commands = domain.add_subparsers(dest="domain_command", required=True, metavar="COMMAND")
+    stats = domain_commands.add_parser(
+        "stats",
+        help="count variables, actions and state-action spaces",
+        description="Count a domain's variables, actions and subtasks, and its state-action spaces: all values "
+        "of all variables x all joint actions (the paper's ~10^12), and what the constraints allow in the states "
+        "the dialogue can reach (the paper's ~10^4). Also validates the domain.",
+        formatter_class=formatter,
+    )
     stats.add_argument("path", help="a domain file, e.g. configs/domains/quiz.yaml")
     stats.add_argument("--json", action="store_true", help="print JSON")
     stats.set_defaults(run=_domain_stats)
 
-    simulate = commands.add_parser("simulate", help="print one simulated Quiz dialogue, turn by turn")
+    simulate = commands.add_parser(
+        "simulate",
+        help="print one simulated Quiz dialogue, turn by turn",
+        description="Play one dialogue between the robot, choosing allowed joint actions at random, and the "
+        "simulated user, and print it turn by turn. Needs a domain with a user simulator (the Quiz).",
+        formatter_class=formatter,
+    )
     simulate.add_argument("--domain", default=str(QUIZ_DOMAIN), help="the domain file")
     simulate.add_argument("--sim", default=str(QUIZ_USERS), help="the user simulator file")
-    simulate.add_argument("--seed", type=int, default=0, help="seed of the user and the dialogue")
-    simulate.add_argument("--max-steps", type=int, default=120, help="cap on primitive steps")
+    simulate.add_argument(
+        "--seed", type=int, metavar="S", default=0, help="seed of the user and the dialogue"
+    )
+    simulate.add_argument(
+        "--max-steps", type=int, metavar="N", default=120, help="cap on the dialogue's exchanges"
+    )
     simulate.set_defaults(run=_simulate)
-    train = commands.add_parser("train", help="train one learner from an experiment file")
-    train.add_argument("config", help="an experiment file, e.g. configs/experiments/quiz_joint_tabular.yaml")
-    train.add_argument("--episodes", type=int, help="episodes (default: the file's)")
-    train.add_argument("--seed", type=int, help="seed (default: the file's)")
-    train.add_argument("--out", help="run directory (default: runs/{experiment}__{algo}__{seed}__{time})")
+
+    train = commands.add_parser(
+        "train",
+        help="train one learner from an experiment file, or resume a run",
+        description="Train one learner (tabular or neural) from an experiment file into a run directory: "
+        "episodes.csv grows as it goes, TensorBoard logs (tensorboard --logdir DIR) and checkpoints are written "
+        "along the way. Ctrl-C stops at the end of the episode under way, with a checkpoint; --resume continues "
+        "exactly where the last checkpoint left off.",
+        formatter_class=formatter,
+    )
+    train.add_argument(
+        "config", nargs="?", help="an experiment file, e.g. configs/experiments/quiz_joint_tabular.yaml"
+    )
+    train.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a setting by its dotted key, checked like the file (repeatable), e.g. --set agent.neural.lr=3e-4",
+    )
+    train.add_argument(
+        "--episodes", type=int, metavar="N", help="episodes in all (default: the file's train.episodes)"
+    )
+    train.add_argument("--seed", type=int, metavar="S", help="seed (default: the file's train.seed)")
+    train.add_argument(
+        "--out", metavar="DIR", help="run directory (default: runs/{experiment}__{kind}__{seed}__{time})"
+    )
+    train.add_argument("--force", action="store_true", help="replace a run already in --out")
+    train.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its last checkpoint")
     train.set_defaults(run=_train)
 
     evaluate = commands.add_parser(
-        "evaluate", help="run a trained policy greedily and report its mean reward"
+        "evaluate",
+        help="run a trained policy greedily and report its mean reward",
+        description="Run a trained policy greedily, without learning, and report its mean reward with a 95 %% "
+        "interval and the mean of each reward component. Taxi: every start state once.",
+        formatter_class=formatter,
     )
-    evaluate.add_argument("run_dir", help="a directory written by `hmarl train`")
+    evaluate.add_argument("run_dir", metavar="RUN", help="a run directory, or one of its checkpoint files")
     evaluate.add_argument(
         "--episodes", type=int, help="episodes (default 1000; Taxi: every start state once)"
     )
@@ -72,84 +156,202 @@ def _parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--json", action="store_true", help="print JSON")
     evaluate.set_defaults(run=_evaluate)
 
-    compare = commands.add_parser("compare", help="train several learners over seeds and compare them")
+    compare = commands.add_parser(
+        "compare",
+        help="train several learners over seeds and compare them",
+        description="Train each experiment with seeds 0 .. N-1 in parallel and print the mean reward over the "
+        "last episodes with a 95 %% interval over seeds, and the first experiment's relative gain over each "
+        "other one (the paper's +27 %% and +8 %%).",
+        formatter_class=formatter,
+    )
     compare.add_argument("configs", nargs="+", help="experiment files; the first is compared with the others")
-    compare.add_argument("--seeds", type=int, default=5, help="number of seeds, 0 .. N-1")
-    compare.add_argument("--episodes", type=int, help="episodes per run (default: the first file's)")
-    compare.add_argument("--window", type=int, default=1000, help="final episodes averaged per run")
-    compare.add_argument("--workers", type=int, default=2, help="processes")
-    compare.add_argument("--out", help="directory for the runs (default: runs/compare__{time})")
+    compare.add_argument("--seeds", type=int, metavar="N", default=5, help="number of seeds, 0 .. N-1")
+    compare.add_argument(
+        "--episodes", type=int, metavar="N", help="episodes per run (default: the first file's)"
+    )
+    compare.add_argument(
+        "--window", type=int, metavar="N", default=1000, help="final episodes averaged per run"
+    )
+    compare.add_argument(
+        "--workers", type=int, metavar="N", default=min(2, os.cpu_count() or 1), help="processes"
+    )
+    compare.add_argument(
+        "--out", metavar="DIR", help="directory for the runs (default: runs/compare__{time})"
+    )
     compare.set_defaults(run=_compare)
     return parser
 
 
-def _stamp() -> str:
-    return time.strftime("%Y%m%d-%H%M%S")
+def _at_least(value: int | None, minimum: int, flag: str) -> None:
+    if value is not None and value < minimum:
+        raise ConfigError("command line", flag, f"expected a whole number of at least {minimum}, got {value}")
+
+
+class _Bar:
+    """A progress bar on stderr (episodes, rate, recent mean reward), shown only when stderr is a terminal."""
+
+    def __init__(self, total: int, initial: int = 0, description: str = "") -> None:
+        self._bar: Any = None
+        self._rewards: list[float] = []
+        if sys.stderr.isatty():
+            from tqdm import tqdm
+
+            self._bar = tqdm(
+                total=total, initial=initial, desc=description, unit="ep", file=sys.stderr, dynamic_ncols=True
+            )
+
+    def episode(self, done: int, stats: Any) -> None:
+        if self._bar is None:
+            return
+        self._rewards.append(stats.reward)
+        self._bar.update(1)
+        if done % 20 == 0:
+            recent = self._rewards[-100:]
+            self._bar.set_postfix(reward=f"{sum(recent) / len(recent):.1f}", refresh=False)
+
+    def advance(self, episodes: int) -> None:
+        if self._bar is not None:
+            self._bar.update(episodes)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
 
 
 def _train(args: argparse.Namespace) -> int:
-    from hmarl.config import load_experiment
-    from hmarl.training import train
+    from hmarl.config import load_experiment, parse_override
+    from hmarl.runs import default_directory
+    from hmarl.training import resume, train
 
-    config = load_experiment(args.config)
-    seed = config.train.seed if args.seed is None else args.seed
-    out = (
-        Path(args.out)
-        if args.out
-        else Path("runs") / f"{config.name}__{config.agent.kind}__{seed}__{_stamp()}"
-    )
+    _at_least(args.episodes, 1, "--episodes")
+    _at_least(args.seed, 0, "--seed")
     started = time.perf_counter()
-    result = train(config, out=out, episodes=args.episodes, seed=seed)
-    window = min(1000, len(result.rewards))
+    if args.resume:
+        if args.config or args.set or args.seed is not None or args.out or args.force:
+            raise ConfigError(
+                "command line",
+                "--resume",
+                "continues the run's own configuration: give only DIR (and --episodes)",
+            )
+        out = Path(args.resume)
+        bar = _Bar(total=args.episodes or 0, description=out.name)
+        try:
+            result = resume(out, episodes=args.episodes, on_episode=bar.episode)
+        finally:
+            bar.close()
+        name = out.name
+    else:
+        if not args.config:
+            raise ConfigError("command line", "CONFIG", "missing: give an experiment file, or --resume DIR")
+        overrides = [(*parse_override(text), f"--set {text}") for text in args.set]
+        if args.episodes is not None:
+            overrides.append(("train.episodes", args.episodes, "--episodes"))
+        if args.seed is not None:
+            overrides.append(("train.seed", args.seed, "--seed"))
+        config = load_experiment(args.config, overrides=overrides)
+        out = (
+            Path(args.out)
+            if args.out
+            else default_directory(config.name, config.agent.kind, config.train.seed)
+        )
+        bar = _Bar(total=config.train.episodes, description=config.name)
+        try:
+            result = train(config, out=out, replace=args.force, on_episode=bar.episode)
+        finally:
+            bar.close()
+        name = config.name
+    seconds = time.perf_counter() - started
+    window = min(1000, result.episodes)
+    if result.stopped:
+        print(
+            f"{name}: stopped after {result.episodes} episodes ({seconds:.1f} s); a checkpoint is in {out}/checkpoints"
+        )
+        print(f"resume with: hmarl train --resume {out}")
+        return 130
     print(
-        f"{config.name}: {len(result.rewards)} episodes in {time.perf_counter() - started:.1f} s, "
-        f"mean reward over the last {window}: {result.mean_last(window):.2f}"
+        f"{name}: {result.episodes} episodes in {seconds:.1f} s, mean reward over the last {window}: "
+        f"{result.mean_last(window):.2f}"
     )
-    print(f"run written to {out}")
+    print(f"run written to {out} (tensorboard --logdir {out})")
     return 0
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from hmarl.training import evaluate
+    from hmarl.evaluation import evaluate
 
+    _at_least(args.seed, 0, "--seed")
     evaluation = evaluate(Path(args.run_dir), episodes=args.episodes, seed=args.seed)
     if args.json:
         print(json.dumps(evaluation.as_json()))
-    else:
-        print(
-            f"greedy policy: mean reward {evaluation.mean_reward:.3f} +- {evaluation.ci95:.3f} (95 % CI) "
-            f"over {evaluation.episodes} episodes"
-        )
+        return 0
+    interval = (
+        f" +- {evaluation.ci95:.3f} (95 % CI)"
+        if evaluation.ci95 is not None
+        else " (one episode: no interval)"
+    )
+    episodes = "episode" if evaluation.episodes == 1 else "episodes"
+    print(
+        f"greedy policy: mean reward {evaluation.mean_reward:.3f}{interval} over {evaluation.episodes} {episodes}"
+    )
+    for name, value in evaluation.components.items():
+        print(f"  {name:<16} {value:+.3f} per episode")
     return 0
 
 
 def _compare(args: argparse.Namespace) -> int:
     from hmarl.config import load_experiment
-    from hmarl.experiments import compare, gain
+    from hmarl.experiments import Stopped, compare, gain
 
+    _at_least(args.seeds, 1, "--seeds")
+    _at_least(args.episodes, 1, "--episodes")
+    _at_least(args.window, 1, "--window")
+    _at_least(args.workers, 1, "--workers")
     configs = [load_experiment(path) for path in args.configs]
     episodes = args.episodes or configs[0].train.episodes
-    out = Path(args.out) if args.out else Path("runs") / f"compare__{_stamp()}"
+    out = Path(args.out) if args.out else Path("runs") / f"compare__{time.strftime('%Y%m%d-%H%M%S')}"
     started = time.perf_counter()
-    results = compare(
-        configs, seeds=range(args.seeds), episodes=episodes, out=out, window=args.window, workers=args.workers
-    )
+    bar = _Bar(total=len(configs) * args.seeds * episodes, description="compare")
+    try:
+        results = compare(
+            configs,
+            seeds=range(args.seeds),
+            episodes=episodes,
+            out=out,
+            window=args.window,
+            workers=args.workers,
+            progress=bar.advance if sys.stderr.isatty() else None,
+        )
+    except Stopped as stopped:
+        bar.close()
+        print(f"hmarl compare: {stopped}; resume a run with: hmarl train --resume DIR", file=sys.stderr)
+        return 130
+    bar.close()
     window = min(args.window, episodes)
+    seeds = "1 seed" if args.seeds == 1 else f"{args.seeds} seeds"
+    learners = "1 learner" if len(configs) == 1 else f"{len(configs)} learners"
+    interval = "95 % CI over seeds" if args.seeds > 1 else "one seed: no interval"
     print(
-        f"{len(configs)} learners x {args.seeds} seeds x {episodes} episodes in "
-        f"{time.perf_counter() - started:.0f} s; mean reward over the last {window} episodes (95 % CI over seeds)"
+        f"{learners} x {seeds} x {episodes} episodes in {time.perf_counter() - started:.0f} s; "
+        f"mean reward over the last {window} episodes ({interval})"
     )
     first = results[0]
     for result in results:
         versus = "" if result is first else f"   {first.name} vs this: {gain(first, result):+.1f} %"
-        print(f"  {result.name:<24} {result.mean:8.2f} +- {result.ci95:5.2f}{versus}")
+        spread = f" +- {result.ci95:5.2f}" if result.ci95 is not None else ""
+        print(f"  {result.name:<24} {result.mean:8.2f}{spread}{versus}")
     print(f"runs and results.json written to {out}")
     return 0
 
 
 def _domain_stats(args: argparse.Namespace) -> int:
-    domain = load_domain(args.path)  # validated by the same search that counts: analyse returns its result
+    from hmarl.domain import cache
+    from hmarl.domain.analysis import analyse
+    from hmarl.domain.loader import load_domain
+
+    # Always a fresh search (it validates and counts at once), not the cached one that other commands use.
+    domain = load_domain(args.path, analyse=False)
     stats = analyse(domain)
+    cache.store(Path(args.path).read_bytes(), stats)
     if args.json:
         print(json.dumps(stats.as_json(), indent=2))
         return 0
@@ -172,8 +374,19 @@ def _domain_stats(args: argparse.Namespace) -> int:
 
 def _simulate(args: argparse.Namespace) -> int:
     from hmarl.dialogue import play_dialogue, random_choice
+    from hmarl.domain.loader import load_domain
     from hmarl.envs.quiz import QuizEnv
 
+    _at_least(args.seed, 0, "--seed")
+    _at_least(args.max_steps, 1, "--max-steps")
+    domain = load_domain(args.domain)
+    if domain.environment is not None:
+        raise ConfigError(
+            args.domain,
+            "environment",
+            f"simulate plays dialogues with a user simulator; domain {domain.name!r} is bound to the gymnasium "
+            f"environment {domain.environment.gymnasium_id!r} instead",
+        )
     env = QuizEnv(domain=args.domain, sim=args.sim, max_steps=args.max_steps)
     total = 0.0
     print(f"A simulated dialogue (seed {args.seed}); the robot picks allowed joint actions at random.")

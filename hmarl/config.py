@@ -14,18 +14,22 @@ or out of range. `read_settings` is the one reader of typed, ranged fields; path
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import os
 import types
 import typing
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal, TypeVar, Union
 
+import yaml
+
 from hmarl.errors import ConfigError, DomainError
 from hmarl.learners.neural_config import NeuralConfig
 from hmarl.learners.tabular import TabularConfig
-from hmarl.yamlio import load_yaml
+from hmarl.yamlio import StrictLoader, load_yaml
 
 NonverbalMode = Literal["joint", "verbal_only", "handcoded"]
 LearnerKind = Literal["tabular", "neural"]
@@ -71,12 +75,25 @@ class TrainConfig:
     """Episodes to train for."""
     seed: int = 0
     """Seeds the user, the dialogues, exploration and the networks' initial weights."""
+    checkpoint_every: int = 1000
+    """Episodes between two checkpoints (0: only when training ends or is stopped)."""
+    keep_checkpoints: int = 3
+    """How many of the latest checkpoints are kept."""
+    log_every: int = 50
+    """Episodes aggregated into one TensorBoard point: each point costs about 150 us (TensorBoard's checksum is
+    pure Python), so every 10 episodes slowed tabular training by 8 %, every 50 by under 2 % (scripts/bench.py)."""
 
     def __post_init__(self) -> None:
         if self.episodes < 1:
             raise ValueError(f"episodes must be at least 1, got {self.episodes}")
         if self.seed < 0:
             raise ValueError(f"seed must be at least 0, got {self.seed}")
+        if self.checkpoint_every < 0:
+            raise ValueError(f"checkpoint_every must be at least 0, got {self.checkpoint_every}")
+        if self.keep_checkpoints < 1:
+            raise ValueError(f"keep_checkpoints must be at least 1, got {self.keep_checkpoints}")
+        if self.log_every < 1:
+            raise ValueError(f"log_every must be at least 1, got {self.log_every}")
 
 
 @dataclass(frozen=True)
@@ -87,28 +104,69 @@ class ExperimentConfig:
     agent: AgentConfig
     train: TrainConfig
 
-    def as_dict(self) -> dict[str, Any]:
-        """Plain data (paths as text) in the file's layout, with only the chosen learner's group."""
-        agent = _plain(self.agent)
+    def as_dict(self, *, relative_to: Path | None = None) -> dict[str, Any]:
+        """Plain data in the file's layout, with only the chosen learner's group; paths as text, relative to
+        the directory `relative_to` (where the data will be written) if given, else absolute."""
+
+        def plain(value: Any) -> Any:
+            if dataclasses.is_dataclass(value) and not isinstance(value, type):
+                return {f.name: plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+            if isinstance(value, tuple):
+                return [plain(item) for item in value]
+            if isinstance(value, Path):
+                return str(value) if relative_to is None else os.path.relpath(value, relative_to.resolve())
+            return value
+
+        agent = plain(self.agent)
         agent.pop("neural" if self.agent.kind == "tabular" else "tabular")
-        return {"experiment": self.name, "env": _plain(self.env), "agent": agent, "train": _plain(self.train)}
+        return {"experiment": self.name, "env": plain(self.env), "agent": agent, "train": plain(self.train)}
 
 
-def _plain(value: Any) -> Any:
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
-    if isinstance(value, tuple):
-        return [_plain(item) for item in value]
-    return str(value) if isinstance(value, Path) else value
-
-
-def load_experiment(path: str | Path) -> ExperimentConfig:
+def load_experiment(path: str | Path, *, overrides: Sequence[tuple[str, Any, str]] = ()) -> ExperimentConfig:
+    """An experiment file, with `overrides` (dotted key, value, where it was given: `--set k=v` say) applied
+    over it before it is checked, so that an override is checked exactly as the file is and named if wrong."""
     file = str(path)
     try:
         raw = load_yaml(path)
     except DomainError as error:
         raise ConfigError(error.file, error.key, error.message) from None
-    return parse_experiment(raw, file=file, base=Path(path).parent)
+    if overrides:
+        raw = copy.deepcopy(dict(_mapping(raw, file, "<document>")))
+        for key, value, given in overrides:
+            _set(raw, key, value, given)
+    try:
+        return parse_experiment(raw, file=file, base=Path(path).parent)
+    except ConfigError as error:
+        for key, _, given in overrides:
+            if error.key == key or error.key.startswith(f"{key}."):
+                raise ConfigError(given, error.key, error.message) from None
+        raise
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """`key=value` from the command line: a dotted key, and a value read as YAML reads it (3, 0.001, true,
+    [64, 64], null, text)."""
+    key, equals, value = text.partition("=")
+    if not equals or not key or any(not part for part in key.split(".")):
+        raise ConfigError("--set", text, "expected key=value with a dotted key, e.g. agent.neural.lr=0.0003")
+    try:
+        parsed = yaml.load(value, Loader=StrictLoader)
+    except yaml.YAMLError:
+        parsed = value
+    return key, "" if parsed is None and value.strip() == "" else parsed
+
+
+def _set(raw: dict[str, Any], key: str, value: Any, given: str) -> None:
+    parts = key.split(".")
+    node = raw
+    for depth, part in enumerate(parts[:-1]):
+        inner = node.get(part)
+        if inner is None:
+            inner = node[part] = {}
+        if not isinstance(inner, dict):
+            raise ConfigError(given, ".".join(parts[: depth + 1]), f"is {inner!r}, not a group of settings")
+        node = inner
+    node[parts[-1]] = value
 
 
 def parse_experiment(raw: Any, *, file: str, base: Path) -> ExperimentConfig:

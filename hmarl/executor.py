@@ -68,7 +68,16 @@ class EpisodeStats:
     terminated: bool
     truncated: bool
     components: dict[str, float] = field(default_factory=dict)
-    learning: dict[str, LearningSummary] = field(default_factory=dict, compare=False)
+    counts: dict[str, int] = field(default_factory=dict)
+    """By reward component, the steps on which it was paid (correct answers, imitations, repeated states...)."""
+    measured: tuple[tuple[str, UpdateStats], ...] = field(default=(), compare=False, repr=False)
+    """Each update's statistics with its subtask's name, in order."""
+
+    @property
+    def learning(self) -> dict[str, LearningSummary]:
+        """By subtask name, the means of what its learner measured (computed when asked: most episodes of a
+        run are never asked)."""
+        return _summaries(self.measured)
 
 
 @dataclass(slots=True)
@@ -80,14 +89,14 @@ class _Frame:
     tau: int = 0
 
 
-def _summaries(domain: Domain, measured: list[list[UpdateStats]]) -> dict[str, LearningSummary]:
-    """Per subtask name, the means of what its learner measured over an episode (`measured[subtask index]`)."""
+def _summaries(measured: tuple[tuple[str, UpdateStats], ...]) -> dict[str, LearningSummary]:
+    by_subtask: dict[str, list[UpdateStats]] = {}
+    for name, stats in measured:
+        by_subtask.setdefault(name, []).append(stats)
     summaries = {}
-    for subtask, updates in zip(domain.subtasks, measured, strict=True):
-        if not updates:
-            continue
+    for name, updates in by_subtask.items():
         losses = [s.loss for s in updates if s.loss is not None]
-        summaries[subtask.name] = LearningSummary(
+        summaries[name] = LearningSummary(
             updates=len(updates),
             td_error=sum(s.td_error for s in updates) / len(updates),
             q=sum(s.q for s in updates) / len(updates),
@@ -125,7 +134,7 @@ class Executor:
         self._last: tuple[int, State, State, AllowedActions | None] = (-1, (), (), None)
         self._nothing = [AllowedActions.build((), s.joint_shape) for s in self.domain.subtasks]
         self._calls: dict[tuple[int, int], AllowedActions] = {}
-        self._measured: list[list[UpdateStats]] = [[] for _ in self.domain.subtasks]
+        self._measured: list[tuple[str, UpdateStats]] = []
 
     def allowed(self, subtask: Subtask, state: State) -> AllowedActions:
         """What the subtask may do in the full state `state` (under the baseline's restriction, if any)."""
@@ -171,9 +180,8 @@ class Executor:
         frames: list[_Frame] = []
         discounts = self._discounts
         steps, total = 0, 0.0
-        sums: list[float] = []
-        named: Any = None
-        self._measured = [[] for _ in domain.subtasks]
+        parts_per_step: list[Any] = []
+        self._measured = []
         terminated = truncated = False
         while stack:
             subtask = domain.subtasks[stack[-1]]
@@ -195,8 +203,7 @@ class Executor:
             total += reward
             parts = info.get("reward_components")
             if parts is not None:
-                sums = [a + b for a, b in zip(sums, parts, strict=True)] if sums else list(parts)
-                named = parts
+                parts_per_step.append(parts)
             for frame in frames:
                 frame.reward += discounts[frame.tau] * reward
                 frame.tau += 1
@@ -217,15 +224,21 @@ class Executor:
                 called = (parent.child_slot(new_stack[depth]), parent.none_slot)
                 frames.append(_Frame(parent, parent.project(full), called))
             stack = new_stack
-        components = dict(zip(named._fields, sums, strict=True)) if named is not None else {}
-        learning = _summaries(domain, self._measured)
+        components: dict[str, float] = {}
+        counts: dict[str, int] = {}
+        if parts_per_step:
+            names = parts_per_step[0]._fields
+            for name, column in zip(names, zip(*parts_per_step, strict=True), strict=True):
+                components[name] = sum(column)
+                counts[name] = sum(1 for value in column if value)
         return EpisodeStats(
             reward=total,
             steps=steps,
             terminated=terminated,
             truncated=truncated,
             components=components,
-            learning=learning,
+            counts=counts,
+            measured=tuple(self._measured),
         )
 
     def _learn_after_step(
@@ -273,7 +286,7 @@ class Executor:
             ),
         )
         if measured is not None:
-            self._measured[subtask.index].append(measured)
+            self._measured.append((subtask.name, measured))
 
 
 def _common_prefix(before: Sequence[int], after: Sequence[int]) -> int:

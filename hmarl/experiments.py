@@ -1,32 +1,46 @@
 """Comparing learners over seeds: the paper's Figure 2 measure, mean reward over the last 1000 episodes.
 
-Each (learner, seed) run is an independent `hmarl.training.train`; runs go to worker processes and come back in
-a fixed order, so the table does not depend on how many workers ran them.
+Each (learner, seed) run is an independent `hmarl.training.train` into its own run directory; runs go to worker
+processes and come back in a fixed order, so the table does not depend on how many workers ran them. Ctrl-C
+stops every running worker at the end of its episode, with a checkpoint (each run can then be resumed), and
+starts no other.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+import multiprocessing
+import signal
+import threading
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from hmarl.config import ExperimentConfig, load_experiment
+from hmarl.config import ExperimentConfig
+from hmarl.errors import ConfigError
+from hmarl.executor import EpisodeStats
 from hmarl.files import write_json_atomic
+from hmarl.runs import prepare
 from hmarl.training import train
 
 # Two-sided 95 % critical values of Student's t for 1 to 30 degrees of freedom.
 _T95 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131,
         2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042)  # fmt: skip
 
+Progress = Callable[[int], None]
+"""Called in the parent process with a number of episodes just finished by some worker."""
+_REPORT_EVERY = 20
 
-def ci95(values: Sequence[float]) -> float:
-    """Half-width of the 95 % confidence interval of the mean (Student's t; normal past 30 samples)."""
+
+def ci95(values: Sequence[float]) -> float | None:
+    """Half-width of the 95 % confidence interval of the mean (Student's t; normal past 30 samples); None for
+    fewer than two values."""
     if len(values) < 2:
-        return float("nan")
+        return None
     critical = _T95[len(values) - 2] if len(values) - 1 <= len(_T95) else 1.96
     return critical * float(np.std(values, ddof=1)) / math.sqrt(len(values))
 
@@ -44,14 +58,41 @@ class LearnerResult:
         return float(np.mean(self.final_means))
 
     @property
-    def ci95(self) -> float:
+    def ci95(self) -> float | None:
         return ci95(self.final_means)
 
 
-def _run(job: tuple[str, int, int, str, int]) -> tuple[float, list[float]]:
-    config_file, seed, episodes, out, window = job
-    result = train(load_experiment(config_file), out=Path(out), episodes=episodes, seed=seed)
-    return result.mean_last(window), result.rewards.tolist()
+class Stopped(Exception):
+    """A comparison stopped by Ctrl-C: the runs finished, and the stopped ones' checkpoints, are in `out`."""
+
+    def __init__(self, out: Path) -> None:
+        self.out = out
+        super().__init__(f"stopped; the runs and the stopped runs' checkpoints are in {out}")
+
+
+_queue: Any = None
+_stop: Any = None
+
+
+def _worker_start(queue: Any, stop: Any) -> None:
+    """In each worker: Ctrl-C is the parent's to handle; the parent's `stop` event ends a run gracefully."""
+    global _queue, _stop
+    _queue, _stop = queue, stop
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _report(done: int, stats: EpisodeStats) -> None:
+    if _queue is not None and done % _REPORT_EVERY == 0:
+        _queue.put(_REPORT_EVERY)
+
+
+def _run(job: tuple[ExperimentConfig, int, int, str, int]) -> tuple[float, list[float], bool]:
+    config, seed, episodes, out, window = job
+    if _stop is not None and _stop.is_set():  # queued before the stop: never started
+        return math.nan, [], True
+    asked = None if _stop is None else _stop.is_set
+    result = train(config, out=Path(out), episodes=episodes, seed=seed, on_episode=_report, should_stop=asked)
+    return result.mean_last(window), result.rewards.tolist(), result.stopped
 
 
 def compare(
@@ -62,27 +103,38 @@ def compare(
     out: Path,
     window: int = 1000,
     workers: int = 2,
+    progress: Progress | None = None,
 ) -> list[LearnerResult]:
     """Train every configuration with every seed; the result per configuration, in the order given."""
+    if not seeds:
+        raise ConfigError("command line", "--seeds", "expected at least one seed")
+    if window < 1 or episodes < 1 or workers < 1:
+        raise ConfigError("command line", "--window/--episodes/--workers", "each must be at least 1")
+    names = [config.name for config in configs]
+    repeated = sorted({name for name in names if names.count(name) > 1})
+    if repeated:
+        raise ConfigError(
+            "command line",
+            "configs",
+            f"the same experiment given twice: {', '.join(repeated)} (compare differs)",
+        )
     window = min(window, episodes)
     jobs = [
-        (config.file, seed, episodes, str(out / f"{config.name}__{config.agent.kind}__{seed}"), window)
+        (config, seed, episodes, str(out / f"{config.name}__{config.agent.kind}__{seed}"), window)
         for config in configs
         for seed in seeds
     ]
-    if workers > 1:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            outcomes = list(pool.map(_run, jobs))
-    else:
-        outcomes = [_run(job) for job in jobs]
+    for job in jobs:
+        prepare(Path(job[3]), replace=False)  # every run directory checked before any training starts
+    outcomes = _run_all(jobs, workers, progress, out)
     results = []
     for number, config in enumerate(configs):
         mine = outcomes[number * len(seeds) : (number + 1) * len(seeds)]
         results.append(
             LearnerResult(
                 name=config.name,
-                final_means=tuple(final for final, _ in mine),
-                curve=tuple(np.mean([curve for _, curve in mine], axis=0).tolist()),
+                final_means=tuple(final for final, _, _ in mine),
+                curve=tuple(np.mean([curve for _, curve, _ in mine], axis=0).tolist()),
             )
         )
     write_json_atomic(
@@ -98,6 +150,54 @@ def compare(
         },
     )
     return results
+
+
+def _run_all(
+    jobs: list[tuple[ExperimentConfig, int, int, str, int]],
+    workers: int,
+    progress: Progress | None,
+    out: Path,
+) -> list[tuple[float, list[float], bool]]:
+    if workers == 1:
+        outcomes = []
+        for job in jobs:
+            outcome = _run(job)
+            outcomes.append(outcome)
+            if outcome[2]:
+                raise Stopped(out)
+        return outcomes
+    context = multiprocessing.get_context()
+    queue = context.Queue() if progress is not None else None
+    stop = context.Event()
+    reader = None
+    if queue is not None and progress is not None:
+        reader = threading.Thread(target=_drain, args=(queue, progress), daemon=True)
+        reader.start()
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_start, initargs=(queue, stop))
+    try:
+        futures = [pool.submit(_run, job) for job in jobs]
+        outcomes = [future.result() for future in futures]
+    except KeyboardInterrupt:
+        stop.set()  # every running worker ends its episode, writes a checkpoint and returns
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise Stopped(out) from None
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+        if queue is not None:
+            queue.put(None)
+            if reader is not None:
+                reader.join(timeout=1)
+    if any(stopped for _, _, stopped in outcomes):
+        raise Stopped(out)
+    return outcomes
+
+
+def _drain(queue: Any, progress: Progress) -> None:
+    while True:
+        item = queue.get()
+        if item is None:
+            return
+        progress(item)
 
 
 def gain(learner: LearnerResult, baseline: LearnerResult) -> float:

@@ -1,23 +1,26 @@
-"""Training and evaluating one learner on one domain: the linear loop behind `hmarl train` and `evaluate`.
+"""Training one learner on one domain: the loop behind `hmarl train`, with checkpoints and exact resume.
 
-`make_*` build the pieces from an `ExperimentConfig`; `train` runs the episodes and writes, atomically, the run's
-`run.json` (the resolved configuration and seed), `episodes.csv` (one row per episode: reward, length, each
-reward component) and the learner's own files (`qtables.json` for the tabular learner, `weights.pt` for the
-neural one); `evaluate` runs the greedy policy of a saved run. Nothing here depends on which learner it is.
+`make_*` build the pieces from an `ExperimentConfig`. `train` runs a new run into a run directory
+(`hmarl.runs`): episodes.csv grows as it goes, TensorBoard points every `train.log_every` episodes, a checkpoint
+every `train.checkpoint_every` (`hmarl.checkpoints`), the learner's files at the end. `resume` continues a run
+from its last checkpoint exactly as if it had never stopped: the rows the stopped run wrote after that checkpoint
+are dropped and made again, the same. Ctrl-C (SIGINT) stops at the end of the episode under way, with a
+checkpoint. Nothing here depends on which learner it is.
 """
 
 from __future__ import annotations
 
-import csv
-import io
-import json
-import math
+import signal
+import threading
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from types import FrameType
 from typing import Any
 
 import numpy as np
 
+from hmarl import __version__, checkpoints
 from hmarl.baselines import GestureRestriction, handcoded, verbal_only
 from hmarl.config import ExperimentConfig, parse_experiment
 from hmarl.domain.loader import load_domain
@@ -26,19 +29,14 @@ from hmarl.envs.bound import BoundEnv
 from hmarl.envs.quiz import QuizEnv
 from hmarl.errors import ConfigError
 from hmarl.executor import EpisodeStats, Executor, PrimitiveEnv
-from hmarl.files import write_json_atomic, write_text_atomic
+from hmarl.files import write_json_atomic
 from hmarl.learners import Learner, make_learner
+from hmarl.monitor import Monitor
+from hmarl.random_state import generator_from, generator_state
+from hmarl.runs import EpisodeLog, prepare, read_rewards, write_config
 
-COLUMNS = (
-    "episode",
-    "reward",
-    "length",
-    "correct_answer",
-    "terminal",
-    "repeated_state",
-    "imitation",
-    "truncated",
-)
+OnEpisode = Callable[[int, EpisodeStats], None]
+"""Called after each episode with the number of episodes done and the episode's statistics."""
 
 
 def make_env(config: ExperimentConfig, *, user_seed: int | None) -> PrimitiveEnv:
@@ -73,100 +71,238 @@ def make_executor(config: ExperimentConfig, learner: Learner, env: PrimitiveEnv)
     )
 
 
+def stamp(config: ExperimentConfig) -> dict[str, Any]:
+    """What a saved learner must have been trained under to be used with `config`: its domain, its kind, and
+    which gestures it was allowed (a joint table is no verbal-only one)."""
+    agent = config.agent
+    return {
+        "domain": load_domain(config.env.domain).name,
+        "kind": agent.kind,
+        "nonverbal": agent.nonverbal,
+        "handcoded": None if agent.handcoded is None else agent.handcoded.name,
+    }
+
+
 @dataclass(frozen=True)
 class TrainResult:
     out: Path
     rewards: np.ndarray
+    """Every episode's reward, from the first (a resumed run's earlier ones included)."""
     learner: Learner
+    stopped: bool = False
+    """Whether a stop request (Ctrl-C) ended the run before its last episode."""
+
+    @property
+    def episodes(self) -> int:
+        return len(self.rewards)
 
     def mean_last(self, count: int = 1000) -> float:
         return float(np.mean(self.rewards[-count:]))
 
 
+class _StopRequest:
+    """Turns SIGINT into a request to stop after the episode under way (where signals can be caught: the main
+    thread); a second SIGINT interrupts at once."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous: Any = None
+        self._installed = threading.current_thread() is threading.main_thread()
+
+    def __enter__(self) -> _StopRequest:
+        if self._installed:
+            self._previous = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def _handle(self, signum: int, frame: FrameType | None) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+
+    def __exit__(self, *exc: object) -> None:
+        if self._installed:
+            signal.signal(signal.SIGINT, self._previous)
+
+
+@dataclass
+class _Session:
+    """A run's live pieces between two episodes."""
+
+    config: ExperimentConfig
+    out: Path
+    seed: int
+    episodes: int
+    done: int
+    env: PrimitiveEnv
+    learner: Learner
+    executor: Executor
+    rng: np.random.Generator
+    log: EpisodeLog
+    monitor: Monitor
+    rewards: list[float]
+
+    def checkpoint(self) -> Path:
+        self.log.flush()  # the rows up to this checkpoint are on disk before the checkpoint is
+        self.monitor.point(self.done)
+        self.monitor.flush()
+        payload = {
+            "experiment": self.config.as_dict(relative_to=self.out),
+            "seed": self.seed,
+            "episode": self.done,
+            "episodes": self.episodes,
+            "learner_kind": self.learner.kind,
+            "learner": self.learner.state_dict(),
+            "executor_rng": generator_state(self.rng),
+            "env": self.env.state_dict(),  # type: ignore[attr-defined]
+        }
+        torch_format = self.learner.state_format == "torch"
+        return checkpoints.write(
+            self.out, payload, torch_format=torch_format, keep=self.config.train.keep_checkpoints
+        )
+
+
 def train(
-    config: ExperimentConfig, *, out: Path, episodes: int | None = None, seed: int | None = None
+    config: ExperimentConfig,
+    *,
+    out: Path,
+    episodes: int | None = None,
+    seed: int | None = None,
+    replace: bool = False,
+    on_episode: OnEpisode | None = None,
+    should_stop: Callable[[], bool] | None = None,
 ) -> TrainResult:
-    """Train from scratch; the same configuration and seed give the same run, bit for bit."""
+    """A new run into `out` (refused if it holds one, unless `replace`); the same configuration and seed give
+    the same run, bit for bit. `should_stop`, asked after each episode, stops the run as Ctrl-C does."""
     episodes = config.train.episodes if episodes is None else episodes
     seed = config.train.seed if seed is None else seed
+    if episodes < 1 or seed < 0:
+        raise ConfigError(
+            config.file, "train", f"episodes must be at least 1 and seed at least 0: {episodes}, {seed}"
+        )
+    prepare(out, replace=replace)
+    plain = config.as_dict(relative_to=out)
+    plain["train"] = {**plain["train"], "episodes": episodes, "seed": seed}
+    write_config(out, plain)
+    write_json_atomic(
+        out / "run.json", {"config": plain, "seed": seed, "episodes": episodes, "hmarl": __version__}
+    )
     env = make_env(config, user_seed=seed)
     learner = make_learner(env.domain, config, seed=seed)
-    executor = make_executor(config, learner, env)
-    rng = np.random.default_rng([seed, 0])
-    rows: list[EpisodeStats] = []
-    for episode in range(episodes):
-        rows.append(executor.run_episode(rng, seed=seed if episode == 0 else None))
-    out.mkdir(parents=True, exist_ok=True)
-    write_json_atomic(out / "run.json", {"config": config.as_dict(), "seed": seed, "episodes": episodes})
-    write_text_atomic(out / "episodes.csv", episodes_csv(rows))
-    learner.save(out)
-    return TrainResult(out=out, rewards=np.array([r.reward for r in rows]), learner=learner)
+    log = EpisodeLog(out / "episodes.csv", getattr(env, "reward_components", ()))
+    log.open(rows=0)
+    monitor = Monitor(out, log_every=config.train.log_every)
+    monitor.text("config", _settings_table(plain))
+    session = _Session(
+        config, out, seed, episodes, 0, env, learner, make_executor(config, learner, env),
+        np.random.default_rng([seed, 0]), log, monitor, [],
+    )  # fmt: skip
+    return _run(session, on_episode, should_stop)
 
 
-def episodes_csv(rows: list[EpisodeStats]) -> str:
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(COLUMNS)
-    for number, row in enumerate(rows):
-        parts = row.components
-        writer.writerow(
-            [number, repr(row.reward), row.steps]
-            + [repr(parts.get(name, 0.0)) for name in COLUMNS[3:7]]
-            + [int(row.truncated)]
+def resume(
+    out: Path,
+    *,
+    episodes: int | None = None,
+    on_episode: OnEpisode | None = None,
+    should_stop: Callable[[], bool] | None = None,
+) -> TrainResult:
+    """Continue the run in `out` from its last checkpoint, to its planned episodes or to `episodes`."""
+    found = checkpoints.latest(out)
+    if found is None:
+        where = str(out)
+        if not (out / "run.json").is_file():
+            raise ConfigError(where, "--resume", "is not a run directory (no run.json)")
+        raise ConfigError(where, "--resume", "has no checkpoint to resume from")
+    payload = checkpoints.read(found)
+    config = parse_experiment(payload["experiment"], file=str(found), base=out)
+    seed, done = int(payload["seed"]), int(payload["episode"])
+    total = int(payload["episodes"]) if episodes is None else episodes
+    if total < done:
+        raise ConfigError(
+            str(found), "episodes", f"the run has done {done} episodes already, more than {total}"
         )
-    return buffer.getvalue()
-
-
-@dataclass(frozen=True)
-class Evaluation:
-    mean_reward: float
-    ci95: float
-    episodes: int
-
-    def as_json(self) -> dict[str, Any]:
-        return {"mean_reward": self.mean_reward, "ci95": self.ci95, "episodes": self.episodes}
-
-
-def load_run(run: Path) -> tuple[ExperimentConfig, int, Learner]:
-    """The configuration, seed and learner of a run directory written by `train`."""
-    file = str(run / "run.json")
+    if payload["learner_kind"] != config.agent.kind:
+        raise ConfigError(
+            str(found), "learner_kind", f"{payload['learner_kind']!r}, but the run's is {config.agent.kind!r}"
+        )
+    env = make_env(config, user_seed=seed)
+    learner = make_learner(env.domain, config, seed=seed)
     try:
-        saved = json.loads((run / "run.json").read_text())
-        config = parse_experiment(saved["config"], file=file, base=run)
-        seed = saved["seed"]
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError, TypeError, KeyError) as error:
-        raise ConfigError(file, "<file>", f"not a training run ({error})") from None
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ConfigError(file, "seed", f"expected a whole number of at least 0, got {seed!r}")
-    domain = load_domain(config.env.domain)
-    learner = make_learner(domain, config, seed=seed)
+        learner.load_state_dict(payload["learner"])
+        env.load_state_dict(payload["env"])  # type: ignore[attr-defined]
+        rng = generator_from(payload["executor_rng"])
+    except (ValueError, KeyError, TypeError) as error:
+        raise ConfigError(str(found), "learner", f"does not fit the run's configuration ({error})") from None
+    log = EpisodeLog(out / "episodes.csv", getattr(env, "reward_components", ()))
+    log.open(rows=done)
+    rewards = read_rewards(out / "episodes.csv")
+    monitor = Monitor(out, log_every=config.train.log_every, purge_from=done)
+    if total != int(payload["episodes"]):
+        plain = {**payload["experiment"], "train": {**payload["experiment"]["train"], "episodes": total}}
+        write_json_atomic(
+            out / "run.json", {"config": plain, "seed": seed, "episodes": total, "hmarl": __version__}
+        )
+    session = _Session(
+        config,
+        out,
+        seed,
+        total,
+        done,
+        env,
+        learner,
+        make_executor(config, learner, env),
+        rng,
+        log,
+        monitor,
+        rewards,
+    )
+    return _run(session, on_episode, should_stop)
+
+
+def _run(
+    session: _Session, on_episode: OnEpisode | None, should_stop: Callable[[], bool] | None
+) -> TrainResult:
+    every = session.config.train.checkpoint_every
+    executor, log, monitor = session.executor, session.log, session.monitor
+    stopped = False
     try:
-        learner.load(run)
-    except ValueError as error:
-        raise ConfigError(str(run), config.agent.kind, str(error)) from None
-    return config, seed, learner
+        with _StopRequest() as stop:
+            while session.done < session.episodes:
+                first = session.done == 0
+                stats = executor.run_episode(session.rng, seed=session.seed if first else None)
+                log.write(session.done, stats)
+                session.rewards.append(stats.reward)
+                session.done += 1
+                monitor.episode(session.done, stats, session.learner.epsilon)
+                if on_episode is not None:
+                    on_episode(session.done, stats)
+                asked = stop.requested or (should_stop is not None and should_stop())
+                if asked and session.done < session.episodes:
+                    stopped = True
+                    break
+                if every and session.done % every == 0 and session.done < session.episodes:
+                    session.checkpoint()
+        session.checkpoint()
+        if not stopped:
+            session.learner.save(session.out, stamp=stamp(session.config))
+    finally:
+        log.close()
+        monitor.close()
+    return TrainResult(
+        out=session.out, rewards=np.array(session.rewards), learner=session.learner, stopped=stopped
+    )
 
 
-def evaluate(run: Path, *, episodes: int | None = None, seed: int = 1_000_003) -> Evaluation:
-    """The greedy policy's mean reward, with the 95 % confidence interval of the mean (normal approximation).
+def _settings_table(plain: dict[str, Any]) -> str:
+    """The configuration as a markdown table of dotted keys, for TensorBoard's text tab."""
+    rows: list[tuple[str, Any]] = []
 
-    On a bound domain with known start states (Taxi), every start state once unless `episodes` is given;
-    otherwise `episodes` (default 1000) episodes from `seed`, with the run's own user.
-    """
-    config, train_seed, learner = load_run(run)
-    env = make_env(config, user_seed=train_seed)
-    executor = make_executor(config, learner, env)
-    rng = np.random.default_rng([seed, 1])
-    if isinstance(env, BoundEnv) and episodes is None:
-        rewards = [
-            executor.run_episode(rng, explore=False, learn=False, start=s).reward for s in env.start_states
-        ]
-    else:
-        count = 1000 if episodes is None else episodes
-        rewards = [
-            executor.run_episode(rng, explore=False, learn=False, seed=seed if n == 0 else None).reward
-            for n in range(count)
-        ]
-    values = np.array(rewards)
-    spread = 1.96 * float(values.std(ddof=1)) / math.sqrt(len(values)) if len(values) > 1 else float("nan")
-    return Evaluation(mean_reward=float(values.mean()), ci95=spread, episodes=len(values))
+    def walk(prefix: str, value: Any) -> None:
+        if isinstance(value, dict):
+            for key, inner in value.items():
+                walk(f"{prefix}.{key}" if prefix else key, inner)
+        else:
+            rows.append((prefix, value))
+
+    walk("", plain)
+    return "|setting|value|\n|-|-|\n" + "\n".join(f"|{key}|{value}|" for key, value in rows)

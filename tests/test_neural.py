@@ -291,5 +291,7 @@ def test_an_unknown_neural_setting_is_named(tmp_path: Path) -> None:
 def test_a_neural_run_directory_holds_the_weights_and_evaluates(tmp_path: Path) -> None:
     out = tmp_path / "run"
     assert main(["train", str(TAXI), "--episodes", "4", "--seed", "2", "--out", str(out)]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["episodes.csv", "run.json", "weights.pt"]
+    names = {p.name for p in out.iterdir()}
+    assert {"config.yaml", "run.json", "episodes.csv", "checkpoints", "weights.pt"} <= names
+    assert any(name.startswith("events.out.tfevents.") for name in names)
     assert main(["evaluate", str(out), "--episodes", "3", "--json"]) == 0

@@ -16,8 +16,9 @@ import pytest
 from hmarl.config import load_experiment
 from hmarl.domain.loader import load_domain
 from hmarl.envs.bound import BoundEnv
+from hmarl.evaluation import evaluate
 from hmarl.paths import CONFIGS
-from hmarl.training import evaluate, train
+from hmarl.training import train
 from tests.test_taxi import optimal_values
 
 EXPERIMENTS = CONFIGS / "experiments"

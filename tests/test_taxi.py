@@ -11,8 +11,9 @@ from hmarl.config import load_experiment
 from hmarl.domain.analysis import analyse
 from hmarl.domain.loader import load_domain
 from hmarl.envs.bound import BoundEnv
+from hmarl.evaluation import evaluate
 from hmarl.paths import CONFIGS
-from hmarl.training import evaluate, train
+from hmarl.training import train
 
 
 def optimal_values(env: BoundEnv) -> np.ndarray:

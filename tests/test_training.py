@@ -12,8 +12,24 @@ import pytest
 from hmarl.cli import main
 from hmarl.config import load_experiment
 from hmarl.errors import ConfigError
+from hmarl.evaluation import evaluate, load_run
 from hmarl.paths import CONFIGS
-from hmarl.training import COLUMNS, evaluate, load_run, make_env, make_executor, train
+from hmarl.training import make_env, make_executor, train
+
+COLUMNS = (
+    "episode",
+    "reward",
+    "length",
+    "correct_answer",
+    "terminal",
+    "repeated_state",
+    "imitation",
+    "correct_answers",
+    "terminals",
+    "repeated_states",
+    "imitations",
+    "truncated",
+)
 
 JOINT = CONFIGS / "experiments" / "quiz_joint_tabular.yaml"
 
@@ -55,6 +71,7 @@ def test_saved_tables_load_back_and_act_the_same(runs: dict[str, Path]) -> None:
     config, seed, loaded = load_run(runs["a"])
     assert seed == 3 and config.name == "quiz_joint_tabular"
     saved = json.loads((runs["a"] / "qtables.json").read_text())
+    assert saved.pop("run") == {"domain": "quiz", "kind": "tabular", "nonverbal": "joint", "handcoded": None}
     assert loaded.state_dict() == saved
     env = make_env(config, user_seed=seed)
     greedy = [
@@ -73,18 +90,21 @@ def test_evaluate_reports_mean_and_interval(
     runs: dict[str, Path], capsys: pytest.CaptureFixture[str]
 ) -> None:
     evaluation = evaluate(runs["a"], episodes=30, seed=5)
-    assert evaluation.episodes == 30 and evaluation.ci95 > 0
+    assert evaluation.episodes == 30 and evaluation.ci95 is not None and evaluation.ci95 > 0
     assert evaluate(runs["a"], episodes=30, seed=5) == evaluation
     assert main(["evaluate", str(runs["a"]), "--episodes", "30", "--seed", "5", "--json"]) == 0
     printed = json.loads(capsys.readouterr().out)
-    assert printed == {"mean_reward": evaluation.mean_reward, "ci95": evaluation.ci95, "episodes": 30}
+    assert printed == evaluation.as_json()
+    assert set(printed) == {"mean_reward", "ci95", "episodes", "components"}
 
 
 def test_train_command_writes_the_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "run"
     assert main(["train", str(JOINT), "--episodes", "20", "--seed", "1", "--out", str(out)]) == 0
     assert "mean reward over the last 20" in capsys.readouterr().out
-    assert sorted(p.name for p in out.iterdir()) == ["episodes.csv", "qtables.json", "run.json"]
+    names = {p.name for p in out.iterdir()}
+    assert {"config.yaml", "run.json", "episodes.csv", "checkpoints", "qtables.json"} <= names
+    assert any(name.startswith("events.out.tfevents.") for name in names)
 
 
 def test_bad_experiment_file_names_the_key(tmp_path: Path) -> None:

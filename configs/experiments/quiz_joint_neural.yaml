@@ -27,3 +27,6 @@ agent:
 train:
   episodes: 10000
   seed: 0
+  checkpoint_every: 1000   # episodes between checkpoints (hmarl train --resume continues from the last)
+  keep_checkpoints: 3
+  log_every: 50            # episodes per TensorBoard point

@@ -130,6 +130,11 @@ def _conditions(domain: Domain) -> Iterator[Condition]:
     yield from (event.entering for event in domain.reward.events)
 
 
+def remember(domain: Domain, stats: DomainStats) -> None:
+    """Take `stats` as the search's result for `domain` (from the on-disk cache of a search of the same file)."""
+    _CACHE[id(domain)] = (domain, stats)
+
+
 def analyse(domain: Domain) -> DomainStats:
     """Search the reachable states, raise `DomainError` on what the constraints get wrong, and count."""
     cached = _CACHE.get(id(domain))

@@ -16,6 +16,7 @@ from gymnasium import spaces
 
 from hmarl.domain.conditions import State
 from hmarl.domain.spec import Domain, EnvironmentBinding
+from hmarl.random_state import generator_from, generator_state
 
 
 class BoundEnv(gym.Env[np.ndarray, np.ndarray]):
@@ -27,6 +28,8 @@ class BoundEnv(gym.Env[np.ndarray, np.ndarray]):
     """
 
     metadata = {"render_modes": []}  # noqa: RUF012 - gymnasium's Env declares it so
+    reward_components: tuple[str, ...] = ()
+    """The environment's reward is one number: no parts."""
 
     def __init__(self, domain: Domain, *, max_steps: int = 200) -> None:
         if domain.environment is None:
@@ -79,6 +82,14 @@ class BoundEnv(gym.Env[np.ndarray, np.ndarray]):
         self.state = self.decode(observation)
         self._steps = 0
         return np.asarray(self.state, dtype=np.int64), info
+
+    def state_dict(self) -> dict[str, Any]:
+        """The generators, which is all that outlives an episode here."""
+        return {"np_random": generator_state(self.np_random), "inner": generator_state(self.inner.np_random)}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.np_random = generator_from(state["np_random"])
+        self.inner.np_random = generator_from(state["inner"])
 
     def reset_to(self, state: State) -> np.ndarray:
         """Start an episode in a given state (to evaluate over every start state)."""

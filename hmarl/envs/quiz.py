@@ -27,6 +27,7 @@ from hmarl.domain.conditions import State
 from hmarl.domain.loader import load_domain
 from hmarl.domain.spec import Domain, projector
 from hmarl.paths import QUIZ_DOMAIN, QUIZ_USERS
+from hmarl.random_state import generator_from, generator_state
 from hmarl.sim.config import Question, load_sim_config
 from hmarl.sim.quiz import QuizUserSimulator, UserProfile, UserTurn
 
@@ -62,6 +63,8 @@ class QuizEnv(gym.Env[np.ndarray, np.ndarray]):
     """
 
     metadata = {"render_modes": ["ansi"]}  # noqa: RUF012 - gymnasium's Env declares it so
+    reward_components = RewardComponents._fields
+    """The parts of the reward that `info["reward_components"]` reports, in order."""
 
     def __init__(
         self,
@@ -132,6 +135,20 @@ class QuizEnv(gym.Env[np.ndarray, np.ndarray]):
         seen = self._seen(self.state)
         self._history = [seen]
         return np.array(seen, dtype=np.int64), {"user": self.user.name}
+
+    def state_dict(self) -> dict[str, Any]:
+        """What the environment needs to go on between episodes exactly as it would have: its generator, the
+        simulator's numbers drawn ahead, and the user (a dialogue in progress is not saved)."""
+        return {
+            "np_random": generator_state(self.np_random),
+            "simulator": self.simulator.state_dict(),
+            "user": None if self.user is None else self.user.as_dict(),
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.np_random = generator_from(state["np_random"])
+        self.simulator.load_state_dict(state["simulator"], self.np_random)
+        self.user = None if state["user"] is None else UserProfile.from_dict(state["user"])
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self.user is None:

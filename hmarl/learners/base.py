@@ -89,6 +89,8 @@ class Learner(Protocol):
 
     kind: str
     """The `agent.kind` of the experiment file that builds this learner."""
+    state_format: str
+    """How its state is best written: `json` (plain data) or `torch` (holds tensors)."""
     gamma: float
 
     @property
@@ -124,10 +126,27 @@ class Learner(Protocol):
         """Restore what `state_dict` returned (raises `ValueError` on a mismatch with this learner)."""
         ...
 
-    def save(self, directory: Path) -> None:
-        """Write the learnt values into a run directory, each file atomically."""
+    def save(self, directory: Path, *, stamp: Mapping[str, Any] | None = None) -> None:
+        """Write what acting needs into a run directory, atomically; `stamp` (what the learner was trained
+        under: domain, kind, gestures allowed) is kept in the file."""
         ...
 
-    def load(self, directory: Path) -> None:
-        """Read back what `save` wrote (raises `ValueError` on a file that does not fit this learner)."""
+    def load(self, directory: Path, *, stamp: Mapping[str, Any] | None = None) -> None:
+        """Read back what `save` wrote; a file that does not fit this learner, or whose stamp differs from
+        `stamp`, raises `ValueError`."""
         ...
+
+
+def check_stamp(saved: Any, expected: Mapping[str, Any] | None, file: Path) -> None:
+    """A `ValueError` naming what differs when a learner saved under `saved` is loaded for `expected`."""
+    if expected is None or saved is None:
+        return
+    if not isinstance(saved, Mapping):
+        raise ValueError(f"{file}: its record of what it was trained under is not readable")
+    differences = [
+        f"{key} {saved.get(key)!r}, not {value!r}"
+        for key, value in expected.items()
+        if saved.get(key) != value
+    ]
+    if differences:
+        raise ValueError(f"{file}: trained with {'; '.join(differences)}")

@@ -38,6 +38,7 @@ from hmarl.learners.base import (
     JointAction,
     SubtaskTransition,
     UpdateStats,
+    check_stamp,
     explore_draw,
     greedy_position,
 )
@@ -111,6 +112,7 @@ class NeuralLearner:
     """
 
     kind = "neural"
+    state_format = "torch"
 
     def __init__(
         self,
@@ -437,10 +439,12 @@ class NeuralLearner:
         if learner.target is not None:
             learner.target.load_state_dict(part["target"])
 
-    def save(self, directory: Path) -> None:
+    def save(self, directory: Path, *, stamp: Mapping[str, Any] | None = None) -> None:
         """Write the networks (and target networks) to `directory/weights.pt`: what acting and evaluating need.
         The optimisers and replay buffers, which continuing exactly needs too, are in `state_dict()`."""
         state = self._header()
+        if stamp is not None:
+            state["run"] = dict(stamp)
         state["subtasks"] = {
             learner.subtask.name: {
                 "network": learner.network.state_dict(),
@@ -450,7 +454,7 @@ class NeuralLearner:
         }
         write_atomic(directory / FILE, lambda stream: torch.save(state, stream))
 
-    def load(self, directory: Path) -> None:
+    def load(self, directory: Path, *, stamp: Mapping[str, Any] | None = None) -> None:
         """Read the networks that `save` wrote (the optimisers and replay buffers start afresh)."""
         path = directory / FILE
         try:
@@ -459,6 +463,7 @@ class NeuralLearner:
             raise ValueError(f"{path}: cannot be read as a neural learner ({error})") from None
         if not isinstance(state, dict):
             raise ValueError(f"{path}: not a neural learner's state")
+        check_stamp(state.pop("run", None), stamp, path)
         for learner, part in self._matching(state).items():
             try:
                 self._load_networks(learner, part)

@@ -39,6 +39,7 @@ from hmarl.learners.base import (
     JointAction,
     SubtaskTransition,
     UpdateStats,
+    check_stamp,
     explore_draw,
     greedy_position,
     smdp_target,
@@ -93,6 +94,7 @@ class TabularLearner:
     """Per-subtask sparse Q-tables and their HSMQ updates."""
 
     kind = "tabular"
+    state_format = "json"
 
     def __init__(self, domain: Domain, config: TabularConfig | None = None) -> None:
         self.domain = domain
@@ -227,10 +229,13 @@ class TabularLearner:
             raise ValueError(f"epsilon {epsilon!r} is not in [0, 1]")
         self.tables, self.visits, self.updates, self.epsilon = tables, visits, updates, float(epsilon)
 
-    def save(self, directory: Path) -> None:
-        write_json_atomic(directory / FILE, self.state_dict())
+    def save(self, directory: Path, *, stamp: Mapping[str, Any] | None = None) -> None:
+        state = self.state_dict()
+        if stamp is not None:
+            state["run"] = dict(stamp)
+        write_json_atomic(directory / FILE, state)
 
-    def load(self, directory: Path) -> None:
+    def load(self, directory: Path, *, stamp: Mapping[str, Any] | None = None) -> None:
         path = directory / FILE
         try:
             state = json.loads(path.read_text(encoding="utf-8"))
@@ -238,6 +243,7 @@ class TabularLearner:
             raise ValueError(f"{path}: cannot be read as a tabular learner ({error})") from None
         if not isinstance(state, dict):
             raise ValueError(f"{path}: not a tabular learner's state")
+        check_stamp(state.pop("run", None), stamp, path)
         self.load_state_dict(state)
 
     def _namer(self, subtask: Subtask) -> Any:

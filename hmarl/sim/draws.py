@@ -8,6 +8,7 @@ generator (the same seed) still gives the same numbers in the same order, bit fo
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -31,6 +32,18 @@ class Draws:
             self._rng = rng
             self._u, self._i = [], 0
             self._beta = [[] for _ in self._betas]
+
+    def state_dict(self) -> dict[str, Any]:
+        """The numbers drawn ahead and not used yet (the bound generator's own state is its owner's)."""
+        return {"uniform": self._u[self._i :], "beta": [list(stock) for stock in self._beta]}
+
+    def load_state_dict(self, state: dict[str, Any], rng: np.random.Generator) -> None:
+        """Continue as the saved `Draws` would have: bound to `rng`, with the numbers it had drawn ahead."""
+        self._rng = rng
+        self._u, self._i = [float(x) for x in state["uniform"]], 0
+        self._beta = [[float(x) for x in stock] for stock in state["beta"]]
+        if len(self._beta) != len(self._betas):
+            raise ValueError(f"saved draws for {len(self._beta)} Beta distributions, not {len(self._betas)}")
 
     def uniform(self) -> float:
         i = self._i

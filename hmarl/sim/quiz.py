@@ -12,7 +12,7 @@ from __future__ import annotations
 from bisect import bisect_right
 from dataclasses import dataclass
 from itertools import accumulate
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -33,6 +33,27 @@ class UserProfile:
     expressiveness: float
     preferred: dict[str, int]
     """Situation (speech act of the robot's utterance, or `default`) -> preferred gesture index."""
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "p_correct_with_answers": self.p_correct_with_answers,
+            "p_correct_without_answers": self.p_correct_without_answers,
+            "initiatives": list(self.initiatives),
+            "expressiveness": self.expressiveness,
+            "preferred": dict(self.preferred),
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> UserProfile:
+        return cls(
+            name=str(data["name"]),
+            p_correct_with_answers=float(data["p_correct_with_answers"]),
+            p_correct_without_answers=float(data["p_correct_without_answers"]),
+            initiatives=tuple(float(x) for x in data["initiatives"]),
+            expressiveness=float(data["expressiveness"]),
+            preferred={str(k): int(v) for k, v in data["preferred"].items()},
+        )
 
 
 class UserTurn(NamedTuple):
@@ -93,6 +114,14 @@ class QuizUserSimulator:
         }
         self._question_variable = question
         self._with_answers = frozenset(with_answers)
+
+    def state_dict(self) -> dict[str, Any]:
+        """The random numbers drawn ahead (all else is the generator passed in, or fixed configuration)."""
+        return {"draws": self._draws.state_dict()}
+
+    def load_state_dict(self, state: dict[str, Any], rng: np.random.Generator) -> None:
+        """Continue as the saved simulator would have, drawing from `rng` (restored by its owner)."""
+        self._draws.load_state_dict(state["draws"], rng)
 
     def new_user(self, rng: np.random.Generator) -> UserProfile:
         """Draw a user: every range's value uniformly, one preferred gesture per situation."""

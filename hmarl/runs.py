@@ -1,0 +1,151 @@
+"""A training run's directory: what is in it, how it grows, and how it is never lost or overwritten.
+
+    DIR/
+      config.yaml     the resolved configuration (every setting, defaults included; paths relative to DIR):
+                      `hmarl train DIR/config.yaml` runs it again
+      run.json        the same configuration, the seed, the episodes planned, the hmarl version
+      episodes.csv    one row per episode, appended as training goes and flushed at every checkpoint
+      checkpoints/    episode-00001000.ckpt, ...: the last `train.keep_checkpoints` (see `hmarl.checkpoints`)
+      events.out.tfevents.*   TensorBoard's (`tensorboard --logdir DIR`)
+      qtables.json or weights.pt   the learner, written when training ends
+
+An existing run directory is never written over: `prepare` refuses it unless told to resume or to replace it.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import shutil
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from hmarl.errors import ConfigError
+from hmarl.executor import EpisodeStats
+
+RUN_FILES = ("config.yaml", "run.json", "episodes.csv", "checkpoints", "qtables.json", "weights.pt")
+"""What a run directory holds (with TensorBoard's event files)."""
+
+
+def default_directory(experiment: str, kind: str, seed: int, *, root: Path = Path("runs")) -> Path:
+    """runs/{experiment}__{kind}__{seed}__{time}, unique: a second run started in the same second gets -2."""
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    base = root / f"{experiment}__{kind}__{seed}__{stamp}"
+    candidate, number = base, 1
+    while True:
+        try:
+            candidate.mkdir(parents=True, exist_ok=False)
+            return candidate
+        except FileExistsError:
+            number += 1
+            candidate = base.with_name(f"{base.name}-{number}")
+
+
+def holds_a_run(directory: Path) -> bool:
+    return directory.is_dir() and any((directory / name).exists() for name in RUN_FILES)
+
+
+def prepare(directory: Path, *, replace: bool) -> None:
+    """Make `directory` ready for a new run before anything is trained: refuse a file, an existing run (unless
+    `replace`, which removes that run's files and nothing else) and a place that cannot be written."""
+    where = str(directory)
+    if directory.exists() and not directory.is_dir():
+        raise ConfigError(where, "--out", "is a file, not a directory")
+    if holds_a_run(directory):
+        if not replace:
+            raise ConfigError(
+                where, "--out", "already holds a run: continue it with --resume, or replace it with --force"
+            )
+        for name in RUN_FILES:
+            path = directory / name
+            if path.is_dir():
+                shutil.rmtree(path)
+            elif path.exists():
+                path.unlink()
+        for events in directory.glob("events.out.tfevents.*"):
+            events.unlink()
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        probe = directory / f".write-test-{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as error:
+        raise ConfigError(where, "--out", f"cannot be written ({error.strerror or error})") from None
+
+
+def write_config(directory: Path, plain: dict[str, Any]) -> None:
+    """The resolved configuration as YAML (the experiment file's own layout)."""
+    from hmarl.files import write_text_atomic
+
+    write_text_atomic(directory / "config.yaml", yaml.safe_dump(plain, sort_keys=False))
+
+
+class EpisodeLog:
+    """`episodes.csv`, appended row by row: episode, reward, length, each reward component the domain defines,
+    the steps each was paid on, and whether the step cap cut the episode."""
+
+    def __init__(self, path: Path, components: Sequence[str]) -> None:
+        self.path = path
+        self.components = tuple(components)
+        self.columns = ("episode", "reward", "length", *self.components, *map(count_column, self.components))
+        self.columns = (*self.columns, "truncated")
+        self._stream: io.TextIOWrapper | None = None
+
+    def open(self, *, rows: int) -> None:
+        """Open for appending after the first `rows` rows, dropping anything written after them (the rows of
+        a run killed after its last checkpoint, which resuming makes again) or starting the file anew."""
+        if rows == 0:
+            self._stream = self.path.open("w", encoding="utf-8", newline="")
+            csv.writer(self._stream, lineterminator="\n").writerow(self.columns)
+            self.flush()
+            return
+        with self.path.open("rb+") as stream:
+            header = stream.readline().decode("utf-8", "replace")
+            if header.rstrip("\n").split(",") != list(self.columns):
+                raise ConfigError(
+                    str(self.path), "<header>", f"has columns {header.strip()!r}, not this run's"
+                )
+            for number in range(rows):
+                if not stream.readline().endswith(b"\n"):
+                    raise ConfigError(
+                        str(self.path),
+                        f"row {number + 1}",
+                        "missing: the file has fewer rows than the checkpoint",
+                    )
+            stream.truncate(stream.tell())
+        self._stream = self.path.open("a", encoding="utf-8", newline="")
+
+    def write(self, episode: int, stats: EpisodeStats) -> None:
+        assert self._stream is not None, "open the log first"
+        parts = stats.components
+        row = [episode, repr(stats.reward), stats.steps]
+        row += [repr(parts.get(name, 0.0)) for name in self.components]
+        row += [stats.counts.get(name, 0) for name in self.components]
+        csv.writer(self._stream, lineterminator="\n").writerow([*row, int(stats.truncated)])
+
+    def flush(self) -> None:
+        if self._stream is not None:
+            self._stream.flush()
+            os.fsync(self._stream.fileno())
+
+    def close(self) -> None:
+        if self._stream is not None:
+            self.flush()
+            self._stream.close()
+            self._stream = None
+
+
+def count_column(component: str) -> str:
+    """The column counting the steps a component was paid on: correct_answer -> correct_answers."""
+    return f"{component}s"
+
+
+def read_rewards(path: Path) -> list[float]:
+    """The reward column of an `episodes.csv`."""
+    with path.open(encoding="utf-8", newline="") as stream:
+        return [float(row["reward"]) for row in csv.DictReader(stream)]
