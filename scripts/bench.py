@@ -9,6 +9,7 @@ Pairs, each a measurement of hmarl and an anchor taken in the same run, with the
 - learning: primitive steps/s of hierarchical tabular HSMQ training on the Quiz (executor, simulator and
   learning together), against plain-Python flat tabular Q-learning on Taxi (the simplest thing a user could
   write: a numpy Q-table, epsilon-greedy, one update per step);
+- logging: the same tabular training with TensorBoard points as `hmarl train` writes them, against none;
 - neural updates/s on the Quiz root's network (the largest: 40 verbal slots x 20 gestures) at batch 64 and
   256, against a plain PyTorch loop doing the same update on a copy of the same network (tensors preallocated
   and indexed, the same target, loss, Adam, clipping and Polyak step);
@@ -26,16 +27,20 @@ import argparse
 import copy
 import json
 import os
+import tempfile
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")  # small networks: one thread is fastest, and leaves a core free
+os.environ.setdefault("RL_LOGGING_LEVEL", "WARNING")
 
 import gymnasium as gym
 import numpy as np
 import torch
 
+from hmarl.config import TrainConfig
 from hmarl.domain.analysis import analyse, full_state
 from hmarl.domain.spec import Subtask
 from hmarl.envs.quiz import QuizEnv
@@ -44,6 +49,7 @@ from hmarl.learners.base import SubtaskTransition
 from hmarl.learners.neural import NeuralLearner
 from hmarl.learners.neural_config import NeuralConfig
 from hmarl.learners.tabular import TabularLearner
+from hmarl.monitor import Monitor
 
 
 def stepping(env: gym.Env[Any, Any], actions: list[Any]) -> Callable[[], float]:
@@ -72,18 +78,27 @@ def taxi_steps(steps: int) -> Callable[[], float]:
     return stepping(gym.make("Taxi-v4").unwrapped, [int(a) for a in rng.integers(6, size=steps)])
 
 
-def quiz_training(steps: int) -> Callable[[], float]:
+def quiz_training(steps: int, *, logged_to: Path | None = None) -> Callable[[], float]:
+    """Primitive steps/s of tabular HSMQ training on the Quiz; with `logged_to`, with TensorBoard logging as
+    `hmarl train` logs (a point every `train.log_every` episodes, by default)."""
     env = QuizEnv(max_steps=200)
     learner = TabularLearner(env.domain)
     executor = Executor(env, learner, max_steps=200)
     rng = np.random.default_rng(0)
     executor.run_episode(rng, seed=0)
+    every = TrainConfig().log_every
+    monitor = Monitor(logged_to, log_every=every) if logged_to is not None else None
+    episodes = [0]
 
     def run() -> float:
         done = 0
         start = time.perf_counter()
         while done < steps:
-            done += executor.run_episode(rng).steps
+            stats = executor.run_episode(rng)
+            done += stats.steps
+            if monitor is not None:
+                episodes[0] += 1
+                monitor.episode(episodes[0], stats, learner.epsilon)
         return done / (time.perf_counter() - start)
 
     return run
@@ -288,6 +303,12 @@ def main() -> None:
             quiz_training(args.steps),
             "Taxi flat Q-learning",
             taxi_flat_q_learning(args.steps),
+        ),
+        (
+            "HSMQ training, TensorBoard",
+            quiz_training(args.steps, logged_to=Path(tempfile.mkdtemp(prefix="hmarl-bench-"))),
+            "HSMQ training, no logging",
+            quiz_training(args.steps),
         ),
     ]
     for batch in (64, 256):
