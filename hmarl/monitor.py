@@ -3,8 +3,10 @@
 Every `log_every` episodes one point, at step = episodes done, of the means over those episodes:
 
 - `episode/reward`, `episode/length`, `episode/epsilon`, `episode/<component>` for each reward component the
-  domain defines, and `episode/<component>s`, the steps it was paid on (correct answers, imitations, ...);
-- `subtask/<name>/td_error`, `/q`, `/loss` (means over that subtask's updates) and `/updates`;
+  domain defines, `episode/<component>s`, the steps it was paid on (correct answers, imitations, ...), and
+  `episode/<component>_rate`, the share of steps it was paid on (the imitation rate);
+- `subtask/<name>/td_error`, `/q`, `/loss` (means over that subtask's updates), `/updates` (per episode) and
+  `/updates_per_second`;
 - `perf/episodes_per_second`, `perf/steps_per_second`, `perf/updates_per_second`.
 
 The configuration is written once, as text. Writing a point per episode would cost a table-learning run more
@@ -120,10 +122,12 @@ class Monitor:
         for name, (paid, steps) in self._parts.items():
             values[f"episode/{name}"] = paid / episodes
             values[f"episode/{count_column(name)}"] = steps / episodes
+            values[f"episode/{name}_rate"] = steps / max(self._steps, 1)
         updates = 0.0
         for name, (count, td, q, losses, loss) in self._subtasks.items():
             updates += count
             values[f"subtask/{name}/updates"] = count / self._episodes
+            values[f"subtask/{name}/updates_per_second"] = count / seconds
             if count:
                 values[f"subtask/{name}/td_error"] = td / count
                 values[f"subtask/{name}/q"] = q / count

@@ -89,7 +89,9 @@ def test_tensorboard_holds_the_grouped_tags(run: Path) -> None:
         "episode/correct_answers",
         "episode/imitations",
         "episode/repeated_state",
+        "episode/imitation_rate",
         "subtask/root/td_error",
+        "subtask/root/updates_per_second",
         "subtask/root/q",
         "subtask/root/updates",
         "subtask/ask_question/td_error",
@@ -296,3 +298,45 @@ def test_the_one_page_training_scripts_run(script: str, tmp_path: Path) -> None:
     (run,) = tmp_path.iterdir()
     assert any(p.name.startswith("events.out.tfevents.") for p in run.iterdir())
     assert (run / ("qtables.json" if "tabular" in script else "weights.pt")).is_file()
+
+
+def test_run_files_are_ordinary_and_their_paths_relative(run: Path) -> None:
+    import os
+    import stat
+
+    umask = os.umask(0)
+    os.umask(umask)
+    for name in ("run.json", "config.yaml", "qtables.json"):
+        assert stat.S_IMODE((run / name).stat().st_mode) == 0o666 & ~umask, name
+    saved = json.loads((run / "run.json").read_text())
+    assert not saved["config"]["env"]["domain"].startswith("/")
+    assert (run / saved["config"]["env"]["domain"]).resolve() == (CONFIGS / "domains" / "quiz.yaml").resolve()
+
+
+def test_default_run_directories_differ_within_a_second(tmp_path: Path) -> None:
+    from hmarl.runs import default_directory
+
+    made = {default_directory("x", "tabular", 0, root=tmp_path) for _ in range(3)}
+    assert len(made) == 3
+
+
+def test_resume_refuses_a_damaged_or_foreign_checkpoint(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "run"
+    sets = ["--set", "train.episodes=40", "--set", "train.checkpoint_every=10"]
+    assert main(["train", str(TABULAR), *sets, "--out", str(out)]) == 0
+    rows = (out / "episodes.csv").read_bytes()
+    newest = sorted((out / "checkpoints").glob("episode-*.json"))[-1]
+    saved = newest.read_bytes()
+    newest.write_bytes(saved[: len(saved) // 2])
+    one_line_error(capsys, "train", "--resume", str(out), "--episodes", "50", naming="truncated or corrupt")
+    older = json.loads(saved)
+    older["format"] = 0
+    newest.write_text(json.dumps(older))
+    one_line_error(capsys, "train", "--resume", str(out), "--episodes", "50", naming="format")
+    foreign = json.loads(saved)
+    foreign["learner"]["domain"] = "taxi"
+    newest.write_text(json.dumps(foreign))
+    one_line_error(capsys, "train", "--resume", str(out), "--episodes", "50", naming="taxi")
+    assert (out / "episodes.csv").read_bytes() == rows  # nothing was written over
