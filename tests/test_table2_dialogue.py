@@ -73,8 +73,10 @@ TABLE_2 = [
 
 
 def test_table_2_dialogue_end_to_end(quiz: Domain) -> None:
-    replies = [(act, gesture) for _, _, _, act, gesture, _ in TABLE_2 if act is not None]
-    env = QuizEnv(simulator=ScriptedUser(quiz, replies))  # type: ignore[arg-type]
+    replies = [
+        (act, gesture) for _, _, _, act, gesture, _ in TABLE_2 if act is not None and gesture is not None
+    ]
+    env = QuizEnv(simulator=ScriptedUser(quiz, replies))
     env.reset(seed=0)
     stack: Stack = (quiz.root,)
     rewards: list[float] = []
@@ -110,7 +112,7 @@ def test_table_2_dialogue_end_to_end(quiz: Domain) -> None:
 
 
 def test_repeating_a_state_costs_ten(quiz: Domain) -> None:
-    env = QuizEnv(simulator=ScriptedUser(quiz, [("ack", "None")] * 4))  # type: ignore[arg-type]
+    env = QuizEnv(simulator=ScriptedUser(quiz, [("ack", "None")] * 4))
     env.reset(seed=0)
     greeting, again = (
         quiz.verbal_index("Salutation(Greeting)"),

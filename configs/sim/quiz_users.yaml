@@ -2,6 +2,8 @@
 # Acts and gestures are those of configs/domains/quiz.yaml; the file is validated against that domain.
 domain: ../domains/quiz.yaml
 questions: questions.yaml
+new_question_when: {QuestionState: unasked}         # a question of the bank is drawn when one is started
+choices_shown_when: {QuestionState: [askedWithAnswers, reaskedWithAnswers]}   # the user has seen the choices
 
 recognition:
   speech_error: 0.2        # the paper's equally distributed 20 % speech and gesture recognition error rate

@@ -17,6 +17,8 @@ from collections import deque
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 
+from hmarl.domain import dynamics
+from hmarl.domain.binding import BoundModel
 from hmarl.domain.conditions import Condition, State
 from hmarl.domain.hierarchy import Stack, settle
 from hmarl.domain.spec import Domain, Effect
@@ -63,26 +65,18 @@ _CACHE: dict[int, tuple[Domain, DomainStats]] = {}
 """Results by domain object; the object is kept beside them, so that a reused id cannot hit."""
 
 
-def user_turn_outcomes(domain: Domain, action_index: int, state: State, levels: Sequence[int]) -> list[State]:
-    """Every state a user turn can lead to after the system's verbal action (its own effect already applied).
-
-    A recognised response records its confidence (one of `levels`) and then applies its effect, so an effect
-    that assigns the confidence variable itself has the last word.
-    """
-    action = domain.verbal[action_index]
-    confidence = domain.confidence_variable
-
-    def recorded(effect: Effect) -> list[State]:
-        if confidence is None:
-            return [effect.apply(state)]
-        return [effect.apply((*state[:confidence], level, *state[confidence + 1 :])) for level in levels]
-
-    outcomes = [state]  # an act the system does not expect changes nothing
-    for _, effect in action.responses:
-        outcomes.extend(recorded(effect))
-    for initiative in domain.user_initiatives:
-        if initiative.when.holds(state):
-            outcomes.extend(recorded(initiative.effect))
+def exchange_outcomes(domain: Domain, state: State, verbal: int, levels: Sequence[int]) -> list[State]:
+    """Every state one exchange can lead to from `state` under a verbal action: each reply that matters
+    (`hmarl.domain.dynamics`), understood with each recordable confidence value of `levels`."""
+    after = dynamics.after_action(domain, state, verbal)
+    outcomes = []
+    for act in dynamics.replies_that_matter(domain, after, verbal):
+        if act is dynamics.ANY_OTHER_REPLY:
+            outcomes.append(after)
+            continue
+        recordable: Sequence[int | None] = levels or [None]
+        for level in recordable:
+            outcomes.append(dynamics.understood(domain, after, verbal, act, level))
     return outcomes
 
 
@@ -151,9 +145,7 @@ def analyse(domain: Domain) -> DomainStats:
         return weight.get(state[confidence], 1)
 
     if domain.environment is not None:
-        from hmarl.envs.bound import BoundEnv
-
-        model = BoundEnv(domain)
+        model = BoundModel(domain)
         starts = list(model.start_states)
 
         def primitive_outcomes(action: int, state: State) -> list[State]:
@@ -162,7 +154,7 @@ def analyse(domain: Domain) -> DomainStats:
         starts = [domain.initial_state()]
 
         def primitive_outcomes(action: int, state: State) -> list[State]:
-            return user_turn_outcomes(domain, action, domain.verbal[action].effect.apply(state), levels)
+            return exchange_outcomes(domain, state, action, levels)
 
     seen: set[tuple[Stack, State]] = {((domain.root,), state) for state in starts}
     queue = deque(sorted(seen))

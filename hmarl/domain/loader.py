@@ -644,9 +644,20 @@ def _reward(reader: _Reader, raw: Any) -> RewardSpec:
                 entering=reader.condition(event["entering"], f"{key}.entering"),
             )
         )
+    terminal = spec.get("terminal", 0.0)
+    terminal_when = None
+    if isinstance(terminal, Mapping):
+        _known_keys(reader, terminal, {"value", "entering"}, "reward.terminal")
+        if "value" not in terminal or "entering" not in terminal:
+            raise reader.fail(
+                "reward.terminal", "a terminal reward given as a mapping needs `value` and `entering`"
+            )
+        terminal_when = reader.condition(terminal["entering"], "reward.terminal.entering")
+        terminal = terminal["value"]
     return RewardSpec(
         events=tuple(events),
-        terminal=reader.number(spec.get("terminal", 0.0), "reward.terminal"),
+        terminal=reader.number(terminal, "reward.terminal"),
+        terminal_when=terminal_when,
         repeated_state=reader.number(spec.get("repeated_state", 0.0), "reward.repeated_state"),
         imitation=reader.number(spec.get("imitation", 0.0), "reward.imitation"),
         from_environment=source == "environment",

@@ -244,6 +244,8 @@ class RewardSpec:
     repeated_state: float
     imitation: float
     from_environment: bool = False
+    terminal_when: Condition | None = None
+    """The terminal states `terminal` is paid on entering; None for the root's terminal states (the end)."""
 
 
 @dataclass(frozen=True, slots=True)

@@ -1,21 +1,20 @@
 """`BoundEnv`: a domain whose dynamics and reward are a gymnasium environment's (Taxi, for one).
 
-The domain file's `environment` section names the gymnasium id, the state variables that the environment's
-integer observation encodes (in mixed radix, most significant first) and the environment's action for each
-verbal action. The non-verbal slot is ignored: such domains are single-agent, with only the no-gesture action.
+The non-verbal slot is ignored: such domains are single-agent, with only the no-gesture action. The mapping
+between the environment's observations and actions and the domain's is `hmarl.domain.binding.BoundModel`'s.
 """
 
 from __future__ import annotations
 
-from functools import cached_property
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from hmarl.domain.binding import BoundModel
 from hmarl.domain.conditions import State
-from hmarl.domain.spec import Domain, EnvironmentBinding
+from hmarl.domain.spec import Domain
 from hmarl.random_state import generator_from, generator_state
 
 
@@ -32,14 +31,11 @@ class BoundEnv(gym.Env[np.ndarray, np.ndarray]):
     """The environment's reward is one number: no parts."""
 
     def __init__(self, domain: Domain, *, max_steps: int = 200) -> None:
-        if domain.environment is None:
-            raise ValueError(f"domain {domain.name!r} ({domain.file}) has no `environment` section")
         self.domain = domain
-        self.binding: EnvironmentBinding = domain.environment
-        # The unwrapped toy-text environment: its model `P` and its state `s` are used directly.
-        self.inner: Any = gym.make(self.binding.gymnasium_id).unwrapped
+        self.model = BoundModel(domain)
+        self.binding = self.model.binding
+        self.inner: Any = self.model.inner
         self.max_steps = max_steps
-        self._radices = tuple(len(domain.variables[i].values) for i in self.binding.observation)
         self.observation_space = spaces.MultiDiscrete(
             [len(v.values) for v in domain.variables], dtype=np.int64
         )
@@ -48,29 +44,17 @@ class BoundEnv(gym.Env[np.ndarray, np.ndarray]):
         self._steps = 0
 
     def decode(self, observation: int) -> State:
-        state = list(self.domain.initial_state())
-        for index, radix in zip(reversed(self.binding.observation), reversed(self._radices), strict=True):
-            observation, state[index] = divmod(int(observation), radix)
-        return tuple(state)
+        return self.model.decode(observation)
 
     def encode(self, state: State) -> int:
-        code = 0
-        for index, radix in zip(self.binding.observation, self._radices, strict=True):
-            code = code * radix + state[index]
-        return code
+        return self.model.encode(state)
 
-    @cached_property
+    @property
     def start_states(self) -> tuple[State, ...]:
-        """The states an episode can start in: where the environment's initial distribution is positive."""
-        weights = getattr(self.inner, "initial_state_distrib", None)
-        size = int(np.prod(self._radices))
-        codes = range(size) if weights is None else np.flatnonzero(np.asarray(weights) > 0)
-        return tuple(self.decode(int(code)) for code in codes)
+        return self.model.start_states
 
     def outcomes(self, state: State, verbal: int) -> list[State]:
-        """The states the environment's model `P` can move to from `state` under a verbal action."""
-        table = self.inner.P[self.encode(state)][self.binding.actions[verbal]]
-        return [self.decode(next_code) for probability, next_code, _, _ in table if probability > 0]
+        return self.model.outcomes(state, verbal)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from hmarl.domain.conditions import value_text
+from hmarl.domain.conditions import Condition, parse_condition, value_text
 from hmarl.domain.loader import load_domain
 from hmarl.domain.spec import Domain
 from hmarl.errors import DomainError
@@ -54,11 +54,17 @@ class SimConfig:
     robot_accuracy_with_answers: float
     robot_accuracy_without_answers: float
     questions: tuple[Question, ...]
+    new_question_when: Condition
+    """A question is drawn from the bank when the robot's action makes this hold (it did not before)."""
+    choices_shown_when: Condition
+    """Where this holds, the question's choices have been given (the user's ability with the choices applies)."""
 
 
 _KEYS = {
     "domain",
     "questions",
+    "new_question_when",
+    "choices_shown_when",
     "recognition",
     "verbal_responses",
     "gesture_responses",
@@ -81,6 +87,8 @@ def load_sim_config(path: str | Path, *, domain: Domain | None = None) -> SimCon
         "users",
         "robot_accuracy",
         "questions",
+        "new_question_when",
+        "choices_shown_when",
     ):
         if key not in raw:
             raise DomainError(file, key, "missing")
@@ -147,6 +155,15 @@ def load_sim_config(path: str | Path, *, domain: Domain | None = None) -> SimCon
             accuracy.get("without_answers"), file, "robot_accuracy.without_answers"
         ),
         questions=_questions(base / str(raw["questions"])),
+        new_question_when=_condition(raw["new_question_when"], domain, file, "new_question_when"),
+        choices_shown_when=_condition(raw["choices_shown_when"], domain, file, "choices_shown_when"),
+    )
+
+
+def _condition(raw: Any, domain: Domain, file: str, key: str) -> Condition:
+    index = {v.name: i for i, v in enumerate(domain.variables)}
+    return parse_condition(
+        raw, file=file, key=key, variable_index=index, values=[v.values for v in domain.variables]
     )
 
 

@@ -108,12 +108,10 @@ class QuizUserSimulator:
         )
         self._preferences = {s: _Sampler(d) for s, d in config.preferred_gestures.items()}
         self._initiatives = domain.user_initiatives
-        question = domain.variable("QuestionState")
-        with_answers = {
-            domain.variables[question].values.index(v) for v in ("askedWithAnswers", "reaskedWithAnswers")
-        }
-        self._question_variable = question
-        self._with_answers = frozenset(with_answers)
+        self._new_question = config.new_question_when
+        self._choices_shown = config.choices_shown_when
+        self.question: Question | None = None
+        """The question of the bank being asked now (None before the first)."""
 
     def state_dict(self) -> dict[str, Any]:
         """The random numbers drawn ahead (all else is the generator passed in, or fixed configuration)."""
@@ -147,6 +145,14 @@ class QuizUserSimulator:
     def next_question(self, rng: np.random.Generator) -> Question:
         return self.config.questions[int(rng.integers(len(self.config.questions)))]
 
+    def begin_dialogue(self) -> None:
+        self.question = None
+
+    def observe_action(self, before: State, after: State, rng: np.random.Generator) -> None:
+        """Draw the next question from the bank when the robot's action starts one."""
+        if self._new_question.holds(after) and not self._new_question.holds(before):
+            self.question = self.next_question(rng)
+
     def respond(
         self, user: UserProfile, state: State, verbal: int, gesture: int, rng: np.random.Generator
     ) -> UserTurn:
@@ -172,7 +178,7 @@ class QuizUserSimulator:
             if probability > 0.0 and initiative.when.holds(state) and uniform() < probability:
                 return initiative.act
         act = self._verbal[verbal].draw(uniform())
-        with_answers = state[self._question_variable] in self._with_answers
+        with_answers = self._choices_shown.holds(state)
         if act == "answer":
             p = user.p_correct_with_answers if with_answers else user.p_correct_without_answers
             return "answer_correct" if uniform() < p else "answer_incorrect"

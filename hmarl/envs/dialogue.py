@@ -1,0 +1,214 @@
+"""`DialogueEnv`: a dialogue domain and its user simulator as a gymnasium environment over joint actions.
+
+One step is one exchange: the robot says a verbal action and makes a gesture in parallel (footnote 3: the
+step ends when both have ended); the simulated user replies (section 3); the dialogue state moves as
+`hmarl.domain.dynamics` says (the action's effect, then the reply as recognised). The reward is section 3's,
+component by component, as the domain file sets it:
+
+    the domain's events (the Quiz: +10 on entering a correct answer), its terminal reward (+10), -10 when
+    s[t+1] = s[t] or s[t+1] = s[t-1] (the observed state), +1 when the robot's gesture imitates the user's.
+
+The environment is generic over the domain and the simulator, and flat: which subtask is in control, and which
+joint actions its constraints allow, is the executor's business (`hmarl.domain.hierarchy`). The observation is
+the domain's observed variables as value indices. A simulator needs `new_user`, `respond` and, for checkpoints,
+`state_dict`/`load_state_dict`; it may watch the robot's actions (`observe_action`, where the Quiz simulator
+draws a new question from its bank when one is started) and say what it is about (`question`).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal, NamedTuple, Protocol
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from hmarl.domain import dynamics
+from hmarl.domain.conditions import State
+from hmarl.domain.spec import Domain, projector
+from hmarl.random_state import generator_from, generator_state
+from hmarl.sim.quiz import UserProfile, UserTurn
+
+UserMode = Literal["fixed", "per_episode"]
+
+
+class RewardComponents(NamedTuple):
+    """Section 3's reward, kept apart so that each part can be logged."""
+
+    correct_answer: float = 0.0
+    terminal: float = 0.0
+    repeated_state: float = 0.0
+    imitation: float = 0.0
+
+    @property
+    def total(self) -> float:
+        return self.correct_answer + self.terminal + self.repeated_state + self.imitation
+
+
+class Simulator(Protocol):
+    """What the environment asks of a user simulator."""
+
+    domain: Domain
+
+    def new_user(self, rng: np.random.Generator) -> UserProfile: ...
+
+    def respond(
+        self, user: UserProfile, state: State, verbal: int, gesture: int, rng: np.random.Generator
+    ) -> UserTurn: ...
+
+
+class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
+    """A dialogue domain with its user simulator.
+
+    Args:
+        simulator: the user simulator; its `domain` is the environment's.
+        users: `fixed` keeps one user so that a learner can adapt to it, as in the paper; `per_episode` meets
+            a new user every episode.
+        user_seed: with `fixed`, the seed that draws the user, apart from the dialogues' randomness (so that a
+            policy trained with one user can be evaluated on other dialogues with the same user). Without it,
+            the user is drawn on the first reset and again on every seeded reset.
+        max_steps: a cap on steps per episode; reaching it truncates the episode.
+    """
+
+    metadata = {"render_modes": ["ansi"]}  # noqa: RUF012 - gymnasium's Env declares it so
+    reward_components = RewardComponents._fields
+    """The parts of the reward that `info["reward_components"]` reports, in order."""
+
+    def __init__(
+        self,
+        simulator: Simulator,
+        *,
+        users: UserMode = "fixed",
+        user_seed: int | None = None,
+        max_steps: int = 200,
+        render_mode: str | None = None,
+    ) -> None:
+        if users not in ("fixed", "per_episode"):
+            raise ValueError(f"users must be 'fixed' or 'per_episode', got {users!r}")
+        if max_steps < 1:
+            raise ValueError(f"max_steps must be at least 1, got {max_steps}")
+        self.simulator: Any = simulator
+        self.domain: Domain = simulator.domain
+        self.users = users
+        self.user_seed = user_seed
+        self.max_steps = max_steps
+        self.render_mode = render_mode
+        domain_ = self.domain
+        self._observed = domain_.observed
+        self._seen = projector(self._observed)
+        self._gesture_names = tuple(g.name for g in domain_.nonverbal)
+        self.observation_space = spaces.MultiDiscrete(
+            [len(domain_.variables[i].values) for i in self._observed], dtype=np.int64
+        )
+        self.action_space = spaces.MultiDiscrete(
+            [len(domain_.verbal), len(domain_.nonverbal)], dtype=np.int64
+        )
+        self._root_terminal = domain_.subtasks[domain_.root].terminal
+        self._observe_action = getattr(simulator, "observe_action", None)
+        self.user: UserProfile | None = None
+        self.state: State = domain_.initial_state()
+        self.last_turn: UserTurn | None = None
+        self._history: list[tuple[int, ...]] = []
+        self._steps = 0
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        if self.users == "per_episode":
+            self.user = self.simulator.new_user(self.np_random)
+        elif self.user_seed is not None:
+            if self.user is None:
+                self.user = self.simulator.new_user(np.random.default_rng(self.user_seed))
+        elif self.user is None or seed is not None:
+            self.user = self.simulator.new_user(self.np_random)
+        self.state = self.domain.initial_state()
+        begin = getattr(self.simulator, "begin_dialogue", None)
+        if begin is not None:
+            begin()
+        self.last_turn = None
+        self._steps = 0
+        seen = self._seen(self.state)
+        self._history = [seen]
+        return np.array(seen, dtype=np.int64), {"user": self.user.name}
+
+    @property
+    def question(self) -> Any:
+        """What the dialogue is about now, as the simulator tells (the Quiz: the question being asked)."""
+        return getattr(self.simulator, "question", None)
+
+    def state_dict(self) -> dict[str, Any]:
+        """What the environment needs to go on between episodes exactly as it would have: its generator, the
+        simulator's numbers drawn ahead, and the user (a dialogue in progress is not saved)."""
+        return {
+            "np_random": generator_state(self.np_random),
+            "simulator": self.simulator.state_dict(),
+            "user": None if self.user is None else self.user.as_dict(),
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.np_random = generator_from(state["np_random"])
+        self.simulator.load_state_dict(state["simulator"], self.np_random)
+        self.user = None if state["user"] is None else UserProfile.from_dict(state["user"])
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if self.user is None:
+            raise RuntimeError("call reset() before step()")
+        verbal, gesture = int(action[0]), int(action[1])
+        if not (0 <= verbal < len(self.domain.verbal) and 0 <= gesture < len(self.domain.nonverbal)):
+            raise ValueError(f"joint action {action!r} is outside {self.action_space}")
+        domain, before = self.domain, self.state
+        after_action = dynamics.after_action(domain, before, verbal)
+        if self._observe_action is not None:
+            self._observe_action(before, after_action, self.np_random)
+        turn = self.simulator.respond(self.user, after_action, verbal, gesture, self.np_random)
+        level = dynamics.confidence_level(domain, turn.act_confidence)
+        after = dynamics.understood(domain, after_action, verbal, turn.recognised_act, level)
+        self.state = after
+        self.last_turn = turn
+        self._steps += 1
+
+        seen = self._seen(after)
+        observation = np.array(seen, dtype=np.int64)
+        reward = self._reward(before, after, seen, gesture, turn)
+        self._history = [*self._history[-1:], seen]
+        terminated = self._root_terminal.holds(after)
+        truncated = not terminated and self._steps >= self.max_steps
+        info = {
+            "user_act": turn.act,
+            "recognised_act": turn.recognised_act,
+            "act_confidence": turn.act_confidence,
+            "user_gesture": self._gesture_names[turn.gesture],
+            "recognised_gesture": self._gesture_names[turn.recognised_gesture],
+            "gesture_confidence": turn.gesture_confidence,
+            "reward_components": reward,
+        }
+        return observation, reward.total, terminated, truncated, info
+
+    def discretise(self, confidence: float) -> int:
+        """The confidence variable's value index nearest to a recognition score."""
+        return dynamics.confidence_level(self.domain, confidence)
+
+    def _reward(
+        self, before: State, after: State, seen: tuple[int, ...], gesture: int, turn: UserTurn
+    ) -> RewardComponents:
+        spec = self.domain.reward
+        correct = sum(
+            e.value for e in spec.events if e.entering.holds(after) and not e.entering.holds(before)
+        )
+        reached = spec.terminal_when or self._root_terminal
+        terminal = spec.terminal if reached.holds(after) and not reached.holds(before) else 0.0
+        repeated = spec.repeated_state if seen in self._history else 0.0
+        imitated = gesture == turn.recognised_gesture and gesture != self.domain.none_gesture
+        return RewardComponents(
+            correct_answer=correct,
+            terminal=terminal,
+            repeated_state=repeated,
+            imitation=spec.imitation if imitated else 0.0,
+        )
+
+    def render(self) -> str | None:
+        if self.render_mode != "ansi":
+            return None
+        described = self.domain.describe(self.state)
+        return ", ".join(f"{name}={described[name]}" for name in (v.name for v in self.domain.variables))
