@@ -1,6 +1,6 @@
 # Two entry points for a fresh clone with nothing installed but Python 3.11:
-#   make run   installs everything into .venv and runs the main job (the Quiz domain's figures and the
-#              comparison of the paper's three learners)
+#   make run   installs everything into .venv and runs the main job: the Quiz domain's figures, then the
+#              paper's experiment (hmarl reproduce: Figure 2 and the +27 % / +8 %, into runs/reproduce__{time})
 #   make test  installs everything into .venv and runs the test suite (lint, types, tests)
 PYTHON ?= python3
 VENV := .venv
@@ -17,12 +17,9 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	touch $(STAMP)
 
-QUIZ_LEARNERS := configs/experiments/quiz_joint_tabular.yaml configs/experiments/quiz_verbal_only.yaml \
-	configs/experiments/quiz_handcoded.yaml
-
 run: $(STAMP)
 	$(BIN)/hmarl domain stats configs/domains/quiz.yaml
-	$(BIN)/hmarl compare $(QUIZ_LEARNERS) --seeds 5 --episodes 10000
+	$(BIN)/hmarl reproduce
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

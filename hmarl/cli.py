@@ -109,6 +109,12 @@ def _parser() -> argparse.ArgumentParser:
     simulate.add_argument(
         "--max-steps", type=int, metavar="N", default=120, help="cap on the dialogue's exchanges"
     )
+    simulate.add_argument(
+        "--policy",
+        metavar="RUN",
+        help="play the greedy policy of a trained run (a run directory or a checkpoint) with that run's user, "
+        "instead of random joint actions",
+    )
     simulate.set_defaults(run=_simulate)
 
     train = commands.add_parser(
@@ -179,6 +185,30 @@ def _parser() -> argparse.ArgumentParser:
         "--out", metavar="DIR", help="directory for the runs (default: runs/compare__{time})"
     )
     compare.set_defaults(run=_compare)
+
+    reproduce = commands.add_parser(
+        "reproduce",
+        help="the paper's experiment: Figure 2 and its +27 % / +8 %",
+        description="Train the paper's three learners (joint verbal and non-verbal, verbal only, learnt verbal "
+        "with hand-coded gestures; Figure 2's settings) with K seeds each in parallel, and write DIR/figure2.png, "
+        "DIR/results.md and DIR/results.json: the mean reward over the last 1000 episodes with 95 %% intervals, "
+        "each reward component, and the joint learner's relative gains beside the paper's +27 %% and +8 %%. Every "
+        "run keeps its TensorBoard events and checkpoints under DIR/runs.",
+        formatter_class=formatter,
+    )
+    reproduce.add_argument("--episodes", type=int, metavar="N", default=10_000, help="episodes per run")
+    reproduce.add_argument(
+        "--seeds", type=int, metavar="K", default=10, help="seeds per learner (Figure 2: 10 runs)"
+    )
+    reproduce.add_argument(
+        "--workers",
+        type=int,
+        metavar="W",
+        default=os.cpu_count() or 1,
+        help="processes (default: one per core)",
+    )
+    reproduce.add_argument("--out", metavar="DIR", help="output directory (default: runs/reproduce__{time})")
+    reproduce.set_defaults(run=_reproduce)
     return parser
 
 
@@ -343,6 +373,34 @@ def _compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _reproduce(args: argparse.Namespace) -> int:
+    from hmarl.experiments import Stopped
+    from hmarl.reproduce import reproduce
+
+    _at_least(args.episodes, 1, "--episodes")
+    _at_least(args.seeds, 1, "--seeds")
+    _at_least(args.workers, 1, "--workers")
+    out = Path(args.out) if args.out else Path("runs") / f"reproduce__{time.strftime('%Y%m%d-%H%M%S')}"
+    bar = _Bar(total=3 * args.seeds * args.episodes, description="reproduce")
+    try:
+        done = reproduce(
+            episodes=args.episodes,
+            seeds=args.seeds,
+            workers=args.workers,
+            out=out,
+            progress=bar.advance if sys.stderr.isatty() else None,
+        )
+    except Stopped as stopped:
+        bar.close()
+        print(f"hmarl reproduce: {stopped}; resume a run with: hmarl train --resume DIR", file=sys.stderr)
+        return 130
+    bar.close()
+    results = done.results
+    print((out / "results.md").read_text(encoding="utf-8"))
+    print(f"figure2.png, results.md and results.json written to {out} in {results['wall_seconds']:.0f} s")
+    return 0
+
+
 def _domain_stats(args: argparse.Namespace) -> int:
     from hmarl.domain import cache
     from hmarl.domain.analysis import analyse
@@ -373,24 +431,37 @@ def _domain_stats(args: argparse.Namespace) -> int:
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    from hmarl.dialogue import play_dialogue, random_choice
+    from hmarl.dialogue import Choose, greedy_choice, play_dialogue, random_choice
     from hmarl.domain.loader import load_domain
+    from hmarl.envs.dialogue import DialogueEnv
     from hmarl.envs.quiz import QuizEnv
 
     _at_least(args.seed, 0, "--seed")
     _at_least(args.max_steps, 1, "--max-steps")
-    domain = load_domain(args.domain)
-    if domain.environment is not None:
-        raise ConfigError(
-            args.domain,
-            "environment",
-            f"simulate plays dialogues with a user simulator; domain {domain.name!r} is bound to the gymnasium "
-            f"environment {domain.environment.gymnasium_id!r} instead",
-        )
-    env = QuizEnv(domain=args.domain, sim=args.sim, max_steps=args.max_steps)
+    env: DialogueEnv
+    choose: Choose
+    if args.policy:
+        from hmarl.evaluation import load_run
+        from hmarl.training import make_env, make_restriction
+
+        config, seed, learner = load_run(Path(args.policy))
+        made = make_env(config, user_seed=seed)
+        if not isinstance(made, DialogueEnv):
+            raise ConfigError(args.policy, "env.domain", _not_a_dialogue(made.domain))
+        env = made
+        choose = greedy_choice(learner, env, make_restriction(config, env.domain))
+        heading = f"the greedy policy of {args.policy}, with that run's user"
+    else:
+        domain = load_domain(args.domain)
+        if domain.environment is not None:
+            raise ConfigError(args.domain, "environment", _not_a_dialogue(domain))
+        env = QuizEnv(domain=args.domain, sim=args.sim, max_steps=args.max_steps)
+        choose = random_choice
+        heading = "the robot picks allowed joint actions at random"
     total = 0.0
-    print(f"A simulated dialogue (seed {args.seed}); the robot picks allowed joint actions at random.")
-    for number, turn in enumerate(play_dialogue(env, random_choice, seed=args.seed), start=1):
+    print(f"A simulated dialogue (seed {args.seed}); {heading}.")
+    turns = play_dialogue(env, choose, seed=args.seed, max_steps=args.max_steps)
+    for number, turn in enumerate(turns, start=1):
         total += turn.reward.total
         heard = "" if turn.recognised_act == turn.user_act else f" [heard as {turn.recognised_act}]"
         if turn.recognised_gesture != turn.user_gesture:
@@ -408,6 +479,14 @@ def _simulate(args: argparse.Namespace) -> int:
         )
     print(f"total reward {total:+g}")
     return 0
+
+
+def _not_a_dialogue(domain: Any) -> str:
+    binding = getattr(domain.environment, "gymnasium_id", "?")
+    return (
+        f"simulate plays dialogues with a user simulator; domain {domain.name!r} is bound to the gymnasium "
+        f"environment {binding!r} instead"
+    )
 
 
 if __name__ == "__main__":

@@ -13,9 +13,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hmarl.baselines import GestureRestriction
 from hmarl.domain.hierarchy import Stack, settle
 from hmarl.domain.spec import Subtask
-from hmarl.envs.quiz import QuizEnv, RewardComponents
+from hmarl.envs.dialogue import DialogueEnv, RewardComponents
+from hmarl.learners.base import Learner
 from hmarl.render import DialogueContext, fill
 
 Choose = Callable[[Subtask, tuple[tuple[int, int], ...], np.random.Generator], tuple[int, int]]
@@ -46,7 +48,25 @@ def random_choice(
     return allowed[int(rng.integers(len(allowed)))]
 
 
-def play_dialogue(env: QuizEnv, choose: Choose, *, seed: int, max_steps: int | None = None) -> Iterator[Turn]:
+def greedy_choice(
+    learner: Learner, env: DialogueEnv, restriction: GestureRestriction | None = None
+) -> Choose:
+    """A trained learner's greedy policy, under the baseline's gesture restriction if it was trained with one."""
+
+    def choose(
+        subtask: Subtask, allowed: tuple[tuple[int, int], ...], rng: np.random.Generator
+    ) -> tuple[int, int]:
+        actions = subtask.allowed_actions(env.state)
+        if restriction is not None:
+            actions = restriction.restrict_actions(subtask, actions)
+        return learner.act(subtask, subtask.project(env.state), actions, rng, explore=False)
+
+    return choose
+
+
+def play_dialogue(
+    env: DialogueEnv, choose: Choose, *, seed: int, max_steps: int | None = None
+) -> Iterator[Turn]:
     """Play one episode of `env` from `reset(seed=seed)`, choosing with `choose` under the constraints.
 
     The policy's generator is derived from the seed, apart from the environment's, so that the same seed
@@ -101,7 +121,7 @@ def play_dialogue(env: QuizEnv, choose: Choose, *, seed: int, max_steps: int | N
             break
 
 
-def _context(env: QuizEnv, act: str) -> DialogueContext:
+def _context(env: DialogueEnv, act: str) -> DialogueContext:
     user = env.user
     return DialogueContext(
         name=user.name if user is not None else "friend",

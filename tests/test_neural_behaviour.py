@@ -2,8 +2,9 @@
 
 Tolerances come from measurement (docs/neural.md): the factored learner's greedy Taxi return was 7.93, the
 optimum, for seeds 0, 1 and 2 after 1000 episodes; on the Quiz, over the last 1000 of 3000 episodes with the
-same seed, neural minus tabular was +4.7, +0.9, +3.9, +0.9, +5.8, +0.3 for seeds 0 to 5 (the neural learner is
-no worse; single seeds spread by 20 between each other, so the comparison is paired by seed).
+same seed, neural minus tabular was +2.9, +9.2, +3.9, +9.4, +4.7, +7.1 for seeds 0 to 5: the neural learner is
+never worse, and single seeds spread by 20 between each other, so the comparison is paired by seed and the band
+is [-4, +15] around the tabular learner's mean.
 """
 
 from __future__ import annotations
@@ -46,4 +47,5 @@ def test_neural_learner_earns_the_tabular_learners_quiz_reward(seed: int, tmp_pa
         ).mean_last(1000)
         for name in ("quiz_joint_tabular", "quiz_joint_neural")
     }
-    assert abs(means["quiz_joint_neural"] - means["quiz_joint_tabular"]) <= 8.0, means
+    difference = means["quiz_joint_neural"] - means["quiz_joint_tabular"]
+    assert -4.0 <= difference <= 15.0, means

@@ -83,7 +83,7 @@ def test_table_equivalent_equals_the_tabular_learner_on_the_quiz() -> None:
     tabular, comparison = mirror(env.domain, config)
     executor = Executor(env, tabular, max_steps=200)
     rng = np.random.default_rng(0)
-    for episode in range(200):
+    for episode in range(300):
         executor.run_episode(rng, seed=0 if episode == 0 else None)
     assert comparison.updates > 10_000
     assert comparison.longer > 1000, "child returns with tau > 1"

@@ -63,17 +63,36 @@ def test_user_acts_follow_the_response_table(turns: list, quiz_sim: SimConfig) -
         assert abs(counts[act] / SAMPLES - probability) <= 0.01, act
 
 
-def test_users_differ_in_their_preferred_gestures(quiz: Domain, quiz_sim: SimConfig) -> None:
+def test_users_mostly_share_the_intuitive_gestures_and_differ_individually(
+    quiz: Domain, quiz_sim: SimConfig
+) -> None:
+    """Section 4: the hand-coded policy "relies on intuitive combinations", while "users differ with respect to
+    their individually preferred combinations". A user keeps the intuitive gesture of a verbal action with its
+    conformity c (uniform over the configured range), else draws one of its own from the situation's
+    distribution, which may be the intuitive one again: E[share] = E[c] + (1 - E[c]) * P(own = intuitive)."""
     simulator = QuizUserSimulator(quiz_sim)
     rng = np.random.default_rng(7)
     users = [simulator.new_user(rng) for _ in range(400)]
-    greetings = Counter(quiz.nonverbal[u.preferred["Salutation"]].name for u in users)
-    for gesture, probability in quiz_sim.preferred_gestures["Salutation"]:
-        assert abs(greetings[gesture] / len(users) - probability) <= 0.08, gesture
+    intuitive = dict(zip((a.name for a in quiz.verbal), quiz_sim.intuitive_gestures, strict=True))
+    shares = [sum(u.preferred[name] == g for name, g in intuitive.items()) / len(intuitive) for u in users]
+    mean_c = sum(quiz_sim.conformity) / 2
+    default = dict(quiz_sim.preferred_gestures["default"])
+    chance = [
+        dict(quiz_sim.preferred_gestures.get(a.speech_act, quiz_sim.preferred_gestures["default"])).get(
+            quiz.nonverbal[g].name, 0.0
+        )
+        for a, g in zip(quiz.verbal, quiz_sim.intuitive_gestures, strict=True)
+    ]
+    expected = mean_c + (1 - mean_c) * sum(chance) / len(chance)
+    assert abs(np.mean(shares) - expected) <= 0.02, (np.mean(shares), expected, default)
+    low, high = quiz_sim.conformity
+    assert low - 0.1 <= min(shares) and max(shares) <= high + 0.2
+    # No two users alike, and every user departs from the convention somewhere.
+    assert len({tuple(sorted(u.preferred.items())) for u in users}) == len(users)
+    assert max(shares) < 1.0
     abilities = [u.p_correct_with_answers for u in users]
     low, high = quiz_sim.p_correct_with_answers
     assert low <= min(abilities) < max(abilities) <= high
-    assert len({tuple(sorted(u.preferred.items())) for u in users}) > 300
 
 
 def test_answers_follow_the_users_ability(quiz: Domain, quiz_sim: SimConfig) -> None:

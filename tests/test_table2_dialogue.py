@@ -41,7 +41,8 @@ class ScriptedUser:
 
 
 # (subtask in control, verbal action or child, robot gesture, user act, user gesture, expected reward)
-# Rewards: +1 when the gestures match (and are not None), +10 on a correct answer, +10 on closing.
+# Rewards: +1 when the gestures match (and are not None), +10 on a correct answer; the +10 of a terminal state
+# is paid at the end of a whole game round, which this dialogue (switched, then stopped) never reaches.
 # fmt: off
 TABLE_2 = [
     ("root", "Salutation(Greeting)", "Hello", "name", "Hello", 1),           # Hi, my name is NAO, ...
@@ -67,7 +68,7 @@ TABLE_2 = [
     ("user_asks", "Request(ContinuePlaying)", "OpenLeftArm", "stop", "None", 0),  # I want to stop playing.
     ("root", "Request(GameFun)", "OpenRightArm", "yes", "None", 0),          # Did you like playing ...?
     ("root", "Accept(Fun)", "NodYes", "ack", "NodYes", 1),                   # I am glad to hear that.
-    ("root", "Salutation(Closing)", "Bye", "ack", "Bye", 11),                # ... see you soon. Bye!
+    ("root", "Salutation(Closing)", "Bye", "ack", "Bye", 1),                 # ... see you soon. Bye!
 ]
 # fmt: on
 
@@ -106,7 +107,7 @@ def test_table_2_dialogue_end_to_end(quiz: Domain) -> None:
     assert terminated
     assert stack == ()
     assert transitions == ["switch_to_user_asks", "stop_playing"]
-    assert sum(rewards) == sum(r for *_, r in TABLE_2 if r is not None) == 40
+    assert sum(rewards) == sum(r for *_, r in TABLE_2 if r is not None) == 30
     described = quiz.describe(env.state)
     assert described["Salutation"] == "closing" and described["GameFun"] == "yes"
 

@@ -121,7 +121,7 @@ def test_bad_experiment_file_names_the_key(tmp_path: Path) -> None:
             "unknown key",
         ),
         (
-            text.replace("alpha_schedule: subtask_updates", "alpha_schedule: often"),
+            text.replace("alpha_schedule: visits", "alpha_schedule: often"),
             "agent.tabular.alpha_schedule",
             "'often'",
         ),

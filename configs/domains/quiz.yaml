@@ -86,11 +86,12 @@ user_acts:
   stop: "I want to stop playing."
   ack: "Okay."
 
-# The user may take the initiative at any turn of a game: switch roles, or stop (the paper's flexible
-# sub-dialogues; the model transitions below then move control).
+# The user may take the initiative in a game: switch roles once a question is done, or stop at any turn (the
+# paper's flexible sub-dialogues; the model transitions below then move control).
 user_initiatives:
+  # A switch comes between questions, as in Table 2 ("Good, that is correct." - "Now I want to ask you.").
   switch_role:
-    when: {QuizGame: playing}
+    when: {QuizGame: playing, QuestionState: confirmed}
     effects:
       - {set: {ConfScore: null, Confirmed: null}}
       - {when: {Asker: robot}, set: {Asker: user, QuizGame: interrupted}}
@@ -177,6 +178,7 @@ verbal_actions:
     say: "Shall we stop playing?"
     responses:
       yes: {QuizGame: stopPlaying, ConfScore: null}
+      no: {Confirmed: no, ConfScore: null}
   # Apology
   Apology(Name):
     say: "Sorry, I did not catch your name. What is your name?"
@@ -239,6 +241,7 @@ verbal_actions:
   Confirm(KeepPlaying):
     say: "So you want to keep playing?"
     responses:
+      yes: {Confirmed: yes, ConfScore: null}
       no: {QuizGame: stopPlaying, ConfScore: null}
   # Accept
   Accept(Play):
@@ -256,9 +259,10 @@ verbal_actions:
   Accept(Asker):
     say: "Let's do it like that."
     effects: {PlayGame: ready, ConfScore: null, Confirmed: null}
+  # Accepting the user's stop does not end the dialogue: as in Table 2, the robot then asks about the game.
   Accept(StopPlaying):
     say: "Okay, let's stop here."
-    effects: {GameOver: yes}
+    effects: {Confirmed: yes}
   Accept(KeepPlaying):
     say: "Okay, let's keep playing!"
   # SwitchRole
@@ -267,12 +271,14 @@ verbal_actions:
     effects:
       - {when: {Asker: robot}, set: {Asker: user}}
       - {when: {Asker: user}, set: {Asker: robot}}
+  # The robot names who asks in the next round (at the root): no model transition, which only the user
+  # triggers (section 2: F "allows the user to navigate"; see docs/quiz-domain.md).
   SwitchRole(Question):
-    say: "Now you ask me a question."
-    effects: {Asker: user, QuizGame: interrupted, ConfScore: null, Confirmed: null}
+    say: "This time you ask me the questions."
+    effects: {Asker: user}
   SwitchRole(Answer):
-    say: "Now I want to ask you."
-    effects: {Asker: robot, QuizGame: interrupted, ConfScore: null, Confirmed: null}
+    say: "This time I will ask you the questions."
+    effects: {Asker: robot}
   # Acknowledgement
   Acknowledgement(Name):
     say: "What a nice name!"
@@ -312,9 +318,12 @@ verbal_actions:
     effects: {GameInstructions: provided}
   Provide(StartGame):
     say: "Let's start the game!"
-    effects: &new_round
-      {QuizGame: playing, QuestionState: unasked, AnswerState: unanswered, ConfScore: null, Confirmed: null, UserAnswer: none,
-       MaxQuestions: no, GameScore: unknown, ExpressedScore: no, Asked: q0, Correct: c0}
+    effects:
+      - {set: {QuizGame: playing, QuestionState: unasked, AnswerState: unanswered, ConfScore: null, Confirmed: null,
+               UserAnswer: none}}
+      # A new round starts counting; a round the user's role switch interrupted goes on with its count.
+      - when: {QuizGame: [unplayed, keepPlaying]}
+        set: {MaxQuestions: no, GameScore: unknown, ExpressedScore: no, Asked: q0, Correct: c0}
   Provide(Question):
     say: "The question is: {question}"
     effects: {QuestionState: askedWithoutAnswers, AnswerState: unanswered}
@@ -351,7 +360,7 @@ verbal_actions:
       - {when: {Rounds: r1}, set: {Rounds: r2, QuizGame: played}}
   Stop(PlayGame):
     say: "Let's stop the game here."
-    effects: {QuizGame: stopPlaying}
+    effects: {Confirmed: yes}
   # Feedback
   Feedback(CorrectAnswer):
     say: "Good, that is correct."
@@ -421,7 +430,8 @@ subtasks:
              Request(PlayGame), Request(Asker), Request(KeepPlaying), Request(GameFun), Apology(Name), Apology(PlayGame),
              Apology(GameFun), Confirm(Name), Confirm(PlayGame), Confirm(Asker), Confirm(StopPlaying),
              Confirm(KeepPlaying), Accept(Play), Accept(NoPlay), Accept(Fun), Accept(NoFun), Accept(Asker),
-             Accept(StopPlaying), Accept(KeepPlaying), SwitchRole(Asker), Acknowledgement(Name),
+             Accept(StopPlaying), Accept(KeepPlaying), SwitchRole(Asker), SwitchRole(Question), SwitchRole(Answer),
+             Stop(PlayGame), Acknowledgement(Name),
              Acknowledgement(PlayGame), Acknowledgement(Asker), Acknowledgement(StopPlaying),
              Acknowledgement(KeepPlaying), Provide(Name), Provide(Play), Provide(GlobalGameScore), Express(Fun),
              Express(NoFun), Express(GlobalGameScore), Express(KeepPlaying), Express(Play)]
@@ -477,13 +487,13 @@ subtasks:
         verbal: [Salutation(ContinuePlaying), Confirm(KeepPlaying), Accept(KeepPlaying), Acknowledgement(KeepPlaying)]
         nonverbal: [positive, calm]
       - when: {QuizGame: keepPlaying, Salutation: regreeting}
-        verbal: [SwitchRole(Asker)]
+        verbal: [SwitchRole(Asker), SwitchRole(Question), SwitchRole(Answer)]
         nonverbal: [open, calm]
       - when: {QuizGame: stopPlaying, Confirmed: {not: yes}}
         verbal: [Confirm(StopPlaying)]
         nonverbal: [pondering, calm]
       - when: {QuizGame: stopPlaying, GameFun: unknown, GameOver: no}
-        verbal: [Accept(StopPlaying), Acknowledgement(StopPlaying)]
+        verbal: [Accept(StopPlaying), Acknowledgement(StopPlaying), Stop(PlayGame)]
         nonverbal: [calm, negative]
       - when: {QuizGame: [played, stopPlaying], GlobalGameScore: unprovided}
         verbal: [Provide(GlobalGameScore), Express(GlobalGameScore)]
@@ -507,8 +517,7 @@ subtasks:
     variables: &game_view [QuizGame, GameInstructions, QuestionState, MaxQuestions, GameScore, ExpressedScore]
     verbal: [Provide(GameInstructions), Provide(StartGame), Retrieve(Question), Provide(GamePerformance),
              Feedback(GamePerformance), Express(Success), Express(Failure), Feedback(Success), Feedback(Failure),
-             Express(GamePerformance), Stop(Question), Stop(PlayGame), Request(StopPlaying), SwitchRole(Question),
-             Acknowledgement(GameInstructions)]
+             Express(GamePerformance), Stop(Question), Request(StopPlaying), Acknowledgement(GameInstructions)]
     nonverbal: [open, positive, negative, pondering, postures, calm]
     children: [ask_question]
     terminal: &game_over {QuizGame: [semiplayed, played]}
@@ -524,7 +533,7 @@ subtasks:
       - when: {QuizGame: playing, QuestionState: unasked, MaxQuestions: no}
         children: [ask_question]
       - when: {QuizGame: playing, QuestionState: confirmed, MaxQuestions: no}
-        verbal: [Retrieve(Question), Request(StopPlaying), SwitchRole(Question), Stop(PlayGame)]
+        verbal: [Retrieve(Question), Request(StopPlaying)]
         nonverbal: [pondering, open, calm]
       - &performance
         when: {QuizGame: playing, MaxQuestions: yes, GameScore: unknown}
@@ -549,8 +558,7 @@ subtasks:
     variables: *game_view
     verbal: [Provide(GameInstructions), Provide(StartGame), Request(ContinuePlaying), Provide(GamePerformance),
              Feedback(GamePerformance), Express(Success), Express(Failure), Feedback(Success), Apology(Failure),
-             Express(GamePerformance), Stop(Question), Stop(PlayGame), Request(StopPlaying), SwitchRole(Answer),
-             Acknowledgement(GameInstructions)]
+             Express(GamePerformance), Stop(Question), Request(StopPlaying), Acknowledgement(GameInstructions)]
     nonverbal: [open, positive, negative, pondering, postures, calm]
     children: [answer_question]
     terminal: *game_over
@@ -560,7 +568,7 @@ subtasks:
       - when: {QuizGame: playing, QuestionState: unasked, MaxQuestions: no}
         children: [answer_question]
       - when: {QuizGame: playing, QuestionState: confirmed, MaxQuestions: no}
-        verbal: [Request(ContinuePlaying), Request(StopPlaying), SwitchRole(Answer), Stop(PlayGame)]
+        verbal: [Request(ContinuePlaying), Request(StopPlaying)]
         nonverbal: [open, pondering, calm]
       - *performance
       - when: {QuizGame: playing, GameScore: good, ExpressedScore: no}
@@ -653,11 +661,12 @@ transitions:
     when: {QuizGame: stopPlaying}
     to: root
 
-# Section 3: +10 for a correct answer or reaching a terminal state, -10 for s[t+1] = s[t] or s[t+1] = s[t-1],
-# +1 for imitating the user's gesture.
+# Section 3: +10 for a correct answer or reaching a terminal state ("in which the user will be prompted to play
+# again": the end of a game round, the game sub-dialogues' terminal states; see docs/quiz-domain.md), -10 for
+# s[t+1] = s[t] or s[t+1] = s[t-1], +1 for imitating the user's gesture.
 reward:
   events:
     correct_answer: {value: 10, entering: {AnswerState: correct}}
-  terminal: 10
+  terminal: {value: 10, entering: {QuizGame: [semiplayed, played]}}
   repeated_state: -10
   imitation: 1

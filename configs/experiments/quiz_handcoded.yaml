@@ -13,7 +13,7 @@ agent:
     gamma: 0.99           # Figure 2's settings
     epsilon: 0.01
     initial_q: 0.01
-    alpha_schedule: subtask_updates   # alpha = 100 / (100 + tau), tau = the subtask's updates so far
+    alpha_schedule: visits   # alpha = 100 / (100 + tau), tau = the earlier updates of the same (s, a): docs/learning.md
 train:
   episodes: 10000
   seed: 0

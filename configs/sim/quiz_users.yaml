@@ -53,9 +53,15 @@ gesture_responses:
   NodYes: {NodYes: 0.4, None: 0.6}
   NodNo: {NodNo: 0.3, None: 0.7}
 
-# Users differ. Each simulated user draws, when created, a value from each range below and, for every dialogue
-# situation (the speech act of the robot's utterance), one preferred gesture from the listed distribution.
+# Users differ. Each simulated user draws, when created, a value from each range below and, for every verbal
+# action, a preferred gesture: the intuitive one (the convention most people share, which the hand-coded
+# baseline also encodes) with the user's conformity, else one of its own from its situation's distribution
+# (the speech act of the robot's utterance). Section 4: "While the hand-coded policy relies on intuitive
+# combinations of verbal and non-verbal actions, users differ with respect to their individually preferred
+# combinations."
 users:
+  conformity: [0.5, 0.9]
+  intuitive_gestures: ../baselines/quiz_handcoded_gestures.yaml
   p_correct_with_answers: [0.5, 0.9]
   p_correct_without_answers: [0.2, 0.6]
   initiatives:              # per-turn probability of a user initiative where the domain allows it

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from hmarl.baselines import handcoded
 from hmarl.domain.conditions import Condition, parse_condition, value_text
 from hmarl.domain.loader import load_domain
 from hmarl.domain.spec import Domain
@@ -50,7 +51,12 @@ class SimConfig:
     expressiveness: Range
     names: tuple[str, ...]
     preferred_gestures: dict[str, Distribution]
-    """Per situation (speech act of the robot's utterance, or `default`), the distribution of users' preferences."""
+    """Per situation (speech act of the robot's utterance, or `default`), the distribution of a user's own
+    preference where it departs from the intuitive one."""
+    intuitive_gestures: tuple[int, ...]
+    """By verbal action, the gesture most users find natural with it (the convention users share)."""
+    conformity: Range
+    """The share of a user's preferences that are the intuitive gesture (drawn per user from this range)."""
     robot_accuracy_with_answers: float
     robot_accuracy_without_answers: float
     questions: tuple[Question, ...]
@@ -125,6 +131,15 @@ def load_sim_config(path: str | Path, *, domain: Domain | None = None) -> SimCon
                 file, f"users.initiatives.{act}", f"not a user initiative of the domain {domain.name!r}"
             )
         initiatives[act] = _range(span, file, f"users.initiatives.{act}")
+    if "intuitive_gestures" not in users:
+        raise DomainError(
+            file, "users.intuitive_gestures", "missing: the gesture file users mostly agree with"
+        )
+    intuitive_file = base / str(users["intuitive_gestures"])
+    try:
+        intuitive = handcoded(domain, intuitive_file).gestures
+    except DomainError as error:
+        raise DomainError(file, "users.intuitive_gestures", str(error)) from None
     names = users.get("names") or ["user"]
     if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
         raise DomainError(file, "users.names", f"expected a list of names, got {names!r}")
@@ -148,6 +163,8 @@ def load_sim_config(path: str | Path, *, domain: Domain | None = None) -> SimCon
         expressiveness=_range(users.get("expressiveness"), file, "users.expressiveness"),
         names=tuple(names),
         preferred_gestures=preferred,
+        intuitive_gestures=intuitive,
+        conformity=_range(users.get("conformity"), file, "users.conformity"),
         robot_accuracy_with_answers=_probability(
             accuracy.get("with_answers"), file, "robot_accuracy.with_answers"
         ),

@@ -32,7 +32,7 @@ class UserProfile:
     """Per-turn probability of each of the domain's user initiatives, in the domain's order."""
     expressiveness: float
     preferred: dict[str, int]
-    """Situation (speech act of the robot's utterance, or `default`) -> preferred gesture index."""
+    """Verbal action name -> the gesture index this user prefers with it."""
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -102,6 +102,7 @@ class QuizUserSimulator:
         default = config.verbal_responses["default"]
         self._verbal = tuple(_Sampler(config.verbal_responses.get(a.name, default)) for a in domain.verbal)
         self._situation = tuple(a.speech_act for a in domain.verbal)
+        self._names = tuple(a.name for a in domain.verbal)
         gesture_default = config.gesture_responses["default"]
         self._gesture = tuple(
             _Sampler(config.gesture_responses.get(name, gesture_default)) for name in self._gesture_names
@@ -122,17 +123,25 @@ class QuizUserSimulator:
         self._draws.load_state_dict(state["draws"], rng)
 
     def new_user(self, rng: np.random.Generator) -> UserProfile:
-        """Draw a user: every range's value uniformly, one preferred gesture per situation."""
+        """Draw a user: every range's value uniformly; for each verbal action, the intuitive gesture with the
+        user's conformity, else one of its own from the situation's distribution."""
         config = self.config
 
         def uniform(span: tuple[float, float]) -> float:
             return float(span[0] + (span[1] - span[0]) * rng.random())
 
         gestures = self._gesture_names
-        preferred = {
-            situation: gestures.index(sampler.draw(float(rng.random())))
-            for situation, sampler in self._preferences.items()
-        }
+        conformity = uniform(config.conformity)
+        default = self._preferences["default"]
+        preferred = {}
+        for action, intuitive, situation in zip(
+            self.domain.verbal, config.intuitive_gestures, self._situation, strict=True
+        ):
+            if rng.random() < conformity:
+                preferred[action.name] = intuitive
+            else:
+                own = self._preferences.get(situation, default)
+                preferred[action.name] = gestures.index(own.draw(float(rng.random())))
         return UserProfile(
             name=config.names[int(rng.integers(len(config.names)))],
             p_correct_with_answers=uniform(config.p_correct_with_answers),
@@ -162,8 +171,7 @@ class QuizUserSimulator:
         act = self._verbal_act(user, state, verbal)
         heard, act_confidence = self._recognise(self._act_index[act], len(self._acts), config.speech_error)
         if draws.uniform() < user.expressiveness:
-            situation = self._situation[verbal]
-            user_gesture = user.preferred.get(situation, user.preferred["default"])
+            user_gesture = user.preferred[self._names[verbal]]
         else:
             drawn = self._gesture_index[self._gesture[gesture].draw(draws.uniform())]
             user_gesture = gesture if drawn < 0 else drawn

@@ -1,0 +1,290 @@
+"""The paper's experiment (section 4, Figure 2): the joint learner against verbal-only and hand-coded gestures.
+
+Each of the three tabular learners of `configs/experiments/` (quiz_joint_tabular, quiz_verbal_only,
+quiz_handcoded; Figure 2's settings) is trained with K seeds (each seed its own simulated user) in parallel, each
+run into its own run directory with TensorBoard events and checkpoints. From their episodes.csv files:
+
+- `figure2.png`: the average reward per episode, smoothed, the mean over seeds with a shaded 95 % band, the three
+  learners in the manner of Figure 2 (joint: red crossed line; verbal-only: solid blue; hand-coded: dashed green);
+- `results.json` and `results.md`: per learner the mean reward over the last 1000 episodes with a 95 % interval
+  over seeds (Student's t), each reward component's mean and share, the rounds, correct answers, imitations and
+  repeated states per episode; the joint learner's relative gains over the two baselines with 95 % intervals from a
+  paired bootstrap over seeds (the seed fixes the user, so the learners meet the same users), beside the paper's
+  +27 % and +8 %.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hmarl.config import ExperimentConfig, load_experiment
+from hmarl.experiments import Progress, ci95, compare
+from hmarl.files import write_json_atomic, write_text_atomic
+from hmarl.paths import CONFIGS
+from hmarl.runs import count_column
+
+LEARNERS = {
+    "joint": "quiz_joint_tabular.yaml",
+    "verbal_only": "quiz_verbal_only.yaml",
+    "handcoded": "quiz_handcoded.yaml",
+}
+"""The three learners of Figure 2, by the names results.json gives them, and their experiment files."""
+PAPER = {"gain_vs_verbal_only": 27.0, "gain_vs_handcoded": 8.0}
+"""Section 4: "outperforms its counterparts ... by 27% and 8% in terms of average reward"."""
+WINDOW = 1000
+"""Section 4: "Results from the last 1000 episodes"."""
+_STYLE: dict[str, dict[str, Any]] = {
+    "joint": {
+        "color": "tab:red",
+        "linestyle": "-",
+        "marker": "x",
+        "label": "joint verbal + non-verbal (learnt)",
+    },
+    "verbal_only": {"color": "tab:blue", "linestyle": "-", "marker": None, "label": "verbal only (learnt)"},
+    "handcoded": {
+        "color": "tab:green",
+        "linestyle": "--",
+        "marker": None,
+        "label": "learnt verbal + hand-coded non-verbal",
+    },
+}
+
+
+@dataclass(frozen=True)
+class Reproduction:
+    out: Path
+    results: dict[str, Any]
+
+
+def reproduce(
+    *,
+    episodes: int,
+    seeds: int,
+    workers: int,
+    out: Path,
+    progress: Progress | None = None,
+    bootstrap: int = 10_000,
+) -> Reproduction:
+    """Train the three learners over `seeds` seeds for `episodes` episodes each and write the figure and tables."""
+    started = time.perf_counter()
+    configs = [load_experiment(CONFIGS / "experiments" / file) for file in LEARNERS.values()]
+    runs = out / "runs"
+    compare(
+        configs,
+        seeds=range(seeds),
+        episodes=episodes,
+        out=runs,
+        window=WINDOW,
+        workers=workers,
+        progress=progress,
+    )
+    curves = {name: _curves(runs, config, seeds) for name, config in zip(LEARNERS, configs, strict=True)}
+    window = min(WINDOW, episodes)
+    results: dict[str, Any] = {"learners": {}}
+    finals: dict[str, np.ndarray] = {}
+    for name, config in zip(LEARNERS, configs, strict=True):
+        rewards = np.array([c["reward"] for c in curves[name]])
+        finals[name] = rewards[:, -window:].mean(axis=1)
+        results["learners"][name] = {
+            "experiment": config.name,
+            "mean_last_1000": float(finals[name].mean()),
+            "ci95": ci95(list(finals[name])),
+            "seeds": [float(v) for v in finals[name]],
+            "components": _components(curves[name], window),
+            "per_episode": _per_episode(curves[name], window),
+        }
+    rng = np.random.default_rng(0)
+    for baseline in ("verbal_only", "handcoded"):
+        results[f"gain_vs_{baseline}"] = _gain(finals["joint"], finals[baseline], rng, bootstrap)
+        results[f"gain_vs_{baseline}"]["paper"] = PAPER[f"gain_vs_{baseline}"]
+    results["episodes"] = episodes
+    results["window"] = window
+    results["seeds"] = seeds
+    results["settings"] = _settings(configs[0])
+    _figure(curves, out / "figure2.png", episodes=episodes, seeds=seeds, settings=results["settings"])
+    results["wall_seconds"] = time.perf_counter() - started
+    write_json_atomic(out / "results.json", results)
+    write_text_atomic(out / "results.md", _markdown(results))
+    return Reproduction(out=out, results=results)
+
+
+def _curves(runs: Path, config: ExperimentConfig, seeds: int) -> list[dict[str, np.ndarray]]:
+    """Each seed's episodes.csv, as one array per column."""
+    out = []
+    for seed in range(seeds):
+        path = runs / f"{config.name}__{config.agent.kind}__{seed}" / "episodes.csv"
+        with path.open(encoding="utf-8", newline="") as stream:
+            rows = list(csv.DictReader(stream))
+        out.append({key: np.array([float(row[key]) for row in rows]) for key in rows[0]})
+    return out
+
+
+_COMPONENTS = ("correct_answer", "terminal", "repeated_state", "imitation")
+
+
+def _components(curves: list[dict[str, np.ndarray]], window: int) -> dict[str, dict[str, float]]:
+    """Each reward component's mean per episode over the last episodes (mean over seeds), and its share of the
+    reward's parts in absolute value."""
+    means = {name: float(np.mean([c[name][-window:].mean() for c in curves])) for name in _COMPONENTS}
+    scale = sum(abs(v) for v in means.values()) or 1.0
+    return {name: {"mean": value, "share": abs(value) / scale} for name, value in means.items()}
+
+
+def _per_episode(curves: list[dict[str, np.ndarray]], window: int) -> dict[str, float]:
+    """How the dialogues went over the last episodes: exchanges, rounds finished, correct answers, imitations,
+    repeated states, truncations (means per episode over seeds)."""
+    columns = {"length": "length", "rounds_completed": count_column("terminal"), "truncated": "truncated"}
+    columns.update(
+        {count_column(name): count_column(name) for name in ("correct_answer", "imitation", "repeated_state")}
+    )
+    return {
+        label: float(np.mean([c[key][-window:].mean() for c in curves])) for label, key in columns.items()
+    }
+
+
+def _gain(joint: np.ndarray, baseline: np.ndarray, rng: np.random.Generator, samples: int) -> dict[str, Any]:
+    """The relative gain 100 (J - B) / |B| of the mean rewards, and its 95 % paired-bootstrap interval: seeds are
+    resampled with replacement, the same seeds for both learners."""
+    value = 100.0 * (joint.mean() - baseline.mean()) / abs(baseline.mean())
+    if len(joint) < 2:
+        return {"value": float(value), "ci95": None, "interval": None}
+    picks = rng.integers(len(joint), size=(samples, len(joint)))
+    resampled = (
+        100.0
+        * (joint[picks].mean(axis=1) - baseline[picks].mean(axis=1))
+        / np.abs(baseline[picks].mean(axis=1))
+    )
+    low, high = np.percentile(resampled, [2.5, 97.5])
+    return {"value": float(value), "ci95": float((high - low) / 2), "interval": [float(low), float(high)]}
+
+
+def _settings(config: ExperimentConfig) -> dict[str, Any]:
+    tabular = config.agent.tabular
+    return {
+        "alpha": f"{tabular.alpha_scale:g} / ({tabular.alpha_scale:g} + tau), tau = {tabular.alpha_schedule}",
+        "gamma": tabular.gamma,
+        "epsilon": tabular.epsilon,
+        "initial_q": tabular.initial_q,
+        "users": config.env.users,
+    }
+
+
+def _smooth(values: np.ndarray, width: int) -> np.ndarray:
+    """The mean of each episode's trailing `width` episodes (fewer at the start)."""
+    sums = np.cumsum(np.concatenate([[0.0], values]))
+    ends = np.arange(1, len(values) + 1)
+    starts = np.maximum(ends - width, 0)
+    smoothed: np.ndarray = (sums[ends] - sums[starts]) / (ends - starts)
+    return smoothed
+
+
+def _figure(
+    curves: dict[str, list[dict[str, np.ndarray]]],
+    path: Path,
+    *,
+    episodes: int,
+    seeds: int,
+    settings: dict[str, Any],
+) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    width = max(1, min(WINDOW // 5, episodes // 20))
+    figure, axes = plt.subplots(figsize=(8, 5), dpi=120)
+    x = np.arange(1, episodes + 1)
+    settled: list[float] = []
+    for name, runs in curves.items():
+        smoothed = np.array([_smooth(c["reward"], width) for c in runs])
+        mean = smoothed.mean(axis=0)
+        style = _STYLE[name]
+        if len(runs) > 1:
+            spread = 1.96 * smoothed.std(axis=0, ddof=1) / math.sqrt(len(runs))
+            axes.fill_between(x, mean - spread, mean + spread, color=style["color"], alpha=0.18, linewidth=0)
+        axes.plot(
+            x, mean, color=style["color"], linestyle=style["linestyle"], marker=style["marker"],
+            markevery=max(1, episodes // 12), label=style["label"], linewidth=1.6,
+        )  # fmt: skip
+        settled += list(mean[len(mean) // 20 :])
+    if settled:  # the first episodes' rewards (far below) would flatten the curves that matter
+        low, high = min(settled), max(settled)
+        margin = max(2.0, 0.25 * (high - low))
+        axes.set_ylim(low - 2 * margin, high + margin)
+    axes.set_xlabel("Episodes")
+    axes.set_ylabel(f"Average reward (trailing mean of {width} episodes)")
+    axes.set_title(f"Average reward of joint action learners ({seeds} {'run' if seeds == 1 else 'runs'})")
+    axes.legend(loc="lower right")
+    axes.grid(alpha=0.3)
+    caption = (
+        f"Settings: alpha = {settings['alpha']}, gamma = {settings['gamma']}, epsilon-greedy with epsilon = "
+        f"{settings['epsilon']}, initial Q-values = {settings['initial_q']}; the band is the 95 % interval of the "
+        f"mean over {seeds} seeds, each seed its own simulated user."
+    )
+    figure.text(0.01, 0.01, caption, fontsize=7, wrap=True, va="bottom")
+    figure.subplots_adjust(bottom=0.2)
+    temporary = path.with_name(f".{path.name}.tmp.png")
+    figure.savefig(temporary)
+    plt.close(figure)
+    temporary.replace(path)
+
+
+def _markdown(results: dict[str, Any]) -> str:
+    lines = [
+        f"# The paper's experiment: {results['seeds']} seeds x {results['episodes']} episodes",
+        "",
+        f"Mean reward over the last {results['window']} episodes (95 % interval over seeds):",
+        "",
+        "| learner | mean reward | 95 % CI | correct answers | rounds finished | imitations | repeated states | exchanges |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name, learner in results["learners"].items():
+        each = learner["per_episode"]
+        spread = f"+- {learner['ci95']:.2f}" if learner["ci95"] is not None else "(one seed)"
+        lines.append(
+            f"| {name} | {learner['mean_last_1000']:.2f} | {spread} | {each['correct_answers']:.2f} | "
+            f"{each['rounds_completed']:.2f} | {each['imitations']:.2f} | {each['repeated_states']:.2f} | "
+            f"{each['length']:.1f} |"
+        )
+    lines += [
+        "",
+        "| joint learner's gain | measured | 95 % CI (paired bootstrap) | paper |",
+        "|---|---|---|---|",
+    ]
+    for baseline in ("verbal_only", "handcoded"):
+        gain = results[f"gain_vs_{baseline}"]
+        interval = (
+            ""
+            if gain["interval"] is None
+            else f"{gain['interval'][0]:+.1f} % to {gain['interval'][1]:+.1f} %"
+        )
+        lines.append(f"| over {baseline} | {gain['value']:+.1f} % | {interval} | +{gain['paper']:.0f} % |")
+    lines += [
+        "",
+        "Reward per episode by component (mean; share of the parts' absolute sum):",
+        "",
+        "| learner | " + " | ".join(_COMPONENTS) + " |",
+        "|---|" + "---|" * len(_COMPONENTS),
+    ]
+    for name, learner in results["learners"].items():
+        parts = learner["components"]
+        lines.append(
+            f"| {name} | "
+            + " | ".join(f"{parts[c]['mean']:+.2f} ({parts[c]['share']:.0%})" for c in _COMPONENTS)
+            + " |"
+        )
+    settings = results["settings"]
+    lines += [
+        "",
+        f"Settings: alpha = {settings['alpha']}, gamma = {settings['gamma']}, epsilon = {settings['epsilon']}, "
+        f"initial Q = {settings['initial_q']}; {results['wall_seconds']:.0f} s.",
+        "",
+    ]
+    return "\n".join(lines)

@@ -1,0 +1,82 @@
+"""`hmarl reproduce` at tiny settings writes a real PNG and results files with every field; `simulate --policy`."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import matplotlib.image
+import pytest
+
+from hmarl.cli import main
+from hmarl.paths import CONFIGS
+
+
+@pytest.fixture(scope="module")
+def reproduced(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("reproduce") / "out"
+    assert main(["reproduce", "--episodes", "40", "--seeds", "3", "--workers", "2", "--out", str(out)]) == 0
+    return out
+
+
+def test_figure_2_is_a_png(reproduced: Path) -> None:
+    path = reproduced / "figure2.png"
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    height, width, _ = matplotlib.image.imread(path).shape
+    assert width >= 800 and height >= 500
+
+
+def test_results_hold_every_field(reproduced: Path) -> None:
+    results = json.loads((reproduced / "results.json").read_text())
+    assert set(results["learners"]) == {"joint", "verbal_only", "handcoded"}
+    for learner in results["learners"].values():
+        assert isinstance(learner["mean_last_1000"], float) and isinstance(learner["ci95"], float)
+        assert len(learner["seeds"]) == 3
+        assert set(learner["components"]) == {"correct_answer", "terminal", "repeated_state", "imitation"}
+        shares = [part["share"] for part in learner["components"].values()]
+        assert abs(sum(shares) - 1.0) < 1e-9 or sum(shares) == 0
+    assert results["learners"]["verbal_only"]["components"]["imitation"]["mean"] == 0.0
+    for gain in ("gain_vs_verbal_only", "gain_vs_handcoded"):
+        assert {"value", "ci95"} <= set(results[gain])
+        low, high = results[gain]["interval"]
+        assert low <= high and results[gain]["ci95"] == pytest.approx((high - low) / 2)
+    assert results["gain_vs_verbal_only"]["paper"] == 27 and results["gain_vs_handcoded"]["paper"] == 8
+    assert results["episodes"] == 40 and results["wall_seconds"] > 0
+    table = (reproduced / "results.md").read_text()
+    assert "| joint |" in table and "+27 %" in table and "+8 %" in table
+    for learner in ("joint", "verbal_only", "handcoded"):
+        runs = list((reproduced / "runs").glob("quiz_*__tabular__*"))
+        assert any((run / "checkpoints").is_dir() for run in runs), learner
+        assert any(any(run.glob("events.out.tfevents.*")) for run in runs)
+
+
+def test_reproduce_refuses_no_seeds(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    assert main(["reproduce", "--seeds", "0", "--out", str(tmp_path / "x")]) == 2
+    assert "--seeds" in capsys.readouterr().err
+
+
+def test_simulate_plays_a_trained_policy_with_its_gestures(
+    reproduced: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    handcoded = reproduced / "runs" / "quiz_handcoded__tabular__0"
+    assert main(["simulate", "--policy", str(handcoded), "--seed", "4"]) == 0
+    printed = capsys.readouterr().out
+    assert "greedy policy" in printed and "robot: Hi, my name is NAO" in printed
+    assert "<Hello>" in printed.splitlines()[2]  # the hand-coded <Salutation(Greeting), Hello>
+    taxi = reproduced / "taxi"
+    assert (
+        main(
+            [
+                "train",
+                str(CONFIGS / "experiments" / "taxi_tabular.yaml"),
+                "--episodes",
+                "2",
+                "--out",
+                str(taxi),
+            ]
+        )
+        == 0
+    )
+    capsys.readouterr()
+    assert main(["simulate", "--policy", str(taxi)]) == 2
+    assert "user simulator" in capsys.readouterr().err
