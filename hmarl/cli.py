@@ -431,36 +431,39 @@ def _domain_stats(args: argparse.Namespace) -> int:
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    from hmarl.dialogue import Choose, greedy_choice, play_dialogue, random_choice
+    from hmarl.baselines import GestureRestriction
+    from hmarl.dialogue import RandomPolicy, play_dialogue
     from hmarl.domain.loader import load_domain
     from hmarl.envs.dialogue import DialogueEnv
     from hmarl.envs.quiz import QuizEnv
+    from hmarl.learners.base import Policy
 
     _at_least(args.seed, 0, "--seed")
     _at_least(args.max_steps, 1, "--max-steps")
     env: DialogueEnv
-    choose: Choose
+    policy: Policy
+    restriction: GestureRestriction | None = None
     if args.policy:
         from hmarl.evaluation import load_run
         from hmarl.training import make_env, make_restriction
 
-        config, seed, learner = load_run(Path(args.policy))
+        config, seed, policy = load_run(Path(args.policy))
         made = make_env(config, user_seed=seed)
         if not isinstance(made, DialogueEnv):
             raise ConfigError(args.policy, "env.domain", _not_a_dialogue(made.domain))
         env = made
-        choose = greedy_choice(learner, env, make_restriction(config, env.domain))
+        restriction = make_restriction(config, env.domain)
         heading = f"the greedy policy of {args.policy}, with that run's user"
     else:
         domain = load_domain(args.domain)
         if domain.environment is not None:
             raise ConfigError(args.domain, "environment", _not_a_dialogue(domain))
-        env = QuizEnv(domain=args.domain, sim=args.sim, max_steps=args.max_steps)
-        choose = random_choice
+        env = QuizEnv(domain=args.domain, sim=args.sim)
+        policy = RandomPolicy()
         heading = "the robot picks allowed joint actions at random"
     total = 0.0
     print(f"A simulated dialogue (seed {args.seed}); {heading}.")
-    turns = play_dialogue(env, choose, seed=args.seed, max_steps=args.max_steps)
+    turns = play_dialogue(env, policy, seed=args.seed, max_steps=args.max_steps, restriction=restriction)
     for number, turn in enumerate(turns, start=1):
         total += turn.reward.total
         heard = "" if turn.recognised_act == turn.user_act else f" [heard as {turn.recognised_act}]"

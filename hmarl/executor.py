@@ -12,7 +12,9 @@ transitions F and the terminations apply (`hmarl.domain.hierarchy.settle`), and 
   transition has pushed a sibling for it, what it does next is that sibling, so it bootstraps on that alone;
 - a pushed sibling becomes that subtask's new action in progress.
 
-A cap on primitive steps (or the environment's own truncation) ends a runaway episode after the same updates,
+The executor is the one walker of the call stack: training, evaluation, `hmarl simulate` and `hmarl play`
+all run on it, with learning and exploring as flags, and an observer that sees every primitive step (`Step`).
+It owns the cap on an episode's primitive steps. A cap (or the environment's own truncation) ends a runaway episode after the same updates,
 and then the subtasks above the deepest staying one, whose children are still running, learn too: each
 bootstraps on the child it is running, R + gamma**tau * Q(s', child), since that child is what it would go on
 doing; none takes an optimistic max over its own actions. The executor knows nothing about tables or networks:
@@ -21,7 +23,7 @@ learners implement `hmarl.learners.Learner`.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -29,9 +31,9 @@ import numpy as np
 
 from hmarl.baselines import GestureRestriction
 from hmarl.domain.conditions import State
-from hmarl.domain.hierarchy import settle
+from hmarl.domain.hierarchy import ControlChange, Stack, ended, settle
 from hmarl.domain.spec import Domain, Subtask
-from hmarl.learners.base import AllowedActions, JointAction, Learner, SubtaskTransition, UpdateStats
+from hmarl.learners.base import AllowedActions, JointAction, Policy, SubtaskTransition, UpdateStats
 
 
 class PrimitiveEnv(Protocol):
@@ -45,6 +47,39 @@ class PrimitiveEnv(Protocol):
     ) -> tuple[Any, dict[str, Any]]: ...
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]: ...
+
+    def reset_to(self, state: State) -> Any:
+        """Start an episode in the full state `state`."""
+        ...
+
+
+@dataclass(frozen=True, slots=True)
+class Step:
+    """One primitive step as an observer sees it, after the environment has answered.
+
+    `stack` is the call stack and `state` the full state when the action was chosen (the stack's top is
+    `subtask`; the state after the step is the environment's), `action` the joint action as
+    the subtask's (verbal slot, non-verbal slot), `verbal`/`nonverbal` the same as the domain's action indices;
+    `info` is what the environment's `step` returned, and `change` what the hierarchy did after the step (its
+    `stack` is the stack the next choice is made on; empty when the episode has ended).
+    """
+
+    number: int
+    subtask: Subtask
+    stack: Stack
+    state: State
+    action: JointAction
+    verbal: int
+    nonverbal: int
+    reward: float
+    info: dict[str, Any]
+    change: ControlChange
+    terminated: bool
+    truncated: bool
+
+
+Observer = Callable[[Step], None]
+"""Receives every primitive step of an episode, in order."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -110,7 +145,7 @@ class Executor:
 
     Args:
         env: the primitive environment (its `state` is the full domain state).
-        learner: chooses joint actions and learns from SMDP transitions.
+        learner: chooses joint actions and learns from SMDP transitions (a fixed `Policy` learns nothing).
         max_steps: cap on primitive steps per episode (a truncation).
         restriction: fixes the non-verbal slot (the paper's baselines); None lets the learner choose it.
     """
@@ -118,7 +153,7 @@ class Executor:
     def __init__(
         self,
         env: PrimitiveEnv,
-        learner: Learner,
+        learner: Policy,
         *,
         max_steps: int = 200,
         restriction: GestureRestriction | None = None,
@@ -169,14 +204,16 @@ class Executor:
         learn: bool = True,
         seed: int | None = None,
         start: State | None = None,
+        observer: Observer | None = None,
     ) -> EpisodeStats:
-        """One episode from `env.reset(seed=seed)` (or from the start state `start`, where the env can)."""
+        """One episode from `env.reset(seed=seed)` (or from the full state `start`), choosing with `rng`
+        (exploring if `explore`), learning if `learn`, and telling `observer` each primitive step."""
         env, domain, learner = self.env, self.domain, self.learner
         if start is not None:
-            env.reset_to(start)  # type: ignore[attr-defined]
+            env.reset_to(start)
         else:
             env.reset(seed=seed)
-        stack: tuple[int, ...] = (domain.root,)
+        stack: Stack = (domain.root,)
         frames: list[_Frame] = []
         discounts = self._discounts
         steps, total = 0, 0.0
@@ -196,9 +233,8 @@ class Executor:
                 stack = (*stack, child)
                 continue
 
-            _, reward, terminated, truncated, info = env.step(
-                (subtask.verbal[action[0]], subtask.nonverbal[action[1]])
-            )
+            verbal, nonverbal = subtask.verbal[action[0]], subtask.nonverbal[action[1]]
+            _, reward, terminated, truncated, info = env.step((verbal, nonverbal))
             steps += 1
             total += reward
             parts = info.get("reward_components")
@@ -207,17 +243,37 @@ class Executor:
             for frame in frames:
                 frame.reward += discounts[frame.tau] * reward
                 frame.tau += 1
-            full = env.state
+            before, full = full, env.state
 
-            new_stack = () if terminated else settle(domain, stack, full).stack
+            change = settle(domain, stack, full)
+            if terminated and change.stack:
+                change = ended(stack)
+            new_stack = change.stack
             truncated = bool(new_stack) and (truncated or steps >= self.max_steps)
-            staying = _common_prefix(stack, new_stack)
             if learn:
-                self._learn_after_step(frames, new_stack, staying, full, cut=truncated)
+                self._learn_after_step(frames, new_stack, change.kept, full, cut=truncated)
+            if observer is not None:
+                observer(
+                    Step(
+                        steps,
+                        subtask,
+                        stack,
+                        before,
+                        action,
+                        verbal,
+                        nonverbal,
+                        reward,
+                        info,
+                        change,
+                        terminated,
+                        truncated,
+                    )
+                )
             if truncated:
                 break
             # Keep the actions in progress of the subtasks that stay, less the deepest one's, which has just
             # finished; then add those of the siblings that a transition pushed.
+            staying = change.kept
             frames = frames[: max(staying - 1, 0)]
             for depth in range(max(staying, 1), len(new_stack)):
                 parent = domain.subtasks[new_stack[depth - 1]]
@@ -287,12 +343,3 @@ class Executor:
         )
         if measured is not None:
             self._measured.append((subtask.name, measured))
-
-
-def _common_prefix(before: Sequence[int], after: Sequence[int]) -> int:
-    if before == after:
-        return len(before)
-    common = 0
-    while common < min(len(before), len(after)) and before[common] == after[common]:
-        common += 1
-    return common

@@ -42,7 +42,7 @@ OnEpisode = Callable[[int, EpisodeStats], None]
 def make_env(config: ExperimentConfig, *, user_seed: int | None) -> PrimitiveEnv:
     domain = load_domain(config.env.domain)
     if domain.environment is not None:
-        return BoundEnv(domain, max_steps=config.env.max_steps)
+        return BoundEnv(domain)
     if config.env.sim is None:
         raise ConfigError(
             config.file, "env.sim", "missing: a domain without a bound environment needs a simulator"
@@ -52,7 +52,6 @@ def make_env(config: ExperimentConfig, *, user_seed: int | None) -> PrimitiveEnv
         sim=config.env.sim,
         users=config.env.users,
         user_seed=user_seed,
-        max_steps=config.env.max_steps,
     )
 
 

@@ -70,7 +70,7 @@ def stepping(env: gym.Env[Any, Any], actions: list[Any]) -> Callable[[], float]:
 def quiz_steps(steps: int) -> Callable[[], float]:
     rng = np.random.default_rng(0)
     verbal, gestures = rng.integers(80, size=steps), rng.integers(20, size=steps)
-    return stepping(QuizEnv(max_steps=200), [(int(v), int(g)) for v, g in zip(verbal, gestures, strict=True)])
+    return stepping(QuizEnv(), [(int(v), int(g)) for v, g in zip(verbal, gestures, strict=True)])
 
 
 def taxi_steps(steps: int) -> Callable[[], float]:
@@ -81,7 +81,7 @@ def taxi_steps(steps: int) -> Callable[[], float]:
 def quiz_training(steps: int, *, logged_to: Path | None = None) -> Callable[[], float]:
     """Primitive steps/s of tabular HSMQ training on the Quiz; with `logged_to`, with TensorBoard logging as
     `hmarl train` logs (a point every `train.log_every` episodes, by default)."""
-    env = QuizEnv(max_steps=200)
+    env = QuizEnv()
     learner = TabularLearner(env.domain)
     executor = Executor(env, learner, max_steps=200)
     rng = np.random.default_rng(0)

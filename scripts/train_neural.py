@@ -68,7 +68,7 @@ def main() -> None:
     writer = Monitor(run, log_every=args.log_every)
     writer.text("config", "|setting|value|\n|-|-|\n" + "\n".join(f"|{k}|{v}|" for k, v in vars(args).items()))
 
-    env = QuizEnv(domain=QUIZ_DOMAIN, sim=QUIZ_USERS, user_seed=args.seed, max_steps=args.max_steps)
+    env = QuizEnv(domain=QUIZ_DOMAIN, sim=QUIZ_USERS, user_seed=args.seed)
     config = NeuralConfig(
         head=args.head,  # type: ignore[arg-type]
         hidden=(args.hidden,),

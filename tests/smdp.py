@@ -112,6 +112,10 @@ class TableEnv:
         self.state = (self.starts[int(self.rng.integers(len(self.starts)))],)
         return self.state, {}
 
+    def reset_to(self, state: tuple[int, ...]) -> Any:
+        self.state = tuple(state)
+        return self.state
+
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         verbal, state = int(action[0]), self.state[0]
         reward = float(self.smdp.costs[verbal, state])

@@ -1,4 +1,4 @@
-"""QuizEnv: gymnasium's checker, seeded reproducibility, users kept or renewed, truncation, the CLI's dialogue."""
+"""QuizEnv: gymnasium's checker, seeded reproducibility, users kept or renewed, the executor's cap, reset_to, the CLI's dialogue."""
 
 from __future__ import annotations
 
@@ -9,8 +9,10 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from hmarl.cli import main
-from hmarl.dialogue import play_dialogue, random_choice
+from hmarl.dialogue import RandomPolicy, play_dialogue
 from hmarl.envs.quiz import QuizEnv
+from hmarl.executor import Executor
+from hmarl.learners import TabularLearner
 
 
 def test_check_env_passes() -> None:
@@ -26,7 +28,7 @@ def test_observation_is_the_seventeen_variables() -> None:
 
 
 def dialogue(seed: int) -> list[tuple[object, ...]]:
-    env = QuizEnv(max_steps=150)
+    env = QuizEnv()
     return [
         (
             t.subtask,
@@ -38,7 +40,7 @@ def dialogue(seed: int) -> list[tuple[object, ...]]:
             t.user_gesture,
             t.reward,
         )
-        for t in play_dialogue(env, random_choice, seed=seed)
+        for t in play_dialogue(env, RandomPolicy(), seed=seed)
     ]
 
 
@@ -68,12 +70,27 @@ def test_fixed_user_is_kept_across_episodes_and_renewed_per_episode() -> None:
     assert len({p.p_correct_with_answers for p in profiles if p is not None}) == 6
 
 
-def test_episode_is_truncated_at_the_step_cap() -> None:
-    env = QuizEnv(max_steps=3)
+def test_a_dialogue_is_capped_by_the_executor_not_by_the_environment() -> None:
+    env = QuizEnv()
     env.reset(seed=0)
     stay = (env.domain.verbal_index("Express(Play)"), env.domain.none_gesture)
-    flags = [env.step(stay)[2:4] for _ in range(3)]
-    assert flags == [(False, False), (False, False), (False, True)]
+    assert not any(env.step(stay)[3] for _ in range(300))
+    stats = Executor(env, TabularLearner(env.domain), max_steps=3).run_episode(
+        np.random.default_rng(0), seed=0
+    )
+    assert (stats.steps, stats.truncated, stats.terminated) == (3, True, False)
+
+
+def test_reset_to_starts_a_dialogue_in_a_given_state() -> None:
+    env = QuizEnv()
+    env.reset(seed=0)
+    greeting = (env.domain.verbal_index("Salutation(Greeting)"), env.domain.none_gesture)
+    env.step(greeting)
+    middle = env.state
+    env.reset(seed=0)
+    observation = env.reset_to(middle)
+    assert env.state == middle
+    assert list(observation) == [middle[i] for i in env.domain.observed]
 
 
 def test_info_carries_the_users_act_gesture_and_reward_parts() -> None:

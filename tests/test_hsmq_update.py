@@ -89,6 +89,10 @@ class EffectsEnv:
         self.state = self.domain.initial_state()
         return self.state, {}
 
+    def reset_to(self, state: tuple[int, ...]) -> Any:
+        self.state = tuple(state)
+        return self.state
+
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         verbal = self.domain.verbal[int(action[0])]
         self.state = verbal.effect.apply(self.state)

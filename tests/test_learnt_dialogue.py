@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from hmarl.config import load_experiment
-from hmarl.dialogue import Turn, greedy_choice, play_dialogue
+from hmarl.dialogue import Turn, play_dialogue
 from hmarl.domain.spec import Domain
 from hmarl.envs.quiz import QuizEnv
 from hmarl.paths import CONFIGS
@@ -94,9 +94,8 @@ def test_the_learnt_policy_plays_table_2_with_a_user_it_understands(quiz: Domain
     config = load_experiment(CONFIGS / "experiments" / "quiz_joint_tabular.yaml")
     result = train(config, out=tmp_path / "run", episodes=10_000, seed=0)
     user = PerfectUser(quiz)
-    env = QuizEnv(simulator=user, max_steps=100)
-    choose = greedy_choice(result.learner, env, make_restriction(config, quiz))
-    turns = list(play_dialogue(env, choose, seed=0))
+    env = QuizEnv(simulator=user)
+    turns = play_dialogue(env, result.learner, seed=0, restriction=make_restriction(config, quiz))
     position = 0
     for turn in turns:
         while position < len(PHASES) and PHASES[position][1](turn):

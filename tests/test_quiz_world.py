@@ -13,11 +13,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import pytest
 
-from hmarl.dialogue import random_choice
+from hmarl.dialogue import RandomPolicy
 from hmarl.domain import dynamics
-from hmarl.domain.hierarchy import Stack, settle
+from hmarl.domain.hierarchy import settle
 from hmarl.domain.spec import Domain
 from hmarl.envs.quiz import QuizEnv
+from hmarl.executor import Executor, Step
 from hmarl.sim.config import SimConfig
 from hmarl.sim.quiz import QuizUserSimulator, UserProfile, UserTurn
 
@@ -33,31 +34,24 @@ def state_with(domain: Domain, **values: str) -> tuple[int, ...]:
 def test_only_the_user_moves_control_across_sub_dialogues(quiz: Domain) -> None:
     """In 300 random dialogues, no robot action by itself triggers a model transition: replaying the robot's
     action's own effect never does; every transition taken follows the user's initiative or the user's yes."""
-    env = QuizEnv(max_steps=150)
+    env = QuizEnv()
+    executor = Executor(env, RandomPolicy())
     rng = np.random.default_rng(0)
     taken = 0
+
+    def check(step: Step) -> None:
+        nonlocal taken
+        assert not settle(quiz, step.stack, dynamics.after_action(quiz, step.state, step.verbal)).transitions
+        if step.change.transitions:
+            taken += 1
+            assert env.last_turn is not None and env.last_turn.recognised_act in (
+                "switch_role",
+                "stop",
+                "yes",
+            )
+
     for episode in range(300):
-        env.reset(seed=episode)
-        stack: Stack = (quiz.root,)
-        while stack:
-            subtask = quiz.subtasks[stack[-1]]
-            verbal_slot, nonverbal_slot = random_choice(subtask, subtask.allowed(env.state), rng)
-            child = subtask.slot_child(verbal_slot)
-            if child is not None:
-                stack = (*stack, child)
-                continue
-            before, verbal = env.state, subtask.verbal[verbal_slot]
-            assert not settle(quiz, stack, dynamics.after_action(quiz, before, verbal)).transitions
-            _, _, terminated, truncated, _ = env.step((verbal, subtask.nonverbal[nonverbal_slot]))
-            change = settle(quiz, stack, env.state)
-            if change.transitions:
-                taken += 1
-                assert env.last_turn is not None and env.last_turn.recognised_act in (
-                    "switch_role",
-                    "stop",
-                    "yes",
-                )
-            stack = () if terminated or truncated else change.stack
+        executor.run_episode(rng, learn=False, seed=episode, observer=check)
     assert taken > 20
 
 
@@ -169,28 +163,20 @@ def test_a_switch_happy_user_cannot_make_a_game_endless(quiz: Domain, quiz_sim: 
     config = SimConfig(
         **{**quiz_sim.__dict__, "initiatives": {"switch_role": (0.6, 0.6), "stop": (0.0, 0.0)}}
     )
-    env = QuizEnv(simulator=QuizUserSimulator(config), max_steps=400)
+    env = QuizEnv(simulator=QuizUserSimulator(config))
+    executor = Executor(env, RandomPolicy(), max_steps=400)
     rng = np.random.default_rng(3)
     asked = quiz.variable("Asked")
     for episode in range(60):
-        env.reset(seed=episode)
-        stack: Stack = (quiz.root,)
         switches = questions = 0
-        while stack:
-            subtask = quiz.subtasks[stack[-1]]
-            verbal_slot, nonverbal_slot = random_choice(subtask, subtask.allowed(env.state), rng)
-            child = subtask.slot_child(verbal_slot)
-            if child is not None:
-                stack = (*stack, child)
-                continue
-            described_before = quiz.describe(env.state)["QuestionState"]
-            _, _, terminated, truncated, _ = env.step(
-                (subtask.verbal[verbal_slot], subtask.nonverbal[nonverbal_slot])
-            )
-            change = settle(quiz, stack, env.state)
-            switches += sum(name.startswith("switch") for name in change.transitions)
-            questions += quiz.describe(env.state)["QuestionState"] == "confirmed" != described_before
+
+        def count(step: Step) -> None:
+            nonlocal switches, questions
+            switches += sum(name.startswith("switch") for name in step.change.transitions)
+            after = quiz.describe(env.state)["QuestionState"]
+            questions += after == "confirmed" != quiz.describe(step.state)["QuestionState"]
             assert env.state[asked] <= 3
-            assert not truncated
-            stack = () if terminated else change.stack
+
+        stats = executor.run_episode(rng, learn=False, seed=episode, observer=count)
+        assert stats.terminated and not stats.truncated
         assert switches <= questions

@@ -1,7 +1,7 @@
-"""A scripted policy and a scripted user play the paper's Table 2 dialogue end to end through QuizEnv.
+"""A scripted policy and a scripted user play the paper's Table 2 dialogue end to end on the executor.
 
-Each robot turn is checked against the constraints of the subtask in control (tracked with the hierarchy's
-transitions and terminations), and each step's reward against section 3's function, computed by hand.
+Each robot turn is checked against the constraints of the subtask in control (the executor walks the
+hierarchy's transitions and terminations), and each step's reward against section 3's function, by hand.
 """
 
 from __future__ import annotations
@@ -10,9 +10,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hmarl.domain.hierarchy import Stack, settle
-from hmarl.domain.spec import Domain
+from hmarl.domain.conditions import State
+from hmarl.domain.spec import Domain, Subtask
 from hmarl.envs.quiz import QuizEnv
+from hmarl.executor import Executor, Step
+from hmarl.learners.base import AllowedActions, JointAction, SubtaskTransition
 from hmarl.sim.config import Question
 from hmarl.sim.quiz import UserProfile, UserTurn
 
@@ -73,41 +75,55 @@ TABLE_2 = [
 # fmt: on
 
 
+@dataclass
+class ScriptedRobot:
+    """A policy that plays the robot's side of `TABLE_2`, checking that each choice is made by the subtask the
+    table says is in control and is allowed by its constraints there."""
+
+    domain: Domain
+    script: list[tuple[str, str, str | None]]
+    gamma: float = 1.0
+
+    def act(
+        self, subtask: Subtask, state: State, allowed: AllowedActions, rng: object, *, explore: bool
+    ) -> JointAction:
+        expected_subtask, choice, gesture = self.script.pop(0)
+        assert subtask.name == expected_subtask, choice
+        if gesture is None:
+            joint = (subtask.child_slot(self.domain.subtask(choice).index), subtask.none_slot)
+        else:
+            verbal, nonverbal = self.domain.verbal_index(choice), self.domain.nonverbal_index(gesture)
+            joint = (subtask.verbal.index(verbal), subtask.nonverbal.index(nonverbal))
+        assert joint in allowed.pairs, f"{choice} with {gesture} is not allowed in {subtask.name}"
+        return joint
+
+    def learn(self, subtask: Subtask, transition: SubtaskTransition) -> None:
+        return None
+
+
 def test_table_2_dialogue_end_to_end(quiz: Domain) -> None:
     replies = [
         (act, gesture) for _, _, _, act, gesture, _ in TABLE_2 if act is not None and gesture is not None
     ]
     env = QuizEnv(simulator=ScriptedUser(quiz, replies))
-    env.reset(seed=0)
-    stack: Stack = (quiz.root,)
-    rewards: list[float] = []
-    transitions: list[str] = []
-    terminated = False
-    for expected_subtask, choice, gesture, _, _, expected_reward in TABLE_2:
-        subtask = quiz.subtasks[stack[-1]]
-        assert subtask.name == expected_subtask, (choice, [quiz.subtasks[s].name for s in stack])
-        allowed = subtask.allowed(env.state)
-        if gesture is None:
-            child = quiz.subtask(choice)
-            assert (subtask.child_slot(child.index), subtask.none_slot) in allowed, choice
-            stack = (*stack, child.index)
-            continue
-        verbal, nonverbal = quiz.verbal_index(choice), quiz.nonverbal_index(gesture)
-        joint = (subtask.verbal.index(verbal), subtask.nonverbal.index(nonverbal))
-        assert joint in allowed, f"{choice} with {gesture} is not allowed in {subtask.name}"
-        _, reward, terminated, truncated, info = env.step((verbal, nonverbal))
-        assert not truncated
-        parts = info["reward_components"]
-        assert parts.repeated_state == 0, choice
-        rewards.append(reward)
-        assert reward == expected_reward, (choice, parts)
-        change = settle(quiz, stack, env.state)
-        stack = change.stack
-        transitions.extend(change.transitions)
-    assert terminated
-    assert stack == ()
-    assert transitions == ["switch_to_user_asks", "stop_playing"]
-    assert sum(rewards) == sum(r for *_, r in TABLE_2 if r is not None) == 30
+    robot = ScriptedRobot(quiz, [(subtask, choice, gesture) for subtask, choice, gesture, *_ in TABLE_2])
+    steps: list[Step] = []
+    stats = Executor(env, robot).run_episode(
+        np.random.default_rng(0), learn=False, seed=0, observer=steps.append
+    )
+    assert robot.script == []
+    assert stats.terminated and not stats.truncated
+    expected = [(choice, r) for _, choice, gesture, _, _, r in TABLE_2 if gesture is not None]
+    for step, (choice, reward) in zip(steps, expected, strict=True):
+        assert quiz.verbal[step.verbal].name == choice
+        assert step.info["reward_components"].repeated_state == 0, choice
+        assert step.reward == reward, (choice, step.info["reward_components"])
+    assert steps[-1].change.stack == ()
+    assert [name for step in steps for name in step.change.transitions] == [
+        "switch_to_user_asks",
+        "stop_playing",
+    ]
+    assert stats.reward == sum(r for *_, r in TABLE_2 if r is not None) == 30
     described = quiz.describe(env.state)
     assert described["Salutation"] == "closing" and described["GameFun"] == "yes"
 

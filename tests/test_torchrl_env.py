@@ -15,7 +15,7 @@ from hmarl.paths import CONFIGS
 
 
 def test_check_env_specs_passes_on_the_quiz_and_on_taxi() -> None:
-    check_env_specs(make_torchrl_env(QuizEnv(max_steps=60)), seed=0)
+    check_env_specs(make_torchrl_env(QuizEnv(), max_steps=60), seed=0)
     check_env_specs(make_torchrl_env(BoundEnv(load_domain(CONFIGS / "domains" / "taxi.yaml"))), seed=0)
 
 
@@ -34,7 +34,7 @@ def test_the_first_mask_is_what_the_root_allows() -> None:
 
 
 def rollout(seed: int) -> TensorDict:
-    env = make_torchrl_env(QuizEnv(max_steps=80))
+    env = make_torchrl_env(QuizEnv(), max_steps=80)
     env.set_seed(seed)
     torch.manual_seed(seed)  # TorchRL's random actions draw from torch's global generator
     return env.rollout(80, break_when_any_done=True)

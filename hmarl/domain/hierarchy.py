@@ -18,11 +18,14 @@ Stack = tuple[int, ...]
 
 
 class ControlChange(NamedTuple):
-    """What happened to the stack after a primitive step: the subtasks left, and the transitions taken."""
+    """What happened to the stack after a primitive step: the subtasks left (innermost first), the
+    transitions taken, and how many subtasks at the bottom of the stack stayed throughout (`stack[:kept]` is
+    the part of the stack before that was never left; a subtask left and entered again does not count)."""
 
     stack: Stack
     left: tuple[int, ...]
     transitions: tuple[str, ...]
+    kept: int
 
 
 def move_to(domain: Domain, stack: Stack, target: int) -> Stack | None:
@@ -39,6 +42,7 @@ def settle(domain: Domain, stack: Stack, state: State) -> ControlChange:
     """Apply the model transitions, then pop terminated subtasks, after one primitive step."""
     left: list[int] = []
     taken: list[str] = []
+    kept = len(stack)
     if _any_holds(domain.transitions_on(stack), state):
         fired: set[int] = set()
         changed = True
@@ -50,7 +54,9 @@ def settle(domain: Domain, stack: Stack, state: State) -> ControlChange:
                 moved = move_to(domain, stack, transition.target)
                 if moved is None:
                     continue
-                left.extend(_left(stack, moved))
+                common = _common(stack, moved)
+                left.extend(reversed(stack[common:]))
+                kept = min(kept, common)
                 stack = moved
                 taken.append(transition.name)
                 fired.add(number)
@@ -59,7 +65,13 @@ def settle(domain: Domain, stack: Stack, state: State) -> ControlChange:
     while stack and domain.subtasks[stack[-1]].terminal.holds(state):
         left.append(stack[-1])
         stack = stack[:-1]
-    return ControlChange(stack=stack, left=tuple(left), transitions=tuple(taken))
+        kept = min(kept, len(stack))
+    return ControlChange(stack=stack, left=tuple(left), transitions=tuple(taken), kept=kept)
+
+
+def ended(stack: Stack) -> ControlChange:
+    """The change when the episode has ended (the root's terminal state): every subtask is left."""
+    return ControlChange(stack=(), left=tuple(reversed(stack)), transitions=(), kept=0)
 
 
 def _any_holds(transitions: tuple[tuple[int, Transition], ...], state: State) -> bool:
@@ -70,9 +82,9 @@ def _any_holds(transitions: tuple[tuple[int, Transition], ...], state: State) ->
     return False
 
 
-def _left(before: Stack, after: Stack) -> list[int]:
-    """The subtasks of `before` that are not on `after` (innermost first)."""
+def _common(before: Stack, after: Stack) -> int:
+    """The length of the common bottom of two stacks."""
     common = 0
     while common < min(len(before), len(after)) and before[common] == after[common]:
         common += 1
-    return list(reversed(before[common:]))
+    return common

@@ -23,25 +23,25 @@ class BoundEnv(gym.Env[np.ndarray, np.ndarray]):
 
     Args:
         domain: a domain with an `environment` section.
-        max_steps: a cap on steps per episode; reaching it truncates the episode.
+
+    The bound environment's own truncation (Taxi's time limit) is the world's; the executor owns the cap on
+    an episode's steps.
     """
 
     metadata = {"render_modes": []}  # noqa: RUF012 - gymnasium's Env declares it so
     reward_components: tuple[str, ...] = ()
     """The environment's reward is one number: no parts."""
 
-    def __init__(self, domain: Domain, *, max_steps: int = 200) -> None:
+    def __init__(self, domain: Domain) -> None:
         self.domain = domain
         self.model = BoundModel(domain)
         self.binding = self.model.binding
         self.inner: Any = self.model.inner
-        self.max_steps = max_steps
         self.observation_space = spaces.MultiDiscrete(
             [len(v.values) for v in domain.variables], dtype=np.int64
         )
         self.action_space = spaces.MultiDiscrete([len(domain.verbal), len(domain.nonverbal)], dtype=np.int64)
         self.state: State = domain.initial_state()
-        self._steps = 0
 
     def decode(self, observation: int) -> State:
         return self.model.decode(observation)
@@ -64,7 +64,6 @@ class BoundEnv(gym.Env[np.ndarray, np.ndarray]):
             seed=seed if seed is not None else int(self.np_random.integers(2**31))
         )
         self.state = self.decode(observation)
-        self._steps = 0
         return np.asarray(self.state, dtype=np.int64), info
 
     def state_dict(self) -> dict[str, Any]:
@@ -86,6 +85,10 @@ class BoundEnv(gym.Env[np.ndarray, np.ndarray]):
         verbal = int(action[0])
         observation, reward, terminated, truncated, info = self.inner.step(self.binding.actions[verbal])
         self.state = self.decode(observation)
-        self._steps += 1
-        truncated = bool(truncated) or (not terminated and self._steps >= self.max_steps)
-        return np.asarray(self.state, dtype=np.int64), float(reward), bool(terminated), truncated, dict(info)
+        return (
+            np.asarray(self.state, dtype=np.int64),
+            float(reward),
+            bool(terminated),
+            bool(truncated),
+            dict(info),
+        )

@@ -67,7 +67,8 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
         user_seed: with `fixed`, the seed that draws the user, apart from the dialogues' randomness (so that a
             policy trained with one user can be evaluated on other dialogues with the same user). Without it,
             the user is drawn on the first reset and again on every seeded reset.
-        max_steps: a cap on steps per episode; reaching it truncates the episode.
+
+    A dialogue ends when the root's terminal condition holds; the cap on its length is the executor's.
     """
 
     metadata = {"render_modes": ["ansi"]}  # noqa: RUF012 - gymnasium's Env declares it so
@@ -80,18 +81,14 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
         *,
         users: UserMode = "fixed",
         user_seed: int | None = None,
-        max_steps: int = 200,
         render_mode: str | None = None,
     ) -> None:
         if users not in ("fixed", "per_episode"):
             raise ValueError(f"users must be 'fixed' or 'per_episode', got {users!r}")
-        if max_steps < 1:
-            raise ValueError(f"max_steps must be at least 1, got {max_steps}")
         self.simulator: Any = simulator
         self.domain: Domain = simulator.domain
         self.users = users
         self.user_seed = user_seed
-        self.max_steps = max_steps
         self.render_mode = render_mode
         domain_ = self.domain
         self._observed = domain_.observed
@@ -109,7 +106,6 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
         self.state: State = domain_.initial_state()
         self.last_turn: UserTurn | None = None
         self._history: list[tuple[int, ...]] = []
-        self._steps = 0
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -127,10 +123,17 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
         if begin is not None:
             begin()
         self.last_turn = None
-        self._steps = 0
         seen = self._seen(self.state)
         self._history = [seen]
         return np.array(seen, dtype=np.int64), {"user": self.user.name}
+
+    def reset_to(self, state: State) -> np.ndarray:
+        """Start a dialogue in the full state `state` (the user and the simulator as after `reset()`)."""
+        self.reset()
+        self.state = tuple(state)
+        seen = self._seen(self.state)
+        self._history = [seen]
+        return np.array(seen, dtype=np.int64)
 
     @property
     def question(self) -> Any:
@@ -166,14 +169,12 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
         after = dynamics.understood(domain, after_action, verbal, turn.recognised_act, level)
         self.state = after
         self.last_turn = turn
-        self._steps += 1
 
         seen = self._seen(after)
         observation = np.array(seen, dtype=np.int64)
         reward = self._reward(before, after, seen, gesture, turn)
         self._history = [*self._history[-1:], seen]
         terminated = self._root_terminal.holds(after)
-        truncated = not terminated and self._steps >= self.max_steps
         info = {
             "user_act": turn.act,
             "recognised_act": turn.recognised_act,
@@ -183,7 +184,7 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
             "gesture_confidence": turn.gesture_confidence,
             "reward_components": reward,
         }
-        return observation, reward.total, terminated, truncated, info
+        return observation, reward.total, terminated, False, info
 
     def discretise(self, confidence: float) -> int:
         """The confidence variable's value index nearest to a recognition score."""

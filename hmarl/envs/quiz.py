@@ -27,7 +27,6 @@ class QuizEnv(DialogueEnv):
         users: `fixed` keeps one user so that a learner can adapt to it, as in the paper; `per_episode` meets
             a new user every episode.
         user_seed: with `fixed`, the seed that draws the user, apart from the dialogues' randomness.
-        max_steps: a cap on steps per episode; reaching it truncates the episode.
     """
 
     def __init__(
@@ -38,11 +37,8 @@ class QuizEnv(DialogueEnv):
         simulator: Simulator | None = None,
         users: UserMode = "fixed",
         user_seed: int | None = None,
-        max_steps: int = 200,
         render_mode: str | None = None,
     ) -> None:
         if simulator is None:
             simulator = QuizUserSimulator(load_sim_config(sim, domain=load_domain(domain)))
-        super().__init__(
-            simulator, users=users, user_seed=user_seed, max_steps=max_steps, render_mode=render_mode
-        )
+        super().__init__(simulator, users=users, user_seed=user_seed, render_mode=render_mode)

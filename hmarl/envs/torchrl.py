@@ -33,11 +33,17 @@ class HierarchyEnv(EnvBase):  # type: ignore[misc]  # torchrl has no type hints
 
     Args:
         env: the primitive environment (`QuizEnv`, `BoundEnv`, ...); its `domain` gives the hierarchy.
+        max_steps: cap on an episode's primitive steps (a truncation), as `Executor`'s: a TorchRL collector
+            walks the hierarchy through this environment instead of through an executor.
     """
 
-    def __init__(self, env: PrimitiveEnv) -> None:
+    def __init__(self, env: PrimitiveEnv, *, max_steps: int = 200) -> None:
+        if max_steps < 1:
+            raise ValueError(f"max_steps must be at least 1, got {max_steps}")
         super().__init__(batch_size=torch.Size([]))
         self.env = env
+        self.max_steps = max_steps
+        self._steps = 0
         domain = self.domain = env.domain
         self.gestures = len(domain.nonverbal)
         self.actions = len(domain.verbal) * self.gestures
@@ -105,6 +111,7 @@ class HierarchyEnv(EnvBase):  # type: ignore[misc]  # torchrl has no type hints
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs: Any) -> TensorDict:
         self.env.reset(seed=self._seed)
         self._seed = None
+        self._steps = 0
         self._stack = (self.domain.root,)
         out = self._observe(done=False)
         out.update(self._flags(False, False))
@@ -120,9 +127,10 @@ class HierarchyEnv(EnvBase):  # type: ignore[misc]  # torchrl has no type hints
             )
         stack = reach[action]
         _, reward, terminated, truncated, _ = self.env.step((action // self.gestures, action % self.gestures))
+        self._steps += 1
         self._stack = () if terminated else settle(self.domain, stack, self.env.state).stack
         terminated = terminated or not self._stack
-        truncated = bool(truncated) and not terminated
+        truncated = (bool(truncated) or self._steps >= self.max_steps) and not terminated
         out = self._observe(done=terminated or truncated)
         out.set("reward", torch.tensor([reward], dtype=torch.float32))
         out.update(self._flags(terminated, truncated))
@@ -141,6 +149,6 @@ class HierarchyEnv(EnvBase):  # type: ignore[misc]  # torchrl has no type hints
         self._seed = None if seed is None else int(np.int64(seed) % 2**32)
 
 
-def make_torchrl_env(env: PrimitiveEnv) -> TransformedEnv:
+def make_torchrl_env(env: PrimitiveEnv, *, max_steps: int = 200) -> TransformedEnv:
     """`HierarchyEnv(env)` with TorchRL's `ActionMask`, so that sampled actions respect the joint mask."""
-    return TransformedEnv(HierarchyEnv(env), ActionMask())
+    return TransformedEnv(HierarchyEnv(env, max_steps=max_steps), ActionMask())

@@ -84,19 +84,12 @@ def greedy_position(values: list[float] | np.ndarray, rng: np.random.Generator) 
     return tied[int(rng.integers(len(tied)))]
 
 
-class Learner(Protocol):
-    """What the executor, training and evaluation ask of a learner. States are the subtask's own (projected)."""
+class Policy(Protocol):
+    """What the executor asks of whoever chooses: a learner, or a fixed policy (random, scripted) that
+    ignores what it is told to learn. States are the subtask's own (projected)."""
 
-    kind: str
-    """The `agent.kind` of the experiment file that builds this learner."""
-    state_format: str
-    """How its state is best written: `json` (plain data) or `torch` (holds tensors)."""
     gamma: float
-
-    @property
-    def epsilon(self) -> float:
-        """The current exploration rate."""
-        ...
+    """The discount of the subtasks' returns (the executor accumulates rewards with it)."""
 
     def act(
         self,
@@ -112,6 +105,20 @@ class Learner(Protocol):
 
     def learn(self, subtask: Subtask, transition: SubtaskTransition) -> UpdateStats | None:
         """Learn from one of the subtask's SMDP transitions; what was measured, if it made an update."""
+        ...
+
+
+class Learner(Policy, Protocol):
+    """What the executor, training and evaluation ask of a learner."""
+
+    kind: str
+    """The `agent.kind` of the experiment file that builds this learner."""
+    state_format: str
+    """How its state is best written: `json` (plain data) or `torch` (holds tensors)."""
+
+    @property
+    def epsilon(self) -> float:
+        """The current exploration rate."""
         ...
 
     def value(self, subtask: Subtask, state: State, action: JointAction) -> float:
