@@ -17,7 +17,7 @@ from typing import Any, NoReturn
 
 from hmarl import __version__
 from hmarl.errors import ConfigError, DomainError
-from hmarl.paths import QUIZ_DOMAIN, QUIZ_USERS
+from hmarl.paths import QUIZ_DOMAIN, QUIZ_USERS, SHIPPED_POLICY
 
 DESCRIPTION = """\
 Hierarchical multiagent reinforcement learning for robots that coordinate what they say with how they move
@@ -162,6 +162,41 @@ def _parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--json", action="store_true", help="print JSON")
     evaluate.set_defaults(run=_evaluate)
 
+    play = commands.add_parser(
+        "play",
+        help="play the Quiz with a trained robot in the terminal",
+        description="Play Quiz dialogues with a trained robot: it speaks and gestures, you type what you say "
+        "(free text: a name, yes or no, a choice by number or word, 'I want to ask you', 'stop', ...) and pick "
+        "a gesture. It shows what it understood. Ctrl-D or Ctrl-C ends the session. Each exchange is written to "
+        "a JSONL transcript.",
+        formatter_class=formatter,
+    )
+    play.add_argument(
+        "checkpoint",
+        metavar="CHECKPOINT",
+        nargs="?",
+        default=str(SHIPPED_POLICY),
+        help="a run directory or one of its checkpoint files (default: the policy that ships)",
+    )
+    play.add_argument(
+        "--learn",
+        action="store_true",
+        help="go on learning (HSMQ, the training reward) from this interaction; what was learnt is saved to a "
+        "new run directory when the session ends",
+    )
+    play.add_argument(
+        "--save",
+        metavar="DIR",
+        help="with --learn: the new run directory (default: CHECKPOINT-online-{time})",
+    )
+    play.add_argument(
+        "--transcript",
+        metavar="FILE",
+        help="JSONL transcript (default: CHECKPOINT-play-{time}.jsonl beside it)",
+    )
+    play.add_argument("--seed", type=int, metavar="S", help="seed of the questions drawn (default: random)")
+    play.set_defaults(run=_play)
+
     compare = commands.add_parser(
         "compare",
         help="train several learners over seeds and compare them",
@@ -304,6 +339,27 @@ def _train(args: argparse.Namespace) -> int:
     )
     print(f"run written to {out} (tensorboard --logdir {out})")
     return 0
+
+
+def _play(args: argparse.Namespace) -> int:
+    from hmarl.play import TerminalPerson, TerminalRobot, play
+
+    _at_least(args.seed, 0, "--seed")
+    if args.save and not args.learn:
+        raise ConfigError("command line", "--save", "only with --learn (nothing is learnt otherwise)")
+    source = Path(args.checkpoint)
+    if not source.exists():
+        raise ConfigError(str(source), "CHECKPOINT", "does not exist")
+    result = play(
+        source,
+        robot=TerminalRobot(sys.stdout),
+        person=TerminalPerson(sys.stdin.buffer, sys.stdout),
+        learn=args.learn,
+        transcript=Path(args.transcript) if args.transcript else None,
+        save=Path(args.save) if args.save else None,
+        seed=args.seed,
+    )
+    return 130 if result.ended == "interrupted" else 0
 
 
 def _evaluate(args: argparse.Namespace) -> int:

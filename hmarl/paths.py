@@ -8,3 +8,6 @@ ROOT = Path(__file__).resolve().parent.parent
 CONFIGS = ROOT / "configs"
 QUIZ_DOMAIN = CONFIGS / "domains" / "quiz.yaml"
 QUIZ_USERS = CONFIGS / "sim" / "quiz_users.yaml"
+CHECKPOINTS = ROOT / "checkpoints"
+SHIPPED_POLICY = CHECKPOINTS / "quiz_joint"
+"""The small trained Quiz policy that ships (checkpoints/README.md says how it was made)."""

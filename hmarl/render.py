@@ -18,6 +18,8 @@ class DialogueContext:
     asker: str = "you"
     score: str = "some"
     total: str = "some"
+    choice: str | None = None
+    """The user's choice as they said it (else the answer, or a wrong choice, as `user_correct` says)."""
 
     def fields(self) -> dict[str, str]:
         question = self.question
@@ -28,7 +30,9 @@ class DialogueContext:
             choices = ". ".join(f"{n}, {c}" for n, c in zip(_NUMBERS, question.choices, strict=False))
             answer = question.answer
             wrong = [c for c in question.choices if c != question.answer]
-            choice = answer if self.user_correct in (True, None) else wrong[0]
+            choice = answer if self.user_correct in (True, None) or not wrong else wrong[0]
+        if self.choice is not None:
+            choice = self.choice
         return {
             "name": self.name,
             "question": text,

@@ -1,0 +1,24 @@
+experiment: quiz_joint_tabular
+env:
+  domain: ../../configs/domains/quiz.yaml
+  sim: ../../configs/sim/quiz_users.yaml
+  users: fixed
+  max_steps: 200
+agent:
+  kind: tabular
+  nonverbal: joint
+  handcoded: null
+  tabular:
+    gamma: 0.99
+    epsilon: 0.01
+    initial_q: 0.01
+    alpha_schedule: visits
+    alpha_scale: 100.0
+    alpha_power: 1.0
+    alpha: 0.1
+train:
+  episodes: 10000
+  seed: 0
+  checkpoint_every: 1000
+  keep_checkpoints: 1
+  log_every: 50
