@@ -30,6 +30,9 @@ FEEDBACK = Expecting(frozenset({"feedback_correct", "feedback_incorrect"}))
         ("i'm ana maria", NAME, "name", "Ana Maria"),
         ("Zoë", NAME, "name", "Zoë"),
         ("ok", NAME, "ack", None),
+        ("Hello, I'm Ana", NAME, "name", "Ana"),
+        ("Hi!", NAME, "ack", None),
+        ("hello there, I am Bob", NAME, "name", "Bob"),
         ("Yes!", YES_NO, "yes", None),
         ("yeah sure", YES_NO, "yes", None),
         ("Nope", YES_NO, "no", None),
@@ -77,6 +80,7 @@ def test_choices_of_the_persons_question() -> None:
         ("banana", ANSWER),
         ("7", ANSWER),
         ("1234", NAME),
+        ("What is 2 plus 2?", NAME),
         ("@@", OPEN),
     ],
 )

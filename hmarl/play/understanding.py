@@ -73,7 +73,9 @@ _YES = {"yes", "yeah", "yep", "yup", "sure", "y", "certainly", "definitely", "ab
 _YES_PHRASES = ("of course", "i do", "i did", "sounds good", "why not", "i would like", "i'd like", "let's")
 _NO = {"no", "nope", "nah", "n", "never"}
 _NO_PHRASES = ("not really", "i don't", "i do not", "i didn't", "no thanks", "no thank you", "rather not")
-_ACK = {"ok", "okay", "fine", "alright", "good", "great", "cool", "thanks", "nice", "hm", "hmm", "right"}
+_ACK = {"ok", "okay", "fine", "alright", "good", "great", "cool", "thanks", "nice", "hm", "hmm", "right", "hi", "hello",
+        "hey"}  # fmt: skip
+_GREETING = re.compile(r"^(?:hi|hello|hey|good (?:morning|afternoon|evening))\b[,!.]?\s*", re.IGNORECASE)
 _ACK_PHRASES = ("let's go", "go on", "go ahead", "thank you", "all right", "got it")
 _STOP = ("stop", "quit", "i want to stop", "enough", "no more", "i am done", "i'm done", "end the game")
 _I_ASK = ("i want to ask", "i'd like to ask", "i would like to ask", "let me ask", "my turn", "i ask", "i'll ask",
@@ -94,7 +96,7 @@ _WRONG = ("wrong", "incorrect", "not right", "not correct", "false", "that's not
 _ANSWER_WAS = re.compile(
     r"^(?:no,?\s*)?(?:the (?:right |correct )?answer (?:was|is)|it (?:was|is))\s+(.+)$", re.IGNORECASE
 )
-_NAME = re.compile(r"^(?:my name is|my name's|i am|i'm|im|call me|it's|it is|this is)\s+(.+)$")
+_NAME = re.compile(r"\b(?:my name is|my name's|i am|i'm|call me|this is)\s+(.+)$", re.IGNORECASE)
 _QUESTION_START = re.compile(
     r"^(what|who|whom|which|where|when|why|how|is|are|was|were|do|does|did|can|could|name|in which|whose)\b"
 )
@@ -169,9 +171,10 @@ def understand(text: str, expecting: Expecting) -> Understood | None:
             return result("no")
 
     if "name" in expects:
-        found = _NAME.match(said.rstrip(".!"))
-        raw = found.group(1) if found else said.rstrip(".!")
-        name = _name(raw)
+        introduced = _GREETING.sub("", plain)
+        found = _NAME.search(introduced)
+        raw = found.group(1) if found else introduced
+        name = None if found is None and _looks_like_a_question(said) else _name(raw)
         if name is not None:
             return result("name", name, guess=found is None)
     if "question_with_answers" in expects or "question_without_answers" in expects:
@@ -233,10 +236,14 @@ def _name(raw: str) -> str | None:
     return " ".join(p[:1].upper() + p[1:] for p in parts)
 
 
+def _looks_like_a_question(said: str) -> bool:
+    return said.endswith("?") or _QUESTION_START.match(said) is not None
+
+
 def _question(text: str) -> Understood | None:
     """The person's own question, with the choices it gives."""
     said = normalise(text)
-    if not (said.endswith("?") or _QUESTION_START.match(said) or ":" in said) or len(_words(said)) < 2:
+    if not (_looks_like_a_question(said) or ":" in said) or len(_words(said)) < 2:
         return None
     choices = _choices(text)
     stem = text.split(":", 1)[0].strip() if ":" in text else text.strip()
