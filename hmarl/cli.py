@@ -154,7 +154,12 @@ def _parser() -> argparse.ArgumentParser:
         "interval and the mean of each reward component. Taxi: every start state once.",
         formatter_class=formatter,
     )
-    evaluate.add_argument("run_dir", metavar="RUN", help="a run directory, or one of its checkpoint files")
+    evaluate.add_argument(
+        "run_dir",
+        metavar="RUN",
+        nargs="?",
+        help="a run directory, or one of its checkpoint files (default: checkpoints/quiz_joint, which ships)",
+    )
     evaluate.add_argument(
         "--episodes", type=int, help="episodes (default 1000; Taxi: every start state once)"
     )
@@ -175,8 +180,7 @@ def _parser() -> argparse.ArgumentParser:
         "checkpoint",
         metavar="CHECKPOINT",
         nargs="?",
-        default=str(SHIPPED_POLICY),
-        help="a run directory or one of its checkpoint files (default: the policy that ships)",
+        help="a run directory or one of its checkpoint files (default: checkpoints/quiz_joint, which ships)",
     )
     play.add_argument(
         "--learn",
@@ -347,7 +351,7 @@ def _play(args: argparse.Namespace) -> int:
     _at_least(args.seed, 0, "--seed")
     if args.save and not args.learn:
         raise ConfigError("command line", "--save", "only with --learn (nothing is learnt otherwise)")
-    source = Path(args.checkpoint)
+    source = Path(args.checkpoint) if args.checkpoint else SHIPPED_POLICY
     if not source.exists():
         raise ConfigError(str(source), "CHECKPOINT", "does not exist")
     result = play(
@@ -366,7 +370,8 @@ def _evaluate(args: argparse.Namespace) -> int:
     from hmarl.evaluation import evaluate
 
     _at_least(args.seed, 0, "--seed")
-    evaluation = evaluate(Path(args.run_dir), episodes=args.episodes, seed=args.seed)
+    run = Path(args.run_dir) if args.run_dir else SHIPPED_POLICY
+    evaluation = evaluate(run, episodes=args.episodes, seed=args.seed)
     if args.json:
         print(json.dumps(evaluation.as_json()))
         return 0

@@ -216,3 +216,13 @@ def test_bad_inputs_are_one_line_errors(
     capsys.readouterr()
     assert main(["play", str(taxi), "--transcript", str(tmp_path / "b.jsonl")]) == 2
     assert "dialogue domain" in capsys.readouterr().err
+
+
+def test_the_shipped_policy_evaluates_without_arguments(capsys: pytest.CaptureFixture[str]) -> None:
+    """`hmarl evaluate` with no run reads checkpoints/quiz_joint: a trained policy, far above a random robot's
+    reward (measured: 37.4 over 300 dialogues; the random robot of `hmarl simulate` scored -9 to -527 on seeds
+    0-4 and 7)."""
+    assert main(["evaluate", "--episodes", "50", "--json"]) == 0
+    evaluation = json.loads(capsys.readouterr().out)
+    assert evaluation["episodes"] == 50
+    assert evaluation["mean_reward"] > 20

@@ -36,7 +36,7 @@ from hmarl.sim.config import load_sim_config
 from hmarl.training import make_restriction, stamp
 
 TRANSCRIPT_FIELDS = (
-    "turn", "dialogue", "subtask", "robot_act", "robot_gesture", "utterance", "person_text", "attempts",
+    "turn", "dialogue", "subtask", "robot_act", "gesture", "utterance", "person_text", "attempts",
     "parsed_act", "confidence", "value", "person_gesture", "reward", "reward_components", "transitions",
 )  # fmt: skip
 """The keys of each transcript line."""
@@ -150,7 +150,7 @@ class _Transcript:
             "dialogue": self.dialogue,
             "subtask": step.subtask.name,
             "robot_act": domain.verbal[step.verbal].name,
-            "robot_gesture": domain.nonverbal[step.nonverbal].name,
+            "gesture": domain.nonverbal[step.nonverbal].name,
             "utterance": exchange.utterance,
             "person_text": exchange.texts[-1],
             "attempts": len(exchange.texts),
