@@ -226,3 +226,28 @@ def test_the_shipped_policy_evaluates_without_arguments(capsys: pytest.CaptureFi
     evaluation = json.loads(capsys.readouterr().out)
     assert evaluation["episodes"] == 50
     assert evaluation["mean_reward"] > 20
+
+
+@pytest.mark.parametrize("experiment", ["quiz_handcoded.yaml", "quiz_verbal_only.yaml"])
+def test_a_baselines_robot_keeps_its_gestures_in_play(
+    experiment: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The run's gesture restriction holds with a person as with the simulator: each verbal action comes with
+    the hand-coded gesture (where the constraints allow it, else none), or with none at all for verbal-only."""
+    import yaml
+
+    run = tmp_path / "baseline"
+    assert main(["train", str(EXPERIMENTS / experiment), "--episodes", "200", "--out", str(run)]) == 0
+    transcript = tmp_path / "t.jsonl"
+    code, _ = play([str(run), "--transcript", str(transcript), "--seed", "2"], monkeypatch)
+    assert code == 0
+    turns = read_transcript(transcript)
+    assert len(turns) > 5
+    if experiment == "quiz_verbal_only.yaml":
+        assert {t["gesture"] for t in turns} == {"None"}
+    else:
+        mapping = yaml.safe_load((CONFIGS / "baselines" / "quiz_handcoded_gestures.yaml").read_text())[
+            "gestures"
+        ]
+        assert all(t["gesture"] in (mapping[t["robot_act"]], "None") for t in turns)
+        assert sum(t["gesture"] == mapping[t["robot_act"]] for t in turns) > len(turns) / 2

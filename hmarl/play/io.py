@@ -85,7 +85,11 @@ class TerminalPerson:
     def _line(self, prompt: str) -> str:
         self.out.write(prompt)
         self.out.flush()
-        raw = self.stream.readline(READ_LIMIT)
+        try:
+            raw = self.stream.readline(READ_LIMIT)
+        except KeyboardInterrupt:
+            self.out.write("\n")
+            raise
         if not raw:
             self.out.write("\n")
             raise PersonLeft
