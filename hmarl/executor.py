@@ -255,18 +255,18 @@ class Executor:
             if observer is not None:
                 observer(
                     Step(
-                        steps,
-                        subtask,
-                        stack,
-                        before,
-                        action,
-                        verbal,
-                        nonverbal,
-                        reward,
-                        info,
-                        change,
-                        terminated,
-                        truncated,
+                        number=steps,
+                        subtask=subtask,
+                        stack=stack,
+                        state=before,
+                        action=action,
+                        verbal=verbal,
+                        nonverbal=nonverbal,
+                        reward=reward,
+                        info=info,
+                        change=change,
+                        terminated=terminated,
+                        truncated=truncated,
                     )
                 )
             if truncated:
