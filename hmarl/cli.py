@@ -191,7 +191,7 @@ def _parser() -> argparse.ArgumentParser:
     play.add_argument(
         "--save",
         metavar="DIR",
-        help="with --learn: the new run directory (default: CHECKPOINT-online-{time})",
+        help="with --learn: the new run directory (default: RUN-online-{time} beside the run)",
     )
     play.add_argument(
         "--transcript",

@@ -251,3 +251,24 @@ def test_a_baselines_robot_keeps_its_gestures_in_play(
         ]
         assert all(t["gesture"] in (mapping[t["robot_act"]], "None") for t in turns)
         assert sum(t["gesture"] == mapping[t["robot_act"]] for t in turns) > len(turns) / 2
+
+
+def test_learning_from_a_checkpoint_file_saves_beside_its_run(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    run = tmp_path / "runs" / "tabular"
+    config = str(EXPERIMENTS / "quiz_joint_tabular.yaml")
+    assert (
+        main(["train", config, "--episodes", "100", "--set", "train.checkpoint_every=50", "--out", str(run)])
+        == 0
+    )
+    checkpoint = sorted((run / "checkpoints").iterdir())[0]
+    before = digest(run)
+    code, _ = play(
+        [str(checkpoint), "--learn", "--transcript", str(tmp_path / "t.jsonl")], monkeypatch, limit=30
+    )
+    assert code == 0
+    assert digest(run) == before
+    (saved,) = (tmp_path / "runs").glob("tabular-online-*")
+    assert (saved / "qtables.json").is_file()
+    assert main(["evaluate", str(saved), "--episodes", "2"]) == 0

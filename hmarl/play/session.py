@@ -78,7 +78,7 @@ def play(
     transcript = _new_transcript(source) if transcript is None else transcript
     stream = _open_new(transcript, "--transcript")
     if learn:
-        save = _new_directory(source.parent, f"{_stem(source)}-online") if save is None else save
+        save = _new_run_beside(source) if save is None else save
         try:
             prepare(save, replace=False)
         except ConfigError as error:
@@ -211,8 +211,10 @@ def _new_transcript(source: Path) -> Path:
     return candidate
 
 
-def _new_directory(parent: Path, prefix: str) -> Path:
-    base = parent / f"{prefix}-{time.strftime('%Y%m%d-%H%M%S')}"
+def _new_run_beside(source: Path) -> Path:
+    """RUN-online-{time} beside the run directory (also when `source` is one of its checkpoint files)."""
+    run = source.parent.parent if source.is_file() and source.parent.name == "checkpoints" else source
+    base = run.parent / f"{_stem(run)}-online-{time.strftime('%Y%m%d-%H%M%S')}"
     candidate, number = base, 1
     while candidate.exists():
         number += 1
