@@ -189,6 +189,11 @@ def _parser() -> argparse.ArgumentParser:
         "new run directory when the session ends",
     )
     play.add_argument(
+        "--explore",
+        action="store_true",
+        help="with --learn: explore with the learner's epsilon, as in training (else the robot acts greedily)",
+    )
+    play.add_argument(
         "--save",
         metavar="DIR",
         help="with --learn: the new run directory (default: RUN-online-{time} beside the run)",
@@ -349,8 +354,9 @@ def _play(args: argparse.Namespace) -> int:
     from hmarl.play import TerminalPerson, TerminalRobot, play
 
     _at_least(args.seed, 0, "--seed")
-    if args.save and not args.learn:
-        raise ConfigError("command line", "--save", "only with --learn (nothing is learnt otherwise)")
+    for flag, given in (("--save", args.save), ("--explore", args.explore)):
+        if given and not args.learn:
+            raise ConfigError("command line", flag, "only with --learn (nothing is learnt otherwise)")
     source = Path(args.checkpoint) if args.checkpoint else SHIPPED_POLICY
     if not source.exists():
         raise ConfigError(str(source), "CHECKPOINT", "does not exist")
@@ -359,6 +365,7 @@ def _play(args: argparse.Namespace) -> int:
         robot=TerminalRobot(sys.stdout),
         person=TerminalPerson(sys.stdin.buffer, sys.stdout),
         learn=args.learn,
+        explore=args.explore,
         transcript=Path(args.transcript) if args.transcript else None,
         save=Path(args.save) if args.save else None,
         seed=args.seed,

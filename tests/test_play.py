@@ -126,13 +126,22 @@ def test_end_of_input_in_the_middle_ends_cleanly(tmp_path: Path, monkeypatch: py
     assert "transcript:" in screen
 
 
+@pytest.mark.parametrize("explore", [[], ["--explore"]])
 def test_learn_updates_the_table_into_a_new_run_and_leaves_the_loaded_one_alone(
-    small_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    explore: list[str], small_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     before = digest(small_run)
     saved = tmp_path / "online"
     code, screen = play(
-        [str(small_run), "--learn", "--save", str(saved), "--transcript", str(tmp_path / "t.jsonl")],
+        [
+            str(small_run),
+            "--learn",
+            *explore,
+            "--save",
+            str(saved),
+            "--transcript",
+            str(tmp_path / "t.jsonl"),
+        ],
         monkeypatch,
     )
     assert code == 0, screen
@@ -201,6 +210,7 @@ def test_bad_inputs_are_one_line_errors(
         ([str(tmp_path / "nowhere")], "does not exist"),
         ([str(small_run), "--transcript", str(existing)], "exists already"),
         ([str(small_run), "--save", str(tmp_path / "s")], "only with --learn"),
+        ([str(small_run), "--explore"], "only with --learn"),
         ([str(small_run), "--learn", "--save", str(small_run), "--transcript", str(tmp_path / "a.jsonl")],
          "already holds a run"),
         ([str(small_run), "--seed", "-1"], "at least 0"),

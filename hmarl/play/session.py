@@ -61,12 +61,14 @@ def play(
     robot: Robot,
     person: Person,
     learn: bool = False,
+    explore: bool = False,
     transcript: Path | None = None,
     save: Path | None = None,
     seed: int | None = None,
 ) -> PlayResult:
     """Play dialogues between the policy of `source` (a run directory or a checkpoint file) and a person
-    until they want no more, leave (end of input) or press Ctrl-C; see the module docstring."""
+    until they want no more, leave (end of input) or press Ctrl-C; see the module docstring. The robot acts
+    greedily unless `explore` (then with the learner's epsilon, as in training)."""
     # Learning goes on from the run's last checkpoint where there is one: it holds all the learner's state
     # (the neural learner's replay buffers and optimisers, the table's visit counts), the learner file only
     # what acting needs.
@@ -103,7 +105,7 @@ def play(
         while True:
             record.dialogue = dialogues + 1
             stats = executor.run_episode(
-                rng, explore=False, learn=learn, seed=seed if dialogues == 0 else None, observer=record
+                rng, explore=explore, learn=learn, seed=seed if dialogues == 0 else None, observer=record
             )
             dialogues += 1
             cut = " (the step cap ended it)" if stats.truncated else ""
