@@ -57,7 +57,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     os.environ.setdefault("RL_LOGGING_LEVEL", "WARNING")  # TorchRL logs every replay storage it allocates
     try:
-        args = _parser().parse_args(argv)
+        args = build_parser().parse_args(argv)
     except SystemExit as stop:  # --help, --version, or a usage mistake (already reported on one line)
         return stop.code if isinstance(stop.code, int) else 0
     try:
@@ -74,7 +74,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
 
 
-def _parser() -> argparse.ArgumentParser:
+def build_parser() -> argparse.ArgumentParser:
     formatter = _Help
     parser = _Parser(prog="hmarl", description=DESCRIPTION, formatter_class=formatter)
     parser.add_argument("--version", action="version", version=f"hmarl {__version__}")
@@ -150,7 +150,7 @@ def _parser() -> argparse.ArgumentParser:
     evaluate = commands.add_parser(
         "evaluate",
         help="run a trained policy greedily and report its mean reward",
-        description="Run a trained policy greedily, without learning, and report its mean reward with a 95 %% "
+        description="Run a trained policy greedily, without learning, and report its mean reward with a 95 % "
         "interval and the mean of each reward component. Taxi: every start state once.",
         formatter_class=formatter,
     )
@@ -210,8 +210,8 @@ def _parser() -> argparse.ArgumentParser:
         "compare",
         help="train several learners over seeds and compare them",
         description="Train each experiment with seeds 0 .. N-1 in parallel and print the mean reward over the "
-        "last episodes with a 95 %% interval over seeds, and the first experiment's relative gain over each "
-        "other one (the paper's +27 %% and +8 %%).",
+        "last episodes with a 95 % interval over seeds, and the first experiment's relative gain over each "
+        "other one (the paper's +27 % and +8 %).",
         formatter_class=formatter,
     )
     compare.add_argument("configs", nargs="+", help="experiment files; the first is compared with the others")
@@ -232,11 +232,11 @@ def _parser() -> argparse.ArgumentParser:
 
     reproduce = commands.add_parser(
         "reproduce",
-        help="the paper's experiment: Figure 2 and its +27 % / +8 %",
+        help="the paper's experiment: Figure 2 and its +27 %% / +8 %%",
         description="Train the paper's three learners (joint verbal and non-verbal, verbal only, learnt verbal "
         "with hand-coded gestures; Figure 2's settings) with K seeds each in parallel, and write DIR/figure2.png, "
-        "DIR/results.md and DIR/results.json: the mean reward over the last 1000 episodes with 95 %% intervals, "
-        "each reward component, and the joint learner's relative gains beside the paper's +27 %% and +8 %%. Every "
+        "DIR/results.md and DIR/results.json: the mean reward over the last 1000 episodes with 95 % intervals, "
+        "each reward component, and the joint learner's relative gains beside the paper's +27 % and +8 %. Every "
         "run keeps its TensorBoard events and checkpoints under DIR/runs.",
         formatter_class=formatter,
     )
@@ -249,7 +249,7 @@ def _parser() -> argparse.ArgumentParser:
         type=int,
         metavar="W",
         default=os.cpu_count() or 1,
-        help="processes (default: one per core)",
+        help="processes, one per core",
     )
     reproduce.add_argument("--out", metavar="DIR", help="output directory (default: runs/reproduce__{time})")
     reproduce.set_defaults(run=_reproduce)

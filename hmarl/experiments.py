@@ -34,6 +34,7 @@ _T95 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2
 Progress = Callable[[int], None]
 """Called in the parent process with a number of episodes just finished by some worker."""
 _REPORT_EVERY = 20
+_EXISTING = "choose another --out, or continue that run alone with hmarl train --resume {run}"
 
 
 def ci95(values: Sequence[float]) -> float | None:
@@ -124,8 +125,8 @@ def compare(
         for config in configs
         for seed in seeds
     ]
-    for job in jobs:
-        prepare(Path(job[3]), replace=False)  # every run directory checked before any training starts
+    for job in jobs:  # every run directory checked before any training starts
+        prepare(Path(job[3]), replace=False, existing=_EXISTING.format(run=job[3])).release()
     outcomes = _run_all(jobs, workers, progress, out)
     results = []
     for number, config in enumerate(configs):

@@ -15,9 +15,11 @@ An existing run directory is never written over: `prepare` refuses it unless tol
 from __future__ import annotations
 
 import csv
+import fcntl
 import io
 import os
 import shutil
+import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -50,32 +52,104 @@ def holds_a_run(directory: Path) -> bool:
     return directory.is_dir() and any((directory / name).exists() for name in RUN_FILES)
 
 
-def prepare(directory: Path, *, replace: bool) -> None:
-    """Make `directory` ready for a new run before anything is trained: refuse a file, an existing run (unless
-    `replace`, which removes that run's files and nothing else) and a place that cannot be written."""
+def prepare(directory: Path, *, replace: bool, option: str = "--out", existing: str | None = None) -> RunLock:
+    """Make `directory` ready for a new run before anything is trained, and hold it: refuse a file, a run
+    directory that another process holds, an existing run (unless `replace`, which removes that run's files and
+    nothing else) and a place that cannot be written. `existing` says what to do about an existing run (default:
+    resume it or replace it). The caller releases the lock when the run is written (or leaves it to the exit)."""
     where = str(directory)
     if directory.exists() and not directory.is_dir():
-        raise ConfigError(where, "--out", "is a file, not a directory")
-    if holds_a_run(directory):
-        if not replace:
-            raise ConfigError(
-                where, "--out", "already holds a run: continue it with --resume, or replace it with --force"
-            )
-        for name in RUN_FILES:
-            path = directory / name
-            if path.is_dir():
-                shutil.rmtree(path)
-            elif path.exists():
-                path.unlink()
-        for events in directory.glob("events.out.tfevents.*"):
-            events.unlink()
+        raise ConfigError(where, option, "is a file, not a directory")
     try:
         directory.mkdir(parents=True, exist_ok=True)
-        probe = directory / f".write-test-{os.getpid()}"
-        probe.write_bytes(b"")
-        probe.unlink()
     except OSError as error:
-        raise ConfigError(where, "--out", f"cannot be written ({error.strerror or error})") from None
+        raise ConfigError(where, option, f"cannot be written ({error.strerror or error})") from None
+    lock = RunLock.acquire(directory, option=option)
+    try:
+        if holds_a_run(directory):
+            if not replace:
+                raise ConfigError(
+                    where,
+                    option,
+                    "already holds a run: "
+                    + (existing or "continue it with --resume, or replace it with --force"),
+                )
+            for name in RUN_FILES:
+                path = directory / name
+                if path.is_dir():
+                    shutil.rmtree(path)
+                elif path.exists():
+                    path.unlink()
+            for events in directory.glob("events.out.tfevents.*"):
+                events.unlink()
+        remove_stale_temporaries(directory)
+        try:
+            probe = directory / f".write-test-{os.getpid()}"
+            probe.write_bytes(b"")
+            probe.unlink()
+        except OSError as error:
+            raise ConfigError(where, option, f"cannot be written ({error.strerror or error})") from None
+    except BaseException:
+        lock.release()
+        raise
+    return lock
+
+
+def remove_stale_temporaries(directory: Path) -> None:
+    """Delete the temporary files (`.NAME.*.tmp`, see `hmarl.files`) that a process killed while writing left
+    in a run directory or its checkpoints; call only while holding the run's lock."""
+    for folder in (directory, directory / "checkpoints"):
+        for stale in folder.glob(".*.tmp"):
+            stale.unlink(missing_ok=True)
+
+
+class RunLock:
+    """A run directory held by one process: an exclusive `flock` on `DIR/.lock`, which names the holder.
+
+    The kernel releases the lock when the process ends, however it ends (a SIGKILL, a crash), so a stale lock
+    never blocks a resume; the file itself stays (deleting it would let two processes lock two different files).
+    """
+
+    FILE = ".lock"
+
+    def __init__(self, directory: Path, descriptor: int) -> None:
+        self.directory = directory
+        self._descriptor: int | None = descriptor
+
+    @classmethod
+    def acquire(cls, directory: Path, *, option: str) -> RunLock:
+        """Hold `directory` (which exists), or raise a `ConfigError` naming the process that holds it."""
+        path = directory / cls.FILE
+        try:
+            descriptor = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as error:
+            raise ConfigError(
+                str(directory), option, f"cannot be written ({error.strerror or error})"
+            ) from None
+        try:
+            fcntl.flock(descriptor, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(descriptor, 4096, 0).decode("utf-8", "replace").strip() or "another process"
+            os.close(descriptor)
+            raise ConfigError(
+                str(directory), option, f"is in use by {holder}: wait for it to end, or stop it first"
+            ) from None
+        command = " ".join([Path(sys.argv[0]).name, *sys.argv[1:]]) if sys.argv and sys.argv[0] else "python"
+        os.ftruncate(descriptor, 0)
+        os.pwrite(descriptor, f"process {os.getpid()} ({command})\n".encode(), 0)
+        return cls(directory, descriptor)
+
+    def release(self) -> None:
+        if self._descriptor is not None:
+            os.ftruncate(self._descriptor, 0)
+            os.close(self._descriptor)  # closing the last descriptor of the file releases the flock
+            self._descriptor = None
+
+    def __enter__(self) -> RunLock:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.release()
 
 
 def write_config(directory: Path, plain: dict[str, Any]) -> None:

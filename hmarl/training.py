@@ -33,7 +33,7 @@ from hmarl.files import write_json_atomic
 from hmarl.learners import Learner, make_learner
 from hmarl.monitor import Monitor
 from hmarl.random_state import generator_from, generator_state
-from hmarl.runs import EpisodeLog, prepare, read_rewards, write_config
+from hmarl.runs import EpisodeLog, RunLock, prepare, read_rewards, remove_stale_temporaries, write_config
 
 OnEpisode = Callable[[int, EpisodeStats], None]
 """Called after each episode with the number of episodes done and the episode's statistics."""
@@ -178,7 +178,14 @@ def train(
         raise ConfigError(
             config.file, "train", f"episodes must be at least 1 and seed at least 0: {episodes}, {seed}"
         )
-    prepare(out, replace=replace)
+    lock = prepare(out, replace=replace)
+    try:
+        return _run(_start(config, out, episodes, seed, lock), on_episode, should_stop)
+    finally:
+        lock.release()
+
+
+def _start(config: ExperimentConfig, out: Path, episodes: int, seed: int, lock: RunLock) -> _Session:
     plain = config.as_dict(relative_to=out)
     plain["train"] = {**plain["train"], "episodes": episodes, "seed": seed}
     write_config(out, plain)
@@ -191,11 +198,10 @@ def train(
     log.open(rows=0)
     monitor = Monitor(out, log_every=config.train.log_every)
     monitor.text("config", _settings_table(plain))
-    session = _Session(
+    return _Session(
         config, out, seed, episodes, 0, env, learner, make_executor(config, learner, env),
         np.random.default_rng([seed, 0]), log, monitor, [],
     )  # fmt: skip
-    return _run(session, on_episode, should_stop)
 
 
 def resume(
@@ -205,7 +211,16 @@ def resume(
     on_episode: OnEpisode | None = None,
     should_stop: Callable[[], bool] | None = None,
 ) -> TrainResult:
-    """Continue the run in `out` from its last checkpoint, to its planned episodes or to `episodes`."""
+    """Continue the run in `out` from its last checkpoint, to its planned episodes or to `episodes`; refused
+    while another process holds the run."""
+    if not out.is_dir():
+        raise ConfigError(str(out), "--resume", "is not a run directory (no such directory)")
+    with RunLock.acquire(out, option="--resume"):
+        remove_stale_temporaries(out)
+        return _run(_continue(out, episodes), on_episode, should_stop)
+
+
+def _continue(out: Path, episodes: int | None) -> _Session:
     found = checkpoints.latest(out)
     if found is None:
         where = str(out)
@@ -241,21 +256,8 @@ def resume(
         write_json_atomic(
             out / "run.json", {"config": plain, "seed": seed, "episodes": total, "hmarl": __version__}
         )
-    session = _Session(
-        config,
-        out,
-        seed,
-        total,
-        done,
-        env,
-        learner,
-        make_executor(config, learner, env),
-        rng,
-        log,
-        monitor,
-        rewards,
-    )
-    return _run(session, on_episode, should_stop)
+    executor = make_executor(config, learner, env)
+    return _Session(config, out, seed, total, done, env, learner, executor, rng, log, monitor, rewards)
 
 
 def _run(

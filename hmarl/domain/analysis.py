@@ -5,6 +5,10 @@ verbal action or child (gestures do not change the dialogue state), then every u
 each response the action expects, any other act (understood as nothing), and each user initiative that may
 come. A response records its recognition confidence, so every confidence value is a possible outcome.
 
+The search follows the dynamics written in the file. A domain whose every action, reply and initiative leaves the
+state as it is (its dynamics live in code, as in the test hierarchies driven by an environment of their own) cannot
+be explored: `analyse` says so, and `indexed_states` falls back on each subtask's projected product space.
+
 This yields the figures of section 3 (the propositional state-action space, ~10^12 for the Quiz, against the
 constrained one, ~10^4) and the checks that need reachability: a reachable state of a subtask where nothing
 is allowed, a child allowed where it has already ended, a constraint that matches no reachable state.
@@ -12,6 +16,7 @@ is allowed, a child allowed where it has already ended, a constraint that matche
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections import deque
 from collections.abc import Iterator, Sequence
@@ -129,11 +134,30 @@ def remember(domain: Domain, stats: DomainStats) -> None:
     _CACHE[id(domain)] = (domain, stats)
 
 
+PRODUCT_LIMIT = 10**6
+"""The most projected states `indexed_states` enumerates per subtask for a domain the search cannot explore."""
+
+
+def explorable(domain: Domain) -> bool:
+    """Whether the search can follow the domain's dialogue: it is bound to an environment whose model it asks,
+    or some verbal action, reply or user initiative of the file changes the state."""
+    if domain.environment is not None:
+        return True
+    return any(assignment for effect in _effects(domain) for _, assignment in effect.cases)
+
+
 def analyse(domain: Domain) -> DomainStats:
     """Search the reachable states, raise `DomainError` on what the constraints get wrong, and count."""
     cached = _CACHE.get(id(domain))
     if cached is not None and cached[0] is domain:
         return cached[1]
+    if not explorable(domain):
+        raise DomainError(
+            domain.file,
+            "verbal_actions",
+            "no action, reply or user initiative changes the state, so the reachability search cannot explore "
+            "this domain (its dynamics are not in the file)",
+        )
     classes = confidence_classes(domain)
     levels = [group[0] for group in classes]
     weight = {group[0]: len(group) for group in classes}
@@ -253,6 +277,27 @@ def reachable_states(domain: Domain) -> dict[str, tuple[State, ...]]:
                 for value in groups.get(state[at], [state[at]])
             )
         out[subtask.name] = tuple(sorted(states))
+    return out
+
+
+def indexed_states(domain: Domain) -> dict[str, tuple[State, ...]]:
+    """Per subtask name, the projected states a learner indexes: the search's (`reachable_states`) where the
+    domain can be explored; otherwise every combination of the subtask's variables' values, where there are at
+    most `PRODUCT_LIMIT` of them, else a `DomainError` asking for the states to be given."""
+    if explorable(domain):
+        return reachable_states(domain)
+    out: dict[str, tuple[State, ...]] = {}
+    for subtask in domain.subtasks:
+        sizes = [len(domain.variables[i].values) for i in subtask.variables]
+        count = math.prod(sizes)
+        if count > PRODUCT_LIMIT:
+            raise DomainError(
+                domain.file,
+                f"subtasks.{subtask.name}.variables",
+                f"{count} projected states, too many to index without the reachability search (which cannot "
+                f"explore this domain, its dynamics not being in the file): give the states to index, states=",
+            )
+        out[subtask.name] = tuple(itertools.product(*(range(size) for size in sizes)))
     return out
 
 

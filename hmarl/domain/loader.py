@@ -165,7 +165,7 @@ def load_domain(path: str | Path, *, analyse: bool = True) -> Domain:
     if key is not None and key in _LOADED:
         return _LOADED[key]
     domain = parse_domain(load_yaml(path), file=file)
-    if analyse:
+    if analyse and _explorable(domain):  # a domain whose dynamics are code has nothing to check it against
         from hmarl.domain import cache
         from hmarl.domain.analysis import analyse as run_analysis
         from hmarl.domain.analysis import remember
@@ -179,6 +179,12 @@ def load_domain(path: str | Path, *, analyse: bool = True) -> Domain:
     if key is not None:
         _LOADED[key] = domain
     return domain
+
+
+def _explorable(domain: Domain) -> bool:
+    from hmarl.domain.analysis import explorable
+
+    return explorable(domain)
 
 
 def parse_domain(raw: Any, *, file: str) -> Domain:

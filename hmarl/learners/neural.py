@@ -29,7 +29,7 @@ import torch
 from tensordict import TensorDict
 from tensordict.nn import TensorDictModule
 
-from hmarl.domain.analysis import reachable_states
+from hmarl.domain.analysis import indexed_states
 from hmarl.domain.conditions import State
 from hmarl.domain.spec import Domain, Subtask
 from hmarl.files import write_atomic
@@ -108,7 +108,8 @@ class NeuralLearner:
         config: the hyperparameters (defaults: `NeuralConfig()`).
         seed: seeds the initial weights and the replay sampling.
         states: per subtask name, the projected states `state_index` indexes (default: the reachability
-            search's); needed only for domains the search cannot explore (whose dynamics are not in the file).
+            search's; for a domain it cannot explore, whose dynamics are not in the file, every combination of
+            the subtask's values up to 10^6 of them: `hmarl.domain.analysis.indexed_states`).
     """
 
     kind = "neural"
@@ -131,7 +132,7 @@ class NeuralLearner:
         self._dtype = _DTYPES[config.dtype]
         self._index: list[dict[State, int] | None] = [None] * len(domain.subtasks)
         if config.encoding == "state_index":
-            listed = reachable_states(domain) if states is None else states
+            listed = indexed_states(domain) if states is None else states
             for subtask in domain.subtasks:
                 ordered = sorted(set(map(tuple, listed[subtask.name])))
                 self._index[subtask.index] = {state: number for number, state in enumerate(ordered)}

@@ -79,14 +79,15 @@ def play(
     sim = load_sim_config(config.env.sim, domain=domain)
     transcript = _new_transcript(source) if transcript is None else transcript
     stream = _open_new(transcript, "--transcript")
+    lock = None
     if learn:
         save = _new_run_beside(source) if save is None else save
         try:
-            prepare(save, replace=False)
-        except ConfigError as error:
+            lock = prepare(save, replace=False, option="--save", existing="name a new directory")
+        except ConfigError:
             stream.close()
             transcript.unlink()
-            raise ConfigError(error.file, "--save", error.message) from None
+            raise
     seed = secrets.randbits(31) if seed is None else seed
 
     user = PersonUser(sim, robot, person)
@@ -120,8 +121,9 @@ def play(
         stream.close()
     saved = None
     if learn:
-        assert save is not None
-        _save(save, config, train_seed, learner, source, dialogues)
+        assert save is not None and lock is not None
+        with lock:
+            _save(save, config, train_seed, learner, source, dialogues)
         saved = save
     robot.note(
         f"{record.turns} exchanges, reward {record.reward:+g}; transcript: {transcript}"

@@ -1,0 +1,67 @@
+"""Every command's --help, as a new user first meets it: in a real process, exit 0, each default shown once."""
+
+from __future__ import annotations
+
+import argparse
+import re
+import subprocess
+import sys
+
+import pytest
+
+from hmarl.cli import build_parser
+
+
+def _commands() -> list[tuple[str, ...]]:
+    """Every command path of the parser: (), ("train",), ("domain",), ("domain", "stats"), ..."""
+    found: list[tuple[str, ...]] = []
+
+    def walk(parser: argparse.ArgumentParser, path: tuple[str, ...]) -> None:
+        found.append(path)
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                for name, sub in action.choices.items():
+                    walk(sub, (*path, name))
+
+    walk(build_parser(), ())
+    return found
+
+
+def _defaults(path: tuple[str, ...]) -> list[str]:
+    """The defaults that the help of `path` must show: every option's that is not None, False or empty."""
+    parser = build_parser()
+    for name in path:
+        sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        parser = sub.choices[name]
+    shown = []
+    for action in parser._actions:
+        quiet = isinstance(action, argparse._HelpAction | argparse._VersionAction)
+        if action.option_strings and not quiet and action.default not in (None, False, [], argparse.SUPPRESS):
+            shown.append(str(action.default))
+    return shown
+
+
+@pytest.mark.parametrize("path", _commands(), ids=lambda p: " ".join(p) or "hmarl")
+def test_help_of_every_command_works_and_shows_each_default(path: tuple[str, ...]) -> None:
+    helped = subprocess.run(
+        [sys.executable, "-m", "hmarl", *path, "--help"], capture_output=True, text=True, timeout=60
+    )
+    assert helped.returncode == 0, helped.stderr
+    text = helped.stdout
+    assert text.startswith("usage: hmarl"), text
+    assert "%%" not in text and "Traceback" not in helped.stderr
+    flat = " ".join(text.split())
+    for default in _defaults(path):
+        assert f"(default: {default})" in flat, (default, text)
+    assert flat.count("(default:") == len(re.findall(r"\(default: ", flat))
+    for line in flat.split(" -"):
+        assert line.count("(default:") <= 1, line
+
+
+def test_the_top_level_help_names_every_command() -> None:
+    text = subprocess.run(
+        [sys.executable, "-m", "hmarl", "--help"], capture_output=True, text=True, timeout=60, check=True
+    ).stdout
+    for command in ("domain", "simulate", "train", "evaluate", "play", "compare", "reproduce"):
+        assert command in text
+    assert "+27 % / +8 %" in " ".join(text.split())
