@@ -84,6 +84,10 @@ class RandomDynamics:
         self.state = (int(self.rng.integers(VALUES)),)
         return self.state, {}
 
+    def reset_to(self, state: tuple[int, ...]) -> Any:
+        self.state = tuple(state)
+        return self.state
+
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         verbal, state = int(action[0]), self.state[0]
         reward = float(self.costs[verbal, state]) + (0.1 if int(action[1]) == 1 else 0.0)
