@@ -13,10 +13,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from hmarl.domain.spec import AllowedActions, Domain, JointAction, Subtask
 from hmarl.errors import DomainError
 from hmarl.yamlio import load_yaml
+
+if TYPE_CHECKING:
+    from hmarl.config import ExperimentConfig
 
 
 @dataclass(frozen=True)
@@ -82,3 +86,13 @@ def handcoded(domain: Domain, path: str | Path) -> GestureRestriction:
         if name not in {a.name for a in domain.verbal}:
             raise DomainError(file, f"gestures.{name}", f"unknown verbal action {name!r}")
     return GestureRestriction("handcoded", tuple(gestures), domain.none_gesture)
+
+
+def make_restriction(config: ExperimentConfig, domain: Domain) -> GestureRestriction | None:
+    """The gesture restriction of the experiment's `agent.nonverbal` (None: the joint learner's, none)."""
+    if config.agent.nonverbal == "verbal_only":
+        return verbal_only(domain)
+    if config.agent.nonverbal == "handcoded":
+        assert config.agent.handcoded is not None
+        return handcoded(domain, config.agent.handcoded)
+    return None

@@ -80,8 +80,8 @@ class TrainConfig:
     keep_checkpoints: int = 3
     """How many of the latest checkpoints are kept."""
     log_every: int = 50
-    """Episodes aggregated into one TensorBoard point: each point costs about 150 us (TensorBoard's checksum is
-    pure Python), so every 10 episodes slowed tabular training by 8 %, every 50 by under 2 % (scripts/bench.py)."""
+    """The most episodes aggregated into one TensorBoard point; a shorter run gets a point every episodes / 100
+    so that its curves have 100 points, and early points at episodes 1, 2, 4, ... (`hmarl.monitor`)."""
 
     def __post_init__(self) -> None:
         if self.episodes < 1:

@@ -3,11 +3,12 @@
 `play_dialogue` runs one episode on the executor (the one walker of the call stack) without learning, and
 turns each primitive step it observes into a `Turn`: who was in control, what the robot said and did, what the
 user said and did, what was recognised, the reward's parts and the control changes. `hmarl simulate` prints
-them; the tests play whole dialogues with scripted or random policies.
+them (`render`); the tests play whole dialogues with scripted or random policies.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -114,3 +115,24 @@ def play_dialogue(
         np.random.default_rng([seed, 1]), explore=False, learn=False, seed=seed, observer=recorder
     )
     return recorder.turns
+
+
+def render(turns: Sequence[Turn]) -> Iterator[str]:
+    """The dialogue as `hmarl simulate` prints it: per turn the subtask in control, the robot's utterance and
+    gesture, the user's (with what was misrecognised) and the reward's parts, then the total reward."""
+    total = 0.0
+    for number, turn in enumerate(turns, start=1):
+        total += turn.reward.total
+        heard = "" if turn.recognised_act == turn.user_act else f" [heard as {turn.recognised_act}]"
+        if turn.recognised_gesture != turn.user_gesture:
+            heard += f" [seen as <{turn.recognised_gesture}>]"
+        yield f"{number:3d} {turn.subtask}"
+        yield f"    robot: {turn.robot_says}  <{turn.gesture}>"
+        yield f"    user:  {turn.user_says}  <{turn.user_gesture}>{heard} (confidence {turn.act_confidence:.2f})"
+        parts = turn.reward
+        yield (
+            f"    reward {parts.total:+g} (answer {parts.correct_answer:+g}, terminal {parts.terminal:+g}, "
+            f"repeat {parts.repeated_state:+g}, imitation {parts.imitation:+g})"
+            + (f"  -> {', '.join(turn.transitions)}" if turn.transitions else "")
+        )
+    yield f"total reward {total:+g}"

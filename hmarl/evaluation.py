@@ -8,7 +8,6 @@ configuration.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,10 +17,12 @@ import numpy as np
 
 from hmarl import checkpoints
 from hmarl.config import ExperimentConfig, parse_experiment
+from hmarl.envs import make_env
 from hmarl.envs.bound import BoundEnv
 from hmarl.errors import ConfigError
-from hmarl.learners import Learner, make_learner
-from hmarl.training import make_env, make_executor, stamp
+from hmarl.executor import make_executor
+from hmarl.learners import Learner, make_learner, stamp
+from hmarl.runs import read_run_info
 
 DEFAULT_SEED = 1_000_003
 """Evaluation dialogues' seed: apart from any training seed, so that a policy meets dialogues it did not learn on."""
@@ -49,15 +50,7 @@ def load_run(path: Path) -> tuple[ExperimentConfig, int, Learner]:
     """The configuration, seed and learner of a run directory, or of a checkpoint file."""
     if path.is_file():
         return _from_checkpoint(path)
-    file = str(path / "run.json")
-    try:
-        saved = json.loads((path / "run.json").read_text(encoding="utf-8"))
-        config = parse_experiment(saved["config"], file=file, base=path)
-        seed = saved["seed"]
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError, TypeError, KeyError) as error:
-        raise ConfigError(file, "<file>", f"not a training run ({error})") from None
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ConfigError(file, "seed", f"expected a whole number of at least 0, got {seed!r}")
+    config, seed = read_run_info(path)
     learner = make_learner(make_env(config, user_seed=seed).domain, config, seed=seed)
     try:
         learner.load(path, stamp=stamp(config))

@@ -25,15 +25,18 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
-from hmarl.baselines import GestureRestriction
+from hmarl.baselines import GestureRestriction, make_restriction
 from hmarl.domain.conditions import State
 from hmarl.domain.hierarchy import ControlChange, Stack, ended, settle
 from hmarl.domain.spec import Domain, Subtask
 from hmarl.learners.base import AllowedActions, JointAction, Policy, SubtaskTransition, UpdateStats
+
+if TYPE_CHECKING:
+    from hmarl.config import ExperimentConfig
 
 
 class PrimitiveEnv(Protocol):
@@ -343,3 +346,10 @@ class Executor:
         )
         if measured is not None:
             self._measured.append((subtask.name, measured))
+
+
+def make_executor(config: ExperimentConfig, policy: Policy, env: PrimitiveEnv) -> Executor:
+    """The executor of an experiment: its step cap and its baseline's gesture restriction."""
+    return Executor(
+        env, policy, max_steps=config.env.max_steps, restriction=make_restriction(config, env.domain)
+    )

@@ -1,6 +1,8 @@
 """TensorBoard logging of a training run (`tensorboard --logdir DIR`), with tags grouped as CleanRL groups them.
 
-Every `log_every` episodes one point, at step = episodes done, of the means over those episodes:
+Points at steps = episodes done, each the means over the episodes since the one before (`PointSchedule`): every
+`log_every` episodes, more often in a short run so that every curve has at least `MIN_POINTS` points (a
+200-episode run: one every 2 episodes), and early ones at episodes 1, 2, 4, 8, ... below the interval.
 
 - `episode/reward`, `episode/length`, `episode/epsilon`, `episode/<component>` for each reward component the
   domain defines, `episode/<component>s`, the steps it was paid on (correct answers, imitations, ...), and
@@ -9,32 +11,110 @@ Every `log_every` episodes one point, at step = episodes done, of the means over
   `/updates_per_second`;
 - `perf/episodes_per_second`, `perf/steps_per_second`, `perf/updates_per_second`.
 
-The configuration is written once, as text. Writing a point per episode would cost a table-learning run more
-than its learning (an event costs some 150 us, mostly TensorBoard's pure-Python checksum; an episode of table
-learning ~1 ms), so points aggregate; `scripts/bench.py` measures what logging costs.
-Events are written with TensorBoard's record format (no torch needed), in the training thread: TensorBoard's own
-`EventFileWriter` hands each event to a background thread, which cost tabular training 3.5 % against 1.4 % for
-writing in place. A resumed run starts its file with TensorBoard's purge marker at the checkpoint's step, so
+The configuration is written once, as text. Events are written in TensorBoard's record format (TFRecord: length,
+masked CRC-32C of it, data, masked CRC-32C of that; no torch needed) in the training thread, with the `crc32c`
+package's C checksum: TensorBoard's own writer computes it in pure Python, 250 us for one point's 1.3 kB against
+0.3 us. A point's event is serialised by `scalar_event` with each tag's bytes built once (12 us against protobuf's
+45 us for 40 values), so that a short run's point every 2 episodes stays cheap. Its `EventFileWriter` also hands each event to a
+background thread, which cost tabular training 3.5 % against 1.4 % for writing in place. `scripts/bench.py`
+measures what logging costs. A resumed run starts its file with TensorBoard's purge marker at the checkpoint's step, so
 that the points logged after it by the killed run are hidden rather than shown twice.
 """
 
 from __future__ import annotations
 
+import functools
+import math
 import os
 import socket
+import struct
 import time
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
+from typing import BinaryIO
 
+import crc32c
 from tensorboard.compat.proto.event_pb2 import Event, SessionLog
 from tensorboard.compat.proto.summary_pb2 import Summary, SummaryMetadata
 from tensorboard.compat.proto.tensor_pb2 import TensorProto
 from tensorboard.compat.proto.tensor_shape_pb2 import TensorShapeProto
 from tensorboard.plugins.text.plugin_data_pb2 import TextPluginData
-from tensorboard.summary.writer.record_writer import RecordWriter
 
 from hmarl.executor import EpisodeStats
 from hmarl.runs import count_column
+
+MIN_POINTS = 100
+"""The fewest points a curve gets in a run of at least that many episodes."""
+
+
+@dataclass(frozen=True)
+class PointSchedule:
+    """At which episodes a run writes a point: every `interval` episodes, and at 1, 2, 4, ... below it."""
+
+    interval: int
+
+    @classmethod
+    def of(cls, *, log_every: int, episodes: int | None) -> PointSchedule:
+        """Every `log_every` episodes, or often enough for `MIN_POINTS` points over `episodes` planned."""
+        if episodes is None:
+            return cls(log_every)
+        return cls(max(1, min(log_every, episodes // MIN_POINTS)))
+
+    def __contains__(self, done: int) -> bool:
+        if done % self.interval == 0:
+            return True
+        return done < self.interval and done & (done - 1) == 0
+
+
+def _masked_crc(data: bytes) -> int:
+    """TFRecord's masked CRC-32C."""
+    value = crc32c.crc32c(data)
+    return (((value >> 15) | (value << 17)) + 0xA282EAD8) & 0xFFFFFFFF
+
+
+def write_record(stream: BinaryIO, data: bytes) -> None:
+    """One TFRecord: the length, its masked CRC, the data, its masked CRC."""
+    header = struct.pack("<Q", len(data))
+    stream.write(
+        header + struct.pack("<I", _masked_crc(header)) + data + struct.pack("<I", _masked_crc(data))
+    )
+
+
+@functools.cache
+def _value_head(tag: str) -> bytes:
+    """A `Summary.Value{tag, simple_value}`'s bytes up to its float: the value's field key and length, the tag."""
+    name = tag.encode("utf-8")
+    inner = (
+        b"\x0a" + _varint(len(name)) + name + b"\x15"
+    )  # tag (field 1, bytes), simple_value (field 2, float)
+    return b"\x0a" + _varint(len(inner) + 4) + inner  # Summary.value (field 1, message)
+
+
+def _varint(number: int) -> bytes:
+    out = bytearray()
+    while number > 0x7F:
+        out.append((number & 0x7F) | 0x80)
+        number >>= 7
+    out.append(number)
+    return bytes(out)
+
+
+def _float32(value: float) -> bytes:
+    try:
+        return struct.pack("<f", value)
+    except OverflowError:  # beyond float32: infinity, as protobuf stores it
+        return struct.pack("<f", math.copysign(math.inf, value))
+
+
+def scalar_event(wall_time: float, step: int, values: Mapping[str, float]) -> bytes:
+    """`Event(wall_time, step, summary=Summary(value=[Summary.Value(tag, simple_value), ...]))` serialised, the
+    same bytes as protobuf's (a test checks), in a quarter of the time: each tag's bytes are built once."""
+    summary = b"".join(_value_head(tag) + _float32(float(value)) for tag, value in values.items())
+    event = b"\x09" + struct.pack("<d", wall_time)  # wall_time (field 1, double)
+    if step:
+        event += b"\x10" + _varint(step)  # step (field 2, varint; protobuf leaves out a 0)
+    return event + b"\x2a" + _varint(len(summary)) + summary  # summary (field 5, message)
 
 
 class Monitor:
@@ -42,23 +122,25 @@ class Monitor:
 
     Args:
         directory: where the event file goes (the run directory).
-        log_every: episodes per point.
+        log_every: the most episodes aggregated into one point.
+        episodes: the episodes the run plans (a short run gets points more often); None: every `log_every`.
         purge_from: for a resumed run, the step from which earlier files' points are hidden.
     """
 
-    def __init__(self, directory: Path, *, log_every: int, purge_from: int | None = None) -> None:
-        self.log_every = log_every
+    def __init__(
+        self, directory: Path, *, log_every: int, episodes: int | None = None, purge_from: int | None = None
+    ) -> None:
+        self.schedule = PointSchedule.of(log_every=log_every, episodes=episodes)
         directory.mkdir(parents=True, exist_ok=True)
         name = f"events.out.tfevents.{time.time():010.0f}.{socket.gethostname()}.{os.getpid()}.{id(self)}"
         self._file = (directory / name).open("wb")
-        self._writer = RecordWriter(self._file)
         self._add(Event(wall_time=time.time(), file_version="brain.Event:2"))
         if purge_from is not None:
             self._add(Event(step=purge_from, session_log=SessionLog(status=SessionLog.START)))
         self._start()
 
     def _add(self, event: Event) -> None:
-        self._writer.write(event.SerializeToString())
+        write_record(self._file, event.SerializeToString())
 
     def _start(self) -> None:
         self._episodes = self._steps = 0
@@ -97,18 +179,17 @@ class Monitor:
             part[0] += value
             part[1] += counts.get(name, 0)
         subtasks = self._subtasks
-        for name, learnt in stats.learning.items():
+        for name, update in stats.measured:  # one pass over the updates, not the per-subtask summaries
             sums = subtasks.get(name)
             if sums is None:
                 sums = subtasks[name] = [0.0, 0.0, 0.0, 0.0, 0.0]
-            updates = learnt.updates
-            sums[0] += updates
-            sums[1] += learnt.td_error * updates
-            sums[2] += learnt.q * updates
-            if learnt.loss is not None:
-                sums[3] += updates
-                sums[4] += learnt.loss * updates
-        if self._episodes >= self.log_every:
+            sums[0] += 1
+            sums[1] += update.td_error
+            sums[2] += update.q
+            if update.loss is not None:
+                sums[3] += 1
+                sums[4] += update.loss
+        if done in self.schedule:
             self.point(done)
 
     def point(self, step: int) -> None:
@@ -140,8 +221,7 @@ class Monitor:
         self._start()
 
     def scalars(self, values: Mapping[str, float], step: int) -> None:
-        summary = Summary(value=[Summary.Value(tag=tag, simple_value=float(v)) for tag, v in values.items()])
-        self._add(Event(wall_time=time.time(), step=step, summary=summary))
+        write_record(self._file, scalar_event(time.time(), step, values))
 
     def flush(self) -> None:
         self._file.flush()

@@ -17,6 +17,7 @@ from __future__ import annotations
 import csv
 import fcntl
 import io
+import json
 import os
 import shutil
 import sys
@@ -27,10 +28,14 @@ from typing import Any
 
 import yaml
 
+from hmarl import __version__
+from hmarl.config import ExperimentConfig, parse_experiment
 from hmarl.errors import ConfigError
 from hmarl.executor import EpisodeStats
+from hmarl.files import write_json_atomic, write_text_atomic
 
-RUN_FILES = ("config.yaml", "run.json", "episodes.csv", "checkpoints", "qtables.json", "weights.pt")
+RUN_INFO = "run.json"
+RUN_FILES = ("config.yaml", RUN_INFO, "episodes.csv", "checkpoints", "qtables.json", "weights.pt")
 """What a run directory holds (with TensorBoard's event files)."""
 
 
@@ -154,9 +159,28 @@ class RunLock:
 
 def write_config(directory: Path, plain: dict[str, Any]) -> None:
     """The resolved configuration as YAML (the experiment file's own layout)."""
-    from hmarl.files import write_text_atomic
-
     write_text_atomic(directory / "config.yaml", yaml.safe_dump(plain, sort_keys=False))
+
+
+def write_run_info(directory: Path, plain: dict[str, Any], *, seed: int, episodes: int, **extra: Any) -> None:
+    """`run.json`: the resolved configuration `plain`, the seed, the episodes planned, the hmarl version, and
+    what else a run records (`learnt_online` for a run learnt in `hmarl play`)."""
+    info = {"config": plain, "seed": seed, "episodes": episodes, "hmarl": __version__, **extra}
+    write_json_atomic(directory / RUN_INFO, info)
+
+
+def read_run_info(directory: Path) -> tuple[ExperimentConfig, int]:
+    """The configuration and seed in a run directory's `run.json`, or a `ConfigError` naming what is wrong."""
+    file = str(directory / RUN_INFO)
+    try:
+        saved = json.loads((directory / RUN_INFO).read_text(encoding="utf-8"))
+        config = parse_experiment(saved["config"], file=file, base=directory)
+        seed = saved["seed"]
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, TypeError, KeyError) as error:
+        raise ConfigError(file, "<file>", f"not a training run ({error})") from None
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(file, "seed", f"expected a whole number of at least 0, got {seed!r}")
+    return config, seed
 
 
 class EpisodeLog:

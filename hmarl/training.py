@@ -1,7 +1,8 @@
 """Training one learner on one domain: the loop behind `hmarl train`, with checkpoints and exact resume.
 
-`make_*` build the pieces from an `ExperimentConfig`. `train` runs a new run into a run directory
-(`hmarl.runs`): episodes.csv grows as it goes, TensorBoard points every `train.log_every` episodes, a checkpoint
+The pieces are built by the factories beside what they make (`make_env`, `make_learner`, `make_executor`).
+`train` runs a new run into a run directory
+(`hmarl.runs`): episodes.csv grows as it goes, TensorBoard points (`hmarl.monitor`), a checkpoint
 every `train.checkpoint_every` (`hmarl.checkpoints`), the learner's files at the end. `resume` continues a run
 from its last checkpoint exactly as if it had never stopped: the rows the stopped run wrote after that checkpoint
 are dropped and made again, the same. Ctrl-C (SIGINT) stops at the end of the episode under way, with a
@@ -20,66 +21,29 @@ from typing import Any
 
 import numpy as np
 
-from hmarl import __version__, checkpoints
-from hmarl.baselines import GestureRestriction, handcoded, verbal_only
+from hmarl import checkpoints
 from hmarl.config import ExperimentConfig, parse_experiment
-from hmarl.domain.loader import load_domain
-from hmarl.domain.spec import Domain
-from hmarl.envs.bound import BoundEnv
-from hmarl.envs.quiz import QuizEnv
+from hmarl.envs import make_env
 from hmarl.errors import ConfigError
-from hmarl.executor import EpisodeStats, Executor, PrimitiveEnv
-from hmarl.files import write_json_atomic
-from hmarl.learners import Learner, make_learner
+from hmarl.executor import EpisodeStats, Executor, PrimitiveEnv, make_executor
+from hmarl.learners import Learner, make_learner, stamp
 from hmarl.monitor import Monitor
 from hmarl.random_state import generator_from, generator_state
-from hmarl.runs import EpisodeLog, RunLock, prepare, read_rewards, remove_stale_temporaries, write_config
+from hmarl.runs import (
+    RUN_INFO,
+    EpisodeLog,
+    RunLock,
+    prepare,
+    read_rewards,
+    remove_stale_temporaries,
+    write_config,
+    write_run_info,
+)
 
 OnEpisode = Callable[[int, EpisodeStats], None]
 """Called after each episode with the number of episodes done and the episode's statistics."""
-
-
-def make_env(config: ExperimentConfig, *, user_seed: int | None) -> PrimitiveEnv:
-    domain = load_domain(config.env.domain)
-    if domain.environment is not None:
-        return BoundEnv(domain)
-    if config.env.sim is None:
-        raise ConfigError(
-            config.file, "env.sim", "missing: a domain without a bound environment needs a simulator"
-        )
-    return QuizEnv(
-        domain=config.env.domain,
-        sim=config.env.sim,
-        users=config.env.users,
-        user_seed=user_seed,
-    )
-
-
-def make_restriction(config: ExperimentConfig, domain: Domain) -> GestureRestriction | None:
-    if config.agent.nonverbal == "verbal_only":
-        return verbal_only(domain)
-    if config.agent.nonverbal == "handcoded":
-        assert config.agent.handcoded is not None
-        return handcoded(domain, config.agent.handcoded)
-    return None
-
-
-def make_executor(config: ExperimentConfig, learner: Learner, env: PrimitiveEnv) -> Executor:
-    return Executor(
-        env, learner, max_steps=config.env.max_steps, restriction=make_restriction(config, env.domain)
-    )
-
-
-def stamp(config: ExperimentConfig) -> dict[str, Any]:
-    """What a saved learner must have been trained under to be used with `config`: its domain, its kind, and
-    which gestures it was allowed (a joint table is no verbal-only one)."""
-    agent = config.agent
-    return {
-        "domain": load_domain(config.env.domain).name,
-        "kind": agent.kind,
-        "nonverbal": agent.nonverbal,
-        "handcoded": None if agent.handcoded is None else agent.handcoded.name,
-    }
+OnStart = Callable[[int, int], None]
+"""Called once a run's position is known, with the episodes done and the episodes planned."""
 
 
 @dataclass(frozen=True)
@@ -167,6 +131,7 @@ def train(
     episodes: int | None = None,
     seed: int | None = None,
     replace: bool = False,
+    on_start: OnStart | None = None,
     on_episode: OnEpisode | None = None,
     should_stop: Callable[[], bool] | None = None,
 ) -> TrainResult:
@@ -180,23 +145,21 @@ def train(
         )
     lock = prepare(out, replace=replace)
     try:
-        return _run(_start(config, out, episodes, seed, lock), on_episode, should_stop)
+        return _run(_start(config, out, episodes, seed), on_start, on_episode, should_stop)
     finally:
         lock.release()
 
 
-def _start(config: ExperimentConfig, out: Path, episodes: int, seed: int, lock: RunLock) -> _Session:
+def _start(config: ExperimentConfig, out: Path, episodes: int, seed: int) -> _Session:
     plain = config.as_dict(relative_to=out)
     plain["train"] = {**plain["train"], "episodes": episodes, "seed": seed}
     write_config(out, plain)
-    write_json_atomic(
-        out / "run.json", {"config": plain, "seed": seed, "episodes": episodes, "hmarl": __version__}
-    )
+    write_run_info(out, plain, seed=seed, episodes=episodes)
     env = make_env(config, user_seed=seed)
     learner = make_learner(env.domain, config, seed=seed)
     log = EpisodeLog(out / "episodes.csv", getattr(env, "reward_components", ()))
     log.open(rows=0)
-    monitor = Monitor(out, log_every=config.train.log_every)
+    monitor = Monitor(out, log_every=config.train.log_every, episodes=episodes)
     monitor.text("config", _settings_table(plain))
     return _Session(
         config, out, seed, episodes, 0, env, learner, make_executor(config, learner, env),
@@ -208,6 +171,7 @@ def resume(
     out: Path,
     *,
     episodes: int | None = None,
+    on_start: OnStart | None = None,
     on_episode: OnEpisode | None = None,
     should_stop: Callable[[], bool] | None = None,
 ) -> TrainResult:
@@ -217,14 +181,14 @@ def resume(
         raise ConfigError(str(out), "--resume", "is not a run directory (no such directory)")
     with RunLock.acquire(out, option="--resume"):
         remove_stale_temporaries(out)
-        return _run(_continue(out, episodes), on_episode, should_stop)
+        return _run(_continue(out, episodes), on_start, on_episode, should_stop)
 
 
 def _continue(out: Path, episodes: int | None) -> _Session:
     found = checkpoints.latest(out)
     if found is None:
         where = str(out)
-        if not (out / "run.json").is_file():
+        if not (out / RUN_INFO).is_file():
             raise ConfigError(where, "--resume", "is not a run directory (no run.json)")
         raise ConfigError(where, "--resume", "has no checkpoint to resume from")
     payload = checkpoints.read(found)
@@ -250,19 +214,22 @@ def _continue(out: Path, episodes: int | None) -> _Session:
     log = EpisodeLog(out / "episodes.csv", getattr(env, "reward_components", ()))
     log.open(rows=done)
     rewards = read_rewards(out / "episodes.csv")
-    monitor = Monitor(out, log_every=config.train.log_every, purge_from=done)
+    monitor = Monitor(out, log_every=config.train.log_every, episodes=total, purge_from=done)
     if total != int(payload["episodes"]):
         plain = {**payload["experiment"], "train": {**payload["experiment"]["train"], "episodes": total}}
-        write_json_atomic(
-            out / "run.json", {"config": plain, "seed": seed, "episodes": total, "hmarl": __version__}
-        )
+        write_run_info(out, plain, seed=seed, episodes=total)
     executor = make_executor(config, learner, env)
     return _Session(config, out, seed, total, done, env, learner, executor, rng, log, monitor, rewards)
 
 
 def _run(
-    session: _Session, on_episode: OnEpisode | None, should_stop: Callable[[], bool] | None
+    session: _Session,
+    on_start: OnStart | None,
+    on_episode: OnEpisode | None,
+    should_stop: Callable[[], bool] | None,
 ) -> TrainResult:
+    if on_start is not None:
+        on_start(session.done, session.episodes)
     every = session.config.train.checkpoint_every
     executor, log, monitor = session.executor, session.log, session.monitor
     stopped = False

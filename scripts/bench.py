@@ -9,7 +9,9 @@ Pairs, each a measurement of hmarl and an anchor taken in the same run, with the
 - learning: primitive steps/s of hierarchical tabular HSMQ training on the Quiz (executor, simulator and
   learning together), against plain-Python flat tabular Q-learning on Taxi (the simplest thing a user could
   write: a numpy Q-table, epsilon-greedy, one update per step);
-- logging: the same tabular training with TensorBoard points as `hmarl train` writes them, against none;
+- logging: the same tabular training with TensorBoard points as `hmarl train` writes them (for a long run and for
+  a 200-episode one, which gets a point every 2 episodes), against none; a point's checksum, ours against
+  TensorBoard's;
 - neural updates/s on the Quiz root's network (the largest: 40 verbal slots x 20 gestures) at batch 64 and
   256, against a plain PyTorch loop doing the same update on a copy of the same network (tensors preallocated
   and indexed, the same target, loss, Adam, clipping and Polyak step);
@@ -78,16 +80,19 @@ def taxi_steps(steps: int) -> Callable[[], float]:
     return stepping(gym.make("Taxi-v4").unwrapped, [int(a) for a in rng.integers(6, size=steps)])
 
 
-def quiz_training(steps: int, *, logged_to: Path | None = None) -> Callable[[], float]:
+def quiz_training(
+    steps: int, *, logged_to: Path | None = None, planned: int | None = None
+) -> Callable[[], float]:
     """Primitive steps/s of tabular HSMQ training on the Quiz; with `logged_to`, with TensorBoard logging as
-    `hmarl train` logs (a point every `train.log_every` episodes, by default)."""
+    `hmarl train` logs a run of `planned` episodes (a point every `train.log_every` episodes by default; every
+    2 for a 200-episode run)."""
     env = QuizEnv()
     learner = TabularLearner(env.domain)
     executor = Executor(env, learner, max_steps=200)
     rng = np.random.default_rng(0)
     executor.run_episode(rng, seed=0)
     every = TrainConfig().log_every
-    monitor = Monitor(logged_to, log_every=every) if logged_to is not None else None
+    monitor = Monitor(logged_to, log_every=every, episodes=planned) if logged_to is not None else None
     episodes = [0]
 
     def run() -> float:
@@ -100,6 +105,29 @@ def quiz_training(steps: int, *, logged_to: Path | None = None) -> Callable[[], 
                 episodes[0] += 1
                 monitor.episode(episodes[0], stats, learner.epsilon)
         return done / (time.perf_counter() - start)
+
+    return run
+
+
+def event_checksums(count: int, *, ours: bool) -> Callable[[], float]:
+    """Checksums/s of one TensorBoard point's record (a Quiz point: 40 values, 1.3 kB): the `crc32c` package's,
+    which hmarl's event writer uses, or TensorBoard's pure-Python one."""
+    from tensorboard.compat.proto.event_pb2 import Event
+    from tensorboard.compat.proto.summary_pb2 import Summary
+    from tensorboard.compat.tensorflow_stub.pywrap_tensorflow import masked_crc32c
+
+    from hmarl.monitor import _masked_crc
+
+    values = [Summary.Value(tag=f"subtask/name{i}/td_error", simple_value=0.1 * i) for i in range(40)]
+    data = Event(wall_time=1.0, step=5, summary=Summary(value=values)).SerializeToString()
+    checksum = _masked_crc if ours else masked_crc32c
+    assert _masked_crc(data) == masked_crc32c(data)
+
+    def run() -> float:
+        start = time.perf_counter()
+        for _ in range(count):
+            checksum(data)
+        return count / (time.perf_counter() - start)
 
     return run
 
@@ -309,6 +337,18 @@ def main() -> None:
             quiz_training(args.steps, logged_to=Path(tempfile.mkdtemp(prefix="hmarl-bench-"))),
             "HSMQ training, no logging",
             quiz_training(args.steps),
+        ),
+        (
+            "same, 200-episode schedule",
+            quiz_training(args.steps, logged_to=Path(tempfile.mkdtemp(prefix="hmarl-bench-")), planned=200),
+            "HSMQ training, no logging",
+            quiz_training(args.steps),
+        ),
+        (
+            "point checksum, crc32c",
+            event_checksums(args.updates, ours=True),
+            "TensorBoard's pure Python",
+            event_checksums(args.updates, ours=False),
         ),
     ]
     for batch in (64, 256):

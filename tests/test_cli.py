@@ -7,8 +7,12 @@ overwritten.
 from __future__ import annotations
 
 import json
+import re
+import selectors
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -99,7 +103,8 @@ def test_tensorboard_holds_the_grouped_tags(run: Path) -> None:
         "perf/updates_per_second",
     ):
         assert tag in scalars, tag
-    assert [event.step for event in events.Scalars("episode/reward")][:6] == [10, 20, 30, 40, 50, 60]
+    # A 60-episode run has fewer episodes than a curve's 100 points: a point every episode.
+    assert [event.step for event in events.Scalars("episode/reward")] == list(range(1, 61))
     assert "config/text_summary" in events.Tags()["tensors"]
 
 
@@ -340,3 +345,40 @@ def test_resume_refuses_a_damaged_or_foreign_checkpoint(
     newest.write_text(json.dumps(foreign))
     one_line_error(capsys, "train", "--resume", str(out), "--episodes", "50", naming="taxi")
     assert (out / "episodes.csv").read_bytes() == rows  # nothing was written over
+
+
+def test_a_long_command_off_a_terminal_prints_status_lines(tmp_path: Path) -> None:
+    """stderr to a pipe (`| tee log`, CI, nohup): no bar, but a plain status line within 30 s."""
+    process = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "hmarl",
+            "train",
+            str(TABULAR),
+            "--episodes",
+            "1000000",
+            "--out",
+            str(tmp_path / "r"),
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    assert process.stderr is not None
+    started = time.monotonic()
+    try:
+        with selectors.DefaultSelector() as selector:
+            selector.register(process.stderr, selectors.EVENT_READ)
+            assert selector.select(timeout=30), "no status line within 30 s"
+            line = process.stderr.readline()
+    finally:
+        process.send_signal(signal.SIGINT)
+        process.wait(timeout=60)
+    assert time.monotonic() - started < 31
+    assert re.fullmatch(
+        r"train quiz_joint_tabular: \d+/1000000 episodes \(\d+ %\), [\d.]+ episodes/s, about .+ left, "
+        r"mean reward of the last 100 -?[\d.]+\n",
+        line,
+    ), line
+    assert "\r" not in line and "it/s" not in line, "a progress bar's output, not a line"

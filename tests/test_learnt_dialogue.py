@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hmarl.baselines import make_restriction
 from hmarl.config import load_experiment
 from hmarl.dialogue import Turn, play_dialogue
 from hmarl.domain.spec import Domain
@@ -23,7 +24,7 @@ from hmarl.envs.quiz import QuizEnv
 from hmarl.paths import CONFIGS
 from hmarl.sim.config import Question
 from hmarl.sim.quiz import UserProfile, UserTurn
-from hmarl.training import make_restriction, train
+from hmarl.training import train
 
 REPLIES = {
     "name": "name",

@@ -11,10 +11,12 @@ import pytest
 
 from hmarl.cli import main
 from hmarl.config import load_experiment
+from hmarl.envs import make_env
 from hmarl.errors import ConfigError
 from hmarl.evaluation import evaluate, load_run
+from hmarl.executor import make_executor
 from hmarl.paths import CONFIGS
-from hmarl.training import make_env, make_executor, train
+from hmarl.training import train
 
 COLUMNS = (
     "episode",
@@ -139,3 +141,30 @@ def test_bad_experiment_file_names_the_key(tmp_path: Path) -> None:
             load_experiment(path)
         assert caught.value.file == str(path)
         assert caught.value.key == key and value in caught.value.message
+
+
+@pytest.mark.parametrize(("episodes", "fewest"), [(200, 100), (450, 100), (10_000, 200)])
+def test_every_curve_has_at_least_100_points_the_first_ones_early(
+    episodes: int, fewest: int, tmp_path: Path
+) -> None:
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    from hmarl.monitor import PointSchedule
+
+    schedule = PointSchedule.of(log_every=50, episodes=episodes)
+    steps = [done for done in range(1, episodes + 1) if done in schedule]
+    assert len(steps) >= fewest
+    assert steps[:3] == [1, 2, 4], "the first points come early"
+    if episodes > 1000:
+        return  # the schedule alone: a long run is trained by the slow tests
+    config = load_experiment(JOINT)
+    out = tmp_path / "run"
+    train(config, out=out, episodes=episodes, seed=0)
+    accumulator = EventAccumulator(str(out))
+    accumulator.Reload()
+    rewards = accumulator.Scalars("episode/reward")
+    assert [point.step for point in rewards] == sorted({*steps, episodes}), "and one where the run ends"
+    assert len(rewards) >= 100
+    with (out / "episodes.csv").open(encoding="utf-8") as stream:
+        first = [float(row["reward"]) for row in csv.DictReader(stream)][: steps[1]]
+    assert rewards[1].value == pytest.approx(np.mean(first[steps[0] :]), rel=1e-6)

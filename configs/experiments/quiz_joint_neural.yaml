@@ -29,4 +29,4 @@ train:
   seed: 0
   checkpoint_every: 1000   # episodes between checkpoints (hmarl train --resume continues from the last)
   keep_checkpoints: 3
-  log_every: 50            # episodes per TensorBoard point
+  log_every: 50            # at most this many episodes per TensorBoard point

@@ -17,7 +17,7 @@ from hmarl.learners.base import (
     UpdateStats,
     smdp_target,
 )
-from hmarl.learners.factory import make_learner
+from hmarl.learners.factory import make_learner, stamp
 from hmarl.learners.neural_config import NeuralConfig
 from hmarl.learners.tabular import AlphaSchedule, TabularConfig, TabularLearner
 
@@ -38,6 +38,7 @@ __all__ = [
     "UpdateStats",
     "make_learner",
     "smdp_target",
+    "stamp",
 ]
 
 

@@ -1,4 +1,5 @@
-"""`make_learner`: the learner an experiment's `agent` settings describe, tabular or neural."""
+"""`make_learner`: the learner an experiment's `agent` settings describe, tabular or neural; `stamp`: what a
+saved learner was trained under."""
 
 from __future__ import annotations
 
@@ -34,3 +35,17 @@ def make_learner(
 
         return NeuralLearner(domain, settings, seed=0 if seed is None else seed)
     raise TypeError(f"no learner is configured by {type(config).__name__}")
+
+
+def stamp(config: ExperimentConfig) -> dict[str, Any]:
+    """What a saved learner must have been trained under to be used with `config`: its domain, its kind, and
+    which gestures it was allowed (a joint table is no verbal-only one)."""
+    from hmarl.domain.loader import load_domain
+
+    agent = config.agent
+    return {
+        "domain": load_domain(config.env.domain).name,
+        "kind": agent.kind,
+        "nonverbal": agent.nonverbal,
+        "handcoded": None if agent.handcoded is None else agent.handcoded.name,
+    }

@@ -19,21 +19,20 @@ from typing import IO, Any
 
 import numpy as np
 
-from hmarl import __version__, checkpoints
+from hmarl import checkpoints
+from hmarl.baselines import make_restriction
 from hmarl.config import ExperimentConfig
 from hmarl.domain.spec import Domain
 from hmarl.envs.dialogue import DialogueEnv
 from hmarl.errors import ConfigError
 from hmarl.evaluation import load_run
 from hmarl.executor import Executor, Step
-from hmarl.files import write_json_atomic
-from hmarl.learners import Learner
+from hmarl.learners import Learner, stamp
 from hmarl.play.io import Person, PersonLeft, Robot
 from hmarl.play.person import PersonUser
 from hmarl.play.understanding import QUIZ_ACTS, Expecting, understand
-from hmarl.runs import prepare, write_config
+from hmarl.runs import prepare, write_config, write_run_info
 from hmarl.sim.config import load_sim_config
-from hmarl.training import make_restriction, stamp
 
 TRANSCRIPT_FIELDS = (
     "turn", "dialogue", "subtask", "robot_act", "gesture", "utterance", "person_text", "attempts",
@@ -243,14 +242,11 @@ def _save(
     """A run directory that `hmarl play`, `evaluate` and `simulate --policy` read like a trained one."""
     plain: dict[str, Any] = config.as_dict(relative_to=out)
     write_config(out, plain)
-    write_json_atomic(
-        out / "run.json",
-        {
-            "config": plain,
-            "seed": seed,
-            "episodes": plain["train"]["episodes"],
-            "hmarl": __version__,
-            "learnt_online": {"from": str(source), "dialogues": dialogues},
-        },
+    write_run_info(
+        out,
+        plain,
+        seed=seed,
+        episodes=plain["train"]["episodes"],
+        learnt_online={"from": str(source), "dialogues": dialogues},
     )
     learner.save(out, stamp=stamp(config))

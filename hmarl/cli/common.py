@@ -1,0 +1,164 @@
+"""What the commands share: argparse made to report like every other input mistake, and progress on stderr."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import textwrap
+import threading
+import time
+from typing import Any, NoReturn
+
+from hmarl.errors import ConfigError
+
+Commands = Any
+"""argparse's subparsers action (its class is private), to which each command adds its parser."""
+
+STATUS_SECONDS = float(os.environ.get("HMARL_STATUS_SECONDS", "15"))
+"""Seconds between two status lines when stderr is not a terminal (a pipe, a log file, nohup)."""
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse, but a usage mistake is one line and exit code 2, like every other input mistake."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+class Help(argparse.HelpFormatter):
+    """Help that shows each option's default where it has one, and keeps the descriptions' paragraphs.
+
+    As in argparse, a help line is %-formatted (write %% for %); a description is not.
+    """
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ""
+        if action.default not in (None, False, [], argparse.SUPPRESS) and "%(default)" not in text:
+            text += " (default: %(default)s)"
+        return text
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        paragraphs = text.split("\n\n")
+        return "\n\n".join(
+            textwrap.fill(" ".join(p.split()), width, initial_indent=indent, subsequent_indent=indent,
+                          break_on_hyphens=False)
+            for p in paragraphs
+        )  # fmt: skip
+
+
+def command(commands: Commands, name: str, *, help: str, description: str) -> argparse.ArgumentParser:
+    """A command's parser, with the shared help layout."""
+    parser: argparse.ArgumentParser = commands.add_parser(
+        name, help=help, description=description, formatter_class=Help
+    )
+    return parser
+
+
+def at_least(value: int | None, minimum: int, flag: str) -> None:
+    if value is not None and value < minimum:
+        raise ConfigError("command line", flag, f"expected a whole number of at least {minimum}, got {value}")
+
+
+def stamped(kind: str) -> str:
+    """runs/{kind}__{time}: a default output directory."""
+    return os.path.join("runs", f"{kind}__{time.strftime('%Y%m%d-%H%M%S')}")
+
+
+class Progress:
+    """Progress of a long command on stderr.
+
+    On a terminal, a tqdm bar (episodes, rate, recent mean reward). Elsewhere (`make run | tee log`, CI, nohup)
+    one plain line every `STATUS_SECONDS` from a timer thread, so that a log shows what runs even while episodes
+    are slow: what, how far, the rate and the time left.
+    """
+
+    def __init__(self, what: str, *, total: int, initial: int = 0) -> None:
+        self.what = what
+        self.total = total
+        self.done = initial
+        self._initial = initial
+        self._rewards: list[float] = []
+        self._started = time.perf_counter()
+        self._bar: Any = None
+        self._stop = threading.Event()
+        self._lock = threading.Lock()
+        if sys.stderr.isatty():
+            from tqdm import tqdm
+
+            self._bar = tqdm(
+                total=total or None,
+                initial=initial,
+                desc=what,
+                unit="ep",
+                file=sys.stderr,
+                dynamic_ncols=True,
+            )
+        else:
+            threading.Thread(target=self._report, name="hmarl-status", daemon=True).start()
+
+    def start(self, done: int, total: int) -> None:
+        """The run's real position once it is known (a resumed run: the checkpoint's episode and its plan)."""
+        with self._lock:
+            self.done = self._initial = done
+            self.total = total
+            self._started = time.perf_counter()
+        if self._bar is not None:
+            self._bar.reset(total=total)
+            self._bar.update(done)
+
+    def episode(self, done: int, stats: Any) -> None:
+        """After one episode of one run: `done` episodes of it are finished."""
+        with self._lock:
+            self.done = done
+            self._rewards.append(stats.reward)
+            del self._rewards[:-100]
+        if self._bar is not None:
+            self._bar.update(1)
+            if done % 20 == 0:
+                recent = self._rewards
+                self._bar.set_postfix(reward=f"{sum(recent) / len(recent):.1f}", refresh=False)
+
+    def advance(self, episodes: int) -> None:
+        """`episodes` more finished, by whichever worker."""
+        with self._lock:
+            self.done += episodes
+        if self._bar is not None:
+            self._bar.update(episodes)
+
+    def line(self) -> str:
+        """The status line: `train quiz_joint_tabular: 1234/10000 episodes (12 %), 410 episodes/s, 21 s left`."""
+        with self._lock:
+            done, total, recent = self.done, self.total, list(self._rewards)
+            seconds = time.perf_counter() - self._started
+        rate = (done - self._initial) / seconds if seconds > 0 else 0.0
+        parts = [f"{done}/{total} episodes ({100 * done / total:.0f} %)" if total else f"{done} episodes"]
+        parts.append(f"{rate:.1f} episodes/s")
+        if total and rate > 0:
+            parts.append(f"about {_duration((total - done) / rate)} left")
+        if recent:
+            parts.append(f"mean reward of the last {len(recent)} {sum(recent) / len(recent):.2f}")
+        return f"{self.what}: " + ", ".join(parts)
+
+    def _report(self) -> None:
+        while not self._stop.wait(STATUS_SECONDS):
+            print(self.line(), file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._bar is not None:
+            self._bar.close()
+
+    def __enter__(self) -> Progress:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 5400:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"

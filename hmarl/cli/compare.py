@@ -1,0 +1,80 @@
+"""`hmarl compare`: several learners trained over seeds, their mean rewards and relative gains."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+from hmarl.cli.common import Commands, Progress, at_least, command, stamped
+
+
+def add(commands: Commands) -> None:
+    compare = command(
+        commands,
+        "compare",
+        help="train several learners over seeds and compare them",
+        description="Train each experiment with seeds 0 .. N-1 in parallel and print the mean reward over the "
+        "last episodes with a 95 % interval over seeds, and the first experiment's relative gain over each "
+        "other one (the paper's +27 % and +8 %).",
+    )
+    compare.add_argument("configs", nargs="+", help="experiment files; the first is compared with the others")
+    compare.add_argument("--seeds", type=int, metavar="N", default=5, help="number of seeds, 0 .. N-1")
+    compare.add_argument(
+        "--episodes", type=int, metavar="N", help="episodes per run (default: the first file's)"
+    )
+    compare.add_argument(
+        "--window", type=int, metavar="N", default=1000, help="final episodes averaged per run"
+    )
+    compare.add_argument(
+        "--workers", type=int, metavar="N", default=min(2, os.cpu_count() or 1), help="processes"
+    )
+    compare.add_argument(
+        "--out", metavar="DIR", help="directory for the runs (default: runs/compare__{time})"
+    )
+    compare.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from hmarl.config import load_experiment
+    from hmarl.experiments import Stopped, compare, gain
+
+    at_least(args.seeds, 1, "--seeds")
+    at_least(args.episodes, 1, "--episodes")
+    at_least(args.window, 1, "--window")
+    at_least(args.workers, 1, "--workers")
+    configs = [load_experiment(path) for path in args.configs]
+    episodes = args.episodes or configs[0].train.episodes
+    out = Path(args.out or stamped("compare"))
+    started = time.perf_counter()
+    try:
+        with Progress("compare", total=len(configs) * args.seeds * episodes) as progress:
+            results = compare(
+                configs,
+                seeds=range(args.seeds),
+                episodes=episodes,
+                out=out,
+                window=args.window,
+                workers=args.workers,
+                progress=progress.advance,
+            )
+    except Stopped as stopped:
+        print(f"hmarl compare: {stopped}; resume a run with: hmarl train --resume DIR", file=sys.stderr)
+        return 130
+    window = min(args.window, episodes)
+    seeds = "1 seed" if args.seeds == 1 else f"{args.seeds} seeds"
+    learners = "1 learner" if len(configs) == 1 else f"{len(configs)} learners"
+    interval = "95 % CI over seeds" if args.seeds > 1 else "one seed: no interval"
+    print(
+        f"{learners} x {seeds} x {episodes} episodes in {time.perf_counter() - started:.0f} s; "
+        f"mean reward over the last {window} episodes ({interval})"
+    )
+    first = results[0]
+    for result in results:
+        versus = "" if result is first else f"   {first.name} vs this: {gain(first, result):+.1f} %"
+        spread = f" +- {result.ci95:5.2f}" if result.ci95 is not None else ""
+        print(f"  {result.name:<24} {result.mean:8.2f}{spread}{versus}")
+    print(f"runs and results.json written to {out}")
+    return 0

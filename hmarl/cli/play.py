@@ -1,0 +1,75 @@
+"""`hmarl play`: a person plays the Quiz with a trained robot in the terminal."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from hmarl.cli.common import Commands, at_least, command
+from hmarl.errors import ConfigError
+from hmarl.paths import SHIPPED_POLICY
+
+
+def add(commands: Commands) -> None:
+    play = command(
+        commands,
+        "play",
+        help="play the Quiz with a trained robot in the terminal",
+        description="Play Quiz dialogues with a trained robot: it speaks and gestures, you type what you say "
+        "(free text: a name, yes or no, a choice by number or word, 'I want to ask you', 'stop', ...) and pick "
+        "a gesture. It shows what it understood. Ctrl-D or Ctrl-C ends the session. Each exchange is written to "
+        "a JSONL transcript.",
+    )
+    play.add_argument(
+        "checkpoint",
+        metavar="CHECKPOINT",
+        nargs="?",
+        help="a run directory or one of its checkpoint files (default: checkpoints/quiz_joint, which ships)",
+    )
+    play.add_argument(
+        "--learn",
+        action="store_true",
+        help="go on learning (HSMQ, the training reward) from this interaction; what was learnt is saved to a "
+        "new run directory when the session ends",
+    )
+    play.add_argument(
+        "--explore",
+        action="store_true",
+        help="with --learn: explore with the learner's epsilon, as in training (else the robot acts greedily)",
+    )
+    play.add_argument(
+        "--save",
+        metavar="DIR",
+        help="with --learn: the new run directory (default: RUN-online-{time} beside the run)",
+    )
+    play.add_argument(
+        "--transcript",
+        metavar="FILE",
+        help="JSONL transcript (default: CHECKPOINT-play-{time}.jsonl beside it)",
+    )
+    play.add_argument("--seed", type=int, metavar="S", help="seed of the questions drawn (default: random)")
+    play.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from hmarl.play import TerminalPerson, TerminalRobot, play
+
+    at_least(args.seed, 0, "--seed")
+    for flag, given in (("--save", args.save), ("--explore", args.explore)):
+        if given and not args.learn:
+            raise ConfigError("command line", flag, "only with --learn (nothing is learnt otherwise)")
+    source = Path(args.checkpoint) if args.checkpoint else SHIPPED_POLICY
+    if not source.exists():
+        raise ConfigError(str(source), "CHECKPOINT", "does not exist")
+    result = play(
+        source,
+        robot=TerminalRobot(sys.stdout),
+        person=TerminalPerson(sys.stdin.buffer, sys.stdout),
+        learn=args.learn,
+        explore=args.explore,
+        transcript=Path(args.transcript) if args.transcript else None,
+        save=Path(args.save) if args.save else None,
+        seed=args.seed,
+    )
+    return 130 if result.ended == "interrupted" else 0

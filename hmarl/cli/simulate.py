@@ -1,0 +1,83 @@
+"""`hmarl simulate`: one simulated Quiz dialogue printed turn by turn, with a random robot or a trained one."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from hmarl.cli.common import Commands, at_least, command
+from hmarl.errors import ConfigError
+from hmarl.paths import QUIZ_DOMAIN, QUIZ_USERS
+
+
+def add(commands: Commands) -> None:
+    simulate = command(
+        commands,
+        "simulate",
+        help="print one simulated Quiz dialogue, turn by turn",
+        description="Play one dialogue between the robot, choosing allowed joint actions at random, and the "
+        "simulated user, and print it turn by turn. Needs a domain with a user simulator (the Quiz).",
+    )
+    simulate.add_argument("--domain", default=str(QUIZ_DOMAIN), help="the domain file")
+    simulate.add_argument("--sim", default=str(QUIZ_USERS), help="the user simulator file")
+    simulate.add_argument(
+        "--seed", type=int, metavar="S", default=0, help="seed of the user and the dialogue"
+    )
+    simulate.add_argument(
+        "--max-steps", type=int, metavar="N", default=120, help="cap on the dialogue's exchanges"
+    )
+    simulate.add_argument(
+        "--policy",
+        metavar="RUN",
+        help="play the greedy policy of a trained run (a run directory or a checkpoint) with that run's user, "
+        "instead of random joint actions",
+    )
+    simulate.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from hmarl.baselines import GestureRestriction
+    from hmarl.dialogue import RandomPolicy, play_dialogue, render
+    from hmarl.domain.loader import load_domain
+    from hmarl.envs.dialogue import DialogueEnv
+    from hmarl.envs.quiz import QuizEnv
+    from hmarl.learners.base import Policy
+
+    at_least(args.seed, 0, "--seed")
+    at_least(args.max_steps, 1, "--max-steps")
+    env: DialogueEnv
+    policy: Policy
+    restriction: GestureRestriction | None = None
+    if args.policy:
+        from hmarl.baselines import make_restriction
+        from hmarl.envs import make_env
+        from hmarl.evaluation import load_run
+
+        config, seed, policy = load_run(Path(args.policy))
+        made = make_env(config, user_seed=seed)
+        if not isinstance(made, DialogueEnv):
+            raise ConfigError(args.policy, "env.domain", not_a_dialogue(made.domain))
+        env = made
+        restriction = make_restriction(config, env.domain)
+        heading = f"the greedy policy of {args.policy}, with that run's user"
+    else:
+        domain = load_domain(args.domain)
+        if domain.environment is not None:
+            raise ConfigError(args.domain, "environment", not_a_dialogue(domain))
+        env = QuizEnv(domain=args.domain, sim=args.sim)
+        policy = RandomPolicy()
+        heading = "the robot picks allowed joint actions at random"
+    print(f"A simulated dialogue (seed {args.seed}); {heading}.")
+    turns = play_dialogue(env, policy, seed=args.seed, max_steps=args.max_steps, restriction=restriction)
+    for line in render(turns):
+        print(line)
+    return 0
+
+
+def not_a_dialogue(domain: Any) -> str:
+    binding = getattr(domain.environment, "gymnasium_id", "?")
+    return (
+        f"simulate plays dialogues with a user simulator; domain {domain.name!r} is bound to the gymnasium "
+        f"environment {binding!r} instead"
+    )

@@ -1,0 +1,94 @@
+"""`hmarl train`: one learner from an experiment file into a run directory, or a run resumed."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from hmarl.cli.common import Commands, Progress, at_least, command
+from hmarl.errors import ConfigError
+
+
+def add(commands: Commands) -> None:
+    train = command(
+        commands,
+        "train",
+        help="train one learner from an experiment file, or resume a run",
+        description="Train one learner (tabular or neural) from an experiment file into a run directory: "
+        "episodes.csv grows as it goes, TensorBoard logs (tensorboard --logdir DIR) and checkpoints are written "
+        "along the way. Ctrl-C stops at the end of the episode under way, with a checkpoint; --resume continues "
+        "exactly where the last checkpoint left off. A run directory is used by one process at a time.",
+    )
+    train.add_argument(
+        "config", nargs="?", help="an experiment file, e.g. configs/experiments/quiz_joint_tabular.yaml"
+    )
+    train.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a setting by its dotted key, checked like the file (repeatable), e.g. --set agent.neural.lr=3e-4",
+    )
+    train.add_argument(
+        "--episodes", type=int, metavar="N", help="episodes in all (default: the file's train.episodes)"
+    )
+    train.add_argument("--seed", type=int, metavar="S", help="seed (default: the file's train.seed)")
+    train.add_argument(
+        "--out", metavar="DIR", help="run directory (default: runs/{experiment}__{kind}__{seed}__{time})"
+    )
+    train.add_argument("--force", action="store_true", help="replace a run already in --out")
+    train.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its last checkpoint")
+    train.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from hmarl.config import load_experiment, parse_override
+    from hmarl.runs import default_directory
+    from hmarl.training import resume, train
+
+    at_least(args.episodes, 1, "--episodes")
+    at_least(args.seed, 0, "--seed")
+    started = time.perf_counter()
+    if args.resume:
+        if args.config or args.set or args.seed is not None or args.out or args.force:
+            raise ConfigError(
+                "command line",
+                "--resume",
+                "continues the run's own configuration: give only DIR (and --episodes)",
+            )
+        out = Path(args.resume)
+        with Progress(f"train --resume {out.name}", total=args.episodes or 0) as progress:
+            result = resume(out, episodes=args.episodes, on_start=progress.start, on_episode=progress.episode)
+        name = out.name
+    else:
+        if not args.config:
+            raise ConfigError("command line", "CONFIG", "missing: give an experiment file, or --resume DIR")
+        overrides = [(*parse_override(text), f"--set {text}") for text in args.set]
+        if args.episodes is not None:
+            overrides.append(("train.episodes", args.episodes, "--episodes"))
+        if args.seed is not None:
+            overrides.append(("train.seed", args.seed, "--seed"))
+        config = load_experiment(args.config, overrides=overrides)
+        out = (
+            Path(args.out)
+            if args.out
+            else default_directory(config.name, config.agent.kind, config.train.seed)
+        )
+        with Progress(f"train {config.name}", total=config.train.episodes) as progress:
+            result = train(config, out=out, replace=args.force, on_episode=progress.episode)
+        name = config.name
+    seconds = time.perf_counter() - started
+    window = min(1000, result.episodes)
+    if result.stopped:
+        print(
+            f"{name}: stopped after {result.episodes} episodes ({seconds:.1f} s); a checkpoint is in {out}/checkpoints"
+        )
+        print(f"resume with: hmarl train --resume {out}")
+        return 130
+    print(
+        f"{name}: {result.episodes} episodes in {seconds:.1f} s, mean reward over the last {window}: "
+        f"{result.mean_last(window):.2f}"
+    )
+    print(f"run written to {out} (tensorboard --logdir {out})")
+    return 0
