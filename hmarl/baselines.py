@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from hmarl.domain.spec import AllowedActions, Domain, JointAction, Subtask
-from hmarl.errors import DomainError
+from hmarl.reader import Reader
 from hmarl.yamlio import load_yaml
 
 if TYPE_CHECKING:
@@ -66,25 +66,25 @@ def verbal_only(domain: Domain) -> GestureRestriction:
 
 def handcoded(domain: Domain, path: str | Path) -> GestureRestriction:
     """Load a mapping file `{gestures: {VerbalAction: Gesture, ...}}` that covers every verbal action."""
-    file = str(path)
-    raw = load_yaml(path)
-    if not isinstance(raw, dict) or not isinstance(raw.get("gestures"), dict):
-        raise DomainError(file, "gestures", "expected a mapping from every verbal action to a gesture")
-    mapping = raw["gestures"]
+    reader = Reader(str(path))
+    raw = reader.mapping(load_yaml(path), "<document>")
+    reader.keys(raw, ("gestures",), "")
+    mapping = reader.mapping(raw.get("gestures"), "gestures")
     gesture_index = {g.name: i for i, g in enumerate(domain.nonverbal)}
+    verbal_names = {a.name for a in domain.verbal}
+    for name in mapping:
+        if name not in verbal_names:
+            raise reader.fail(f"gestures.{name}", f"unknown verbal action {name!r}")
     gestures = []
     for action in domain.verbal:
         if action.name not in mapping:
-            raise DomainError(
-                file, f"gestures.{action.name}", "missing: the mapping must cover every verbal action"
+            raise reader.fail(
+                f"gestures.{action.name}", "missing: the mapping must cover every verbal action"
             )
         name = str(mapping[action.name])
         if name not in gesture_index:
-            raise DomainError(file, f"gestures.{action.name}", f"unknown non-verbal action {name!r}")
+            raise reader.fail(f"gestures.{action.name}", f"unknown non-verbal action {name!r}")
         gestures.append(gesture_index[name])
-    for name in mapping:
-        if name not in {a.name for a in domain.verbal}:
-            raise DomainError(file, f"gestures.{name}", f"unknown verbal action {name!r}")
     return GestureRestriction("handcoded", tuple(gestures), domain.none_gesture)
 
 

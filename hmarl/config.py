@@ -9,7 +9,8 @@
     train: {episodes: 10000, seed: 0}
 
 A bad file gets a `ConfigError` naming the file, the key and the value: an unknown key, a value of the wrong type
-or out of range. `read_settings` is the one reader of typed, ranged fields; paths in a file are relative to it.
+or out of range. Each group is a `hmarl.reader.Settings` whose fields declare their type, default and range once,
+read by `hmarl.reader.Reader` as every YAML file of hmarl is; paths in a file are relative to it.
 """
 
 from __future__ import annotations
@@ -17,43 +18,37 @@ from __future__ import annotations
 import copy
 import dataclasses
 import os
-import types
-import typing
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal, TypeVar, Union
+from typing import Any, Literal
 
 import yaml
 
 from hmarl.errors import ConfigError, DomainError
 from hmarl.learners.neural_config import NeuralConfig
 from hmarl.learners.tabular import TabularConfig
+from hmarl.reader import Reader, Settings, setting
 from hmarl.yamlio import StrictLoader, load_yaml
 
 NonverbalMode = Literal["joint", "verbal_only", "handcoded"]
 LearnerKind = Literal["tabular", "neural"]
-Settings = TypeVar("Settings")
 
 
 @dataclass(frozen=True)
-class EnvConfig:
+class EnvConfig(Settings):
     domain: Path
     """The domain file."""
     sim: Path | None = None
     """The user simulator file (domains without a bound gymnasium environment need one)."""
     users: Literal["fixed", "per_episode"] = "fixed"
     """Keep one user for the whole run (the paper's per-user adaptation) or meet a new one each episode."""
-    max_steps: int = 200
+    max_steps: int = setting(200, low=1)
     """Cap on primitive steps per episode (a truncation)."""
-
-    def __post_init__(self) -> None:
-        if self.max_steps < 1:
-            raise ValueError(f"max_steps must be at least 1, got {self.max_steps}")
 
 
 @dataclass(frozen=True)
-class AgentConfig:
+class AgentConfig(Settings):
     kind: LearnerKind = "tabular"
     """Which learner: the tabular reference or the neural variant, configured by the group of that name."""
     nonverbal: NonverbalMode = "joint"
@@ -70,30 +65,19 @@ class AgentConfig:
 
 
 @dataclass(frozen=True)
-class TrainConfig:
-    episodes: int = 10_000
+class TrainConfig(Settings):
+    episodes: int = setting(10_000, low=1)
     """Episodes to train for."""
-    seed: int = 0
-    """Seeds the user, the dialogues, exploration and the networks' initial weights."""
-    checkpoint_every: int = 1000
+    seed: int = setting(0, low=0)
+    """The run's root seed, spawned into the user's, the dialogues', exploration's, the initial weights' and
+    replay's streams (`hmarl.seeding`)."""
+    checkpoint_every: int = setting(1000, low=0)
     """Episodes between two checkpoints (0: only when training ends or is stopped)."""
-    keep_checkpoints: int = 3
+    keep_checkpoints: int = setting(3, low=1)
     """How many of the latest checkpoints are kept."""
-    log_every: int = 50
+    log_every: int = setting(50, low=1)
     """The most episodes aggregated into one TensorBoard point; a shorter run gets a point every episodes / 100
     so that its curves have 100 points, and early points at episodes 1, 2, 4, ... (`hmarl.monitor`)."""
-
-    def __post_init__(self) -> None:
-        if self.episodes < 1:
-            raise ValueError(f"episodes must be at least 1, got {self.episodes}")
-        if self.seed < 0:
-            raise ValueError(f"seed must be at least 0, got {self.seed}")
-        if self.checkpoint_every < 0:
-            raise ValueError(f"checkpoint_every must be at least 0, got {self.checkpoint_every}")
-        if self.keep_checkpoints < 1:
-            raise ValueError(f"keep_checkpoints must be at least 1, got {self.keep_checkpoints}")
-        if self.log_every < 1:
-            raise ValueError(f"log_every must be at least 1, got {self.log_every}")
 
 
 @dataclass(frozen=True)
@@ -131,7 +115,7 @@ def load_experiment(path: str | Path, *, overrides: Sequence[tuple[str, Any, str
     except DomainError as error:
         raise ConfigError(error.file, error.key, error.message) from None
     if overrides:
-        raw = copy.deepcopy(dict(_mapping(raw, file, "<document>")))
+        raw = copy.deepcopy(dict(Reader(file, error=ConfigError).mapping(raw, "<document>")))
         for key, value, given in overrides:
             _set(raw, key, value, given)
     try:
@@ -170,131 +154,35 @@ def _set(raw: dict[str, Any], key: str, value: Any, given: str) -> None:
 
 
 def parse_experiment(raw: Any, *, file: str, base: Path) -> ExperimentConfig:
-    top = _mapping(raw, file, "<document>")
-    _keys(top, {"experiment", "env", "agent", "train"}, file, "")
+    """An experiment from its YAML document; paths are relative to `base`."""
+    reader = Reader(file, error=ConfigError)
+    top = reader.mapping(raw, "<document>")
+    reader.keys(top, ("experiment", "env", "agent", "train"), "")
     if not isinstance(top.get("experiment"), str) or not top["experiment"]:
-        raise ConfigError(
-            file, "experiment", f"expected the experiment's name, got {top.get('experiment')!r}"
-        )
-    env_raw = _mapping(top.get("env"), file, "env")
-    agent_raw = _mapping(top.get("agent") or {}, file, "agent")
-    train_raw = _mapping(top.get("train") or {}, file, "train")
+        raise reader.fail("experiment", f"expected the experiment's name, got {top.get('experiment')!r}")
+    env_raw = reader.mapping(top.get("env"), "env")
+    agent_raw = reader.mapping(top.get("agent") or {}, "agent")
 
-    _keys(env_raw, {f.name for f in dataclasses.fields(EnvConfig)}, file, "env")
-    if "domain" not in env_raw:
-        raise ConfigError(file, "env.domain", "missing")
+    reader.keys(env_raw, (f.name for f in dataclasses.fields(EnvConfig)), "env")
+    reader.required(env_raw, ("domain",), "env")
     simple_env = {k: v for k, v in env_raw.items() if k in ("users", "max_steps")}
     env = dataclasses.replace(
-        read_settings(EnvConfig, simple_env, file=file, key="env", defaults={"domain": Path()}),
-        domain=_path(env_raw["domain"], base, file, "env.domain"),
-        sim=_path(env_raw["sim"], base, file, "env.sim") if env_raw.get("sim") is not None else None,
+        reader.settings(EnvConfig, simple_env, "env", defaults={"domain": Path()}),
+        domain=reader.path(env_raw["domain"], "env.domain", base=base),
+        sim=reader.path(env_raw["sim"], "env.sim", base=base) if env_raw.get("sim") is not None else None,
     )
 
-    _keys(agent_raw, {f.name for f in dataclasses.fields(AgentConfig)}, file, "agent")
+    reader.keys(agent_raw, (f.name for f in dataclasses.fields(AgentConfig)), "agent")
     simple_agent = {k: v for k, v in agent_raw.items() if k in ("kind", "nonverbal")}
-    agent = read_settings(AgentConfig, simple_agent, file=file, key="agent")
+    agent = reader.settings(AgentConfig, simple_agent, "agent")
     handcoded = agent_raw.get("handcoded")
     if agent.nonverbal == "handcoded" and handcoded is None:
-        raise ConfigError(
-            file, "agent.handcoded", "missing: the hand-coded baseline needs its gesture mapping"
-        )
+        raise reader.fail("agent.handcoded", "missing: the hand-coded baseline needs its gesture mapping")
     agent = dataclasses.replace(
         agent,
-        handcoded=_path(handcoded, base, file, "agent.handcoded") if handcoded is not None else None,
-        tabular=read_settings(TabularConfig, agent_raw.get("tabular"), file=file, key="agent.tabular"),
-        neural=read_settings(NeuralConfig, agent_raw.get("neural"), file=file, key="agent.neural"),
+        handcoded=reader.path(handcoded, "agent.handcoded", base=base) if handcoded is not None else None,
+        tabular=reader.settings(TabularConfig, agent_raw.get("tabular"), "agent.tabular"),
+        neural=reader.settings(NeuralConfig, agent_raw.get("neural"), "agent.neural"),
     )
-    train = read_settings(TrainConfig, train_raw, file=file, key="train")
+    train = reader.settings(TrainConfig, top.get("train"), "train")
     return ExperimentConfig(name=top["experiment"], file=file, env=env, agent=agent, train=train)
-
-
-def read_settings(
-    cls: type[Settings],
-    raw: Any,
-    *,
-    file: str,
-    key: str,
-    defaults: Mapping[str, Any] | None = None,
-) -> Settings:
-    """A frozen settings dataclass from a YAML mapping: every key must be a field, every value of the field's
-    type (numbers, whole numbers, booleans, one of a `Literal`'s values, lists of whole numbers, or null where
-    the field allows it), and in the range the class's own checks accept; otherwise a `ConfigError` naming the
-    key. `defaults` fills required fields that the caller sets afterwards."""
-    given = _mapping({} if raw is None else raw, file, key)
-    assert dataclasses.is_dataclass(cls)
-    hints = typing.get_type_hints(cls)
-    names = [f.name for f in dataclasses.fields(cls) if f.init]
-    _keys(given, set(names), file, key)
-    base = dict(defaults or {})
-    values: dict[str, Any] = {}
-    for name, value in given.items():
-        where = f"{key}.{name}"
-        values[name] = _typed(value, hints[name], file, where)
-        try:  # one setting at a time first, so that the error names the key that is out of range
-            cls(**{**base, name: values[name]})
-        except ValueError as error:
-            raise ConfigError(file, where, str(error)) from None
-    try:
-        return cls(**{**base, **values})
-    except ValueError as error:
-        raise ConfigError(file, key, str(error)) from None
-
-
-def _typed(value: Any, hint: Any, file: str, key: str) -> Any:
-    """`value` as the annotation `hint` wants it, or a `ConfigError`."""
-    origin = typing.get_origin(hint)
-    if origin in (Union, types.UnionType):
-        options = typing.get_args(hint)
-        if value is None and type(None) in options:
-            return None
-        others = [option for option in options if option is not type(None)]
-        if len(others) == 1:
-            return _typed(value, others[0], file, key)
-    if origin is Literal:
-        choices = typing.get_args(hint)
-        if value not in choices:
-            raise ConfigError(file, key, f"expected one of {', '.join(map(str, choices))}, got {value!r}")
-        return value
-    if hint is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(file, key, f"expected true or false, got {value!r}")
-        return value
-    if hint is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(file, key, f"expected a whole number, got {value!r}")
-        return value
-    if hint is float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ConfigError(file, key, f"expected a number, got {value!r}")
-        return float(value)
-    if hint is str:
-        if not isinstance(value, str):
-            raise ConfigError(file, key, f"expected text, got {value!r}")
-        return value
-    if origin is tuple and typing.get_args(hint) == (int, ...):
-        if not isinstance(value, list) or any(isinstance(v, bool) or not isinstance(v, int) for v in value):
-            raise ConfigError(file, key, f"expected a list of whole numbers, got {value!r}")
-        return tuple(value)
-    raise ConfigError(file, key, f"cannot be set here (got {value!r})")
-
-
-def _mapping(raw: Any, file: str, key: str) -> Mapping[str, Any]:
-    if not isinstance(raw, Mapping):
-        raise ConfigError(file, key, f"expected a mapping, got {raw!r}")
-    return raw
-
-
-def _keys(raw: Mapping[str, Any], allowed: set[str], file: str, key: str) -> None:
-    for name in raw:
-        if name not in allowed:
-            where = f"{key}.{name}" if key else str(name)
-            raise ConfigError(file, where, f"unknown key (expected one of: {', '.join(sorted(allowed))})")
-
-
-def _path(raw: Any, base: Path, file: str, key: str) -> Path:
-    if not isinstance(raw, str):
-        raise ConfigError(file, key, f"expected a file path, got {raw!r}")
-    path = (base / raw).resolve()
-    if not path.is_file():
-        raise ConfigError(file, key, f"no such file {raw!r}")
-    return path

@@ -8,7 +8,6 @@ mistake to report, so this loader keeps them as strings and refuses duplicate ke
 from __future__ import annotations
 
 import re
-from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -49,13 +48,6 @@ def _construct_mapping(loader: StrictLoader, node: yaml.MappingNode, deep: bool 
 
 
 StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
-
-
-def expect_mapping(raw: Any, file: str, key: str) -> Mapping[Any, Any]:
-    """`raw` if it is a mapping; otherwise a `DomainError` naming the file, the key and what was there."""
-    if not isinstance(raw, Mapping):
-        raise DomainError(file, key, f"expected a mapping, got {raw!r}")
-    return raw
 
 
 def load_yaml(path: str | Path) -> Any:

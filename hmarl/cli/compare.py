@@ -72,9 +72,10 @@ def run(args: argparse.Namespace) -> int:
         f"mean reward over the last {window} episodes ({interval})"
     )
     first = results[0]
+    width = max(24, *(len(result.name) for result in results))
     for result in results:
         versus = "" if result is first else f"   {first.name} vs this: {gain(first, result):+.1f} %"
         spread = f" +- {result.ci95:5.2f}" if result.ci95 is not None else ""
-        print(f"  {result.name:<24} {result.mean:8.2f}{spread}{versus}")
+        print(f"  {result.name:<{width}} {result.mean:8.2f}{spread}{versus}")
     print(f"runs and results.json written to {out}")
     return 0

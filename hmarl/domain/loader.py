@@ -1,6 +1,7 @@
 """Loading and validating a domain file (the format of docs/domain-format.md) into a `Domain`.
 
-Every mistake is one `DomainError` that names the file, the key path and the bad value. The structural checks
+Every mistake is one `DomainError` that names the file, the key path and the bad value (`hmarl.reader`, the one
+reader of hmarl's YAML files, with the domain's own conditions and effects on top). The structural checks
 (names, references, cycles, shapes) run here; the checks that need the dialogue's reachable states (a rule that
 never matches, a reachable state with no allowed action) run in `hmarl.domain.analysis`.
 """
@@ -28,7 +29,7 @@ from hmarl.domain.spec import (
     Variable,
     VerbalAction,
 )
-from hmarl.errors import DomainError
+from hmarl.reader import Reader, shown
 from hmarl.yamlio import load_yaml
 
 _TOP_KEYS = {
@@ -50,38 +51,16 @@ _TOP_KEYS = {
 _ACTION_NAME = re.compile(r"^(?P<act>[A-Za-z][A-Za-z0-9_]*)(?:\((?P<param>[A-Za-z][A-Za-z0-9_]*)\))?$")
 
 
-class _Reader:
-    """Carries the file name and the names seen so far, so that every check can say where it failed."""
+class _Reader(Reader):
+    """The file's checks (`hmarl.reader.Reader`), with the names seen so far, so that conditions and effects can
+    be read against the variables declared above them."""
 
     def __init__(self, file: str) -> None:
-        self.file = file
+        super().__init__(file)
         self.variable_index: dict[str, int] = {}
         self.values: list[tuple[str, ...]] = []
         self.names: list[str] = []
         self.hidden: set[int] = set()
-
-    def fail(self, key: str, message: str) -> DomainError:
-        return DomainError(self.file, key, message)
-
-    def mapping(self, raw: Any, key: str) -> Mapping[Any, Any]:
-        if not isinstance(raw, Mapping):
-            raise self.fail(key, f"expected a mapping, got {_shown(raw)}")
-        return raw
-
-    def listing(self, raw: Any, key: str) -> list[Any]:
-        if not isinstance(raw, list):
-            raise self.fail(key, f"expected a list, got {_shown(raw)}")
-        return raw
-
-    def text(self, raw: Any, key: str) -> str:
-        if not isinstance(raw, str) or not raw:
-            raise self.fail(key, f"expected a non-empty string, got {_shown(raw)}")
-        return raw
-
-    def number(self, raw: Any, key: str) -> float:
-        if isinstance(raw, bool) or not isinstance(raw, int | float):
-            raise self.fail(key, f"expected a number, got {_shown(raw)}")
-        return float(raw)
 
     def condition(self, raw: Any, key: str) -> Condition:
         return parse_condition(
@@ -116,7 +95,7 @@ class _Reader:
         for number, case in enumerate(flat):
             where = f"{key}[{number}]"
             case = self.mapping(case, where)
-            _known_keys(self, case, {"when", "set"}, where)
+            self.keys(case, {"when", "set"}, where)
             if "set" not in case:
                 raise self.fail(where, "a case needs `set`")
             cases.append(
@@ -126,20 +105,6 @@ class _Reader:
                 )
             )
         return Effect(cases=tuple(cases))
-
-
-def _shown(raw: Any) -> str:
-    text = repr(raw)
-    return text if len(text) <= 60 else text[:57] + "..."
-
-
-def _known_keys(reader: _Reader, raw: Mapping[Any, Any], allowed: set[str], key: str) -> None:
-    for name in raw:
-        if name not in allowed:
-            prefix = f"{key}." if key else ""
-            raise reader.fail(
-                f"{prefix}{name}", f"unknown key (expected one of: {', '.join(sorted(allowed))})"
-            )
 
 
 _LOADED: dict[tuple[str, int, int, bool], Domain] = {}
@@ -191,10 +156,10 @@ def parse_domain(raw: Any, *, file: str) -> Domain:
     reader = _Reader(file)
     top = reader.mapping(raw, "<document>")
     # Keys starting with `x-` hold YAML anchors for reuse, as in other YAML formats.
-    _known_keys(reader, {k: v for k, v in top.items() if not str(k).startswith("x-")}, _TOP_KEYS, "")
-    for required in ("domain", "variables", "verbal_actions", "nonverbal_actions", "subtasks", "reward"):
-        if required not in top:
-            raise reader.fail(required, "missing")
+    reader.keys({k: v for k, v in top.items() if not str(k).startswith("x-")}, _TOP_KEYS, "")
+    reader.required(
+        top, ("domain", "variables", "verbal_actions", "nonverbal_actions", "subtasks", "reward"), ""
+    )
     name = reader.text(top["domain"], "domain")
 
     variables = _variables(reader, top["variables"])
@@ -250,7 +215,7 @@ def _variables(reader: _Reader, raw: Any) -> tuple[Variable, ...]:
         hidden = False
         initial_raw: Any = None
         if isinstance(spec, Mapping):
-            _known_keys(reader, spec, {"values", "initial", "hidden"}, key)
+            reader.keys(spec, {"values", "initial", "hidden"}, key)
             hidden = bool(spec.get("hidden", False))
             initial_raw = spec.get("initial")
             spec = spec.get("values")
@@ -285,7 +250,7 @@ def _verbal_actions(reader: _Reader, raw: Any, user_acts: Mapping[str, str]) -> 
         if match is None:
             raise reader.fail(key, f"an action is named `Act` or `Act(Parameter)`, got {name!r}")
         spec = reader.mapping(spec if spec is not None else {}, key)
-        _known_keys(reader, spec, {"say", "effects", "responses"}, key)
+        reader.keys(spec, {"say", "effects", "responses"}, key)
         responses = []
         for act, effect in reader.mapping(spec.get("responses") or {}, f"{key}.responses").items():
             act = value_text(act)
@@ -345,7 +310,7 @@ def _initiatives(reader: _Reader, raw: Any, user_acts: Mapping[str, str]) -> tup
         if act not in user_acts:
             raise reader.fail(key, f"unknown user act {act!r}")
         spec = reader.mapping(spec, key)
-        _known_keys(reader, spec, {"when", "effects"}, key)
+        reader.keys(spec, {"when", "effects"}, key)
         initiatives.append(
             UserInitiative(
                 act=act,
@@ -427,15 +392,12 @@ def _subtasks(
     for number, (name, spec) in enumerate(specs.items()):
         key = f"subtasks.{name}"
         spec = reader.mapping(spec, key)
-        _known_keys(
-            reader,
+        reader.keys(
             spec,
             {"id", "description", "variables", "verbal", "nonverbal", "children", "terminal", "constraints"},
             key,
         )
-        for required in ("id", "variables", "verbal", "nonverbal", "terminal", "constraints"):
-            if required not in spec:
-                raise reader.fail(f"{key}.{required}", "missing")
+        reader.required(spec, ("id", "variables", "verbal", "nonverbal", "terminal", "constraints"), key)
         level_position = spec["id"]
         if (
             not isinstance(level_position, list)
@@ -443,7 +405,7 @@ def _subtasks(
             or not all(isinstance(x, int) and not isinstance(x, bool) and x >= 0 for x in level_position)
         ):
             raise reader.fail(
-                f"{key}.id", f"expected [level, index] of two whole numbers, got {_shown(level_position)}"
+                f"{key}.id", f"expected [level, index] of two whole numbers, got {shown(level_position)}"
             )
         subtask_id = (level_position[0], level_position[1])
         if subtask_id in ids:
@@ -468,7 +430,7 @@ def _subtasks(
         for rule_number, rule_raw in enumerate(reader.listing(spec["constraints"], f"{key}.constraints")):
             rule_key = f"{key}.constraints[{rule_number}]"
             rule_raw = reader.mapping(rule_raw, rule_key)
-            _known_keys(reader, rule_raw, {"when", "verbal", "nonverbal", "children"}, rule_key)
+            reader.keys(rule_raw, {"when", "verbal", "nonverbal", "children"}, rule_key)
             when = reader.condition(rule_raw.get("when"), f"{rule_key}.when")
             _only_seen(reader, when, seen, f"{rule_key}.when")
             rule_verbal = _names(
@@ -563,10 +525,8 @@ def _transitions(
     for number, spec in enumerate(reader.listing(raw or [], "transitions")):
         key = f"transitions[{number}]"
         spec = reader.mapping(spec, key)
-        _known_keys(reader, spec, {"name", "from", "when", "to"}, key)
-        for required in ("name", "from", "when", "to"):
-            if required not in spec:
-                raise reader.fail(f"{key}.{required}", "missing")
+        reader.keys(spec, {"name", "from", "when", "to"}, key)
+        reader.required(spec, ("name", "from", "when", "to"), key)
         name = reader.text(spec["name"], f"{key}.name")
         if any(t.name == name for t in transitions):
             raise reader.fail(f"{key}.name", f"duplicate transition name {name!r}")
@@ -603,10 +563,8 @@ def _environment(reader: _Reader, raw: Any, verbal: tuple[VerbalAction, ...]) ->
     if raw is None:
         return None
     spec = reader.mapping(raw, "environment")
-    _known_keys(reader, spec, {"gymnasium", "observation", "actions"}, "environment")
-    for required in ("gymnasium", "observation", "actions"):
-        if required not in spec:
-            raise reader.fail(f"environment.{required}", "missing")
+    reader.keys(spec, {"gymnasium", "observation", "actions"}, "environment")
+    reader.required(spec, ("gymnasium", "observation", "actions"), "environment")
     observation = _names(
         reader, spec["observation"], "environment.observation", reader.variable_index, "variable"
     )
@@ -632,7 +590,7 @@ def _environment(reader: _Reader, raw: Any, verbal: tuple[VerbalAction, ...]) ->
 
 def _reward(reader: _Reader, raw: Any) -> RewardSpec:
     spec = reader.mapping(raw, "reward")
-    _known_keys(reader, spec, {"events", "terminal", "repeated_state", "imitation", "source"}, "reward")
+    reader.keys(spec, {"events", "terminal", "repeated_state", "imitation", "source"}, "reward")
     source = spec.get("source", "domain")
     if source not in ("domain", "environment"):
         raise reader.fail("reward.source", f"expected `domain` or `environment`, got {source!r}")
@@ -640,7 +598,7 @@ def _reward(reader: _Reader, raw: Any) -> RewardSpec:
     for name, event in reader.mapping(spec.get("events") or {}, "reward.events").items():
         key = f"reward.events.{name}"
         event = reader.mapping(event, key)
-        _known_keys(reader, event, {"value", "entering"}, key)
+        reader.keys(event, {"value", "entering"}, key)
         if "value" not in event or "entering" not in event:
             raise reader.fail(key, "an event needs `value` and `entering`")
         events.append(
@@ -653,7 +611,7 @@ def _reward(reader: _Reader, raw: Any) -> RewardSpec:
     terminal = spec.get("terminal", 0.0)
     terminal_when = None
     if isinstance(terminal, Mapping):
-        _known_keys(reader, terminal, {"value", "entering"}, "reward.terminal")
+        reader.keys(terminal, {"value", "entering"}, "reward.terminal")
         if "value" not in terminal or "entering" not in terminal:
             raise reader.fail(
                 "reward.terminal", "a terminal reward given as a mapping needs `value` and `entering`"

@@ -44,6 +44,7 @@ from hmarl.learners.base import (
     greedy_position,
     smdp_target,
 )
+from hmarl.reader import Settings, setting
 
 AlphaSchedule = Literal["subtask_updates", "visits", "constant"]
 Table = dict[State, dict[JointAction, float]]
@@ -52,42 +53,24 @@ FILE = "qtables.json"
 
 
 @dataclass(frozen=True)
-class TabularConfig:
+class TabularConfig(Settings):
     """Hyperparameters of the tabular learner; the defaults are the paper's (Figure 2's caption)."""
 
-    gamma: float = 0.99
+    gamma: float = setting(0.99, low=0.0, high=1.0)
     """Discount factor."""
-    epsilon: float = 0.01
+    epsilon: float = setting(0.01, low=0.0, high=1.0)
     """Exploration rate of epsilon-greedy."""
-    initial_q: float = 0.01
+    initial_q: float = setting(0.01, finite=True)
     """Value of a joint action never updated."""
     alpha_schedule: AlphaSchedule = "subtask_updates"
     """Which counter tau is in alpha = alpha_scale / (alpha_scale + tau); `constant` uses `alpha`."""
-    alpha_scale: float = 100.0
+    alpha_scale: float = setting(100.0, low=0.0, open_low=True)
     """The 100 of alpha = 100 / (100 + tau)."""
-    alpha_power: float = 1.0
+    alpha_power: float = setting(1.0, low=0.5, high=1.0, open_low=True)
     """alpha = (alpha_scale / (alpha_scale + tau)) ** alpha_power: 1 is the paper's; a power in (0.5, 1) still
     meets Robbins-Monro and forgets early, poorly bootstrapped targets much faster (Even-Dar & Mansour, 2003)."""
-    alpha: float = 0.1
+    alpha: float = setting(0.1, low=0.0, high=1.0, open_low=True)
     """The learning rate of the `constant` schedule."""
-
-    def __post_init__(self) -> None:
-        if not 0.0 <= self.gamma <= 1.0:
-            raise ValueError(f"gamma must be in [0, 1], got {self.gamma}")
-        if not 0.0 <= self.epsilon <= 1.0:
-            raise ValueError(f"epsilon must be in [0, 1], got {self.epsilon}")
-        if not math.isfinite(self.initial_q):
-            raise ValueError(f"initial_q must be finite, got {self.initial_q}")
-        if self.alpha_schedule not in ("subtask_updates", "visits", "constant"):
-            raise ValueError(
-                f"alpha_schedule must be subtask_updates, visits or constant, got {self.alpha_schedule!r}"
-            )
-        if not self.alpha_scale > 0:
-            raise ValueError(f"alpha_scale must be positive, got {self.alpha_scale}")
-        if not 0.0 < self.alpha <= 1.0:
-            raise ValueError(f"alpha must be in (0, 1], got {self.alpha}")
-        if not 0.5 < self.alpha_power <= 1.0:
-            raise ValueError(f"alpha_power must be in (0.5, 1], got {self.alpha_power}")
 
 
 class TabularLearner:

@@ -1,6 +1,7 @@
 """The user simulator's configuration: response tables, recognition errors, user profiles, the question bank.
 
-Validated against its domain on load; a mistake is a `DomainError` naming the file, the key and the value.
+Validated against its domain on load (`hmarl.reader`); a mistake is a `DomainError` naming the file, the key and
+the value.
 """
 
 from __future__ import annotations
@@ -14,7 +15,8 @@ from hmarl.domain.conditions import Condition, parse_condition, value_text
 from hmarl.domain.loader import load_domain
 from hmarl.domain.spec import Domain
 from hmarl.errors import DomainError
-from hmarl.yamlio import expect_mapping, load_yaml
+from hmarl.reader import Reader, shown
+from hmarl.yamlio import load_yaml
 
 PSEUDO_ACTS = ("answer", "feedback")
 """Table entries resolved per user and question: `answer` by the user's ability, `feedback` by the robot's."""
@@ -79,97 +81,93 @@ _KEYS = {
 }
 
 
+_USER_KEYS = (
+    "conformity", "intuitive_gestures", "p_correct_with_answers", "p_correct_without_answers", "initiatives",
+    "expressiveness", "names", "preferred_gestures",
+)  # fmt: skip
+
+
 def load_sim_config(path: str | Path, *, domain: Domain | None = None) -> SimConfig:
     """Load a simulator file; its `domain` key (relative to the file) names the domain unless one is given."""
     file = str(path)
-    raw = expect_mapping(load_yaml(path), file, "<document>")
-    for key in raw:
-        if key not in _KEYS:
-            raise DomainError(file, str(key), f"unknown key (expected one of: {', '.join(sorted(_KEYS))})")
-    for key in (
-        "recognition",
-        "verbal_responses",
-        "gesture_responses",
-        "users",
-        "robot_accuracy",
-        "questions",
-        "new_question_when",
-        "choices_shown_when",
-    ):
-        if key not in raw:
-            raise DomainError(file, key, "missing")
+    reader = Reader(file)
+    raw = reader.mapping(load_yaml(path), "<document>")
+    reader.keys(raw, _KEYS, "")
+    reader.required(raw, sorted(_KEYS - {"domain"}), "")
     base = Path(path).parent
     if domain is None:
-        if "domain" not in raw:
-            raise DomainError(file, "domain", "missing")
+        reader.required(raw, ("domain",), "")
         domain = load_domain(base / str(raw["domain"]))
 
-    recognition = expect_mapping(raw["recognition"], file, "recognition")
-    users = expect_mapping(raw["users"], file, "users")
-    accuracy = expect_mapping(raw["robot_accuracy"], file, "robot_accuracy")
+    recognition = reader.mapping(raw["recognition"], "recognition")
+    users = reader.mapping(raw["users"], "users")
+    accuracy = reader.mapping(raw["robot_accuracy"], "robot_accuracy")
+    reader.keys(
+        recognition, ("speech_error", "gesture_error", "good_confidence", "bad_confidence"), "recognition"
+    )
+    reader.keys(users, _USER_KEYS, "users")
+    reader.keys(accuracy, ("with_answers", "without_answers"), "robot_accuracy")
     acts = set(domain.user_acts)
     gestures = {g.name for g in domain.nonverbal}
     verbal_names = {a.name for a in domain.verbal}
     speech_acts = {a.speech_act for a in domain.verbal}
 
     verbal_rows = _rows(
-        raw["verbal_responses"], file, "verbal_responses", verbal_names, acts | set(PSEUDO_ACTS)
+        reader, raw["verbal_responses"], "verbal_responses", verbal_names, acts | set(PSEUDO_ACTS)
     )
     gesture_rows = _rows(
-        raw["gesture_responses"], file, "gesture_responses", gestures, gestures | {SAME_GESTURE}
+        reader, raw["gesture_responses"], "gesture_responses", gestures, gestures | {SAME_GESTURE}
     )
     preferred = _rows(
-        users.get("preferred_gestures"), file, "users.preferred_gestures", speech_acts, gestures
+        reader, users.get("preferred_gestures"), "users.preferred_gestures", speech_acts, gestures
     )
-    initiatives_raw = expect_mapping(users.get("initiatives") or {}, file, "users.initiatives")
+    initiatives_raw = reader.mapping(users.get("initiatives") or {}, "users.initiatives")
     initiative_acts = {i.act for i in domain.user_initiatives}
     initiatives = {}
     for act, span in initiatives_raw.items():
         act = value_text(act)
         if act not in initiative_acts:
-            raise DomainError(
-                file, f"users.initiatives.{act}", f"not a user initiative of the domain {domain.name!r}"
+            raise reader.fail(
+                f"users.initiatives.{act}", f"not a user initiative of the domain {domain.name!r}"
             )
-        initiatives[act] = _range(span, file, f"users.initiatives.{act}")
+        initiatives[act] = reader.span(span, f"users.initiatives.{act}")
     if "intuitive_gestures" not in users:
-        raise DomainError(
-            file, "users.intuitive_gestures", "missing: the gesture file users mostly agree with"
-        )
+        raise reader.fail("users.intuitive_gestures", "missing: the gesture file users mostly agree with")
     intuitive_file = base / str(users["intuitive_gestures"])
     try:
         intuitive = handcoded(domain, intuitive_file).gestures
     except DomainError as error:
-        raise DomainError(file, "users.intuitive_gestures", str(error)) from None
+        raise reader.fail("users.intuitive_gestures", str(error)) from None
     names = users.get("names") or ["user"]
     if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
-        raise DomainError(file, "users.names", f"expected a list of names, got {names!r}")
+        raise reader.fail("users.names", f"expected a list of names, got {shown(names)}")
 
     return SimConfig(
         file=file,
         domain=domain,
-        speech_error=_probability(recognition.get("speech_error"), file, "recognition.speech_error"),
-        gesture_error=_probability(recognition.get("gesture_error"), file, "recognition.gesture_error"),
-        good_confidence=_beta(recognition.get("good_confidence"), file, "recognition.good_confidence"),
-        bad_confidence=_beta(recognition.get("bad_confidence"), file, "recognition.bad_confidence"),
+        speech_error=reader.probability(recognition.get("speech_error"), "recognition.speech_error"),
+        gesture_error=reader.probability(recognition.get("gesture_error"), "recognition.gesture_error"),
+        good_confidence=_beta(reader, recognition.get("good_confidence"), "recognition.good_confidence"),
+        bad_confidence=_beta(reader, recognition.get("bad_confidence"), "recognition.bad_confidence"),
         verbal_responses=verbal_rows,
         gesture_responses=gesture_rows,
-        p_correct_with_answers=_range(
-            users.get("p_correct_with_answers"), file, "users.p_correct_with_answers"
+        p_correct_with_answers=reader.span(
+            users.get("p_correct_with_answers"), "users.p_correct_with_answers"
         ),
-        p_correct_without_answers=_range(
-            users.get("p_correct_without_answers"), file, "users.p_correct_without_answers"
+        p_correct_without_answers=reader.span(
+            users.get("p_correct_without_answers"), "users.p_correct_without_answers"
         ),
         initiatives=initiatives,
-        expressiveness=_range(users.get("expressiveness"), file, "users.expressiveness"),
+        expressiveness=reader.span(users.get("expressiveness"), "users.expressiveness"),
         names=tuple(names),
         preferred_gestures=preferred,
         intuitive_gestures=intuitive,
-        conformity=_range(users.get("conformity"), file, "users.conformity"),
-        robot_accuracy_with_answers=_probability(
-            accuracy.get("with_answers"), file, "robot_accuracy.with_answers"
+        conformity=reader.span(users.get("conformity"), "users.conformity"),
+        robot_accuracy_with_answers=reader.probability(
+            accuracy.get("with_answers"), "robot_accuracy.with_answers"
         ),
-        robot_accuracy_without_answers=_probability(
-            accuracy.get("without_answers"), file, "robot_accuracy.without_answers"
+        robot_accuracy_without_answers=reader.probability(
+            accuracy.get("without_answers"), "robot_accuracy.without_answers"
         ),
         questions=_questions(base / str(raw["questions"])),
         new_question_when=_condition(raw["new_question_when"], domain, file, "new_question_when"),
@@ -184,73 +182,60 @@ def _condition(raw: Any, domain: Domain, file: str, key: str) -> Condition:
     )
 
 
-def _probability(raw: Any, file: str, key: str) -> float:
-    if isinstance(raw, bool) or not isinstance(raw, int | float) or not 0.0 <= raw <= 1.0:
-        raise DomainError(file, key, f"expected a probability in [0, 1], got {raw!r}")
-    return float(raw)
-
-
-def _range(raw: Any, file: str, key: str) -> Range:
-    if not isinstance(raw, list) or len(raw) != 2:
-        raise DomainError(file, key, f"expected a range [low, high] of probabilities, got {raw!r}")
-    low, high = (_probability(x, file, key) for x in raw)
-    if low > high:
-        raise DomainError(file, key, f"the range's low end exceeds its high end: {raw!r}")
-    return (low, high)
-
-
-def _beta(raw: Any, file: str, key: str) -> tuple[float, float]:
+def _beta(reader: Reader, raw: Any, key: str) -> tuple[float, float]:
     if (
         not isinstance(raw, list)
         or len(raw) != 2
         or not all(isinstance(x, int | float) and not isinstance(x, bool) and x > 0 for x in raw)
     ):
-        raise DomainError(file, key, f"expected Beta parameters [alpha, beta], both positive, got {raw!r}")
+        raise reader.fail(key, f"expected Beta parameters [alpha, beta], both positive, got {shown(raw)}")
     return (float(raw[0]), float(raw[1]))
 
 
-def _rows(raw: Any, file: str, key: str, row_names: set[str], outcomes: set[str]) -> dict[str, Distribution]:
+def _rows(
+    reader: Reader, raw: Any, key: str, row_names: set[str], outcomes: set[str]
+) -> dict[str, Distribution]:
     rows: dict[str, Distribution] = {}
-    for row, distribution in expect_mapping(raw, file, key).items():
+    for row, distribution in reader.mapping(raw, key).items():
         row = value_text(row)
         where = f"{key}.{row}"
         if row != "default" and row not in row_names:
-            raise DomainError(file, where, f"unknown name {row!r}")
+            raise reader.fail(where, f"unknown name {row!r}")
         entries = []
-        for outcome, probability in expect_mapping(distribution, file, where).items():
+        for outcome, probability in reader.mapping(distribution, where).items():
             outcome = value_text(outcome)
             if outcome not in outcomes:
-                raise DomainError(file, f"{where}.{outcome}", f"unknown outcome {outcome!r}")
-            entries.append((outcome, _probability(probability, file, f"{where}.{outcome}")))
+                raise reader.fail(f"{where}.{outcome}", f"unknown outcome {outcome!r}")
+            entries.append((outcome, reader.probability(probability, f"{where}.{outcome}")))
         total = sum(p for _, p in entries)
         if abs(total - 1.0) > 1e-9:
-            raise DomainError(file, where, f"probabilities sum to {total:g}, not 1")
+            raise reader.fail(where, f"probabilities sum to {total:g}, not 1")
         rows[row] = tuple(entries)
     if "default" not in rows:
-        raise DomainError(file, f"{key}.default", "missing: the row used for everything not listed")
+        raise reader.fail(f"{key}.default", "missing: the row used for everything not listed")
     return rows
 
 
 def _questions(path: Path) -> tuple[Question, ...]:
-    file = str(path)
-    raw = expect_mapping(load_yaml(path), file, "<document>")
+    reader = Reader(str(path))
+    raw = reader.mapping(load_yaml(path), "<document>")
     items = raw.get("questions")
     if not isinstance(items, list) or not items:
-        raise DomainError(file, "questions", "expected a non-empty list of questions")
+        raise reader.fail("questions", "expected a non-empty list of questions")
     questions = []
     for number, item in enumerate(items):
         key = f"questions[{number}]"
-        item = expect_mapping(item, file, key)
+        item = reader.mapping(item, key)
         choices = item.get("choices")
         if not isinstance(item.get("question"), str):
-            raise DomainError(
-                file, f"{key}.question", f"expected the question's text, got {item.get('question')!r}"
+            raise reader.fail(
+                f"{key}.question", f"expected the question's text, got {shown(item.get('question'))}"
             )
         if not isinstance(choices, list) or not 3 <= len(choices) <= 4:
-            raise DomainError(file, f"{key}.choices", f"expected 3 or 4 choices, got {choices!r}")
+            raise reader.fail(f"{key}.choices", f"expected 3 or 4 choices, got {shown(choices)}")
         texts = tuple(str(c) for c in choices)
         answer = str(item.get("answer"))
         if answer not in texts:
-            raise DomainError(file, f"{key}.answer", f"{answer!r} is not one of the choices")
+            raise reader.fail(f"{key}.answer", f"{answer!r} is not one of the choices")
         questions.append(Question(question=item["question"], choices=texts, answer=answer))
     return tuple(questions)

@@ -1,0 +1,263 @@
+"""The one reader of hmarl's YAML files: domains, user simulators, gesture mappings and experiments.
+
+A `Reader` carries a file's name and the kind of error it raises (`DomainError`, or `ConfigError` for experiments),
+so that every check names the file, the key path and the bad value in one line: `file: key: message`. Its checks
+are the only ones: a mapping, a list, text, a number, a probability, a range, known and required keys, a file path,
+and a group of settings.
+
+A group of settings is a frozen dataclass deriving from `Settings`, each field declared once with its type (the
+annotation: a number, a whole number, true/false, one of a `Literal`'s values, a list of whole numbers, or null
+where it allows None), its default and its range (`setting(default, low=..., high=...)`). Constructing one checks
+every range and choice, however it is made; `Reader.settings` reads a YAML mapping into one and names the key
+whose value is wrong. Rules between settings are a group's `check`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal, TypeVar, Union
+
+from hmarl.errors import DomainError
+
+Group = TypeVar("Group", bound="Settings")
+
+
+@dataclass(frozen=True)
+class Bound:
+    """A setting's range: `low` and `high` (either may be None), each closed unless said open."""
+
+    low: float | None = None
+    high: float | None = None
+    open_low: bool = False
+    open_high: bool = False
+
+    def holds(self, value: float) -> bool:
+        if self.low is not None and (value <= self.low if self.open_low else value < self.low):
+            return False
+        return self.high is None or (value < self.high if self.open_high else value <= self.high)
+
+    def text(self) -> str:
+        low, high = self.low, self.high
+        if low == -math.inf and high == math.inf:
+            return "finite"
+        if low is not None and high is not None:
+            return f"in {'(' if self.open_low else '['}{low:g}, {high:g}{')' if self.open_high else ']'}"
+        if low is not None:
+            return "positive" if low == 0 and self.open_low else f"at least {low:g}"
+        return f"at most {high:g}"
+
+
+def setting(
+    default: Any,
+    *,
+    low: float | None = None,
+    high: float | None = None,
+    open_low: bool = False,
+    open_high: bool = False,
+    finite: bool = False,
+) -> Any:
+    """A field of a `Settings` group: its default and its range (for a list, the range of each item);
+    `finite` for any number but infinities and NaN."""
+    if finite:
+        low, high, open_low, open_high = -math.inf, math.inf, True, True
+    bound = None if low is None and high is None else Bound(low, high, open_low, open_high)
+    return field(default=default, metadata={"bound": bound})
+
+
+class Settings:
+    """A group of settings (see the module docstring): ranges and choices checked on construction."""
+
+    def __post_init__(self) -> None:
+        for name, hint, bound in _declared(type(self)):
+            value = getattr(self, name)
+            if value is None:
+                continue
+            choices = _choices(hint)
+            if choices and value not in choices:
+                raise ValueError(f"{name} must be one of {', '.join(map(str, choices))}, got {value!r}")
+            if bound is not None:
+                items = value if isinstance(value, tuple) else (value,)
+                if not all(
+                    isinstance(item, int | float) and _finite_or_bounded(item, bound) for item in items
+                ):
+                    what = f"a list of values {bound.text()}" if isinstance(value, tuple) else bound.text()
+                    raise ValueError(f"{name} must be {what}, got {value!r}")
+        self.check()
+
+    def check(self) -> None:
+        """Rules between settings; raise `ValueError` naming them."""
+
+
+def _finite_or_bounded(value: float, bound: Bound) -> bool:
+    return not math.isnan(value) and bound.holds(value)
+
+
+_DECLARED: dict[type, tuple[tuple[str, Any, Bound | None], ...]] = {}
+
+
+def _declared(cls: type) -> tuple[tuple[str, Any, Bound | None], ...]:
+    """A group's fields: name, type, range (worked out once per class)."""
+    found = _DECLARED.get(cls)
+    if found is None:
+        hints = typing.get_type_hints(cls)
+        fields = dataclasses.fields(cls)
+        found = _DECLARED[cls] = tuple(
+            (f.name, hints[f.name], f.metadata.get("bound")) for f in fields if f.init
+        )
+    return found
+
+
+def _choices(hint: Any) -> tuple[Any, ...]:
+    if typing.get_origin(hint) in (Union, types.UnionType):
+        for option in typing.get_args(hint):
+            if typing.get_origin(option) is Literal:
+                return typing.get_args(option)
+    return typing.get_args(hint) if typing.get_origin(hint) is Literal else ()
+
+
+def shown(raw: Any) -> str:
+    """A value as an error message shows it: its repr, cut at 60 characters."""
+    text = repr(raw)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+class Reader:
+    """The checks of one file; every failure is `error(file, key, message)`.
+
+    Args:
+        file: the file's name, as the errors show it.
+        error: `DomainError` (domains, simulators, mappings) or `ConfigError` (experiments, run files).
+    """
+
+    def __init__(self, file: str, *, error: type[DomainError] = DomainError) -> None:
+        self.file = file
+        self.error = error
+
+    def fail(self, key: str, message: str) -> DomainError:
+        return self.error(self.file, key, message)
+
+    def mapping(self, raw: Any, key: str) -> Mapping[Any, Any]:
+        if not isinstance(raw, Mapping):
+            raise self.fail(key, f"expected a mapping, got {shown(raw)}")
+        return raw
+
+    def listing(self, raw: Any, key: str) -> list[Any]:
+        if not isinstance(raw, list):
+            raise self.fail(key, f"expected a list, got {shown(raw)}")
+        return raw
+
+    def text(self, raw: Any, key: str) -> str:
+        if not isinstance(raw, str) or not raw:
+            raise self.fail(key, f"expected a non-empty string, got {shown(raw)}")
+        return raw
+
+    def number(self, raw: Any, key: str) -> float:
+        if isinstance(raw, bool) or not isinstance(raw, int | float):
+            raise self.fail(key, f"expected a number, got {shown(raw)}")
+        return float(raw)
+
+    def probability(self, raw: Any, key: str) -> float:
+        if isinstance(raw, bool) or not isinstance(raw, int | float) or not 0.0 <= raw <= 1.0:
+            raise self.fail(key, f"expected a probability in [0, 1], got {shown(raw)}")
+        return float(raw)
+
+    def span(self, raw: Any, key: str) -> tuple[float, float]:
+        """A range `[low, high]` of probabilities."""
+        if not isinstance(raw, list) or len(raw) != 2:
+            raise self.fail(key, f"expected a range [low, high] of probabilities, got {shown(raw)}")
+        low, high = (self.probability(x, key) for x in raw)
+        if low > high:
+            raise self.fail(key, f"the range's low end exceeds its high end: {shown(raw)}")
+        return (low, high)
+
+    def keys(self, raw: Mapping[Any, Any], allowed: Iterable[str], key: str) -> None:
+        """Every key of `raw` is one of `allowed`."""
+        known = set(allowed)
+        for name in raw:
+            if name not in known:
+                where = f"{key}.{name}" if key else str(name)
+                raise self.fail(where, f"unknown key (expected one of: {', '.join(sorted(known))})")
+
+    def required(self, raw: Mapping[Any, Any], names: Iterable[str], key: str) -> None:
+        """Each of `names` is a key of `raw`."""
+        for name in names:
+            if name not in raw:
+                raise self.fail(f"{key}.{name}" if key else name, "missing")
+
+    def path(self, raw: Any, key: str, *, base: Path) -> Path:
+        """An existing file, named relative to `base` (the directory of the file being read)."""
+        if not isinstance(raw, str):
+            raise self.fail(key, f"expected a file path, got {shown(raw)}")
+        path = (base / raw).resolve()
+        if not path.is_file():
+            raise self.fail(key, f"no such file {raw!r}")
+        return path
+
+    def settings(
+        self, cls: type[Group], raw: Any, key: str, *, defaults: Mapping[str, Any] | None = None
+    ) -> Group:
+        """A `Settings` group from a YAML mapping (absent or null: every default): every key a field, every
+        value of the field's type and range, or an error naming the key. `defaults` fills required fields that
+        the caller sets afterwards."""
+        given = self.mapping({} if raw is None else raw, key)
+        declared = _declared(cls)
+        hints = {name: hint for name, hint, _ in declared}
+        self.keys(given, hints, key)
+        base = dict(defaults or {})
+        values: dict[str, Any] = {}
+        for name, value in given.items():
+            where = f"{key}.{name}"
+            values[name] = self.typed(value, hints[name], where)
+            try:  # one setting at a time first, so that the error names the key that is out of range
+                cls(**{**base, name: values[name]})
+            except ValueError as error:
+                raise self.fail(where, str(error)) from None
+        try:
+            return cls(**{**base, **values})
+        except ValueError as error:
+            raise self.fail(key, str(error)) from None
+
+    def typed(self, value: Any, hint: Any, key: str) -> Any:
+        """`value` as the annotation `hint` wants it, or an error naming `key`."""
+        origin = typing.get_origin(hint)
+        if origin in (Union, types.UnionType):
+            options = typing.get_args(hint)
+            if value is None and type(None) in options:
+                return None
+            others = [option for option in options if option is not type(None)]
+            if len(others) == 1:
+                return self.typed(value, others[0], key)
+        if origin is Literal:
+            choices = typing.get_args(hint)
+            if value not in choices:
+                raise self.fail(key, f"expected one of {', '.join(map(str, choices))}, got {value!r}")
+            return value
+        if hint is bool:
+            if not isinstance(value, bool):
+                raise self.fail(key, f"expected true or false, got {value!r}")
+            return value
+        if hint is int:
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise self.fail(key, f"expected a whole number, got {value!r}")
+            return value
+        if hint is float:
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise self.fail(key, f"expected a number, got {value!r}")
+            return float(value)
+        if hint is str:
+            if not isinstance(value, str):
+                raise self.fail(key, f"expected text, got {value!r}")
+            return value
+        if origin is tuple and typing.get_args(hint) == (int, ...):
+            if not isinstance(value, list) or any(
+                isinstance(v, bool) or not isinstance(v, int) for v in value
+            ):
+                raise self.fail(key, f"expected a list of whole numbers, got {value!r}")
+            return tuple(value)
+        raise self.fail(key, f"cannot be set here (got {value!r})")
