@@ -20,6 +20,7 @@ from hmarl.envs.dialogue import DialogueEnv, RewardComponents
 from hmarl.executor import Executor, Step
 from hmarl.learners.base import AllowedActions, JointAction, Policy, SubtaskTransition, UpdateStats
 from hmarl.render import DialogueContext, fill
+from hmarl.seeding import RunSeeds
 
 
 @dataclass(frozen=True)
@@ -106,13 +107,18 @@ def play_dialogue(
     """Play one episode of `env` from `reset(seed=seed)` with `policy`'s greedy choices under the constraints
     (and the baseline's gesture restriction, if any); at most `max_steps` exchanges.
 
-    The policy's generator is derived from the seed, apart from the environment's, so that the same seed
-    gives the same dialogue.
+    The dialogue and the policy's ties come from the `dialogues` and `exploration` streams of `seed`
+    (`hmarl.seeding`), so that the same seed gives the same dialogue.
     """
     recorder = TurnRecorder(env)
     executor = Executor(env, policy, max_steps=max_steps, restriction=restriction)
+    streams = RunSeeds(seed)
     executor.run_episode(
-        np.random.default_rng([seed, 1]), explore=False, learn=False, seed=seed, observer=recorder
+        streams.generator("exploration"),
+        explore=False,
+        learn=False,
+        seed=streams.integer("dialogues"),
+        observer=recorder,
     )
     return recorder.turns
 

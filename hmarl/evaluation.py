@@ -23,6 +23,7 @@ from hmarl.errors import ConfigError
 from hmarl.executor import make_executor
 from hmarl.learners import Learner, make_learner, stamp
 from hmarl.runs import read_run_info
+from hmarl.seeding import RunSeeds
 
 DEFAULT_SEED = 1_000_003
 """Evaluation dialogues' seed: apart from any training seed, so that a policy meets dialogues it did not learn on."""
@@ -51,7 +52,7 @@ def load_run(path: Path) -> tuple[ExperimentConfig, int, Learner]:
     if path.is_file():
         return _from_checkpoint(path)
     config, seed = read_run_info(path)
-    learner = make_learner(make_env(config, user_seed=seed).domain, config, seed=seed)
+    learner = make_learner(make_env(config, seed=seed).domain, config, seed=seed)
     try:
         learner.load(path, stamp=stamp(config))
     except ValueError as error:
@@ -66,7 +67,7 @@ def _from_checkpoint(path: Path) -> tuple[ExperimentConfig, int, Learner]:
     payload = checkpoints.read(path)
     config = parse_experiment(payload["experiment"], file=str(path), base=path.parent.parent)
     seed = int(payload["seed"])
-    learner = make_learner(make_env(config, user_seed=seed).domain, config, seed=seed)
+    learner = make_learner(make_env(config, seed=seed).domain, config, seed=seed)
     try:
         learner.load_state_dict(payload["learner"])
     except ValueError as error:
@@ -85,15 +86,18 @@ def evaluate(path: Path, *, episodes: int | None = None, seed: int = DEFAULT_SEE
             "command line", "--episodes", f"expected a whole number of at least 1, got {episodes}"
         )
     config, train_seed, learner = load_run(path)
-    env = make_env(config, user_seed=train_seed)
+    env = make_env(config, seed=train_seed)
     executor = make_executor(config, learner, env)
-    rng = np.random.default_rng([seed, 1])
+    streams = RunSeeds(seed)  # the evaluation's own dialogues and ties; the user is the run's
+    rng = streams.generator("exploration")
     if isinstance(env, BoundEnv) and episodes is None:
         runs = [executor.run_episode(rng, explore=False, learn=False, start=s) for s in env.start_states]
     else:
         count = 1000 if episodes is None else episodes
         runs = [
-            executor.run_episode(rng, explore=False, learn=False, seed=seed if n == 0 else None)
+            executor.run_episode(
+                rng, explore=False, learn=False, seed=streams.integer("dialogues") if n == 0 else None
+            )
             for n in range(count)
         ]
     values = np.array([run.reward for run in runs])

@@ -11,6 +11,7 @@ checkpoint. Nothing here depends on which learner it is.
 
 from __future__ import annotations
 
+import dataclasses
 import signal
 import threading
 from collections.abc import Callable
@@ -39,6 +40,7 @@ from hmarl.runs import (
     write_config,
     write_run_info,
 )
+from hmarl.seeding import RunSeeds
 
 OnEpisode = Callable[[int, EpisodeStats], None]
 """Called after each episode with the number of episodes done and the episode's statistics."""
@@ -139,10 +141,10 @@ def train(
     the same run, bit for bit. `should_stop`, asked after each episode, stops the run as Ctrl-C does."""
     episodes = config.train.episodes if episodes is None else episodes
     seed = config.train.seed if seed is None else seed
-    if episodes < 1 or seed < 0:
-        raise ConfigError(
-            config.file, "train", f"episodes must be at least 1 and seed at least 0: {episodes}, {seed}"
-        )
+    try:  # checked as the file's train group is
+        dataclasses.replace(config.train, episodes=episodes, seed=seed)
+    except ValueError as error:
+        raise ConfigError(config.file, "train", str(error)) from None
     lock = prepare(out, replace=replace)
     try:
         return _run(_start(config, out, episodes, seed), on_start, on_episode, should_stop)
@@ -155,7 +157,7 @@ def _start(config: ExperimentConfig, out: Path, episodes: int, seed: int) -> _Se
     plain["train"] = {**plain["train"], "episodes": episodes, "seed": seed}
     write_config(out, plain)
     write_run_info(out, plain, seed=seed, episodes=episodes)
-    env = make_env(config, user_seed=seed)
+    env = make_env(config, seed=seed)
     learner = make_learner(env.domain, config, seed=seed)
     log = EpisodeLog(out / "episodes.csv", getattr(env, "reward_components", ()))
     log.open(rows=0)
@@ -163,7 +165,7 @@ def _start(config: ExperimentConfig, out: Path, episodes: int, seed: int) -> _Se
     monitor.text("config", _settings_table(plain))
     return _Session(
         config, out, seed, episodes, 0, env, learner, make_executor(config, learner, env),
-        np.random.default_rng([seed, 0]), log, monitor, [],
+        RunSeeds(seed).generator("exploration"), log, monitor, [],
     )  # fmt: skip
 
 
@@ -203,7 +205,7 @@ def _continue(out: Path, episodes: int | None) -> _Session:
         raise ConfigError(
             str(found), "learner_kind", f"{payload['learner_kind']!r}, but the run's is {config.agent.kind!r}"
         )
-    env = make_env(config, user_seed=seed)
+    env = make_env(config, seed=seed)
     learner = make_learner(env.domain, config, seed=seed)
     try:
         learner.load_state_dict(payload["learner"])
@@ -237,7 +239,9 @@ def _run(
         with _StopRequest() as stop:
             while session.done < session.episodes:
                 first = session.done == 0
-                stats = executor.run_episode(session.rng, seed=session.seed if first else None)
+                stats = executor.run_episode(
+                    session.rng, seed=RunSeeds(session.seed).integer("dialogues") if first else None
+                )
                 log.write(session.done, stats)
                 session.rewards.append(stats.reward)
                 session.done += 1

@@ -20,6 +20,7 @@ from hmarl.executor import Executor
 from hmarl.learners import TabularConfig, TabularLearner
 from hmarl.monitor import Monitor
 from hmarl.paths import QUIZ_DOMAIN, QUIZ_USERS
+from hmarl.seeding import RunSeeds
 
 
 @dataclass(frozen=True)
@@ -59,16 +60,17 @@ def main() -> None:
     writer = Monitor(run, log_every=args.log_every)
     writer.text("config", "|setting|value|\n|-|-|\n" + "\n".join(f"|{k}|{v}|" for k, v in vars(args).items()))
 
-    env = QuizEnv(domain=QUIZ_DOMAIN, sim=QUIZ_USERS, user_seed=args.seed)
+    seeds = RunSeeds(args.seed)  # one root seed, spawned into named streams (hmarl.seeding)
+    env = QuizEnv(domain=QUIZ_DOMAIN, sim=QUIZ_USERS, user_seed=seeds.sequence("user"))
     learner = TabularLearner(
         env.domain, TabularConfig(gamma=args.gamma, epsilon=args.epsilon, alpha_scale=args.alpha_scale)
     )
     executor = Executor(env, learner, max_steps=args.max_steps)
-    rng = np.random.default_rng([args.seed, 0])
+    rng = seeds.generator("exploration")
 
     started, rewards = time.perf_counter(), []
     for episode in range(args.episodes):
-        stats = executor.run_episode(rng, seed=args.seed if episode == 0 else None)
+        stats = executor.run_episode(rng, seed=seeds.integer("dialogues") if episode == 0 else None)
         rewards.append(stats.reward)
         writer.episode(episode + 1, stats, learner.epsilon)
         if (episode + 1) % 500 == 0:

@@ -133,7 +133,7 @@ def quick(path: Path, **neural: Any) -> Any:
 
 
 def trained(config: Any, seed: int, episodes: int) -> tuple[Learner, Executor, np.random.Generator]:
-    env = make_env(config, user_seed=seed)
+    env = make_env(config, seed=seed)
     learner = make_learner(env.domain, config, seed=seed)
     executor = make_executor(config, learner, env)
     rng = np.random.default_rng(seed)
@@ -184,7 +184,7 @@ def test_round_trip_keeps_values_choices_and_further_training(kind: str, tmp_pat
     copy = make_learner(executor.domain, config, seed=99)  # another seed: everything must come from the file
     saved.seek(0)
     copy.load_state_dict(torch.load(saved, weights_only=True))
-    env = make_env(config, user_seed=4)
+    env = make_env(config, seed=4)
     twin = make_executor(config, copy, env)
     states = [
         (subtask, state)

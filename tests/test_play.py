@@ -16,6 +16,7 @@ from hmarl.cli import main
 from hmarl.evaluation import load_run
 from hmarl.paths import CONFIGS, ROOT, SHIPPED_POLICY
 from hmarl.play.session import TRANSCRIPT_FIELDS
+from hmarl.sim.config import load_sim_config
 from tests.person_script import ScriptedPerson, Stdin
 
 EXPERIMENTS = CONFIGS / "experiments"
@@ -72,7 +73,8 @@ def test_a_scripted_person_plays_a_whole_game_with_a_role_switch(
     assert turns[0]["utterance"] == "Hi, my name is NAO, what is your name?"
     assert any(t["utterance"] == "Nice to meet you Charles." for t in turns)
     asked = next(t for t in turns if str(t["utterance"]).startswith("The question is:"))
-    assert "Your choices are: One, " in str(asked["utterance"])  # from the question bank
+    bank = load_sim_config(CONFIGS / "sim" / "quiz_users.yaml").questions
+    assert any(str(asked["utterance"]).startswith(f"The question is: {q.question}") for q in bank), asked
     assert [t["turn"] for t in turns] == list(range(1, len(turns) + 1))
     assert sum(t["reward"] for t in turns) == pytest.approx(
         float(screen.rsplit("reward ", 1)[1].split(";")[0])

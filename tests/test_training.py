@@ -75,7 +75,7 @@ def test_saved_tables_load_back_and_act_the_same(runs: dict[str, Path]) -> None:
     saved = json.loads((runs["a"] / "qtables.json").read_text())
     assert saved.pop("run") == {"domain": "quiz", "kind": "tabular", "nonverbal": "joint", "handcoded": None}
     assert loaded.state_dict() == saved
-    env = make_env(config, user_seed=seed)
+    env = make_env(config, seed=seed)
     greedy = [
         make_executor(config, loaded, env).run_episode(
             np.random.default_rng(0), explore=False, learn=False, seed=9

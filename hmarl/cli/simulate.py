@@ -43,6 +43,7 @@ def run(args: argparse.Namespace) -> int:
     from hmarl.envs.dialogue import DialogueEnv
     from hmarl.envs.quiz import QuizEnv
     from hmarl.learners.base import Policy
+    from hmarl.seeding import RunSeeds
 
     at_least(args.seed, 0, "--seed")
     at_least(args.max_steps, 1, "--max-steps")
@@ -55,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
         from hmarl.evaluation import load_run
 
         config, seed, policy = load_run(Path(args.policy))
-        made = make_env(config, user_seed=seed)
+        made = make_env(config, seed=seed)
         if not isinstance(made, DialogueEnv):
             raise ConfigError(args.policy, "env.domain", not_a_dialogue(made.domain))
         env = made
@@ -65,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
         domain = load_domain(args.domain)
         if domain.environment is not None:
             raise ConfigError(args.domain, "environment", not_a_dialogue(domain))
-        env = QuizEnv(domain=args.domain, sim=args.sim)
+        env = QuizEnv(domain=args.domain, sim=args.sim, user_seed=RunSeeds(args.seed).sequence("user"))
         policy = RandomPolicy()
         heading = "the robot picks allowed joint actions at random"
     print(f"A simulated dialogue (seed {args.seed}); {heading}.")

@@ -47,8 +47,9 @@ def run(args: argparse.Namespace) -> int:
     from hmarl.runs import default_directory
     from hmarl.training import resume, train
 
-    at_least(args.episodes, 1, "--episodes")
-    at_least(args.seed, 0, "--seed")
+    at_least(
+        args.episodes, 1, "--episodes"
+    )  # --resume's; a new run's is checked as the file's train.episodes
     started = time.perf_counter()
     if args.resume:
         if args.config or args.set or args.seed is not None or args.out or args.force:

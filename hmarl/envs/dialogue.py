@@ -64,7 +64,8 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
         simulator: the user simulator; its `domain` is the environment's.
         users: `fixed` keeps one user so that a learner can adapt to it, as in the paper; `per_episode` meets
             a new user every episode.
-        user_seed: with `fixed`, the seed that draws the user, apart from the dialogues' randomness (so that a
+        user_seed: with `fixed`, the seed (or seed sequence: a run's `user` stream, `hmarl.seeding`) that draws
+            the user, apart from the dialogues' randomness (so that a
             policy trained with one user can be evaluated on other dialogues with the same user). Without it,
             the user is drawn on the first reset and again on every seeded reset.
 
@@ -80,7 +81,7 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
         simulator: Simulator,
         *,
         users: UserMode = "fixed",
-        user_seed: int | None = None,
+        user_seed: int | np.random.SeedSequence | None = None,
         render_mode: str | None = None,
     ) -> None:
         if users not in ("fixed", "per_episode"):

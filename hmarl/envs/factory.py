@@ -9,14 +9,15 @@ from hmarl.envs.bound import BoundEnv
 from hmarl.envs.quiz import QuizEnv
 from hmarl.errors import ConfigError
 from hmarl.executor import PrimitiveEnv
+from hmarl.seeding import RunSeeds
 
 if TYPE_CHECKING:
     from hmarl.config import ExperimentConfig
 
 
-def make_env(config: ExperimentConfig, *, user_seed: int | None) -> PrimitiveEnv:
-    """The domain's bound gymnasium environment, or its dialogue environment with the configured user simulator
-    (its user drawn from `user_seed`)."""
+def make_env(config: ExperimentConfig, *, seed: int) -> PrimitiveEnv:
+    """The domain's bound gymnasium environment, or its dialogue environment with the configured user simulator,
+    its user drawn from the `user` stream of the run seeded `seed` (`hmarl.seeding`)."""
     domain = load_domain(config.env.domain)
     if domain.environment is not None:
         return BoundEnv(domain)
@@ -24,4 +25,9 @@ def make_env(config: ExperimentConfig, *, user_seed: int | None) -> PrimitiveEnv
         raise ConfigError(
             config.file, "env.sim", "missing: a domain without a bound environment needs a simulator"
         )
-    return QuizEnv(domain=config.env.domain, sim=config.env.sim, users=config.env.users, user_seed=user_seed)
+    return QuizEnv(
+        domain=config.env.domain,
+        sim=config.env.sim,
+        users=config.env.users,
+        user_seed=RunSeeds(seed).sequence("user"),
+    )

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from hmarl.domain.loader import load_domain
 from hmarl.envs.dialogue import DialogueEnv, RewardComponents, Simulator, UserMode
 from hmarl.paths import QUIZ_DOMAIN, QUIZ_USERS
@@ -36,7 +38,7 @@ class QuizEnv(DialogueEnv):
         sim: str | Path = QUIZ_USERS,
         simulator: Simulator | None = None,
         users: UserMode = "fixed",
-        user_seed: int | None = None,
+        user_seed: int | np.random.SeedSequence | None = None,
         render_mode: str | None = None,
     ) -> None:
         if simulator is None:

@@ -12,8 +12,9 @@ being the masked joint argmax; it runs in numpy on views of the live parameters 
 TorchRL's modules costs many times more. `NeuralLearner.table_equivalent` builds the network that equals the
 tabular learner, update for update.
 
-Randomness: the initial weights come from a torch generator seeded by the learner's seed, each subtask's replay
-sampling from a generator of its own; exploration uses the executor's numpy generator, as the tabular learner's.
+Randomness: the initial weights come from a torch generator on the `weights` stream of the learner's seed, each
+subtask's replay sampling from a child of its `replay` stream (`hmarl.seeding`); exploration uses the executor's
+numpy generator, as the tabular learner's.
 """
 
 from __future__ import annotations
@@ -47,16 +48,12 @@ from hmarl.learners.networks import NetworkShape, NumpyQ, SubtaskQNetwork
 from hmarl.learners.neural_config import NeuralConfig
 from hmarl.learners.replay import Record, SubtaskReplay, as_batch
 from hmarl.learners.tabular import TabularConfig
+from hmarl.seeding import RunSeeds
 
 ACTION_VALUE = "action_value"
 FILE = "weights.pt"
 """The torch-native file a neural learner writes into a run directory."""
 _DTYPES = {"float32": torch.float32, "float64": torch.float64}
-
-
-def _derived_seed(seed: int, stream: int) -> int:
-    """A 63-bit seed for stream `stream` of a run seeded `seed` (independent streams, reproducible)."""
-    return int(np.random.SeedSequence([seed, stream]).generate_state(2, np.uint64)[0] >> np.uint64(1))
 
 
 class _SubtaskLearner:
@@ -136,9 +133,10 @@ class NeuralLearner:
             for subtask in domain.subtasks:
                 ordered = sorted(set(map(tuple, listed[subtask.name])))
                 self._index[subtask.index] = {state: number for number, state in enumerate(ordered)}
-        generator = torch.Generator().manual_seed(_derived_seed(seed, 0))
+        streams = RunSeeds(seed)
+        generator = torch.Generator().manual_seed(streams.integer("weights"))
         self._learners = [
-            _SubtaskLearner(s, self._shape(s), config, generator, _derived_seed(seed, 1 + s.index))
+            _SubtaskLearner(s, self._shape(s), config, generator, streams.integer("replay", s.index))
             for s in domain.subtasks
         ]
         self._split: dict[AllowedActions, tuple[np.ndarray, np.ndarray]] = {}

@@ -17,8 +17,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
-import numpy as np
-
 from hmarl import checkpoints
 from hmarl.baselines import make_restriction
 from hmarl.config import ExperimentConfig
@@ -32,6 +30,7 @@ from hmarl.play.io import Person, PersonLeft, Robot
 from hmarl.play.person import PersonUser
 from hmarl.play.understanding import QUIZ_ACTS, Expecting, understand
 from hmarl.runs import prepare, write_config, write_run_info
+from hmarl.seeding import RunSeeds
 from hmarl.sim.config import load_sim_config
 
 TRANSCRIPT_FIELDS = (
@@ -95,7 +94,8 @@ def play(
         env, learner, max_steps=config.env.max_steps, restriction=make_restriction(config, domain)
     )
     record = _Transcript(stream, user, robot)
-    rng = np.random.default_rng([seed, 1])
+    streams = RunSeeds(seed)
+    rng = streams.generator("exploration")
     robot.note(
         f"playing with {source}{' (learning from you)' if learn else ''}. Type what you say after 'you>' and "
         f"your gesture after 'your gesture>'; Ctrl-D or Ctrl-C ends.\n{user.menu()}"
@@ -105,7 +105,11 @@ def play(
         while True:
             record.dialogue = dialogues + 1
             stats = executor.run_episode(
-                rng, explore=explore, learn=learn, seed=seed if dialogues == 0 else None, observer=record
+                rng,
+                explore=explore,
+                learn=learn,
+                seed=streams.integer("dialogues") if dialogues == 0 else None,
+                observer=record,
             )
             dialogues += 1
             cut = " (the step cap ended it)" if stats.truncated else ""
