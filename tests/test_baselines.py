@@ -62,3 +62,29 @@ def test_a_mapping_to_an_unknown_gesture_is_refused(tmp_path: Path, quiz: Domain
     path.write_text(MAPPING.read_text().replace("Classify(Answer): Thinking", "Classify(Answer): Juggling"))
     with pytest.raises(DomainError, match="'Juggling'"):
         handcoded(quiz, path)
+
+
+@pytest.mark.parametrize(
+    ("text", "key", "naming"),
+    [
+        ("- a list\n", "<document>", "expected a mapping"),
+        ("gestures: [Hello]\n", "gestures", "expected a mapping"),
+        ("gestures: {}\ncomment: none\n", "comment", "unknown key"),
+    ],
+)
+def test_a_mapping_file_of_the_wrong_shape_is_refused(
+    tmp_path: Path, quiz: Domain, text: str, key: str, naming: str
+) -> None:
+    path = tmp_path / "mapping.yaml"
+    path.write_text(text)
+    with pytest.raises(DomainError) as caught:
+        handcoded(quiz, path)
+    assert (caught.value.file, caught.value.key) == (str(path), key) and naming in caught.value.message
+
+
+def test_a_mapping_with_an_unknown_verbal_action_is_refused(tmp_path: Path, quiz: Domain) -> None:
+    path = tmp_path / "mapping.yaml"
+    path.write_text(MAPPING.read_text() + "  Juggle(Balls): Hello\n")
+    with pytest.raises(DomainError) as caught:
+        handcoded(quiz, path)
+    assert caught.value.key == "gestures.Juggle(Balls)" and "unknown verbal action" in caught.value.message

@@ -4,15 +4,17 @@ from __future__ import annotations
 
 from collections import Counter
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 import yaml
 
+from hmarl.domain.loader import load_domain
 from hmarl.domain.spec import Domain
 from hmarl.envs.quiz import QuizEnv
 from hmarl.errors import DomainError
-from hmarl.paths import QUIZ_USERS
+from hmarl.paths import QUIZ_DOMAIN, QUIZ_USERS
 from hmarl.sim.config import SimConfig, load_sim_config
 from hmarl.sim.quiz import QuizUserSimulator
 
@@ -124,3 +126,50 @@ def test_the_question_bank(quiz_sim: SimConfig) -> None:
     assert len(quiz_sim.questions) >= 40
     for question in quiz_sim.questions:
         assert 3 <= len(question.choices) <= 4 and question.answer in question.choices
+
+
+def _broken(tmp_path: Path, change: Any) -> DomainError:
+    raw = yaml.safe_load(QUIZ_USERS.read_text())
+    raw["questions"] = str(QUIZ_USERS.parent / raw["questions"])
+    raw["users"]["intuitive_gestures"] = str(QUIZ_USERS.parent / raw["users"]["intuitive_gestures"])
+    change(raw)
+    path = tmp_path / "users.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    with pytest.raises(DomainError) as caught:
+        load_sim_config(path, domain=load_domain(QUIZ_DOMAIN))
+    assert caught.value.file in (str(path), raw["questions"]) and "\n" not in str(caught.value)
+    return caught.value
+
+
+@pytest.mark.parametrize(
+    ("change", "key", "naming"),
+    [
+        (lambda raw: raw.update(recognitoin={}), "recognitoin", "unknown key"),
+        (lambda raw: raw["recognition"].update(speech_eror=0.2), "recognition.speech_eror", "unknown key"),
+        (lambda raw: raw["users"].update(conformty=[0.5, 0.9]), "users.conformty", "unknown key"),
+        (lambda raw: raw["robot_accuracy"].update(sometimes=0.5), "robot_accuracy.sometimes", "unknown key"),
+        (lambda raw: raw.pop("gesture_responses"), "gesture_responses", "missing"),
+        (lambda raw: raw["recognition"].update(gesture_error=1.5), "recognition.gesture_error", "1.5"),
+        (lambda raw: raw["users"].update(conformity=[0.9, 0.5]), "users.conformity", "low end exceeds"),
+        (lambda raw: raw["users"].update(expressiveness=0.7), "users.expressiveness", "range [low, high]"),
+        (
+            lambda raw: raw["recognition"].update(good_confidence=[6, -2]),
+            "recognition.good_confidence",
+            "Beta",
+        ),
+        (lambda raw: raw.update(users=[1, 2]), "users", "expected a mapping"),
+        (lambda raw: raw["users"].update(names="Kim"), "users.names", "'Kim'"),
+    ],
+)
+def test_every_mistake_in_a_simulator_file_names_the_key(
+    tmp_path: Path, change: Any, key: str, naming: str
+) -> None:
+    error = _broken(tmp_path, change)
+    assert error.key == key and naming in error.message, error
+
+
+def test_a_bad_question_bank_names_its_file_and_question(tmp_path: Path) -> None:
+    bank = tmp_path / "questions.yaml"
+    bank.write_text("questions:\n  - {question: What is it, choices: [a, b, c], answer: d}\n")
+    error = _broken(tmp_path, lambda raw: raw.update(questions=str(bank)))
+    assert (error.file, error.key) == (str(bank), "questions[0].answer") and "'d'" in error.message
