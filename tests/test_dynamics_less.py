@@ -8,7 +8,6 @@ with two children, joint actions (three verbal actions, three gestures), no user
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pytest
@@ -20,6 +19,7 @@ from hmarl.domain.spec import Domain
 from hmarl.errors import DomainError
 from hmarl.executor import Executor
 from hmarl.learners import NeuralLearner, TabularConfig
+from tests.smdp import RandomSMDP, TableEnv
 from tests.test_neural_parity import EXACT, mirror
 
 VALUES = 5
@@ -70,29 +70,18 @@ subtasks:
     return text
 
 
-class RandomDynamics:
-    """The domain's dynamics in code: each verbal action moves S at random, paying a random cost."""
-
-    def __init__(self, domain: Domain, seed: int) -> None:
-        self.domain = domain
-        self.rng = np.random.default_rng(seed)
-        self.moves = self.rng.dirichlet(np.ones(VALUES), size=(3, VALUES))
-        self.costs = -self.rng.random((3, VALUES))
-        self.state: tuple[int, ...] = (0,)
-
-    def reset(self, *, seed: int | None = None, options: Any = None) -> tuple[Any, dict[str, Any]]:
-        self.state = (int(self.rng.integers(VALUES)),)
-        return self.state, {}
-
-    def reset_to(self, state: tuple[int, ...]) -> Any:
-        self.state = tuple(state)
-        return self.state
-
-    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
-        verbal, state = int(action[0]), self.state[0]
-        reward = float(self.costs[verbal, state]) + (0.1 if int(action[1]) == 1 else 0.0)
-        self.state = (int(self.rng.choice(VALUES, p=self.moves[verbal, state])),)
-        return self.state, reward, False, False, {}
+def driven(domain: Domain, seed: int) -> TableEnv:
+    """The domain's dynamics in code: each verbal action moves S at random, paying a random cost (the DP tests'
+    environment)."""
+    rng = np.random.default_rng(seed)
+    ends = {
+        s.name: {v for (v,) in indexed_states(domain)[s.name] if s.terminal.holds((v,))}
+        for s in domain.subtasks
+    }
+    smdp = RandomSMDP(
+        domain, rng.dirichlet(np.ones(VALUES), size=(3, VALUES)), -rng.random((3, VALUES)), ends, 0.8
+    )
+    return TableEnv(smdp, seed)
 
 
 def domain_from(text: str) -> Domain:
@@ -115,7 +104,7 @@ def test_table_equivalent_indexes_the_product_space_and_follows_the_table(seed: 
     assert indexed_states(domain) == {s.name: tuple((v,) for v in range(VALUES)) for s in domain.subtasks}
     config = TabularConfig(gamma=0.8, epsilon=0.3, initial_q=0.0, alpha_schedule="visits")
     tabular, comparison = mirror(domain, config)
-    executor = Executor(RandomDynamics(domain, seed), tabular, max_steps=15)
+    executor = Executor(driven(domain, seed), tabular, max_steps=15)
     rng = np.random.default_rng(seed)
     while comparison.updates < 2000:
         executor.run_episode(rng)
