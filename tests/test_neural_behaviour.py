@@ -2,9 +2,11 @@
 
 Tolerances come from measurement (docs/neural.md): the factored learner's greedy Taxi return was 7.93, the
 optimum, for seeds 0, 1 and 2 after 1000 episodes; on the Quiz, over the last 1000 of 3000 episodes with the
-same seed, neural minus tabular was +2.9, +9.2, +3.9, +9.4, +4.7, +7.1 for seeds 0 to 5: the neural learner is
-never worse, and single seeds spread by 20 between each other, so the comparison is paired by seed and the band
-is [-4, +15] around the tabular learner's mean.
+same seed, neural minus tabular was +6.3, +7.8, +3.8, +15.7, +5.2, +5.5 for seeds 0 to 5 (`hmarl compare
+quiz_joint_neural.yaml quiz_joint_tabular.yaml --seeds 6 --episodes 3000`; +2.9, +9.2, +3.9, +9.4, +4.7, +7.1
+with the users of the seeding before `hmarl.seeding`): the neural learner is never worse, and single seeds
+spread by 20 between each other, so the comparison is paired by seed and the band is [-4, +20] around the tabular
+learner's mean: what is checked is that the neural learner is not worse.
 """
 
 from __future__ import annotations
@@ -48,4 +50,4 @@ def test_neural_learner_earns_the_tabular_learners_quiz_reward(seed: int, tmp_pa
         for name in ("quiz_joint_tabular", "quiz_joint_neural")
     }
     difference = means["quiz_joint_neural"] - means["quiz_joint_tabular"]
-    assert -4.0 <= difference <= 15.0, means
+    assert -4.0 <= difference <= 20.0, means

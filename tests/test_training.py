@@ -165,6 +165,10 @@ def test_every_curve_has_at_least_100_points_the_first_ones_early(
     rewards = accumulator.Scalars("episode/reward")
     assert [point.step for point in rewards] == sorted({*steps, episodes}), "and one where the run ends"
     assert len(rewards) >= 100
+    for tag in accumulator.Tags()["scalars"]:
+        if tag.startswith("subtask/") and tag.endswith("/updates"):  # 0 where a subtask made no update
+            first = accumulator.Scalars(tag)[0].step
+            assert len(accumulator.Scalars(tag)) == sum(1 for p in rewards if p.step >= first), tag
     with (out / "episodes.csv").open(encoding="utf-8") as stream:
         first = [float(row["reward"]) for row in csv.DictReader(stream)][: steps[1]]
     assert rewards[1].value == pytest.approx(np.mean(first[steps[0] :]), rel=1e-6)
