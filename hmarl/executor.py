@@ -1,29 +1,29 @@
-"""The hierarchy executor: HSMQ-learning's control loop (section 2; Dietterich 2000), for any learner.
+"""The hierarchy executor: HSMQ-learning's control loop (section 2; Dietterich 2000), for any learner, as a rollout.
 
 A call stack of subtasks runs over a primitive environment. The subtask on top chooses a joint action among
-those its constraints allow in its own state; a child subtask is pushed, a primitive joint action is executed.
-Every subtask on the stack has an action in progress (a frame) that accumulates the primitive rewards with its
-own discount, R = sum_k gamma^k r[t+k+1], and counts its duration tau. After each primitive step the model
-transitions F and the terminations apply (`hmarl.domain.hierarchy.settle`), and then:
+those its constraints allow in its own state (under a baseline's gesture restriction, if any); a child subtask is
+pushed, a primitive joint action is executed. What the hierarchy does after each step (model transitions F,
+terminations, which actions in progress completed and how each bootstraps, the step cap's truncation) is the pure
+stepper of `hmarl.domain.hierarchy` (`descend`, `accumulate`, `advance`).
 
-- every subtask that is left (it ended, or a transition took control away) learns (s, a, R, tau, s') as a
-  termination: no bootstrap;
-- the deepest subtask that stays learns (s, a, R, tau, s') with a bootstrap over what it may do in s'; when a
-  transition has pushed a sibling for it, what it does next is that sibling, so it bootstraps on that alone;
-- a pushed sibling becomes that subtask's new action in progress.
+`Executor.rollout` yields each primitive step (`Step`) with the SMDP transitions it completed; a learner learns
+from them before the next choice is made:
 
-The executor is the one walker of the call stack: training, evaluation, `hmarl simulate` and `hmarl play`
-all run on it, with learning and exploring as flags, and an observer that sees every primitive step (`Step`).
-It owns the cap on an episode's primitive steps. A cap (or the environment's own truncation) ends a runaway episode after the same updates,
-and then the subtasks above the deepest staying one, whose children are still running, learn too: each
-bootstraps on the child it is running, R + gamma**tau * Q(s', child), since that child is what it would go on
-doing; none takes an optimistic max over its own actions. The executor knows nothing about tables or networks:
-learners implement `hmarl.learners.Learner`.
+    episode = executor.rollout(rng, seed=seed)
+    for step in episode:
+        for subtask, transition in step.transitions:
+            learner.learn(subtask, transition)
+    episode.stats
+
+`Executor.run_episode` is that loop, with an observer that sees every step (transcripts, play, monitoring):
+training, evaluation, `hmarl simulate` and `hmarl play` run on it, with learning and exploring as flags. The
+executor owns the cap on an episode's primitive steps. It knows nothing about tables or networks: learners
+implement `hmarl.learners.Learner`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -31,7 +31,7 @@ import numpy as np
 
 from hmarl.baselines import GestureRestriction, make_restriction
 from hmarl.domain.conditions import State
-from hmarl.domain.hierarchy import ControlChange, Stack, ended, settle
+from hmarl.domain.hierarchy import Completion, ControlChange, Frame, Stack, accumulate, advance, descend
 from hmarl.domain.spec import Domain, Subtask
 from hmarl.learners.base import AllowedActions, JointAction, Policy, SubtaskTransition, UpdateStats
 
@@ -79,6 +79,8 @@ class Step:
     change: ControlChange
     terminated: bool
     truncated: bool
+    transitions: tuple[tuple[Subtask, SubtaskTransition], ...] = ()
+    """The SMDP transitions this step completed, by subtask, in the order they are learnt."""
 
 
 Observer = Callable[[Step], None]
@@ -116,15 +118,6 @@ class EpisodeStats:
         """By subtask name, the means of what its learner measured (computed when asked: most episodes of a
         run are never asked)."""
         return _summaries(self.measured)
-
-
-@dataclass(slots=True)
-class _Frame:
-    subtask: Subtask
-    state: State
-    action: JointAction
-    reward: float = 0.0
-    tau: int = 0
 
 
 def _summaries(measured: tuple[tuple[str, UpdateStats], ...]) -> dict[str, LearningSummary]:
@@ -172,7 +165,6 @@ class Executor:
         self._last: tuple[int, State, State, AllowedActions | None] = (-1, (), (), None)
         self._nothing = [AllowedActions.build((), s.joint_shape) for s in self.domain.subtasks]
         self._calls: dict[tuple[int, int], AllowedActions] = {}
-        self._measured: list[tuple[str, UpdateStats]] = []
 
     def allowed(self, subtask: Subtask, state: State) -> AllowedActions:
         """What the subtask may do in the full state `state` (under the baseline's restriction, if any)."""
@@ -199,6 +191,19 @@ class Executor:
             calling = self._calls[key] = AllowedActions.build((pair,), parent.joint_shape)
         return calling
 
+    def rollout(
+        self,
+        rng: np.random.Generator,
+        *,
+        explore: bool = True,
+        seed: int | None = None,
+        start: State | None = None,
+    ) -> Rollout:
+        """One episode from `env.reset(seed=seed)` (or from the full state `start`), choosing with `rng`
+        (exploring if `explore`): an iterator of its primitive steps, each with the SMDP transitions it
+        completed, for a learner to learn from before the next choice is made; `Rollout.stats` once done."""
+        return Rollout(self, rng, explore=explore, seed=seed, start=start)
+
     def run_episode(
         self,
         rng: np.random.Generator,
@@ -209,29 +214,95 @@ class Executor:
         start: State | None = None,
         observer: Observer | None = None,
     ) -> EpisodeStats:
-        """One episode from `env.reset(seed=seed)` (or from the full state `start`), choosing with `rng`
-        (exploring if `explore`), learning if `learn`, and telling `observer` each primitive step."""
-        env, domain, learner = self.env, self.domain, self.learner
+        """The loop over a rollout that training, evaluation and play run: learning from each step's
+        transitions if `learn`, and telling `observer` each step."""
+        episode = self.rollout(rng, explore=explore, seed=seed, start=start)
+        learner = self.learner
+        for step in episode:
+            if learn:
+                for subtask, transition in step.transitions:
+                    measured = learner.learn(subtask, transition)
+                    if measured is not None:
+                        episode.measured.append((subtask.name, measured))
+            if observer is not None:
+                observer(step)
+        return episode.stats
+
+    def transition(self, completion: Completion, full: State) -> SubtaskTransition:
+        """A completed frame's SMDP transition into the full state `full`, with what it bootstraps on."""
+        frame = completion.frame
+        subtask = frame.subtask
+        projected, allowed = self._view(subtask, full)
+        if completion.terminal:
+            next_allowed = self._nothing[subtask.index]
+        elif completion.calls is not None:
+            next_allowed = self._calling(subtask, completion.calls)
+        else:
+            if not allowed.pairs:
+                raise RuntimeError(f"{subtask.label} allows no joint action in {self.domain.describe(full)}")
+            next_allowed = allowed
+        return SubtaskTransition(
+            state=frame.state,
+            action=frame.action,
+            reward=frame.reward,
+            tau=frame.tau,
+            next_state=projected,
+            next_allowed=next_allowed,
+            terminal=completion.terminal,
+        )
+
+
+class Rollout:
+    """One episode of an executor, step by step (see `Executor.rollout`). Iterate it once; then `stats`."""
+
+    def __init__(
+        self,
+        executor: Executor,
+        rng: np.random.Generator,
+        *,
+        explore: bool,
+        seed: int | None,
+        start: State | None,
+    ) -> None:
+        self.executor = executor
+        self.measured: list[tuple[str, UpdateStats]] = []
+        """What the learner measured while learning from this episode (the consumer adds to it)."""
+        self._stats: EpisodeStats | None = None
+        self._steps = self._walk(rng, explore, seed, start)
+
+    def __iter__(self) -> Iterator[Step]:
+        return self._steps
+
+    @property
+    def stats(self) -> EpisodeStats:
+        """The episode's statistics, once every step has been taken."""
+        if self._stats is None:
+            raise RuntimeError("the rollout has steps left: iterate it to its end first")
+        return self._stats
+
+    def _walk(
+        self, rng: np.random.Generator, explore: bool, seed: int | None, start: State | None
+    ) -> Iterator[Step]:
+        executor = self.executor
+        env, domain, policy = executor.env, executor.domain, executor.learner
         if start is not None:
             env.reset_to(start)
         else:
             env.reset(seed=seed)
         stack: Stack = (domain.root,)
-        frames: list[_Frame] = []
-        discounts = self._discounts
+        frames: list[Frame] = []
+        discounts = executor._discounts
         steps, total = 0, 0.0
         parts_per_step: list[Any] = []
-        self._measured = []
         terminated = truncated = False
         while stack:
             subtask = domain.subtasks[stack[-1]]
             full = env.state
-            projected, allowed = self._view(subtask, full)
+            projected, allowed = executor._view(subtask, full)
             if not allowed.pairs:
                 raise RuntimeError(f"{subtask.label} allows no joint action in {domain.describe(full)}")
-            action = learner.act(subtask, projected, allowed, rng, explore=explore)
-            frames.append(_Frame(subtask, projected, action))
-            child = subtask.slot_child(action[0])
+            action = policy.act(subtask, projected, allowed, rng, explore=explore)
+            child = descend(frames, subtask, projected, action)
             if child is not None:
                 stack = (*stack, child)
                 continue
@@ -243,46 +314,38 @@ class Executor:
             parts = info.get("reward_components")
             if parts is not None:
                 parts_per_step.append(parts)
-            for frame in frames:
-                frame.reward += discounts[frame.tau] * reward
-                frame.tau += 1
+            accumulate(frames, reward, discounts)
             before, full = full, env.state
-
-            change = settle(domain, stack, full)
-            if terminated and change.stack:
-                change = ended(stack)
-            new_stack = change.stack
-            truncated = bool(new_stack) and (truncated or steps >= self.max_steps)
-            if learn:
-                self._learn_after_step(frames, new_stack, change.kept, full, cut=truncated)
-            if observer is not None:
-                observer(
-                    Step(
-                        number=steps,
-                        subtask=subtask,
-                        stack=stack,
-                        state=before,
-                        action=action,
-                        verbal=verbal,
-                        nonverbal=nonverbal,
-                        reward=reward,
-                        info=info,
-                        change=change,
-                        terminated=terminated,
-                        truncated=truncated,
-                    )
-                )
+            moved = advance(
+                domain,
+                stack,
+                frames,
+                full,
+                terminated=terminated,
+                truncating=truncated or steps >= executor.max_steps,
+            )
+            truncated = moved.cut
+            yield Step(
+                number=steps,
+                subtask=subtask,
+                stack=stack,
+                state=before,
+                action=action,
+                verbal=verbal,
+                nonverbal=nonverbal,
+                reward=reward,
+                info=info,
+                change=moved.change,
+                terminated=terminated,
+                truncated=truncated,
+                transitions=tuple(
+                    (completion.frame.subtask, executor.transition(completion, full))
+                    for completion in moved.completed
+                ),
+            )
             if truncated:
                 break
-            # Keep the actions in progress of the subtasks that stay, less the deepest one's, which has just
-            # finished; then add those of the siblings that a transition pushed.
-            staying = change.kept
-            frames = frames[: max(staying - 1, 0)]
-            for depth in range(max(staying, 1), len(new_stack)):
-                parent = domain.subtasks[new_stack[depth - 1]]
-                called = (parent.child_slot(new_stack[depth]), parent.none_slot)
-                frames.append(_Frame(parent, parent.project(full), called))
-            stack = new_stack
+            frames, stack = moved.frames, moved.change.stack
         components: dict[str, float] = {}
         counts: dict[str, int] = {}
         if parts_per_step:
@@ -290,62 +353,15 @@ class Executor:
             for name, column in zip(names, zip(*parts_per_step, strict=True), strict=True):
                 components[name] = sum(column)
                 counts[name] = sum(1 for value in column if value)
-        return EpisodeStats(
+        self._stats = EpisodeStats(
             reward=total,
             steps=steps,
             terminated=terminated,
             truncated=truncated,
             components=components,
             counts=counts,
-            measured=tuple(self._measured),
+            measured=tuple(self.measured),
         )
-
-    def _learn_after_step(
-        self, frames: list[_Frame], new_stack: tuple[int, ...], staying: int, full: State, *, cut: bool
-    ) -> None:
-        """The updates after a primitive step. `frames[d]` is the action in progress of the subtask at depth d
-        of the stack before the step; the first `staying` of those subtasks are still on `new_stack`."""
-        for depth in range(len(frames) - 1, staying - 1, -1):  # the subtasks left, innermost first
-            left = frames[depth]
-            self._learn(left, full, self._nothing[left.subtask.index], terminal=True)
-        if staying == 0:
-            return
-        deepest = frames[staying - 1]
-        pushed = new_stack[staying] if len(new_stack) > staying else None
-        self._learn(
-            deepest, full, None if pushed is None else self._calling(deepest.subtask, pushed), terminal=False
-        )
-        if cut:
-            for depth in range(staying - 2, -1, -1):
-                running = new_stack[depth + 1]
-                self._learn(
-                    frames[depth], full, self._calling(frames[depth].subtask, running), terminal=False
-                )
-
-    def _learn(
-        self, frame: _Frame, full: State, next_allowed: AllowedActions | None, *, terminal: bool
-    ) -> None:
-        """Hand a finished frame to the learner; `next_allowed=None` bootstraps over what it may do next."""
-        subtask = frame.subtask
-        projected, allowed = self._view(subtask, full)
-        if next_allowed is None:
-            if not allowed.pairs:
-                raise RuntimeError(f"{subtask.label} allows no joint action in {self.domain.describe(full)}")
-            next_allowed = allowed
-        measured = self.learner.learn(
-            subtask,
-            SubtaskTransition(
-                state=frame.state,
-                action=frame.action,
-                reward=frame.reward,
-                tau=frame.tau,
-                next_state=projected,
-                next_allowed=next_allowed,
-                terminal=terminal,
-            ),
-        )
-        if measured is not None:
-            self._measured.append((subtask.name, measured))
 
 
 def make_executor(config: ExperimentConfig, policy: Policy, env: PrimitiveEnv) -> Executor:

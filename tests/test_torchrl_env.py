@@ -58,3 +58,34 @@ def test_a_joint_action_the_hierarchy_does_not_allow_is_refused() -> None:
     forbidden = int(torch.nonzero(~state["action_mask"])[0])
     with pytest.raises(ValueError, match="not allowed"):
         env.step(state.set("action", torch.tensor(forbidden)))
+
+
+@pytest.mark.parametrize("baseline", ["handcoded", "verbal_only"])
+def test_under_a_baseline_only_its_gestures_are_offered(baseline: str) -> None:
+    """The executor's semantics: a hand-coded baseline's robot makes each verbal action's own gesture (or none
+    where the constraints forbid it), a verbal-only one never gestures."""
+    from hmarl.baselines import handcoded, verbal_only
+
+    quiz = QuizEnv(user_seed=4)
+    restriction = (
+        handcoded(quiz.domain, CONFIGS / "baselines" / "quiz_handcoded_gestures.yaml")
+        if baseline == "handcoded"
+        else verbal_only(quiz.domain)
+    )
+    env = make_torchrl_env(quiz, max_steps=60, restriction=restriction)
+    base = env.base_env
+    offered = 0
+    for seed in range(3):
+        env.set_seed(seed)
+        rollout = env.rollout(60, break_when_any_done=True)
+        for mask in rollout["action_mask"]:
+            for action in torch.nonzero(mask).flatten().tolist():
+                verbal, gesture = divmod(action, base.gestures)
+                assert gesture in (restriction.gestures[verbal], quiz.domain.none_gesture), (verbal, gesture)
+                offered += 1
+    assert offered > 100
+    free = HierarchyEnv(QuizEnv(user_seed=4))
+    free.reset()
+    assert len(free.executable((quiz.domain.root,), free.env.state)) > len(
+        base.executable((quiz.domain.root,), quiz.domain.initial_state())
+    ), "without the restriction, more gestures"

@@ -5,14 +5,31 @@ deterministic rules over the state, the user's stochastic acts making them stoch
 subtask is on the stack either unwinds to an ancestor or moves to a sibling through the common parent. Then every
 subtask on top of the stack whose terminal condition holds returns to its parent. The stack is a tuple of subtask
 indices, root first; the empty stack means the episode has ended.
+
+It is also the pure stepper of HSMQ-learning's control loop (section 2; Dietterich 2000), as plain data: every
+subtask on the stack has an action in progress, a `Frame`, that accumulates the primitive rewards with its own
+discount, R = sum_k gamma^k r[t+k+1], and counts its duration tau. `descend` records a choice (and pushes a
+child); `advance`, after a primitive step, settles the stack and says which frames completed and how each one's
+SMDP transition bootstraps (`Completion`):
+
+- every subtask that is left (it ended, or a transition took control away): a termination, no bootstrap;
+- the deepest subtask that stays: a bootstrap over what it may do next; when a transition has pushed a sibling for
+  it, what it does next is that sibling, so it bootstraps on calling it alone;
+- at a truncation (the step cap, or the environment's), every subtask above that one, whose child is still
+  running, bootstraps on calling that child, R + gamma**tau * Q(s', child), since that child is what it would go
+  on doing.
+
+The frames that go on are those of the subtasks that stay, less the deepest one's, which has just finished, and
+the new frames of the siblings a transition pushed. The executor (`hmarl.executor`) is the rollout built on this.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import NamedTuple
 
 from hmarl.domain.conditions import State
-from hmarl.domain.spec import Domain, Transition
+from hmarl.domain.spec import Domain, JointAction, Subtask, Transition
 
 Stack = tuple[int, ...]
 
@@ -88,3 +105,75 @@ def _common(before: Stack, after: Stack) -> int:
     while common < min(len(before), len(after)) and before[common] == after[common]:
         common += 1
     return common
+
+
+@dataclass(slots=True)
+class Frame:
+    """A subtask's action in progress: chosen in its projected `state`, running for `tau` primitive steps so far,
+    with the discounted reward `reward` accumulated."""
+
+    subtask: Subtask
+    state: State
+    action: JointAction
+    reward: float = 0.0
+    tau: int = 0
+
+
+class Completion(NamedTuple):
+    """A frame whose SMDP transition a step completed. `terminal`: the subtask was left (no bootstrap);
+    otherwise it bootstraps over what it may do in the new state, or, with `calls`, on calling that child alone."""
+
+    frame: Frame
+    terminal: bool
+    calls: int | None = None
+
+
+class Advance(NamedTuple):
+    """What a primitive step did to the hierarchy: the control change, the completed transitions in the order
+    they are learnt, the frames that go on, and whether the step cut the episode (a truncation)."""
+
+    change: ControlChange
+    completed: tuple[Completion, ...]
+    frames: list[Frame]
+    cut: bool
+
+
+def descend(frames: list[Frame], subtask: Subtask, state: State, action: JointAction) -> int | None:
+    """Record `subtask`'s choice of `action` in its projected `state` as a new frame; the child it calls, if any
+    (to push on the stack), else None (a primitive joint action to execute)."""
+    frames.append(Frame(subtask, state, action))
+    return subtask.slot_child(action[0])
+
+
+def accumulate(frames: list[Frame], reward: float, discounts: list[float]) -> None:
+    """Add one primitive reward to every frame in progress, each with its own discount gamma**tau."""
+    for frame in frames:
+        frame.reward += discounts[frame.tau] * reward
+        frame.tau += 1
+
+
+def advance(
+    domain: Domain, stack: Stack, frames: list[Frame], state: State, *, terminated: bool, truncating: bool
+) -> Advance:
+    """After a primitive step into the full `state`: settle the stack (model transitions, terminations; an
+    environment's termination ends every subtask), then the completions (see the module docstring). `truncating`
+    says the step cap or the environment cut the episode here, if it has not ended."""
+    change = settle(domain, stack, state)
+    if terminated and change.stack:
+        change = ended(stack)
+    new_stack, staying = change.stack, change.kept
+    cut = bool(new_stack) and truncating
+    completed = [Completion(frames[depth], True) for depth in range(len(frames) - 1, staying - 1, -1)]
+    if staying:
+        pushed = new_stack[staying] if len(new_stack) > staying else None
+        completed.append(Completion(frames[staying - 1], False, pushed))
+        if cut:
+            completed.extend(
+                Completion(frames[depth], False, new_stack[depth + 1]) for depth in range(staying - 2, -1, -1)
+            )
+    going_on = frames[: max(staying - 1, 0)]
+    for depth in range(max(staying, 1), len(new_stack)):
+        parent = domain.subtasks[new_stack[depth - 1]]
+        called = (parent.child_slot(new_stack[depth]), parent.none_slot)
+        going_on.append(Frame(parent, parent.project(state), called))
+    return Advance(change, tuple(completed), going_on, cut)

@@ -23,6 +23,7 @@ from torchrl.data import Binary, Categorical, Composite, MultiCategorical, Unbou
 from torchrl.envs import EnvBase, TransformedEnv
 from torchrl.envs.transforms import ActionMask
 
+from hmarl.baselines import GestureRestriction
 from hmarl.domain.conditions import State
 from hmarl.domain.hierarchy import Stack, settle
 from hmarl.executor import PrimitiveEnv
@@ -35,14 +36,19 @@ class HierarchyEnv(EnvBase):  # type: ignore[misc]  # torchrl has no type hints
         env: the primitive environment (`QuizEnv`, `BoundEnv`, ...); its `domain` gives the hierarchy.
         max_steps: cap on an episode's primitive steps (a truncation), as `Executor`'s: a TorchRL collector
             walks the hierarchy through this environment instead of through an executor.
+        restriction: a baseline's gesture restriction (`hmarl.baselines`), applied to every subtask's allowed
+            joint actions as the executor applies it.
     """
 
-    def __init__(self, env: PrimitiveEnv, *, max_steps: int = 200) -> None:
+    def __init__(
+        self, env: PrimitiveEnv, *, max_steps: int = 200, restriction: GestureRestriction | None = None
+    ) -> None:
         if max_steps < 1:
             raise ValueError(f"max_steps must be at least 1, got {max_steps}")
         super().__init__(batch_size=torch.Size([]))
         self.env = env
         self.max_steps = max_steps
+        self.restriction = restriction
         self._steps = 0
         domain = self.domain = env.domain
         self.gestures = len(domain.nonverbal)
@@ -85,9 +91,11 @@ class HierarchyEnv(EnvBase):  # type: ignore[misc]  # torchrl has no type hints
 
     def _collect(self, stack: Stack, state: State, reach: dict[int, Stack]) -> None:
         subtask = self.domain.subtasks[stack[-1]]
-        allowed = subtask.allowed(state)
+        allowed = subtask.allowed_actions(state)
+        if self.restriction is not None:
+            allowed = self.restriction.restrict_actions(subtask, allowed)
         children = []
-        for verbal_slot, nonverbal_slot in allowed:
+        for verbal_slot, nonverbal_slot in allowed.pairs:
             child = subtask.slot_child(verbal_slot)
             if child is not None:
                 children.append(child)
@@ -149,6 +157,8 @@ class HierarchyEnv(EnvBase):  # type: ignore[misc]  # torchrl has no type hints
         self._seed = None if seed is None else int(np.int64(seed) % 2**32)
 
 
-def make_torchrl_env(env: PrimitiveEnv, *, max_steps: int = 200) -> TransformedEnv:
+def make_torchrl_env(
+    env: PrimitiveEnv, *, max_steps: int = 200, restriction: GestureRestriction | None = None
+) -> TransformedEnv:
     """`HierarchyEnv(env)` with TorchRL's `ActionMask`, so that sampled actions respect the joint mask."""
-    return TransformedEnv(HierarchyEnv(env, max_steps=max_steps), ActionMask())
+    return TransformedEnv(HierarchyEnv(env, max_steps=max_steps, restriction=restriction), ActionMask())
