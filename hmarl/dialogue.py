@@ -18,7 +18,7 @@ from hmarl.domain.conditions import State
 from hmarl.domain.spec import Subtask
 from hmarl.envs.dialogue import DialogueEnv, RewardComponents
 from hmarl.executor import Executor, Step
-from hmarl.learners.base import AllowedActions, JointAction, Policy, SubtaskTransition, UpdateStats
+from hmarl.learners.base import AllowedActions, JointAction, Policy
 from hmarl.render import DialogueContext, fill
 from hmarl.seeding import RunSeeds
 
@@ -44,8 +44,6 @@ class Turn:
 class RandomPolicy:
     """Picks one of the allowed joint actions uniformly (the `hmarl simulate` robot without a policy)."""
 
-    gamma = 1.0
-
     def act(
         self,
         subtask: Subtask,
@@ -56,9 +54,6 @@ class RandomPolicy:
         explore: bool,
     ) -> JointAction:
         return allowed.pairs[int(rng.integers(len(allowed.pairs)))]
-
-    def learn(self, subtask: Subtask, transition: SubtaskTransition) -> UpdateStats | None:
-        return None  # a fixed policy
 
 
 class TurnRecorder:

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol, cast
 
 import numpy as np
 
@@ -33,7 +33,7 @@ from hmarl.baselines import GestureRestriction, make_restriction
 from hmarl.domain.conditions import State
 from hmarl.domain.hierarchy import Completion, ControlChange, Frame, Stack, accumulate, advance, descend
 from hmarl.domain.spec import Domain, Subtask
-from hmarl.learners.base import AllowedActions, JointAction, Policy, SubtaskTransition, UpdateStats
+from hmarl.learners.base import AllowedActions, JointAction, Learner, Policy, SubtaskTransition, UpdateStats
 
 if TYPE_CHECKING:
     from hmarl.config import ExperimentConfig
@@ -141,7 +141,9 @@ class Executor:
 
     Args:
         env: the primitive environment (its `state` is the full domain state).
-        learner: chooses joint actions and learns from SMDP transitions (a fixed `Policy` learns nothing).
+        learner: chooses joint actions (a `Policy`), and learns from SMDP transitions if it is a `Learner`.
+        gamma: the discount of the subtasks' returns R = sum_k gamma^k r[t+k+1], the rollout's; None: the
+            learner's own (its targets raise it to tau), or 1 for a policy that does not learn.
         max_steps: cap on primitive steps per episode (a truncation).
         restriction: fixes the non-verbal slot (the paper's baselines); None lets the learner choose it.
     """
@@ -151,6 +153,7 @@ class Executor:
         env: PrimitiveEnv,
         learner: Policy,
         *,
+        gamma: float | None = None,
         max_steps: int = 200,
         restriction: GestureRestriction | None = None,
     ) -> None:
@@ -159,9 +162,10 @@ class Executor:
         self.env = env
         self.domain = env.domain
         self.learner = learner
+        self.gamma = getattr(learner, "gamma", 1.0) if gamma is None else gamma
         self.max_steps = max_steps
         self.restriction = restriction
-        self._discounts = [learner.gamma**k for k in range(max_steps + 1)]
+        self._discounts = [self.gamma**k for k in range(max_steps + 1)]
         self._last: tuple[int, State, State, AllowedActions | None] = (-1, (), (), None)
         self._nothing = [AllowedActions.build((), s.joint_shape) for s in self.domain.subtasks]
         self._calls: dict[tuple[int, int], AllowedActions] = {}
@@ -217,7 +221,7 @@ class Executor:
         """The loop over a rollout that training, evaluation and play run: learning from each step's
         transitions if `learn`, and telling `observer` each step."""
         episode = self.rollout(rng, explore=explore, seed=seed, start=start)
-        learner = self.learner
+        learner = cast(Learner, self.learner)  # only asked to learn when `learn`
         for step in episode:
             if learn:
                 for subtask, transition in step.transitions:
@@ -367,5 +371,9 @@ class Rollout:
 def make_executor(config: ExperimentConfig, policy: Policy, env: PrimitiveEnv) -> Executor:
     """The executor of an experiment: its step cap and its baseline's gesture restriction."""
     return Executor(
-        env, policy, max_steps=config.env.max_steps, restriction=make_restriction(config, env.domain)
+        env,
+        policy,
+        gamma=config.agent.learner.gamma,
+        max_steps=config.env.max_steps,
+        restriction=make_restriction(config, env.domain),
     )

@@ -25,11 +25,12 @@ the new frames of the siblings a transition pushed. The executor (`hmarl.executo
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import NamedTuple
 
 from hmarl.domain.conditions import State
-from hmarl.domain.spec import Domain, JointAction, Subtask, Transition
+from hmarl.domain.spec import AllowedActions, Domain, JointAction, Subtask, Transition
 
 Stack = tuple[int, ...]
 
@@ -177,3 +178,28 @@ def advance(
         called = (parent.child_slot(new_stack[depth]), parent.none_slot)
         going_on.append(Frame(parent, parent.project(state), called))
     return Advance(change, tuple(completed), going_on, cut)
+
+
+def executable(
+    domain: Domain, stack: Stack, state: State, allowed: Callable[[Subtask, State], AllowedActions]
+) -> dict[tuple[int, int], Stack]:
+    """Each primitive joint action (the domain's verbal and non-verbal indices) that the hierarchy allows now,
+    under `allowed` (a subtask's allowed set, the executor's: a baseline's restriction included), with the stack
+    that takes it: the subtask in control's own first, then those of the children it may call, recursively, in
+    slot order; where several stacks reach the same action, the first one takes it (the shallowest)."""
+    reach: dict[tuple[int, int], Stack] = {}
+
+    def collect(current: Stack) -> None:
+        subtask = domain.subtasks[current[-1]]
+        children = []
+        for verbal_slot, nonverbal_slot in allowed(subtask, state).pairs:
+            child = subtask.slot_child(verbal_slot)
+            if child is None:
+                reach.setdefault((subtask.verbal[verbal_slot], subtask.nonverbal[nonverbal_slot]), current)
+            else:
+                children.append(child)
+        for child in children:
+            collect((*current, child))
+
+    collect(stack)
+    return reach

@@ -4,8 +4,9 @@ The agent chooses one primitive joint action a = verbal * G + gesture (80 x 20 =
 one `Categorical`: the joint mask does not factor into a verbal and a gesture mask, and TorchRL's
 `MultiCategorical` would mask each part on its own. What is allowed is what the hierarchy allows now: the
 primitive joint actions that the subtask in control may take, and those that a child it may call could take
-first (recursively); choosing the latter enters that child, as the executor would. After each step the model
-transitions F and the terminations move control as in `hmarl.executor`.
+first (recursively; `hmarl.domain.hierarchy.executable`), under a baseline's gesture restriction as the executor
+applies it; choosing the latter enters that child, as the executor would. After each step the model transitions F
+and the terminations move control through the same stepper as the executor's (`hmarl.domain.hierarchy.settle`).
 
 Observation keys: `observation` (the domain's observed variables as value indices), `subtask` (the index of the
 subtask in control) and `action_mask` (bool [V * G]). `make_torchrl_env` wraps it in TorchRL's `ActionMask`, so
@@ -25,7 +26,8 @@ from torchrl.envs.transforms import ActionMask
 
 from hmarl.baselines import GestureRestriction
 from hmarl.domain.conditions import State
-from hmarl.domain.hierarchy import Stack, settle
+from hmarl.domain.hierarchy import Stack, executable, settle
+from hmarl.domain.spec import AllowedActions, Subtask
 from hmarl.executor import PrimitiveEnv
 
 
@@ -82,28 +84,16 @@ class HierarchyEnv(EnvBase):  # type: ignore[misc]  # torchrl has no type hints
         key = (stack, state)
         entry = self._entries.get(key)
         if entry is None:
-            reach: dict[int, Stack] = {}
-            self._collect(stack, state, reach)
+            pairs = executable(self.domain, stack, state, self._allowed)
+            reach = {verbal * self.gestures + gesture: taker for (verbal, gesture), taker in pairs.items()}
             mask = torch.zeros(self.actions, dtype=torch.bool)
             mask[list(reach)] = True
             entry = self._entries[key] = (reach, mask)
         return entry
 
-    def _collect(self, stack: Stack, state: State, reach: dict[int, Stack]) -> None:
-        subtask = self.domain.subtasks[stack[-1]]
+    def _allowed(self, subtask: Subtask, state: State) -> AllowedActions:
         allowed = subtask.allowed_actions(state)
-        if self.restriction is not None:
-            allowed = self.restriction.restrict_actions(subtask, allowed)
-        children = []
-        for verbal_slot, nonverbal_slot in allowed.pairs:
-            child = subtask.slot_child(verbal_slot)
-            if child is not None:
-                children.append(child)
-                continue
-            action = subtask.verbal[verbal_slot] * self.gestures + subtask.nonverbal[nonverbal_slot]
-            reach.setdefault(action, stack)
-        for child in children:
-            self._collect((*stack, child), state, reach)
+        return allowed if self.restriction is None else self.restriction.restrict_actions(subtask, allowed)
 
     def _observe(self, done: bool) -> TensorDict:
         state = self.env.state

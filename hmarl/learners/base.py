@@ -85,11 +85,8 @@ def greedy_position(values: list[float] | np.ndarray, rng: np.random.Generator) 
 
 
 class Policy(Protocol):
-    """What the executor asks of whoever chooses: a learner, or a fixed policy (random, scripted) that
-    ignores what it is told to learn. States are the subtask's own (projected)."""
-
-    gamma: float
-    """The discount of the subtasks' returns (the executor accumulates rewards with it)."""
+    """What a rollout asks of whoever chooses: a learner, or a fixed policy (random, scripted). States are the
+    subtask's own (projected)."""
 
     def act(
         self,
@@ -103,13 +100,16 @@ class Policy(Protocol):
         """Choose one of `allowed` (never anything else), exploring or greedily."""
         ...
 
+
+class Learner(Policy, Protocol):
+    """What training, evaluation and checkpoints ask of a learner."""
+
+    gamma: float
+    """The discount of its SMDP targets, gamma**tau; a rollout accumulates the subtasks' returns with the same."""
+
     def learn(self, subtask: Subtask, transition: SubtaskTransition) -> UpdateStats | None:
         """Learn from one of the subtask's SMDP transitions; what was measured, if it made an update."""
         ...
-
-
-class Learner(Policy, Protocol):
-    """What the executor, training and evaluation ask of a learner."""
 
     kind: str
     """The `agent.kind` of the experiment file that builds this learner."""
