@@ -23,9 +23,9 @@ implement `hmarl.learners.Learner`.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Protocol, cast
+from typing import TYPE_CHECKING, Any, NamedTuple, Protocol, cast
 
 import numpy as np
 
@@ -56,11 +56,11 @@ class PrimitiveEnv(Protocol):
         ...
 
 
-@dataclass(frozen=True, slots=True)
-class Step:
+class Step(NamedTuple):
     """One primitive step as an observer sees it, after the environment has answered.
 
-    `stack` is the call stack and `state` the full state when the action was chosen (the stack's top is
+    A named tuple (made at every primitive step, it costs a third of a frozen dataclass). `stack` is the call
+    stack and `state` the full state when the action was chosen (the stack's top is
     `subtask`; the state after the step is the environment's), `action` the joint action as
     the subtask's (verbal slot, non-verbal slot), `verbal`/`nonverbal` the same as the domain's action indices;
     `info` is what the environment's `step` returned, and `change` what the hierarchy did after the step (its
@@ -79,7 +79,7 @@ class Step:
     change: ControlChange
     terminated: bool
     truncated: bool
-    transitions: tuple[tuple[Subtask, SubtaskTransition], ...] = ()
+    transitions: Sequence[tuple[Subtask, SubtaskTransition]] = ()
     """The SMDP transitions this step completed, by subtask, in the order they are learnt."""
 
 
@@ -295,7 +295,7 @@ class Rollout:
             env.reset(seed=seed)
         stack: Stack = (domain.root,)
         frames: list[Frame] = []
-        discounts = executor._discounts
+        discounts, transition = executor._discounts, executor.transition
         steps, total = 0, 0.0
         parts_per_step: list[Any] = []
         terminated = truncated = False
@@ -329,24 +329,12 @@ class Rollout:
                 truncating=truncated or steps >= executor.max_steps,
             )
             truncated = moved.cut
+            completed = [(c.frame.subtask, transition(c, full)) for c in moved.completed]
+            # By position, in Step's order: at every primitive step, keywords cost a tenth of the rollout's time.
             yield Step(
-                number=steps,
-                subtask=subtask,
-                stack=stack,
-                state=before,
-                action=action,
-                verbal=verbal,
-                nonverbal=nonverbal,
-                reward=reward,
-                info=info,
-                change=moved.change,
-                terminated=terminated,
-                truncated=truncated,
-                transitions=tuple(
-                    (completion.frame.subtask, executor.transition(completion, full))
-                    for completion in moved.completed
-                ),
-            )
+                steps, subtask, stack, before, action, verbal, nonverbal, reward, info, moved.change, terminated,
+                truncated, completed,
+            )  # fmt: skip
             if truncated:
                 break
             frames, stack = moved.frames, moved.change.stack

@@ -164,6 +164,8 @@ def advance(
         change = ended(stack)
     new_stack, staying = change.stack, change.kept
     cut = bool(new_stack) and truncating
+    if staying == len(stack) == len(new_stack) and not cut:  # most steps: the subtask in control goes on
+        return Advance(change, (Completion(frames[-1], False, None),), frames[:-1], False)
     completed = [Completion(frames[depth], True) for depth in range(len(frames) - 1, staying - 1, -1)]
     if staying:
         pushed = new_stack[staying] if len(new_stack) > staying else None
