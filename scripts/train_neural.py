@@ -1,8 +1,17 @@
-"""Neural HSMQ-learning on the Quiz, in one page: the domain, the user simulator, the executor, a network per
-subtask (factored verbal and non-verbal heads, on TorchRL), TensorBoard, and the loop. Copy it to try an idea;
-`hmarl train` does the same with checkpoints and resume.
+"""Neural HSMQ-learning on the Quiz, the whole algorithm in one page, in the manner of CleanRL.
 
-    python scripts/train_neural.py --episodes 3000 --seed 1 --head factored_lowrank
+The hierarchy is walked by the library's rollout (`Executor.rollout`); everything else is here. Per subtask: a
+Q-network with a shared layer and two heads, Q(s, v, g) = Q_v(s, v) + Q_nv(s, g) (the paper's two cooperating
+agents: one chooses what the robot says, the other how it moves), a replay buffer of its SMDP transitions
+(TorchRL's, over tensordicts), a Polyak-averaged target network and Adam. Acting is epsilon-greedy with the masked
+joint argmax over the allowed pairs; the update regresses Q(s, a) on
+
+    y = R + gamma**tau * (1 - terminal) * max_{a' allowed in s'} Q_target(s', a')
+
+`hmarl train configs/experiments/quiz_joint_neural.yaml` is the library's version of it (`hmarl.learners.neural`),
+with checkpoints, resume and more settings. Copy this one to try an idea.
+
+    python scripts/train_neural.py --episodes 3000 --seed 1
     tensorboard --logdir runs
 """
 
@@ -19,10 +28,16 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")  # small networks: one thread is f
 os.environ.setdefault("RL_LOGGING_LEVEL", "WARNING")
 
 import numpy as np
+import torch
+from tensordict import TensorDict
+from torch import nn
+from torchrl.data import LazyTensorStorage, ReplayBuffer
 
+from hmarl.domain.conditions import State
+from hmarl.domain.spec import Domain, Subtask
 from hmarl.envs.quiz import QuizEnv
 from hmarl.executor import Executor
-from hmarl.learners import NeuralConfig, NeuralLearner
+from hmarl.learners.base import AllowedActions, JointAction, SubtaskTransition, explore_draw, greedy_position
 from hmarl.monitor import Monitor
 from hmarl.paths import QUIZ_DOMAIN, QUIZ_USERS
 from hmarl.seeding import RunSeeds
@@ -33,23 +48,163 @@ class Args:
     episodes: int = 3000
     """Episodes to train for."""
     seed: int = 0
-    """Seeds the user, the dialogues, exploration, the initial weights and replay sampling."""
-    head: str = "factored"
-    """factored (Q_v + Q_nv), factored_lowrank (plus a rank-k interaction) or joint."""
+    """The run's root seed: the user, the dialogues, exploration, the weights and replay draw from its streams."""
+    gamma: float = 0.99
+    """Discount (Figure 2's)."""
+    epsilon: float = 0.01
+    """Exploration rate (Figure 2's)."""
     hidden: int = 64
-    """Width of the one hidden layer."""
+    """Width of the shared hidden layer."""
     lr: float = 1e-3
     """Adam's learning rate."""
     batch_size: int = 64
     """Transitions per update."""
-    epsilon: float = 0.01
-    """Exploration rate (Figure 2's)."""
+    buffer_size: int = 50_000
+    """Transitions a subtask's replay keeps."""
+    learning_starts: int = 500
+    """Transitions a subtask stores before its first update."""
+    update_every: int = 4
+    """Transitions a subtask stores between two of its updates."""
+    target_rate: float = 0.01
+    """The target network moves this fraction of the way to the network after every update."""
+    grad_clip: float = 10.0
+    """Largest gradient norm of an update."""
     max_steps: int = 200
     """Cap on exchanges per dialogue."""
     log_every: int = 50
-    """Episodes per TensorBoard point."""
+    """At most this many episodes per TensorBoard point."""
     out: str = "runs"
     """Where the run's directory goes."""
+
+
+class FactoredQ(nn.Module):
+    """Q(s, v, g) = Q_v(s, v) + Q_nv(s, g) over a one-hot code of the subtask's state."""
+
+    def __init__(self, inputs: int, verbal: int, nonverbal: int, hidden: int) -> None:
+        super().__init__()
+        self.body = nn.Sequential(nn.Linear(inputs, hidden), nn.ReLU())
+        self.verbal = nn.Linear(hidden, verbal)
+        self.nonverbal = nn.Linear(hidden, nonverbal)
+
+    def forward(self, x_BI: torch.Tensor) -> torch.Tensor:
+        h_BH = self.body(x_BI)
+        q_BVG: torch.Tensor = self.verbal(h_BH)[:, :, None] + self.nonverbal(h_BH)[:, None, :]
+        return q_BVG
+
+
+class SubtaskLearner:
+    """One subtask's network, target, optimiser and replay."""
+
+    def __init__(self, domain: Domain, subtask: Subtask, args: Args, seeds: RunSeeds) -> None:
+        self.sizes = [len(domain.variables[i].values) for i in subtask.variables]
+        self.offsets = np.cumsum([0, *self.sizes[:-1]])
+        verbal, nonverbal = subtask.joint_shape
+        with (
+            torch.random.fork_rng()
+        ):  # nn.Linear draws from torch's global generator: seed it here, then restore it
+            torch.manual_seed(seeds.integer("weights", subtask.index))
+            self.q = FactoredQ(sum(self.sizes), verbal, nonverbal, args.hidden)
+        self.target = FactoredQ(sum(self.sizes), verbal, nonverbal, args.hidden)
+        self.target.load_state_dict(self.q.state_dict())
+        self.optimizer = torch.optim.Adam(self.q.parameters(), lr=args.lr)
+        self.replay = ReplayBuffer(storage=LazyTensorStorage(args.buffer_size), batch_size=args.batch_size)
+        self.sampling = torch.Generator().manual_seed(seeds.integer("replay", subtask.index))
+        self.stored = 0
+
+    def encode(self, state: State) -> torch.Tensor:
+        x_I = torch.zeros(sum(self.sizes))
+        x_I[self.offsets + np.asarray(state)] = 1.0
+        return x_I
+
+
+class Learner:
+    """Per-subtask factored Q-networks, trained from replay (see the module docstring)."""
+
+    def __init__(self, domain: Domain, args: Args, seeds: RunSeeds) -> None:
+        self.args = args
+        self.subtasks = [SubtaskLearner(domain, s, args, seeds) for s in domain.subtasks]
+
+    def act(
+        self,
+        subtask: Subtask,
+        state: State,
+        allowed: AllowedActions,
+        rng: np.random.Generator,
+        *,
+        explore: bool,
+    ) -> JointAction:
+        pairs = allowed.pairs
+        explored = explore_draw(len(pairs), rng, self.args.epsilon) if explore else None
+        if explored is not None:
+            return pairs[explored]
+        mine = self.subtasks[subtask.index]
+        with torch.no_grad():
+            q_VG = mine.q(mine.encode(state)[None])[0]
+        q_A = q_VG.reshape(-1)[torch.from_numpy(allowed.flat.copy())]  # the allowed pairs' joint values
+        return pairs[greedy_position(q_A.numpy(), rng)]  # the masked joint argmax
+
+    def learn(self, subtask: Subtask, t: SubtaskTransition) -> None:
+        mine, args = self.subtasks[subtask.index], self.args
+        mine.replay.add(
+            TensorDict(
+                state=mine.encode(t.state),
+                action=torch.tensor(t.action[0] * subtask.joint_shape[1] + t.action[1]),
+                reward=torch.tensor(t.reward, dtype=torch.float32),
+                discount=torch.tensor(args.gamma**t.tau * (1.0 - t.terminal), dtype=torch.float32),
+                next_state=mine.encode(t.next_state),
+                next_mask=torch.from_numpy(t.next_allowed.mask.reshape(-1).copy()),
+            )
+        )
+        mine.stored += 1
+        if mine.stored < args.learning_starts or mine.stored % args.update_every:
+            return
+        picked = torch.randint(len(mine.replay), (args.batch_size,), generator=mine.sampling)
+        batch = mine.replay.storage[picked]
+        with torch.no_grad():
+            next_q_BA = (
+                mine.target(batch["next_state"]).flatten(1).masked_fill(~batch["next_mask"], -torch.inf)
+            )
+            best_B = next_q_BA.max(dim=1).values.nan_to_num(neginf=0.0)  # a termination has no allowed a'
+            y_B = batch["reward"] + batch["discount"] * best_B
+        q_B = mine.q(batch["state"]).flatten(1).gather(1, batch["action"][:, None])[:, 0]
+        loss = 0.5 * ((q_B - y_B) ** 2).mean()
+        mine.optimizer.zero_grad()
+        loss.backward()
+        nn.utils.clip_grad_norm_(mine.q.parameters(), args.grad_clip)
+        mine.optimizer.step()
+        with torch.no_grad():
+            torch._foreach_lerp_(list(mine.target.parameters()), list(mine.q.parameters()), args.target_rate)
+
+
+def main(args: Args) -> Learner:
+    run = Path(args.out) / f"quiz__neural__{args.seed}__{int(time.time())}"
+    writer = Monitor(run, log_every=args.log_every, episodes=args.episodes)
+    writer.text("config", "|setting|value|\n|-|-|\n" + "\n".join(f"|{k}|{v}|" for k, v in vars(args).items()))
+
+    seeds = RunSeeds(args.seed)  # one root seed, spawned into named streams (hmarl.seeding)
+    env = QuizEnv(domain=QUIZ_DOMAIN, sim=QUIZ_USERS, user_seed=seeds.sequence("user"))
+    learner = Learner(env.domain, args, seeds)
+    executor = Executor(env, learner, gamma=args.gamma, max_steps=args.max_steps)
+    rng = seeds.generator("exploration")
+
+    started, rewards = time.perf_counter(), []
+    for episode in range(args.episodes):
+        rollout = executor.rollout(rng, seed=seeds.integer("dialogues") if episode == 0 else None)
+        for step in rollout:
+            for subtask, transition in step.transitions:  # the SMDP transitions this step completed
+                learner.learn(subtask, transition)
+        rewards.append(rollout.stats.reward)
+        writer.episode(episode + 1, rollout.stats, args.epsilon)
+        if (episode + 1) % 500 == 0:
+            print(f"episode {episode + 1}: mean reward of the last 500 {np.mean(rewards[-500:]):.2f}")
+
+    writer.close()
+    torch.save(
+        {s.name: mine.q.state_dict() for s, mine in zip(env.domain.subtasks, learner.subtasks, strict=True)},
+        run / "weights.pt",
+    )
+    print(f"{args.episodes} episodes in {time.perf_counter() - started:.1f} s; run in {run}")
+    return learner
 
 
 def parse() -> Args:
@@ -63,37 +218,5 @@ def parse() -> Args:
     return Args(**vars(parser.parse_args()))
 
 
-def main() -> None:
-    args = parse()
-    run = Path(args.out) / f"quiz__neural__{args.seed}__{int(time.time())}"
-    writer = Monitor(run, log_every=args.log_every)
-    writer.text("config", "|setting|value|\n|-|-|\n" + "\n".join(f"|{k}|{v}|" for k, v in vars(args).items()))
-
-    seeds = RunSeeds(args.seed)  # one root seed, spawned into named streams (hmarl.seeding)
-    env = QuizEnv(domain=QUIZ_DOMAIN, sim=QUIZ_USERS, user_seed=seeds.sequence("user"))
-    config = NeuralConfig(
-        head=args.head,  # type: ignore[arg-type]
-        hidden=(args.hidden,),
-        lr=args.lr,
-        batch_size=args.batch_size,
-        epsilon=args.epsilon,
-    )
-    learner = NeuralLearner(env.domain, config, seed=args.seed)
-    executor = Executor(env, learner, max_steps=args.max_steps)
-    rng = seeds.generator("exploration")
-
-    started, rewards = time.perf_counter(), []
-    for episode in range(args.episodes):
-        stats = executor.run_episode(rng, seed=seeds.integer("dialogues") if episode == 0 else None)
-        rewards.append(stats.reward)
-        writer.episode(episode + 1, stats, learner.epsilon)
-        if (episode + 1) % 500 == 0:
-            print(f"episode {episode + 1}: mean reward of the last 500 {np.mean(rewards[-500:]):.2f}")
-
-    writer.close()
-    learner.save(run)
-    print(f"{args.episodes} episodes in {time.perf_counter() - started:.1f} s; run in {run}")
-
-
 if __name__ == "__main__":
-    main()
+    main(parse())

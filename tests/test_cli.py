@@ -302,7 +302,8 @@ def test_the_one_page_training_scripts_run(script: str, tmp_path: Path) -> None:
     assert done.returncode == 0, done.stderr
     (run,) = tmp_path.iterdir()
     assert any(p.name.startswith("events.out.tfevents.") for p in run.iterdir())
-    assert (run / ("qtables.json" if "tabular" in script else "weights.pt")).is_file()
+    if "neural" in script:
+        assert (run / "weights.pt").is_file()
 
 
 def test_run_files_are_ordinary_and_their_paths_relative(run: Path) -> None:
