@@ -9,6 +9,9 @@
       events.out.tfevents.*   TensorBoard's (`tensorboard --logdir DIR`)
       qtables.json or weights.pt   the learner, written when training ends
 
+`hmarl train CONFIG --seeds 0-9` writes a group directory: `group.json` (the seeds and their run directories'
+names) and one ordinary run directory per seed, `{experiment}__{kind}__{seed}`.
+
 An existing run directory is never written over: `prepare` refuses it unless told to resume or to replace it.
 """
 
@@ -35,7 +38,9 @@ from hmarl.executor import EpisodeStats
 from hmarl.files import write_json_atomic, write_text_atomic
 
 RUN_INFO = "run.json"
-RUN_FILES = ("config.yaml", RUN_INFO, "episodes.csv", "checkpoints", "qtables.json", "weights.pt")
+GROUP = "group.json"
+"""What a directory of K seeds trained in one process holds beside their run directories: the seeds and runs."""
+RUN_FILES = ("config.yaml", RUN_INFO, GROUP, "episodes.csv", "checkpoints", "qtables.json", "weights.pt")
 """What a run directory holds (with TensorBoard's event files)."""
 
 

@@ -11,10 +11,12 @@ checkpoint. Nothing here depends on which learner it is.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import json
 import signal
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType
@@ -27,10 +29,12 @@ from hmarl.config import ExperimentConfig, parse_experiment
 from hmarl.envs import make_env
 from hmarl.errors import ConfigError
 from hmarl.executor import EpisodeStats, Executor, PrimitiveEnv, make_executor
+from hmarl.files import write_json_atomic
 from hmarl.learners import Learner, make_learner, stamp
 from hmarl.monitor import Monitor
 from hmarl.random_state import generator_from, generator_state
 from hmarl.runs import (
+    GROUP,
     RUN_INFO,
     EpisodeLog,
     RunLock,
@@ -106,6 +110,18 @@ class _Session:
     monitor: Monitor
     rewards: list[float]
 
+    def episode(self) -> EpisodeStats:
+        """One more training episode (the first from the run's `dialogues` stream), logged."""
+        first = self.done == 0
+        stats = self.executor.run_episode(
+            self.rng, seed=RunSeeds(self.seed).integer("dialogues") if first else None
+        )
+        self.log.write(self.done, stats)
+        self.rewards.append(stats.reward)
+        self.done += 1
+        self.monitor.episode(self.done, stats, self.learner.epsilon)
+        return stats
+
     def checkpoint(self) -> Path:
         self.log.flush()  # the rows up to this checkpoint are on disk before the checkpoint is
         self.monitor.point(self.done)
@@ -147,7 +163,7 @@ def train(
         raise ConfigError(config.file, "train", str(error)) from None
     lock = prepare(out, replace=replace)
     try:
-        return _run(_start(config, out, episodes, seed), on_start, on_episode, should_stop)
+        return _run([_start(config, out, episodes, seed)], on_start, on_episode, should_stop)[0]
     finally:
         lock.release()
 
@@ -183,7 +199,81 @@ def resume(
         raise ConfigError(str(out), "--resume", "is not a run directory (no such directory)")
     with RunLock.acquire(out, option="--resume"):
         remove_stale_temporaries(out)
-        return _run(_continue(out, episodes), on_start, on_episode, should_stop)
+        return _run([_continue(out, episodes)], on_start, on_episode, should_stop)[0]
+
+
+def seed_run(out: Path, config: ExperimentConfig, seed: int) -> Path:
+    """The run directory of `seed` in the group directory `out`."""
+    return out / f"{config.name}__{config.agent.kind}__{seed}"
+
+
+def train_seeds(
+    config: ExperimentConfig,
+    *,
+    seeds: Sequence[int],
+    out: Path,
+    episodes: int | None = None,
+    replace: bool = False,
+    on_start: OnStart | None = None,
+    on_episode: OnEpisode | None = None,
+    should_stop: Callable[[], bool] | None = None,
+) -> list[TrainResult]:
+    """K seeds of one configuration in one process, in lock-step (an episode of each in turn), each into an
+    ordinary run directory `seed_run(out, config, seed)` that `resume`, `evaluate`, `play` and `simulate --policy`
+    read as any run; `out` holds `group.json`. Every seed learns exactly as it would alone (its own user, streams,
+    learner and checkpoints); `resume_seeds(out)` continues them all."""
+    episodes = config.train.episodes if episodes is None else episodes
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise ConfigError("command line", "--seeds", f"expected distinct seeds, got {list(seeds)}")
+    for seed in seeds:
+        try:
+            dataclasses.replace(config.train, episodes=episodes, seed=seed)
+        except ValueError as error:
+            raise ConfigError(config.file, "train", str(error)) from None
+    with contextlib.ExitStack() as held:
+        held.enter_context(
+            prepare(out, replace=replace, existing="continue it with --resume, or replace it with --force")
+        )
+        runs = [seed_run(out, config, seed) for seed in seeds]
+        for run in runs:
+            held.enter_context(prepare(run, replace=replace))
+        write_json_atomic(out / GROUP, {"seeds": list(seeds), "runs": [run.name for run in runs]})
+        sessions = [_start(config, run, episodes, seed) for run, seed in zip(runs, seeds, strict=True)]
+        return _run(sessions, on_start, on_episode, should_stop)
+
+
+def resume_seeds(
+    out: Path,
+    *,
+    episodes: int | None = None,
+    on_start: OnStart | None = None,
+    on_episode: OnEpisode | None = None,
+    should_stop: Callable[[], bool] | None = None,
+) -> list[TrainResult]:
+    """Continue every seed of the group directory `out` from its own last checkpoint, in lock-step again."""
+    with contextlib.ExitStack() as held:
+        held.enter_context(RunLock.acquire(out, option="--resume"))
+        runs = [out / name for name in read_group(out)]
+        for run in runs:
+            held.enter_context(RunLock.acquire(run, option="--resume"))
+            remove_stale_temporaries(run)
+        return _run([_continue(run, episodes) for run in runs], on_start, on_episode, should_stop)
+
+
+def read_group(out: Path) -> list[str]:
+    """The run directories' names listed in a group directory's `group.json`."""
+    file = out / GROUP
+    try:
+        names = json.loads(file.read_text(encoding="utf-8"))["runs"]
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, TypeError, KeyError) as error:
+        raise ConfigError(str(file), "<file>", f"not a group of seeds ({error})") from None
+    if not isinstance(names, list) or not all(isinstance(n, str) and n and "/" not in n for n in names):
+        raise ConfigError(str(file), "runs", f"expected the names of its run directories, got {names!r}")
+    return names
+
+
+def is_group(out: Path) -> bool:
+    return (out / GROUP).is_file()
 
 
 def _continue(out: Path, episodes: int | None) -> _Session:
@@ -225,44 +315,45 @@ def _continue(out: Path, episodes: int | None) -> _Session:
 
 
 def _run(
-    session: _Session,
+    sessions: Sequence[_Session],
     on_start: OnStart | None,
     on_episode: OnEpisode | None,
     should_stop: Callable[[], bool] | None,
-) -> TrainResult:
+) -> list[TrainResult]:
+    """Train the sessions in lock-step, an episode of each in turn (one session: a plain run); a stop request
+    is honoured after a round, with a checkpoint of every session."""
     if on_start is not None:
-        on_start(session.done, session.episodes)
-    every = session.config.train.checkpoint_every
-    executor, log, monitor = session.executor, session.log, session.monitor
+        for session in sessions:
+            on_start(session.done, session.episodes)
     stopped = False
     try:
         with _StopRequest() as stop:
-            while session.done < session.episodes:
-                first = session.done == 0
-                stats = executor.run_episode(
-                    session.rng, seed=RunSeeds(session.seed).integer("dialogues") if first else None
-                )
-                log.write(session.done, stats)
-                session.rewards.append(stats.reward)
-                session.done += 1
-                monitor.episode(session.done, stats, session.learner.epsilon)
-                if on_episode is not None:
-                    on_episode(session.done, stats)
+            while any(session.done < session.episodes for session in sessions):
+                for session in sessions:
+                    if session.done < session.episodes:
+                        stats = session.episode()
+                        if on_episode is not None:
+                            on_episode(session.done, stats)
                 asked = stop.requested or (should_stop is not None and should_stop())
-                if asked and session.done < session.episodes:
+                if asked and any(session.done < session.episodes for session in sessions):
                     stopped = True
                     break
-                if every and session.done % every == 0 and session.done < session.episodes:
-                    session.checkpoint()
-        session.checkpoint()
-        if not stopped:
-            session.learner.save(session.out, stamp=stamp(session.config))
+                for session in sessions:
+                    every = session.config.train.checkpoint_every
+                    if every and session.done % every == 0 and session.done < session.episodes:
+                        session.checkpoint()
+        for session in sessions:
+            session.checkpoint()
+            if not stopped:
+                session.learner.save(session.out, stamp=stamp(session.config))
     finally:
-        log.close()
-        monitor.close()
-    return TrainResult(
-        out=session.out, rewards=np.array(session.rewards), learner=session.learner, stopped=stopped
-    )
+        for session in sessions:
+            session.log.close()
+            session.monitor.close()
+    return [
+        TrainResult(out=s.out, rewards=np.array(s.rewards), learner=s.learner, stopped=stopped)
+        for s in sessions
+    ]
 
 
 def _settings_table(plain: dict[str, Any]) -> str:

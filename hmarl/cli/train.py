@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import re
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
-from hmarl.cli.common import Commands, Progress, at_least, command
+from hmarl.cli.common import Commands, Progress, at_least, command, stamped
 from hmarl.errors import ConfigError
 
 
@@ -35,6 +38,13 @@ def add(commands: Commands) -> None:
     )
     train.add_argument("--seed", type=int, metavar="S", help="seed (default: the file's train.seed)")
     train.add_argument(
+        "--seeds",
+        metavar="SPEC",
+        help="K seeds of the configuration in one process, in lock-step, e.g. 0-9 or 0,3,7: each into its own "
+        "run directory under --out (default: runs/{experiment}__{kind}__seeds-SPEC__{time}); --resume on that "
+        "directory continues them all",
+    )
+    train.add_argument(
         "--out", metavar="DIR", help="run directory (default: runs/{experiment}__{kind}__{seed}__{time})"
     )
     train.add_argument("--force", action="store_true", help="replace a run already in --out")
@@ -45,7 +55,7 @@ def add(commands: Commands) -> None:
 def run(args: argparse.Namespace) -> int:
     from hmarl.config import load_experiment, parse_override
     from hmarl.runs import default_directory
-    from hmarl.training import resume, train
+    from hmarl.training import is_group, resume, resume_seeds, train, train_seeds
 
     at_least(
         args.episodes, 1, "--episodes"
@@ -59,6 +69,8 @@ def run(args: argparse.Namespace) -> int:
                 "continues the run's own configuration: give only DIR (and --episodes)",
             )
         out = Path(args.resume)
+        if is_group(out):
+            return _report_group(out, resume_seeds, out=out, episodes=args.episodes, started=started)
         with Progress(f"train --resume {out.name}", total=args.episodes or 0) as progress:
             result = resume(out, episodes=args.episodes, on_start=progress.start, on_episode=progress.episode)
         name = out.name
@@ -69,8 +81,16 @@ def run(args: argparse.Namespace) -> int:
         if args.episodes is not None:
             overrides.append(("train.episodes", args.episodes, "--episodes"))
         if args.seed is not None:
+            if args.seeds is not None:
+                raise ConfigError("command line", "--seed", "give --seed or --seeds, not both")
             overrides.append(("train.seed", args.seed, "--seed"))
         config = load_experiment(args.config, overrides=overrides)
+        if args.seeds is not None:
+            seeds = parse_seeds(args.seeds)
+            out = Path(args.out or stamped(f"{config.name}__{config.agent.kind}__seeds-{args.seeds}"))
+            return _report_group(
+                out, train_seeds, config, seeds=seeds, out=out, replace=args.force, started=started
+            )
         out = (
             Path(args.out)
             if args.out
@@ -92,4 +112,48 @@ def run(args: argparse.Namespace) -> int:
         f"{result.mean_last(window):.2f}"
     )
     print(f"run written to {out} (tensorboard --logdir {out})")
+    return 0
+
+
+def parse_seeds(spec: str) -> list[int]:
+    """`0-9` (a range, both ends included), `0,3,7` (a list), or a mix: `0-4,9`."""
+    seeds: list[int] = []
+    for part in spec.split(","):
+        found = re.fullmatch(r"\s*(\d+)\s*(?:-\s*(\d+)\s*)?", part)
+        if found is None or (found[2] is not None and int(found[2]) < int(found[1])):
+            raise ConfigError("command line", "--seeds", f"expected seeds such as 0-9 or 0,3,7, got {spec!r}")
+        low = int(found[1])
+        seeds.extend(range(low, int(found[2] or low) + 1))
+    if len(set(seeds)) != len(seeds):
+        raise ConfigError("command line", "--seeds", f"a seed given twice in {spec!r}")
+    return seeds
+
+
+def _report_group(
+    directory: Path, run: Callable[..., Any], *given: Any, started: float, **settings: Any
+) -> int:
+    """Train or resume a group of seeds with one progress display, and report each seed's run."""
+    with Progress(f"train {directory.name}", total=0) as progress:
+        totals: list[int] = []
+
+        def on_start(done: int, total: int) -> None:
+            totals.append(total - done)
+            progress.start(0, sum(totals))
+
+        results = run(
+            *given, on_start=on_start, on_episode=lambda done, stats: progress.advance(1), **settings
+        )
+    seconds = time.perf_counter() - started
+    if any(result.stopped for result in results):
+        print(f"{directory.name}: stopped after {seconds:.1f} s; every seed has a checkpoint")
+        print(f"resume with: hmarl train --resume {directory}")
+        return 130
+    for result in results:
+        window = min(1000, result.episodes)
+        print(
+            f"  {result.out.name}: {result.episodes} episodes, mean reward over the last {window}: {result.mean_last(window):.2f}"
+        )
+    print(
+        f"{len(results)} seeds in {seconds:.1f} s, in one process; runs written to {directory} (tensorboard --logdir {directory})"
+    )
     return 0
