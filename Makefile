@@ -11,10 +11,12 @@ STAMP := $(VENV)/.installed
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
+	# -qq: errors only. pip warns about every configured package index it cannot read (some machines configure
+	# local ones that are absent); nothing of the project's warns, and an error still shows and stops the install.
+	$(BIN)/python -m pip install -qq --upgrade pip
 	# The CPU build first: a plain torch requirement would otherwise pull a multi-GB CUDA build.
-	$(BIN)/python -m pip install --quiet torch==2.13.0
-	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	$(BIN)/python -m pip install -qq torch==2.13.0
+	$(BIN)/python -m pip install -qq -e '.[dev]'
 	touch $(STAMP)
 
 run: $(STAMP)
