@@ -177,6 +177,10 @@ def write_run_info(directory: Path, plain: dict[str, Any], *, seed: int, episode
 def read_run_info(directory: Path) -> tuple[ExperimentConfig, int]:
     """The configuration and seed in a run directory's `run.json`, or a `ConfigError` naming what is wrong."""
     file = str(directory / RUN_INFO)
+    if (directory / GROUP).is_file() and not (directory / RUN_INFO).is_file():
+        members = sorted(p.name for p in directory.iterdir() if (p / RUN_INFO).is_file())
+        example = f": give one of its runs, e.g. {directory / members[0]}" if members else ""
+        raise ConfigError(str(directory), "RUN", f"is a group of seeds' runs{example}")
     try:
         saved = json.loads((directory / RUN_INFO).read_text(encoding="utf-8"))
         config = parse_experiment(saved["config"], file=file, base=directory)

@@ -34,6 +34,8 @@ def test_each_seed_of_a_group_is_its_single_run(kind: str, tmp_path: Path) -> No
         alone = train(config, out=tmp_path / f"alone{seed}", seed=seed)
         assert (result.out / "episodes.csv").read_bytes() == (alone.out / "episodes.csv").read_bytes()
         assert evaluate(result.out, episodes=3).mean_reward == evaluate(alone.out, episodes=3).mean_reward
+    with pytest.raises(ConfigError, match="is a group of seeds' runs: give one of its runs"):
+        evaluate(tmp_path / "group")
 
 
 def test_a_killed_group_resumes_to_the_uninterrupted_one(tmp_path: Path) -> None:
