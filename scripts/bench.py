@@ -17,7 +17,10 @@ Pairs, each a measurement of hmarl and an anchor taken in the same run, with the
   and indexed, the same target, loss, Adam, clipping and Polyak step);
 - neural `learn` per transition (storing in the replay buffer, an update every 4), against the plain loop
   storing into its tensors;
-- choices/s of the neural learner on one state, against the tabular learner's.
+- choices/s of the neural learner on one state, against the tabular learner's;
+- `neural_run`: episodes/s of one whole neural Quiz run (`hmarl train` of quiz_joint_neural, `--run-episodes`
+  episodes, 10,000 by default), against a tabular run (quiz_joint_tabular) of as many episodes, each run once
+  (a run is minutes long; `--run-episodes 0` leaves the row out).
 
 Each rate is the best of R interleaved repeats, so that a burst of load on a shared machine does not decide it.
 `--json` prints the rows as a JSON list of objects with keys name, rate, anchor, anchor_rate, ratio.
@@ -306,6 +309,22 @@ class PlainUpdate:
             torch._foreach_lerp_(self.target_parameters, self.parameters, 0.01)
 
 
+def whole_run(experiment: str, episodes: int) -> Callable[[], float]:
+    """Episodes/s of one `hmarl train` of `experiment` (its checkpoints and TensorBoard included)."""
+    from hmarl.config import load_experiment
+    from hmarl.paths import CONFIGS
+    from hmarl.training import train
+
+    config = load_experiment(CONFIGS / "experiments" / f"{experiment}.yaml")
+
+    def run() -> float:
+        start = time.perf_counter()
+        train(config, out=Path(tempfile.mkdtemp(prefix="hmarl-bench-")) / "run", episodes=episodes)
+        return episodes / (time.perf_counter() - start)
+
+    return run
+
+
 def best_of(repeats: int, run: Callable[[], float], anchor: Callable[[], float]) -> tuple[float, float]:
     best = anchor_best = 0.0
     for _ in range(repeats):
@@ -322,6 +341,9 @@ def main() -> None:
     parser.add_argument("--updates", type=int, default=300, help="neural updates per repeat")
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--json", action="store_true", help="print the rows as JSON")
+    parser.add_argument(
+        "--run-episodes", type=int, default=10_000, help="episodes of the neural_run row's runs"
+    )
     args = parser.parse_args()
     torch.set_num_threads(1)
     pairs: list[tuple[str, Callable[[], float], str, Callable[[], float]]] = [
@@ -379,9 +401,20 @@ def main() -> None:
                     bench.acting(20 * args.updates, tabular),
                 )
             )
+    once = set()
+    if args.run_episodes > 0:
+        pairs.append(
+            (
+                "neural_run",
+                whole_run("quiz_joint_neural", args.run_episodes),
+                "tabular run",
+                whole_run("quiz_joint_tabular", args.run_episodes),
+            )
+        )
+        once.add("neural_run")
     rows: list[dict[str, Any]] = []
     for name, run, anchor_name, anchor in pairs:
-        rate, anchor_rate = best_of(args.repeats, run, anchor)
+        rate, anchor_rate = best_of(1 if name in once else args.repeats, run, anchor)
         rows.append(
             {
                 "name": name,
