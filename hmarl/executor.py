@@ -13,6 +13,7 @@ from them before the next choice is made:
     for step in episode:
         for subtask, transition in step.transitions:
             learner.learn(subtask, transition)
+        learner.end_step()
     episode.stats
 
 `Executor.run_episode` is that loop, with an observer that sees every step (transcripts, play, monitoring):
@@ -228,6 +229,8 @@ class Executor:
                     measured = learner.learn(subtask, transition)
                     if measured is not None:
                         episode.measured.append((subtask.name, measured))
+                for subtask, measured in learner.end_step():
+                    episode.measured.append((subtask.name, measured))
             if observer is not None:
                 observer(step)
         return episode.stats

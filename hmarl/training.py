@@ -16,7 +16,7 @@ import dataclasses
 import json
 import signal
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType
@@ -26,11 +26,12 @@ import numpy as np
 
 from hmarl import checkpoints
 from hmarl.config import ExperimentConfig, parse_experiment
+from hmarl.domain.spec import Subtask
 from hmarl.envs import make_env
 from hmarl.errors import ConfigError
-from hmarl.executor import EpisodeStats, Executor, PrimitiveEnv, make_executor
+from hmarl.executor import EpisodeStats, Executor, PrimitiveEnv, Rollout, Step, make_executor
 from hmarl.files import write_json_atomic
-from hmarl.learners import Learner, make_learner, stamp
+from hmarl.learners import Learner, UpdateStats, group_learners, make_learner, stamp
 from hmarl.monitor import Monitor
 from hmarl.random_state import generator_from, generator_state
 from hmarl.runs import (
@@ -110,12 +111,40 @@ class _Session:
     monitor: Monitor
     rewards: list[float]
 
-    def episode(self) -> EpisodeStats:
-        """One more training episode (the first from the run's `dialogues` stream), logged."""
-        first = self.done == 0
-        stats = self.executor.run_episode(
-            self.rng, seed=RunSeeds(self.seed).integer("dialogues") if first else None
-        )
+    rollout: Rollout | None = None
+    _steps: Iterator[Step] | None = None
+
+    def advance(self) -> bool:
+        """One more primitive step of the episode under way (the first step of a new one if none is, the run's
+        first from its `dialogues` stream), learnt from; whether the episode ended with it."""
+        if self._steps is None:
+            first = self.done == 0
+            self.rollout = self.executor.rollout(
+                self.rng, seed=RunSeeds(self.seed).integer("dialogues") if first else None
+            )
+            self._steps = iter(self.rollout)
+        assert self.rollout is not None
+        step = next(self._steps)
+        learner, measured = self.learner, self.rollout.measured
+        for subtask, transition in step.transitions:
+            stats = learner.learn(subtask, transition)
+            if stats is not None:
+                measured.append((subtask.name, stats))
+        for subtask, stats in learner.end_step():
+            measured.append((subtask.name, stats))
+        return step.truncated or not step.change.stack
+
+    def measured(self, updates: Sequence[tuple[Subtask, UpdateStats]]) -> None:
+        """What a group's batched updates measured for this run, in the step just taken."""
+        assert self.rollout is not None
+        self.rollout.measured.extend((subtask.name, stats) for subtask, stats in updates)
+
+    def finish(self) -> EpisodeStats:
+        """Close the episode that ended with the last step, and log it."""
+        assert self._steps is not None and self.rollout is not None
+        next(self._steps, None)
+        stats = self.rollout.stats
+        self.rollout = self._steps = None
         self.log.write(self.done, stats)
         self.rewards.append(stats.reward)
         self.done += 1
@@ -320,28 +349,38 @@ def _run(
     on_episode: OnEpisode | None,
     should_stop: Callable[[], bool] | None,
 ) -> list[TrainResult]:
-    """Train the sessions in lock-step, an episode of each in turn (one session: a plain run); a stop request
-    is honoured after a round, with a checkpoint of every session."""
+    """Train the sessions in lock-step, a primitive step of each in turn (one session: a plain run), each
+    starting its next episode as soon as one ends. Learners that update in batches (`group_learners`) make the
+    updates every session's step owes once all have stepped. A stop request lets each session end the episode
+    under way, then checkpoints every session."""
     if on_start is not None:
         for session in sessions:
             on_start(session.done, session.episodes)
-    stopped = False
+    group = group_learners([s.learner for s in sessions]) if len(sessions) > 1 else None
+    stopping = False
     try:
         with _StopRequest() as stop:
-            while any(session.done < session.episodes for session in sessions):
-                for session in sessions:
-                    if session.done < session.episodes:
-                        stats = session.episode()
-                        if on_episode is not None:
-                            on_episode(session.done, stats)
-                asked = stop.requested or (should_stop is not None and should_stop())
-                if asked and any(session.done < session.episodes for session in sessions):
-                    stopped = True
-                    break
-                for session in sessions:
+            running = [s for s in sessions if s.done < s.episodes]
+            while running:
+                ended = [session.advance() for session in running]
+                if group is not None:
+                    updates = group.update()
+                    for session in running:
+                        session.measured(updates[sessions.index(session)])
+                stopping = stopping or stop.requested or (should_stop is not None and should_stop())
+                for session, end in zip(list(running), ended, strict=True):
+                    if not end:
+                        continue
+                    stats = session.finish()
+                    if on_episode is not None:
+                        on_episode(session.done, stats)
                     every = session.config.train.checkpoint_every
-                    if every and session.done % every == 0 and session.done < session.episodes:
+                    finished = session.done >= session.episodes
+                    if every and session.done % every == 0 and not finished:
                         session.checkpoint()
+                    if finished or stopping:
+                        running.remove(session)
+        stopped = stopping and any(s.done < s.episodes for s in sessions)
         for session in sessions:
             session.checkpoint()
             if not stopped:

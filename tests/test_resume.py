@@ -28,8 +28,8 @@ CASES = {
     "neural": (
         EXPERIMENTS / "quiz_joint_neural.yaml",
         [
-            "train.episodes=150",
-            "train.checkpoint_every=10",
+            "train.episodes=400",
+            "train.checkpoint_every=20",
             "agent.neural.learning_starts=64",
             "agent.neural.batch_size=16",
             "agent.neural.buffer_size=3000",

@@ -17,7 +17,7 @@ from hmarl.learners.base import (
     UpdateStats,
     smdp_target,
 )
-from hmarl.learners.factory import make_learner, stamp
+from hmarl.learners.factory import LearnerGroup, group_learners, make_learner, stamp
 from hmarl.learners.neural_config import NeuralConfig
 from hmarl.learners.tabular import AlphaSchedule, TabularConfig, TabularLearner
 
@@ -29,6 +29,7 @@ __all__ = [
     "AlphaSchedule",
     "JointAction",
     "Learner",
+    "LearnerGroup",
     "NeuralConfig",
     "NeuralLearner",
     "Policy",
@@ -36,6 +37,7 @@ __all__ = [
     "TabularConfig",
     "TabularLearner",
     "UpdateStats",
+    "group_learners",
     "make_learner",
     "smdp_target",
     "stamp",

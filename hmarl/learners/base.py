@@ -7,7 +7,7 @@ learner's choices and updates (the parity tests hold them to it).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple, Protocol, TypeVar
 
@@ -109,6 +109,11 @@ class Learner(Policy, Protocol):
 
     def learn(self, subtask: Subtask, transition: SubtaskTransition) -> UpdateStats | None:
         """Learn from one of the subtask's SMDP transitions; what was measured, if it made an update."""
+        ...
+
+    def end_step(self) -> Sequence[tuple[Subtask, UpdateStats]]:
+        """Called once after each primitive step's transitions were learnt: a learner that updates on a clock
+        of primitive steps (the neural one, from replay) makes its updates here; what each measured."""
         ...
 
     kind: str

@@ -1,12 +1,13 @@
-"""`make_learner`: the learner an experiment's `agent` settings describe, tabular or neural; `stamp`: what a
-saved learner was trained under."""
+"""`make_learner`: the learner an experiment's `agent` settings describe, tabular or neural; `group_learners`:
+K of them (one per seed) updated in batches; `stamp`: what a saved learner was trained under."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any, Protocol
 
-from hmarl.domain.spec import Domain
-from hmarl.learners.base import Learner
+from hmarl.domain.spec import Domain, Subtask
+from hmarl.learners.base import Learner, UpdateStats
 from hmarl.learners.neural_config import NeuralConfig
 from hmarl.learners.tabular import TabularConfig, TabularLearner
 
@@ -49,3 +50,22 @@ def stamp(config: ExperimentConfig) -> dict[str, Any]:
         "nonverbal": agent.nonverbal,
         "handcoded": None if agent.handcoded is None else agent.handcoded.name,
     }
+
+
+class LearnerGroup(Protocol):
+    """Learners of one configuration, one per seed, run in lock-step, whose updates are made in batches: after
+    every learner has learnt from its primitive step (`learn`, then `end_step`), `update` makes the updates they
+    owe; per learner, what each update measured."""
+
+    def update(self) -> list[list[tuple[Subtask, UpdateStats]]]: ...
+
+
+def group_learners(learners: Sequence[Learner]) -> LearnerGroup | None:
+    """The learners as a group that updates them in batches, or None if they learn alone (tables, networks
+    without replay): each then learns in its own `learn` and `end_step`."""
+    from hmarl.learners.neural import NeuralGroup, NeuralLearner
+
+    neural = [learner for learner in learners if isinstance(learner, NeuralLearner)]
+    if len(neural) != len(learners) or not neural[0].config.replay:
+        return None
+    return NeuralGroup(neural)

@@ -5,6 +5,10 @@ For a batch of a subtask's SMDP transitions (s, a, R, tau, s', terminal, allowed
     y = R + gamma**tau * (1 - terminal) * max_{a' allowed in s'} Q_target(s', a')
     loss = mean over the batch of weight * l(y - Q(s, a)),   l(d) = d**2 / 2 (`l2`) or Huber (`smooth_l1`)
 
+A batch may carry a leading seed dimension, [K, B], for the K networks of one subtask stacked side by side
+(`hmarl.learners.stacked`): the loss is then the sum over seeds of each seed's mean over its batch, so that each
+seed's gradient is its own, and the statistics are per seed.
+
 TorchRL's `DQNLoss` computes the same target on a network that outputs the whole joint grid, but runs at a
 fraction of a plain PyTorch loop's speed, and its multi-agent losses (VDN, QMIX) take the max per agent, which
 ignores the joint mask and overestimates. This loss gathers Q(s, a) from the heads without building the grid, and
@@ -15,7 +19,7 @@ Q(s, a) is exactly Q(s, a) - y, so plain SGD with learning rate alpha is the tab
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, Protocol
 
 import torch
 from tensordict import TensorDict, TensorDictBase
@@ -23,7 +27,6 @@ from tensordict.utils import NestedKey
 from torchrl.objectives import LossModule
 
 from hmarl.learners.base import smdp_target
-from hmarl.learners.networks import SubtaskQNetwork
 
 LossFunction = Literal["l2", "smooth_l1"]
 
@@ -35,6 +38,19 @@ NEXT_OBSERVATION = ("next", "observation")
 NEXT_MASK = ("next", "action_mask")
 TERMINATED = ("next", "terminated")
 WEIGHT = "weight"
+
+
+class QNetwork(Protocol):
+    """What the loss reads of a network: one subtask's (`hmarl.learners.networks.SubtaskQNetwork`), or K of
+    them stacked (`hmarl.learners.stacked.StackedQ`), whose tensors have a leading seed dimension."""
+
+    def __call__(self, observation: torch.Tensor) -> torch.Tensor:
+        """Q(s, a) of every joint action, [..., B, A]."""
+        ...
+
+    def head_values(self, observation: torch.Tensor) -> torch.Tensor: ...
+
+    def pair_values(self, heads: torch.Tensor, action: torch.Tensor) -> torch.Tensor: ...
 
 
 class SMDPQLoss(LossModule):  # type: ignore[misc]  # torchrl has no type hints
@@ -61,13 +77,14 @@ class SMDPQLoss(LossModule):  # type: ignore[misc]  # torchrl has no type hints
         weight: NestedKey = WEIGHT
 
     default_keys = _AcceptedKeys
-    out_keys = ["loss", "td_error", "q"]  # noqa: RUF012 - TorchRL's LossModule declares it so
-    """The loss, and (without gradient) the batch's mean absolute TD error and mean Q(s, a)."""
+    out_keys = ["loss", "seed_loss", "td_error", "q"]  # noqa: RUF012 - TorchRL's LossModule declares it so
+    """The loss minimised, and (without gradient, per seed if the batch has a seed dimension) the mean loss over
+    the batch, its mean absolute TD error and mean Q(s, a)."""
 
     def __init__(
         self,
-        network: SubtaskQNetwork,
-        target: SubtaskQNetwork | None,
+        network: QNetwork,
+        target: QNetwork | None,
         *,
         gamma: float,
         loss_function: LossFunction = "l2",
@@ -90,7 +107,7 @@ class SMDPQLoss(LossModule):  # type: ignore[misc]  # torchrl has no type hints
             masked_BA = torch.where(tensordict.get(keys.next_mask), q_BA, -torch.inf)
             terminal_B = tensordict.get(keys.terminated)
             # A terminal row's mask may be empty (its max is -inf): give it 0, which (1 - terminal) cancels.
-            next_max_B = torch.where(terminal_B, 0.0, masked_BA.amax(dim=1))
+            next_max_B = torch.where(terminal_B, 0.0, masked_BA.amax(dim=-1))
             target_B: torch.Tensor = smdp_target(
                 tensordict.get(keys.reward),
                 tensordict.get(keys.steps).to(q_BA.dtype),
@@ -113,6 +130,9 @@ class SMDPQLoss(LossModule):  # type: ignore[misc]  # torchrl has no type hints
         weight_B = tensordict.get(keys.weight, None)
         if weight_B is not None:
             per_sample_B = per_sample_B * weight_B
+        seed_loss = per_sample_B.mean(dim=-1)
         with torch.no_grad():
-            td_error, q = error_B.abs().mean(), q_B.mean()
-        return TensorDict(loss=per_sample_B.mean(), td_error=td_error, q=q, batch_size=[])
+            td_error, q = error_B.abs().mean(dim=-1), q_B.mean(dim=-1)
+        return TensorDict(
+            loss=seed_loss.sum(), seed_loss=seed_loss.detach(), td_error=td_error, q=q, batch_size=[]
+        )

@@ -2,10 +2,18 @@
 
 Each subtask M(i,j) has its own network (`hmarl.learners.networks`), wrapped as a `TensorDictModule` that reads
 `observation` (the encoded projected state) and writes `action_value` (Q over the flattened joint grid, what
-TorchRL's `QValueActor` reads), a target network, an optimiser, and a `TensorDictReplayBuffer` over a
-`LazyTensorStorage` of its SMDP transitions. The update is `hmarl.learners.loss.SMDPQLoss`:
+TorchRL's `QValueActor` reads), a target network, an optimiser, and a replay buffer of its SMDP transitions.
+The update is `hmarl.learners.loss.SMDPQLoss`:
 
     y = R + gamma**tau * (1 - terminal) * max_{a' allowed in s'} Q_target(s', a')
+
+With replay, updates run on a clock of primitive steps: after every `update_every`-th primitive step the learner
+learnt from (`end_step`), each subtask makes the updates it owes, one for every `update_every` transitions it
+stored from the `learning_starts`-th on (so a subtask updates as often as before, at most `update_every - 1`
+steps later). K learners of one configuration share that clock when they run in lock-step, so a
+`NeuralGroup` updates a subtask's K networks in one batched call (`hmarl.learners.stacked`), and a learner
+alone is a group of one: it learns the same way alone or in a batch. Without replay each transition is learnt
+from at once, a batch of one (the table-equivalent network of the parity tests).
 
 Acting is epsilon-greedy over the allowed pairs with the same draws as the tabular learner, the greedy choice
 being the masked joint argmax; it runs in numpy on views of the live parameters (`NumpyQ`), as one choice through
@@ -13,15 +21,15 @@ TorchRL's modules costs many times more. `NeuralLearner.table_equivalent` builds
 tabular learner, update for update.
 
 Randomness: the initial weights come from a torch generator on the `weights` stream of the learner's seed, each
-subtask's replay sampling from a child of its `replay` stream (`hmarl.seeding`); exploration uses the executor's
-numpy generator, as the tabular learner's.
+subtask's replay sampling from a numpy generator on a child of its `replay` stream (`hmarl.seeding`);
+exploration uses the executor's numpy generator, as the tabular learner's.
 """
 
 from __future__ import annotations
 
 import copy
 import dataclasses
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -46,7 +54,8 @@ from hmarl.learners.base import (
 from hmarl.learners.loss import OBSERVATION, SMDPQLoss
 from hmarl.learners.networks import NetworkShape, NumpyQ, SubtaskQNetwork
 from hmarl.learners.neural_config import NeuralConfig
-from hmarl.learners.replay import Record, SubtaskReplay, as_batch
+from hmarl.learners.replay import Record, as_batch
+from hmarl.learners.stacked import Pending, SubtaskStack, learning_rate, updates_owed
 from hmarl.learners.tabular import TabularConfig
 from hmarl.seeding import RunSeeds
 
@@ -57,9 +66,10 @@ _DTYPES = {"float32": torch.float32, "float64": torch.float64}
 
 
 class _SubtaskLearner:
-    """Everything one subtask learns with: network, target, optimiser, loss, replay buffer, counters.
+    """What one subtask of one learner learns with: network, target, counters; without replay also its own
+    optimiser and loss (with replay they are its row of the group's `SubtaskStack`).
 
-    `generator` draws the initial weights; `seed` seeds the replay's sampling."""
+    `generator` draws the initial weights; `replay_seed` seeds the replay's sampling."""
 
     def __init__(
         self,
@@ -67,30 +77,26 @@ class _SubtaskLearner:
         shape: NetworkShape,
         config: NeuralConfig,
         generator: torch.Generator,
-        seed: int,
+        replay_seed: int,
     ) -> None:
         self.subtask = subtask
+        self.replay_seed = replay_seed
         self.network = SubtaskQNetwork(shape)
         self.network.initialise(generator, constant=config.initial_weight)
         self.module = TensorDictModule(self.network, in_keys=[OBSERVATION], out_keys=[ACTION_VALUE])
         self.target: SubtaskQNetwork | None = None
         if config.target != "none":
             self.target = copy.deepcopy(self.network).requires_grad_(False)
-        self.parameters: list[torch.Tensor] = list(self.network.parameters())
-        self.target_parameters: list[torch.Tensor] = (
-            [] if self.target is None else list(self.target.parameters())
-        )
-        self.optimizer: torch.optim.Optimizer = (
-            torch.optim.Adam(self.parameters, lr=config.lr, foreach=True)
-            if config.optimizer == "adam"
-            else torch.optim.SGD(self.parameters, lr=config.lr, foreach=True)
-        )
-        self.loss = SMDPQLoss(self.network, self.target, gamma=config.gamma, loss_function=config.loss)
-        self.replay = (
-            SubtaskReplay(size=config.buffer_size, batch_size=config.batch_size, seed=seed, dtype=shape.dtype)
-            if config.replay
-            else None
-        )
+        self.optimizer: torch.optim.Optimizer | None = None
+        self.loss: SMDPQLoss | None = None
+        if not config.replay:
+            parameters = list(self.network.parameters())
+            self.optimizer = (
+                torch.optim.Adam(parameters, lr=config.lr, foreach=True)
+                if config.optimizer == "adam"
+                else torch.optim.SGD(parameters, lr=config.lr, foreach=True)
+            )
+            self.loss = SMDPQLoss(self.network, self.target, gamma=config.gamma, loss_function=config.loss)
         self.numpy = NumpyQ(self.network)
         self.stored = 0
         self.updates = 0
@@ -141,6 +147,13 @@ class NeuralLearner:
         ]
         self._split: dict[AllowedActions, tuple[np.ndarray, np.ndarray]] = {}
         self._masks: dict[AllowedActions, torch.Tensor] = {}
+        self.steps = 0
+        """Primitive steps learnt from (`end_step`): the clock of the updates from replay."""
+        self._window = False
+        self._group: NeuralGroup | None = None
+        self._member = 0
+        if config.replay:
+            NeuralGroup([self])
 
     @classmethod
     def table_equivalent(
@@ -278,6 +291,8 @@ class NeuralLearner:
         return mask
 
     def learn(self, subtask: Subtask, transition: SubtaskTransition) -> UpdateStats | None:
+        """Store one of the subtask's SMDP transitions for replay (the updates come at `end_step`), or, without
+        replay, learn from it at once."""
         if not transition.terminal and not transition.next_allowed:
             raise ValueError(
                 f"{subtask.label}: no joint action is allowed in the non-terminal state "
@@ -292,73 +307,82 @@ class NeuralLearner:
             if transition.terminal and self._index[subtask.index] is not None
             else self.encode(subtask, transition.next_state)
         )
+        action = verbal * subtask.joint_shape[1] + nonverbal
+        learner.stored += 1
+        if self._group is not None:
+            replay = self._group.stacks[subtask.index].replay
+            mask = replay.mask_number(transition.next_allowed)
+            waiting = Pending(
+                observation,
+                action,
+                transition.reward,
+                transition.tau,
+                next_observation,
+                mask,
+                transition.terminal,
+            )
+            replay.pending[self._member].append(waiting)
+            return None
         record = Record(
             observation,
-            verbal * subtask.joint_shape[1] + nonverbal,
+            action,
             transition.reward,
             transition.tau,
             next_observation,
             self._mask(transition.next_allowed),
             transition.terminal,
         )
-        learner.stored += 1
-        config = self.config
-        if learner.replay is None:
-            batch = as_batch([record], self._dtype)
-            return self._update(learner, batch, visits_key=(record.observation, record.action))
-        learner.replay.add(record)
-        if learner.stored < config.learning_starts or learner.stored % config.update_every:
-            return None
-        return self.update(subtask)
+        return self._update(learner, as_batch([record], self._dtype), visits_key=(observation, action))
+
+    def end_step(self) -> Sequence[tuple[Subtask, UpdateStats]]:
+        """The end of a primitive step whose transitions were learnt: after every `update_every`-th, each
+        subtask makes the updates from replay it owes (in a group of several learners, the group makes them
+        once every learner has stepped: `NeuralGroup.update`). What each update measured."""
+        if self._group is None:
+            return ()
+        self.steps += 1
+        if self.steps % self.config.update_every == 0:
+            self._window = True
+            if len(self._group.members) == 1:
+                return self._group.update()[0]
+        return ()
 
     def update(self, subtask: Subtask) -> UpdateStats:
-        """One update of the subtask's network from a batch of its replay buffer (what `learn` does every
-        `update_every` transitions, once `learning_starts` are stored)."""
-        learner = self._learners[subtask.index]
-        if learner.replay is None:
+        """One update of the subtask's network from a batch of its replay buffer now, owed or not."""
+        if self._group is None:
             raise ValueError(f"{subtask.label}: a learner without replay updates only from each transition")
         try:
-            batch = learner.replay.sample()
+            return self._group.update_one(self._member, subtask)
         except ValueError as error:
             raise ValueError(f"{subtask.label}: {error}") from None
-        return self._update(learner, batch, visits_key=None)
-
-    def _learning_rate(
-        self, learner: _SubtaskLearner, visits_key: tuple[tuple[int, ...], int] | None
-    ) -> float:
-        config = self.config
-        if config.lr_schedule == "constant":
-            return config.lr
-        if config.lr_schedule == "subtask_updates":
-            count = learner.updates
-        else:
-            assert visits_key is not None
-            count = learner.visits.get(visits_key, 0)
-        ratio = config.lr_scale / (config.lr_scale + count)
-        return config.lr * (ratio if config.lr_power == 1.0 else ratio**config.lr_power)
 
     def _update(
-        self, learner: _SubtaskLearner, batch: TensorDict, *, visits_key: tuple[tuple[int, ...], int] | None
+        self, learner: _SubtaskLearner, batch: TensorDict, *, visits_key: tuple[tuple[int, ...], int]
     ) -> UpdateStats:
+        """One update without replay, from one transition."""
         config = self.config
+        assert learner.optimizer is not None and learner.loss is not None
         if config.lr_schedule != "constant":
-            rate = self._learning_rate(learner, visits_key)
+            count = learner.visits.get(visits_key, 0) if config.lr_schedule == "visits" else learner.updates
+            rate = learning_rate(config, count)
             for group in learner.optimizer.param_groups:
                 group["lr"] = rate
         out = learner.loss(batch)
         learner.optimizer.zero_grad(set_to_none=True)
         out["loss"].backward()
         if config.grad_clip is not None:
-            torch.nn.utils.clip_grad_norm_(learner.parameters, config.grad_clip, foreach=True)
+            torch.nn.utils.clip_grad_norm_(list(learner.network.parameters()), config.grad_clip, foreach=True)
         learner.optimizer.step()
         learner.updates += 1
-        if visits_key is not None and config.lr_schedule == "visits":
+        if config.lr_schedule == "visits":
             learner.visits[visits_key] = learner.visits.get(visits_key, 0) + 1
         if learner.target is not None:
             if config.target == "soft":
-                torch._foreach_lerp_(learner.target_parameters, learner.parameters, config.target_rate)
+                torch._foreach_lerp_(
+                    list(learner.target.parameters()), list(learner.network.parameters()), config.target_rate
+                )
             elif learner.updates % config.target_every == 0:
-                torch._foreach_copy_(learner.target_parameters, learner.parameters)
+                learner.target.load_state_dict(learner.network.state_dict())
         return UpdateStats(
             td_error=out["td_error"].item(),
             q=out["q"].item(),
@@ -370,17 +394,23 @@ class NeuralLearner:
         """Everything needed to continue bit for bit: per subtask the network, target, optimiser, replay buffer
         (with its sampling generator) and counters; the epsilon schedule's position; the settings."""
         subtasks: dict[str, Any] = {}
+        group = self._group
         for learner in self._learners:
+            stack = None if group is None else group.stacks[learner.subtask.index]
             subtasks[learner.subtask.name] = {
-                "network": learner.network.state_dict(),
-                "target": None if learner.target is None else learner.target.state_dict(),
-                "optimizer": learner.optimizer.state_dict(),
-                "replay": None if learner.replay is None else learner.replay.state_dict(),
+                "network": _copied(learner.network.state_dict()),
+                "target": None if learner.target is None else _copied(learner.target.state_dict()),
+                "optimizer": (
+                    stack.optimizer_state(self._member)
+                    if stack is not None
+                    else learner.optimizer.state_dict()  # type: ignore[union-attr]
+                ),
+                "replay": None if stack is None else stack.replay.state(self._member),
                 "stored": learner.stored,
                 "updates": learner.updates,
                 "visits": [[list(s), a, n] for (s, a), n in learner.visits.items()],
             }
-        return {**self._header(), "subtasks": subtasks}
+        return {**self._header(), "steps": self.steps, "subtasks": subtasks}
 
     def _header(self) -> dict[str, Any]:
         """What a saved state must match to be loaded here, and the epsilon schedule's position."""
@@ -397,15 +427,20 @@ class NeuralLearner:
         for learner, part in self._matching(state).items():
             try:
                 self._load_networks(learner, part)
-                learner.optimizer.load_state_dict(part["optimizer"])
-                if learner.replay is not None:
-                    learner.replay.load_state_dict(part["replay"])
+                if self._group is None:
+                    learner.optimizer.load_state_dict(part["optimizer"])  # type: ignore[union-attr]
+                else:
+                    stack = self._group.stacks[learner.subtask.index]
+                    stack.optimizer_load(self._member, part["optimizer"])
+                    stack.replay.load_state(self._member, part["replay"])
                 learner.stored = int(part["stored"])
                 learner.updates = int(part["updates"])
                 learner.visits = {(tuple(s), int(a)): int(n) for s, a, n in part["visits"]}
             except (KeyError, TypeError, RuntimeError) as error:
                 raise ValueError(f"{learner.subtask.label}: the saved state does not fit ({error})") from None
         self.choices = int(state["choices"])
+        self.steps = int(state.get("steps", 0))
+        self._window = False
 
     def _matching(self, state: Mapping[str, Any]) -> dict[_SubtaskLearner, Mapping[str, Any]]:
         """Each subtask's part of a saved state, once the state is known to be this learner's."""
@@ -434,9 +469,10 @@ class NeuralLearner:
                 raise ValueError(
                     f"{learner.subtask.label}: the saved {name} holds values that are not finite"
                 )
-        learner.network.load_state_dict(part["network"])
-        if learner.target is not None:
-            learner.target.load_state_dict(part["target"])
+        with torch.no_grad():  # into the parameters' memory, which a group's stack shares
+            learner.network.load_state_dict(part["network"])
+            if learner.target is not None:
+                learner.target.load_state_dict(part["target"])
 
     def save(self, directory: Path, *, stamp: Mapping[str, Any] | None = None) -> None:
         """Write the networks (and target networks) to `directory/weights.pt`: what acting and evaluating need.
@@ -446,8 +482,8 @@ class NeuralLearner:
             state["run"] = dict(stamp)
         state["subtasks"] = {
             learner.subtask.name: {
-                "network": learner.network.state_dict(),
-                "target": None if learner.target is None else learner.target.state_dict(),
+                "network": _copied(learner.network.state_dict()),
+                "target": None if learner.target is None else _copied(learner.target.state_dict()),
             }
             for learner in self._learners
         }
@@ -476,3 +512,95 @@ def _plain(config: NeuralConfig) -> dict[str, Any]:
     plain = dataclasses.asdict(config)
     plain["hidden"] = list(config.hidden)
     return plain
+
+
+def _copied(state: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """A network's state apart from the live parameters (in a group they are views of a shared stack, which
+    `torch.save` would write whole)."""
+    return {name: tensor.clone() for name, tensor in state.items()}
+
+
+class NeuralGroup:
+    """K neural learners of one configuration (one per seed) whose updates from replay run as one batched call
+    per subtask (`hmarl.learners.stacked.SubtaskStack`). Each keeps its own networks, targets, optimiser state,
+    replay and counters, and learns exactly as it would alone; the caller steps every learner (`learn`, then
+    `end_step`) and then calls `update`.
+
+    Args:
+        members: the learners, each alone or in another group so far (its state moves into this one).
+    """
+
+    def __init__(self, members: Sequence[NeuralLearner]) -> None:
+        first = members[0]
+        if any(m.config != first.config or m.domain is not first.domain for m in members):
+            raise ValueError("a group's learners must share one domain and one configuration")
+        if not first.config.replay:
+            raise ValueError("only learners with replay update in batches")
+        saved = [None if m._group is None else m.state_dict() for m in members]
+        self.members = list(members)
+        self.stacks: list[SubtaskStack] = []
+        for subtask in first.domain.subtasks:
+            parts = [m._learners[subtask.index] for m in members]
+            targets = [p.target for p in parts if p.target is not None]
+            self.stacks.append(
+                SubtaskStack(
+                    [p.network for p in parts],
+                    targets if len(targets) == len(parts) else None,
+                    first.config,
+                    [p.replay_seed for p in parts],
+                )
+            )
+            for part in parts:
+                part.numpy = NumpyQ(part.network)
+        for number, (member, state) in enumerate(zip(members, saved, strict=True)):
+            member._group, member._member = self, number
+            if state is not None:
+                member.load_state_dict(state)
+
+    def update(self) -> list[list[tuple[Subtask, UpdateStats]]]:
+        """The updates owed by every learner whose `end_step` ended a window of `update_every` steps, a batched
+        call per subtask; per learner, what each of its updates measured."""
+        members = self.members
+        ready = [m._window for m in members]
+        measured: list[list[tuple[Subtask, UpdateStats]]] = [[] for _ in members]
+        if not any(ready):
+            return measured
+        config = members[0].config
+        for stack, subtask in zip(self.stacks, members[0].domain.subtasks, strict=True):
+            while True:
+                parts = [m._learners[subtask.index] for m in members]
+                due = [
+                    r and updates_owed(config, p.stored) > p.updates
+                    for r, p in zip(ready, parts, strict=True)
+                ]
+                if not any(due):
+                    break
+                self._apply(stack, subtask, due, measured)
+        for member in members:
+            member._window = False
+        return measured
+
+    def update_one(self, member: int, subtask: Subtask) -> UpdateStats:
+        """One update of one learner's subtask now."""
+        measured: list[list[tuple[Subtask, UpdateStats]]] = [[] for _ in self.members]
+        due = [number == member for number in range(len(self.members))]
+        self._apply(self.stacks[subtask.index], subtask, due, measured)
+        return measured[member][0][1]
+
+    def _apply(
+        self,
+        stack: SubtaskStack,
+        subtask: Subtask,
+        due: list[bool],
+        measured: list[list[tuple[Subtask, UpdateStats]]],
+    ) -> None:
+        parts = [m._learners[subtask.index] for m in self.members]
+        config = self.members[0].config
+        stats = stack.update(due, [learning_rate(config, p.updates) for p in parts])
+        for number, (part, result) in enumerate(zip(parts, stats, strict=True)):
+            if result is None:
+                continue
+            part.updates += 1
+            if config.target == "hard" and part.updates % config.target_every == 0:
+                stack.copy_target(number)
+            measured[number].append((subtask, result))

@@ -60,8 +60,8 @@ class NeuralConfig(Settings):
     learning_starts: int = setting(500, low=1)
     """Transitions a subtask stores before its first update."""
     update_every: int = setting(4, low=1)
-    """Transitions a subtask stores between two of its updates."""
-
+    """Transitions a subtask stores between two of its updates, and primitive steps between two rounds of
+    updates: at the end of every `update_every`-th primitive step, each subtask makes the updates it owes."""
     target: Target = "soft"
     """The bootstrap's network: `soft` (Polyak-averaged copy), `hard` (periodically copied), `none` (itself)."""
     target_rate: float = setting(0.01, low=0.0, high=1.0, open_low=True)

@@ -136,6 +136,10 @@ class TabularLearner:
         ratio = config.alpha_scale / (config.alpha_scale + count)
         return ratio if config.alpha_power == 1.0 else ratio**config.alpha_power
 
+    def end_step(self) -> tuple[()]:
+        """A table learns from each transition as it comes: nothing waits for the end of a step."""
+        return ()
+
     def learn(self, subtask: Subtask, transition: SubtaskTransition) -> UpdateStats:
         index = subtask.index
         state, action = transition.state, transition.action

@@ -1,0 +1,522 @@
+"""K seeds' networks of one subtask as one stacked tensor, updated in one batched call (issue 14).
+
+A researcher runs many seeds of one configuration; a small network's update costs as much for its number of
+torch operations (~10 us each on a laptop CPU) as for its arithmetic. So the K networks of a subtask, one per
+seed, live side by side: all parameters of a seed's network are one row of `flat` [K, P] (its target network
+one row of `target` [K, P], Adam's moments rows of `exp_avg`/`exp_avg_sq`), and one update of all K is a
+handful of batched operations: `bmm` over the seed dimension, one gradient-norm per row, one Adam step over
+[K, P], one Polyak average. Each seed's `SubtaskQNetwork` (what acting, `values`, TorchRL's modules and
+checkpoints see) holds views of its row, so every update shows there at once.
+
+Each seed keeps its own everything: weights, target, optimiser moments and step count, replay buffer and
+sampling generator, counters. An update is computed for all K rows and applied only to the seeds that are due
+(`due`): a seed that is not keeps its parameters, moments and target exactly (its step is multiplied by 0), and
+draws nothing. A seed alone is a stack of one, through the same code, so a seed learns the same way alone or
+in a batch.
+
+Replay: each seed's transitions of the subtask go to its rows of one stacked storage [K * size] (oldest
+overwritten, as TorchRL's `LazyTensorStorage` with its round-robin writer); the rows that waited since the
+last update of any seed are written in one indexed copy per key, and a batch of every seed is one indexed read
+per key. TorchRL's `TensorDictReplayBuffer` writes one buffer per call (an `extend` costs ~300 us here, as much
+for one row as for forty), so K buffers cannot be written or sampled in one call; the storage's layout and its
+keys are TorchRL's (`hmarl.learners.loss`). Allowed-action masks of next states are stored as numbers into a
+table of the distinct masks seen (a subtask sees a few hundred), not as one boolean grid per transition.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import numpy as np
+import torch
+from tensordict import TensorDict
+from torch import nn
+
+from hmarl.domain.spec import AllowedActions
+from hmarl.learners.base import UpdateStats
+from hmarl.learners.loss import (
+    ACTION,
+    NEXT_MASK,
+    NEXT_OBSERVATION,
+    OBSERVATION,
+    REWARD,
+    STEPS,
+    TERMINATED,
+    SMDPQLoss,
+)
+from hmarl.learners.networks import OneHotLinear, SubtaskQNetwork
+from hmarl.learners.neural_config import NeuralConfig
+from hmarl.random_state import generator_from, generator_state
+
+ADAM_BETAS = (0.9, 0.999)
+ADAM_EPS = 1e-8
+"""torch.optim.Adam's defaults."""
+
+
+class Pending(NamedTuple):
+    """One SMDP transition of a seed's subtask, encoded, waiting to be written into the replay storage."""
+
+    observation: tuple[int, ...]
+    action: int
+    reward: float
+    tau: int
+    next_observation: tuple[int, ...]
+    mask: int
+    """The next state's allowed mask, as its number in the stack's table of masks."""
+    terminal: bool
+
+
+@dataclass(frozen=True)
+class _Layer:
+    """Where one layer's weight and bias lie in a row of `flat`."""
+
+    weight: slice
+    weight_shape: tuple[int, ...]
+    """One seed's weight: [inputs, outputs] on the one-hot code, nn.Linear's [outputs, inputs] after it."""
+    bias: slice | None
+    on_code: bool
+
+
+class StackedQ(nn.Module):
+    """K networks of one subtask evaluated side by side from rows of a stacked parameter tensor [K, P]: the
+    `hmarl.learners.loss.QNetwork` that `SMDPQLoss` reads, on batches [K, B, ...]."""
+
+    def __init__(self, stack: SubtaskStack, parameters: torch.Tensor) -> None:
+        super().__init__()
+        self.stack = stack
+        seeds = parameters.shape[0]
+        # Each layer's weight [K, ...] and bias [K, 1, O] as views of the rows, made once: a view costs an
+        # operation per forward, and autograd can go back through the same view in every backward pass.
+        self.layers = [
+            (
+                layer.on_code,
+                parameters[:, layer.weight].view(seeds, *layer.weight_shape),
+                None if layer.bias is None else parameters[:, layer.bias].unsqueeze(1),
+            )
+            for layer in stack.layers
+        ]
+
+    def head_values(self, observation_KBI: torch.Tensor) -> torch.Tensor:
+        stack = self.stack
+        x_KBF = observation_KBI
+        for on_code, weight, bias_K1O in self.layers:
+            if on_code:
+                x_KBF = stack.on_code(x_KBF, weight, bias_K1O)
+                continue
+            x_KBF = torch.relu(x_KBF)
+            weight_KFO = weight.transpose(1, 2)
+            x_KBF = (
+                torch.bmm(x_KBF, weight_KFO)
+                if bias_K1O is None
+                else torch.baddbmm(bias_K1O, x_KBF, weight_KFO)
+            )
+        return x_KBF
+
+    def pair_values(self, heads_KBO: torch.Tensor, action_KB: torch.Tensor) -> torch.Tensor:
+        seeds, batch = action_KB.shape
+        network = self.stack.network
+        return network.pair_values(heads_KBO.reshape(seeds * batch, -1), action_KB.reshape(-1)).view(
+            seeds, batch
+        )
+
+    def forward(self, observation_KBI: torch.Tensor) -> torch.Tensor:
+        seeds, batch = observation_KBI.shape[:2]
+        heads_KBO = self.head_values(observation_KBI)
+        return self.stack.network.joint_values(heads_KBO.reshape(seeds * batch, -1)).view(seeds, batch, -1)
+
+
+class SubtaskStack:
+    """One subtask's K networks, targets, optimiser state and replay storage (see the module docstring).
+
+    Args:
+        networks: each seed's network; its parameters are copied into a row and become views of that row.
+        targets: each seed's target network (treated alike), or None without target networks.
+        config: the learners' settings (all K share them).
+        seeds: per seed, the seed of its replay sampling generator.
+    """
+
+    def __init__(
+        self,
+        networks: Sequence[SubtaskQNetwork],
+        targets: Sequence[SubtaskQNetwork] | None,
+        config: NeuralConfig,
+        seeds: Sequence[int],
+    ) -> None:
+        self.config = config
+        self.network = networks[0]
+        self.seeds = len(networks)
+        self.layers = self._layout(self.network)
+        shape = self.network.shape
+        self.dtype = shape.dtype
+        self.offsets = self.network.offsets
+        rows = [torch.cat([p.detach().reshape(-1) for p in net.parameters()]) for net in networks]
+        self.flat = torch.stack(rows).requires_grad_(True)
+        self.target: torch.Tensor | None = None
+        if targets is not None:
+            self.target = torch.stack([torch.cat([p.reshape(-1) for p in t.parameters()]) for t in targets])
+        for k, network in enumerate(networks):
+            _bind(network, self.flat.detach()[k], self.layers)
+        for k, target in enumerate(targets or ()):
+            assert self.target is not None
+            _bind(target, self.target[k], self.layers)
+        width = self.flat.shape[1]
+        self.exp_avg = torch.zeros(self.seeds, width, dtype=self.dtype)
+        self.exp_avg_sq = torch.zeros(self.seeds, width, dtype=self.dtype)
+        self.steps = [0] * self.seeds
+        """Adam's step count of each seed."""
+        self._beta2 = torch.tensor(ADAM_BETAS[1], dtype=self.dtype)
+        self._one = torch.tensor(1.0, dtype=self.dtype)
+        self.online = StackedQ(self, self.flat)
+        self.loss = SMDPQLoss(
+            self.online,
+            None if self.target is None else StackedQ(self, self.target),
+            gamma=config.gamma,
+            loss_function=config.loss,
+        )
+        self.replay = StackedReplay(
+            self.seeds, size=config.buffer_size, batch_size=config.batch_size, seeds=seeds, dtype=self.dtype,
+            inputs=len(shape.sizes), actions=shape.verbal * shape.nonverbal,
+        )  # fmt: skip
+        self.inputs = self.network.inputs
+
+    @staticmethod
+    def _layout(network: SubtaskQNetwork) -> list[_Layer]:
+        layers: list[_Layer] = []
+        modules = [m for m in (*network.trunk, network.heads) if isinstance(m, nn.Linear | OneHotLinear)]
+        start = 0
+        for module in modules:
+            weight: torch.Tensor = module.weight
+            weight_slice = slice(start, start + weight.numel())
+            start += weight.numel()
+            bias_slice = None
+            bias: torch.Tensor | None = module.bias
+            if bias is not None:
+                bias_slice = slice(start, start + bias.numel())
+                start += bias.numel()
+            layers.append(
+                _Layer(weight_slice, tuple(weight.shape), bias_slice, isinstance(module, OneHotLinear))
+            )
+        return layers
+
+    def on_code(
+        self, observation_KBI: torch.Tensor, weight_KDO: torch.Tensor, bias_K1O: torch.Tensor | None
+    ) -> torch.Tensor:
+        """The first layer, on the one-hot code of each seed's encoded states: the code multiplied out for a
+        small code, its hot rows gathered for a large one (as `OneHotLinear`)."""
+        seeds, batch, _ = observation_KBI.shape
+        columns_KBI = observation_KBI + self.offsets
+        if self.inputs > OneHotLinear.dense_limit:
+            rows_K11 = torch.arange(seeds).view(seeds, 1, 1)
+            out_KBO = weight_KDO[rows_K11, columns_KBI].sum(dim=2)
+            return out_KBO if bias_K1O is None else out_KBO + bias_K1O
+        code_KBD = torch.zeros(seeds, batch, self.inputs, dtype=self.dtype)
+        code_KBD.scatter_(2, columns_KBI, 1.0)
+        return (
+            torch.bmm(code_KBD, weight_KDO)
+            if bias_K1O is None
+            else torch.baddbmm(bias_K1O, code_KBD, weight_KDO)
+        )
+
+    def update(self, due: Sequence[bool], learning_rates: Sequence[float]) -> list[UpdateStats | None]:
+        """One update of every due seed's network from a batch of its replay (the others keep everything):
+        loss, gradient-norm clipping per seed, the optimiser's step, the target's. Per seed, what it measured."""
+        config = self.config
+        batch = self.replay.sample(due)
+        out = self.loss(batch)
+        self.flat.grad = None
+        out["loss"].backward()
+        gradient_KP = self.flat.grad
+        assert gradient_KP is not None
+        every = all(due)
+        # A seed's weight in each moving average: 1 where due, 0 where not (python numbers when all are due).
+        due_K1: torch.Tensor | float = 1.0 if every else torch.tensor(due, dtype=self.dtype).unsqueeze(1)
+        with torch.no_grad():
+            if config.grad_clip is not None:
+                norm_K1 = torch.linalg.vector_norm(gradient_KP, dim=1, keepdim=True)
+                gradient_KP.mul_(torch.clamp(config.grad_clip / (norm_K1 + 1e-6), max=1.0))
+            if config.optimizer == "adam":
+                self._adam(gradient_KP, due, due_K1, learning_rates)
+            else:
+                rates = [rate if wanted else 0.0 for rate, wanted in zip(learning_rates, due, strict=True)]
+                self.flat.sub_(gradient_KP * torch.tensor(rates, dtype=self.dtype).unsqueeze(1))
+            if self.target is not None and config.target == "soft":
+                self.target.lerp_(self.flat, due_K1 * config.target_rate)
+        rows = torch.stack([out["seed_loss"], out["td_error"], out["q"]]).tolist()
+        samples = batch.batch_size[1]
+        return [
+            UpdateStats(td_error=rows[1][k], q=rows[2][k], loss=rows[0][k], samples=samples)
+            if due[k]
+            else None
+            for k in range(self.seeds)
+        ]
+
+    def _adam(
+        self,
+        gradient_KP: torch.Tensor,
+        due: Sequence[bool],
+        due_K1: torch.Tensor | float,
+        learning_rates: Sequence[float],
+    ) -> None:
+        """torch.optim.Adam's step (its formulas, bias corrections in double precision) with a step count per
+        seed; a seed not due moves by 0 and keeps its moments (its weights in the moving averages are 0 and 1)."""
+        beta1, beta2 = ADAM_BETAS
+        step_sizes, corrections = [], []
+        for seed, wanted in enumerate(due):
+            if wanted:
+                self.steps[seed] += 1
+                step = self.steps[seed]
+                step_sizes.append(learning_rates[seed] / (1 - beta1**step))
+                corrections.append(math.sqrt(1 - beta2**step))
+            else:
+                step_sizes.append(0.0)
+                corrections.append(1.0)
+        self.exp_avg.lerp_(gradient_KP, due_K1 * (1 - beta1))
+        if isinstance(due_K1, float):
+            self.exp_avg_sq.mul_(beta2).add_(gradient_KP.square().mul_(1 - beta2))
+        else:
+            keep_K1 = torch.where(due_K1 > 0, self._beta2, self._one)
+            self.exp_avg_sq.mul_(keep_K1).add_(gradient_KP.square().mul_(due_K1 * (1 - beta2)))
+        numbers = torch.tensor([step_sizes, corrections], dtype=self.dtype).unsqueeze(2)
+        denominator_KP = (self.exp_avg_sq.sqrt() / numbers[1]).add_(ADAM_EPS)
+        self.flat.sub_(self.exp_avg * numbers[0] / denominator_KP)
+
+    def copy_target(self, seed: int) -> None:
+        """A hard target update of one seed: its target row becomes its network's row."""
+        if self.target is not None:
+            with torch.no_grad():
+                self.target[seed].copy_(self.flat[seed])
+
+    def optimizer_state(self, seed: int) -> dict[str, Any]:
+        return {
+            "exp_avg": self.exp_avg[seed].clone(),
+            "exp_avg_sq": self.exp_avg_sq[seed].clone(),
+            "step": self.steps[seed],
+        }
+
+    def optimizer_load(self, seed: int, state: dict[str, Any]) -> None:
+        for name in ("exp_avg", "exp_avg_sq"):
+            saved = state[name]
+            mine: torch.Tensor = getattr(self, name)
+            if not isinstance(saved, torch.Tensor) or saved.shape != mine[seed].shape:
+                raise ValueError(f"the optimiser's {name} has another shape")
+            mine[seed].copy_(saved)
+        self.steps[seed] = int(state["step"])
+
+
+def _bind(network: SubtaskQNetwork, row: torch.Tensor, layers: Sequence[_Layer]) -> None:
+    """Make the network's parameters views of one row of a stack (no gradient: the stack is what learns)."""
+    modules = [m for m in (*network.trunk, network.heads) if isinstance(m, nn.Linear | OneHotLinear)]
+    for module, layer in zip(modules, layers, strict=True):
+        module.weight = nn.Parameter(row[layer.weight].view(layer.weight_shape), requires_grad=False)
+        if layer.bias is not None:
+            module.bias = nn.Parameter(row[layer.bias], requires_grad=False)
+
+
+class StackedReplay:
+    """The replay storage of one subtask's K seeds: seed k's transition number n is row k * size + n % size.
+
+    Args:
+        count: seeds.
+        size: transitions kept per seed (its oldest are overwritten).
+        batch_size: transitions per drawn batch.
+        seeds: per seed, the seed of its own sampling generator (a numpy one: a draw costs ~2 us, a torch
+            generator's ~10 us, and K of them are drawn per update).
+        dtype: the rewards' number type.
+        inputs: numbers per encoded state.
+        actions: joint actions of the subtask (the width of a mask).
+    """
+
+    def __init__(
+        self,
+        count: int,
+        *,
+        size: int,
+        batch_size: int,
+        seeds: Sequence[int],
+        dtype: torch.dtype,
+        inputs: int,
+        actions: int,
+    ) -> None:
+        self.count, self.size, self.batch_size, self.dtype = count, size, batch_size, dtype
+        self.inputs, self.actions = inputs, actions
+        self.generators = [np.random.default_rng(seed) for seed in seeds]
+        self.written = [0] * count
+        """Per seed, the transitions written so far (the next one goes to row written % size)."""
+        self.pending: list[list[Pending]] = [[] for _ in range(count)]
+        self._storage: dict[str, torch.Tensor] | None = None
+        self._masks = torch.ones(1, actions, dtype=torch.bool)
+        """The distinct masks seen, by number; number 0 (every action) is what a row never written holds."""
+        self._numbers: dict[int, int] = {}
+        self._by_bytes: dict[bytes, int] = {self._masks[0].numpy().tobytes(): 0}
+        self._held: list[AllowedActions] = []
+        self._batch: TensorDict | None = None
+        self._rows: dict[str, torch.Tensor] = {}
+        self._index: np.ndarray = np.zeros(count * batch_size, dtype=np.int64)
+
+    def __len__(self) -> int:
+        return self.count
+
+    def held(self, seed: int) -> int:
+        """Transitions of `seed` held, those still waiting included."""
+        return min(self.written[seed] + len(self.pending[seed]), self.size)
+
+    def mask_number(self, allowed: AllowedActions) -> int:
+        """The number of the allowed set's mask in the table (added when first seen)."""
+        number = self._numbers.get(id(allowed))
+        if number is None:
+            number = self._intern(allowed.mask.reshape(-1))
+            self._numbers[id(allowed)] = number
+            self._held.append(allowed)  # keeps the id from being reused
+        return number
+
+    def _intern(self, mask: np.ndarray) -> int:
+        key = np.ascontiguousarray(mask, dtype=bool).tobytes()
+        number = self._by_bytes.get(key)
+        if number is None:
+            number = self._by_bytes[key] = len(self._masks)
+            self._masks = torch.cat([self._masks, torch.from_numpy(mask.astype(bool)).unsqueeze(0)])
+        return number
+
+    def _tensors(self) -> dict[str, torch.Tensor]:
+        if self._storage is None:
+            rows, inputs = self.count * self.size, self.inputs
+            self._storage = {
+                OBSERVATION: torch.zeros(rows, inputs, dtype=torch.long),
+                ACTION: torch.zeros(rows, dtype=torch.long),
+                STEPS: torch.ones(rows, dtype=torch.long),
+                "reward": torch.zeros(rows, dtype=self.dtype),
+                "next_observation": torch.zeros(rows, inputs, dtype=torch.long),
+                "mask": torch.zeros(rows, dtype=torch.long),
+                # A row never written is terminal: it bootstraps on nothing, whatever it holds.
+                "terminated": torch.ones(rows, dtype=torch.bool),
+            }
+        return self._storage
+
+    def flush(self) -> None:
+        """Write every seed's waiting transitions into its rows, in order, in one indexed copy per key."""
+        rows: list[Pending] = []
+        positions: list[int] = []
+        for seed, waiting in enumerate(self.pending):
+            if waiting:
+                base, written = seed * self.size, self.written[seed]
+                positions += [base + (written + i) % self.size for i in range(len(waiting))]
+                rows += waiting
+                self.written[seed] = written + len(waiting)
+                self.pending[seed] = []
+        if not rows:
+            return
+        storage = self._tensors()
+        index = torch.tensor(positions, dtype=torch.long)
+        columns = list(zip(*rows, strict=True))
+        observation, action, reward, tau, next_observation, mask, terminal = columns
+        for key, values, dtype in (
+            (OBSERVATION, observation, torch.long),
+            (ACTION, action, torch.long),
+            (STEPS, tau, torch.long),
+            ("reward", reward, self.dtype),
+            ("next_observation", next_observation, torch.long),
+            ("mask", mask, torch.long),
+            ("terminated", terminal, torch.bool),
+        ):
+            storage[key].index_copy_(0, index, torch.tensor(values, dtype=dtype))
+
+    def sample(self, due: Sequence[bool]) -> TensorDict:
+        """A batch [K, B] drawn uniformly with replacement from each due seed's rows by its own generator; a
+        seed not due draws nothing (its part of the batch holds whatever it held). The same tensordict object
+        each time, overwritten."""
+        self.flush()
+        storage = self._tensors()
+        batch = self.batch_size
+        for seed, wanted in enumerate(due):
+            if wanted:
+                held = min(self.written[seed], self.size)
+                if held == 0:
+                    raise ValueError("the replay buffer is empty")
+                drawn = self.generators[seed].integers(held, size=batch)
+                self._index[seed * batch : (seed + 1) * batch] = drawn + seed * self.size
+        index = torch.from_numpy(self._index)
+        if self._batch is None:
+            self._rows = {key: storage[key][index] for key in storage}
+            self._rows["next_mask"] = self._masks[self._rows["mask"]]
+            shaped = {
+                key: tensor.view(self.count, batch, *tensor.shape[1:]) for key, tensor in self._rows.items()
+            }
+            self._batch = TensorDict(
+                {name: shaped[key] for name, key in _BATCH_KEYS}, batch_size=[self.count, batch]
+            )
+            return self._batch
+        for key, tensor in storage.items():
+            torch.index_select(tensor, 0, index, out=self._rows[key])
+        torch.index_select(self._masks, 0, self._rows["mask"], out=self._rows["next_mask"])
+        return self._batch
+
+    def state(self, seed: int) -> dict[str, Any]:
+        """One seed's rows in storage order (masks written out), named as TorchRL's keys, with the number of
+        transitions written (the writer's position) and its generator."""
+        self.flush()
+        held = min(self.written[seed], self.size)
+        state: dict[str, Any] = {
+            "stored": self.written[seed],
+            "generator": generator_state(self.generators[seed]),
+        }
+        if held:
+            storage = self._tensors()
+            rows = slice(seed * self.size, seed * self.size + held)
+            state["data"] = {name: storage[key][rows].clone() for name, key in _SAVED_KEYS}
+            state["data"]["next.action_mask"] = self._masks[storage["mask"][rows]]
+        return state
+
+    def load_state(self, seed: int, state: dict[str, Any]) -> None:
+        self.pending[seed] = []
+        written = int(state["stored"])
+        held = min(written, self.size)
+        if held:
+            data = state["data"]
+            storage = self._tensors()
+            rows = slice(seed * self.size, seed * self.size + held)
+            for name, key in _SAVED_KEYS:
+                storage[key][rows] = data[name]
+            masks = data["next.action_mask"].numpy()
+            storage["mask"][rows] = torch.tensor([self._intern(mask) for mask in masks], dtype=torch.long)
+        self.written[seed] = written
+        self.generators[seed] = generator_from(state["generator"])
+
+
+_BATCH_KEYS = (
+    (OBSERVATION, OBSERVATION),
+    (ACTION, ACTION),
+    (STEPS, STEPS),
+    (REWARD, "reward"),
+    (NEXT_OBSERVATION, "next_observation"),
+    (NEXT_MASK, "next_mask"),
+    (TERMINATED, "terminated"),
+)
+"""The loss's keys (TorchRL's) and the storage's tensors they are read from."""
+_SAVED_KEYS = (
+    ("observation", OBSERVATION),
+    ("action", ACTION),
+    ("steps_to_next_obs", STEPS),
+    ("next.reward", "reward"),
+    ("next.observation", "next_observation"),
+    ("next.terminated", "terminated"),
+)
+
+
+def learning_rate(config: NeuralConfig, updates: int) -> float:
+    """The learning rate of a seed's next update of a subtask after `updates` of them (`lr_schedule`)."""
+    if config.lr_schedule == "constant":
+        return config.lr
+    ratio = config.lr_scale / (config.lr_scale + updates)
+    return config.lr * (ratio if config.lr_power == 1.0 else ratio**config.lr_power)
+
+
+def updates_owed(config: NeuralConfig, stored: int) -> int:
+    """How many updates a subtask owes after storing `stored` transitions: one at every `update_every`-th, from
+    the `learning_starts`-th on."""
+    if stored < config.learning_starts:
+        return 0
+    every = config.update_every
+    return stored // every - (config.learning_starts - 1) // every
