@@ -1,7 +1,9 @@
 """Comparing learners over seeds: the paper's Figure 2 measure, mean reward over the last 1000 episodes.
 
-Each (learner, seed) run is an independent `hmarl.training.train` into its own run directory; runs go to worker
-processes and come back in a fixed order, so the table does not depend on how many workers ran them. Ctrl-C
+Each (learner, seed) run goes into its own run directory. A worker process trains K seeds of one learner together
+(`hmarl.training.train_together`: in lock-step, a neural learner's updates batched), each seed exactly as it would
+alone; the seeds are split into as many groups as keep every worker busy. Results come back in a fixed order, so
+the table does not depend on how many workers ran them. Ctrl-C
 stops every running worker at the end of its episode, with a checkpoint (each run can then be resumed), and
 starts no other.
 """
@@ -25,7 +27,7 @@ from hmarl.errors import ConfigError
 from hmarl.executor import EpisodeStats
 from hmarl.files import write_json_atomic
 from hmarl.runs import prepare
-from hmarl.training import train
+from hmarl.training import train_together
 
 # Two-sided 95 % critical values of Student's t for 1 to 30 degrees of freedom.
 _T95 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131,
@@ -87,13 +89,31 @@ def _report(done: int, stats: EpisodeStats) -> None:
         _queue.put(_REPORT_EVERY)
 
 
-def _run(job: tuple[ExperimentConfig, int, int, str, int]) -> tuple[float, list[float], bool]:
-    config, seed, episodes, out, window = job
+Job = tuple[ExperimentConfig, tuple[int, ...], int, tuple[str, ...], int]
+"""One worker's task: a configuration, its seeds, episodes, the seeds' run directories, the final window."""
+Outcome = tuple[float, list[float], bool]
+"""Per run: the mean reward over the final window, every episode's reward, whether it was stopped."""
+
+
+def _run(job: Job) -> list[Outcome]:
+    config, seeds, episodes, outs, window = job
     if _stop is not None and _stop.is_set():  # queued before the stop: never started
-        return math.nan, [], True
+        return [(math.nan, [], True) for _ in seeds]
     asked = None if _stop is None else _stop.is_set
-    result = train(config, out=Path(out), episodes=episodes, seed=seed, on_episode=_report, should_stop=asked)
-    return result.mean_last(window), result.rewards.tolist(), result.stopped
+    results = train_together(
+        config, seeds=seeds, runs=[Path(out) for out in outs], episodes=episodes,
+        on_episode=_report, should_stop=asked,
+    )  # fmt: skip
+    return [(result.mean_last(window), result.rewards.tolist(), result.stopped) for result in results]
+
+
+def groups(seeds: Sequence[int], learners: int, workers: int) -> list[tuple[int, ...]]:
+    """The seeds split into consecutive groups, one worker's task each: as few groups as give every worker a
+    task (the learners' number of tasks rounded up to a multiple of the workers)."""
+    tasks = -(-learners // workers) * workers
+    per_learner = max(1, min(len(seeds), -(-tasks // learners)))
+    size = -(-len(seeds) // per_learner)
+    return [tuple(seeds[start : start + size]) for start in range(0, len(seeds), size)]
 
 
 def compare(
@@ -120,14 +140,16 @@ def compare(
             f"the same experiment given twice: {', '.join(repeated)} (compare differs)",
         )
     window = min(window, episodes)
-    jobs = [
-        (config, seed, episodes, str(out / f"{config.name}__{config.agent.kind}__{seed}"), window)
+    seeds = list(seeds)
+    jobs: list[Job] = [
+        (config, group, episodes, tuple(str(_run_directory(out, config, seed)) for seed in group), window)
         for config in configs
-        for seed in seeds
+        for group in groups(seeds, len(configs), workers)
     ]
     for job in jobs:  # every run directory checked before any training starts
-        prepare(Path(job[3]), replace=False, existing=_EXISTING.format(run=job[3])).release()
-    outcomes = _run_all(jobs, workers, progress, out)
+        for run in job[3]:
+            prepare(Path(run), replace=False, existing=_EXISTING.format(run=run)).release()
+    outcomes = [outcome for outcomes in _run_all(jobs, workers, progress, out) for outcome in outcomes]
     results = []
     for number, config in enumerate(configs):
         mine = outcomes[number * len(seeds) : (number + 1) * len(seeds)]
@@ -153,18 +175,17 @@ def compare(
     return results
 
 
-def _run_all(
-    jobs: list[tuple[ExperimentConfig, int, int, str, int]],
-    workers: int,
-    progress: Progress | None,
-    out: Path,
-) -> list[tuple[float, list[float], bool]]:
+def _run_directory(out: Path, config: ExperimentConfig, seed: int) -> Path:
+    return out / f"{config.name}__{config.agent.kind}__{seed}"
+
+
+def _run_all(jobs: list[Job], workers: int, progress: Progress | None, out: Path) -> list[list[Outcome]]:
     if workers == 1:
         outcomes = []
         for job in jobs:
             outcome = _run(job)
             outcomes.append(outcome)
-            if outcome[2]:
+            if any(stopped for _, _, stopped in outcome):
                 raise Stopped(out)
         return outcomes
     context = multiprocessing.get_context()
@@ -188,7 +209,7 @@ def _run_all(
             queue.put(None)
             if reader is not None:
                 reader.join(timeout=1)
-    if any(stopped for _, _, stopped in outcomes):
+    if any(stopped for outcome in outcomes for _, _, stopped in outcome):
         raise Stopped(out)
     return outcomes
 

@@ -1,8 +1,10 @@
 """The paper's experiment (section 4, Figure 2): the joint learner against verbal-only and hand-coded gestures.
 
-Each of the three tabular learners of `configs/experiments/` (quiz_joint_tabular, quiz_verbal_only,
-quiz_handcoded; Figure 2's settings) is trained with K seeds (each seed its own simulated user) in parallel, each
-run into its own run directory with TensorBoard events and checkpoints. From their episodes.csv files:
+Each of the three learners of `configs/experiments/` is trained with K seeds (each seed its own simulated user)
+in parallel, each run into its own run directory with TensorBoard events and checkpoints: the tabular ones
+(quiz_joint_tabular, quiz_verbal_only, quiz_handcoded; Figure 2's settings), the neural ones (the factored
+joint network, verbal-only and hand-coded gestures on the same network: quiz_*_neural), or both. From their
+episodes.csv files:
 
 - `figure2.png`: the average reward per episode, smoothed, the mean over seeds with a shaded 95 % band, the three
   learners in the manner of Figure 2 (joint: red crossed line; verbal-only: solid blue; hand-coded: dashed green);
@@ -11,6 +13,9 @@ run into its own run directory with TensorBoard events and checkpoints. From the
   repeated states per episode; the joint learner's relative gains over the two baselines with 95 % intervals from a
   paired bootstrap over seeds (the seed fixes the user, so the learners meet the same users), beside the paper's
   +27 % and +8 %.
+
+With both kinds of learner, results.json holds one such part per kind (`tabular`, `neural`) and the figure the
+six curves.
 """
 
 from __future__ import annotations
@@ -20,7 +25,7 @@ import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -30,12 +35,21 @@ from hmarl.files import write_json_atomic, write_text_atomic
 from hmarl.paths import CONFIGS
 from hmarl.runs import count_column
 
-LEARNERS = {
-    "joint": "quiz_joint_tabular.yaml",
-    "verbal_only": "quiz_verbal_only.yaml",
-    "handcoded": "quiz_handcoded.yaml",
+Kind = Literal["tabular", "neural", "both"]
+FAMILIES = {
+    "tabular": {
+        "joint": "quiz_joint_tabular.yaml",
+        "verbal_only": "quiz_verbal_only.yaml",
+        "handcoded": "quiz_handcoded.yaml",
+    },
+    "neural": {
+        "joint": "quiz_joint_neural.yaml",
+        "verbal_only": "quiz_verbal_only_neural.yaml",
+        "handcoded": "quiz_handcoded_neural.yaml",
+    },
 }
-"""The three learners of Figure 2, by the names results.json gives them, and their experiment files."""
+"""The three learners of Figure 2 by the names results.json gives them, and their experiment files, per kind."""
+LEARNERS = FAMILIES["tabular"]
 PAPER = {"gain_vs_verbal_only": 27.0, "gain_vs_handcoded": 8.0}
 """Section 4: "outperforms its counterparts ... by 27% and 8% in terms of average reward"."""
 WINDOW = 1000
@@ -55,6 +69,8 @@ _STYLE: dict[str, dict[str, Any]] = {
         "label": "learnt verbal + hand-coded non-verbal",
     },
 }
+_NEURAL_STYLE = {"linestyle": ":", "marker": "o"}
+"""How a neural learner's curve differs from its tabular twin's when both are drawn."""
 
 
 @dataclass(frozen=True)
@@ -69,15 +85,21 @@ def reproduce(
     seeds: int,
     workers: int,
     out: Path,
+    learner: Kind = "tabular",
     progress: Progress | None = None,
     bootstrap: int = 10_000,
 ) -> Reproduction:
-    """Train the three learners over `seeds` seeds for `episodes` episodes each and write the figure and tables."""
+    """Train the three learners of `learner`'s kind (or of both kinds) over `seeds` seeds for `episodes` episodes
+    each, K seeds of a learner per worker process, and write the figure and tables."""
     started = time.perf_counter()
-    configs = [load_experiment(CONFIGS / "experiments" / file) for file in LEARNERS.values()]
+    kinds = ["tabular", "neural"] if learner == "both" else [learner]
+    configs = {
+        kind: {name: load_experiment(CONFIGS / "experiments" / file) for name, file in FAMILIES[kind].items()}
+        for kind in kinds
+    }
     runs = out / "runs"
     compare(
-        configs,
+        [config for family in configs.values() for config in family.values()],
         seeds=range(seeds),
         episodes=episodes,
         out=runs,
@@ -85,14 +107,37 @@ def reproduce(
         workers=workers,
         progress=progress,
     )
-    curves = {name: _curves(runs, config, seeds) for name, config in zip(LEARNERS, configs, strict=True)}
+    curves = {
+        kind: {name: _curves(runs, config, seeds) for name, config in family.items()}
+        for kind, family in configs.items()
+    }
+    rng = np.random.default_rng(0)
+    parts = {kind: _family(configs[kind], curves[kind], episodes, rng, bootstrap) for kind in kinds}
+    common = {"learner": learner, "episodes": episodes, "window": min(WINDOW, episodes), "seeds": seeds}
+    results: dict[str, Any] = {**parts[kinds[0]], **common} if len(kinds) == 1 else {**parts, **common}
+    _figure(curves, out / "figure2.png", episodes=episodes, seeds=seeds, parts=parts)
+    results["wall_seconds"] = time.perf_counter() - started
+    write_json_atomic(out / "results.json", results)
+    write_text_atomic(out / "results.md", _markdown(results, parts))
+    return Reproduction(out=out, results=results)
+
+
+def _family(
+    configs: dict[str, ExperimentConfig],
+    curves: dict[str, list[dict[str, np.ndarray]]],
+    episodes: int,
+    rng: np.random.Generator,
+    bootstrap: int,
+) -> dict[str, Any]:
+    """One kind's three learners: their means, intervals, components and dialogues, and the joint learner's
+    gains over the two baselines."""
     window = min(WINDOW, episodes)
-    results: dict[str, Any] = {"learners": {}}
+    part: dict[str, Any] = {"learners": {}}
     finals: dict[str, np.ndarray] = {}
-    for name, config in zip(LEARNERS, configs, strict=True):
+    for name, config in configs.items():
         rewards = np.array([c["reward"] for c in curves[name]])
         finals[name] = rewards[:, -window:].mean(axis=1)
-        results["learners"][name] = {
+        part["learners"][name] = {
             "experiment": config.name,
             "mean_last_1000": float(finals[name].mean()),
             "ci95": ci95(list(finals[name])),
@@ -100,19 +145,11 @@ def reproduce(
             "components": _components(curves[name], window),
             "per_episode": _per_episode(curves[name], window),
         }
-    rng = np.random.default_rng(0)
     for baseline in ("verbal_only", "handcoded"):
-        results[f"gain_vs_{baseline}"] = _gain(finals["joint"], finals[baseline], rng, bootstrap)
-        results[f"gain_vs_{baseline}"]["paper"] = PAPER[f"gain_vs_{baseline}"]
-    results["episodes"] = episodes
-    results["window"] = window
-    results["seeds"] = seeds
-    results["settings"] = _settings(configs[0])
-    _figure(curves, out / "figure2.png", episodes=episodes, seeds=seeds, settings=results["settings"])
-    results["wall_seconds"] = time.perf_counter() - started
-    write_json_atomic(out / "results.json", results)
-    write_text_atomic(out / "results.md", _markdown(results))
-    return Reproduction(out=out, results=results)
+        part[f"gain_vs_{baseline}"] = _gain(finals["joint"], finals[baseline], rng, bootstrap)
+        part[f"gain_vs_{baseline}"]["paper"] = PAPER[f"gain_vs_{baseline}"]
+    part["settings"] = _settings(configs["joint"])
+    return part
 
 
 def _curves(runs: Path, config: ExperimentConfig, seeds: int) -> list[dict[str, np.ndarray]]:
@@ -166,9 +203,23 @@ def _gain(joint: np.ndarray, baseline: np.ndarray, rng: np.random.Generator, sam
 
 
 def _settings(config: ExperimentConfig) -> dict[str, Any]:
+    """The learner's settings that the figure's caption and the table's footnote state."""
+    if config.agent.kind == "neural":
+        neural = config.agent.neural
+        return {
+            "text": f"per subtask a {neural.head} network, hidden {list(neural.hidden)}, {neural.optimizer} at lr = "
+            f"{neural.lr:g}, batch {neural.batch_size}, an update every {neural.update_every} transitions, "
+            f"gamma = {neural.gamma}, epsilon = {neural.epsilon}",
+            "gamma": neural.gamma,
+            "epsilon": neural.epsilon,
+            "users": config.env.users,
+        }
     tabular = config.agent.tabular
+    alpha = f"{tabular.alpha_scale:g} / ({tabular.alpha_scale:g} + tau), tau = {tabular.alpha_schedule}"
     return {
-        "alpha": f"{tabular.alpha_scale:g} / ({tabular.alpha_scale:g} + tau), tau = {tabular.alpha_schedule}",
+        "text": f"alpha = {alpha}, gamma = {tabular.gamma}, epsilon-greedy with epsilon = {tabular.epsilon}, "
+        f"initial Q-values = {tabular.initial_q}",
+        "alpha": alpha,
         "gamma": tabular.gamma,
         "epsilon": tabular.epsilon,
         "initial_q": tabular.initial_q,
@@ -186,12 +237,12 @@ def _smooth(values: np.ndarray, width: int) -> np.ndarray:
 
 
 def _figure(
-    curves: dict[str, list[dict[str, np.ndarray]]],
+    curves: dict[str, dict[str, list[dict[str, np.ndarray]]]],
     path: Path,
     *,
     episodes: int,
     seeds: int,
-    settings: dict[str, Any],
+    parts: dict[str, dict[str, Any]],
 ) -> None:
     import matplotlib
 
@@ -202,31 +253,38 @@ def _figure(
     figure, axes = plt.subplots(figsize=(8, 5), dpi=120)
     x = np.arange(1, episodes + 1)
     settled: list[float] = []
-    for name, runs in curves.items():
-        smoothed = np.array([_smooth(c["reward"], width) for c in runs])
-        mean = smoothed.mean(axis=0)
-        style = _STYLE[name]
-        if len(runs) > 1:
-            spread = 1.96 * smoothed.std(axis=0, ddof=1) / math.sqrt(len(runs))
-            axes.fill_between(x, mean - spread, mean + spread, color=style["color"], alpha=0.18, linewidth=0)
-        axes.plot(
-            x, mean, color=style["color"], linestyle=style["linestyle"], marker=style["marker"],
-            markevery=max(1, episodes // 12), label=style["label"], linewidth=1.6,
-        )  # fmt: skip
-        settled += list(mean[len(mean) // 20 :])
+    both = len(curves) > 1
+    for kind, family in curves.items():
+        for name, runs in family.items():
+            smoothed = np.array([_smooth(c["reward"], width) for c in runs])
+            mean = smoothed.mean(axis=0)
+            style = {**_STYLE[name], **(_NEURAL_STYLE if both and kind == "neural" else {})}
+            label = f"{kind}: {style['label']}" if both else style["label"]
+            if len(runs) > 1:
+                spread = 1.96 * smoothed.std(axis=0, ddof=1) / math.sqrt(len(runs))
+                axes.fill_between(
+                    x, mean - spread, mean + spread, color=style["color"], alpha=0.18, linewidth=0
+                )
+            axes.plot(
+                x, mean, color=style["color"], linestyle=style["linestyle"], marker=style["marker"],
+                markevery=max(1, episodes // 12), label=label, linewidth=1.6, markersize=4,
+            )  # fmt: skip
+            settled += list(mean[len(mean) // 20 :])
     if settled:  # the first episodes' rewards (far below) would flatten the curves that matter
         low, high = min(settled), max(settled)
         margin = max(2.0, 0.25 * (high - low))
         axes.set_ylim(low - 2 * margin, high + margin)
     axes.set_xlabel("Episodes")
     axes.set_ylabel(f"Average reward (trailing mean of {width} episodes)")
-    axes.set_title(f"Average reward of joint action learners ({seeds} {'run' if seeds == 1 else 'runs'})")
-    axes.legend(loc="lower right")
+    kinds = " and ".join(curves)
+    runs_text = "run" if seeds == 1 else "runs"
+    axes.set_title(f"Average reward of joint action learners, {kinds} ({seeds} {runs_text} each)")
+    axes.legend(loc="lower right", fontsize=7 if both else 9)
     axes.grid(alpha=0.3)
+    settings = "; ".join(f"{kind}: {part['settings']['text']}" for kind, part in parts.items())
     caption = (
-        f"Settings: alpha = {settings['alpha']}, gamma = {settings['gamma']}, epsilon-greedy with epsilon = "
-        f"{settings['epsilon']}, initial Q-values = {settings['initial_q']}; the band is the 95 % interval of the "
-        f"mean over {seeds} seeds, each seed its own simulated user."
+        f"Settings: {settings}. The band is the 95 % interval of the mean over {seeds} seeds, each seed its own "
+        "simulated user."
     )
     figure.text(0.01, 0.01, caption, fontsize=7, wrap=True, va="bottom")
     figure.subplots_adjust(bottom=0.2)
@@ -236,16 +294,23 @@ def _figure(
     temporary.replace(path)
 
 
-def _markdown(results: dict[str, Any]) -> str:
-    lines = [
-        f"# The paper's experiment: {results['seeds']} seeds x {results['episodes']} episodes",
-        "",
-        f"Mean reward over the last {results['window']} episodes (95 % interval over seeds):",
+def _markdown(results: dict[str, Any], parts: dict[str, dict[str, Any]]) -> str:
+    lines = [f"# The paper's experiment: {results['seeds']} seeds x {results['episodes']} episodes", ""]
+    for kind, part in parts.items():
+        lines += _family_markdown(kind if len(parts) > 1 else None, part, results["window"])
+    lines += [f"{results['wall_seconds']:.0f} s.", ""]
+    return "\n".join(lines)
+
+
+def _family_markdown(kind: str | None, part: dict[str, Any], window: int) -> list[str]:
+    lines = [f"## The {kind} learners", ""] if kind is not None else []
+    lines += [
+        f"Mean reward over the last {window} episodes (95 % interval over seeds):",
         "",
         "| learner | mean reward | 95 % CI | correct answers | rounds finished | imitations | repeated states | exchanges |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    for name, learner in results["learners"].items():
+    for name, learner in part["learners"].items():
         each = learner["per_episode"]
         spread = f"+- {learner['ci95']:.2f}" if learner["ci95"] is not None else "(one seed)"
         lines.append(
@@ -259,7 +324,7 @@ def _markdown(results: dict[str, Any]) -> str:
         "|---|---|---|---|",
     ]
     for baseline in ("verbal_only", "handcoded"):
-        gain = results[f"gain_vs_{baseline}"]
+        gain = part[f"gain_vs_{baseline}"]
         interval = (
             ""
             if gain["interval"] is None
@@ -273,18 +338,12 @@ def _markdown(results: dict[str, Any]) -> str:
         "| learner | " + " | ".join(_COMPONENTS) + " |",
         "|---|" + "---|" * len(_COMPONENTS),
     ]
-    for name, learner in results["learners"].items():
-        parts = learner["components"]
+    for name, learner in part["learners"].items():
+        components = learner["components"]
         lines.append(
             f"| {name} | "
-            + " | ".join(f"{parts[c]['mean']:+.2f} ({parts[c]['share']:.0%})" for c in _COMPONENTS)
+            + " | ".join(f"{components[c]['mean']:+.2f} ({components[c]['share']:.0%})" for c in _COMPONENTS)
             + " |"
         )
-    settings = results["settings"]
-    lines += [
-        "",
-        f"Settings: alpha = {settings['alpha']}, gamma = {settings['gamma']}, epsilon = {settings['epsilon']}, "
-        f"initial Q = {settings['initial_q']}; {results['wall_seconds']:.0f} s.",
-        "",
-    ]
-    return "\n".join(lines)
+    lines += ["", f"Settings: {part['settings']['text']}.", ""]
+    return lines

@@ -247,26 +247,52 @@ def train_seeds(
     on_episode: OnEpisode | None = None,
     should_stop: Callable[[], bool] | None = None,
 ) -> list[TrainResult]:
-    """K seeds of one configuration in one process, in lock-step (an episode of each in turn), each into an
-    ordinary run directory `seed_run(out, config, seed)` that `resume`, `evaluate`, `play` and `simulate --policy`
-    read as any run; `out` holds `group.json`. Every seed learns exactly as it would alone (its own user, streams,
-    learner and checkpoints); `resume_seeds(out)` continues them all."""
-    episodes = config.train.episodes if episodes is None else episodes
+    """K seeds of one configuration in one process, in lock-step, each into an ordinary run directory
+    `seed_run(out, config, seed)` that `resume`, `evaluate`, `play` and `simulate --policy` read as any run; `out`
+    holds `group.json`, and `resume_seeds(out)` continues them all (see `train_together`)."""
+    _check_seeds(config, seeds, episodes)
+    with prepare(out, replace=replace, existing="continue it with --resume, or replace it with --force"):
+        runs = [seed_run(out, config, seed) for seed in seeds]
+        write_json_atomic(out / GROUP, {"seeds": list(seeds), "runs": [run.name for run in runs]})
+        return train_together(
+            config, seeds=seeds, runs=runs, episodes=episodes, replace=replace, on_start=on_start,
+            on_episode=on_episode, should_stop=should_stop,
+        )  # fmt: skip
+
+
+def _check_seeds(config: ExperimentConfig, seeds: Sequence[int], episodes: int | None) -> None:
     if not seeds or len(set(seeds)) != len(seeds):
         raise ConfigError("command line", "--seeds", f"expected distinct seeds, got {list(seeds)}")
     for seed in seeds:
         try:
-            dataclasses.replace(config.train, episodes=episodes, seed=seed)
+            dataclasses.replace(
+                config.train, episodes=config.train.episodes if episodes is None else episodes, seed=seed
+            )
         except ValueError as error:
             raise ConfigError(config.file, "train", str(error)) from None
+
+
+def train_together(
+    config: ExperimentConfig,
+    *,
+    seeds: Sequence[int],
+    runs: Sequence[Path],
+    episodes: int | None = None,
+    replace: bool = False,
+    existing: str | None = None,
+    on_start: OnStart | None = None,
+    on_episode: OnEpisode | None = None,
+    should_stop: Callable[[], bool] | None = None,
+) -> list[TrainResult]:
+    """K seeds of one configuration trained in this process in lock-step, a primitive step of each in turn,
+    seed k into the new run directory `runs[k]` (refused if it holds a run, unless `replace`; `existing` says
+    what to do then). Every seed learns exactly as it would alone (its own user, streams, learner and
+    checkpoints); a neural learner's updates of the K seeds are batched (`hmarl.learners.group_learners`)."""
+    _check_seeds(config, seeds, episodes)
+    episodes = config.train.episodes if episodes is None else episodes
     with contextlib.ExitStack() as held:
-        held.enter_context(
-            prepare(out, replace=replace, existing="continue it with --resume, or replace it with --force")
-        )
-        runs = [seed_run(out, config, seed) for seed in seeds]
         for run in runs:
-            held.enter_context(prepare(run, replace=replace))
-        write_json_atomic(out / GROUP, {"seeds": list(seeds), "runs": [run.name for run in runs]})
+            held.enter_context(prepare(run, replace=replace, existing=existing))
         sessions = [_start(config, run, episodes, seed) for run, seed in zip(runs, seeds, strict=True)]
         return _run(sessions, on_start, on_episode, should_stop)
 

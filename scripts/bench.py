@@ -15,12 +15,15 @@ Pairs, each a measurement of hmarl and an anchor taken in the same run, with the
 - neural updates/s on the Quiz root's network (the largest: 40 verbal slots x 20 gestures) at batch 64 and
   256, against a plain PyTorch loop doing the same update on a copy of the same network (tensors preallocated
   and indexed, the same target, loss, Adam, clipping and Polyak step);
-- neural `learn` per transition (storing in the replay buffer, an update every 4), against the plain loop
-  storing into its tensors;
+- neural `learn` per transition, each its own primitive step (`learn` then `end_step`: storing in the replay
+  buffer, an update every 4), against the plain loop storing into its tensors;
 - choices/s of the neural learner on one state, against the tabular learner's;
 - `neural_run`: episodes/s of one whole neural Quiz run (`hmarl train` of quiz_joint_neural, `--run-episodes`
   episodes, 10,000 by default), against a tabular run (quiz_joint_tabular) of as many episodes, each run once
-  (a run is minutes long; `--run-episodes 0` leaves the row out).
+  (a run is minutes long; `--run-episodes 0` leaves the row out);
+- `neural_seeds_batched`: episodes/s of K = 10 neural Quiz seeds trained in one process in lock-step
+  (`hmarl train --seeds 0-9`, a subtask's updates of the 10 seeds batched), against the same 10 seeds as
+  single runs one after the other, `--seeds-episodes` episodes each (500 by default; 0 leaves the row out).
 
 Each rate is the best of R interleaved repeats, so that a burst of load on a shared machine does not decide it.
 `--json` prints the rows as a JSON list of objects with keys name, rate, anchor, anchor_rate, ratio.
@@ -214,6 +217,7 @@ class NeuralBench:
             start = time.perf_counter()
             for number in range(count):
                 self.learner.learn(self.root, transitions[number % len(transitions)])
+                self.learner.end_step()
             return count / (time.perf_counter() - start)
 
         return run
@@ -325,6 +329,28 @@ def whole_run(experiment: str, episodes: int) -> Callable[[], float]:
     return run
 
 
+def seeds_run(experiment: str, episodes: int, seeds: list[int], *, batched: bool) -> Callable[[], float]:
+    """Episodes/s (all seeds' episodes) of `seeds` trained in one process (`train_seeds`) or one after the
+    other (`train`)."""
+    from hmarl.config import load_experiment
+    from hmarl.paths import CONFIGS
+    from hmarl.training import train, train_seeds
+
+    config = load_experiment(CONFIGS / "experiments" / f"{experiment}.yaml")
+
+    def run() -> float:
+        out = Path(tempfile.mkdtemp(prefix="hmarl-bench-"))
+        start = time.perf_counter()
+        if batched:
+            train_seeds(config, seeds=seeds, out=out / "group", episodes=episodes)
+        else:
+            for seed in seeds:
+                train(config, out=out / f"run{seed}", episodes=episodes, seed=seed)
+        return episodes * len(seeds) / (time.perf_counter() - start)
+
+    return run
+
+
 def best_of(repeats: int, run: Callable[[], float], anchor: Callable[[], float]) -> tuple[float, float]:
     best = anchor_best = 0.0
     for _ in range(repeats):
@@ -343,6 +369,9 @@ def main() -> None:
     parser.add_argument("--json", action="store_true", help="print the rows as JSON")
     parser.add_argument(
         "--run-episodes", type=int, default=10_000, help="episodes of the neural_run row's runs"
+    )
+    parser.add_argument(
+        "--seeds-episodes", type=int, default=500, help="episodes per seed of the neural_seeds_batched row"
     )
     args = parser.parse_args()
     torch.set_num_threads(1)
@@ -412,6 +441,17 @@ def main() -> None:
             )
         )
         once.add("neural_run")
+    if args.seeds_episodes > 0:
+        seeds = list(range(10))
+        pairs.append(
+            (
+                "neural_seeds_batched",
+                seeds_run("quiz_joint_neural", args.seeds_episodes, seeds, batched=True),
+                "10 single runs in turn",
+                seeds_run("quiz_joint_neural", args.seeds_episodes, seeds, batched=False),
+            )
+        )
+        once.add("neural_seeds_batched")
     rows: list[dict[str, Any]] = []
     for name, run, anchor_name, anchor in pairs:
         rate, anchor_rate = best_of(1 if name in once else args.repeats, run, anchor)

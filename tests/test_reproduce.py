@@ -50,6 +50,31 @@ def test_results_hold_every_field(reproduced: Path) -> None:
         assert any(any(run.glob("events.out.tfevents.*")) for run in runs)
 
 
+def test_the_neural_and_the_tabular_figure_2_in_one_run(reproduced: Path, tmp_path: Path) -> None:
+    out = tmp_path / "both"
+    args = ["reproduce", "--learner", "both", "--episodes", "40", "--seeds", "3", "--workers", "2"]
+    assert main([*args, "--out", str(out)]) == 0
+    results = json.loads((out / "results.json").read_text())
+    assert results["learner"] == "both" and results["seeds"] == 3
+    tabular = json.loads((reproduced / "results.json").read_text())
+    for name, learner in results["tabular"]["learners"].items():  # the same runs as a tabular reproduction's
+        assert learner["seeds"] == tabular["learners"][name]["seeds"]
+    neural = results["neural"]
+    assert {learner["experiment"] for learner in neural["learners"].values()} == {
+        "quiz_joint_neural",
+        "quiz_verbal_only_neural",
+        "quiz_handcoded_neural",
+    }
+    assert neural["learners"]["verbal_only"]["components"]["imitation"]["mean"] == 0.0
+    assert {"value", "ci95", "interval", "paper"} <= set(neural["gain_vs_handcoded"])
+    for run in (f"quiz_{name}_neural__neural__{seed}" for name in ("joint", "handcoded") for seed in range(3)):
+        assert (out / "runs" / run / "weights.pt").is_file()
+    table = (out / "results.md").read_text()
+    assert "## The tabular learners" in table and "## The neural learners" in table
+    assert "factored network" in table
+    assert (out / "figure2.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
 def test_reproduce_refuses_no_seeds(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     assert main(["reproduce", "--seeds", "0", "--out", str(tmp_path / "x")]) == 2
     assert "--seeds" in capsys.readouterr().err

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hmarl.experiments import groups
 from hmarl.paths import CONFIGS
 
 EXPERIMENTS = CONFIGS / "experiments"
@@ -170,7 +171,8 @@ def test_ctrl_c_stops_at_an_episode_end_with_a_checkpoint_and_resumes(tmp_path: 
 def test_ctrl_c_stops_a_comparisons_workers_promptly(group: bool, tmp_path: Path) -> None:
     """Ctrl-C in a terminal reaches the whole process group; `kill -INT` may reach the parent alone."""
     config = CASES["tabular"][0]
-    args = ["compare", str(config), str(EXPERIMENTS / "quiz_verbal_only.yaml"), "--seeds", "3"]
+    others = [str(EXPERIMENTS / f"{name}.yaml") for name in ("quiz_verbal_only", "quiz_handcoded")]
+    args = ["compare", str(config), *others, "--seeds", "3"]
     process = subprocess.Popen(
         command(*args, "--episodes", "200000", "--workers", "2", "--out", str(tmp_path)),
         stdout=subprocess.PIPE,
@@ -189,7 +191,10 @@ def test_ctrl_c_stops_a_comparisons_workers_promptly(group: bool, tmp_path: Path
     _, stderr = process.communicate(timeout=60)
     assert time.monotonic() - stopping < 20
     assert process.returncode == 130 and b"Traceback" not in stderr
-    stopped = [run for run in tmp_path.iterdir() if (run / "checkpoints").is_dir()]
-    assert len(stopped) == 2  # the two that ran; the other four never started
+    stopped = sorted(run.name for run in tmp_path.iterdir() if (run / "checkpoints").is_dir())
+    # Each worker trains a group of seeds of one learner: 3 learners x seeds (0, 1) and (2) on 2 workers are six
+    # tasks; the first two ran (the joint learner's three seeds), the other four never started.
+    assert groups([0, 1, 2], learners=3, workers=2) == [(0, 1), (2,)]
+    assert stopped == [f"quiz_joint_tabular__tabular__{seed}" for seed in range(3)]
     for run in stopped:
-        assert any((run / "checkpoints").glob("episode-*.json"))
+        assert any((tmp_path / run / "checkpoints").glob("episode-*.json"))

@@ -16,7 +16,8 @@ def add(commands: Commands) -> None:
         "reproduce",
         help="the paper's experiment: Figure 2 and its +27 %% / +8 %%",
         description="Train the paper's three learners (joint verbal and non-verbal, verbal only, learnt verbal "
-        "with hand-coded gestures; Figure 2's settings) with K seeds each in parallel, and write DIR/figure2.png, "
+        "with hand-coded gestures; Figure 2's settings) with K seeds each in parallel (tabular, or the deep "
+        "variant's factored networks with --learner neural, or both), and write DIR/figure2.png, "
         "DIR/results.md and DIR/results.json: the mean reward over the last 1000 episodes with 95 % intervals, "
         "each reward component, and the joint learner's relative gains beside the paper's +27 % and +8 %. Every "
         "run keeps its TensorBoard events and checkpoints under DIR/runs.",
@@ -27,6 +28,13 @@ def add(commands: Commands) -> None:
     )
     reproduce.add_argument(
         "--workers", type=int, metavar="W", default=os.cpu_count() or 1, help="processes, one per core"
+    )
+    reproduce.add_argument(
+        "--learner",
+        choices=("tabular", "neural", "both"),
+        default="tabular",
+        help="the tabular learners, the neural ones (per subtask a network with verbal and non-verbal heads), "
+        "or both (six curves in one figure)",
     )
     reproduce.add_argument("--out", metavar="DIR", help="output directory (default: runs/reproduce__{time})")
     reproduce.set_defaults(run=run)
@@ -41,12 +49,14 @@ def run(args: argparse.Namespace) -> int:
     at_least(args.workers, 1, "--workers")
     out = Path(args.out or stamped("reproduce"))
     try:
-        with Progress("reproduce", total=3 * args.seeds * args.episodes) as progress:
+        learners = 6 if args.learner == "both" else 3
+        with Progress("reproduce", total=learners * args.seeds * args.episodes) as progress:
             done = reproduce(
                 episodes=args.episodes,
                 seeds=args.seeds,
                 workers=args.workers,
                 out=out,
+                learner=args.learner,
                 progress=progress.advance,
             )
     except Stopped as stopped:
