@@ -2,7 +2,7 @@
 
 Each (learner, seed) run goes into its own run directory. A worker process trains K seeds of one learner together
 (`hmarl.training.train_together`: in lock-step, a neural learner's updates batched), each seed exactly as it would
-alone; the seeds are split into as many groups as keep every worker busy. Results come back in a fixed order, so
+alone; a learner's seeds are split into one group per worker. Results come back in a fixed order, so
 the table does not depend on how many workers ran them. Ctrl-C
 stops every running worker at the end of its episode, with a checkpoint (each run can then be resumed), and
 starts no other.
@@ -107,12 +107,11 @@ def _run(job: Job) -> list[Outcome]:
     return [(result.mean_last(window), result.rewards.tolist(), result.stopped) for result in results]
 
 
-def groups(seeds: Sequence[int], learners: int, workers: int) -> list[tuple[int, ...]]:
-    """The seeds split into consecutive groups, one worker's task each: as few groups as give every worker a
-    task (the learners' number of tasks rounded up to a multiple of the workers)."""
-    tasks = -(-learners // workers) * workers
-    per_learner = max(1, min(len(seeds), -(-tasks // learners)))
-    size = -(-len(seeds) // per_learner)
+def groups(seeds: Sequence[int], workers: int) -> list[tuple[int, ...]]:
+    """A learner's seeds split into consecutive groups, one worker's task each: one group per worker, so that
+    the learners whose runs take longest (the neural ones) are spread over every worker, not queued behind
+    one."""
+    size = -(-len(seeds) // max(1, min(workers, len(seeds))))
     return [tuple(seeds[start : start + size]) for start in range(0, len(seeds), size)]
 
 
@@ -144,7 +143,7 @@ def compare(
     jobs: list[Job] = [
         (config, group, episodes, tuple(str(_run_directory(out, config, seed)) for seed in group), window)
         for config in configs
-        for group in groups(seeds, len(configs), workers)
+        for group in groups(seeds, workers)
     ]
     for job in jobs:  # every run directory checked before any training starts
         for run in job[3]:

@@ -54,6 +54,7 @@ from hmarl.domain.spec import Subtask
 from hmarl.envs.quiz import QuizEnv
 from hmarl.executor import Executor
 from hmarl.learners.base import SubtaskTransition
+from hmarl.learners.networks import SubtaskQNetwork
 from hmarl.learners.neural import NeuralLearner
 from hmarl.learners.neural_config import NeuralConfig
 from hmarl.learners.tabular import TabularLearner
@@ -188,6 +189,7 @@ class NeuralBench:
             )
         for transition in self.transitions * 4:
             self.learner.learn(self.root, transition)
+        self.learner.update(self.root)  # writes the waiting transitions into the buffer, outside the timing
         self.plain = PlainUpdate(self.learner, self.root, batch, self.transitions * 4)
         self.state = self.transitions[0].state
         self.allowed = self.transitions[0].next_allowed
@@ -253,7 +255,9 @@ class PlainUpdate:
     def __init__(
         self, learner: NeuralLearner, subtask: Subtask, batch: int, transitions: list[SubtaskTransition]
     ) -> None:
-        self.network = copy.deepcopy(learner.network(subtask))
+        trained = learner.network(subtask)  # its parameters are views of the learner's stacked ones
+        self.network = SubtaskQNetwork(trained.shape)
+        self.network.load_state_dict(trained.state_dict())
         self.target = copy.deepcopy(self.network).requires_grad_(False)
         self.parameters: list[torch.Tensor] = list(self.network.parameters())
         self.target_parameters: list[torch.Tensor] = list(self.target.parameters())

@@ -9,7 +9,10 @@ joint argmax over the allowed pairs; the update regresses Q(s, a) on
     y = R + gamma**tau * (1 - terminal) * max_{a' allowed in s'} Q_target(s', a')
 
 `hmarl train configs/experiments/quiz_joint_neural.yaml` is the library's version of it (`hmarl.learners.neural`),
-with checkpoints, resume and more settings. Copy this one to try an idea.
+with checkpoints, resume and more settings; there a subtask's update owed at its `update_every`-th transition is
+made at the end of the next `update_every`-th primitive step, so that K seeds trained together share the clock
+and their updates run as one batched call (docs/neural.md). Here each update comes with its transition. Copy
+this one to try an idea.
 
     python scripts/train_neural.py --episodes 3000 --seed 1
     tensorboard --logdir runs

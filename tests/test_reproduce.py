@@ -67,7 +67,9 @@ def test_the_neural_and_the_tabular_figure_2_in_one_run(reproduced: Path, tmp_pa
     }
     assert neural["learners"]["verbal_only"]["components"]["imitation"]["mean"] == 0.0
     assert {"value", "ci95", "interval", "paper"} <= set(neural["gain_vs_handcoded"])
-    for run in (f"quiz_{name}_neural__neural__{seed}" for name in ("joint", "handcoded") for seed in range(3)):
+    for run in (
+        f"quiz_{name}_neural__neural__{seed}" for name in ("joint", "handcoded") for seed in range(3)
+    ):
         assert (out / "runs" / run / "weights.pt").is_file()
     table = (out / "results.md").read_text()
     assert "## The tabular learners" in table and "## The neural learners" in table

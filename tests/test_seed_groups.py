@@ -16,6 +16,7 @@ from hmarl.errors import ConfigError
 from hmarl.evaluation import evaluate
 from hmarl.paths import CONFIGS
 from hmarl.training import seed_run, train, train_seeds
+from tests.test_neural import same_state
 from tests.test_resume import CASES, command
 
 EXPERIMENTS = CONFIGS / "experiments"
@@ -38,9 +39,34 @@ def test_each_seed_of_a_group_is_its_single_run(kind: str, tmp_path: Path) -> No
         evaluate(tmp_path / "group")
 
 
-def test_a_killed_group_resumes_to_the_uninterrupted_one(tmp_path: Path) -> None:
-    experiment = EXPERIMENTS / "quiz_joint_tabular.yaml"
-    sets = ["--set", "train.checkpoint_every=200", "--episodes", "2000"]
+@pytest.mark.slow
+def test_neural_seeds_in_float64_learn_in_a_batch_as_alone_for_300_episodes(tmp_path: Path) -> None:
+    """The issue's equivalence check: in float64 the batched updates of three seeds give each seed the single
+    run's episodes byte for byte, and the same weights at the end (measured: no divergence at all, in float32
+    either, since a seed's row of each batched operation is computed as that seed's operation alone)."""
+    experiment, settings = CASES["neural"]
+    overrides = [("train.episodes", 300, "test"), ("agent.neural.dtype", "float64", "test")]
+    overrides += [(*parse_override(setting), "test") for setting in settings[1:]]
+    config = load_experiment(experiment, overrides=overrides)
+    seeds = [0, 1, 2]
+    together = train_seeds(config, seeds=seeds, out=tmp_path / "group")
+    for seed, result in zip(seeds, together, strict=True):
+        alone = train(config, out=tmp_path / f"alone{seed}", seed=seed)
+        assert (result.out / "episodes.csv").read_bytes() == (alone.out / "episodes.csv").read_bytes()
+        state = result.learner.state_dict()
+        assert sum(part["updates"] for part in state["subtasks"].values()) > 1000
+        assert same_state(state, alone.learner.state_dict())
+
+
+@pytest.mark.parametrize("kind", ["tabular", "neural"])
+def test_a_killed_group_resumes_to_the_uninterrupted_one(kind: str, tmp_path: Path) -> None:
+    """SIGKILL once every seed has a checkpoint: the seeds resume from checkpoints at different episodes (for
+    the neural learner, at different positions of their update clocks) and end as the uninterrupted group."""
+    experiment, settings = CASES[kind]
+    sets = [part for setting in settings[1:] for part in ("--set", setting)]
+    sets += ["--episodes", "2000" if kind == "tabular" else "300"]
+    if kind == "tabular":
+        sets += ["--set", "train.checkpoint_every=200"]
     reference = tmp_path / "reference"
     assert main(["train", str(experiment), "--seeds", "0-2", *sets, "--out", str(reference)]) == 0
     group = tmp_path / "group"
@@ -49,14 +75,14 @@ def test_a_killed_group_resumes_to_the_uninterrupted_one(tmp_path: Path) -> None
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
-    members = [group / f"quiz_joint_tabular__tabular__{seed}" for seed in range(3)]
-    while killed.poll() is None and not all(
-        list((m / "checkpoints").glob("episode-*.json")) for m in members
-    ):
+    name = experiment.stem
+    members = [group / f"{name}__{kind}__{seed}" for seed in range(3)]
+    while killed.poll() is None and not all(list((m / "checkpoints").glob("episode-*.*")) for m in members):
         time.sleep(0.005)
     killed.kill()
     killed.wait()
-    assert not all((m / "qtables.json").exists() for m in members), "killed before the end"
+    final = "qtables.json" if kind == "tabular" else "weights.pt"
+    assert not all((m / final).exists() for m in members), "killed before the end"
     assert main(["train", "--resume", str(group)]) == 0
     for member in members:
         expected = reference / member.name / "episodes.csv"
