@@ -147,8 +147,12 @@ def test_updates_owed_follow_every_update_every_th_transition_from_learning_star
     assert [updates_owed(config, stored) for stored in range(30)] == expected
 
 
-def test_a_group_of_learners_learns_as_each_alone() -> None:
-    config = NeuralConfig(hidden=(8,), learning_starts=40, batch_size=16, buffer_size=500, update_every=3)
+@pytest.mark.parametrize("clock", ["transitions", "steps"])
+def test_a_group_of_learners_learns_as_each_alone(clock: str) -> None:
+    config = NeuralConfig(
+        hidden=(8,), learning_starts=40, batch_size=16, buffer_size=500, update_every=3,
+        update_clock=clock,  # type: ignore[arg-type]
+    )  # fmt: skip
     alone: list[tuple[NeuralLearner, QuizEnv]] = []
     grouped: list[tuple[NeuralLearner, QuizEnv]] = []
     for seed in (0, 1):
@@ -181,5 +185,10 @@ def test_a_group_of_learners_learns_as_each_alone() -> None:
                 learner.end_step()
             group.update()
     for (mine, _), (theirs, _) in zip(alone, grouped, strict=True):
-        assert sum(s["updates"] for s in theirs.state_dict()["subtasks"].values()) > 20
-        assert same_state(mine.state_dict(), theirs.state_dict())
+        state = theirs.state_dict()
+        assert sum(s["updates"] for s in state["subtasks"].values()) > 20
+        assert same_state(mine.state_dict(), state)
+        if clock == "steps":  # one update per round of 3 steps from the round a subtask held 40 transitions
+            for part in state["subtasks"].values():
+                assert part["updates"] <= state["steps"] // 3
+            assert max(part["updates"] for part in state["subtasks"].values()) > state["steps"] // 3 - 40

@@ -567,6 +567,12 @@ class NeuralGroup:
             return measured
         config = members[0].config
         for stack, subtask in zip(self.stacks, members[0].domain.subtasks, strict=True):
+            if config.update_clock == "steps":
+                parts = [m._learners[subtask.index] for m in members]
+                due = [r and p.stored >= config.learning_starts for r, p in zip(ready, parts, strict=True)]
+                if any(due):
+                    self._apply(stack, subtask, due, measured)
+                continue
             while True:
                 parts = [m._learners[subtask.index] for m in members]
                 due = [

@@ -14,6 +14,7 @@ Optimizer = Literal["adam", "sgd"]
 LearningRateSchedule = Literal["constant", "subtask_updates", "visits"]
 LossFunction = Literal["l2", "smooth_l1"]
 DType = Literal["float32", "float64"]
+UpdateClock = Literal["transitions", "steps"]
 
 
 @dataclass(frozen=True)
@@ -60,8 +61,14 @@ class NeuralConfig(Settings):
     learning_starts: int = setting(500, low=1)
     """Transitions a subtask stores before its first update."""
     update_every: int = setting(4, low=1)
-    """Transitions a subtask stores between two of its updates, and primitive steps between two rounds of
-    updates: at the end of every `update_every`-th primitive step, each subtask makes the updates it owes."""
+    """Primitive steps between two rounds of updates, and (`update_clock: transitions`) transitions a subtask
+    stores between two of its updates."""
+    update_clock: UpdateClock = "transitions"
+    """`transitions`: at the end of every `update_every`-th primitive step, each subtask makes the updates it
+    owes, one per `update_every` transitions it stored from its `learning_starts`-th on; `steps`: at the end of
+    every `update_every`-th primitive step, every subtask holding `learning_starts` transitions makes one update,
+    however many it stored since (a clock that seeds trained together share exactly, so their updates of a
+    subtask always fall in one batched call; it changes how often each subtask learns)."""
     target: Target = "soft"
     """The bootstrap's network: `soft` (Polyak-averaged copy), `hard` (periodically copied), `none` (itself)."""
     target_rate: float = setting(0.01, low=0.0, high=1.0, open_low=True)
@@ -80,6 +87,10 @@ class NeuralConfig(Settings):
         if self.replay and self.batch_size > self.buffer_size:
             raise ValueError(
                 f"batch_size must not exceed buffer_size ({self.buffer_size}), got {self.batch_size}"
+            )
+        if self.update_clock == "steps" and not self.replay:
+            raise ValueError(
+                "update_clock steps needs replay true (without replay each transition is learnt at once)"
             )
         if self.lr_schedule == "visits" and (self.replay or self.optimizer != "sgd"):
             raise ValueError(
