@@ -206,9 +206,10 @@ def _settings(config: ExperimentConfig) -> dict[str, Any]:
     """The learner's settings that the figure's caption and the table's footnote state."""
     if config.agent.kind == "neural":
         neural = config.agent.neural
+        clock = "transitions" if neural.update_clock == "transitions" else "primitive steps"
         return {
             "text": f"per subtask a {neural.head} network, hidden {list(neural.hidden)}, {neural.optimizer} at lr = "
-            f"{neural.lr:g}, batch {neural.batch_size}, an update every {neural.update_every} transitions, "
+            f"{neural.lr:g}, batch {neural.batch_size}, an update every {neural.update_every} {clock}, "
             f"gamma = {neural.gamma}, epsilon = {neural.epsilon}",
             "gamma": neural.gamma,
             "epsilon": neural.epsilon,
