@@ -87,6 +87,10 @@ class StackedQ(nn.Module):
     def __init__(self, stack: SubtaskStack, parameters: torch.Tensor) -> None:
         super().__init__()
         self.stack = stack
+        self.use(parameters)
+
+    def use(self, parameters: torch.Tensor) -> None:
+        """Evaluate the networks of these rows [K', P] from now on."""
         seeds = parameters.shape[0]
         # Each layer's weight [K, ...] and bias [K, 1, O] as views of the rows, made once: a view costs an
         # operation per forward, and autograd can go back through the same view in every backward pass.
@@ -96,7 +100,7 @@ class StackedQ(nn.Module):
                 parameters[:, layer.weight].view(seeds, *layer.weight_shape),
                 None if layer.bias is None else parameters[:, layer.bias].unsqueeze(1),
             )
-            for layer in stack.layers
+            for layer in self.stack.layers
         ]
 
     def head_values(self, observation_KBI: torch.Tensor) -> torch.Tensor:
@@ -167,8 +171,6 @@ class SubtaskStack:
         self.exp_avg_sq = torch.zeros(self.seeds, width, dtype=self.dtype)
         self.steps = [0] * self.seeds
         """Adam's step count of each seed."""
-        self._beta2 = torch.tensor(ADAM_BETAS[1], dtype=self.dtype)
-        self._one = torch.tensor(1.0, dtype=self.dtype)
         self.online = StackedQ(self, self.flat)
         self.loss = SMDPQLoss(
             self.online,
@@ -176,6 +178,15 @@ class SubtaskStack:
             gamma=config.gamma,
             loss_function=config.loss,
         )
+        # The same loss on networks rebuilt from the due seeds' gathered rows, when only some are due.
+        self._partial = (
+            StackedQ(self, self.flat),
+            StackedQ(self, self.flat if self.target is None else self.target),
+        )
+        self._partial_loss = SMDPQLoss(
+            self._partial[0], None if self.target is None else self._partial[1], gamma=config.gamma,
+            loss_function=config.loss,
+        )  # fmt: skip
         self.replay = StackedReplay(
             self.seeds, size=config.buffer_size, batch_size=config.batch_size, seeds=seeds, dtype=self.dtype,
             inputs=len(shape.sizes), actions=shape.verbal * shape.nonverbal,
@@ -221,67 +232,104 @@ class SubtaskStack:
         )
 
     def update(self, due: Sequence[bool], learning_rates: Sequence[float]) -> list[UpdateStats | None]:
-        """One update of every due seed's network from a batch of its replay (the others keep everything):
-        loss, gradient-norm clipping per seed, the optimiser's step, the target's. Per seed, what it measured."""
-        config = self.config
+        """One update of every due seed's network from a batch of its replay (the others keep everything and
+        draw nothing): loss, gradient-norm clipping per seed, the optimiser's step, the target's. When only some
+        seeds are due, their rows are gathered and updated alone, so that a call costs what its due seeds' rows
+        do, and then written back. Per seed, what it measured."""
+        rows = [seed for seed, wanted in enumerate(due) if wanted]
         batch = self.replay.sample(due)
-        out = self.loss(batch)
-        self.flat.grad = None
+        if len(rows) == self.seeds:
+            out = self._learn(
+                self.flat, self.target, self.exp_avg, self.exp_avg_sq, rows, learning_rates, batch
+            )
+        else:
+            index = torch.tensor(rows)
+            with torch.no_grad():
+                flat = self.flat.index_select(0, index).requires_grad_(True)
+                target = None if self.target is None else self.target.index_select(0, index)
+                exp_avg, exp_avg_sq = (
+                    self.exp_avg.index_select(0, index),
+                    self.exp_avg_sq.index_select(0, index),
+                )
+            self._partial[0].use(flat)
+            if target is not None:
+                self._partial[1].use(target)
+            out = self._learn(
+                flat, target, exp_avg, exp_avg_sq, rows, learning_rates, batch[index], partial=True
+            )
+            with torch.no_grad():
+                self.flat.index_copy_(0, index, flat)
+                self.exp_avg.index_copy_(0, index, exp_avg)
+                self.exp_avg_sq.index_copy_(0, index, exp_avg_sq)
+                if self.target is not None and target is not None:
+                    self.target.index_copy_(0, index, target)
+        measured = torch.stack([out["seed_loss"], out["td_error"], out["q"]]).tolist()
+        samples = batch.batch_size[1]
+        stats: list[UpdateStats | None] = [None] * self.seeds
+        for position, seed in enumerate(rows):
+            stats[seed] = UpdateStats(
+                td_error=measured[1][position],
+                q=measured[2][position],
+                loss=measured[0][position],
+                samples=samples,
+            )
+        return stats
+
+    def _learn(
+        self,
+        flat: torch.Tensor,
+        target: torch.Tensor | None,
+        exp_avg: torch.Tensor,
+        exp_avg_sq: torch.Tensor,
+        rows: Sequence[int],
+        learning_rates: Sequence[float],
+        batch: TensorDict,
+        *,
+        partial: bool = False,
+    ) -> TensorDict:
+        """The update of the networks in `flat` (the stack's rows `rows`, every one due), in place."""
+        config = self.config
+        out: TensorDict = (self._partial_loss if partial else self.loss)(batch)
+        flat.grad = None
         out["loss"].backward()
-        gradient_KP = self.flat.grad
+        gradient_KP = flat.grad
         assert gradient_KP is not None
-        every = all(due)
-        # A seed's weight in each moving average: 1 where due, 0 where not (python numbers when all are due).
-        due_K1: torch.Tensor | float = 1.0 if every else torch.tensor(due, dtype=self.dtype).unsqueeze(1)
         with torch.no_grad():
             if config.grad_clip is not None:
                 norm_K1 = torch.linalg.vector_norm(gradient_KP, dim=1, keepdim=True)
                 gradient_KP.mul_(torch.clamp(config.grad_clip / (norm_K1 + 1e-6), max=1.0))
+            rates = [learning_rates[seed] for seed in rows]
             if config.optimizer == "adam":
-                self._adam(gradient_KP, due, due_K1, learning_rates)
+                self._adam(flat, gradient_KP, exp_avg, exp_avg_sq, rows, rates)
             else:
-                rates = [rate if wanted else 0.0 for rate, wanted in zip(learning_rates, due, strict=True)]
-                self.flat.sub_(gradient_KP * torch.tensor(rates, dtype=self.dtype).unsqueeze(1))
-            if self.target is not None and config.target == "soft":
-                self.target.lerp_(self.flat, due_K1 * config.target_rate)
-        rows = torch.stack([out["seed_loss"], out["td_error"], out["q"]]).tolist()
-        samples = batch.batch_size[1]
-        return [
-            UpdateStats(td_error=rows[1][k], q=rows[2][k], loss=rows[0][k], samples=samples)
-            if due[k]
-            else None
-            for k in range(self.seeds)
-        ]
+                flat.sub_(gradient_KP * torch.tensor(rates, dtype=self.dtype).unsqueeze(1))
+            if target is not None and config.target == "soft":
+                target.lerp_(flat, config.target_rate)
+        return out
 
     def _adam(
         self,
+        flat: torch.Tensor,
         gradient_KP: torch.Tensor,
-        due: Sequence[bool],
-        due_K1: torch.Tensor | float,
-        learning_rates: Sequence[float],
+        exp_avg: torch.Tensor,
+        exp_avg_sq: torch.Tensor,
+        rows: Sequence[int],
+        rates: Sequence[float],
     ) -> None:
         """torch.optim.Adam's step (its formulas, bias corrections in double precision) with a step count per
-        seed; a seed not due moves by 0 and keeps its moments (its weights in the moving averages are 0 and 1)."""
+        seed."""
         beta1, beta2 = ADAM_BETAS
         step_sizes, corrections = [], []
-        for seed, wanted in enumerate(due):
-            if wanted:
-                self.steps[seed] += 1
-                step = self.steps[seed]
-                step_sizes.append(learning_rates[seed] / (1 - beta1**step))
-                corrections.append(math.sqrt(1 - beta2**step))
-            else:
-                step_sizes.append(0.0)
-                corrections.append(1.0)
-        self.exp_avg.lerp_(gradient_KP, due_K1 * (1 - beta1))
-        if isinstance(due_K1, float):
-            self.exp_avg_sq.mul_(beta2).add_(gradient_KP.square().mul_(1 - beta2))
-        else:
-            keep_K1 = torch.where(due_K1 > 0, self._beta2, self._one)
-            self.exp_avg_sq.mul_(keep_K1).add_(gradient_KP.square().mul_(due_K1 * (1 - beta2)))
+        for seed, rate in zip(rows, rates, strict=True):
+            self.steps[seed] += 1
+            step = self.steps[seed]
+            step_sizes.append(rate / (1 - beta1**step))
+            corrections.append(math.sqrt(1 - beta2**step))
+        exp_avg.lerp_(gradient_KP, 1 - beta1)
+        exp_avg_sq.mul_(beta2).add_(gradient_KP.square().mul_(1 - beta2))
         numbers = torch.tensor([step_sizes, corrections], dtype=self.dtype).unsqueeze(2)
-        denominator_KP = (self.exp_avg_sq.sqrt() / numbers[1]).add_(ADAM_EPS)
-        self.flat.sub_(self.exp_avg * numbers[0] / denominator_KP)
+        denominator_KP = (exp_avg_sq.sqrt() / numbers[1]).add_(ADAM_EPS)
+        flat.sub_(exp_avg * numbers[0] / denominator_KP)
 
     def copy_target(self, seed: int) -> None:
         """A hard target update of one seed: its target row becomes its network's row."""
