@@ -9,10 +9,10 @@ handful of batched operations: `bmm` over the seed dimension, one gradient-norm 
 checkpoints see) holds views of its row, so every update shows there at once.
 
 Each seed keeps its own everything: weights, target, optimiser moments and step count, replay buffer and
-sampling generator, counters. An update is computed for all K rows and applied only to the seeds that are due
-(`due`): a seed that is not keeps its parameters, moments and target exactly (its step is multiplied by 0), and
-draws nothing. A seed alone is a stack of one, through the same code, so a seed learns the same way alone or
-in a batch.
+sampling generator, counters. An update is made for the seeds that are due (`due`): when only some are, their
+rows are gathered, updated as a stack of their own and written back, so that the others keep every number and
+draw nothing, and a call costs what its due rows cost. Every due row goes through the same operations as in a
+stack of one, and a seed alone is a stack of one: a seed learns the same way alone or in a batch.
 
 Replay: each seed's transitions of the subtask go to its rows of one stacked storage [K * size] (oldest
 overwritten, as TorchRL's `LazyTensorStorage` with its round-robin writer); the rows that waited since the
