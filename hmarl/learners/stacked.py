@@ -404,13 +404,6 @@ class StackedReplay:
         self._rows: dict[str, torch.Tensor] = {}
         self._index: np.ndarray = np.zeros(count * batch_size, dtype=np.int64)
 
-    def __len__(self) -> int:
-        return self.count
-
-    def held(self, seed: int) -> int:
-        """Transitions of `seed` held, those still waiting included."""
-        return min(self.written[seed] + len(self.pending[seed]), self.size)
-
     def mask_number(self, allowed: AllowedActions) -> int:
         """The number of the allowed set's mask in the table (added when first seen)."""
         number = self._numbers.get(id(allowed))
