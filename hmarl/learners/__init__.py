@@ -19,7 +19,7 @@ from hmarl.learners.base import (
 )
 from hmarl.learners.factory import LearnerGroup, group_learners, make_learner, stamp
 from hmarl.learners.neural_config import NeuralConfig
-from hmarl.learners.tabular import AlphaSchedule, TabularConfig, TabularLearner
+from hmarl.learners.tabular import AlphaSchedule, FactoredTabularLearner, TabularConfig, TabularLearner
 
 if TYPE_CHECKING:
     from hmarl.learners.neural import NeuralLearner
@@ -27,6 +27,7 @@ if TYPE_CHECKING:
 __all__ = [
     "AllowedActions",
     "AlphaSchedule",
+    "FactoredTabularLearner",
     "JointAction",
     "Learner",
     "LearnerGroup",

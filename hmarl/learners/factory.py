@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 from hmarl.domain.spec import Domain, Subtask
 from hmarl.learners.base import Learner, UpdateStats
 from hmarl.learners.neural_config import NeuralConfig
-from hmarl.learners.tabular import TabularConfig, TabularLearner
+from hmarl.learners.tabular import FactoredTabularLearner, TabularConfig, TabularLearner
 
 if TYPE_CHECKING:
     from hmarl.config import AgentConfig, ExperimentConfig
@@ -30,6 +30,8 @@ def make_learner(
     if hasattr(settings, "learner"):
         settings = settings.learner
     if isinstance(settings, TabularConfig):
+        if settings.head == "factored":
+            return FactoredTabularLearner(domain, settings)
         return TabularLearner(domain, settings)
     if isinstance(settings, NeuralConfig):
         from hmarl.learners.neural import NeuralLearner

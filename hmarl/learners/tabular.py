@@ -47,6 +47,7 @@ from hmarl.learners.base import (
 from hmarl.reader import Settings, setting
 
 AlphaSchedule = Literal["subtask_updates", "visits", "constant"]
+TabularHead = Literal["joint", "factored"]
 Table = dict[State, dict[JointAction, float]]
 FILE = "qtables.json"
 """The file a tabular learner writes into a run directory: its whole state, readable."""
@@ -71,6 +72,9 @@ class TabularConfig(Settings):
     meets Robbins-Monro and forgets early, poorly bootstrapped targets much faster (Even-Dar & Mansour, 2003)."""
     alpha: float = setting(0.1, low=0.0, high=1.0, open_low=True)
     """The learning rate of the `constant` schedule."""
+    head: TabularHead = "joint"
+    """`joint`: one table over joint actions Q(s, (v, nv)); `factored`: a verbal table and a non-verbal one,
+    Q(s, (v, nv)) = Q_v(s, v) + Q_nv(s, nv) (`FactoredTabularLearner`)."""
 
 
 class TabularLearner:
@@ -106,20 +110,21 @@ class TabularLearner:
             position = explore_draw(len(pairs), rng, self.epsilon)
             if position is not None:
                 return pairs[position]
+        return pairs[greedy_position(self.pair_values(subtask, state, pairs), rng)]
+
+    def pair_values(self, subtask: Subtask, state: State, pairs: tuple[JointAction, ...]) -> list[float]:
+        """Q(state, a) for each joint action of `pairs`, in order."""
         row = self.tables[subtask.index].get(state)
         if row is None:
-            return pairs[greedy_position([self.config.initial_q] * len(pairs), rng)]
-        return pairs[greedy_position(list(map(row.get, pairs, repeat(self.config.initial_q))), rng)]
+            return [self.config.initial_q] * len(pairs)
+        return list(map(row.get, pairs, repeat(self.config.initial_q)))
 
     def target(self, subtask: Subtask, transition: SubtaskTransition) -> float:
         """R + gamma**tau * max Q(s', a') over the allowed a' (only R at a termination)."""
         if transition.terminal:
             future = 0.0
         else:
-            row = self.tables[subtask.index].get(transition.next_state)
-            initial = self.config.initial_q
-            pairs = transition.next_allowed.pairs
-            future = initial if row is None else max(map(row.get, pairs, repeat(initial)))
+            future = max(self.pair_values(subtask, transition.next_state, transition.next_allowed.pairs))
         return smdp_target(
             transition.reward, transition.tau, int(transition.terminal), future, gamma=self.gamma
         )
@@ -161,11 +166,11 @@ class TabularLearner:
         subtasks: dict[str, Any] = {}
         for subtask in domain.subtasks:
             names = self._namer(subtask)
-            table, visits = self.tables[subtask.index], self.visits[subtask.index]
+            visits = self.visits[subtask.index]
             subtasks[subtask.name] = {
                 "variables": [domain.variables[v].name for v in subtask.variables],
                 "updates": self.updates[subtask.index],
-                "q": [[names(s), v, nv, q] for s, row in table.items() for (v, nv), q in row.items()],
+                **self._rows(subtask, names),
                 "visits": [[names(s), v, nv, count] for (s, (v, nv)), count in visits.items()],
             }
         return {
@@ -192,7 +197,10 @@ class TabularLearner:
         saved = state["subtasks"]
         if set(saved) != {s.name for s in self.domain.subtasks}:
             raise ValueError(f"saved for the subtasks {sorted(saved)}, not this domain's")
-        tables: list[Table] = []
+        epsilon = state["epsilon"]
+        if isinstance(epsilon, bool) or not isinstance(epsilon, int | float) or not 0.0 <= epsilon <= 1.0:
+            raise ValueError(f"epsilon {epsilon!r} is not in [0, 1]")
+        rows: dict[str, list[Any]] = {}
         visits: list[dict[tuple[State, JointAction], int]] = []
         updates: list[int] = []
         for subtask in self.domain.subtasks:
@@ -200,21 +208,30 @@ class TabularLearner:
             if list(mine["variables"]) != [self.domain.variables[v].name for v in subtask.variables]:
                 raise ValueError(f"{subtask.name}: saved over the variables {mine['variables']}")
             parse = self._parser(subtask)
-            table: Table = {}
-            for named, verbal, nonverbal, q in mine["q"]:
-                if isinstance(q, bool) or not isinstance(q, int | float) or not math.isfinite(q):
-                    raise ValueError(f"{subtask.name}: Q-value {q!r} at {named} is not a finite number")
-                table.setdefault(parse(named), {})[self._slots(subtask, verbal, nonverbal)] = float(q)
+            for name, table in self._parse_rows(subtask, mine, parse).items():
+                rows.setdefault(name, []).append(table)
             counts: dict[tuple[State, JointAction], int] = {}
             for named, verbal, nonverbal, count in mine["visits"]:
                 counts[(parse(named), self._slots(subtask, verbal, nonverbal))] = _count(count, subtask)
-            tables.append(table)
             visits.append(counts)
             updates.append(_count(mine["updates"], subtask))
-        epsilon = state["epsilon"]
-        if isinstance(epsilon, bool) or not isinstance(epsilon, int | float) or not 0.0 <= epsilon <= 1.0:
-            raise ValueError(f"epsilon {epsilon!r} is not in [0, 1]")
-        self.tables, self.visits, self.updates, self.epsilon = tables, visits, updates, float(epsilon)
+        for name, tables in rows.items():  # all read: a bad file has changed nothing
+            setattr(self, name, tables)
+        self.visits, self.updates, self.epsilon = visits, updates, float(epsilon)
+
+    def _rows(self, subtask: Subtask, names: Any) -> dict[str, Any]:
+        """A subtask's Q rows as saved: [state values by name, verbal slot, non-verbal slot, q]."""
+        table = self.tables[subtask.index]
+        return {"q": [[names(s), v, nv, q] for s, row in table.items() for (v, nv), q in row.items()]}
+
+    def _parse_rows(self, subtask: Subtask, saved: Mapping[str, Any], parse: Any) -> dict[str, Any]:
+        """The tables `_rows` saved, by the attribute that holds them."""
+        table: Table = {}
+        for named, verbal, nonverbal, q in saved["q"]:
+            table.setdefault(parse(named), {})[self._slots(subtask, verbal, nonverbal)] = _finite(
+                q, named, subtask
+            )
+        return {"tables": table}
 
     def save(self, directory: Path, *, stamp: Mapping[str, Any] | None = None) -> None:
         state = self.state_dict()
@@ -257,6 +274,96 @@ class TabularLearner:
             if isinstance(slot, bool) or not isinstance(slot, int) or not 0 <= slot < size:
                 raise ValueError(f"{subtask.name}: joint action ({verbal!r}, {nonverbal!r}) is out of range")
         return (verbal, nonverbal)
+
+
+class FactoredTabularLearner(TabularLearner):
+    """Per subtask a verbal table and a non-verbal one: the paper's "one agent optimizes verbal behaviour,
+    while another (simultaneously) optimizes non-verbal behaviour", with one shared reward and target.
+
+        Q(s, (v, nv)) = Q_v(s, v) + Q_nv(s, nv),    delta = target - Q(s, (v, nv)),
+        Q_v(s, v) += alpha / 2 * delta,    Q_nv(s, nv) += alpha / 2 * delta
+
+    The target is the joint learner's, R + gamma**tau * max Q(s', a') over the allowed joint actions a' (the
+    masked joint argmax: the constraints are a union of products, so the two agents cannot maximise apart). The
+    two half steps are a gradient step on delta**2 / 2 with rate alpha / 2: they move the sum by alpha * delta,
+    as the joint table moves its entry (with a whole alpha each, a first update at alpha = 1 would overshoot the
+    target by delta). alpha is the joint learner's, counted per (s, (v, nv)) under `visits`. Each table starts
+    at half of `initial_q`, so that an unseen joint action is worth `initial_q`. The child subtasks are verbal
+    slots, paired with no gesture. It is the tabular twin of the neural learner's factored heads on a one-hot
+    code of the state (`tests/test_tabular_factored.py` holds them update for update).
+    """
+
+    kind = "tabular_factored"
+
+    def __init__(self, domain: Domain, config: TabularConfig | None = None) -> None:
+        super().__init__(domain, config)
+        self.verbal_tables: list[dict[State, dict[int, float]]] = [{} for _ in domain.subtasks]
+        self.nonverbal_tables: list[dict[State, dict[int, float]]] = [{} for _ in domain.subtasks]
+        self._half = self.config.initial_q / 2
+
+    def value(self, subtask: Subtask, state: State, action: JointAction) -> float:
+        half = self._half
+        verbal = self.verbal_tables[subtask.index].get(state, {}).get(action[0], half)
+        return verbal + self.nonverbal_tables[subtask.index].get(state, {}).get(action[1], half)
+
+    def pair_values(self, subtask: Subtask, state: State, pairs: tuple[JointAction, ...]) -> list[float]:
+        half = self._half
+        verbal = self.verbal_tables[subtask.index].get(state)
+        nonverbal = self.nonverbal_tables[subtask.index].get(state)
+        if verbal is None and nonverbal is None:
+            return [self.config.initial_q] * len(pairs)
+        verbal, nonverbal = verbal or {}, nonverbal or {}
+        return [verbal.get(v, half) + nonverbal.get(nv, half) for v, nv in pairs]
+
+    def learn(self, subtask: Subtask, transition: SubtaskTransition) -> UpdateStats:
+        index = subtask.index
+        state, action = transition.state, transition.action
+        alpha = self.alpha(subtask, state, action)
+        target = self.target(subtask, transition)
+        verbal = self.verbal_tables[index].setdefault(state, {})
+        nonverbal = self.nonverbal_tables[index].setdefault(state, {})
+        half = self._half
+        q_v, q_nv = verbal.get(action[0], half), nonverbal.get(action[1], half)
+        current = q_v + q_nv
+        step = alpha / 2 * (target - current)
+        verbal[action[0]] = q_v + step
+        nonverbal[action[1]] = q_nv + step
+        self.updates[index] += 1
+        if self.config.alpha_schedule == "visits":
+            key = (state, action)
+            self.visits[index][key] = self.visits[index].get(key, 0) + 1
+        return UpdateStats(abs(target - current), current)
+
+    def _rows(self, subtask: Subtask, names: Any) -> dict[str, Any]:
+        index = subtask.index
+        return {
+            "q_verbal": [
+                [names(s), v, q] for s, row in self.verbal_tables[index].items() for v, q in row.items()
+            ],
+            "q_nonverbal": [
+                [names(s), nv, q] for s, row in self.nonverbal_tables[index].items() for nv, q in row.items()
+            ],
+        }
+
+    def _parse_rows(self, subtask: Subtask, saved: Mapping[str, Any], parse: Any) -> dict[str, Any]:
+        shape, parsed = subtask.joint_shape, {}
+        for key, size, name in (
+            ("q_verbal", shape[0], "verbal_tables"),
+            ("q_nonverbal", shape[1], "nonverbal_tables"),
+        ):
+            table: dict[State, dict[int, float]] = {}
+            for named, slot, q in saved[key]:
+                if isinstance(slot, bool) or not isinstance(slot, int) or not 0 <= slot < size:
+                    raise ValueError(f"{subtask.name}: {key} slot {slot!r} is out of range")
+                table.setdefault(parse(named), {})[slot] = _finite(q, named, subtask)
+            parsed[name] = table
+        return parsed
+
+
+def _finite(q: Any, named: Any, subtask: Subtask) -> float:
+    if isinstance(q, bool) or not isinstance(q, int | float) or not math.isfinite(q):
+        raise ValueError(f"{subtask.name}: Q-value {q!r} at {named} is not a finite number")
+    return float(q)
 
 
 def _count(raw: Any, subtask: Subtask) -> int:
