@@ -7,15 +7,25 @@
 A restriction narrows the joint actions the constraints allow to one gesture per verbal action: the fixed one
 if the constraints allow it with that verbal action in that state, else no gesture if allowed, else the first
 allowed gesture. Children (always paired with no gesture) pass unchanged.
+
+Beyond the paper, a reading's ceiling (`hmarl study`):
+
+- oracle: with each verbal action, the allowed gesture most likely to earn the +1 for imitating at that moment,
+  as an oracle that knows the simulated user, the simulator and the reading would choose
+  (`DialogueEnv.imitation_chances`): the user's own preference where it is allowed and likely, under the
+  `previous` reading a copy of the gesture just seen. Its gesture changes with the user and the dialogue, so
+  the executor asks it afresh at every choice (`volatile`). It is myopic (it does not plan which gesture the
+  user will make next), so it bounds what gestures can earn per exchange, not what a policy could ever earn.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol
 
 from hmarl.domain.spec import AllowedActions, Domain, JointAction, Subtask
+from hmarl.errors import ConfigError
 from hmarl.reader import Reader
 from hmarl.yamlio import load_yaml
 
@@ -23,10 +33,49 @@ if TYPE_CHECKING:
     from hmarl.config import ExperimentConfig
 
 
+class Restriction(Protocol):
+    """What the executor asks of a baseline: the joint actions it keeps of those the constraints allow."""
+
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def volatile(self) -> bool:
+        """Whether what it keeps can change between two choices in one state (then it is not remembered)."""
+        ...
+
+    def restrict_actions(self, subtask: Subtask, allowed: AllowedActions) -> AllowedActions: ...
+
+
+def _kept(
+    subtask: Subtask, allowed: tuple[JointAction, ...], choose: Any, none_gesture: int
+) -> tuple[JointAction, ...]:
+    """One joint action per verbal slot of `allowed`: the gesture `choose(verbal, gestures)` names if not None
+    and allowed, else no gesture if allowed, else the first allowed one; children pass unchanged."""
+    by_verbal: dict[int, list[int]] = {}
+    for verbal_slot, nonverbal_slot in allowed:
+        by_verbal.setdefault(verbal_slot, []).append(nonverbal_slot)
+    kept: list[JointAction] = []
+    for verbal_slot, slots in by_verbal.items():
+        if verbal_slot >= len(subtask.verbal):
+            kept.append((verbal_slot, subtask.none_slot))
+            continue
+        gestures = [subtask.nonverbal[s] for s in slots]
+        wanted = choose(subtask.verbal[verbal_slot], gestures)
+        for choice in (wanted, none_gesture):
+            if choice in gestures:
+                kept.append((verbal_slot, slots[gestures.index(choice)]))
+                break
+        else:
+            kept.append((verbal_slot, slots[0]))
+    return tuple(kept)
+
+
 @dataclass(frozen=True)
 class GestureRestriction:
     """The non-verbal slot fixed per verbal action: `gestures[v]` is verbal action v's gesture (global indices)."""
 
+    volatile: ClassVar[bool] = False
     name: str
     gestures: tuple[int, ...]
     none_gesture: int
@@ -41,23 +90,40 @@ class GestureRestriction:
         return restricted
 
     def restrict(self, subtask: Subtask, allowed: tuple[JointAction, ...]) -> tuple[JointAction, ...]:
-        by_verbal: dict[int, list[int]] = {}
-        for verbal_slot, nonverbal_slot in allowed:
-            by_verbal.setdefault(verbal_slot, []).append(nonverbal_slot)
-        kept: list[JointAction] = []
-        for verbal_slot, slots in by_verbal.items():
-            if verbal_slot >= len(subtask.verbal):
-                kept.append((verbal_slot, subtask.none_slot))
-                continue
-            wanted = self.gestures[subtask.verbal[verbal_slot]]
-            gestures = [subtask.nonverbal[s] for s in slots]
-            for choice in (wanted, self.none_gesture):
-                if choice in gestures:
-                    kept.append((verbal_slot, slots[gestures.index(choice)]))
-                    break
-            else:
-                kept.append((verbal_slot, slots[0]))
-        return tuple(kept)
+        return _kept(subtask, allowed, lambda verbal, _: self.gestures[verbal], self.none_gesture)
+
+
+class OracleGestures:
+    """The ceiling's gestures (module docstring): with each verbal action, the allowed gesture with the highest
+    chance of the +1 for imitating now, by `env.imitation_chances`; no gesture where none has a chance."""
+
+    name = "oracle"
+    volatile: ClassVar[bool] = True
+
+    def __init__(self, env: Any) -> None:
+        self.env = env
+        self.none_gesture: int = env.domain.none_gesture
+        self._user: object = None
+        self._cache: dict[tuple[AllowedActions, int | None], AllowedActions] = {}
+
+    def restrict_actions(self, subtask: Subtask, allowed: AllowedActions) -> AllowedActions:
+        env = self.env
+        if env.user is not self._user:  # what the oracle knows of the user changed: start again
+            self._user, self._cache = env.user, {}
+        previous = env.last_turn.recognised_gesture if env.last_turn is not None else None
+        key = (allowed, previous if env.imitation == "previous" else None)
+        restricted = self._cache.get(key)
+        if restricted is None:
+            restricted = AllowedActions.build(
+                _kept(subtask, allowed.pairs, self._best, self.none_gesture), subtask.joint_shape
+            )
+            self._cache[key] = restricted
+        return restricted
+
+    def _best(self, verbal: int, gestures: list[int]) -> int | None:
+        chances = self.env.imitation_chances(verbal)
+        best = max(gestures, key=lambda g: chances[g])
+        return best if chances[best] > 0.0 else None
 
 
 def verbal_only(domain: Domain) -> GestureRestriction:
@@ -88,11 +154,23 @@ def handcoded(domain: Domain, path: str | Path) -> GestureRestriction:
     return GestureRestriction("handcoded", tuple(gestures), domain.none_gesture)
 
 
-def make_restriction(config: ExperimentConfig, domain: Domain) -> GestureRestriction | None:
-    """The gesture restriction of the experiment's `agent.nonverbal` (None: the joint learner's, none)."""
+def make_restriction(config: ExperimentConfig, env: Any) -> Restriction | None:
+    """The gesture restriction of the experiment's `agent.nonverbal` over `env` (a `PrimitiveEnv`; the oracle
+    asks it what the user would do); None for the joint learner, which chooses its gestures."""
+    domain: Domain = env.domain
     if config.agent.nonverbal == "verbal_only":
         return verbal_only(domain)
     if config.agent.nonverbal == "handcoded":
         assert config.agent.handcoded is not None
         return handcoded(domain, config.agent.handcoded)
+    if config.agent.nonverbal == "oracle":
+        if not hasattr(env, "imitation_chances") or not hasattr(
+            getattr(env, "simulator", None), "imitation_chances"
+        ):
+            raise ConfigError(
+                config.file,
+                "agent.nonverbal",
+                "'oracle' needs a simulated user that says what it would do (a person cannot be an oracle)",
+            )
+        return OracleGestures(env)
     return None

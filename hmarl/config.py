@@ -29,9 +29,10 @@ from hmarl.errors import ConfigError, DomainError
 from hmarl.learners.neural_config import NeuralConfig
 from hmarl.learners.tabular import TabularConfig
 from hmarl.reader import Reader, Settings, setting
+from hmarl.readings import Reading, UserMode
 from hmarl.yamlio import StrictLoader, load_yaml
 
-NonverbalMode = Literal["joint", "verbal_only", "handcoded"]
+NonverbalMode = Literal["joint", "verbal_only", "handcoded", "oracle"]
 LearnerKind = Literal["tabular", "neural"]
 
 
@@ -41,10 +42,12 @@ class EnvConfig(Settings):
     """The domain file."""
     sim: Path | None = None
     """The user simulator file (domains without a bound gymnasium environment need one)."""
-    users: Literal["fixed", "per_episode"] = "fixed"
+    users: UserMode = "fixed"
     """Keep one user for the whole run (the paper's per-user adaptation) or meet a new one each episode."""
     max_steps: int = setting(200, low=1)
     """Cap on primitive steps per episode (a truncation)."""
+    reading: Reading = field(default_factory=Reading)
+    """The simulator's and the reward's open choices (`hmarl.readings`, docs/simulator.md)."""
 
 
 @dataclass(frozen=True)
@@ -52,7 +55,8 @@ class AgentConfig(Settings):
     kind: LearnerKind = "tabular"
     """Which learner: the tabular reference or the neural variant, configured by the group of that name."""
     nonverbal: NonverbalMode = "joint"
-    """`joint` learns gestures; `verbal_only` never gestures; `handcoded` takes them from `handcoded`."""
+    """`joint` learns gestures; `verbal_only` never gestures; `handcoded` takes them from `handcoded`; `oracle`
+    takes the gesture most likely to be imitated from the simulated user (a reading's ceiling, `hmarl.baselines`)."""
     handcoded: Path | None = None
     """The verbal-action-to-gesture mapping file of the hand-coded baseline."""
     tabular: TabularConfig = field(default_factory=TabularConfig)
@@ -170,6 +174,7 @@ def parse_experiment(raw: Any, *, file: str, base: Path) -> ExperimentConfig:
         reader.settings(EnvConfig, simple_env, "env", defaults={"domain": Path()}),
         domain=reader.path(env_raw["domain"], "env.domain", base=base),
         sim=reader.path(env_raw["sim"], "env.sim", base=base) if env_raw.get("sim") is not None else None,
+        reading=reader.settings(Reading, env_raw.get("reading"), "env.reading"),
     )
 
     reader.keys(agent_raw, (f.name for f in dataclasses.fields(AgentConfig)), "agent")

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hmarl.baselines import GestureRestriction
+from hmarl.baselines import Restriction
 from hmarl.domain.conditions import State
 from hmarl.domain.spec import Subtask
 from hmarl.envs.dialogue import DialogueEnv, RewardComponents
@@ -97,7 +97,7 @@ def play_dialogue(
     *,
     seed: int,
     max_steps: int = 200,
-    restriction: GestureRestriction | None = None,
+    restriction: Restriction | None = None,
 ) -> list[Turn]:
     """Play one episode of `env` from `reset(seed=seed)` with `policy`'s greedy choices under the constraints
     (and the baseline's gesture restriction, if any); at most `max_steps` exchanges.

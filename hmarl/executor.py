@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple, Protocol, cast
 
 import numpy as np
 
-from hmarl.baselines import GestureRestriction, make_restriction
+from hmarl.baselines import Restriction, make_restriction
 from hmarl.domain.conditions import State
 from hmarl.domain.hierarchy import Completion, ControlChange, Frame, Stack, accumulate, advance, descend
 from hmarl.domain.spec import Domain, Subtask
@@ -156,7 +156,7 @@ class Executor:
         *,
         gamma: float | None = None,
         max_steps: int = 200,
-        restriction: GestureRestriction | None = None,
+        restriction: Restriction | None = None,
     ) -> None:
         if max_steps < 1:
             raise ValueError(f"max_steps must be at least 1, got {max_steps}")
@@ -166,6 +166,7 @@ class Executor:
         self.gamma = getattr(learner, "gamma", 1.0) if gamma is None else gamma
         self.max_steps = max_steps
         self.restriction = restriction
+        self._volatile = restriction is not None and restriction.volatile
         self._discounts = [self.gamma**k for k in range(max_steps + 1)]
         self._last: tuple[int, State, State, AllowedActions | None] = (-1, (), (), None)
         self._nothing = [AllowedActions.build((), s.joint_shape) for s in self.domain.subtasks]
@@ -180,7 +181,7 @@ class Executor:
         """A subtask's projected state and allowed joint actions, remembered for the last (subtask, state):
         the bootstrap after a step and the next choice usually ask the same."""
         index, last_full, projected, allowed = self._last
-        if index == subtask.index and last_full is full and allowed is not None:
+        if index == subtask.index and last_full is full and allowed is not None and not self._volatile:
             return projected, allowed
         projected, allowed = subtask.project(full), self.allowed(subtask, full)
         self._last = (subtask.index, full, projected, allowed)
@@ -366,5 +367,5 @@ def make_executor(config: ExperimentConfig, policy: Policy, env: PrimitiveEnv) -
         policy,
         gamma=config.agent.learner.gamma,
         max_steps=config.env.max_steps,
-        restriction=make_restriction(config, env.domain),
+        restriction=make_restriction(config, env),
     )

@@ -37,7 +37,7 @@ def add(commands: Commands) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from hmarl.baselines import GestureRestriction
+    from hmarl.baselines import Restriction
     from hmarl.dialogue import RandomPolicy, play_dialogue, render
     from hmarl.domain.loader import load_domain
     from hmarl.envs.dialogue import DialogueEnv
@@ -49,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
     at_least(args.max_steps, 1, "--max-steps")
     env: DialogueEnv
     policy: Policy
-    restriction: GestureRestriction | None = None
+    restriction: Restriction | None = None
     if args.policy:
         from hmarl.baselines import make_restriction
         from hmarl.envs import make_env
@@ -60,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
         if not isinstance(made, DialogueEnv):
             raise ConfigError(args.policy, "env.domain", not_a_dialogue(made.domain))
         env = made
-        restriction = make_restriction(config, env.domain)
+        restriction = make_restriction(config, env)
         heading = f"the greedy policy of {args.policy}, with that run's user"
     else:
         domain = load_domain(args.domain)

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from functools import cached_property
 from operator import itemgetter
 
 import numpy as np
@@ -323,6 +324,17 @@ class Domain:
             if action.name == name:
                 return index
         raise KeyError(name)
+
+    @cached_property
+    def gestures_with(self) -> tuple[tuple[int, ...], ...]:
+        """By verbal action, the gestures some constraint of some subtask allows with it (global indices)."""
+        allowed: list[set[int]] = [set() for _ in self.verbal]
+        for subtask in self.subtasks:
+            for rule in subtask.rules:
+                gestures = {subtask.nonverbal[slot] for slot in rule.nonverbal}
+                for slot in rule.verbal:
+                    allowed[subtask.verbal[slot]].update(gestures)
+        return tuple(tuple(sorted(g)) for g in allowed)
 
     def describe(self, state: State) -> dict[str, str]:
         return {v.name: v.values[state[i]] for i, v in enumerate(self.variables)}

@@ -6,7 +6,9 @@ step ends when both have ended); the simulated user replies (section 3); the dia
 component by component, as the domain file sets it:
 
     the domain's events (the Quiz: +10 on entering a correct answer), its terminal reward (+10), -10 when
-    s[t+1] = s[t] or s[t+1] = s[t-1] (the observed state), +1 when the robot's gesture imitates the user's.
+    s[t+1] = s[t] or s[t+1] = s[t-1] (the observed state), +1 when the robot's gesture imitates the user's:
+    the user's recognised gesture in reply to it (`imitation="reply"`), or the user's recognised gesture of the
+    exchange before (`imitation="previous"`); no gesture imitates nothing (`hmarl.readings`).
 
 The environment is generic over the domain and the simulator, and flat: which subtask is in control, and which
 joint actions its constraints allow, is the executor's business (`hmarl.domain.hierarchy`). The observation is
@@ -17,7 +19,7 @@ draws a new question from its bank when one is started) and say what it is about
 
 from __future__ import annotations
 
-from typing import Any, Literal, NamedTuple, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import gymnasium as gym
 import numpy as np
@@ -27,9 +29,8 @@ from hmarl.domain import dynamics
 from hmarl.domain.conditions import State
 from hmarl.domain.spec import Domain, projector
 from hmarl.random_state import generator_from, generator_state
+from hmarl.readings import Imitation, UserMode
 from hmarl.sim.quiz import UserProfile, UserTurn
-
-UserMode = Literal["fixed", "per_episode"]
 
 
 class RewardComponents(NamedTuple):
@@ -64,6 +65,7 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
         simulator: the user simulator; its `domain` is the environment's.
         users: `fixed` keeps one user so that a learner can adapt to it, as in the paper; `per_episode` meets
             a new user every episode.
+        imitation: what earns the +1 for imitating, `reply` or `previous` (`hmarl.readings`).
         user_seed: with `fixed`, the seed (or seed sequence: a run's `user` stream, `hmarl.seeding`) that draws
             the user, apart from the dialogues' randomness (so that a
             policy trained with one user can be evaluated on other dialogues with the same user). Without it,
@@ -81,12 +83,16 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
         simulator: Simulator,
         *,
         users: UserMode = "fixed",
+        imitation: Imitation = "reply",
         user_seed: int | np.random.SeedSequence | None = None,
         render_mode: str | None = None,
     ) -> None:
         if users not in ("fixed", "per_episode"):
             raise ValueError(f"users must be 'fixed' or 'per_episode', got {users!r}")
+        if imitation not in ("reply", "previous"):
+            raise ValueError(f"imitation must be 'reply' or 'previous', got {imitation!r}")
         self.simulator: Any = simulator
+        self.imitation = imitation
         self.domain: Domain = simulator.domain
         self.users = users
         self.user_seed = user_seed
@@ -161,7 +167,7 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
         verbal, gesture = int(action[0]), int(action[1])
         if not (0 <= verbal < len(self.domain.verbal) and 0 <= gesture < len(self.domain.nonverbal)):
             raise ValueError(f"joint action {action!r} is outside {self.action_space}")
-        domain, before = self.domain, self.state
+        domain, before, previous = self.domain, self.state, self.last_turn
         after_action = dynamics.after_action(domain, before, verbal)
         if self._observe_action is not None:
             self._observe_action(before, after_action, self.np_random)
@@ -173,7 +179,7 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
 
         seen = self._seen(after)
         observation = np.array(seen, dtype=np.int64)
-        reward = self._reward(before, after, seen, gesture, turn)
+        reward = self._reward(before, after, seen, gesture, turn if self.imitation == "reply" else previous)
         self._history = [*self._history[-1:], seen]
         terminated = self._root_terminal.holds(after)
         info = {
@@ -191,8 +197,20 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
         """The confidence variable's value index nearest to a recognition score."""
         return dynamics.confidence_level(self.domain, confidence)
 
+    def imitation_chances(self, verbal: int) -> tuple[float, ...]:
+        """For each gesture the robot could make with `verbal` now, the probability that it earns the +1 for
+        imitating: what an oracle that knows the user and the simulator would choose by (a reading's ceiling)."""
+        none = self.domain.none_gesture
+        if self.imitation == "previous":
+            seen = None if self.last_turn is None else self.last_turn.recognised_gesture
+            return tuple(float(g == seen and g != none) for g in range(len(self._gesture_names)))
+        if self.user is None:
+            raise RuntimeError("call reset() before asking what the user would reply")
+        chances = self.simulator.imitation_chances(self.user, verbal)
+        return tuple(0.0 if g == none else p for g, p in enumerate(chances))
+
     def _reward(
-        self, before: State, after: State, seen: tuple[int, ...], gesture: int, turn: UserTurn
+        self, before: State, after: State, seen: tuple[int, ...], gesture: int, turn: UserTurn | None
     ) -> RewardComponents:
         spec = self.domain.reward
         correct = sum(
@@ -201,7 +219,9 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
         reached = spec.terminal_when or self._root_terminal
         terminal = spec.terminal if reached.holds(after) and not reached.holds(before) else 0.0
         repeated = spec.repeated_state if seen in self._history else 0.0
-        imitated = gesture == turn.recognised_gesture and gesture != self.domain.none_gesture
+        imitated = (
+            turn is not None and gesture == turn.recognised_gesture and gesture != self.domain.none_gesture
+        )
         return RewardComponents(
             correct_answer=correct,
             terminal=terminal,

@@ -29,5 +29,6 @@ def make_env(config: ExperimentConfig, *, seed: int) -> PrimitiveEnv:
         domain=config.env.domain,
         sim=config.env.sim,
         users=config.env.users,
+        reading=config.env.reading,
         user_seed=RunSeeds(seed).sequence("user"),
     )

@@ -11,8 +11,9 @@ from pathlib import Path
 import numpy as np
 
 from hmarl.domain.loader import load_domain
-from hmarl.envs.dialogue import DialogueEnv, RewardComponents, Simulator, UserMode
+from hmarl.envs.dialogue import DialogueEnv, RewardComponents, Simulator
 from hmarl.paths import QUIZ_DOMAIN, QUIZ_USERS
+from hmarl.readings import Reading, UserMode
 from hmarl.sim.config import load_sim_config
 from hmarl.sim.quiz import QuizUserSimulator
 
@@ -28,6 +29,8 @@ class QuizEnv(DialogueEnv):
         simulator: a simulator object to use instead of `sim` (for scripted users in tests).
         users: `fixed` keeps one user so that a learner can adapt to it, as in the paper; `per_episode` meets
             a new user every episode.
+        reading: the simulator's and the reward's open choices (`hmarl.readings`; default: the default
+            reading). With `simulator` given, only its `imitation` is used: the simulator has its own.
         user_seed: with `fixed`, the seed that draws the user, apart from the dialogues' randomness.
     """
 
@@ -38,9 +41,13 @@ class QuizEnv(DialogueEnv):
         sim: str | Path = QUIZ_USERS,
         simulator: Simulator | None = None,
         users: UserMode = "fixed",
+        reading: Reading | None = None,
         user_seed: int | np.random.SeedSequence | None = None,
         render_mode: str | None = None,
     ) -> None:
+        reading = reading or Reading()
         if simulator is None:
-            simulator = QuizUserSimulator(load_sim_config(sim, domain=load_domain(domain)))
-        super().__init__(simulator, users=users, user_seed=user_seed, render_mode=render_mode)
+            simulator = QuizUserSimulator(load_sim_config(sim, domain=load_domain(domain)), reading)
+        super().__init__(
+            simulator, users=users, imitation=reading.imitation, user_seed=user_seed, render_mode=render_mode
+        )

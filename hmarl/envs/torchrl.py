@@ -24,7 +24,7 @@ from torchrl.data import Binary, Categorical, Composite, MultiCategorical, Unbou
 from torchrl.envs import EnvBase, TransformedEnv
 from torchrl.envs.transforms import ActionMask
 
-from hmarl.baselines import GestureRestriction
+from hmarl.baselines import Restriction
 from hmarl.domain.conditions import State
 from hmarl.domain.hierarchy import Stack, executable, settle
 from hmarl.domain.spec import AllowedActions, Subtask
@@ -43,7 +43,7 @@ class HierarchyEnv(EnvBase):  # type: ignore[misc]  # torchrl has no type hints
     """
 
     def __init__(
-        self, env: PrimitiveEnv, *, max_steps: int = 200, restriction: GestureRestriction | None = None
+        self, env: PrimitiveEnv, *, max_steps: int = 200, restriction: Restriction | None = None
     ) -> None:
         if max_steps < 1:
             raise ValueError(f"max_steps must be at least 1, got {max_steps}")
@@ -148,7 +148,7 @@ class HierarchyEnv(EnvBase):  # type: ignore[misc]  # torchrl has no type hints
 
 
 def make_torchrl_env(
-    env: PrimitiveEnv, *, max_steps: int = 200, restriction: GestureRestriction | None = None
+    env: PrimitiveEnv, *, max_steps: int = 200, restriction: Restriction | None = None
 ) -> TransformedEnv:
     """`HierarchyEnv(env)` with TorchRL's `ActionMask`, so that sampled actions respect the joint mask."""
     return TransformedEnv(HierarchyEnv(env, max_steps=max_steps, restriction=restriction), ActionMask())

@@ -192,7 +192,9 @@ class TabularLearner:
             raise ValueError(f"saved by a {state.get('kind')!r} learner, not a tabular one")
         if state["domain"] != self.domain.name:
             raise ValueError(f"saved for domain {state['domain']!r}, not {self.domain.name!r}")
-        if dict(state["config"]) != dataclasses.asdict(self.config):
+        # A setting added after the file was written is at its default there (`head` was: joint).
+        saved_config = {**dataclasses.asdict(TabularConfig()), **dict(state["config"])}
+        if saved_config != dataclasses.asdict(self.config):
             raise ValueError(f"saved with other settings: {dict(state['config'])}")
         saved = state["subtasks"]
         if set(saved) != {s.name for s in self.domain.subtasks}:

@@ -91,7 +91,7 @@ def play(
     user = PersonUser(sim, robot, person)
     env = DialogueEnv(user)
     executor = Executor(
-        env, learner, max_steps=config.env.max_steps, restriction=make_restriction(config, domain)
+        env, learner, max_steps=config.env.max_steps, restriction=make_restriction(config, env)
     )
     record = _Transcript(stream, user, robot)
     streams = RunSeeds(seed)

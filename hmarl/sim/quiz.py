@@ -3,8 +3,10 @@
 Section 3 of the paper: user acts drawn from P(user verbal act | system verbal act), gestures from
 P(user gesture | system gesture), an equally distributed 20 % recognition error for speech and for gestures,
 and confidence scores from Beta(6, 2) for a good recognition and Beta(2, 6) for a bad one. Users differ
-(section 4): each has its own preferred gesture per dialogue situation, its own ability to answer, its own
-inclination to switch roles or stop. All randomness comes from the generator passed in.
+(section 4): each has its own preferred gesture per verbal act, its own ability to answer, its own
+inclination to switch roles or stop. How preferences relate to the intuitive combinations, and whether they
+drive the user's gesture at all, is the `Reading`'s (`hmarl.readings`). All randomness comes from the generator
+passed in.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from hmarl.domain.conditions import State
+from hmarl.readings import Reading
 from hmarl.sim.config import SAME_GESTURE, Distribution, Question, SimConfig
 from hmarl.sim.draws import Draws
 
@@ -87,10 +90,12 @@ _GOOD, _BAD = 0, 1
 
 
 class QuizUserSimulator:
-    """Replies to the robot's joint actions in the Quiz domain of `config.domain`."""
+    """Replies to the robot's joint actions in the Quiz domain of `config.domain`, under `reading`'s
+    `preferences` and `user_gesture` (its `imitation` is the environment's reward)."""
 
-    def __init__(self, config: SimConfig) -> None:
+    def __init__(self, config: SimConfig, reading: Reading | None = None) -> None:
         self.config = config
+        self.reading = reading or Reading()
         domain = config.domain
         self.domain = domain
         self._acts = tuple(domain.user_acts)
@@ -107,6 +112,15 @@ class QuizUserSimulator:
         self._gesture = tuple(
             _Sampler(config.gesture_responses.get(name, gesture_default)) for name in self._gesture_names
         )
+        self._mirrors = tuple(
+            sum(
+                p
+                for outcome, p in config.gesture_responses.get(name, gesture_default)
+                if outcome in (name, SAME_GESTURE)
+            )
+            for name in self._gesture_names
+        )
+        """By gesture g of the robot, P(the user reacts with g | g)."""
         self._preferences = {s: _Sampler(d) for s, d in config.preferred_gestures.items()}
         self._initiatives = domain.user_initiatives
         self._new_question = config.new_question_when
@@ -123,8 +137,9 @@ class QuizUserSimulator:
         self._draws.load_state_dict(state["draws"], rng)
 
     def new_user(self, rng: np.random.Generator) -> UserProfile:
-        """Draw a user: every range's value uniformly; for each verbal action, the intuitive gesture with the
-        user's conformity, else one of its own from the situation's distribution."""
+        """Draw a user: every range's value uniformly; for each verbal action, under `conventional`
+        preferences the intuitive gesture with the user's conformity, else one of its own from the situation's
+        distribution; under `individual` ones, a gesture uniformly among those the domain allows with it."""
         config = self.config
 
         def uniform(span: tuple[float, float]) -> float:
@@ -134,14 +149,21 @@ class QuizUserSimulator:
         conformity = uniform(config.conformity)
         default = self._preferences["default"]
         preferred = {}
-        for action, intuitive, situation in zip(
-            self.domain.verbal, config.intuitive_gestures, self._situation, strict=True
+        individual = self.reading.preferences == "individual"
+        allowed = self.domain.gestures_with
+        for action, intuitive, situation, own_choice in zip(
+            self.domain.verbal, config.intuitive_gestures, self._situation, allowed, strict=True
         ):
-            if rng.random() < conformity:
+            # Both readings make the same draws, so that a seed's user differs in its preferences alone: the
+            # first draw is the conformity test (conventional) or picks the gesture uniformly (individual).
+            first = float(rng.random())
+            if first < conformity:
                 preferred[action.name] = intuitive
             else:
                 own = self._preferences.get(situation, default)
                 preferred[action.name] = gestures.index(own.draw(float(rng.random())))
+            if individual:
+                preferred[action.name] = own_choice[int(first * len(own_choice))]
         return UserProfile(
             name=config.names[int(rng.integers(len(config.names)))],
             p_correct_with_answers=uniform(config.p_correct_with_answers),
@@ -170,15 +192,36 @@ class QuizUserSimulator:
         draws.bind(rng)
         act = self._verbal_act(user, state, verbal)
         heard, act_confidence = self._recognise(self._act_index[act], len(self._acts), config.speech_error)
-        if draws.uniform() < user.expressiveness:
+        # Both readings make the same draws, so that `response` changes the gestures and nothing else: where the
+        # user would have been expressive, its reaction is drawn with that draw, rescaled (uniform again).
+        first = draws.uniform()
+        if first >= user.expressiveness:
+            user_gesture = self._react(gesture, draws.uniform())
+        elif self.reading.user_gesture == "preference":
             user_gesture = user.preferred[self._names[verbal]]
         else:
-            drawn = self._gesture_index[self._gesture[gesture].draw(draws.uniform())]
-            user_gesture = gesture if drawn < 0 else drawn
+            user_gesture = self._react(gesture, first / user.expressiveness)
         seen, gesture_confidence = self._recognise(
             user_gesture, len(self._gesture_names), config.gesture_error
         )
         return UserTurn(act, self._acts[heard], act_confidence, user_gesture, seen, gesture_confidence)
+
+    def _react(self, gesture: int, uniform: float) -> int:
+        """The user's reaction to the robot's `gesture`, from P(a^nv,usr | a^nv,sys) at `uniform`."""
+        drawn = self._gesture_index[self._gesture[gesture].draw(uniform)]
+        return gesture if drawn < 0 else drawn
+
+    def imitation_chances(self, user: UserProfile, verbal: int) -> tuple[float, ...]:
+        """For each gesture g the robot could make with `verbal`, the probability that the user's gesture in
+        reply is recognised as g: P(user makes g) * (1 - error) + P(user makes another) * error / (gestures - 1)."""
+        size, error = len(self._gesture_names), self.config.gesture_error
+        expressiveness = user.expressiveness if self.reading.user_gesture == "preference" else 0.0
+        preferred = user.preferred[self._names[verbal]]
+        chances = []
+        for gesture, reacts in enumerate(self._mirrors):
+            makes = expressiveness * (preferred == gesture) + (1.0 - expressiveness) * reacts
+            chances.append(makes * (1.0 - error) + (1.0 - makes) * error / (size - 1))
+        return tuple(chances)
 
     def _verbal_act(self, user: UserProfile, state: State, verbal: int) -> str:
         uniform = self._draws.uniform
