@@ -13,16 +13,17 @@ Beyond the paper, a reading's ceiling (`hmarl study`):
 - oracle: with each verbal action, the allowed gesture most likely to earn the +1 for imitating at that moment,
   as an oracle that knows the simulated user, the simulator and the reading would choose
   (`DialogueEnv.imitation_chances`): the user's own preference where it is allowed and likely, under the
-  `previous` reading a copy of the gesture just seen. Its gesture changes with the user and the dialogue, so
-  the executor asks it afresh at every choice (`volatile`). It is myopic (it does not plan which gesture the
-  user will make next), so it bounds what gestures can earn per exchange, not what a policy could ever earn.
+  `previous` reading a copy of the gesture just seen. The verbal act is learnt as by the verbal-only learner
+  (whose table does not hold gestures), the gesture is the oracle's (`perform`). It is myopic (it does not plan
+  which gesture the user will make next), so it bounds what gestures can earn per exchange, not what a policy
+  could ever earn.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, ClassVar, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 from hmarl.domain.spec import AllowedActions, Domain, JointAction, Subtask
 from hmarl.errors import ConfigError
@@ -38,11 +39,6 @@ class Restriction(Protocol):
 
     @property
     def name(self) -> str: ...
-
-    @property
-    def volatile(self) -> bool:
-        """Whether what it keeps can change between two choices in one state (then it is not remembered)."""
-        ...
 
     def restrict_actions(self, subtask: Subtask, allowed: AllowedActions) -> AllowedActions: ...
 
@@ -75,7 +71,6 @@ def _kept(
 class GestureRestriction:
     """The non-verbal slot fixed per verbal action: `gestures[v]` is verbal action v's gesture (global indices)."""
 
-    volatile: ClassVar[bool] = False
     name: str
     gestures: tuple[int, ...]
     none_gesture: int
@@ -94,36 +89,31 @@ class GestureRestriction:
 
 
 class OracleGestures:
-    """The ceiling's gestures (module docstring): with each verbal action, the allowed gesture with the highest
-    chance of the +1 for imitating now, by `env.imitation_chances`; no gesture where none has a chance."""
+    """The ceiling's gestures (module docstring). The learner chooses as the verbal-only one does (its joint
+    action is the verbal act with no gesture, so its table is the verbal-only table); the executor then makes,
+    with the chosen verbal act, the gesture `perform` names: the one the constraints allow there with the
+    highest chance of the +1 for imitating now (`env.imitation_chances`), no gesture where none has a chance.
+    The reward, imitation included, is the learner's, so it can learn which verbal acts give gestures a chance."""
 
     name = "oracle"
-    volatile: ClassVar[bool] = True
 
     def __init__(self, env: Any) -> None:
         self.env = env
         self.none_gesture: int = env.domain.none_gesture
-        self._user: object = None
-        self._cache: dict[tuple[AllowedActions, int | None], AllowedActions] = {}
+        self._verbal_only = verbal_only(env.domain)
 
     def restrict_actions(self, subtask: Subtask, allowed: AllowedActions) -> AllowedActions:
-        env = self.env
-        if env.user is not self._user:  # what the oracle knows of the user changed: start again
-            self._user, self._cache = env.user, {}
-        previous = env.last_turn.recognised_gesture if env.last_turn is not None else None
-        key = (allowed, previous if env.imitation == "previous" else None)
-        restricted = self._cache.get(key)
-        if restricted is None:
-            restricted = AllowedActions.build(
-                _kept(subtask, allowed.pairs, self._best, self.none_gesture), subtask.joint_shape
-            )
-            self._cache[key] = restricted
-        return restricted
+        return self._verbal_only.restrict_actions(subtask, allowed)
 
-    def _best(self, verbal: int, gestures: list[int]) -> int | None:
-        chances = self.env.imitation_chances(verbal)
-        best = max(gestures, key=lambda g: chances[g])
-        return best if chances[best] > 0.0 else None
+    def perform(self, subtask: Subtask, verbal_slot: int, state: tuple[int, ...]) -> int:
+        """The gesture made with the primitive verbal slot `verbal_slot` of `subtask` in the full `state`."""
+        allowed = subtask.allowed_actions(state).pairs
+        gestures = [subtask.nonverbal[nv] for v, nv in allowed if v == verbal_slot]
+        chances = self.env.imitation_chances(subtask.verbal[verbal_slot])
+        best = max(gestures, key=chances.__getitem__)
+        if chances[best] > 0.0:
+            return int(best)
+        return self.none_gesture if self.none_gesture in gestures else gestures[0]
 
 
 def verbal_only(domain: Domain) -> GestureRestriction:

@@ -43,6 +43,12 @@ def latest(run: Path) -> Path | None:
     return found[-1] if found else None
 
 
+def latest_episode(run: Path) -> int | None:
+    """The episodes done at the run's last checkpoint (from its name, without reading it); None if none."""
+    found = latest(run)
+    return None if found is None else int(_NAME.match(found.name).group(1))  # type: ignore[union-attr]
+
+
 def write(run: Path, payload: dict[str, Any], *, torch_format: bool, keep: int) -> Path:
     """Write a checkpoint of `payload` (which names its `episode`), then delete all but the `keep` latest."""
     payload = {"format": FORMAT, "hmarl": __version__, **payload}

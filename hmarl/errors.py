@@ -12,6 +12,10 @@ class DomainError(ValueError):
         self.message = message
         super().__init__(f"{file}: {key}: {message}")
 
+    def __reduce__(self) -> tuple[type[DomainError], tuple[str, str, str]]:
+        """Rebuilt from its three parts, so that a worker process's error reaches the parent as it was."""
+        return (type(self), (self.file, self.key, self.message))
+
 
 class ConfigError(DomainError):
     """A mistake in an experiment file, a setting given on the command line, or a run directory.

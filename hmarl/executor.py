@@ -166,7 +166,8 @@ class Executor:
         self.gamma = getattr(learner, "gamma", 1.0) if gamma is None else gamma
         self.max_steps = max_steps
         self.restriction = restriction
-        self._volatile = restriction is not None and restriction.volatile
+        self._perform = getattr(restriction, "perform", None)
+        """A baseline that makes a gesture of its own with the verbal act chosen (the oracle's)."""
         self._discounts = [self.gamma**k for k in range(max_steps + 1)]
         self._last: tuple[int, State, State, AllowedActions | None] = (-1, (), (), None)
         self._nothing = [AllowedActions.build((), s.joint_shape) for s in self.domain.subtasks]
@@ -181,7 +182,7 @@ class Executor:
         """A subtask's projected state and allowed joint actions, remembered for the last (subtask, state):
         the bootstrap after a step and the next choice usually ask the same."""
         index, last_full, projected, allowed = self._last
-        if index == subtask.index and last_full is full and allowed is not None and not self._volatile:
+        if index == subtask.index and last_full is full and allowed is not None:
             return projected, allowed
         projected, allowed = subtask.project(full), self.allowed(subtask, full)
         self._last = (subtask.index, full, projected, allowed)
@@ -316,6 +317,8 @@ class Rollout:
                 continue
 
             verbal, nonverbal = subtask.verbal[action[0]], subtask.nonverbal[action[1]]
+            if executor._perform is not None:
+                nonverbal = executor._perform(subtask, action[0], full)
             _, reward, terminated, truncated, info = env.step((verbal, nonverbal))
             steps += 1
             total += reward

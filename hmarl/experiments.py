@@ -10,9 +10,12 @@ starts no other.
 
 from __future__ import annotations
 
+import ctypes
 import math
 import multiprocessing
+import os
 import signal
+import sys
 import threading
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -27,7 +30,7 @@ from hmarl.errors import ConfigError
 from hmarl.executor import EpisodeStats
 from hmarl.files import write_json_atomic
 from hmarl.runs import prepare
-from hmarl.training import train_together
+from hmarl.training import continue_together, train_together
 
 # Two-sided 95 % critical values of Student's t for 1 to 30 degrees of freedom.
 _T95 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131,
@@ -77,11 +80,26 @@ _queue: Any = None
 _stop: Any = None
 
 
-def _worker_start(queue: Any, stop: Any) -> None:
-    """In each worker: Ctrl-C is the parent's to handle; the parent's `stop` event ends a run gracefully."""
+def _worker_start(queue: Any, stop: Any, parent: int) -> None:
+    """In each worker: Ctrl-C is the parent's to handle; the parent's `stop` event ends a run gracefully; and
+    the worker dies with its parent (a SIGKILLed study leaves no worker training on, holding its runs)."""
     global _queue, _stop
     _queue, _stop = queue, stop
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _die_with(parent)
+
+
+def _die_with(parent: int) -> None:
+    """Ask Linux to SIGKILL this process when its parent ends (elsewhere, nothing is asked)."""
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return
+    if os.getppid() != parent:  # the parent ended before the request was made
+        os._exit(1)
 
 
 def _report(done: int, stats: EpisodeStats) -> None:
@@ -105,6 +123,28 @@ def _run(job: Job) -> list[Outcome]:
         on_episode=_report, should_stop=asked,
     )  # fmt: skip
     return [(result.mean_last(window), result.rewards.tolist(), result.stopped) for result in results]
+
+
+StudyJob = tuple[ExperimentConfig, tuple[int, ...], int, tuple[str, ...]]
+"""A study worker's task: a configuration, its seeds, episodes, and the seeds' run directories."""
+
+
+def _continue(job: StudyJob) -> list[Outcome]:
+    config, seeds, episodes, outs = job
+    if _stop is not None and _stop.is_set():
+        return [(math.nan, [], True) for _ in seeds]
+    asked = None if _stop is None else _stop.is_set
+    stopped = continue_together(
+        config, seeds=seeds, runs=[Path(out) for out in outs], episodes=episodes,
+        on_episode=_report, should_stop=asked,
+    )  # fmt: skip
+    return [(math.nan, [], flag) for flag in stopped]
+
+
+def run_jobs(jobs: Sequence[StudyJob], workers: int, progress: Progress | None, out: Path) -> None:
+    """Run a study's jobs over `workers` processes, each run directory continued where it stands
+    (`hmarl.training.continue_together`); Ctrl-C stops them as `compare`'s, raising `Stopped`."""
+    _run_all(list(jobs), workers, progress, out, run=_continue)
 
 
 def groups(seeds: Sequence[int], workers: int) -> list[tuple[int, ...]]:
@@ -178,11 +218,17 @@ def _run_directory(out: Path, config: ExperimentConfig, seed: int) -> Path:
     return out / f"{config.name}__{config.agent.kind}__{seed}"
 
 
-def _run_all(jobs: list[Job], workers: int, progress: Progress | None, out: Path) -> list[list[Outcome]]:
+def _run_all(
+    jobs: list[Any],
+    workers: int,
+    progress: Progress | None,
+    out: Path,
+    run: Callable[[Any], list[Outcome]] = _run,
+) -> list[list[Outcome]]:
     if workers == 1:
         outcomes = []
         for job in jobs:
-            outcome = _run(job)
+            outcome = run(job)
             outcomes.append(outcome)
             if any(stopped for _, _, stopped in outcome):
                 raise Stopped(out)
@@ -194,9 +240,11 @@ def _run_all(jobs: list[Job], workers: int, progress: Progress | None, out: Path
     if queue is not None and progress is not None:
         reader = threading.Thread(target=_drain, args=(queue, progress), daemon=True)
         reader.start()
-    pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_start, initargs=(queue, stop))
+    pool = ProcessPoolExecutor(
+        max_workers=workers, initializer=_worker_start, initargs=(queue, stop, os.getpid())
+    )
     try:
-        futures = [pool.submit(_run, job) for job in jobs]
+        futures = [pool.submit(run, job) for job in jobs]
         outcomes = [future.result() for future in futures]
     except KeyboardInterrupt:
         stop.set()  # every running worker ends its episode, writes a checkpoint and returns

@@ -142,11 +142,11 @@ def _family(
             "mean_last_1000": float(finals[name].mean()),
             "ci95": ci95(list(finals[name])),
             "seeds": [float(v) for v in finals[name]],
-            "components": _components(curves[name], window),
-            "per_episode": _per_episode(curves[name], window),
+            "components": components(curves[name], window),
+            "per_episode": per_episode(curves[name], window),
         }
     for baseline in ("verbal_only", "handcoded"):
-        part[f"gain_vs_{baseline}"] = _gain(finals["joint"], finals[baseline], rng, bootstrap)
+        part[f"gain_vs_{baseline}"] = paired_gain(finals["joint"], finals[baseline], rng, bootstrap)
         part[f"gain_vs_{baseline}"]["paper"] = PAPER[f"gain_vs_{baseline}"]
     part["settings"] = _settings(configs["joint"])
     return part
@@ -154,27 +154,28 @@ def _family(
 
 def _curves(runs: Path, config: ExperimentConfig, seeds: int) -> list[dict[str, np.ndarray]]:
     """Each seed's episodes.csv, as one array per column."""
-    out = []
-    for seed in range(seeds):
-        path = runs / f"{config.name}__{config.agent.kind}__{seed}" / "episodes.csv"
-        with path.open(encoding="utf-8", newline="") as stream:
-            rows = list(csv.DictReader(stream))
-        out.append({key: np.array([float(row[key]) for row in rows]) for key in rows[0]})
-    return out
+    return [read_episodes(runs / f"{config.name}__{config.agent.kind}__{seed}") for seed in range(seeds)]
 
 
-_COMPONENTS = ("correct_answer", "terminal", "repeated_state", "imitation")
+def read_episodes(run: Path) -> dict[str, np.ndarray]:
+    """A run's episodes.csv, as one array per column."""
+    with (run / "episodes.csv").open(encoding="utf-8", newline="") as stream:
+        rows = list(csv.DictReader(stream))
+    return {key: np.array([float(row[key]) for row in rows]) for key in rows[0]}
 
 
-def _components(curves: list[dict[str, np.ndarray]], window: int) -> dict[str, dict[str, float]]:
+COMPONENTS = ("correct_answer", "terminal", "repeated_state", "imitation")
+
+
+def components(curves: list[dict[str, np.ndarray]], window: int) -> dict[str, dict[str, float]]:
     """Each reward component's mean per episode over the last episodes (mean over seeds), and its share of the
     reward's parts in absolute value."""
-    means = {name: float(np.mean([c[name][-window:].mean() for c in curves])) for name in _COMPONENTS}
+    means = {name: float(np.mean([c[name][-window:].mean() for c in curves])) for name in COMPONENTS}
     scale = sum(abs(v) for v in means.values()) or 1.0
     return {name: {"mean": value, "share": abs(value) / scale} for name, value in means.items()}
 
 
-def _per_episode(curves: list[dict[str, np.ndarray]], window: int) -> dict[str, float]:
+def per_episode(curves: list[dict[str, np.ndarray]], window: int) -> dict[str, float]:
     """How the dialogues went over the last episodes: exchanges, rounds finished, correct answers, imitations,
     repeated states, truncations (means per episode over seeds)."""
     columns = {"length": "length", "rounds_completed": count_column("terminal"), "truncated": "truncated"}
@@ -186,7 +187,9 @@ def _per_episode(curves: list[dict[str, np.ndarray]], window: int) -> dict[str, 
     }
 
 
-def _gain(joint: np.ndarray, baseline: np.ndarray, rng: np.random.Generator, samples: int) -> dict[str, Any]:
+def paired_gain(
+    joint: np.ndarray, baseline: np.ndarray, rng: np.random.Generator, samples: int
+) -> dict[str, Any]:
     """The relative gain 100 (J - B) / |B| of the mean rewards, and its 95 % paired-bootstrap interval: seeds are
     resampled with replacement, the same seeds for both learners."""
     value = 100.0 * (joint.mean() - baseline.mean()) / abs(baseline.mean())
@@ -336,14 +339,14 @@ def _family_markdown(kind: str | None, part: dict[str, Any], window: int) -> lis
         "",
         "Reward per episode by component (mean; share of the parts' absolute sum):",
         "",
-        "| learner | " + " | ".join(_COMPONENTS) + " |",
-        "|---|" + "---|" * len(_COMPONENTS),
+        "| learner | " + " | ".join(COMPONENTS) + " |",
+        "|---|" + "---|" * len(COMPONENTS),
     ]
     for name, learner in part["learners"].items():
         components = learner["components"]
         lines.append(
             f"| {name} | "
-            + " | ".join(f"{components[c]['mean']:+.2f} ({components[c]['share']:.0%})" for c in _COMPONENTS)
+            + " | ".join(f"{components[c]['mean']:+.2f} ({components[c]['share']:.0%})" for c in COMPONENTS)
             + " |"
         )
     lines += ["", f"Settings: {part['settings']['text']}.", ""]

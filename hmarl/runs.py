@@ -58,6 +58,11 @@ def default_directory(experiment: str, kind: str, seed: int, *, root: Path = Pat
             candidate = base.with_name(f"{base.name}-{number}")
 
 
+def holds_learner(directory: Path) -> bool:
+    """Whether a run's learner was saved: the run was trained to its end."""
+    return any((directory / name).is_file() for name in ("qtables.json", "weights.pt"))
+
+
 def holds_a_run(directory: Path) -> bool:
     return directory.is_dir() and any((directory / name).exists() for name in RUN_FILES)
 

@@ -39,6 +39,7 @@ from hmarl.runs import (
     RUN_INFO,
     EpisodeLog,
     RunLock,
+    holds_learner,
     prepare,
     read_rewards,
     remove_stale_temporaries,
@@ -295,6 +296,40 @@ def train_together(
             held.enter_context(prepare(run, replace=replace, existing=existing))
         sessions = [_start(config, run, episodes, seed) for run, seed in zip(runs, seeds, strict=True)]
         return _run(sessions, on_start, on_episode, should_stop)
+
+
+def continue_together(
+    config: ExperimentConfig,
+    *,
+    seeds: Sequence[int],
+    runs: Sequence[Path],
+    episodes: int,
+    on_episode: OnEpisode | None = None,
+    should_stop: Callable[[], bool] | None = None,
+) -> list[bool]:
+    """`train_together`, each run directory taken where it stands (a study resumed after a kill): a finished
+    run (its last checkpoint at `episodes`, its learner saved) is left untouched, a run with a checkpoint
+    continues from it, and any other (new, or killed before its first checkpoint) starts afresh. The runs not
+    finished go on in lock-step as before, so every run ends as it would have uninterrupted. Per run, whether
+    it was stopped before its end."""
+    _check_seeds(config, seeds, episodes)
+    sessions: list[_Session | None] = []
+    with contextlib.ExitStack() as held:
+        for run, seed in zip(runs, seeds, strict=True):
+            done = checkpoints.latest_episode(run) if run.is_dir() else None
+            if done is not None and done >= episodes and holds_learner(run):
+                sessions.append(None)
+                continue
+            if done is not None:
+                held.enter_context(RunLock.acquire(run, option="--resume"))
+                remove_stale_temporaries(run)
+                sessions.append(_continue(run, episodes))
+            else:
+                held.enter_context(prepare(run, replace=True))
+                sessions.append(_start(config, run, episodes, seed))
+        running = [s for s in sessions if s is not None]
+        results = iter(_run(running, None, on_episode, should_stop) if running else [])
+        return [False if s is None else next(results).stopped for s in sessions]
 
 
 def resume_seeds(

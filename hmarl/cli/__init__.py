@@ -13,7 +13,7 @@ import sys
 from collections.abc import Sequence
 
 from hmarl import __version__
-from hmarl.cli import compare, domain, evaluate, play, reproduce, simulate, train
+from hmarl.cli import compare, domain, evaluate, play, reproduce, simulate, study, train
 from hmarl.cli.common import Help, Parser
 from hmarl.errors import DomainError
 
@@ -21,7 +21,7 @@ DESCRIPTION = """\
 Hierarchical multiagent reinforcement learning for robots that coordinate what they say with how they move
 (Cuayahuitl and Dethlefs): train, evaluate and compare learners on dialogue domains such as the Quiz."""
 
-COMMANDS = (domain, simulate, train, evaluate, play, compare, reproduce)
+COMMANDS = (domain, simulate, train, evaluate, play, compare, reproduce, study)
 """The commands, in the order the help lists them."""
 
 

@@ -47,6 +47,10 @@ class HierarchyEnv(EnvBase):  # type: ignore[misc]  # torchrl has no type hints
     ) -> None:
         if max_steps < 1:
             raise ValueError(f"max_steps must be at least 1, got {max_steps}")
+        if restriction is not None and hasattr(restriction, "perform"):
+            raise ValueError(
+                f"the {restriction.name!r} baseline makes its own gestures: run it with an Executor"
+            )
         super().__init__(batch_size=torch.Size([]))
         self.env = env
         self.max_steps = max_steps

@@ -1,0 +1,80 @@
+"""`hmarl study`: the paper's claim under every reading, with every learner."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from hmarl.cli.common import Commands, Progress, at_least, command, stamped
+
+
+def _names(text: str) -> list[str]:
+    return [name.strip() for name in text.split(",") if name.strip()]
+
+
+def add(commands: Commands) -> None:
+    from hmarl.readings import READINGS
+    from hmarl.study import LEARNERS
+
+    study = command(
+        commands,
+        "study",
+        help="every reading of the paper with every learner: when learnt coordination wins",
+        description="Run every named reading of the paper's open choices (docs/simulator.md) with every learner, "
+        "K seeds each (the same seeds, so the same users, across learners), plus each reading's ceiling (the "
+        "learnt verbal policy with an oracle's gestures), as resumable runs under DIR/runs; write DIR/study.md, "
+        "DIR/study.json and DIR/study.png: per reading and learner the mean reward over the last 1000 "
+        "episodes with 95 % intervals, the imitation rate and the reward components, and each joint learner's "
+        f"gains with paired-bootstrap intervals. Readings: {', '.join(READINGS)}. Learners: "
+        f"{', '.join(LEARNERS)}.",
+    )
+    study.add_argument("--readings", type=_names, metavar="A,B", help="readings to run (default: all)")
+    study.add_argument("--learners", type=_names, metavar="A,B", help="learners to run (default: all)")
+    study.add_argument("--seeds", type=int, metavar="K", default=10, help="seeds per reading and learner")
+    study.add_argument("--episodes", type=int, metavar="N", default=10_000, help="episodes per run")
+    study.add_argument(
+        "--workers", type=int, metavar="W", default=os.cpu_count() or 1, help="processes, one per core"
+    )
+    study.add_argument(
+        "--checkpoint-every",
+        type=int,
+        metavar="N",
+        help="episodes between checkpoints of each run (default: 1000)",
+    )
+    study.add_argument("--out", metavar="DIR", help="output directory (default: runs/study__{time})")
+    study.add_argument(
+        "--resume", metavar="DIR", help="continue the killed study in DIR as it was planned (other flags but "
+        "--workers are ignored)",
+    )  # fmt: skip
+    study.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from hmarl.experiments import Stopped
+    from hmarl.study import episodes_done, plan, read_plan, study, total_episodes
+
+    at_least(args.workers, 1, "--workers")
+    if args.resume:
+        out = Path(args.resume)
+        chosen = read_plan(out)
+    else:
+        at_least(args.seeds, 1, "--seeds")
+        at_least(args.episodes, 1, "--episodes")
+        chosen = plan(
+            readings=args.readings, learners=args.learners, seeds=args.seeds, episodes=args.episodes
+        )
+        out = Path(args.out or stamped("study"))
+    initial = episodes_done(out, chosen) if args.resume else 0
+    try:
+        with Progress("study", total=total_episodes(chosen), initial=initial) as progress:
+            results = study(
+                chosen, out=out, workers=args.workers, resume=bool(args.resume), progress=progress.advance
+            )
+    except Stopped:
+        print(f"hmarl study: stopped; continue it with: hmarl study --resume {out}", file=sys.stderr)
+        return 130
+    print((out / "study.md").read_text(encoding="utf-8"))
+    print(f"study.png, study.md and study.json written to {out} in {results['wall_seconds']:.0f} s")
+    return 0

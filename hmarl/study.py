@@ -1,0 +1,370 @@
+"""`hmarl study`: the paper's claim under every reading, with every learner (docs/study.md).
+
+Every named reading of `hmarl.readings.READINGS` is run with every learner of `LEARNERS`, K seeds each, the same
+seeds (so the same users) across learners and readings. Each run is an ordinary run directory,
+`DIR/runs/{reading}__{learner}__{seed}`, and a study killed at any point continues with `--resume DIR`: finished
+runs are kept, the others continue from their last checkpoint (`hmarl.training.continue_together`), and the
+result equals the uninterrupted study's. From the runs' episodes.csv files it writes:
+
+- `study.json` and `study.md`: per reading and learner the mean reward over the last 1000 episodes with a 95 %
+  interval over seeds, the imitation rate (imitations per exchange) and the reward's components; per reading
+  each joint learner's relative gain over verbal-only and over hand-coded gestures of its own kind, with 95 %
+  paired-bootstrap intervals, the ratio hand-coded / verbal-only (beside the 1.27 / 1.08 = 1.18 that the paper's
+  two numbers imply, a consistency check, never a target), and the reading's ceiling: the learnt verbal policy
+  with the oracle's gestures (`agent.nonverbal: oracle`, tabular);
+- `study.png`: per reading, each joint learner's gain over hand-coded with its interval, the ceiling's, and the
+  paper's +8 % as a line.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hmarl import checkpoints
+from hmarl.config import ExperimentConfig, load_experiment
+from hmarl.errors import ConfigError
+from hmarl.experiments import Progress, ci95, groups, run_jobs
+from hmarl.files import write_json_atomic, write_text_atomic
+from hmarl.paths import CONFIGS
+from hmarl.readings import READINGS
+from hmarl.reproduce import COMPONENTS, PAPER, WINDOW, components, paired_gain, per_episode, read_episodes
+
+LEARNERS: dict[str, tuple[str, dict[str, Any]]] = {
+    "tabular_joint": ("quiz_joint_tabular.yaml", {}),
+    "tabular_factored": ("quiz_factored_tabular.yaml", {}),
+    "tabular_verbal_only": ("quiz_verbal_only.yaml", {}),
+    "tabular_handcoded": ("quiz_handcoded.yaml", {}),
+    "neural_joint": ("quiz_joint_neural.yaml", {}),
+    "neural_verbal_only": ("quiz_verbal_only_neural.yaml", {}),
+    "neural_handcoded": ("quiz_handcoded_neural.yaml", {}),
+}
+"""The study's learners by name: an experiment file of `configs/experiments/`, and settings over it."""
+CEILING = ("ceiling", "quiz_handcoded.yaml", {"agent.nonverbal": "oracle"})
+"""The reading's ceiling, run with every reading: the tabular verbal learner with the oracle's gestures."""
+JOINT = {"tabular_joint": "tabular", "tabular_factored": "tabular", "neural_joint": "neural"}
+"""The joint learners, and the kind whose baselines each is measured against."""
+PAPER_RATIO = (100.0 + PAPER["gain_vs_verbal_only"]) / (100.0 + PAPER["gain_vs_handcoded"])
+"""Hand-coded / verbal-only as the paper's +27 % and +8 % imply it when all three play one game: 1.18."""
+PLAN = "study_plan.json"
+
+
+@dataclass(frozen=True)
+class Plan:
+    readings: tuple[str, ...]
+    learners: tuple[str, ...]
+    seeds: tuple[int, ...]
+    episodes: int
+    checkpoint_every: int | None = None
+    """Episodes between two checkpoints of each run (None: the experiment files', 1000)."""
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "readings": list(self.readings),
+            "learners": list(self.learners),
+            "seeds": list(self.seeds),
+            "episodes": self.episodes,
+            "checkpoint_every": self.checkpoint_every,
+        }
+
+
+def plan(
+    *,
+    readings: Sequence[str] | None,
+    learners: Sequence[str] | None,
+    seeds: int,
+    episodes: int,
+    checkpoint_every: int | None = None,
+) -> Plan:
+    """A study's plan, every name checked: the readings and learners (default: all), seeds 0..K-1."""
+    chosen_readings = tuple(readings) if readings else tuple(READINGS)
+    chosen_learners = tuple(learners) if learners else tuple(LEARNERS)
+    for flag, names, known in (
+        ("--readings", chosen_readings, READINGS),
+        ("--learners", chosen_learners, LEARNERS),
+    ):
+        for name in names:
+            if name not in known:
+                raise ConfigError("command line", flag, f"unknown name {name!r} (one of: {', '.join(known)})")
+        if len(set(names)) != len(names):
+            raise ConfigError("command line", flag, f"a name given twice: {', '.join(names)}")
+    if seeds < 1 or episodes < 1:
+        raise ConfigError("command line", "--seeds/--episodes", "each must be at least 1")
+    if checkpoint_every is not None and checkpoint_every < 1:
+        raise ConfigError("command line", "--checkpoint-every", f"must be at least 1, got {checkpoint_every}")
+    return Plan(chosen_readings, chosen_learners, tuple(range(seeds)), episodes, checkpoint_every)
+
+
+def read_plan(out: Path) -> Plan:
+    file = out / PLAN
+    try:
+        raw = json.loads(file.read_text(encoding="utf-8"))
+        found = plan(
+            readings=raw["readings"],
+            learners=raw["learners"],
+            seeds=len(raw["seeds"]),
+            episodes=raw["episodes"],
+        )
+    except FileNotFoundError:
+        raise ConfigError(str(out), "--resume", f"is not a study directory (no {PLAN})") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, TypeError, KeyError) as error:
+        raise ConfigError(str(file), "<file>", f"not a study plan ({error})") from None
+    if list(found.seeds) != raw["seeds"]:
+        raise ConfigError(str(file), "seeds", f"expected 0..K-1, got {raw['seeds']!r}")
+    return found
+
+
+def experiment(reading: str, learner: str, *, checkpoint_every: int | None = None) -> ExperimentConfig:
+    """The configuration of one learner (or "ceiling") under one reading, named `{reading}.{learner}`."""
+    file, settings = (CEILING[1], CEILING[2]) if learner == CEILING[0] else LEARNERS[learner]
+    given = f"hmarl study (reading {reading})"
+    chosen = {**READINGS[reading].overrides(), **settings}
+    if checkpoint_every is not None:
+        chosen["train.checkpoint_every"] = checkpoint_every
+    overrides = [(key, value, given) for key, value in chosen.items()]
+    config = load_experiment(CONFIGS / "experiments" / file, overrides=overrides)
+    return dataclasses.replace(config, name=f"{reading}.{learner}")
+
+
+def run_directory(out: Path, reading: str, learner: str, seed: int) -> Path:
+    return out / "runs" / f"{reading}__{learner}__{seed}"
+
+
+def episodes_done(out: Path, study: Plan) -> int:
+    """Episodes the study's runs have done by their last checkpoints (a resumed study's progress)."""
+    done = 0
+    for reading in study.readings:
+        for learner in (*study.learners, CEILING[0]):
+            for seed in study.seeds:
+                run = run_directory(out, reading, learner, seed)
+                done += (checkpoints.latest_episode(run) or 0) if run.is_dir() else 0
+    return done
+
+
+def total_episodes(study: Plan) -> int:
+    return len(study.readings) * (len(study.learners) + 1) * len(study.seeds) * study.episodes
+
+
+def study(
+    study_plan: Plan,
+    *,
+    out: Path,
+    workers: int = 2,
+    resume: bool = False,
+    progress: Progress | None = None,
+    bootstrap: int = 10_000,
+) -> dict[str, Any]:
+    """Run (or, with `resume`, continue) the study into `out` and write its files; its results."""
+    started = time.perf_counter()
+    if workers < 1:
+        raise ConfigError("command line", "--workers", "must be at least 1")
+    if resume:
+        saved = read_plan(out)
+        if saved != study_plan:
+            raise ConfigError(
+                str(out / PLAN), "<file>", "the study was planned otherwise: resume it as it is"
+            )
+    elif out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise ConfigError(
+            str(out),
+            "--out",
+            "already holds files: continue that study with --resume, or choose another --out",
+        )
+    else:
+        out.mkdir(parents=True, exist_ok=True)
+        write_json_atomic(out / PLAN, study_plan.as_dict())
+    learners = (*study_plan.learners, CEILING[0])
+    # the neural jobs first, so that the longest are spread over every worker rather than queued last
+    order = sorted(learners, key=lambda name: not name.startswith("neural"))
+    jobs = [
+        (
+            experiment(reading, learner, checkpoint_every=study_plan.checkpoint_every),
+            group,
+            study_plan.episodes,
+            tuple(str(run_directory(out, reading, learner, seed)) for seed in group),
+        )
+        for learner in order
+        for reading in study_plan.readings
+        for group in groups(study_plan.seeds, workers)
+    ]
+    run_jobs(jobs, workers, progress, out)
+    results = summarise(out, study_plan, bootstrap=bootstrap)
+    results["wall_seconds"] = time.perf_counter() - started
+    write_json_atomic(out / "study.json", results)
+    write_text_atomic(out / "study.md", markdown(results))
+    figure(results, out / "study.png")
+    return results
+
+
+def summarise(out: Path, study_plan: Plan, *, bootstrap: int = 10_000) -> dict[str, Any]:
+    """The study's numbers from its runs' episodes.csv files."""
+    window = min(WINDOW, study_plan.episodes)
+    rng = np.random.default_rng(0)
+    readings: dict[str, Any] = {}
+    for reading in study_plan.readings:
+        finals: dict[str, np.ndarray] = {}
+        part: dict[str, Any] = {"text": READINGS[reading].text, "settings": READINGS[reading].overrides()}
+        measured: dict[str, Any] = {}
+        for learner in (*study_plan.learners, CEILING[0]):
+            curves = [read_episodes(run_directory(out, reading, learner, s)) for s in study_plan.seeds]
+            finals[learner] = np.array([c["reward"][-window:].mean() for c in curves])
+            rates = [c["imitations"][-window:].sum() / max(c["length"][-window:].sum(), 1.0) for c in curves]
+            measured[learner] = {
+                "mean": float(finals[learner].mean()),
+                "ci95": ci95(list(finals[learner])),
+                "seeds": [float(v) for v in finals[learner]],
+                "imitation_rate": float(np.mean(rates)),
+                "components": components(curves, window),
+                "per_episode": per_episode(curves, window),
+            }
+        part["learners"] = measured
+        gains: dict[str, Any] = {}
+        for joint, kind in JOINT.items():
+            if joint not in finals:
+                continue
+            for baseline in ("verbal_only", "handcoded"):
+                other = f"{kind}_{baseline}"
+                if other in finals:
+                    gains.setdefault(joint, {})[f"vs_{baseline}"] = paired_gain(
+                        finals[joint], finals[other], rng, bootstrap
+                    )
+        if "tabular_handcoded" in finals:
+            gains["ceiling"] = {
+                "vs_handcoded": paired_gain(finals["ceiling"], finals["tabular_handcoded"], rng, bootstrap)
+            }
+        part["gains"] = gains
+        part["ratio_handcoded_over_verbal_only"] = {
+            kind: float(finals[f"{kind}_handcoded"].mean() / finals[f"{kind}_verbal_only"].mean())
+            for kind in ("tabular", "neural")
+            if f"{kind}_handcoded" in finals and f"{kind}_verbal_only" in finals
+        }
+        readings[reading] = part
+    return {
+        "plan": study_plan.as_dict(),
+        "window": window,
+        "paper": {**PAPER, "ratio_handcoded_over_verbal_only": PAPER_RATIO},
+        "readings": readings,
+    }
+
+
+def _gain_text(gain: dict[str, Any] | None) -> str:
+    if gain is None:
+        return ""
+    if gain["interval"] is None:
+        return f"{gain['value']:+.1f} %"
+    low, high = gain["interval"]
+    return f"{gain['value']:+.1f} % ({low:+.1f} to {high:+.1f})"
+
+
+def markdown(results: dict[str, Any]) -> str:
+    study_plan, window = results["plan"], results["window"]
+    lines = [
+        f"# The study: {len(study_plan['readings'])} readings x {len(study_plan['learners'])} learners (and the "
+        f"ceiling) x {len(study_plan['seeds'])} seeds x {study_plan['episodes']} episodes",
+        "",
+        f"Mean reward over the last {window} episodes, 95 % interval over seeds; imitations per exchange; gains "
+        "with 95 % paired-bootstrap intervals over seeds (the same seeds, so the same users, for every learner).",
+        "",
+        "## Gains of learnt coordination",
+        "",
+        "| reading | learner | over verbal-only | over hand-coded | paper |",
+        "|---|---|---|---|---|",
+    ]
+    for reading, part in results["readings"].items():
+        for learner, gain in part["gains"].items():
+            lines.append(
+                f"| {reading} | {learner} | {_gain_text(gain.get('vs_verbal_only'))} | "
+                f"{_gain_text(gain.get('vs_handcoded'))} | +27 % / +8 % |"
+            )
+    lines += [
+        "",
+        f"## Consistency: hand-coded / verbal-only (the paper's numbers imply {results['paper']['ratio_handcoded_over_verbal_only']:.2f})",
+        "",
+        "| reading | tabular | neural |",
+        "|---|---|---|",
+    ]
+    for reading, part in results["readings"].items():
+        ratio = part["ratio_handcoded_over_verbal_only"]
+        cells = [f"{ratio[kind]:.2f}" if kind in ratio else "" for kind in ("tabular", "neural")]
+        lines.append(f"| {reading} | {' | '.join(cells)} |")
+    lines += [
+        "",
+        "## Every learner",
+        "",
+        "| reading | learner | mean reward | 95 % CI | imitations per exchange | "
+        + " | ".join(COMPONENTS)
+        + " |",
+        "|---|---|---|---|---|" + "---|" * len(COMPONENTS),
+    ]
+    for reading, part in results["readings"].items():
+        for learner, row in part["learners"].items():
+            spread = "(one seed)" if row["ci95"] is None else f"+- {row['ci95']:.2f}"
+            parts = " | ".join(f"{row['components'][c]['mean']:+.2f}" for c in COMPONENTS)
+            lines.append(
+                f"| {reading} | {learner} | {row['mean']:.2f} | {spread} | {row['imitation_rate']:.3f} | {parts} |"
+            )
+    lines += ["", "## The readings", ""]
+    for reading, part in results["readings"].items():
+        settings = ", ".join(f"{k.removeprefix('env.')}={v}" for k, v in part["settings"].items())
+        lines.append(f"- `{reading}`: {part['text']} ({settings}).")
+    if "wall_seconds" in results:
+        lines += ["", f"{results['wall_seconds']:.0f} s."]
+    return "\n".join(lines) + "\n"
+
+
+def figure(results: dict[str, Any], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    readings = list(results["readings"])
+    marks = [*JOINT, "ceiling"]
+    styles = {
+        "tabular_joint": ("tab:red", "x"),
+        "tabular_factored": ("tab:orange", "s"),
+        "neural_joint": ("tab:purple", "o"),
+        "ceiling": ("black", "_"),
+    }
+    figure_, axes = plt.subplots(figsize=(max(6.0, 1.6 * len(readings) + 2), 4.5), dpi=120)
+    shown = [m for m in marks if any(m in results["readings"][r]["gains"] for r in readings)]
+    for number, mark in enumerate(shown):
+        offset = (number - (len(shown) - 1) / 2) * 0.15
+        xs, ys, low, high = [], [], [], []
+        for x, reading in enumerate(readings):
+            gain = results["readings"][reading]["gains"].get(mark, {}).get("vs_handcoded")
+            if gain is None:
+                continue
+            xs.append(x + offset)
+            ys.append(gain["value"])
+            interval = gain["interval"] or [gain["value"], gain["value"]]
+            low.append(gain["value"] - interval[0])
+            high.append(interval[1] - gain["value"])
+        color, marker = styles[mark]
+        label = "ceiling (oracle gestures)" if mark == "ceiling" else mark.replace("_", " ")
+        axes.errorbar(xs, ys, yerr=[low, high], fmt=marker, color=color, capsize=3, label=label, markersize=7)
+    axes.axhline(
+        PAPER["gain_vs_handcoded"], color="tab:green", linestyle="--", linewidth=1, label="paper: +8 %"
+    )
+    axes.axhline(0.0, color="grey", linewidth=0.8)
+    axes.set_xticks(range(len(readings)), readings)
+    axes.set_ylabel("gain over hand-coded gestures (%)")
+    seeds, episodes = len(results["plan"]["seeds"]), results["plan"]["episodes"]
+    axes.set_title(
+        f"Learnt coordination against hand-coded gestures, per reading ({seeds} seeds x {episodes} episodes)",
+        fontsize=9,
+    )
+    axes.legend(fontsize=7, loc="best")
+    axes.grid(alpha=0.3, axis="y")
+    figure_.tight_layout()
+    temporary = path.with_name(f".{path.name}.tmp.png")
+    figure_.savefig(temporary)
+    plt.close(figure_)
+    temporary.replace(path)
