@@ -17,13 +17,17 @@ docs/simulator.md quotes the sentence each option rests on, and argues the defau
   the exchange before.
 
 Whether one user is met for a whole run or a new one each episode is `env.users` (`fixed` or `per_episode`).
+Beyond the paper, `configs/domains/quiz_gesture_aware.yaml` gives every subtask the user's last recognised gesture
+in its state (`seen_gesture`), so that a policy can copy what it saw, and one policy can adapt to any user.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Literal
 
+from hmarl.paths import QUIZ_GESTURE_AWARE
 from hmarl.reader import Settings
 
 Preferences = Literal["conventional", "individual"]
@@ -54,15 +58,20 @@ class NamedReading:
     reading: Reading
     users: UserMode
     text: str
+    domain: Path | None = None
+    """A domain file instead of the experiment's (the gesture-aware Quiz)."""
 
     def overrides(self) -> dict[str, Any]:
         """The experiment settings it sets (dotted keys)."""
-        return {
+        settings: dict[str, Any] = {
             "env.users": self.users,
             "env.reading.preferences": self.reading.preferences,
             "env.reading.user_gesture": self.reading.user_gesture,
             "env.reading.imitation": self.reading.imitation,
         }
+        if self.domain is not None:
+            settings["env.domain"] = str(self.domain)
+        return settings
 
 
 READINGS: dict[str, NamedReading] = {
@@ -90,6 +99,14 @@ READINGS: dict[str, NamedReading] = {
             "+1 for copying the user's previous recognised gesture",
         ),
         NamedReading("per_episode", Reading(), "per_episode", "a new user every episode"),
+        NamedReading(
+            "aware",
+            Reading(imitation="previous"),
+            "per_episode",
+            "beyond the paper: the user's last recognised gesture in the state, +1 for copying it, a new user "
+            "every episode",
+            QUIZ_GESTURE_AWARE,
+        ),
     )
 }
 """The readings `hmarl study` runs by default, fixed before any study was run."""

@@ -62,6 +62,6 @@ def test_the_top_level_help_names_every_command() -> None:
     text = subprocess.run(
         [sys.executable, "-m", "hmarl", "--help"], capture_output=True, text=True, timeout=60, check=True
     ).stdout
-    for command in ("domain", "simulate", "train", "evaluate", "play", "compare", "reproduce"):
+    for command in ("domain", "simulate", "train", "evaluate", "play", "compare", "reproduce", "study"):
         assert command in text
     assert "+27 % / +8 %" in " ".join(text.split())

@@ -220,9 +220,9 @@ def test_a_reading_is_read_and_checked(tmp_path: Path) -> None:
 
 def test_the_named_readings_set_what_they_say() -> None:
     assert READINGS["default"].reading == Reading() and READINGS["default"].users == "fixed"
+    default = READINGS["default"].overrides()
     changed = {
-        name: {k for k, v in r.overrides().items() if v != READINGS["default"].overrides()[k]}
-        for name, r in READINGS.items()
+        name: {k for k, v in r.overrides().items() if default.get(k) != v} for name, r in READINGS.items()
     }
     assert changed == {
         "default": set(),
@@ -230,4 +230,5 @@ def test_the_named_readings_set_what_they_say() -> None:
         "response": {"env.reading.user_gesture"},
         "previous": {"env.reading.imitation"},
         "per_episode": {"env.users"},
+        "aware": {"env.users", "env.reading.imitation", "env.domain"},
     }

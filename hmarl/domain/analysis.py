@@ -70,9 +70,12 @@ _CACHE: dict[int, tuple[Domain, DomainStats]] = {}
 """Results by domain object; the object is kept beside them, so that a reused id cannot hit."""
 
 
-def exchange_outcomes(domain: Domain, state: State, verbal: int, levels: Sequence[int]) -> list[State]:
+def exchange_outcomes(
+    domain: Domain, state: State, verbal: int, levels: Sequence[int], gestures: Sequence[int] = ()
+) -> list[State]:
     """Every state one exchange can lead to from `state` under a verbal action: each reply that matters
-    (`hmarl.domain.dynamics`), understood with each recordable confidence value of `levels`."""
+    (`hmarl.domain.dynamics`), understood with each recordable confidence value of `levels`, then, in a domain
+    with a `seen_gesture` variable, with each recognised gesture of `gestures`."""
     after = dynamics.after_action(domain, state, verbal)
     outcomes = []
     for act in dynamics.replies_that_matter(domain, after, verbal):
@@ -82,7 +85,9 @@ def exchange_outcomes(domain: Domain, state: State, verbal: int, levels: Sequenc
         recordable: Sequence[int | None] = levels or [None]
         for level in recordable:
             outcomes.append(dynamics.understood(domain, after, verbal, act, level))
-    return outcomes
+    if domain.gesture_variable is None:
+        return outcomes
+    return [dynamics.seen(domain, outcome, gesture) for outcome in outcomes for gesture in gestures]
 
 
 def confidence_classes(domain: Domain) -> list[list[int]]:
@@ -94,8 +99,21 @@ def confidence_classes(domain: Domain) -> list[list[int]]:
     index = domain.confidence_variable
     if index is None:
         return []
+    return _classes(domain, index, range(1, len(domain.variables[index].values)))
+
+
+def gesture_classes(domain: Domain) -> list[list[int]]:
+    """The gestures the `seen_gesture` variable can record (every one: a recognition error can make any), grouped
+    as `confidence_classes` groups confidences: the search follows one of a group and counts the group's size."""
+    index = domain.gesture_variable
+    if index is None:
+        return []
+    return _classes(domain, index, range(len(domain.variables[index].values)))
+
+
+def _classes(domain: Domain, index: int, recordable: Sequence[int]) -> list[list[int]]:
     variable = domain.variables[index]
-    signature: dict[int, list[bool]] = {value: [] for value in range(1, len(variable.values))}
+    signature: dict[int, list[bool]] = {value: [] for value in recordable}
     alone = {variable.initial}
     for condition in _conditions(domain):
         for tested, allowed in condition.all_tests():
@@ -158,15 +176,16 @@ def analyse(domain: Domain) -> DomainStats:
             "no action, reply or user initiative changes the state, so the reachability search cannot explore "
             "this domain (its dynamics are not in the file)",
         )
-    classes = confidence_classes(domain)
-    levels = [group[0] for group in classes]
-    weight = {group[0]: len(group) for group in classes}
-    confidence = domain.confidence_variable
+    grouped = _grouped(domain)
+    levels = [group[0] for group in confidence_classes(domain)]
+    gestures = [group[0] for group in gesture_classes(domain)]
 
     def multiplicity(variables: Sequence[int], state: State) -> int:
-        if confidence is None or confidence not in variables:
-            return 1
-        return weight.get(state[confidence], 1)
+        times = 1
+        for index, weight in grouped:
+            if index in variables:
+                times *= weight.get(state[index], 1)
+        return times
 
     if domain.environment is not None:
         model = BoundModel(domain)
@@ -178,7 +197,7 @@ def analyse(domain: Domain) -> DomainStats:
         starts = [domain.initial_state()]
 
         def primitive_outcomes(action: int, state: State) -> list[State]:
-            return exchange_outcomes(domain, state, action, levels)
+            return exchange_outcomes(domain, state, action, levels, gestures)
 
     seen: set[tuple[Stack, State]] = {((domain.root,), state) for state in starts}
     queue = deque(sorted(seen))
@@ -264,20 +283,38 @@ def reachable_states(domain: Domain) -> dict[str, tuple[State, ...]]:
     are asked for: where it chooses, and where it bootstraps on a running child), sorted; the search's states
     with each confidence value it followed for a whole group of equivalent values replaced by the group."""
     stats = analyse(domain)
-    confidence = domain.confidence_variable
-    groups = {group[0]: group for group in confidence_classes(domain)}
+    expansions = [
+        (index, {group[0]: group for group in classes}) for index, classes in _variable_classes(domain)
+    ]
     out: dict[str, tuple[State, ...]] = {}
     for subtask in domain.subtasks:
         states = stats.stacked[subtask.name]
-        if confidence in subtask.variables:
-            at = subtask.variables.index(confidence)
-            states = frozenset(
-                (*state[:at], value, *state[at + 1 :])
-                for state in states
-                for value in groups.get(state[at], [state[at]])
-            )
+        for index, groups in expansions:
+            if index in subtask.variables:
+                at = subtask.variables.index(index)
+                states = frozenset(
+                    (*state[:at], value, *state[at + 1 :])
+                    for state in states
+                    for value in groups.get(state[at], [state[at]])
+                )
         out[subtask.name] = tuple(sorted(states))
     return out
+
+
+def _variable_classes(domain: Domain) -> list[tuple[int, list[list[int]]]]:
+    """The grouped variables (the confidence, the seen gesture) with their groups of values."""
+    pairs = (
+        (domain.confidence_variable, confidence_classes(domain)),
+        (domain.gesture_variable, gesture_classes(domain)),
+    )
+    return [(index, classes) for index, classes in pairs if index is not None]
+
+
+def _grouped(domain: Domain) -> list[tuple[int, dict[int, int]]]:
+    """Per grouped variable, how many values each value the search follows stands for."""
+    return [
+        (index, {group[0]: len(group) for group in classes}) for index, classes in _variable_classes(domain)
+    ]
 
 
 def indexed_states(domain: Domain) -> dict[str, tuple[State, ...]]:

@@ -5,7 +5,8 @@ its own effect; the user replies; the reply, as the robot recognised it, is unde
 may come now (a role switch, a request to stop), else one of the responses the action expects, else nothing
 (the state stays as the robot's action left it). An understood reply first records its recognition confidence,
 rounded to the nearest value of the domain's confidence variable, so that an effect that sets the confidence
-itself has the last word. Gestures never change the dialogue state.
+itself has the last word. Gestures never change the dialogue state, except in a domain that declares
+`seen_gesture`: its variable then records the user's gesture as recognised, after every exchange (`seen`).
 
 The environment (`hmarl.envs.dialogue`) and the reachability search (`hmarl.domain.analysis`) both go through
 these functions, so what can happen and what does happen cannot disagree.
@@ -80,3 +81,11 @@ def _recorded(domain: Domain, state: State, level: int | None) -> State:
     if index is None or level is None:
         return state
     return (*state[:index], level, *state[index + 1 :])
+
+
+def seen(domain: Domain, state: State, gesture: int) -> State:
+    """The state once the domain's `seen_gesture` variable (if any) holds the user's recognised `gesture`."""
+    index = domain.gesture_variable
+    if index is None:
+        return state
+    return (*state[:index], gesture, *state[index + 1 :])

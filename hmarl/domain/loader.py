@@ -47,6 +47,8 @@ _TOP_KEYS = {
     "transitions",
     "reward",
     "environment",
+    "extends",
+    "seen_gesture",
 }
 _ACTION_NAME = re.compile(r"^(?P<act>[A-Za-z][A-Za-z0-9_]*)(?:\((?P<param>[A-Za-z][A-Za-z0-9_]*)\))?$")
 
@@ -113,29 +115,30 @@ _LOADED: dict[tuple[str, int, int, bool], Domain] = {}
 def load_domain(path: str | Path, *, analyse: bool = True) -> Domain:
     """Load a domain file; with `analyse`, also check it against its reachable dialogue states.
 
-    A `Domain` is immutable, so a file loaded once is not parsed and searched again while it is unchanged; the
-    search's result is also kept on disk for the next process (`hmarl.domain.cache`).
+    A `Domain` is immutable, so a file loaded once is not parsed and searched again while it (and the files it
+    extends) are unchanged; the search's result is also kept on disk for the next process
+    (`hmarl.domain.cache`).
     """
     file = str(path)
+    raw, sources = read_document(path)
     try:
-        status = Path(path).stat()
-        key: tuple[str, int, int, bool] | None = (
-            str(Path(path).resolve()),
-            status.st_mtime_ns,
-            status.st_size,
+        statuses = [Path(source).stat() for source in sources]
+        key: tuple[Any, ...] | None = (
+            tuple(str(Path(source).resolve()) for source in sources),
+            tuple((status.st_mtime_ns, status.st_size) for status in statuses),
             analyse,
         )
     except OSError:
         key = None
     if key is not None and key in _LOADED:
         return _LOADED[key]
-    domain = parse_domain(load_yaml(path), file=file)
+    domain = parse_domain(raw, file=file)
     if analyse and _explorable(domain):  # a domain whose dynamics are code has nothing to check it against
         from hmarl.domain import cache
         from hmarl.domain.analysis import analyse as run_analysis
         from hmarl.domain.analysis import remember
 
-        content = Path(path).read_bytes()
+        content = b"\0".join(Path(source).read_bytes() for source in sources)
         stats = cache.load(content)
         if stats is not None:
             remember(domain, stats)
@@ -144,6 +147,25 @@ def load_domain(path: str | Path, *, analyse: bool = True) -> Domain:
     if key is not None:
         _LOADED[key] = domain
     return domain
+
+
+def read_document(path: str | Path, *, seen: tuple[str, ...] = ()) -> tuple[Any, list[Path]]:
+    """A domain file's document with what it `extends` laid under it (its own top-level keys replace the
+    base's), and every file read, the file first."""
+    raw = load_yaml(path)
+    if not isinstance(raw, Mapping) or "extends" not in raw:
+        return raw, [Path(path)]
+    reader = Reader(str(path))
+    base = Path(path).parent / reader.text(raw["extends"], "extends")
+    resolved = str(base.resolve())
+    if resolved in seen or resolved == str(Path(path).resolve()):
+        raise reader.fail("extends", f"{raw['extends']!r} extends this file again (a cycle)")
+    if not base.is_file():
+        raise reader.fail("extends", f"no such domain file {raw['extends']!r}")
+    under, sources = read_document(base, seen=(*seen, str(Path(path).resolve())))
+    under = reader.mapping(under, "extends")
+    own = {key: value for key, value in raw.items() if key != "extends"}
+    return {**under, **own}, [Path(path), *sources]
 
 
 def _explorable(domain: Domain) -> bool:
@@ -161,6 +183,7 @@ def parse_domain(raw: Any, *, file: str) -> Domain:
         top, ("domain", "variables", "verbal_actions", "nonverbal_actions", "subtasks", "reward"), ""
     )
     name = reader.text(top["domain"], "domain")
+    top, seen_gesture = _with_seen_gesture(reader, top)
 
     variables = _variables(reader, top["variables"])
     user_acts = {
@@ -204,7 +227,41 @@ def parse_domain(raw: Any, *, file: str) -> Domain:
         reward=reward,
         parents=parents,
         environment=environment,
+        gesture_variable=None if seen_gesture is None else reader.variable_index[seen_gesture],
     )
+
+
+def _with_seen_gesture(reader: _Reader, top: Mapping[Any, Any]) -> tuple[Mapping[Any, Any], str | None]:
+    """`seen_gesture: {variable: NAME, seen_by: all | [subtask, ...]}`: a variable NAME that holds the user's
+    last recognised gesture (its values the non-verbal actions, at first the no-gesture), added to the
+    document's variables and to the listed subtasks' views."""
+    raw = top.get("seen_gesture")
+    if raw is None:
+        return top, None
+    spec = reader.mapping(raw, "seen_gesture")
+    reader.keys(spec, ("variable", "seen_by"), "seen_gesture")
+    reader.required(spec, ("variable", "seen_by"), "seen_gesture")
+    name = reader.text(spec["variable"], "seen_gesture.variable")
+    variables = dict(reader.mapping(top["variables"], "variables"))
+    if name in variables:
+        raise reader.fail("seen_gesture.variable", f"{name!r} is a variable of the file already")
+    gestures = [value_text(g) for g in reader.mapping(top["nonverbal_actions"], "nonverbal_actions")]
+    no_gesture = value_text(top.get("no_gesture", "None"))
+    variables[name] = {"values": gestures, "initial": no_gesture}
+    subtasks = dict(reader.mapping(top["subtasks"], "subtasks"))
+    seen_by = spec["seen_by"]
+    names = (
+        list(subtasks)
+        if seen_by == "all"
+        else [value_text(n) for n in reader.listing(seen_by, "seen_gesture.seen_by")]
+    )
+    for subtask in names:
+        if subtask not in subtasks:
+            raise reader.fail("seen_gesture.seen_by", f"unknown subtask {subtask!r}")
+        own = dict(reader.mapping(subtasks[subtask], f"subtasks.{subtask}"))
+        own["variables"] = [*reader.listing(own.get("variables"), f"subtasks.{subtask}.variables"), name]
+        subtasks[subtask] = own
+    return {**top, "variables": variables, "subtasks": subtasks}, name
 
 
 def _variables(reader: _Reader, raw: Any) -> tuple[Variable, ...]:

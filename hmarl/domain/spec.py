@@ -281,6 +281,8 @@ class Domain:
     reward: RewardSpec
     parents: dict[int, tuple[int, ...]] = field(default_factory=dict)
     environment: EnvironmentBinding | None = None
+    gesture_variable: int | None = None
+    """The variable that holds the user's last recognised gesture (`seen_gesture`), if the domain has one."""
     _on_stack: dict[tuple[int, ...], tuple[tuple[int, Transition], ...]] = field(
         default_factory=dict, compare=False, repr=False
     )

@@ -174,6 +174,7 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
         turn = self.simulator.respond(self.user, after_action, verbal, gesture, self.np_random)
         level = dynamics.confidence_level(domain, turn.act_confidence)
         after = dynamics.understood(domain, after_action, verbal, turn.recognised_act, level)
+        after = dynamics.seen(domain, after, turn.recognised_gesture)
         self.state = after
         self.last_turn = turn
 
