@@ -145,9 +145,10 @@ def handcoded(domain: Domain, path: str | Path) -> GestureRestriction:
 
 
 def make_restriction(config: ExperimentConfig, env: Any) -> Restriction | None:
-    """The gesture restriction of the experiment's `agent.nonverbal` over `env` (a `PrimitiveEnv`; the oracle
-    asks it what the user would do); None for the joint learner, which chooses its gestures."""
-    domain: Domain = env.domain
+    """The gesture restriction of the experiment's `agent.nonverbal` over `env` (a `PrimitiveEnv`, whom the
+    oracle asks what the user would do; a `Domain` does for every other baseline); None for the joint learner,
+    which chooses its gestures."""
+    domain: Domain = env if isinstance(env, Domain) else env.domain
     if config.agent.nonverbal == "verbal_only":
         return verbal_only(domain)
     if config.agent.nonverbal == "handcoded":
