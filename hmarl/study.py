@@ -319,7 +319,9 @@ def markdown(results: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def figure(results: dict[str, Any], path: Path) -> None:
+def figure(results: dict[str, Any], path: Path, *, title: str | None = None) -> None:
+    """`study.png`: per reading, each joint learner's gain over hand-coded gestures with its interval, and the
+    ceiling's; `title` replaces the one the plan gives."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -358,7 +360,8 @@ def figure(results: dict[str, Any], path: Path) -> None:
     axes.set_ylabel("gain over hand-coded gestures (%)")
     seeds, episodes = len(results["plan"]["seeds"]), results["plan"]["episodes"]
     axes.set_title(
-        f"Learnt coordination against hand-coded gestures, per reading ({seeds} seeds x {episodes} episodes)",
+        title
+        or f"Learnt coordination against hand-coded gestures, per reading ({seeds} seeds x {episodes} episodes)",
         fontsize=9,
     )
     axes.legend(fontsize=7, loc="best")
