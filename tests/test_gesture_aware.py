@@ -101,3 +101,20 @@ def test_extends_refuses_a_cycle_and_a_missing_file(tmp_path: Path) -> None:
     (tmp_path / "c.yaml").write_text("extends: missing.yaml\ndomain: c\n", encoding="utf-8")
     with pytest.raises(DomainError, match=r"no such domain file 'missing\.yaml'"):
         load_domain(tmp_path / "c.yaml")
+
+
+def test_the_same_dialogues_earn_the_same_rewards_with_the_gesture_in_the_state() -> None:
+    """Seeing the gesture changes the robot's state and nothing of the world: a robot that does not learn plays
+    the very dialogues of the plain Quiz, reward component for component (the -10 for remaining in the same
+    state is judged on the dialogue, not on the gesture seen)."""
+    played = []
+    for domain in (QUIZ_DOMAIN, QUIZ_GESTURE_AWARE):
+        env = QuizEnv(domain=domain, reading=Reading(imitation="previous"), user_seed=4)
+        executor = Executor(env, TabularLearner(env.domain, TabularConfig(epsilon=0.5)), max_steps=200)
+        rng = np.random.default_rng(4)
+        played.append([executor.run_episode(rng, seed=4 if n == 0 else None, learn=False) for n in range(30)])
+    plain, aware = played
+    assert [(e.reward, e.steps, e.components) for e in plain] == [
+        (e.reward, e.steps, e.components) for e in aware
+    ]
+    assert sum(e.components["repeated_state"] for e in plain) < 0

@@ -100,6 +100,9 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
         domain_ = self.domain
         self._observed = domain_.observed
         self._seen = projector(self._observed)
+        # The -10 for remaining in the same state is judged on the dialogue state: a gesture the robot saw
+        # (`seen_gesture`) is not a move of the dialogue.
+        self._dialogue = projector(tuple(i for i in self._observed if i != domain_.gesture_variable))
         self._gesture_names = tuple(g.name for g in domain_.nonverbal)
         self.observation_space = spaces.MultiDiscrete(
             [len(domain_.variables[i].values) for i in self._observed], dtype=np.int64
@@ -131,7 +134,7 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
             begin()
         self.last_turn = None
         seen = self._seen(self.state)
-        self._history = [seen]
+        self._history = [self._dialogue(self.state)]
         return np.array(seen, dtype=np.int64), {"user": self.user.name}
 
     def reset_to(self, state: State) -> np.ndarray:
@@ -139,7 +142,7 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
         self.reset()
         self.state = tuple(state)
         seen = self._seen(self.state)
-        self._history = [seen]
+        self._history = [self._dialogue(self.state)]
         return np.array(seen, dtype=np.int64)
 
     @property
@@ -180,8 +183,11 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
 
         seen = self._seen(after)
         observation = np.array(seen, dtype=np.int64)
-        reward = self._reward(before, after, seen, gesture, turn if self.imitation == "reply" else previous)
-        self._history = [*self._history[-1:], seen]
+        dialogue = self._dialogue(after)
+        reward = self._reward(
+            before, after, dialogue, gesture, turn if self.imitation == "reply" else previous
+        )
+        self._history = [*self._history[-1:], dialogue]
         terminated = self._root_terminal.holds(after)
         info = {
             "user_act": turn.act,
@@ -211,7 +217,7 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
         return tuple(0.0 if g == none else p for g, p in enumerate(chances))
 
     def _reward(
-        self, before: State, after: State, seen: tuple[int, ...], gesture: int, turn: UserTurn | None
+        self, before: State, after: State, dialogue: tuple[int, ...], gesture: int, turn: UserTurn | None
     ) -> RewardComponents:
         spec = self.domain.reward
         correct = sum(
@@ -219,7 +225,7 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
         )
         reached = spec.terminal_when or self._root_terminal
         terminal = spec.terminal if reached.holds(after) and not reached.holds(before) else 0.0
-        repeated = spec.repeated_state if seen in self._history else 0.0
+        repeated = spec.repeated_state if dialogue in self._history else 0.0
         imitated = (
             turn is not None and gesture == turn.recognised_gesture and gesture != self.domain.none_gesture
         )
