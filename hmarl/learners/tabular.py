@@ -150,14 +150,19 @@ class TabularLearner:
         state, action = transition.state, transition.action
         alpha = self.alpha(subtask, state, action)
         target = self.target(subtask, transition)
-        row = self.tables[index].setdefault(state, {})
-        current = row.get(action, self.config.initial_q)
-        row[action] = current + alpha * (target - current)
+        current = self._move(index, state, action, alpha, target)
         self.updates[index] += 1
         if self.config.alpha_schedule == "visits":
             key = (state, action)
             self.visits[index][key] = self.visits[index].get(key, 0) + 1
         return UpdateStats(abs(target - current), current)
+
+    def _move(self, index: int, state: State, action: JointAction, alpha: float, target: float) -> float:
+        """Move Q(state, action) of subtask `index` by alpha towards `target`; the value it had."""
+        row = self.tables[index].setdefault(state, {})
+        current = row.get(action, self.config.initial_q)
+        row[action] = current + alpha * (target - current)
+        return current
 
     def state_dict(self) -> dict[str, Any]:
         """The whole learner as plain data (JSON-ready, floats exact): per subtask its Q rows
@@ -317,11 +322,7 @@ class FactoredTabularLearner(TabularLearner):
         verbal, nonverbal = verbal or {}, nonverbal or {}
         return [verbal.get(v, half) + nonverbal.get(nv, half) for v, nv in pairs]
 
-    def learn(self, subtask: Subtask, transition: SubtaskTransition) -> UpdateStats:
-        index = subtask.index
-        state, action = transition.state, transition.action
-        alpha = self.alpha(subtask, state, action)
-        target = self.target(subtask, transition)
+    def _move(self, index: int, state: State, action: JointAction, alpha: float, target: float) -> float:
         verbal = self.verbal_tables[index].setdefault(state, {})
         nonverbal = self.nonverbal_tables[index].setdefault(state, {})
         half = self._half
@@ -330,11 +331,7 @@ class FactoredTabularLearner(TabularLearner):
         step = alpha / 2 * (target - current)
         verbal[action[0]] = q_v + step
         nonverbal[action[1]] = q_nv + step
-        self.updates[index] += 1
-        if self.config.alpha_schedule == "visits":
-            key = (state, action)
-            self.visits[index][key] = self.visits[index].get(key, 0) + 1
-        return UpdateStats(abs(target - current), current)
+        return current
 
     def _rows(self, subtask: Subtask, names: Any) -> dict[str, Any]:
         index = subtask.index
