@@ -80,12 +80,23 @@ def kill_inside_a_checkpoint_write(process: subprocess.Popen[bytes], out: Path) 
     process.wait()
 
 
-def kill_after(process: subprocess.Popen[bytes], seconds: float) -> None:
-    try:
-        process.wait(timeout=seconds)
-    except subprocess.TimeoutExpired:
-        process.kill()
-        process.wait()
+def rows_written(out: Path) -> int:
+    csv = out / "episodes.csv"
+    return csv.read_bytes().count(b"\n") - 1 if csv.is_file() else 0
+
+
+def kill_past_row(process: subprocess.Popen[bytes], out: Path, row: int) -> None:
+    """SIGKILL the run once its episodes.csv holds `row` rows or more (wherever the run is by then).
+
+    Progress, not a time measured on another run: on a loaded machine a run's speed varies too much for a
+    delay to land where it was aimed.
+    """
+    while process.poll() is None:
+        if rows_written(out) >= row:
+            process.kill()
+            break
+        time.sleep(0.002)
+    process.wait()
 
 
 def resume(out: Path) -> subprocess.Popen[bytes]:
@@ -100,11 +111,7 @@ def test_killed_and_resumed_runs_equal_the_uninterrupted_run(kind: str, tmp_path
     config, settings = CASES[kind]
     reference = tmp_path / "reference"
     finished = start(config, settings, reference)
-    began = time.monotonic()
-    assert wait_for_a_checkpoint(finished, reference)
-    training = time.monotonic() - began  # roughly: start-up until the first checkpoint
     assert finished.wait(timeout=600) == 0, finished.stderr.read() if finished.stderr else ""
-    training = time.monotonic() - began - training  # the rest of the run
     expected = (reference / "episodes.csv").read_bytes()
     rows = expected.count(b"\n") - 1
     assert rows == int(settings[0].split("=")[1])
@@ -120,10 +127,11 @@ def test_killed_and_resumed_runs_equal_the_uninterrupted_run(kind: str, tmp_path
         if attempt % 2 == 0:
             kill_inside_a_checkpoint_write(process, out)
         else:
-            kill_after(process, float(rng.uniform(0.0, 0.9)) * training)
+            kill_past_row(process, out, int(rng.integers(every + 1, rows - every)))
         inside_writes += attempt % 2 == 0 and process.returncode == -signal.SIGKILL
         if attempt == 3:  # and kill the resumed run too, then resume again
-            kill_after(resume(out), float(rng.uniform(0.3, 0.9)) * training)
+            last = rows - every // 2
+            kill_past_row(resume(out), out, int(rng.integers(min(rows_written(out) + 1, last - 1), last)))
         kept = int(checkpoints_of(out)[-1].stem.split("-")[1])
         mid_run += process.returncode == -signal.SIGKILL and kept < rows
         written = (out / "episodes.csv").read_bytes().count(b"\n") - 1
