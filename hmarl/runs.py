@@ -67,11 +67,14 @@ def holds_a_run(directory: Path) -> bool:
     return directory.is_dir() and any((directory / name).exists() for name in RUN_FILES)
 
 
-def prepare(directory: Path, *, replace: bool, option: str = "--out", existing: str | None = None) -> RunLock:
+def prepare(
+    directory: Path, *, replace: bool, option: str = "--out", existing: str | None = None, wait: float = 0.0
+) -> RunLock:
     """Make `directory` ready for a new run before anything is trained, and hold it: refuse a file, a run
     directory that another process holds, an existing run (unless `replace`, which removes that run's files and
     nothing else) and a place that cannot be written. `existing` says what to do about an existing run (default:
-    resume it or replace it). The caller releases the lock when the run is written (or leaves it to the exit)."""
+    resume it or replace it); `wait` is how long another holder may take to let go. The caller releases the
+    lock when the run is written (or leaves it to the exit)."""
     where = str(directory)
     if directory.exists() and not directory.is_dir():
         raise ConfigError(where, option, "is a file, not a directory")
@@ -79,7 +82,7 @@ def prepare(directory: Path, *, replace: bool, option: str = "--out", existing: 
         directory.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise ConfigError(where, option, f"cannot be written ({error.strerror or error})") from None
-    lock = RunLock.acquire(directory, option=option)
+    lock = RunLock.acquire(directory, option=option, wait=wait)
     try:
         if holds_a_run(directory):
             if not replace:
@@ -132,8 +135,20 @@ class RunLock:
         self._descriptor: int | None = descriptor
 
     @classmethod
-    def acquire(cls, directory: Path, *, option: str) -> RunLock:
-        """Hold `directory` (which exists), or raise a `ConfigError` naming the process that holds it."""
+    def acquire(cls, directory: Path, *, option: str, wait: float = 0.0) -> RunLock:
+        """Hold `directory` (which exists), or raise a `ConfigError` naming the process that holds it; `wait`
+        seconds for a holder to end first (a retried task whose lost attempt's process is still dying)."""
+        deadline = time.monotonic() + wait
+        while True:
+            try:
+                return cls._acquire(directory, option)
+            except ConfigError:
+                if time.monotonic() >= deadline:
+                    raise
+                time.sleep(0.1)
+
+    @classmethod
+    def _acquire(cls, directory: Path, option: str) -> RunLock:
         path = directory / cls.FILE
         try:
             descriptor = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)

@@ -52,6 +52,8 @@ OnEpisode = Callable[[int, EpisodeStats], None]
 """Called after each episode with the number of episodes done and the episode's statistics."""
 OnStart = Callable[[int, int], None]
 """Called once a run's position is known, with the episodes done and the episodes planned."""
+OnCheckpoint = Callable[[Path], None]
+"""Called with a run's directory after each checkpoint of it is written (and after its last files are)."""
 
 
 @dataclass(frozen=True)
@@ -111,6 +113,9 @@ class _Session:
     log: EpisodeLog
     monitor: Monitor
     rewards: list[float]
+    home: Path
+    """Where the run's files belong (its configuration's paths are written relative to it): `out`, unless the
+    run is trained in a scratch copy that will be returned there (a Ray task on a node without the disk)."""
 
     rollout: Rollout | None = None
     _steps: Iterator[Step] | None = None
@@ -157,7 +162,7 @@ class _Session:
         self.monitor.point(self.done)
         self.monitor.flush()
         payload = {
-            "experiment": self.config.as_dict(relative_to=self.out),
+            "experiment": self.config.as_dict(relative_to=self.home),
             "seed": self.seed,
             "episode": self.done,
             "episodes": self.episodes,
@@ -198,8 +203,10 @@ def train(
         lock.release()
 
 
-def _start(config: ExperimentConfig, out: Path, episodes: int, seed: int) -> _Session:
-    plain = config.as_dict(relative_to=out)
+def _start(
+    config: ExperimentConfig, out: Path, episodes: int, seed: int, home: Path | None = None
+) -> _Session:
+    plain = config.as_dict(relative_to=home or out)
     plain["train"] = {**plain["train"], "episodes": episodes, "seed": seed}
     write_config(out, plain)
     write_run_info(out, plain, seed=seed, episodes=episodes)
@@ -211,7 +218,7 @@ def _start(config: ExperimentConfig, out: Path, episodes: int, seed: int) -> _Se
     monitor.text("config", _settings_table(plain))
     return _Session(
         config, out, seed, episodes, 0, env, learner, make_executor(config, learner, env),
-        RunSeeds(seed).generator("exploration"), log, monitor, [],
+        RunSeeds(seed).generator("exploration"), log, monitor, [], home or out,
     )  # fmt: skip
 
 
@@ -306,29 +313,34 @@ def continue_together(
     episodes: int,
     on_episode: OnEpisode | None = None,
     should_stop: Callable[[], bool] | None = None,
+    on_checkpoint: OnCheckpoint | None = None,
+    homes: Sequence[Path] | None = None,
+    lock_wait: float = 0.0,
 ) -> list[bool]:
     """`train_together`, each run directory taken where it stands (a study resumed after a kill): a finished
     run (its last checkpoint at `episodes`, its learner saved) is left untouched, a run with a checkpoint
     continues from it, and any other (new, or killed before its first checkpoint) starts afresh. The runs not
     finished go on in lock-step as before, so every run ends as it would have uninterrupted. Per run, whether
-    it was stopped before its end."""
+    it was stopped before its end. `homes` (default: `runs`) are where the runs' files belong when `runs` are
+    scratch copies; `lock_wait` is how long to wait for a run held by another process to be released."""
     _check_seeds(config, seeds, episodes)
     sessions: list[_Session | None] = []
+    homes = runs if homes is None else homes
     with contextlib.ExitStack() as held:
-        for run, seed in zip(runs, seeds, strict=True):
+        for run, seed, home in zip(runs, seeds, homes, strict=True):
             done = checkpoints.latest_episode(run) if run.is_dir() else None
             if done is not None and done >= episodes and holds_learner(run):
                 sessions.append(None)
                 continue
             if done is not None:
-                held.enter_context(RunLock.acquire(run, option="--resume"))
+                held.enter_context(RunLock.acquire(run, option="--resume", wait=lock_wait))
                 remove_stale_temporaries(run)
-                sessions.append(_continue(run, episodes))
+                sessions.append(_continue(run, episodes, home))
             else:
-                held.enter_context(prepare(run, replace=True))
-                sessions.append(_start(config, run, episodes, seed))
+                held.enter_context(prepare(run, replace=True, wait=lock_wait))
+                sessions.append(_start(config, run, episodes, seed, home))
         running = [s for s in sessions if s is not None]
-        results = iter(_run(running, None, on_episode, should_stop) if running else [])
+        results = iter(_run(running, None, on_episode, should_stop, on_checkpoint) if running else [])
         return [False if s is None else next(results).stopped for s in sessions]
 
 
@@ -366,7 +378,7 @@ def is_group(out: Path) -> bool:
     return (out / GROUP).is_file()
 
 
-def _continue(out: Path, episodes: int | None) -> _Session:
+def _continue(out: Path, episodes: int | None, home: Path | None = None) -> _Session:
     found = checkpoints.latest(out)
     if found is None:
         where = str(out)
@@ -374,7 +386,7 @@ def _continue(out: Path, episodes: int | None) -> _Session:
             raise ConfigError(where, "--resume", "is not a run directory (no run.json)")
         raise ConfigError(where, "--resume", "has no checkpoint to resume from")
     payload = checkpoints.read(found)
-    config = parse_experiment(payload["experiment"], file=str(found), base=out)
+    config = parse_experiment(payload["experiment"], file=str(found), base=home or out)
     seed, done = int(payload["seed"]), int(payload["episode"])
     total = int(payload["episodes"]) if episodes is None else episodes
     if total < done:
@@ -401,7 +413,9 @@ def _continue(out: Path, episodes: int | None) -> _Session:
         plain = {**payload["experiment"], "train": {**payload["experiment"]["train"], "episodes": total}}
         write_run_info(out, plain, seed=seed, episodes=total)
     executor = make_executor(config, learner, env)
-    return _Session(config, out, seed, total, done, env, learner, executor, rng, log, monitor, rewards)
+    return _Session(
+        config, out, seed, total, done, env, learner, executor, rng, log, monitor, rewards, home or out
+    )
 
 
 def _run(
@@ -409,6 +423,7 @@ def _run(
     on_start: OnStart | None,
     on_episode: OnEpisode | None,
     should_stop: Callable[[], bool] | None,
+    on_checkpoint: OnCheckpoint | None = None,
 ) -> list[TrainResult]:
     """Train the sessions in lock-step, a primitive step of each in turn (one session: a plain run), each
     starting its next episode as soon as one ends. Learners that update in batches (`group_learners`) make the
@@ -439,6 +454,8 @@ def _run(
                     finished = session.done >= session.episodes
                     if every and session.done % every == 0 and not finished:
                         session.checkpoint()
+                        if on_checkpoint is not None:
+                            on_checkpoint(session.out)
                     if finished or stopping:
                         running.remove(session)
         stopped = stopping and any(s.done < s.episodes for s in sessions)
@@ -450,6 +467,9 @@ def _run(
         for session in sessions:
             session.log.close()
             session.monitor.close()
+    if on_checkpoint is not None:  # the runs' last files, closed
+        for session in sessions:
+            on_checkpoint(session.out)
     return [
         TrainResult(out=s.out, rewards=np.array(s.rewards), learner=s.learner, stopped=stopped)
         for s in sessions
