@@ -6,6 +6,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+EXTRAS := $(VENV)/.installed-extras
 
 .PHONY: run test lint bench clean
 
@@ -19,11 +20,16 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install -qq -e '.[dev]'
 	touch $(STAMP)
 
+# The optional extras, so that the tests exercise them: Ray (--ray) and PettingZoo. make run needs neither.
+$(EXTRAS): $(STAMP)
+	$(BIN)/python -m pip install -qq -e '.[dev,ray,pettingzoo]'
+	touch $(EXTRAS)
+
 run: $(STAMP)
 	$(BIN)/hmarl domain stats configs/domains/quiz.yaml
 	$(BIN)/hmarl reproduce
 
-lint: $(STAMP)
+lint: $(EXTRAS)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy

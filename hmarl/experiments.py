@@ -1,9 +1,10 @@
 """Comparing learners over seeds: the paper's Figure 2 measure, mean reward over the last 1000 episodes.
 
 Each (learner, seed) run goes into its own run directory. A worker process trains K seeds of one learner together
-(`hmarl.training.train_together`: in lock-step, a neural learner's updates batched), each seed exactly as it would
-alone; a learner's seeds are split into one group per worker. Results come back in a fixed order, so
-the table does not depend on how many workers ran them. Ctrl-C
+(`hmarl.training.continue_together`: in lock-step, a neural learner's updates batched), each seed exactly as it
+would alone; a learner's seeds are split into one group per worker. The engine is a process pool on this machine,
+or Ray (`hmarl.distributed`: the same jobs as tasks on a cluster, retried from their checkpoints when a node is
+lost). Results are read back in a fixed order, so the table does not depend on how many workers ran them. Ctrl-C
 stops every running worker at the end of its episode, with a checkpoint (each run can then be resumed), and
 starts no other.
 """
@@ -26,11 +27,13 @@ from typing import Any
 import numpy as np
 
 from hmarl.config import ExperimentConfig
+from hmarl.distributed import RayEngine
+from hmarl.distributed import run as run_on_ray
 from hmarl.errors import ConfigError
 from hmarl.executor import EpisodeStats
 from hmarl.files import write_json_atomic
-from hmarl.runs import prepare
-from hmarl.training import continue_together, train_together
+from hmarl.runs import prepare, read_rewards
+from hmarl.training import continue_together
 
 # Two-sided 95 % critical values of Student's t for 1 to 30 degrees of freedom.
 _T95 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131,
@@ -107,44 +110,38 @@ def _report(done: int, stats: EpisodeStats) -> None:
         _queue.put(_REPORT_EVERY)
 
 
-Job = tuple[ExperimentConfig, tuple[int, ...], int, tuple[str, ...], int]
-"""One worker's task: a configuration, its seeds, episodes, the seeds' run directories, the final window."""
-Outcome = tuple[float, list[float], bool]
-"""Per run: the mean reward over the final window, every episode's reward, whether it was stopped."""
-
-
-def _run(job: Job) -> list[Outcome]:
-    config, seeds, episodes, outs, window = job
-    if _stop is not None and _stop.is_set():  # queued before the stop: never started
-        return [(math.nan, [], True) for _ in seeds]
-    asked = None if _stop is None else _stop.is_set
-    results = train_together(
-        config, seeds=seeds, runs=[Path(out) for out in outs], episodes=episodes,
-        on_episode=_report, should_stop=asked,
-    )  # fmt: skip
-    return [(result.mean_last(window), result.rewards.tolist(), result.stopped) for result in results]
-
-
 StudyJob = tuple[ExperimentConfig, tuple[int, ...], int, tuple[str, ...]]
-"""A study worker's task: a configuration, its seeds, episodes, and the seeds' run directories."""
+"""One worker's task: a configuration, its seeds, episodes, and the seeds' run directories."""
 
 
-def _continue(job: StudyJob) -> list[Outcome]:
+def _continue(job: StudyJob) -> list[bool]:
+    """Per run, whether it was stopped before its end."""
     config, seeds, episodes, outs = job
-    if _stop is not None and _stop.is_set():
-        return [(math.nan, [], True) for _ in seeds]
+    if _stop is not None and _stop.is_set():  # queued before the stop: never started
+        return [True for _ in seeds]
     asked = None if _stop is None else _stop.is_set
-    stopped = continue_together(
+    return continue_together(
         config, seeds=seeds, runs=[Path(out) for out in outs], episodes=episodes,
         on_episode=_report, should_stop=asked,
     )  # fmt: skip
-    return [(math.nan, [], flag) for flag in stopped]
 
 
-def run_jobs(jobs: Sequence[StudyJob], workers: int, progress: Progress | None, out: Path) -> None:
-    """Run a study's jobs over `workers` processes, each run directory continued where it stands
-    (`hmarl.training.continue_together`); Ctrl-C stops them as `compare`'s, raising `Stopped`."""
-    _run_all(list(jobs), workers, progress, out, run=_continue)
+def run_jobs(
+    jobs: Sequence[StudyJob],
+    workers: int,
+    progress: Progress | None,
+    out: Path,
+    ray: RayEngine | None = None,
+) -> None:
+    """Run the jobs, each run directory continued where it stands (`hmarl.training.continue_together`: a new
+    one started, a killed one resumed from its checkpoint, a finished one kept), over `workers` processes or as
+    Ray tasks (`ray`); Ctrl-C stops them at the end of their episodes, raising `Stopped`."""
+    if ray is not None:
+        stopped = run_on_ray(jobs, ray, progress, out)  # imports Ray: only when it is asked for
+    else:
+        stopped = _run_all(list(jobs), workers, progress, out)
+    if any(flag for flags in stopped for flag in flags):
+        raise Stopped(out)
 
 
 def groups(seeds: Sequence[int], workers: int) -> list[tuple[int, ...]]:
@@ -164,8 +161,10 @@ def compare(
     window: int = 1000,
     workers: int = 2,
     progress: Progress | None = None,
+    ray: RayEngine | None = None,
 ) -> list[LearnerResult]:
-    """Train every configuration with every seed; the result per configuration, in the order given."""
+    """Train every configuration with every seed (over `workers` processes, or as Ray tasks); the result per
+    configuration, in the order given."""
     if not seeds:
         raise ConfigError("command line", "--seeds", "expected at least one seed")
     if window < 1 or episodes < 1 or workers < 1:
@@ -180,23 +179,25 @@ def compare(
         )
     window = min(window, episodes)
     seeds = list(seeds)
-    jobs: list[Job] = [
-        (config, group, episodes, tuple(str(_run_directory(out, config, seed)) for seed in group), window)
+    jobs: list[StudyJob] = [
+        (config, group, episodes, tuple(str(_run_directory(out, config, seed)) for seed in group))
         for config in configs
         for group in groups(seeds, workers)
     ]
     for job in jobs:  # every run directory checked before any training starts
         for run in job[3]:
             prepare(Path(run), replace=False, existing=_EXISTING.format(run=run)).release()
-    outcomes = [outcome for outcomes in _run_all(jobs, workers, progress, out) for outcome in outcomes]
+    run_jobs(jobs, workers, progress, out, ray)
     results = []
-    for number, config in enumerate(configs):
-        mine = outcomes[number * len(seeds) : (number + 1) * len(seeds)]
+    for config in configs:
+        curves = np.array(
+            [read_rewards(_run_directory(out, config, seed) / "episodes.csv") for seed in seeds]
+        )
         results.append(
             LearnerResult(
                 name=config.name,
-                final_means=tuple(final for final, _, _ in mine),
-                curve=tuple(np.mean([curve for _, curve, _ in mine], axis=0).tolist()),
+                final_means=tuple(float(v) for v in curves[:, -window:].mean(axis=1)),
+                curve=tuple(curves.mean(axis=0).tolist()),
             )
         )
     write_json_atomic(
@@ -218,19 +219,13 @@ def _run_directory(out: Path, config: ExperimentConfig, seed: int) -> Path:
     return out / f"{config.name}__{config.agent.kind}__{seed}"
 
 
-def _run_all(
-    jobs: list[Any],
-    workers: int,
-    progress: Progress | None,
-    out: Path,
-    run: Callable[[Any], list[Outcome]] = _run,
-) -> list[list[Outcome]]:
+def _run_all(jobs: list[StudyJob], workers: int, progress: Progress | None, out: Path) -> list[list[bool]]:
     if workers == 1:
         outcomes = []
         for job in jobs:
-            outcome = run(job)
+            outcome = _continue(job)
             outcomes.append(outcome)
-            if any(stopped for _, _, stopped in outcome):
+            if any(outcome):
                 raise Stopped(out)
         return outcomes
     context = multiprocessing.get_context()
@@ -244,7 +239,7 @@ def _run_all(
         max_workers=workers, initializer=_worker_start, initargs=(queue, stop, os.getpid())
     )
     try:
-        futures = [pool.submit(run, job) for job in jobs]
+        futures = [pool.submit(_continue, job) for job in jobs]
         outcomes = [future.result() for future in futures]
     except KeyboardInterrupt:
         stop.set()  # every running worker ends its episode, writes a checkpoint and returns
@@ -256,8 +251,6 @@ def _run_all(
             queue.put(None)
             if reader is not None:
                 reader.join(timeout=1)
-    if any(stopped for outcome in outcomes for _, _, stopped in outcome):
-        raise Stopped(out)
     return outcomes
 
 

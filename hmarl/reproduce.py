@@ -21,7 +21,10 @@ six curves.
 from __future__ import annotations
 
 import csv
+import dataclasses
+import json
 import math
+import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,11 +32,15 @@ from typing import Any, Literal
 
 import numpy as np
 
+from hmarl import checkpoints
 from hmarl.config import ExperimentConfig, load_experiment
-from hmarl.experiments import Progress, ci95, compare
+from hmarl.distributed import RayEngine
+from hmarl.errors import ConfigError
+from hmarl.experiments import Progress, ci95, groups, run_jobs
 from hmarl.files import write_json_atomic, write_text_atomic
 from hmarl.paths import CONFIGS
 from hmarl.runs import count_column
+from hmarl.training import seed_run
 
 Kind = Literal["tabular", "neural", "both"]
 FAMILIES = {
@@ -79,6 +86,32 @@ class Reproduction:
     results: dict[str, Any]
 
 
+PLAN = "reproduce_plan.json"
+"""What a reproduction was asked to do (learner, episodes, seeds), so that `--resume` continues it as planned."""
+_OUTPUTS = ("runs", "figure2.png", "results.json", "results.md", PLAN)
+
+
+def read_plan(out: Path) -> dict[str, Any]:
+    """The plan of the reproduction in `out`, checked, or one line naming what is wrong."""
+    file = out / PLAN
+    try:
+        raw = json.loads(file.read_text(encoding="utf-8"))
+        every = raw.get("checkpoint_every")
+        plan = {
+            "learner": raw["learner"],
+            "episodes": int(raw["episodes"]),
+            "seeds": int(raw["seeds"]),
+            "checkpoint_every": None if every is None else int(every),
+        }
+    except FileNotFoundError:
+        raise ConfigError(str(out), "--resume", f"is not a reproduction (no {PLAN})") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, TypeError, KeyError, ValueError) as error:
+        raise ConfigError(str(file), "<file>", f"not a reproduction's plan ({error})") from None
+    if plan["learner"] not in ("tabular", "neural", "both") or plan["episodes"] < 1 or plan["seeds"] < 1:
+        raise ConfigError(str(file), "<file>", f"not a reproduction's plan: {raw!r}")
+    return plan
+
+
 def reproduce(
     *,
     episodes: int,
@@ -88,25 +121,34 @@ def reproduce(
     learner: Kind = "tabular",
     progress: Progress | None = None,
     bootstrap: int = 10_000,
+    resume: bool = False,
+    force: bool = False,
+    ray: RayEngine | None = None,
+    checkpoint_every: int | None = None,
 ) -> Reproduction:
     """Train the three learners of `learner`'s kind (or of both kinds) over `seeds` seeds for `episodes` episodes
-    each, K seeds of a learner per worker process, and write the figure and tables."""
+    each, K seeds of a learner per worker process (or per Ray task), and write the figure and tables. An `out`
+    that holds files is refused unless `resume` (continue the killed reproduction there as it was planned:
+    finished runs kept, the others from their checkpoints) or `force` (replace the reproduction there).
+    `checkpoint_every` replaces the experiment files' episodes between two checkpoints of a run."""
     started = time.perf_counter()
+    if checkpoint_every is not None and checkpoint_every < 1:
+        raise ConfigError("command line", "--checkpoint-every", f"must be at least 1, got {checkpoint_every}")
+    plan = {"learner": learner, "episodes": episodes, "seeds": seeds, "checkpoint_every": checkpoint_every}
+    _take(out, plan, resume=resume, force=force)
     kinds = ["tabular", "neural"] if learner == "both" else [learner]
     configs = {
-        kind: {name: load_experiment(CONFIGS / "experiments" / file) for name, file in FAMILIES[kind].items()}
+        kind: {name: _experiment(file, checkpoint_every) for name, file in FAMILIES[kind].items()}
         for kind in kinds
     }
     runs = out / "runs"
-    compare(
-        [config for family in configs.values() for config in family.values()],
-        seeds=range(seeds),
-        episodes=episodes,
-        out=runs,
-        window=WINDOW,
-        workers=workers,
-        progress=progress,
-    )
+    jobs = [
+        (config, group, episodes, tuple(str(seed_run(runs, config, seed)) for seed in group))
+        for family in configs.values()
+        for config in family.values()
+        for group in groups(range(seeds), workers)
+    ]
+    run_jobs(jobs, workers, progress, runs, ray)
     curves = {
         kind: {name: _curves(runs, config, seeds) for name, config in family.items()}
         for kind, family in configs.items()
@@ -120,6 +162,60 @@ def reproduce(
     write_json_atomic(out / "results.json", results)
     write_text_atomic(out / "results.md", _markdown(results, parts))
     return Reproduction(out=out, results=results)
+
+
+def _experiment(file: str, checkpoint_every: int | None) -> ExperimentConfig:
+    config = load_experiment(CONFIGS / "experiments" / file)
+    if checkpoint_every is None:
+        return config
+    return dataclasses.replace(
+        config, train=dataclasses.replace(config.train, checkpoint_every=checkpoint_every)
+    )
+
+
+def _take(out: Path, plan: dict[str, Any], *, resume: bool, force: bool) -> None:
+    """Make `out` the reproduction's directory: refuse one that holds files, unless resumed (then as planned) or
+    forced (then only a reproduction's own files are removed)."""
+    if resume and force:
+        raise ConfigError("command line", "--resume/--force", "give one of them, not both")
+    if resume:
+        saved = read_plan(out)
+        if saved != plan:
+            raise ConfigError(
+                str(out / PLAN), "<file>", f"planned as {saved}, not {plan}: resume it as it is"
+            )
+        return
+    if out.exists() and not out.is_dir():
+        raise ConfigError(str(out), "--out", "is a file, not a directory")
+    if out.is_dir() and any(out.iterdir()):
+        if not force:
+            raise ConfigError(
+                str(out), "--out", "already holds files: continue that reproduction with --resume DIR, or "
+                "replace it with --force",
+            )  # fmt: skip
+        others = sorted(path.name for path in out.iterdir() if path.name not in _OUTPUTS)
+        if not (out / PLAN).is_file() or others:
+            raise ConfigError(
+                str(out), "--force", "is not a reproduction's directory, not replaced"
+                + (f" (it holds {', '.join(others[:3])})" if others else f" (no {PLAN})"),
+            )  # fmt: skip
+        for name in _OUTPUTS:
+            path = out / name
+            if path.is_dir():
+                shutil.rmtree(path)
+            else:
+                path.unlink(missing_ok=True)
+    out.mkdir(parents=True, exist_ok=True)
+    write_json_atomic(out / PLAN, plan)
+
+
+def episodes_done(out: Path) -> int:
+    """Episodes the reproduction's runs in `out` have done by their last checkpoints (a resumed one's progress)."""
+    runs = out / "runs"
+    found = (
+        (checkpoints.latest_episode(run) for run in runs.iterdir() if run.is_dir()) if runs.is_dir() else ()
+    )
+    return sum(done or 0 for done in found)
 
 
 def _family(

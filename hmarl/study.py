@@ -30,6 +30,7 @@ import numpy as np
 
 from hmarl import checkpoints
 from hmarl.config import ExperimentConfig, load_experiment
+from hmarl.distributed import RayEngine
 from hmarl.errors import ConfigError
 from hmarl.experiments import Progress, ci95, groups, run_jobs
 from hmarl.files import write_json_atomic, write_text_atomic
@@ -111,6 +112,7 @@ def read_plan(out: Path) -> Plan:
             learners=raw["learners"],
             seeds=len(raw["seeds"]),
             episodes=raw["episodes"],
+            checkpoint_every=raw.get("checkpoint_every"),
         )
     except FileNotFoundError:
         raise ConfigError(str(out), "--resume", f"is not a study directory (no {PLAN})") from None
@@ -160,8 +162,10 @@ def study(
     resume: bool = False,
     progress: Progress | None = None,
     bootstrap: int = 10_000,
+    ray: RayEngine | None = None,
 ) -> dict[str, Any]:
-    """Run (or, with `resume`, continue) the study into `out` and write its files; its results."""
+    """Run (or, with `resume`, continue) the study into `out` over `workers` processes (or as Ray tasks, each
+    group of seeds `workers` ways) and write its files; its results."""
     started = time.perf_counter()
     if workers < 1:
         raise ConfigError("command line", "--workers", "must be at least 1")
@@ -194,7 +198,7 @@ def study(
         for reading in study_plan.readings
         for group in groups(study_plan.seeds, workers)
     ]
-    run_jobs(jobs, workers, progress, out)
+    run_jobs(jobs, workers, progress, out, ray)
     results = summarise(out, study_plan, bootstrap=bootstrap)
     results["wall_seconds"] = time.perf_counter() - started
     write_json_atomic(out / "study.json", results)

@@ -10,6 +10,7 @@ import pytest
 
 from hmarl.cli import main
 from hmarl.paths import CONFIGS
+from tests.test_study import kill_after_checkpoints
 
 
 @pytest.fixture(scope="module")
@@ -107,3 +108,48 @@ def test_simulate_plays_a_trained_policy_with_its_gestures(
     capsys.readouterr()
     assert main(["simulate", "--policy", str(taxi)]) == 2
     assert "user simulator" in capsys.readouterr().err
+
+
+RESUMABLE = ["--episodes", "1200", "--seeds", "2", "--workers", "2", "--checkpoint-every", "100"]
+
+
+@pytest.mark.slow
+def test_a_killed_reproduction_resumes_to_the_uninterrupted_one(tmp_path: Path) -> None:
+    whole = tmp_path / "whole"
+    assert main(["reproduce", *RESUMABLE, "--out", str(whole)]) == 0
+    killed = tmp_path / "killed"
+    kill_after_checkpoints(["reproduce", *RESUMABLE, "--out", str(killed)], killed, 8)
+    assert not (killed / "results.json").exists(), "killed before the end"
+    runs = killed / "runs"
+    partial = [run for run in runs.iterdir() if not (run / "qtables.json").exists()]
+    assert partial, "some run was killed before its end"
+    assert main(["reproduce", "--resume", str(killed)]) == 0
+    for run in sorted((whole / "runs").iterdir()):
+        again = killed / "runs" / run.name
+        assert (again / "episodes.csv").read_bytes() == (run / "episodes.csv").read_bytes(), run.name
+    results, expected = (json.loads((d / "results.json").read_text()) for d in (killed, whole))
+    results.pop("wall_seconds"), expected.pop("wall_seconds")
+    assert results == expected
+
+
+def test_an_existing_reproduction_is_refused_resumed_or_replaced(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "out"
+    tiny = ["--episodes", "10", "--seeds", "1", "--workers", "1"]
+    assert main(["reproduce", *tiny, "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["reproduce", *tiny, "--out", str(out)]) == 2
+    error = capsys.readouterr().err.strip()
+    assert "--resume" in error and "--force" in error and str(out) in error and len(error.splitlines()) == 1
+    (out / "results.md").write_text("stale", encoding="utf-8")
+    assert main(["reproduce", *tiny, "--out", str(out), "--force"]) == 0
+    assert (out / "results.md").read_text(encoding="utf-8") != "stale"
+    assert main(["reproduce", "--resume", str(out)]) == 0  # finished: every run kept, the files written again
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("mine", encoding="utf-8")
+    assert main(["reproduce", *tiny, "--out", str(mine), "--force"]) == 2
+    assert "not a reproduction" in capsys.readouterr().err and (mine / "notes.txt").exists()
+    assert main(["reproduce", "--resume", str(mine)]) == 2
+    assert "not a reproduction" in capsys.readouterr().err

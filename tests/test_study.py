@@ -59,18 +59,9 @@ def test_a_tiny_study_writes_every_file_and_a_killed_one_resumes_to_it(tmp_path:
     assert "| default | tabular_factored |" in markdown and "1.18" in markdown
 
     killed_dir = tmp_path / "killed"
-    killed = subprocess.Popen(
-        command("study", *TINY, "--out", str(killed_dir)),
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    runs = killed_dir / "runs"
-    while killed.poll() is None and len(list(runs.glob("*/checkpoints/episode-*"))) < 12:
-        time.sleep(0.005)
-    killed.kill()
-    killed.wait()
+    kill_after_checkpoints(["study", *TINY, "--out", str(killed_dir)], killed_dir, 12)
     assert not (killed_dir / "study.json").exists(), "killed before the end"
-    _wait_for_the_workers(runs)
+    runs = killed_dir / "runs"
     finished = {
         r.name: (r / "episodes.csv").stat().st_mtime_ns
         for r in runs.iterdir()
@@ -95,7 +86,19 @@ def test_a_tiny_study_writes_every_file_and_a_killed_one_resumes_to_it(tmp_path:
     assert _without_time((killed_dir / "study.md").read_text(encoding="utf-8")) == _without_time(markdown)
 
 
-def _wait_for_the_workers(runs: Path) -> None:
+def kill_after_checkpoints(args: list[str], out: Path, count: int) -> None:
+    """Run `hmarl ARGS` and SIGKILL it once its runs under `out/runs` hold `count` checkpoints; return when its
+    workers are gone too."""
+    process = subprocess.Popen(command(*args), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    runs = out / "runs"
+    while process.poll() is None and len(list(runs.glob("*/checkpoints/episode-*"))) < count:
+        time.sleep(0.005)
+    process.kill()
+    process.wait()
+    wait_for_the_workers(runs)
+
+
+def wait_for_the_workers(runs: Path) -> None:
     """The killed study's workers die with it (PR_SET_PDEATHSIG): wait until none holds a run."""
     deadline = time.monotonic() + 20
     for lock in runs.glob("*/.lock"):

@@ -55,6 +55,32 @@ def command(commands: Commands, name: str, *, help: str, description: str) -> ar
     return parser
 
 
+def add_ray(parser: argparse.ArgumentParser) -> None:
+    """`--ray [ADDRESS]` and `--ray-storage`: the runs as Ray tasks (docs/cluster.md)."""
+    parser.add_argument(
+        "--ray", nargs="?", const="", metavar="ADDRESS", help="run the runs as Ray tasks, retried from their "
+        "checkpoints when a worker or a node is lost: on the cluster at ADDRESS, or on a Ray started here if "
+        "none is given (needs pip install 'hmarl[ray]'; see docs/cluster.md)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--ray-storage", choices=("auto", "shared", "driver"), default="auto", help="with --ray, where the "
+        "runs are written: shared (every node sees the output directory), driver (the nodes share no disk: "
+        "files go back to this machine after each checkpoint), or auto (shared if the nodes see it)",
+    )  # fmt: skip
+
+
+def ray_engine(args: argparse.Namespace) -> Any:
+    """The `RayEngine` the arguments ask for (Ray checked to be installed), or None: the process pool."""
+    if args.ray is None:
+        if args.ray_storage != "auto":
+            raise ConfigError("command line", "--ray-storage", "applies to --ray runs only: give --ray too")
+        return None
+    from hmarl.distributed import RayEngine, import_ray
+
+    import_ray()
+    return RayEngine(address=args.ray or None, storage=args.ray_storage)
+
+
 def at_least(value: int | None, minimum: int, flag: str) -> None:
     if value is not None and value < minimum:
         raise ConfigError("command line", flag, f"expected a whole number of at least {minimum}, got {value}")

@@ -8,7 +8,7 @@ import sys
 import time
 from pathlib import Path
 
-from hmarl.cli.common import Commands, Progress, at_least, command, stamped
+from hmarl.cli.common import Commands, Progress, add_ray, at_least, command, ray_engine, stamped
 
 
 def add(commands: Commands) -> None:
@@ -34,6 +34,7 @@ def add(commands: Commands) -> None:
     compare.add_argument(
         "--out", metavar="DIR", help="directory for the runs (default: runs/compare__{time})"
     )
+    add_ray(compare)
     compare.set_defaults(run=run)
 
 
@@ -45,6 +46,7 @@ def run(args: argparse.Namespace) -> int:
     at_least(args.episodes, 1, "--episodes")
     at_least(args.window, 1, "--window")
     at_least(args.workers, 1, "--workers")
+    ray = ray_engine(args)
     configs = [load_experiment(path) for path in args.configs]
     episodes = args.episodes or configs[0].train.episodes
     out = Path(args.out or stamped("compare"))
@@ -59,6 +61,7 @@ def run(args: argparse.Namespace) -> int:
                 window=args.window,
                 workers=args.workers,
                 progress=progress.advance,
+                ray=ray,
             )
     except Stopped as stopped:
         print(f"hmarl compare: {stopped}; resume a run with: hmarl train --resume DIR", file=sys.stderr)

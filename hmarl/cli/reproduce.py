@@ -7,7 +7,7 @@ import os
 import sys
 from pathlib import Path
 
-from hmarl.cli.common import Commands, Progress, at_least, command, stamped
+from hmarl.cli.common import Commands, Progress, add_ray, at_least, command, ray_engine, stamped
 
 
 def add(commands: Commands) -> None:
@@ -37,30 +37,53 @@ def add(commands: Commands) -> None:
         "or both (six curves in one figure)",
     )
     reproduce.add_argument("--out", metavar="DIR", help="output directory (default: runs/reproduce__{time})")
+    reproduce.add_argument(
+        "--resume", metavar="DIR", help="continue the killed reproduction in DIR as it was planned: finished "
+        "runs kept, the others from their last checkpoints (other flags but --workers and --ray are ignored)",
+    )  # fmt: skip
+    reproduce.add_argument(
+        "--checkpoint-every", type=int, metavar="N", help="episodes between checkpoints of each run (default: "
+        "the experiment files', 1000)",
+    )  # fmt: skip
+    reproduce.add_argument(
+        "--force", action="store_true", help="replace the reproduction already in --out (its files only)"
+    )
+    add_ray(reproduce)
     reproduce.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from hmarl.experiments import Stopped
-    from hmarl.reproduce import reproduce
+    from hmarl.reproduce import episodes_done, read_plan, reproduce
 
-    at_least(args.episodes, 1, "--episodes")
-    at_least(args.seeds, 1, "--seeds")
     at_least(args.workers, 1, "--workers")
-    out = Path(args.out or stamped("reproduce"))
+    ray = ray_engine(args)
+    if args.resume:
+        out = Path(args.resume)
+        plan = read_plan(out)
+        initial = episodes_done(out)
+    else:
+        at_least(args.episodes, 1, "--episodes")
+        at_least(args.seeds, 1, "--seeds")
+        out = Path(args.out or stamped("reproduce"))
+        at_least(args.checkpoint_every, 1, "--checkpoint-every")
+        plan = {
+            "learner": args.learner,
+            "episodes": args.episodes,
+            "seeds": args.seeds,
+            "checkpoint_every": args.checkpoint_every,
+        }
+        initial = 0
     try:
-        learners = 6 if args.learner == "both" else 3
-        with Progress("reproduce", total=learners * args.seeds * args.episodes) as progress:
+        learners = 6 if plan["learner"] == "both" else 3
+        total = learners * plan["seeds"] * plan["episodes"]
+        with Progress("reproduce", total=total, initial=initial) as progress:
             done = reproduce(
-                episodes=args.episodes,
-                seeds=args.seeds,
-                workers=args.workers,
-                out=out,
-                learner=args.learner,
-                progress=progress.advance,
-            )
-    except Stopped as stopped:
-        print(f"hmarl reproduce: {stopped}; resume a run with: hmarl train --resume DIR", file=sys.stderr)
+                **plan, workers=args.workers, out=out, progress=progress.advance, resume=bool(args.resume),
+                force=args.force, ray=ray,
+            )  # fmt: skip
+    except Stopped:
+        print(f"hmarl reproduce: stopped; continue it with: hmarl reproduce --resume {out}", file=sys.stderr)
         return 130
     print((out / "results.md").read_text(encoding="utf-8"))
     print(

@@ -7,7 +7,7 @@ import os
 import sys
 from pathlib import Path
 
-from hmarl.cli.common import Commands, Progress, at_least, command, stamped
+from hmarl.cli.common import Commands, Progress, add_ray, at_least, command, ray_engine, stamped
 
 
 def _names(text: str) -> list[str]:
@@ -45,9 +45,10 @@ def add(commands: Commands) -> None:
     )
     study.add_argument("--out", metavar="DIR", help="output directory (default: runs/study__{time})")
     study.add_argument(
-        "--resume", metavar="DIR", help="continue the killed study in DIR as it was planned (other flags but "
-        "--workers are ignored)",
+        "--resume", metavar="DIR", help="continue the killed study in DIR as it was planned: finished runs "
+        "kept, the others from their last checkpoints (other flags but --workers and --ray are ignored)",
     )  # fmt: skip
+    add_ray(study)
     study.set_defaults(run=run)
 
 
@@ -56,6 +57,7 @@ def run(args: argparse.Namespace) -> int:
     from hmarl.study import episodes_done, plan, read_plan, study, total_episodes
 
     at_least(args.workers, 1, "--workers")
+    ray = ray_engine(args)
     if args.resume:
         out = Path(args.resume)
         chosen = read_plan(out)
@@ -70,7 +72,12 @@ def run(args: argparse.Namespace) -> int:
     try:
         with Progress("study", total=total_episodes(chosen), initial=initial) as progress:
             results = study(
-                chosen, out=out, workers=args.workers, resume=bool(args.resume), progress=progress.advance
+                chosen,
+                out=out,
+                workers=args.workers,
+                resume=bool(args.resume),
+                progress=progress.advance,
+                ray=ray,
             )
     except Stopped:
         print(f"hmarl study: stopped; continue it with: hmarl study --resume {out}", file=sys.stderr)
