@@ -2,11 +2,8 @@
 
 The agent chooses one primitive joint action a = verbal * G + gesture (80 x 20 = 1600 for the Quiz) per step, as
 one `Categorical`: the joint mask does not factor into a verbal and a gesture mask, and TorchRL's
-`MultiCategorical` would mask each part on its own. What is allowed is what the hierarchy allows now: the
-primitive joint actions that the subtask in control may take, and those that a child it may call could take
-first (recursively; `hmarl.domain.hierarchy.executable`), under a baseline's gesture restriction as the executor
-applies it; choosing the latter enters that child, as the executor would. After each step the model transitions F
-and the terminations move control through the same stepper as the executor's (`hmarl.domain.hierarchy.settle`).
+`MultiCategorical` would mask each part on its own. What is allowed, and how a step moves control through the
+hierarchy, is `hmarl.envs.flat.FlatHierarchy`'s (the PettingZoo environment's too).
 
 Observation keys: `observation` (the domain's observed variables as value indices), `subtask` (the index of the
 subtask in control) and `action_mask` (bool [V * G]). `make_torchrl_env` wraps it in TorchRL's `ActionMask`, so
@@ -26,8 +23,8 @@ from torchrl.envs.transforms import ActionMask
 
 from hmarl.baselines import Restriction
 from hmarl.domain.conditions import State
-from hmarl.domain.hierarchy import Stack, executable, settle
-from hmarl.domain.spec import AllowedActions, Subtask
+from hmarl.domain.hierarchy import Stack
+from hmarl.envs.flat import FlatHierarchy
 from hmarl.executor import PrimitiveEnv
 
 
@@ -45,20 +42,14 @@ class HierarchyEnv(EnvBase):  # type: ignore[misc]  # torchrl has no type hints
     def __init__(
         self, env: PrimitiveEnv, *, max_steps: int = 200, restriction: Restriction | None = None
     ) -> None:
-        if max_steps < 1:
-            raise ValueError(f"max_steps must be at least 1, got {max_steps}")
-        if restriction is not None and hasattr(restriction, "perform"):
-            raise ValueError(
-                f"the {restriction.name!r} baseline makes its own gestures: run it with an Executor"
-            )
+        self.flat = FlatHierarchy(env, max_steps=max_steps, restriction=restriction)
         super().__init__(batch_size=torch.Size([]))
         self.env = env
         self.max_steps = max_steps
         self.restriction = restriction
-        self._steps = 0
         domain = self.domain = env.domain
-        self.gestures = len(domain.nonverbal)
-        self.actions = len(domain.verbal) * self.gestures
+        self.gestures = self.flat.gestures
+        self.actions = self.flat.actions
         self._observed = domain.observed
         self.observation_spec = Composite(
             observation=MultiCategorical(
@@ -76,33 +67,16 @@ class HierarchyEnv(EnvBase):  # type: ignore[misc]  # torchrl has no type hints
             }
         )
         self._seed: int | None = None
-        self._stack: Stack = (domain.root,)
-        self._entries: dict[tuple[Stack, State], tuple[dict[int, Stack], torch.Tensor]] = {}
 
     def executable(self, stack: Stack, state: State) -> dict[int, Stack]:
         """Each primitive joint action the hierarchy allows now, with the stack that takes it: the subtask in
         control's own first, then those of the children it may call, in slot order."""
-        return self._entry(stack, state)[0]
-
-    def _entry(self, stack: Stack, state: State) -> tuple[dict[int, Stack], torch.Tensor]:
-        key = (stack, state)
-        entry = self._entries.get(key)
-        if entry is None:
-            pairs = executable(self.domain, stack, state, self._allowed)
-            reach = {verbal * self.gestures + gesture: taker for (verbal, gesture), taker in pairs.items()}
-            mask = torch.zeros(self.actions, dtype=torch.bool)
-            mask[list(reach)] = True
-            entry = self._entries[key] = (reach, mask)
-        return entry
-
-    def _allowed(self, subtask: Subtask, state: State) -> AllowedActions:
-        allowed = subtask.allowed_actions(state)
-        return allowed if self.restriction is None else self.restriction.restrict_actions(subtask, allowed)
+        return self.flat.executable(stack, state)
 
     def _observe(self, done: bool) -> TensorDict:
         state = self.env.state
-        stack = self._stack if not done else (self.domain.root,)
-        mask = self._entry(stack, state)[1] if not done else torch.ones(self.actions, dtype=torch.bool)
+        stack = self.flat.stack if not done else (self.domain.root,)
+        mask = self.flat.mask() if not done else torch.ones(self.actions, dtype=torch.bool)
         return TensorDict(
             observation=torch.tensor([state[i] for i in self._observed], dtype=torch.int64),
             subtask=torch.tensor(stack[-1], dtype=torch.int64),
@@ -111,28 +85,14 @@ class HierarchyEnv(EnvBase):  # type: ignore[misc]  # torchrl has no type hints
         )
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs: Any) -> TensorDict:
-        self.env.reset(seed=self._seed)
+        self.flat.reset(seed=self._seed)
         self._seed = None
-        self._steps = 0
-        self._stack = (self.domain.root,)
         out = self._observe(done=False)
         out.update(self._flags(False, False))
         return out
 
     def _step(self, tensordict: TensorDictBase) -> TensorDict:
-        action = int(tensordict.get("action"))
-        reach = self.executable(self._stack, self.env.state)
-        if action not in reach:
-            raise ValueError(
-                f"joint action {action} (verbal {action // self.gestures}, gesture {action % self.gestures}) "
-                f"is not allowed in {self.domain.subtasks[self._stack[-1]].label} now"
-            )
-        stack = reach[action]
-        _, reward, terminated, truncated, _ = self.env.step((action // self.gestures, action % self.gestures))
-        self._steps += 1
-        self._stack = () if terminated else settle(self.domain, stack, self.env.state).stack
-        terminated = terminated or not self._stack
-        truncated = (bool(truncated) or self._steps >= self.max_steps) and not terminated
+        reward, terminated, truncated = self.flat.step(int(tensordict.get("action")))
         out = self._observe(done=terminated or truncated)
         out.set("reward", torch.tensor([reward], dtype=torch.float32))
         out.update(self._flags(terminated, truncated))
