@@ -114,23 +114,37 @@ def _run(
     )
     task = ray.remote(_task).options(num_cpus=1, max_retries=engine.retries, retry_exceptions=False)
     where = {"out": str(out), "token": token, "storage": engine.storage, "scratch": engine.scratch}
-    futures = [task.remote(job, number, hub, where) for number, job in enumerate(jobs)]
+    waiting = list(range(len(jobs)))[::-1]
+    running: dict[Any, int] = {}
+    outcomes: list[list[bool]] = [[] for _ in jobs]
     shown = 0
     try:
-        pending = list(futures)
-        while pending:
-            _, pending = ray.wait(pending, num_returns=len(pending), timeout=0.5)
+        while waiting or running:
+            # no more tasks in flight than the cluster has CPUs: Ray lends a task's CPU to the next one while it
+            # waits in ray.get, and would run more tasks on a node than it has CPUs
+            while waiting and len(running) < _cpus(ray):
+                number = waiting.pop()
+                running[task.remote(jobs[number], number, hub, where)] = number
+            ready, _ = ray.wait(list(running), num_returns=1, timeout=0.5)
+            for finished in ready:
+                outcomes[running.pop(finished)] = list(ray.get(finished))
             shown = _show(ray, hub, progress, shown)
-        outcomes = ray.get(futures)
     except KeyboardInterrupt:
         ray.get(hub.request_stop.remote())
-        ray.wait(futures, num_returns=len(futures), timeout=None)
+        ray.wait(list(running), num_returns=len(running), timeout=None)
         raise Stopped(out) from None
     except ray.exceptions.RayTaskError as error:
         cause = getattr(error, "cause", None)
         raise (cause if isinstance(cause, Exception) else error) from None
     _show(ray, hub, progress, shown)
-    return [list(outcome) for outcome in outcomes]
+    if any(not outcome for outcome in outcomes):  # pragma: no cover - every job ran
+        raise RuntimeError("a Ray task returned nothing")
+    return outcomes
+
+
+def _cpus(ray: Any) -> int:
+    """The CPUs of the cluster's live nodes (a lost node's no longer count; a node that joins does)."""
+    return max(1, int(ray.cluster_resources().get("CPU", 1)))
 
 
 def _show(ray: Any, hub: Any, progress: Any, shown: int) -> int:
@@ -210,25 +224,35 @@ def _kept(path: Path) -> bool:
 
 
 class _Reporter:
-    """A task's episodes, sent to the hub at most once a second (so that the stop request is heard within one)."""
+    """A task's episodes, sent to the hub at most once a second, without waiting: the hub's answer (whether to
+    stop) is read at the next report, so a stop request is heard within about two seconds."""
 
-    def __init__(self, ray: Any, hub: Any, job: int) -> None:
+    def __init__(self, ray: Any, hub: Any, job: int, done: int) -> None:
         self.ray, self.hub, self.job = ray, hub, job
         self.pending = 0
         self.stop = False
         self.last = time.monotonic()
+        self.answer = hub.begin.remote(job, done)
 
     def episode(self, done: int, stats: Any) -> None:
         self.pending += 1
         if time.monotonic() - self.last >= _REPORT_SECONDS:
-            self.flush()
+            self._read()
+            self.answer = self.hub.report.remote(self.job, self.pending)
+            self.pending, self.last = 0, time.monotonic()
 
-    def flush(self) -> None:
-        self.stop = bool(self.ray.get(self.hub.report.remote(self.job, self.pending)))
-        self.pending, self.last = 0, time.monotonic()
+    def _read(self) -> None:
+        if self.ray.wait([self.answer], timeout=0)[0]:
+            self.stop = self.stop or bool(self.ray.get(self.answer))
 
     def asked(self) -> bool:
         return self.stop
+
+    def close(self) -> None:
+        """The last episodes reported, and received."""
+        self.answer = self.hub.report.remote(self.job, self.pending)
+        self.pending = 0
+        self.stop = self.stop or bool(self.ray.get(self.answer))
 
 
 class _Mirror:
@@ -240,6 +264,7 @@ class _Mirror:
         self.scratch = scratch
         self.local = {home: scratch / self.names[home] for home in homes}
         self.seen: dict[Path, dict[str, tuple[int, int]]] = {}
+        self.sent: list[Any] = []
         for home, local in self.local.items():
             for name, data in ray.get(hub.files.remote(self.names[home])).items():
                 path = local / name
@@ -264,11 +289,16 @@ class _Mirror:
         changed = {
             name: (local / name).read_bytes() for name, stamp in now.items() if before.get(name) != stamp
         }
-        self.ray.get(self.hub.store.remote(self.names[self.homes[local]], changed, sorted(now)))
+        self.sent.append(self.hub.store.remote(self.names[self.homes[local]], changed, sorted(now)))
         self.seen[local] = now
 
     def close(self) -> None:
-        shutil.rmtree(self.scratch, ignore_errors=True)
+        """Every file sent is written on the driver (the hub writes them in the order sent); the scratch gone."""
+        try:
+            for sent in self.sent:
+                self.ray.get(sent)
+        finally:
+            shutil.rmtree(self.scratch, ignore_errors=True)
 
 
 def _task(job: Any, number: int, hub: Any, where: dict[str, Any]) -> list[bool]:
@@ -289,7 +319,6 @@ def _task(job: Any, number: int, hub: Any, where: dict[str, Any]) -> list[bool]:
             "command line", "--ray-storage", f"shared, but node {socket.gethostname()} does not see "
             f"{out}: give driver (or auto)",
         )  # fmt: skip
-    reporter = _Reporter(ray, hub, number)
     mirror = None
     if storage == "driver":
         root = Path(where["scratch"] or tempfile.gettempdir())
@@ -299,15 +328,13 @@ def _task(job: Any, number: int, hub: Any, where: dict[str, Any]) -> list[bool]:
         runs_here = homes
     try:
         done = sum(checkpoints.latest_episode(run) or 0 for run in runs_here if run.is_dir())
-        reporter.stop = bool(ray.get(hub.begin.remote(number, done)))
-        if reporter.stop:
-            return [True for _ in runs_here]
+        reporter = _Reporter(ray, hub, number, done)
         stopped = continue_together(
             config, seeds=seeds, runs=runs_here, episodes=episodes, on_episode=reporter.episode,
             should_stop=reporter.asked, on_checkpoint=None if mirror is None else mirror.sync, homes=homes,
             lock_wait=_LOCK_WAIT,
         )  # fmt: skip
-        reporter.flush()
+        reporter.close()
         return stopped
     finally:
         if mirror is not None:

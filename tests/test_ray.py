@@ -104,6 +104,19 @@ def test_a_study_that_loses_a_node_ends_as_without_ray(
     assert not list(out.glob(".hmarl-ray-*")), "the driver's storage token was left behind"
 
 
+@pytest.mark.slow
+def test_compare_on_a_ray_of_its_own_equals_compare_without(tmp_path: Path) -> None:
+    configs = [str(_experiment(name)) for name in ("quiz_joint_tabular", "quiz_handcoded")]
+    args = ["compare", *configs, "--seeds", "2", "--episodes", "300", "--workers", "2"]
+    assert main([*args, "--out", str(tmp_path / "pool")]) == 0
+    done = subprocess.run(
+        command(*args, "--ray", "--out", str(tmp_path / "ray")), capture_output=True, text=True, timeout=600
+    )
+    assert done.returncode == 0, done.stderr
+    pool, ray = (json.loads((tmp_path / d / "results.json").read_text()) for d in ("pool", "ray"))
+    assert pool == ray and len(pool["learners"]) == 2
+
+
 def test_ray_is_imported_only_with_the_flag(tmp_path: Path) -> None:
     out = tmp_path / "compare"
     script = (
