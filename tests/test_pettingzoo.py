@@ -21,8 +21,8 @@ from hmarl.baselines import make_restriction
 from hmarl.config import load_experiment
 from hmarl.domain.loader import load_domain
 from hmarl.envs import make_env
-from hmarl.envs.aec import HierarchyAEC
 from hmarl.envs.bound import BoundEnv
+from hmarl.envs.pettingzoo import HierarchyAEC, make_pettingzoo_env
 from hmarl.envs.quiz import QuizEnv
 from hmarl.envs.torchrl import HierarchyEnv
 from hmarl.paths import CONFIGS, QUIZ_GESTURE_AWARE
@@ -36,6 +36,10 @@ def test_the_api_test_passes(domain: str) -> None:
         path = QUIZ_GESTURE_AWARE if domain == "quiz_gesture_aware" else CONFIGS / "domains" / "quiz.yaml"
         env = HierarchyAEC(QuizEnv(domain=path, user_seed=3), max_steps=100)
     api_test(env, num_cycles=1500)
+
+
+def test_the_api_test_passes_on_the_wrapped_environment() -> None:
+    api_test(make_pettingzoo_env(QuizEnv(user_seed=4), max_steps=100), num_cycles=1000)
 
 
 def _random_exchanges(aec: HierarchyAEC, flat: HierarchyEnv, seed: int, exchanges: int) -> int:
@@ -93,7 +97,7 @@ def test_an_action_not_allowed_is_refused_naming_the_agent() -> None:
 
 
 def test_torchrls_pettingzoo_wrapper_collects_with_a_random_masked_policy() -> None:
-    aec = HierarchyAEC(QuizEnv(user_seed=2), max_steps=50)
+    aec = make_pettingzoo_env(QuizEnv(user_seed=2), max_steps=50)
     groups = {"verbal": ["verbal"], "nonverbal": ["nonverbal"]}
     env = PettingZooWrapper(env=aec, use_mask=True, group_map=groups, categorical_actions=True, seed=0)
     generator = torch.Generator().manual_seed(0)

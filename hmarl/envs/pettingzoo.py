@@ -31,7 +31,9 @@ try:
     from gymnasium import spaces
     from pettingzoo import AECEnv
 except ImportError as error:  # pragma: no cover - the extra is installed wherever the tests run
-    raise ImportError(f"hmarl.envs.aec needs PettingZoo: pip install 'hmarl[pettingzoo]' ({error})") from None
+    raise ImportError(
+        f"hmarl.envs.pettingzoo needs PettingZoo: pip install 'hmarl[pettingzoo]' ({error})"
+    ) from None
 
 from hmarl.envs.flat import FlatHierarchy
 
@@ -144,3 +146,13 @@ class HierarchyAEC(AECEnv):  # type: ignore[misc]  # pettingzoo has no type hint
 
     def close(self) -> None:
         return None
+
+
+def make_pettingzoo_env(
+    env: PrimitiveEnv, *, max_steps: int = 200, restriction: Restriction | None = None
+) -> AECEnv:
+    """`HierarchyAEC(env)` in PettingZoo's order-enforcing wrapper (as PettingZoo's own environments come), which
+    refuses a step before `reset` and other misuse with a clear error."""
+    from pettingzoo.utils.wrappers import OrderEnforcingWrapper
+
+    return OrderEnforcingWrapper(HierarchyAEC(env, max_steps=max_steps, restriction=restriction))
