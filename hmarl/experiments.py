@@ -81,6 +81,8 @@ class Stopped(Exception):
 
 _queue: Any = None
 _stop: Any = None
+_here: Progress | None = None
+"""With one worker, the jobs run in this process: progress is reported to it directly."""
 
 
 def _worker_start(queue: Any, stop: Any, parent: int) -> None:
@@ -106,8 +108,12 @@ def _die_with(parent: int) -> None:
 
 
 def _report(done: int, stats: EpisodeStats) -> None:
-    if _queue is not None and done % _REPORT_EVERY == 0:
+    if done % _REPORT_EVERY:
+        return
+    if _queue is not None:
         _queue.put(_REPORT_EVERY)
+    elif _here is not None:
+        _here(_REPORT_EVERY)
 
 
 StudyJob = tuple[ExperimentConfig, tuple[int, ...], int, tuple[str, ...]]
@@ -220,13 +226,18 @@ def _run_directory(out: Path, config: ExperimentConfig, seed: int) -> Path:
 
 
 def _run_all(jobs: list[StudyJob], workers: int, progress: Progress | None, out: Path) -> list[list[bool]]:
+    global _here
     if workers == 1:
         outcomes = []
-        for job in jobs:
-            outcome = _continue(job)
-            outcomes.append(outcome)
-            if any(outcome):
-                raise Stopped(out)
+        _here = progress
+        try:
+            for job in jobs:
+                outcome = _continue(job)
+                outcomes.append(outcome)
+                if any(outcome):
+                    raise Stopped(out)
+        finally:
+            _here = None
         return outcomes
     context = multiprocessing.get_context()
     queue = context.Queue() if progress is not None else None

@@ -383,3 +383,13 @@ def test_a_long_command_off_a_terminal_prints_status_lines(tmp_path: Path) -> No
         line,
     ), line
     assert "\r" not in line and "it/s" not in line, "a progress bar's output, not a line"
+
+
+def test_a_comparison_in_one_process_reports_its_progress(tmp_path: Path) -> None:
+    from hmarl.config import load_experiment
+    from hmarl.experiments import compare
+
+    reported: list[int] = []
+    config = load_experiment(TABULAR)
+    compare([config], seeds=[0, 1], episodes=100, out=tmp_path / "c", workers=1, progress=reported.append)
+    assert reported == [20] * 10  # every 20 episodes of each of the two runs (it used to report nothing)
