@@ -116,11 +116,11 @@ def _report(done: int, stats: EpisodeStats) -> None:
         _here(_REPORT_EVERY)
 
 
-StudyJob = tuple[ExperimentConfig, tuple[int, ...], int, tuple[str, ...]]
+Job = tuple[ExperimentConfig, tuple[int, ...], int, tuple[str, ...]]
 """One worker's task: a configuration, its seeds, episodes, and the seeds' run directories."""
 
 
-def _continue(job: StudyJob) -> list[bool]:
+def _continue(job: Job) -> list[bool]:
     """Per run, whether it was stopped before its end."""
     config, seeds, episodes, outs = job
     if _stop is not None and _stop.is_set():  # queued before the stop: never started
@@ -133,7 +133,7 @@ def _continue(job: StudyJob) -> list[bool]:
 
 
 def run_jobs(
-    jobs: Sequence[StudyJob],
+    jobs: Sequence[Job],
     workers: int,
     progress: Progress | None,
     out: Path,
@@ -185,7 +185,7 @@ def compare(
         )
     window = min(window, episodes)
     seeds = list(seeds)
-    jobs: list[StudyJob] = [
+    jobs: list[Job] = [
         (config, group, episodes, tuple(str(_run_directory(out, config, seed)) for seed in group))
         for config in configs
         for group in groups(seeds, workers)
@@ -225,7 +225,7 @@ def _run_directory(out: Path, config: ExperimentConfig, seed: int) -> Path:
     return out / f"{config.name}__{config.agent.kind}__{seed}"
 
 
-def _run_all(jobs: list[StudyJob], workers: int, progress: Progress | None, out: Path) -> list[list[bool]]:
+def _run_all(jobs: list[Job], workers: int, progress: Progress | None, out: Path) -> list[list[bool]]:
     global _here
     if workers == 1:
         outcomes = []
