@@ -201,18 +201,18 @@ def study(
     run_jobs(jobs, workers, progress, out, ray)
     results = summarise(out, study_plan, bootstrap=bootstrap)
     results["wall_seconds"] = time.perf_counter() - started
-    write_json_atomic(out / "study.json", results)
-    write_text_atomic(out / "study.md", markdown(results))
-    figure(results, out / "study.png")
+    write(results, out)
     return results
 
 
 def summarise(out: Path, study_plan: Plan, *, bootstrap: int = 10_000) -> dict[str, Any]:
     """The study's numbers from its runs' episodes.csv files."""
     window = min(WINDOW, study_plan.episodes)
-    rng = np.random.default_rng(0)
     readings: dict[str, Any] = {}
     for reading in study_plan.readings:
+        # a reading's intervals do not depend on which readings were run before it, so that studies of some
+        # readings each merge (`merge`) into the study of all
+        rng = np.random.default_rng(0)
         finals: dict[str, np.ndarray] = {}
         part: dict[str, Any] = {"text": READINGS[reading].text, "settings": READINGS[reading].overrides()}
         measured: dict[str, Any] = {}
@@ -256,6 +256,79 @@ def summarise(out: Path, study_plan: Plan, *, bootstrap: int = 10_000) -> dict[s
         "paper": {**PAPER, "ratio_handcoded_over_verbal_only": PAPER_RATIO},
         "readings": readings,
     }
+
+
+def _read_results(source: Path) -> tuple[Path, dict[str, Any]]:
+    """A finished study's study.json (`source` is its directory or the file) and the file's path."""
+    file = source / "study.json" if source.is_dir() else source
+    try:
+        results = json.loads(file.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(str(source), "--merge", "holds no study.json: is the study finished?") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise ConfigError(str(file), "<file>", f"not a study's results ({error})") from None
+    if not isinstance(results, dict):
+        raise ConfigError(str(file), "<file>", "not a study's results (not an object)")
+    for key, kind in (("plan", dict), ("readings", dict), ("window", int)):
+        if not isinstance(results.get(key), kind):
+            raise ConfigError(str(file), key, f"missing or not a {kind.__name__}: not a study's results")
+    for key in ("seeds", "episodes", "learners"):
+        if key not in results["plan"]:
+            raise ConfigError(str(file), f"plan.{key}", "missing: not a study's results")
+    return file, results
+
+
+def merge(sources: Sequence[Path]) -> dict[str, Any]:
+    """One study's results from finished studies (each a study directory or its study.json), every reading from
+    exactly one of them: the results a study of all their readings gives (each reading's numbers depend only on
+    its own runs), except `wall_seconds`, their sum. Their seeds, episodes and window must agree."""
+    if not sources:
+        raise ConfigError("command line", "--merge", "name at least one study")
+    found = [_read_results(source) for source in sources]
+    first_file, first = found[0]
+    readings: dict[str, tuple[Path, Any]] = {}
+    for file, results in found:
+        for key, value, expected in (
+            ("plan.seeds", results["plan"]["seeds"], first["plan"]["seeds"]),
+            ("plan.episodes", results["plan"]["episodes"], first["plan"]["episodes"]),
+            ("window", results["window"], first["window"]),
+        ):
+            if value != expected:
+                raise ConfigError(str(file), key, f"{value!r} differs from {expected!r} in {first_file}")
+        for reading, part in results["readings"].items():
+            if reading in readings:
+                raise ConfigError(str(file), "readings", f"{reading!r} is also in {readings[reading][0]}")
+            readings[reading] = (file, part)
+    known = list(READINGS)
+    order = sorted(readings, key=lambda name: known.index(name) if name in known else len(known))
+    learners = {name for _, results in found for name in results["plan"]["learners"]}
+    every = list(LEARNERS)
+    intervals = {results["plan"].get("checkpoint_every") for _, results in found}
+    return {
+        "plan": {
+            "readings": order,
+            "learners": sorted(learners, key=lambda name: every.index(name) if name in every else len(every)),
+            "seeds": first["plan"]["seeds"],
+            "episodes": first["plan"]["episodes"],
+            "checkpoint_every": intervals.pop() if len(intervals) == 1 else None,
+        },
+        "window": first["window"],
+        "paper": first["paper"],
+        "readings": {reading: readings[reading][1] for reading in order},
+        "wall_seconds": sum(float(results.get("wall_seconds", 0.0)) for _, results in found),
+        "merged": [
+            {"readings": list(results["readings"]), "wall_seconds": results.get("wall_seconds")}
+            for _, results in found
+        ],
+    }
+
+
+def write(results: dict[str, Any], out: Path) -> None:
+    """study.json, study.md and study.png of `results` into `out`, each written whole or not at all."""
+    out.mkdir(parents=True, exist_ok=True)
+    write_json_atomic(out / "study.json", results)
+    write_text_atomic(out / "study.md", markdown(results))
+    figure(results, out / "study.png")
 
 
 def _gain_text(gain: dict[str, Any] | None) -> str:
@@ -318,6 +391,12 @@ def markdown(results: dict[str, Any]) -> str:
     for reading, part in results["readings"].items():
         settings = ", ".join(f"{k.removeprefix('env.')}={v}" for k, v in part["settings"].items())
         lines.append(f"- `{reading}`: {part['text']} ({settings}).")
+    if "merged" in results:
+        lines += ["", "Merged from studies of " + "; ".join(
+            f"{', '.join(part['readings'])} ({part['wall_seconds']:.0f} s)"
+            if part["wall_seconds"] is not None else ", ".join(part["readings"])
+            for part in results["merged"]
+        ) + "."]  # fmt: skip
     if "wall_seconds" in results:
         lines += ["", f"{results['wall_seconds']:.0f} s."]
     return "\n".join(lines) + "\n"

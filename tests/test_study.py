@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import fcntl
 import json
+import shutil
 import subprocess
 import time
 from pathlib import Path
@@ -12,8 +13,9 @@ from pathlib import Path
 import pytest
 
 from hmarl.cli import main
+from hmarl.files import write_json_atomic
 from hmarl.readings import READINGS
-from hmarl.study import CEILING, JOINT, experiment
+from hmarl.study import CEILING, JOINT, PLAN, experiment
 from tests.test_resume import command
 
 TINY = [
@@ -28,7 +30,9 @@ def _without_time(text: str) -> str:
     return "\n".join(line for line in text.splitlines() if not line.endswith(" s."))
 
 
-def test_a_tiny_study_writes_every_file_and_a_killed_one_resumes_to_it(tmp_path: Path) -> None:
+def test_a_tiny_study_writes_every_file_and_a_killed_one_resumes_to_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     reference = tmp_path / "reference"
     assert main(["study", *TINY, "--out", str(reference)]) == 0
     results = json.loads((reference / "study.json").read_text(encoding="utf-8"))
@@ -58,6 +62,8 @@ def test_a_tiny_study_writes_every_file_and_a_killed_one_resumes_to_it(tmp_path:
     markdown = (reference / "study.md").read_text(encoding="utf-8")
     assert "| default | tabular_factored |" in markdown and "1.18" in markdown
 
+    merges_into_the_study_of_both(reference, tmp_path, capsys)
+
     killed_dir = tmp_path / "killed"
     kill_after_checkpoints(["study", *TINY, "--out", str(killed_dir)], killed_dir, 12)
     assert not (killed_dir / "study.json").exists(), "killed before the end"
@@ -84,6 +90,50 @@ def test_a_tiny_study_writes_every_file_and_a_killed_one_resumes_to_it(tmp_path:
     resumed.pop("wall_seconds"), results.pop("wall_seconds")
     assert resumed == results
     assert _without_time((killed_dir / "study.md").read_text(encoding="utf-8")) == _without_time(markdown)
+
+
+def merges_into_the_study_of_both(
+    reference: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Studies of one reading each (the reference's runs, summarised again) merge into the reference's study:
+    the same study.json but for the time, and bad merges are refused in one line that names the file."""
+    results = json.loads((reference / "study.json").read_text(encoding="utf-8"))
+    parts = []
+    for reading in ("previous", "default"):
+        part = tmp_path / f"only_{reading}"
+        for run in (reference / "runs").glob(f"{reading}__*"):
+            shutil.copytree(run, part / "runs" / run.name)
+        saved = json.loads((reference / PLAN).read_text(encoding="utf-8"))
+        write_json_atomic(part / PLAN, {**saved, "readings": [reading]})
+        assert main(["study", "--resume", str(part)]) == 0
+        parts.append(part)
+    capsys.readouterr()
+    merged_dir = tmp_path / "merged"
+    assert (
+        main(["study", "--merge", str(parts[0]), str(parts[1] / "study.json"), "--out", str(merged_dir)]) == 0
+    )
+    merged = json.loads((merged_dir / "study.json").read_text(encoding="utf-8"))
+    assert [part["readings"] for part in merged.pop("merged")] == [["previous"], ["default"]]
+    assert merged.pop("wall_seconds") > 0
+    assert list(merged["readings"]) == ["default", "previous"], "in the order of hmarl.readings"
+    assert merged == {key: value for key, value in results.items() if key != "wall_seconds"}
+    assert (merged_dir / "study.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "| previous | tabular_factored |" in (merged_dir / "study.md").read_text(encoding="utf-8")
+
+    other_seeds = tmp_path / "other_seeds.json"
+    write_json_atomic(other_seeds, {**results, "plan": {**results["plan"], "seeds": [0, 1, 2]}})
+    for sources, words in (
+        ([parts[0], reference], ["'previous' is also in", str(reference / "study.json")]),
+        ([parts[0], other_seeds], ["plan.seeds", str(other_seeds), "[0, 1, 2]"]),
+        ([parts[0], tmp_path], ["holds no study.json", str(tmp_path)]),
+        ([reference / PLAN], ["plan: missing", str(reference / PLAN)]),
+    ):
+        assert main(["study", "--merge", *map(str, sources), "--out", str(tmp_path / "refused")]) == 2
+        error = capsys.readouterr().err
+        assert len(error.strip().splitlines()) == 1 and all(word in error for word in words), error
+    assert main(["study", "--merge", str(parts[0]), "--out", str(reference)]) == 2
+    assert "a study's own directory" in capsys.readouterr().err
+    assert not (tmp_path / "refused").exists()
 
 
 def kill_after_checkpoints(args: list[str], out: Path, count: int) -> None:

@@ -48,6 +48,10 @@ def add(commands: Commands) -> None:
         "--resume", metavar="DIR", help="continue the killed study in DIR as it was planned: finished runs "
         "kept, the others from their last checkpoints (other flags but --workers and --ray are ignored)",
     )  # fmt: skip
+    study.add_argument(
+        "--merge", nargs="+", metavar="DIR", help="run nothing: merge finished studies of different readings "
+        "(their directories or study.json files) into one study.json, study.md and study.png in --out",
+    )  # fmt: skip
     add_ray(study)
     study.set_defaults(run=run)
 
@@ -57,6 +61,8 @@ def run(args: argparse.Namespace) -> int:
     from hmarl.study import episodes_done, plan, read_plan, study, total_episodes
 
     at_least(args.workers, 1, "--workers")
+    if args.merge:
+        return _merge(args)
     ray = ray_engine(args)
     if args.resume:
         out = Path(args.resume)
@@ -84,4 +90,20 @@ def run(args: argparse.Namespace) -> int:
         return 130
     print((out / "study.md").read_text(encoding="utf-8"))
     print(f"study.png, study.md and study.json written to {out} in {results['wall_seconds']:.0f} s")
+    return 0
+
+
+def _merge(args: argparse.Namespace) -> int:
+    from hmarl.errors import ConfigError
+    from hmarl.study import PLAN, merge, write
+
+    if args.resume:
+        raise ConfigError("command line", "--merge", "merges finished studies: it cannot --resume one")
+    out = Path(args.out or stamped("study"))
+    if (out / PLAN).exists():
+        raise ConfigError(str(out), "--out", "is a study's own directory: merge into another")
+    results = merge([Path(source) for source in args.merge])
+    write(results, out)
+    print((out / "study.md").read_text(encoding="utf-8"))
+    print(f"study.png, study.md and study.json of {len(args.merge)} studies written to {out}")
     return 0
