@@ -153,8 +153,7 @@ def reproduce(
         kind: {name: _curves(runs, config, seeds) for name, config in family.items()}
         for kind, family in configs.items()
     }
-    rng = np.random.default_rng(0)
-    parts = {kind: _family(configs[kind], curves[kind], episodes, rng, bootstrap) for kind in kinds}
+    parts = {kind: _family(configs[kind], curves[kind], episodes, bootstrap) for kind in kinds}
     common = {"learner": learner, "episodes": episodes, "window": min(WINDOW, episodes), "seeds": seeds}
     results: dict[str, Any] = {**parts[kinds[0]], **common} if len(kinds) == 1 else {**parts, **common}
     _figure(curves, out / "figure2.png", episodes=episodes, seeds=seeds, parts=parts)
@@ -222,7 +221,6 @@ def _family(
     configs: dict[str, ExperimentConfig],
     curves: dict[str, list[dict[str, np.ndarray]]],
     episodes: int,
-    rng: np.random.Generator,
     bootstrap: int,
 ) -> dict[str, Any]:
     """One kind's three learners: their means, intervals, components and dialogues, and the joint learner's
@@ -242,7 +240,7 @@ def _family(
             "per_episode": per_episode(curves[name], window),
         }
     for baseline in ("verbal_only", "handcoded"):
-        part[f"gain_vs_{baseline}"] = paired_gain(finals["joint"], finals[baseline], rng, bootstrap)
+        part[f"gain_vs_{baseline}"] = paired_gain(finals["joint"], finals[baseline], bootstrap)
         part[f"gain_vs_{baseline}"]["paper"] = PAPER[f"gain_vs_{baseline}"]
     part["settings"] = _settings(configs["joint"])
     return part
@@ -283,11 +281,12 @@ def per_episode(curves: list[dict[str, np.ndarray]], window: int) -> dict[str, f
     }
 
 
-def paired_gain(
-    joint: np.ndarray, baseline: np.ndarray, rng: np.random.Generator, samples: int
-) -> dict[str, Any]:
+def paired_gain(joint: np.ndarray, baseline: np.ndarray, samples: int) -> dict[str, Any]:
     """The relative gain 100 (J - B) / |B| of the mean rewards, and its 95 % paired-bootstrap interval: seeds are
-    resampled with replacement, the same seeds for both learners."""
+    resampled with replacement, the same seeds for both learners. Every comparison draws the same resamples, so
+    an interval depends only on the two learners' runs, not on what else was compared before it (`hmarl
+    reproduce` and `hmarl study` give one interval for the same runs, and studies merge)."""
+    rng = np.random.default_rng(0)
     value = 100.0 * (joint.mean() - baseline.mean()) / abs(baseline.mean())
     if len(joint) < 2:
         return {"value": float(value), "ci95": None, "interval": None}

@@ -205,13 +205,6 @@ def study(
     return results
 
 
-def _resamples() -> np.random.Generator:
-    """The bootstrap's draws, the same for every comparison: a gain's interval depends only on the two learners'
-    runs, not on which other learners and readings were summarised before it (so studies of some readings or
-    learners merge, `merge`, into the study of all)."""
-    return np.random.default_rng(0)
-
-
 def summarise(out: Path, study_plan: Plan, *, bootstrap: int = 10_000) -> dict[str, Any]:
     """The study's numbers from its runs' episodes.csv files."""
     window = min(WINDOW, study_plan.episodes)
@@ -241,13 +234,11 @@ def summarise(out: Path, study_plan: Plan, *, bootstrap: int = 10_000) -> dict[s
                 other = f"{kind}_{baseline}"
                 if other in finals:
                     gains.setdefault(joint, {})[f"vs_{baseline}"] = paired_gain(
-                        finals[joint], finals[other], _resamples(), bootstrap
+                        finals[joint], finals[other], bootstrap
                     )
         if "tabular_handcoded" in finals:
             gains["ceiling"] = {
-                "vs_handcoded": paired_gain(
-                    finals["ceiling"], finals["tabular_handcoded"], _resamples(), bootstrap
-                )
+                "vs_handcoded": paired_gain(finals["ceiling"], finals["tabular_handcoded"], bootstrap)
             }
         part["gains"] = gains
         part["ratio_handcoded_over_verbal_only"] = {
