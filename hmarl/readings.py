@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
-from hmarl.paths import QUIZ_GESTURE_AWARE
+from hmarl.paths import QUIZ_GESTURE_AWARE, ROOT
 from hmarl.reader import Settings
 
 Preferences = Literal["conventional", "individual"]
@@ -72,6 +72,14 @@ class NamedReading:
         if self.domain is not None:
             settings["env.domain"] = str(self.domain)
         return settings
+
+    def described(self) -> dict[str, Any]:
+        """The settings as a study reports them: a domain file by its path in the repository, never by where the
+        repository lies on the machine that ran the study."""
+        shown = self.overrides()
+        if self.domain is not None:
+            shown["env.domain"] = self.domain.relative_to(ROOT).as_posix()
+        return shown
 
 
 READINGS: dict[str, NamedReading] = {

@@ -211,7 +211,7 @@ def summarise(out: Path, study_plan: Plan, *, bootstrap: int = 10_000) -> dict[s
     readings: dict[str, Any] = {}
     for reading in study_plan.readings:
         finals: dict[str, np.ndarray] = {}
-        part: dict[str, Any] = {"text": READINGS[reading].text, "settings": READINGS[reading].overrides()}
+        part: dict[str, Any] = {"text": READINGS[reading].text, "settings": READINGS[reading].described()}
         measured: dict[str, Any] = {}
         for learner in (*study_plan.learners, CEILING[0]):
             curves = [read_episodes(run_directory(out, reading, learner, s)) for s in study_plan.seeds]

@@ -16,7 +16,7 @@ from hmarl.envs.quiz import QuizEnv
 from hmarl.errors import ConfigError
 from hmarl.executor import Executor, Step
 from hmarl.learners import TabularConfig, TabularLearner
-from hmarl.paths import CONFIGS
+from hmarl.paths import CONFIGS, ROOT
 from hmarl.readings import READINGS, Reading
 from hmarl.sim.config import SimConfig
 from hmarl.sim.quiz import QuizUserSimulator
@@ -232,3 +232,12 @@ def test_the_named_readings_set_what_they_say() -> None:
         "per_episode": {"env.users"},
         "aware": {"env.users", "env.reading.imitation", "env.domain"},
     }
+
+
+def test_a_study_reports_a_reading_without_the_machine_s_paths() -> None:
+    for name, named in READINGS.items():
+        shown = named.described()
+        assert str(ROOT) not in repr(shown), name
+        assert shown.keys() == named.overrides().keys(), name
+        assert (ROOT / shown.get("env.domain", "configs")).exists(), name
+    assert READINGS["aware"].described()["env.domain"] == "configs/domains/quiz_gesture_aware.yaml"

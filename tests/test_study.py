@@ -39,7 +39,8 @@ def test_a_tiny_study_writes_every_file_and_a_killed_one_resumes_to_it(
     assert results["plan"]["seeds"] == [0, 1] and results["plan"]["episodes"] == 400
     assert results["paper"]["ratio_handcoded_over_verbal_only"] == pytest.approx(1.27 / 1.08)
     assert set(results["readings"]) == {"default", "previous"}
-    for part in results["readings"].values():
+    for name, part in results["readings"].items():
+        assert part["settings"] == READINGS[name].described()
         assert set(part["learners"]) == set(LEARNERS)
         for row in part["learners"].values():
             assert {"mean", "ci95", "seeds", "imitation_rate", "components", "per_episode"} <= set(row)
