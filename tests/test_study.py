@@ -14,6 +14,7 @@ import pytest
 
 from hmarl.cli import main
 from hmarl.files import write_json_atomic
+from hmarl.paths import ROOT
 from hmarl.readings import READINGS
 from hmarl.study import CEILING, JOINT, PLAN, experiment
 from tests.test_resume import command
@@ -188,3 +189,14 @@ def test_every_reading_and_learner_makes_a_configuration() -> None:
             assert config.name == f"{reading}.{learner}"
             assert config.env.reading == named.reading and config.env.users == named.users
         assert experiment(reading, CEILING[0]).agent.nonverbal == "oracle"
+
+
+def test_the_published_study_is_the_merge_of_its_parts(tmp_path: Path) -> None:
+    """docs/study holds the merge of the studies kept in docs/study/parts, one per reading, and every reading."""
+    parts = sorted((ROOT / "docs" / "study" / "parts").glob("*.json"))
+    assert main(["study", "--merge", *map(str, parts), "--out", str(tmp_path / "merged")]) == 0
+    merged = json.loads((tmp_path / "merged" / "study.json").read_text(encoding="utf-8"))
+    published = json.loads((ROOT / "docs" / "study" / "study.json").read_text(encoding="utf-8"))
+    assert merged == published
+    assert list(published["readings"]) == list(READINGS)
+    assert published["plan"]["seeds"] == list(range(10)) and published["plan"]["episodes"] == 10_000
