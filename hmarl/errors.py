@@ -22,3 +22,12 @@ class ConfigError(DomainError):
 
     A kind of `DomainError`, so that whoever reports input errors reports both the same way.
     """
+
+
+class Stopped(Exception):
+    """Runs stopped by Ctrl-C before their end: the finished runs, and the stopped runs' checkpoints, are in
+    `out`, so that each can be continued."""
+
+    def __init__(self, out: object) -> None:
+        self.out = out
+        super().__init__(f"stopped; the runs and the stopped runs' checkpoints are in {out}")

@@ -212,7 +212,7 @@ class Reader:
         base = dict(defaults or {})
         values: dict[str, Any] = {}
         for name, value in given.items():
-            where = f"{key}.{name}"
+            where = f"{key}.{name}" if key else str(name)
             values[name] = self.typed(value, hints[name], where)
             try:  # one setting at a time first, so that the error names the key that is out of range
                 cls(**{**base, name: values[name]})
@@ -221,7 +221,7 @@ class Reader:
         try:
             return cls(**{**base, **values})
         except ValueError as error:
-            raise self.fail(key, str(error)) from None
+            raise self.fail(key or "<file>", str(error)) from None
 
     def typed(self, value: Any, hint: Any, key: str) -> Any:
         """`value` as the annotation `hint` wants it, or an error naming `key`."""
@@ -259,5 +259,9 @@ class Reader:
                 isinstance(v, bool) or not isinstance(v, int) for v in value
             ):
                 raise self.fail(key, f"expected a list of whole numbers, got {value!r}")
+            return tuple(value)
+        if origin is tuple and typing.get_args(hint) == (str, ...):
+            if not isinstance(value, list) or any(not isinstance(v, str) or not v for v in value):
+                raise self.fail(key, f"expected a list of names, got {value!r}")
             return tuple(value)
         raise self.fail(key, f"cannot be set here (got {value!r})")

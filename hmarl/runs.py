@@ -29,6 +29,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from hmarl import __version__
@@ -44,10 +45,21 @@ RUN_FILES = ("config.yaml", RUN_INFO, GROUP, "episodes.csv", "checkpoints", "qta
 """What a run directory holds (with TensorBoard's event files)."""
 
 
+def run_label(config: ExperimentConfig) -> str:
+    """What names a configuration's runs: `{experiment}__{kind}`."""
+    return f"{config.name}__{config.agent.kind}"
+
+
+def seed_run(root: Path, label: str, seed: int) -> Path:
+    """The run directory of one seed of the runs labelled `label` under `root`: `{label}__{seed}`. Every group
+    of seeds (`train --seeds`, compare, reproduce, study) names its runs so."""
+    return root / f"{label}__{seed}"
+
+
 def default_directory(experiment: str, kind: str, seed: int, *, root: Path = Path("runs")) -> Path:
     """runs/{experiment}__{kind}__{seed}__{time}, unique: a second run started in the same second gets -2."""
     stamp = time.strftime("%Y%m%d-%H%M%S")
-    base = root / f"{experiment}__{kind}__{seed}__{stamp}"
+    base = root / f"{seed_run(root, f'{experiment}__{kind}', seed).name}__{stamp}"
     candidate, number = base, 1
     while True:
         try:
@@ -272,7 +284,12 @@ def count_column(component: str) -> str:
     return f"{component}s"
 
 
-def read_rewards(path: Path) -> list[float]:
-    """The reward column of an `episodes.csv`."""
-    with path.open(encoding="utf-8", newline="") as stream:
-        return [float(row["reward"]) for row in csv.DictReader(stream)]
+def read_episodes(run: Path) -> dict[str, np.ndarray]:
+    """A run's `episodes.csv`, as one array per column: the one reader of what a run wrote (resuming, and every
+    experiment's results)."""
+    with (run / "episodes.csv").open(encoding="utf-8", newline="") as stream:
+        reader = csv.reader(stream)
+        header = next(reader)
+        rows = [[float(value) for value in row] for row in reader]
+    table = np.array(rows, dtype=np.float64).reshape(len(rows), len(header))
+    return {key: table[:, column] for column, key in enumerate(header)}

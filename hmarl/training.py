@@ -41,8 +41,10 @@ from hmarl.runs import (
     RunLock,
     holds_learner,
     prepare,
-    read_rewards,
+    read_episodes,
     remove_stale_temporaries,
+    run_label,
+    seed_run,
     write_config,
     write_run_info,
 )
@@ -239,11 +241,6 @@ def resume(
         return _run([_continue(out, episodes)], on_start, on_episode, should_stop)[0]
 
 
-def seed_run(out: Path, config: ExperimentConfig, seed: int) -> Path:
-    """The run directory of `seed` in the group directory `out`."""
-    return out / f"{config.name}__{config.agent.kind}__{seed}"
-
-
 def train_seeds(
     config: ExperimentConfig,
     *,
@@ -256,11 +253,11 @@ def train_seeds(
     should_stop: Callable[[], bool] | None = None,
 ) -> list[TrainResult]:
     """K seeds of one configuration in one process, in lock-step, each into an ordinary run directory
-    `seed_run(out, config, seed)` that `resume`, `evaluate`, `play` and `simulate --policy` read as any run; `out`
+    `seed_run(out, run_label(config), seed)` that `resume`, `evaluate`, `play` and `simulate --policy` read as any run; `out`
     holds `group.json`, and `resume_seeds(out)` continues them all (see `train_together`)."""
     _check_seeds(config, seeds, episodes)
     with prepare(out, replace=replace, existing="continue it with --resume, or replace it with --force"):
-        runs = [seed_run(out, config, seed) for seed in seeds]
+        runs = [seed_run(out, run_label(config), seed) for seed in seeds]
         write_json_atomic(out / GROUP, {"seeds": list(seeds), "runs": [run.name for run in runs]})
         return train_together(
             config, seeds=seeds, runs=runs, episodes=episodes, replace=replace, on_start=on_start,
@@ -407,7 +404,7 @@ def _continue(out: Path, episodes: int | None, home: Path | None = None) -> _Ses
         raise ConfigError(str(found), "learner", f"does not fit the run's configuration ({error})") from None
     log = EpisodeLog(out / "episodes.csv", getattr(env, "reward_components", ()))
     log.open(rows=done)
-    rewards = read_rewards(out / "episodes.csv")
+    rewards = list(read_episodes(out)["reward"])
     monitor = Monitor(out, log_every=config.train.log_every, episodes=total, purge_from=done)
     if total != int(payload["episodes"]):
         plain = {**payload["experiment"], "train": {**payload["experiment"]["train"], "episodes": total}}

@@ -387,7 +387,7 @@ def test_a_long_command_off_a_terminal_prints_status_lines(tmp_path: Path) -> No
 
 def test_a_comparison_in_one_process_reports_its_progress(tmp_path: Path) -> None:
     from hmarl.config import load_experiment
-    from hmarl.experiments import compare
+    from hmarl.experiments.compare import compare
 
     reported: list[int] = []
     config = load_experiment(TABULAR)

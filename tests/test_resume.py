@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hmarl.experiments import groups
+from hmarl.experiments.plan import groups
 from hmarl.paths import CONFIGS
 
 EXPERIMENTS = CONFIGS / "experiments"

@@ -15,7 +15,8 @@ from hmarl.config import load_experiment, parse_override
 from hmarl.errors import ConfigError
 from hmarl.evaluation import evaluate
 from hmarl.paths import CONFIGS
-from hmarl.training import seed_run, train, train_seeds
+from hmarl.runs import run_label, seed_run
+from hmarl.training import train, train_seeds
 from tests.test_neural import same_state
 from tests.test_resume import CASES, command
 
@@ -30,7 +31,9 @@ def test_each_seed_of_a_group_is_its_single_run(kind: str, tmp_path: Path) -> No
     config = load_experiment(experiment, overrides=overrides)
     seeds = [2, 0, 5]
     results = train_seeds(config, seeds=seeds, out=tmp_path / "group")
-    assert [r.out.name for r in results] == [seed_run(tmp_path / "group", config, s).name for s in seeds]
+    assert [r.out.name for r in results] == [
+        seed_run(tmp_path / "group", run_label(config), s).name for s in seeds
+    ]
     for seed, result in zip(seeds, results, strict=True):
         alone = train(config, out=tmp_path / f"alone{seed}", seed=seed)
         assert (result.out / "episodes.csv").read_bytes() == (alone.out / "episodes.csv").read_bytes()

@@ -13,10 +13,10 @@ from pathlib import Path
 import pytest
 
 from hmarl.cli import main
+from hmarl.experiments.study import CEILING, JOINT, PLAN, experiment
 from hmarl.files import write_json_atomic
 from hmarl.paths import ROOT
 from hmarl.readings import READINGS
-from hmarl.study import CEILING, JOINT, PLAN, experiment
 from tests.test_resume import command
 
 TINY = [

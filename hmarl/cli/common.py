@@ -75,7 +75,7 @@ def ray_engine(args: argparse.Namespace) -> Any:
         if args.ray_storage != "auto":
             raise ConfigError("command line", "--ray-storage", "applies to --ray runs only: give --ray too")
         return None
-    from hmarl.distributed import RayEngine, import_ray
+    from hmarl.experiments.cluster import RayEngine, import_ray
 
     import_ray()
     return RayEngine(address=args.ray or None, storage=args.ray_storage)

@@ -20,7 +20,7 @@ def add(commands: Commands) -> None:
         "last episodes with a 95 % interval over seeds, and the first experiment's relative gain over each "
         "other one (the paper's +27 % and +8 %).",
     )
-    compare.add_argument("configs", nargs="+", help="experiment files; the first is compared with the others")
+    compare.add_argument("configs", nargs="*", help="experiment files; the first is compared with the others")
     compare.add_argument("--seeds", type=int, metavar="N", default=5, help="number of seeds, 0 .. N-1")
     compare.add_argument(
         "--episodes", type=int, metavar="N", help="episodes per run (default: the first file's)"
@@ -34,50 +34,66 @@ def add(commands: Commands) -> None:
     compare.add_argument(
         "--out", metavar="DIR", help="directory for the runs (default: runs/compare__{time})"
     )
+    compare.add_argument(
+        "--resume", metavar="DIR", help="continue the killed comparison in DIR as it was planned: finished runs "
+        "kept, the others from their last checkpoints (other flags but --workers and --ray are ignored)",
+    )  # fmt: skip
     add_ray(compare)
     compare.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from hmarl.config import load_experiment
-    from hmarl.experiments import Stopped, compare, gain
+    from hmarl.errors import ConfigError, Stopped
+    from hmarl.experiments import compare
+    from hmarl.experiments.stats import gain
 
     at_least(args.seeds, 1, "--seeds")
     at_least(args.episodes, 1, "--episodes")
     at_least(args.window, 1, "--window")
     at_least(args.workers, 1, "--workers")
     ray = ray_engine(args)
-    configs = [load_experiment(path) for path in args.configs]
-    episodes = args.episodes or configs[0].train.episodes
-    out = Path(args.out or stamped("compare"))
+    if args.resume:
+        if args.configs:
+            raise ConfigError(
+                "command line", "--resume", "continues the comparison as planned: give only DIR"
+            )
+        out = Path(args.resume)
+        plan = compare.planned(out)
+        configs = [load_experiment(file) for file in plan.experiments]
+        seeds, episodes, window = list(plan.seeds), plan.episodes, plan.window
+    else:
+        if not args.configs:
+            raise ConfigError("command line", "CONFIG", "missing: give experiment files, or --resume DIR")
+        configs = [load_experiment(path) for path in args.configs]
+        seeds, episodes, window = (
+            list(range(args.seeds)),
+            args.episodes or configs[0].train.episodes,
+            args.window,
+        )
+        out = Path(args.out or stamped("compare"))
     started = time.perf_counter()
     try:
-        with Progress("compare", total=len(configs) * args.seeds * episodes) as progress:
-            results = compare(
-                configs,
-                seeds=range(args.seeds),
-                episodes=episodes,
-                out=out,
-                window=args.window,
-                workers=args.workers,
-                progress=progress.advance,
-                ray=ray,
-            )
+        with Progress("compare", total=len(configs) * len(seeds) * episodes) as progress:
+            results = compare.compare(
+                configs, seeds=seeds, episodes=episodes, out=out, window=window, workers=args.workers,
+                progress=progress.advance, ray=ray, resume=bool(args.resume),
+            )  # fmt: skip
     except Stopped as stopped:
-        print(f"hmarl compare: {stopped}; resume a run with: hmarl train --resume DIR", file=sys.stderr)
+        print(f"hmarl compare: {stopped}; continue it with: hmarl compare --resume {out}", file=sys.stderr)
         return 130
-    window = min(args.window, episodes)
-    seeds = "1 seed" if args.seeds == 1 else f"{args.seeds} seeds"
+    window = min(window, episodes)
+    count = "1 seed" if len(seeds) == 1 else f"{len(seeds)} seeds"
     learners = "1 learner" if len(configs) == 1 else f"{len(configs)} learners"
-    interval = "95 % CI over seeds" if args.seeds > 1 else "one seed: no interval"
+    interval = "95 % CI over seeds" if len(seeds) > 1 else "one seed: no interval"
     print(
-        f"{learners} x {seeds} x {episodes} episodes in {time.perf_counter() - started:.0f} s; "
+        f"{learners} x {count} x {episodes} episodes in {time.perf_counter() - started:.0f} s; "
         f"mean reward over the last {window} episodes ({interval})"
     )
     first = results[0]
     width = max(24, *(len(result.name) for result in results))
     for result in results:
-        versus = "" if result is first else f"   {first.name} vs this: {gain(first, result):+.1f} %"
+        versus = "" if result is first else f"   {first.name} vs this: {gain(first.mean, result.mean):+.1f} %"
         spread = f" +- {result.ci95:5.2f}" if result.ci95 is not None else ""
         print(f"  {result.name:<{width}} {result.mean:8.2f}{spread}{versus}")
     print(f"runs and results.json written to {out}")

@@ -53,34 +53,27 @@ def add(commands: Commands) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from hmarl.experiments import Stopped
-    from hmarl.reproduce import episodes_done, read_plan, reproduce
+    from hmarl.errors import Stopped
+    from hmarl.experiments.plan import plain
+    from hmarl.experiments.reproduce import ReproducePlan, read_plan, reproduce, runs_of
 
     at_least(args.workers, 1, "--workers")
     ray = ray_engine(args)
     if args.resume:
         out = Path(args.resume)
         plan = read_plan(out)
-        initial = episodes_done(out)
     else:
         at_least(args.episodes, 1, "--episodes")
         at_least(args.seeds, 1, "--seeds")
-        out = Path(args.out or stamped("reproduce"))
         at_least(args.checkpoint_every, 1, "--checkpoint-every")
-        plan = {
-            "learner": args.learner,
-            "episodes": args.episodes,
-            "seeds": args.seeds,
-            "checkpoint_every": args.checkpoint_every,
-        }
-        initial = 0
+        out = Path(args.out or stamped("reproduce"))
+        plan = ReproducePlan(args.learner, args.episodes, args.seeds, args.checkpoint_every)
+    runs = runs_of(plan, out)
     try:
-        learners = 6 if plan["learner"] == "both" else 3
-        total = learners * plan["seeds"] * plan["episodes"]
-        with Progress("reproduce", total=total, initial=initial) as progress:
+        with Progress("reproduce", total=runs.total(), initial=runs.done() if args.resume else 0) as progress:
             done = reproduce(
-                **plan, workers=args.workers, out=out, progress=progress.advance, resume=bool(args.resume),
-                force=args.force, ray=ray,
+                **plain(plan), workers=args.workers, out=out, progress=progress.advance,
+                resume=bool(args.resume), force=args.force, ray=ray,
             )  # fmt: skip
     except Stopped:
         print(f"hmarl reproduce: stopped; continue it with: hmarl reproduce --resume {out}", file=sys.stderr)

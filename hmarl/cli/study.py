@@ -15,8 +15,8 @@ def _names(text: str) -> list[str]:
 
 
 def add(commands: Commands) -> None:
+    from hmarl.experiments.study import LEARNERS
     from hmarl.readings import READINGS
-    from hmarl.study import LEARNERS
 
     study = command(
         commands,
@@ -57,8 +57,8 @@ def add(commands: Commands) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from hmarl.experiments import Stopped
-    from hmarl.study import episodes_done, plan, read_plan, study, total_episodes
+    from hmarl.errors import Stopped
+    from hmarl.experiments.study import plan, read_plan, runs_of, study
 
     at_least(args.workers, 1, "--workers")
     if args.merge:
@@ -74,9 +74,9 @@ def run(args: argparse.Namespace) -> int:
             readings=args.readings, learners=args.learners, seeds=args.seeds, episodes=args.episodes
         )
         out = Path(args.out or stamped("study"))
-    initial = episodes_done(out, chosen) if args.resume else 0
+    runs = runs_of(chosen, out)
     try:
-        with Progress("study", total=total_episodes(chosen), initial=initial) as progress:
+        with Progress("study", total=runs.total(), initial=runs.done() if args.resume else 0) as progress:
             results = study(
                 chosen,
                 out=out,
@@ -95,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _merge(args: argparse.Namespace) -> int:
     from hmarl.errors import ConfigError
-    from hmarl.study import PLAN, merge, write
+    from hmarl.experiments.study import PLAN, merge, write
 
     if args.resume:
         raise ConfigError("command line", "--merge", "merges finished studies: it cannot --resume one")

@@ -1,4 +1,4 @@
-"""Ray as the engine: a study's, a reproduction's or a comparison's jobs as Ray tasks, on a laptop or a cluster.
+"""Ray as the engine: an experiment's jobs as Ray tasks, on a laptop or a cluster.
 
 Each job (one configuration, a group of its seeds, their run directories) is one Ray task of one CPU, trained by
 `hmarl.training.continue_together`: a first attempt starts its runs, and an attempt that Ray retries after a worker
@@ -32,10 +32,13 @@ import uuid
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any, Literal
+from typing import IO, TYPE_CHECKING, Any, Literal
 
 from hmarl import checkpoints
-from hmarl.errors import ConfigError
+from hmarl.errors import ConfigError, Stopped
+
+if TYPE_CHECKING:
+    from hmarl.experiments.plan import Job
 
 Storage = Literal["auto", "shared", "driver"]
 STORAGES: tuple[Storage, ...] = ("auto", "shared", "driver")
@@ -67,8 +70,8 @@ def import_ray() -> Any:
     return ray
 
 
-def run(jobs: Sequence[Any], engine: RayEngine, progress: Any, out: Path) -> list[list[bool]]:
-    """Run the study jobs `(config, seeds, episodes, run directories)` as Ray tasks; per job, whether each of its
+def run(jobs: Sequence[Job], engine: RayEngine, progress: Any, out: Path) -> list[list[bool]]:
+    """Run the jobs as Ray tasks; per job, whether each of its
     runs was stopped (Ctrl-C) before its end. Raises as the process pool does: `Stopped`, or the task's error."""
     ray = import_ray()
     if engine.storage not in STORAGES:
@@ -100,11 +103,9 @@ def run(jobs: Sequence[Any], engine: RayEngine, progress: Any, out: Path) -> lis
 
 
 def _run(
-    ray: Any, jobs: list[Any], engine: RayEngine, progress: Any, out: Path, token: str
+    ray: Any, jobs: list[Job], engine: RayEngine, progress: Any, out: Path, token: str
 ) -> list[list[bool]]:
     from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
-
-    from hmarl.experiments import Stopped
 
     here = ray.get_runtime_context().get_node_id()
     hub = (
@@ -155,9 +156,9 @@ def _show(ray: Any, hub: Any, progress: Any, shown: int) -> int:
     return max(shown, total)
 
 
-def _done(job: Any) -> int:
+def _done(job: Job) -> int:
     """Episodes a job's runs have done by their checkpoints on the driver (a resumed study's progress)."""
-    return sum(checkpoints.latest_episode(Path(run)) or 0 for run in job[3] if Path(run).is_dir())
+    return sum(checkpoints.latest_episode(Path(run)) or 0 for run in job.runs if Path(run).is_dir())
 
 
 class _Hub:
@@ -301,14 +302,13 @@ class _Mirror:
             shutil.rmtree(self.scratch, ignore_errors=True)
 
 
-def _task(job: Any, number: int, hub: Any, where: dict[str, Any]) -> list[bool]:
+def _task(job: Job, number: int, hub: Any, where: dict[str, Any]) -> list[bool]:
     """One attempt at one job, on whichever node Ray chose."""
     import ray
 
     from hmarl.training import continue_together
 
-    config, seeds, episodes, runs = job
-    out, homes = Path(where["out"]), [Path(run) for run in runs]
+    out, homes = Path(where["out"]), [Path(run) for run in job.runs]
     token = out / _TOKEN
     sees = token.is_file() and token.read_text(encoding="utf-8") == where["token"]
     storage = where["storage"]
@@ -330,7 +330,7 @@ def _task(job: Any, number: int, hub: Any, where: dict[str, Any]) -> list[bool]:
         done = sum(checkpoints.latest_episode(run) or 0 for run in runs_here if run.is_dir())
         reporter = _Reporter(ray, hub, number, done)
         stopped = continue_together(
-            config, seeds=seeds, runs=runs_here, episodes=episodes, on_episode=reporter.episode,
+            job.config, seeds=job.seeds, runs=runs_here, episodes=job.episodes, on_episode=reporter.episode,
             should_stop=reporter.asked, on_checkpoint=None if mirror is None else mirror.sync, homes=homes,
             lock_wait=_LOCK_WAIT,
         )  # fmt: skip

@@ -28,15 +28,26 @@ from typing import Any
 
 import numpy as np
 
-from hmarl import checkpoints
 from hmarl.config import ExperimentConfig, load_experiment
-from hmarl.distributed import RayEngine
 from hmarl.errors import ConfigError
-from hmarl.experiments import Progress, ci95, groups, run_jobs
+from hmarl.experiments import engine
+from hmarl.experiments.cluster import RayEngine
+from hmarl.experiments.engine import Advance
+from hmarl.experiments.plan import Plan, PlanFile, plain
+from hmarl.experiments.report import gain_text, pyplot, save_figure
+from hmarl.experiments.reproduce import PAPER
+from hmarl.experiments.stats import (
+    COMPONENTS,
+    WINDOW,
+    final_means,
+    imitation_rate,
+    learner_summary,
+    paired_gain,
+)
 from hmarl.files import write_json_atomic, write_text_atomic
 from hmarl.paths import CONFIGS
+from hmarl.reader import Settings, setting
 from hmarl.readings import READINGS
-from hmarl.reproduce import COMPONENTS, PAPER, WINDOW, components, paired_gain, per_episode, read_episodes
 
 LEARNERS: dict[str, tuple[str, dict[str, Any]]] = {
     "tabular_joint": ("quiz_joint_tabular.yaml", {}),
@@ -54,26 +65,43 @@ JOINT = {"tabular_joint": "tabular", "tabular_factored": "tabular", "neural_join
 """The joint learners, and the kind whose baselines each is measured against."""
 PAPER_RATIO = (100.0 + PAPER["gain_vs_verbal_only"]) / (100.0 + PAPER["gain_vs_handcoded"])
 """Hand-coded / verbal-only as the paper's +27 % and +8 % imply it when all three play one game: 1.18."""
-PLAN = "study_plan.json"
 
 
 @dataclass(frozen=True)
-class Plan:
-    readings: tuple[str, ...]
-    learners: tuple[str, ...]
-    seeds: tuple[int, ...]
-    episodes: int
-    checkpoint_every: int | None = None
+class StudyPlan(Settings):
+    """What a study was asked to do (`study_plan.json`), so that `--resume` continues it as planned."""
+
+    readings: tuple[str, ...] = tuple(READINGS)
+    """Names of `hmarl.readings.READINGS`."""
+    learners: tuple[str, ...] = tuple(LEARNERS)
+    """Names of `LEARNERS` (the ceiling runs with every reading besides them)."""
+    seeds: tuple[int, ...] = tuple(range(10))
+    """Seeds 0..K-1, the same for every reading and learner (so the same users)."""
+    episodes: int = setting(10_000, low=1)
+    checkpoint_every: int | None = setting(None, low=1)
     """Episodes between two checkpoints of each run (None: the experiment files', 1000)."""
 
-    def as_dict(self) -> dict[str, Any]:
-        return {
-            "readings": list(self.readings),
-            "learners": list(self.learners),
-            "seeds": list(self.seeds),
-            "episodes": self.episodes,
-            "checkpoint_every": self.checkpoint_every,
-        }
+    def check(self) -> None:
+        for kind, names, known in (
+            ("reading", self.readings, READINGS),
+            ("learner", self.learners, LEARNERS),
+        ):
+            for name in names:
+                if name not in known:
+                    raise ValueError(f"unknown {kind} {name!r} (one of: {', '.join(known)})")
+            if len(set(names)) != len(names) or not names:
+                raise ValueError(f"expected distinct names of {kind}s, got {list(names)!r}")
+        if list(self.seeds) != list(range(len(self.seeds))) or not self.seeds:
+            raise ValueError(f"expected seeds 0..K-1, got {list(self.seeds)!r}")
+
+    def every(self) -> tuple[str, ...]:
+        """The planned learners and the ceiling."""
+        return (*self.learners, CEILING[0])
+
+
+PLAN = "study_plan.json"
+"""What the view was asked to do, so that `--resume` continues it as planned."""
+PLAN_FILE = PlanFile(PLAN, "a study directory", StudyPlan, ("runs", "study.json", "study.md", "study.png"))
 
 
 def plan(
@@ -83,7 +111,7 @@ def plan(
     seeds: int,
     episodes: int,
     checkpoint_every: int | None = None,
-) -> Plan:
+) -> StudyPlan:
     """A study's plan, every name checked: the readings and learners (default: all), seeds 0..K-1."""
     chosen_readings = tuple(readings) if readings else tuple(READINGS)
     chosen_learners = tuple(learners) if learners else tuple(LEARNERS)
@@ -100,27 +128,11 @@ def plan(
         raise ConfigError("command line", "--seeds/--episodes", "each must be at least 1")
     if checkpoint_every is not None and checkpoint_every < 1:
         raise ConfigError("command line", "--checkpoint-every", f"must be at least 1, got {checkpoint_every}")
-    return Plan(chosen_readings, chosen_learners, tuple(range(seeds)), episodes, checkpoint_every)
+    return StudyPlan(chosen_readings, chosen_learners, tuple(range(seeds)), episodes, checkpoint_every)
 
 
-def read_plan(out: Path) -> Plan:
-    file = out / PLAN
-    try:
-        raw = json.loads(file.read_text(encoding="utf-8"))
-        found = plan(
-            readings=raw["readings"],
-            learners=raw["learners"],
-            seeds=len(raw["seeds"]),
-            episodes=raw["episodes"],
-            checkpoint_every=raw.get("checkpoint_every"),
-        )
-    except FileNotFoundError:
-        raise ConfigError(str(out), "--resume", f"is not a study directory (no {PLAN})") from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError, TypeError, KeyError) as error:
-        raise ConfigError(str(file), "<file>", f"not a study plan ({error})") from None
-    if list(found.seeds) != raw["seeds"]:
-        raise ConfigError(str(file), "seeds", f"expected 0..K-1, got {raw['seeds']!r}")
-    return found
+def read_plan(out: Path) -> StudyPlan:
+    return PLAN_FILE.read(out)
 
 
 def experiment(reading: str, learner: str, *, checkpoint_every: int | None = None) -> ExperimentConfig:
@@ -135,32 +147,30 @@ def experiment(reading: str, learner: str, *, checkpoint_every: int | None = Non
     return dataclasses.replace(config, name=f"{reading}.{learner}")
 
 
-def run_directory(out: Path, reading: str, learner: str, seed: int) -> Path:
-    return out / "runs" / f"{reading}__{learner}__{seed}"
+def runs_of(study_plan: StudyPlan, out: Path) -> Plan:
+    """The study's runs, `DIR/runs/{reading}__{learner}__{seed}`: every reading with every learner and the
+    ceiling, the neural learners first, so that the longest jobs are spread over every worker rather than
+    queued last."""
+    order = sorted(study_plan.every(), key=lambda name: not name.startswith("neural"))
+    learners = tuple(
+        (label(reading, learner), experiment(reading, learner, checkpoint_every=study_plan.checkpoint_every))
+        for learner in order
+        for reading in study_plan.readings
+    )
+    return Plan(out / "runs", learners, study_plan.seeds, study_plan.episodes)
 
 
-def episodes_done(out: Path, study: Plan) -> int:
-    """Episodes the study's runs have done by their last checkpoints (a resumed study's progress)."""
-    done = 0
-    for reading in study.readings:
-        for learner in (*study.learners, CEILING[0]):
-            for seed in study.seeds:
-                run = run_directory(out, reading, learner, seed)
-                done += (checkpoints.latest_episode(run) or 0) if run.is_dir() else 0
-    return done
-
-
-def total_episodes(study: Plan) -> int:
-    return len(study.readings) * (len(study.learners) + 1) * len(study.seeds) * study.episodes
+def label(reading: str, learner: str) -> str:
+    return f"{reading}__{learner}"
 
 
 def study(
-    study_plan: Plan,
+    study_plan: StudyPlan,
     *,
     out: Path,
     workers: int = 2,
     resume: bool = False,
-    progress: Progress | None = None,
+    progress: Advance | None = None,
     bootstrap: int = 10_000,
     ray: RayEngine | None = None,
 ) -> dict[str, Any]:
@@ -169,43 +179,16 @@ def study(
     started = time.perf_counter()
     if workers < 1:
         raise ConfigError("command line", "--workers", "must be at least 1")
-    if resume:
-        saved = read_plan(out)
-        if saved != study_plan:
-            raise ConfigError(
-                str(out / PLAN), "<file>", "the study was planned otherwise: resume it as it is"
-            )
-    elif out.exists() and (not out.is_dir() or any(out.iterdir())):
-        raise ConfigError(
-            str(out),
-            "--out",
-            "already holds files: continue that study with --resume, or choose another --out",
-        )
-    else:
-        out.mkdir(parents=True, exist_ok=True)
-        write_json_atomic(out / PLAN, study_plan.as_dict())
-    learners = (*study_plan.learners, CEILING[0])
-    # the neural jobs first, so that the longest are spread over every worker rather than queued last
-    order = sorted(learners, key=lambda name: not name.startswith("neural"))
-    jobs = [
-        (
-            experiment(reading, learner, checkpoint_every=study_plan.checkpoint_every),
-            group,
-            study_plan.episodes,
-            tuple(str(run_directory(out, reading, learner, seed)) for seed in group),
-        )
-        for learner in order
-        for reading in study_plan.readings
-        for group in groups(study_plan.seeds, workers)
-    ]
-    run_jobs(jobs, workers, progress, out, ray)
-    results = summarise(out, study_plan, bootstrap=bootstrap)
+    PLAN_FILE.claim(out, study_plan, resume=resume)
+    runs = runs_of(study_plan, out)
+    engine.run(runs.jobs(workers), workers, progress, out, ray)
+    results = summarise(runs, study_plan, bootstrap=bootstrap)
     results["wall_seconds"] = time.perf_counter() - started
     write(results, out)
     return results
 
 
-def summarise(out: Path, study_plan: Plan, *, bootstrap: int = 10_000) -> dict[str, Any]:
+def summarise(runs: Plan, study_plan: StudyPlan, *, bootstrap: int = 10_000) -> dict[str, Any]:
     """The study's numbers from its runs' episodes.csv files."""
     window = min(WINDOW, study_plan.episodes)
     readings: dict[str, Any] = {}
@@ -213,17 +196,17 @@ def summarise(out: Path, study_plan: Plan, *, bootstrap: int = 10_000) -> dict[s
         finals: dict[str, np.ndarray] = {}
         part: dict[str, Any] = {"text": READINGS[reading].text, "settings": READINGS[reading].described()}
         measured: dict[str, Any] = {}
-        for learner in (*study_plan.learners, CEILING[0]):
-            curves = [read_episodes(run_directory(out, reading, learner, s)) for s in study_plan.seeds]
-            finals[learner] = np.array([c["reward"][-window:].mean() for c in curves])
-            rates = [c["imitations"][-window:].sum() / max(c["length"][-window:].sum(), 1.0) for c in curves]
+        for learner in study_plan.every():
+            curves = runs.curves(label(reading, learner))
+            finals[learner] = final_means(curves, window)
+            summary = learner_summary(curves, window)
             measured[learner] = {
-                "mean": float(finals[learner].mean()),
-                "ci95": ci95(list(finals[learner])),
-                "seeds": [float(v) for v in finals[learner]],
-                "imitation_rate": float(np.mean(rates)),
-                "components": components(curves, window),
-                "per_episode": per_episode(curves, window),
+                "mean": summary["mean"],
+                "ci95": summary["ci95"],
+                "seeds": summary["seeds"],
+                "imitation_rate": imitation_rate(curves, window),
+                "components": summary["components"],
+                "per_episode": summary["per_episode"],
             }
         part["learners"] = measured
         gains: dict[str, Any] = {}
@@ -248,7 +231,7 @@ def summarise(out: Path, study_plan: Plan, *, bootstrap: int = 10_000) -> dict[s
         }
         readings[reading] = part
     return {
-        "plan": study_plan.as_dict(),
+        "plan": plain(study_plan),
         "window": window,
         "paper": {**PAPER, "ratio_handcoded_over_verbal_only": PAPER_RATIO},
         "readings": readings,
@@ -328,15 +311,6 @@ def write(results: dict[str, Any], out: Path) -> None:
     figure(results, out / "study.png")
 
 
-def _gain_text(gain: dict[str, Any] | None) -> str:
-    if gain is None:
-        return ""
-    if gain["interval"] is None:
-        return f"{gain['value']:+.1f} %"
-    low, high = gain["interval"]
-    return f"{gain['value']:+.1f} % ({low:+.1f} to {high:+.1f})"
-
-
 def markdown(results: dict[str, Any]) -> str:
     study_plan, window = results["plan"], results["window"]
     lines = [
@@ -354,8 +328,8 @@ def markdown(results: dict[str, Any]) -> str:
     for reading, part in results["readings"].items():
         for learner, gain in part["gains"].items():
             lines.append(
-                f"| {reading} | {learner} | {_gain_text(gain.get('vs_verbal_only'))} | "
-                f"{_gain_text(gain.get('vs_handcoded'))} | +27 % / +8 % |"
+                f"| {reading} | {learner} | {gain_text(gain.get('vs_verbal_only'))} | "
+                f"{gain_text(gain.get('vs_handcoded'))} | +27 % / +8 % |"
             )
     lines += [
         "",
@@ -402,11 +376,7 @@ def markdown(results: dict[str, Any]) -> str:
 def figure(results: dict[str, Any], path: Path, *, title: str | None = None) -> None:
     """`study.png`: per reading, each joint learner's gain over hand-coded gestures with its interval, and the
     ceiling's; `title` replaces the one the plan gives."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     readings = list(results["readings"])
     marks = [*JOINT, "ceiling"]
     styles = {
@@ -447,7 +417,4 @@ def figure(results: dict[str, Any], path: Path, *, title: str | None = None) -> 
     axes.legend(fontsize=7, loc="best")
     axes.grid(alpha=0.3, axis="y")
     figure_.tight_layout()
-    temporary = path.with_name(f".{path.name}.tmp.png")
-    figure_.savefig(temporary)
-    plt.close(figure_)
-    temporary.replace(path)
+    save_figure(figure_, path)

@@ -20,27 +20,28 @@ six curves.
 
 from __future__ import annotations
 
-import csv
 import dataclasses
-import json
 import math
-import shutil
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 
-from hmarl import checkpoints
 from hmarl.config import ExperimentConfig, load_experiment
-from hmarl.distributed import RayEngine
 from hmarl.errors import ConfigError
-from hmarl.experiments import Progress, ci95, groups, run_jobs
+from hmarl.experiments import engine
+from hmarl.experiments.cluster import RayEngine
+from hmarl.experiments.engine import Advance
+from hmarl.experiments.plan import Plan, PlanFile
+from hmarl.experiments.report import pyplot, save_figure
+from hmarl.experiments.stats import COMPONENTS, WINDOW, Curves, final_means, learner_summary, paired_gain
 from hmarl.files import write_json_atomic, write_text_atomic
 from hmarl.paths import CONFIGS
-from hmarl.runs import count_column
-from hmarl.training import seed_run
+from hmarl.reader import Settings, setting
+from hmarl.runs import run_label
 
 Kind = Literal["tabular", "neural", "both"]
 FAMILIES = {
@@ -59,8 +60,6 @@ FAMILIES = {
 LEARNERS = FAMILIES["tabular"]
 PAPER = {"gain_vs_verbal_only": 27.0, "gain_vs_handcoded": 8.0}
 """Section 4: "outperforms its counterparts ... by 27% and 8% in terms of average reward"."""
-WINDOW = 1000
-"""Section 4: "Results from the last 1000 episodes"."""
 _STYLE: dict[str, dict[str, Any]] = {
     "joint": {
         "color": "tab:red",
@@ -86,30 +85,47 @@ class Reproduction:
     results: dict[str, Any]
 
 
+@dataclass(frozen=True)
+class ReproducePlan(Settings):
+    """What a reproduction was asked to do, so that `--resume` continues it as planned."""
+
+    learner: Kind = "tabular"
+    """The tabular learners, the neural ones, or both."""
+    episodes: int = setting(10_000, low=1)
+    seeds: int = setting(10, low=1)
+    """Seeds 0..K-1 of each learner."""
+    checkpoint_every: int | None = setting(None, low=1)
+    """Episodes between two checkpoints of a run (None: the experiment files')."""
+
+
 PLAN = "reproduce_plan.json"
-"""What a reproduction was asked to do (learner, episodes, seeds), so that `--resume` continues it as planned."""
-_OUTPUTS = ("runs", "figure2.png", "results.json", "results.md", PLAN)
+"""What the view was asked to do, so that `--resume` continues it as planned."""
+PLAN_FILE = PlanFile(
+    PLAN, "a reproduction", ReproducePlan, ("runs", "figure2.png", "results.json", "results.md"),
+    forced=True,
+)  # fmt: skip
 
 
-def read_plan(out: Path) -> dict[str, Any]:
+def read_plan(out: Path) -> ReproducePlan:
     """The plan of the reproduction in `out`, checked, or one line naming what is wrong."""
-    file = out / PLAN
-    try:
-        raw = json.loads(file.read_text(encoding="utf-8"))
-        every = raw.get("checkpoint_every")
-        plan = {
-            "learner": raw["learner"],
-            "episodes": int(raw["episodes"]),
-            "seeds": int(raw["seeds"]),
-            "checkpoint_every": None if every is None else int(every),
-        }
-    except FileNotFoundError:
-        raise ConfigError(str(out), "--resume", f"is not a reproduction (no {PLAN})") from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError, TypeError, KeyError, ValueError) as error:
-        raise ConfigError(str(file), "<file>", f"not a reproduction's plan ({error})") from None
-    if plan["learner"] not in ("tabular", "neural", "both") or plan["episodes"] < 1 or plan["seeds"] < 1:
-        raise ConfigError(str(file), "<file>", f"not a reproduction's plan: {raw!r}")
-    return plan
+    return PLAN_FILE.read(out)
+
+
+def learners(plan: ReproducePlan) -> dict[str, dict[str, ExperimentConfig]]:
+    """Per kind of the plan, its three learners' configurations by their names in results.json."""
+    kinds = ["tabular", "neural"] if plan.learner == "both" else [plan.learner]
+    return {
+        kind: {name: _experiment(file, plan.checkpoint_every) for name, file in FAMILIES[kind].items()}
+        for kind in kinds
+    }
+
+
+def runs_of(plan: ReproducePlan, out: Path) -> Plan:
+    """The reproduction's runs: each kind's three learners, K seeds each, under `out/runs`."""
+    labelled = tuple(
+        (run_label(config), config) for family in learners(plan).values() for config in family.values()
+    )
+    return Plan(out / "runs", labelled, tuple(range(plan.seeds)), plan.episodes)
 
 
 def reproduce(
@@ -119,7 +135,7 @@ def reproduce(
     workers: int,
     out: Path,
     learner: Kind = "tabular",
-    progress: Progress | None = None,
+    progress: Advance | None = None,
     bootstrap: int = 10_000,
     resume: bool = False,
     force: bool = False,
@@ -134,23 +150,17 @@ def reproduce(
     started = time.perf_counter()
     if checkpoint_every is not None and checkpoint_every < 1:
         raise ConfigError("command line", "--checkpoint-every", f"must be at least 1, got {checkpoint_every}")
-    plan = {"learner": learner, "episodes": episodes, "seeds": seeds, "checkpoint_every": checkpoint_every}
-    _take(out, plan, resume=resume, force=force)
-    kinds = ["tabular", "neural"] if learner == "both" else [learner]
-    configs = {
-        kind: {name: _experiment(file, checkpoint_every) for name, file in FAMILIES[kind].items()}
-        for kind in kinds
-    }
-    runs = out / "runs"
-    jobs = [
-        (config, group, episodes, tuple(str(seed_run(runs, config, seed)) for seed in group))
-        for family in configs.values()
-        for config in family.values()
-        for group in groups(range(seeds), workers)
-    ]
-    run_jobs(jobs, workers, progress, runs, ray)
+    try:
+        plan = ReproducePlan(learner, episodes, seeds, checkpoint_every)
+    except ValueError as error:
+        raise ConfigError("command line", "--learner/--episodes/--seeds", str(error)) from None
+    PLAN_FILE.claim(out, plan, resume=resume, force=force)
+    runs = runs_of(plan, out)
+    engine.run(runs.jobs(workers), workers, progress, runs.root, ray)
+    configs = learners(plan)
+    kinds = list(configs)
     curves = {
-        kind: {name: _curves(runs, config, seeds) for name, config in family.items()}
+        kind: {name: runs.curves(run_label(config)) for name, config in family.items()}
         for kind, family in configs.items()
     }
     parts = {kind: _family(configs[kind], curves[kind], episodes, bootstrap) for kind in kinds}
@@ -172,56 +182,8 @@ def _experiment(file: str, checkpoint_every: int | None) -> ExperimentConfig:
     )
 
 
-def _take(out: Path, plan: dict[str, Any], *, resume: bool, force: bool) -> None:
-    """Make `out` the reproduction's directory: refuse one that holds files, unless resumed (then as planned) or
-    forced (then only a reproduction's own files are removed)."""
-    if resume and force:
-        raise ConfigError("command line", "--resume/--force", "give one of them, not both")
-    if resume:
-        saved = read_plan(out)
-        if saved != plan:
-            raise ConfigError(
-                str(out / PLAN), "<file>", f"planned as {saved}, not {plan}: resume it as it is"
-            )
-        return
-    if out.exists() and not out.is_dir():
-        raise ConfigError(str(out), "--out", "is a file, not a directory")
-    if out.is_dir() and any(out.iterdir()):
-        if not force:
-            raise ConfigError(
-                str(out), "--out", "already holds files: continue that reproduction with --resume DIR, or "
-                "replace it with --force",
-            )  # fmt: skip
-        others = sorted(path.name for path in out.iterdir() if path.name not in _OUTPUTS)
-        if not (out / PLAN).is_file() or others:
-            raise ConfigError(
-                str(out), "--force", "is not a reproduction's directory, not replaced"
-                + (f" (it holds {', '.join(others[:3])})" if others else f" (no {PLAN})"),
-            )  # fmt: skip
-        for name in _OUTPUTS:
-            path = out / name
-            if path.is_dir():
-                shutil.rmtree(path)
-            else:
-                path.unlink(missing_ok=True)
-    out.mkdir(parents=True, exist_ok=True)
-    write_json_atomic(out / PLAN, plan)
-
-
-def episodes_done(out: Path) -> int:
-    """Episodes the reproduction's runs in `out` have done by their last checkpoints (a resumed one's progress)."""
-    runs = out / "runs"
-    found = (
-        (checkpoints.latest_episode(run) for run in runs.iterdir() if run.is_dir()) if runs.is_dir() else ()
-    )
-    return sum(done or 0 for done in found)
-
-
 def _family(
-    configs: dict[str, ExperimentConfig],
-    curves: dict[str, list[dict[str, np.ndarray]]],
-    episodes: int,
-    bootstrap: int,
+    configs: dict[str, ExperimentConfig], curves: Mapping[str, Curves], episodes: int, bootstrap: int
 ) -> dict[str, Any]:
     """One kind's three learners: their means, intervals, components and dialogues, and the joint learner's
     gains over the two baselines."""
@@ -229,75 +191,21 @@ def _family(
     part: dict[str, Any] = {"learners": {}}
     finals: dict[str, np.ndarray] = {}
     for name, config in configs.items():
-        rewards = np.array([c["reward"] for c in curves[name]])
-        finals[name] = rewards[:, -window:].mean(axis=1)
+        finals[name] = final_means(curves[name], window)
+        summary = learner_summary(curves[name], window)
         part["learners"][name] = {
             "experiment": config.name,
-            "mean_last_1000": float(finals[name].mean()),
-            "ci95": ci95(list(finals[name])),
-            "seeds": [float(v) for v in finals[name]],
-            "components": components(curves[name], window),
-            "per_episode": per_episode(curves[name], window),
+            "mean_last_1000": summary["mean"],
+            "ci95": summary["ci95"],
+            "seeds": summary["seeds"],
+            "components": summary["components"],
+            "per_episode": summary["per_episode"],
         }
     for baseline in ("verbal_only", "handcoded"):
         part[f"gain_vs_{baseline}"] = paired_gain(finals["joint"], finals[baseline], bootstrap)
         part[f"gain_vs_{baseline}"]["paper"] = PAPER[f"gain_vs_{baseline}"]
     part["settings"] = _settings(configs["joint"])
     return part
-
-
-def _curves(runs: Path, config: ExperimentConfig, seeds: int) -> list[dict[str, np.ndarray]]:
-    """Each seed's episodes.csv, as one array per column."""
-    return [read_episodes(runs / f"{config.name}__{config.agent.kind}__{seed}") for seed in range(seeds)]
-
-
-def read_episodes(run: Path) -> dict[str, np.ndarray]:
-    """A run's episodes.csv, as one array per column."""
-    with (run / "episodes.csv").open(encoding="utf-8", newline="") as stream:
-        rows = list(csv.DictReader(stream))
-    return {key: np.array([float(row[key]) for row in rows]) for key in rows[0]}
-
-
-COMPONENTS = ("correct_answer", "terminal", "repeated_state", "imitation")
-
-
-def components(curves: list[dict[str, np.ndarray]], window: int) -> dict[str, dict[str, float]]:
-    """Each reward component's mean per episode over the last episodes (mean over seeds), and its share of the
-    reward's parts in absolute value."""
-    means = {name: float(np.mean([c[name][-window:].mean() for c in curves])) for name in COMPONENTS}
-    scale = sum(abs(v) for v in means.values()) or 1.0
-    return {name: {"mean": value, "share": abs(value) / scale} for name, value in means.items()}
-
-
-def per_episode(curves: list[dict[str, np.ndarray]], window: int) -> dict[str, float]:
-    """How the dialogues went over the last episodes: exchanges, rounds finished, correct answers, imitations,
-    repeated states, truncations (means per episode over seeds)."""
-    columns = {"length": "length", "rounds_completed": count_column("terminal"), "truncated": "truncated"}
-    columns.update(
-        {count_column(name): count_column(name) for name in ("correct_answer", "imitation", "repeated_state")}
-    )
-    return {
-        label: float(np.mean([c[key][-window:].mean() for c in curves])) for label, key in columns.items()
-    }
-
-
-def paired_gain(joint: np.ndarray, baseline: np.ndarray, samples: int) -> dict[str, Any]:
-    """The relative gain 100 (J - B) / |B| of the mean rewards, and its 95 % paired-bootstrap interval: seeds are
-    resampled with replacement, the same seeds for both learners. Every comparison draws the same resamples, so
-    an interval depends only on the two learners' runs, not on what else was compared before it (`hmarl
-    reproduce` and `hmarl study` give one interval for the same runs, and studies merge)."""
-    rng = np.random.default_rng(0)
-    value = 100.0 * (joint.mean() - baseline.mean()) / abs(baseline.mean())
-    if len(joint) < 2:
-        return {"value": float(value), "ci95": None, "interval": None}
-    picks = rng.integers(len(joint), size=(samples, len(joint)))
-    resampled = (
-        100.0
-        * (joint[picks].mean(axis=1) - baseline[picks].mean(axis=1))
-        / np.abs(baseline[picks].mean(axis=1))
-    )
-    low, high = np.percentile(resampled, [2.5, 97.5])
-    return {"value": float(value), "ci95": float((high - low) / 2), "interval": [float(low), float(high)]}
 
 
 def _settings(config: ExperimentConfig) -> dict[str, Any]:
@@ -336,18 +244,14 @@ def _smooth(values: np.ndarray, width: int) -> np.ndarray:
 
 
 def _figure(
-    curves: dict[str, dict[str, list[dict[str, np.ndarray]]]],
+    curves: Mapping[str, Mapping[str, Curves]],
     path: Path,
     *,
     episodes: int,
     seeds: int,
     parts: dict[str, dict[str, Any]],
 ) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     width = max(1, min(WINDOW // 5, episodes // 20))
     figure, axes = plt.subplots(figsize=(8, 5), dpi=120)
     x = np.arange(1, episodes + 1)
@@ -387,10 +291,7 @@ def _figure(
     )
     figure.text(0.01, 0.01, caption, fontsize=7, wrap=True, va="bottom")
     figure.subplots_adjust(bottom=0.2)
-    temporary = path.with_name(f".{path.name}.tmp.png")
-    figure.savefig(temporary)
-    plt.close(figure)
-    temporary.replace(path)
+    save_figure(figure, path)
 
 
 def _markdown(results: dict[str, Any], parts: dict[str, dict[str, Any]]) -> str:
