@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal, TypeVar, Union
 
-from hmarl.errors import DomainError
+from hmarl.errors import DomainError, combine
 
 Group = TypeVar("Group", bound="Settings")
 
@@ -121,6 +121,19 @@ def _choices(hint: Any) -> tuple[Any, ...]:
     return typing.get_args(hint) if typing.get_origin(hint) is Literal else ()
 
 
+def _required(cls: type) -> list[str]:
+    """A group's fields that have no default."""
+    return [
+        f.name
+        for f in dataclasses.fields(cls)
+        if f.init and f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+    ]
+
+
+def _join(key: str, name: Any) -> str:
+    return f"{key}.{name}" if key else str(name)
+
+
 def shown(raw: Any) -> str:
     """A value as an error message shows it: its repr, cut at 60 characters."""
     text = repr(raw)
@@ -199,31 +212,41 @@ class Reader:
             raise self.fail(key, f"no such file {raw!r}")
         return path
 
-    def settings(
-        self, cls: type[Group], raw: Any, key: str, *, defaults: Mapping[str, Any] | None = None
-    ) -> Group:
-        """A `Settings` group from a YAML mapping (absent or null: every default): every key a field, every
-        value of the field's type and range, or an error naming the key. `defaults` fills required fields that
-        the caller sets afterwards."""
+    def settings(self, cls: type[Group], raw: Any, key: str, *, base: Path | None = None) -> Group:
+        """A `Settings` group from a YAML mapping (absent or null: every default), driven by its declaration:
+        every key a field, every field without a default given, every value of the field's type and range (a
+        nested group read as a group, a path as an existing file relative to `base`). Every mistake is found
+        before any is raised: one error lists them all, each naming its key."""
         given = self.mapping({} if raw is None else raw, key)
-        declared = _declared(cls)
-        hints = {name: hint for name, hint, _ in declared}
-        self.keys(given, hints, key)
-        base = dict(defaults or {})
+        hints = {name: hint for name, hint, _ in _declared(cls)}
+        mistakes: list[DomainError] = [
+            self.fail(_join(key, name), f"unknown key (expected one of: {', '.join(sorted(hints))})")
+            for name in given
+            if name not in hints
+        ]
+        mistakes += [self.fail(_join(key, name), "missing") for name in _required(cls) if name not in given]
         values: dict[str, Any] = {}
         for name, value in given.items():
-            where = f"{key}.{name}" if key else str(name)
-            values[name] = self.typed(value, hints[name], where)
-            try:  # one setting at a time first, so that the error names the key that is out of range
-                cls(**{**base, name: values[name]})
-            except ValueError as error:
-                raise self.fail(where, str(error)) from None
+            if name in hints:
+                try:
+                    values[name] = self.typed(value, hints[name], _join(key, name), base=base)
+                except DomainError as error:
+                    mistakes.append(error)
+        needed = {name: values[name] for name in _required(cls) if name in values}
+        if len(needed) == len(_required(cls)):
+            for name, value in values.items():
+                try:  # one setting at a time, so that the error names the key that is out of range
+                    cls(**{**needed, name: value})
+                except ValueError as error:
+                    mistakes.append(self.fail(_join(key, name), str(error)))
+        if mistakes:
+            raise combine(mistakes)
         try:
-            return cls(**{**base, **values})
+            return cls(**values)
         except ValueError as error:
             raise self.fail(key or "<file>", str(error)) from None
 
-    def typed(self, value: Any, hint: Any, key: str) -> Any:
+    def typed(self, value: Any, hint: Any, key: str, *, base: Path | None = None) -> Any:
         """`value` as the annotation `hint` wants it, or an error naming `key`."""
         origin = typing.get_origin(hint)
         if origin in (Union, types.UnionType):
@@ -232,7 +255,11 @@ class Reader:
                 return None
             others = [option for option in options if option is not type(None)]
             if len(others) == 1:
-                return self.typed(value, others[0], key)
+                return self.typed(value, others[0], key, base=base)
+        if isinstance(hint, type) and issubclass(hint, Settings):
+            return self.settings(hint, value, key, base=base)
+        if hint is Path and base is not None:
+            return self.path(value, key, base=base)
         if origin is Literal:
             choices = typing.get_args(hint)
             if value not in choices:

@@ -48,17 +48,17 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from hmarl.config import TrainConfig
 from hmarl.domain.analysis import analyse, full_state
 from hmarl.domain.spec import Subtask
 from hmarl.envs.quiz import QuizEnv
 from hmarl.executor import Executor
-from hmarl.learners.base import SubtaskTransition
+from hmarl.executor.contract import SubtaskTransition
 from hmarl.learners.networks import SubtaskQNetwork
 from hmarl.learners.neural import NeuralLearner
 from hmarl.learners.neural_config import NeuralConfig
 from hmarl.learners.tabular import TabularLearner
-from hmarl.monitor import Monitor
+from hmarl.runs.config import TrainConfig
+from hmarl.runs.monitor import Monitor
 
 
 def stepping(env: gym.Env[Any, Any], actions: list[Any]) -> Callable[[], float]:
@@ -123,7 +123,7 @@ def event_checksums(count: int, *, ours: bool) -> Callable[[], float]:
     from tensorboard.compat.proto.summary_pb2 import Summary
     from tensorboard.compat.tensorflow_stub.pywrap_tensorflow import masked_crc32c
 
-    from hmarl.monitor import _masked_crc
+    from hmarl.runs.monitor import _masked_crc
 
     values = [Summary.Value(tag=f"subtask/name{i}/td_error", simple_value=0.1 * i) for i in range(40)]
     data = Event(wall_time=1.0, step=5, summary=Summary(value=values)).SerializeToString()
@@ -319,9 +319,9 @@ class PlainUpdate:
 
 def whole_run(experiment: str, episodes: int) -> Callable[[], float]:
     """Episodes/s of one `hmarl train` of `experiment` (its checkpoints and TensorBoard included)."""
-    from hmarl.config import load_experiment
     from hmarl.paths import CONFIGS
-    from hmarl.training import train
+    from hmarl.runs.config import load_experiment
+    from hmarl.runs.training import train
 
     config = load_experiment(CONFIGS / "experiments" / f"{experiment}.yaml")
 
@@ -336,9 +336,9 @@ def whole_run(experiment: str, episodes: int) -> Callable[[], float]:
 def seeds_run(experiment: str, episodes: int, seeds: list[int], *, batched: bool) -> Callable[[], float]:
     """Episodes/s (all seeds' episodes) of `seeds` trained in one process (`train_seeds`) or one after the
     other (`train`)."""
-    from hmarl.config import load_experiment
     from hmarl.paths import CONFIGS
-    from hmarl.training import train, train_seeds
+    from hmarl.runs.config import load_experiment
+    from hmarl.runs.training import train, train_seeds
 
     config = load_experiment(CONFIGS / "experiments" / f"{experiment}.yaml")
 

@@ -37,12 +37,13 @@ from torch import nn
 from torchrl.data import LazyTensorStorage, ReplayBuffer
 
 from hmarl.domain.conditions import State
-from hmarl.domain.spec import Domain, Subtask
+from hmarl.domain.spec import AllowedActions, Domain, JointAction, Subtask
 from hmarl.envs.quiz import QuizEnv
 from hmarl.executor import Executor
-from hmarl.learners.base import AllowedActions, JointAction, SubtaskTransition, explore_draw, greedy_position
-from hmarl.monitor import Monitor
+from hmarl.executor.contract import SubtaskTransition
+from hmarl.learners.base import explore_draw, greedy_position
 from hmarl.paths import QUIZ_DOMAIN, QUIZ_USERS
+from hmarl.runs.monitor import Monitor
 from hmarl.seeding import RunSeeds
 
 

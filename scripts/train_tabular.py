@@ -26,12 +26,12 @@ from pathlib import Path
 import numpy as np
 
 from hmarl.domain.conditions import State
-from hmarl.domain.spec import Subtask
+from hmarl.domain.spec import AllowedActions, JointAction, Subtask
 from hmarl.envs.quiz import QuizEnv
 from hmarl.executor import EpisodeStats, Executor
-from hmarl.learners.base import AllowedActions, JointAction, explore_draw, greedy_position
-from hmarl.monitor import Monitor
+from hmarl.learners.base import explore_draw, greedy_position
 from hmarl.paths import QUIZ_DOMAIN, QUIZ_USERS
+from hmarl.runs.monitor import Monitor
 from hmarl.seeding import RunSeeds
 
 

@@ -7,11 +7,10 @@ from pathlib import Path
 
 import pytest
 
-from hmarl.baselines import handcoded, verbal_only
 from hmarl.domain.analysis import analyse, full_state
-from hmarl.domain.spec import Domain, Subtask
+from hmarl.domain.baselines import handcoded, verbal_only
+from hmarl.domain.spec import Domain, JointAction, Subtask
 from hmarl.errors import DomainError
-from hmarl.learners.base import JointAction
 from hmarl.paths import CONFIGS
 
 MAPPING = CONFIGS / "baselines" / "quiz_handcoded_gestures.yaml"

@@ -320,7 +320,7 @@ def test_run_files_are_ordinary_and_their_paths_relative(run: Path) -> None:
 
 
 def test_default_run_directories_differ_within_a_second(tmp_path: Path) -> None:
-    from hmarl.runs import default_directory
+    from hmarl.runs.directory import default_directory
 
     made = {default_directory("x", "tabular", 0, root=tmp_path) for _ in range(3)}
     assert len(made) == 3
@@ -386,8 +386,8 @@ def test_a_long_command_off_a_terminal_prints_status_lines(tmp_path: Path) -> No
 
 
 def test_a_comparison_in_one_process_reports_its_progress(tmp_path: Path) -> None:
-    from hmarl.config import load_experiment
     from hmarl.experiments.compare import compare
+    from hmarl.runs.config import load_experiment
 
     reported: list[int] = []
     config = load_experiment(TABULAR)

@@ -9,9 +9,9 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from hmarl.cli import main
-from hmarl.dialogue import RandomPolicy, play_dialogue
 from hmarl.envs.quiz import QuizEnv
 from hmarl.executor import Executor
+from hmarl.executor.turns import RandomPolicy, play_dialogue
 from hmarl.learners import TabularLearner
 
 

@@ -8,12 +8,11 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hmarl.baselines import verbal_only
+from hmarl.domain.baselines import verbal_only
 from hmarl.domain.conditions import State
 from hmarl.domain.loader import parse_domain
-from hmarl.domain.spec import Domain, Subtask
+from hmarl.domain.spec import AllowedActions, Domain, JointAction, Subtask
 from hmarl.executor import Executor
-from hmarl.learners.base import AllowedActions, JointAction
 from hmarl.learners.tabular import TabularConfig, TabularLearner
 from tests.test_hsmq_update import EffectsEnv
 

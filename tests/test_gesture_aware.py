@@ -15,7 +15,7 @@ from hmarl.errors import DomainError
 from hmarl.executor import Executor, Step
 from hmarl.learners import TabularConfig, TabularLearner
 from hmarl.paths import QUIZ_DOMAIN, QUIZ_GESTURE_AWARE
-from hmarl.readings import Reading
+from hmarl.sim.readings import Reading
 
 
 def test_every_subtask_sees_the_gesture_and_nothing_else_changes() -> None:

@@ -24,9 +24,8 @@ import numpy as np
 import pytest
 
 from hmarl.domain.conditions import State
-from hmarl.domain.spec import Subtask
+from hmarl.domain.spec import AllowedActions, JointAction, Subtask
 from hmarl.executor import Executor
-from hmarl.learners.base import AllowedActions, JointAction
 from hmarl.learners.tabular import TabularConfig, TabularLearner
 from tests.smdp import TableEnv, random_smdp, reachable, solve
 

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 import torch
 
-from hmarl.config import load_experiment
 from hmarl.domain.spec import AllowedActions, Domain, Subtask
 from hmarl.envs.quiz import QuizEnv
 from hmarl.executor import Executor
+from hmarl.executor.contract import SubtaskTransition, UpdateStats
 from hmarl.learners import (
     NeuralConfig,
     NeuralLearner,
@@ -20,8 +20,8 @@ from hmarl.learners import (
     make_learner,
     smdp_target,
 )
-from hmarl.learners.base import SubtaskTransition, UpdateStats
 from hmarl.paths import CONFIGS
+from hmarl.runs.config import load_experiment
 
 
 def test_smdp_target_is_one_formula_for_floats_and_tensors() -> None:

@@ -16,15 +16,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hmarl.baselines import make_restriction
-from hmarl.config import load_experiment
-from hmarl.dialogue import Turn, play_dialogue
+from hmarl.domain.baselines import make_restriction
 from hmarl.domain.spec import Domain
 from hmarl.envs.quiz import QuizEnv
+from hmarl.executor.turns import Turn, play_dialogue
 from hmarl.paths import CONFIGS
+from hmarl.runs.config import load_experiment
+from hmarl.runs.training import train
 from hmarl.sim.config import Question
 from hmarl.sim.quiz import UserProfile, UserTurn
-from hmarl.training import train
 
 REPLIES = {
     "name": "name",

@@ -12,7 +12,7 @@ from tensorboard.compat.proto.event_pb2 import Event
 from tensorboard.compat.proto.summary_pb2 import Summary
 from tensorboard.summary.writer.record_writer import RecordWriter
 
-from hmarl.monitor import scalar_event, write_record
+from hmarl.runs.monitor import scalar_event, write_record
 
 
 @pytest.mark.parametrize("seed", range(5))

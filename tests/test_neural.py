@@ -16,15 +16,15 @@ from torchrl.data import Categorical
 from torchrl.modules import QValueActor
 
 from hmarl.cli import main
-from hmarl.config import load_experiment
 from hmarl.domain.loader import parse_domain
 from hmarl.domain.spec import AllowedActions, Domain
-from hmarl.envs import make_env
 from hmarl.errors import ConfigError
-from hmarl.executor import Executor, make_executor
+from hmarl.executor import Executor
+from hmarl.executor.contract import SubtaskTransition
 from hmarl.learners import Learner, NeuralConfig, NeuralLearner, TabularConfig, make_learner
-from hmarl.learners.base import SubtaskTransition
 from hmarl.paths import CONFIGS
+from hmarl.runs.config import load_experiment
+from hmarl.runs.factory import make_env, make_executor
 
 VERBAL, GESTURES = 6, 4
 

@@ -16,12 +16,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hmarl.config import load_experiment
 from hmarl.domain.loader import load_domain
 from hmarl.envs.bound import BoundEnv
-from hmarl.evaluation import evaluate
 from hmarl.paths import CONFIGS
-from hmarl.training import train
+from hmarl.runs.config import load_experiment
+from hmarl.runs.evaluation import evaluate
+from hmarl.runs.training import train
 from tests.test_taxi import optimal_values
 
 EXPERIMENTS = CONFIGS / "experiments"

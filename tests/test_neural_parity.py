@@ -20,8 +20,8 @@ from hmarl.domain.analysis import full_state
 from hmarl.domain.spec import Domain, Subtask
 from hmarl.envs.quiz import QuizEnv
 from hmarl.executor import Executor
+from hmarl.executor.contract import SubtaskTransition, UpdateStats
 from hmarl.learners import NeuralConfig, NeuralLearner, TabularConfig, TabularLearner
-from hmarl.learners.base import SubtaskTransition, UpdateStats
 from tests.smdp import TableEnv, random_smdp
 
 EXACT = 1e-9

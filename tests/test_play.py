@@ -13,9 +13,9 @@ from typing import Any
 import pytest
 
 from hmarl.cli import main
-from hmarl.evaluation import load_run
 from hmarl.paths import CONFIGS, ROOT, SHIPPED_POLICY
 from hmarl.play.session import TRANSCRIPT_FIELDS
+from hmarl.runs.evaluation import load_run
 from hmarl.sim.config import load_sim_config
 from tests.person_script import ScriptedPerson, Stdin
 

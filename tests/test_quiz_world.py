@@ -13,12 +13,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import pytest
 
-from hmarl.dialogue import RandomPolicy
 from hmarl.domain import dynamics
 from hmarl.domain.hierarchy import settle
 from hmarl.domain.spec import Domain
 from hmarl.envs.quiz import QuizEnv
 from hmarl.executor import Executor, Step
+from hmarl.executor.turns import RandomPolicy
 from hmarl.sim.config import SimConfig
 from hmarl.sim.quiz import QuizUserSimulator, UserProfile, UserTurn
 

@@ -1,4 +1,4 @@
-"""Each reading's option changes what it says and nothing else (`hmarl.readings`, docs/simulator.md)."""
+"""Each reading's option changes what it says and nothing else (`hmarl.sim.readings`, docs/simulator.md)."""
 
 from __future__ import annotations
 
@@ -9,17 +9,17 @@ from typing import Any
 import numpy as np
 import pytest
 
-from hmarl.baselines import OracleGestures, make_restriction
-from hmarl.config import load_experiment
+from hmarl.domain.baselines import OracleGestures, make_restriction
 from hmarl.domain.spec import Domain
 from hmarl.envs.quiz import QuizEnv
 from hmarl.errors import ConfigError
 from hmarl.executor import Executor, Step
 from hmarl.learners import TabularConfig, TabularLearner
 from hmarl.paths import CONFIGS, ROOT
-from hmarl.readings import READINGS, Reading
+from hmarl.runs.config import load_experiment
 from hmarl.sim.config import SimConfig
 from hmarl.sim.quiz import QuizUserSimulator
+from hmarl.sim.readings import READINGS, Reading
 
 USERS = 300
 

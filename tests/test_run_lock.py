@@ -12,7 +12,7 @@ import pytest
 
 from hmarl.cli import main
 from hmarl.errors import ConfigError
-from hmarl.runs import RunLock
+from hmarl.runs.directory import RunLock
 from tests.test_resume import CASES, command, start, wait_for_a_checkpoint
 
 TABULAR, _ = CASES["tabular"]

@@ -10,10 +10,10 @@ from types import ModuleType
 
 import pytest
 
-from hmarl.config import load_experiment
 from hmarl.learners import TabularLearner
 from hmarl.paths import CONFIGS, ROOT
-from hmarl.training import train
+from hmarl.runs.config import load_experiment
+from hmarl.runs.training import train
 
 
 def script(name: str) -> ModuleType:

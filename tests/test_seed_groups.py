@@ -11,12 +11,12 @@ import pytest
 
 from hmarl.cli import main
 from hmarl.cli.train import parse_seeds
-from hmarl.config import load_experiment, parse_override
 from hmarl.errors import ConfigError
-from hmarl.evaluation import evaluate
 from hmarl.paths import CONFIGS
-from hmarl.runs import run_label, seed_run
-from hmarl.training import train, train_seeds
+from hmarl.runs.config import load_experiment, parse_override
+from hmarl.runs.directory import run_label, seed_run
+from hmarl.runs.evaluation import evaluate
+from hmarl.runs.training import train, train_seeds
 from tests.test_neural import same_state
 from tests.test_resume import CASES, command
 

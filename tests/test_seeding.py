@@ -8,10 +8,10 @@ import pytest
 import torch
 from gymnasium.utils.seeding import np_random
 
-from hmarl.config import load_experiment
-from hmarl.envs import make_env
 from hmarl.envs.dialogue import DialogueEnv
 from hmarl.paths import CONFIGS
+from hmarl.runs.config import load_experiment
+from hmarl.runs.factory import make_env
 from hmarl.seeding import STREAMS, RunSeeds
 
 SEEDS = range(12)

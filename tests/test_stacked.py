@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import torch
 
-from hmarl.envs import QuizEnv
+from hmarl.envs.quiz import QuizEnv
 from hmarl.executor import Executor
 from hmarl.learners import NeuralConfig, NeuralLearner, group_learners
 from hmarl.learners.loss import SMDPQLoss

@@ -16,7 +16,7 @@ from hmarl.cli import main
 from hmarl.experiments.study import CEILING, JOINT, PLAN, experiment
 from hmarl.files import write_json_atomic
 from hmarl.paths import ROOT
-from hmarl.readings import READINGS
+from hmarl.sim.readings import READINGS
 from tests.test_resume import command
 
 TINY = [
@@ -117,7 +117,7 @@ def merges_into_the_study_of_both(
     merged = json.loads((merged_dir / "study.json").read_text(encoding="utf-8"))
     assert [part["readings"] for part in merged.pop("merged")] == [["previous"], ["default"]]
     assert merged.pop("wall_seconds") > 0
-    assert list(merged["readings"]) == ["default", "previous"], "in the order of hmarl.readings"
+    assert list(merged["readings"]) == ["default", "previous"], "in the order of hmarl.sim.readings"
     assert merged == {key: value for key, value in results.items() if key != "wall_seconds"}
     assert (merged_dir / "study.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "| previous | tabular_factored |" in (merged_dir / "study.md").read_text(encoding="utf-8")

@@ -11,10 +11,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from hmarl.domain.conditions import State
-from hmarl.domain.spec import Domain, Subtask
+from hmarl.domain.spec import AllowedActions, Domain, JointAction, Subtask
 from hmarl.envs.quiz import QuizEnv
 from hmarl.executor import Executor, Step
-from hmarl.learners.base import AllowedActions, JointAction, SubtaskTransition
+from hmarl.executor.contract import SubtaskTransition
 from hmarl.sim.config import Question
 from hmarl.sim.quiz import UserProfile, UserTurn
 

@@ -12,6 +12,7 @@ import pytest
 from hmarl.domain.spec import Subtask
 from hmarl.envs.quiz import QuizEnv
 from hmarl.executor import Executor
+from hmarl.executor.contract import SubtaskTransition
 from hmarl.learners import (
     FactoredTabularLearner,
     NeuralConfig,
@@ -20,7 +21,6 @@ from hmarl.learners import (
     TabularLearner,
     make_learner,
 )
-from hmarl.learners.base import SubtaskTransition
 from tests.test_neural_parity import EXACT, Mirrored
 
 CONFIG = TabularConfig(head="factored", alpha_schedule="visits", epsilon=0.2, initial_q=0.01)

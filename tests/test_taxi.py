@@ -7,13 +7,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hmarl.config import load_experiment
 from hmarl.domain.analysis import analyse
 from hmarl.domain.loader import load_domain
 from hmarl.envs.bound import BoundEnv
-from hmarl.evaluation import evaluate
 from hmarl.paths import CONFIGS
-from hmarl.training import train
+from hmarl.runs.config import load_experiment
+from hmarl.runs.evaluation import evaluate
+from hmarl.runs.training import train
 
 
 def optimal_values(env: BoundEnv) -> np.ndarray:

@@ -64,7 +64,7 @@ def test_a_joint_action_the_hierarchy_does_not_allow_is_refused() -> None:
 def test_under_a_baseline_only_its_gestures_are_offered(baseline: str) -> None:
     """The executor's semantics: a hand-coded baseline's robot makes each verbal action's own gesture (or none
     where the constraints forbid it), a verbal-only one never gestures."""
-    from hmarl.baselines import handcoded, verbal_only
+    from hmarl.domain.baselines import handcoded, verbal_only
 
     quiz = QuizEnv(user_seed=4)
     restriction = (

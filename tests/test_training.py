@@ -10,13 +10,12 @@ import numpy as np
 import pytest
 
 from hmarl.cli import main
-from hmarl.config import load_experiment
-from hmarl.envs import make_env
 from hmarl.errors import ConfigError
-from hmarl.evaluation import evaluate, load_run
-from hmarl.executor import make_executor
 from hmarl.paths import CONFIGS
-from hmarl.training import train
+from hmarl.runs.config import load_experiment
+from hmarl.runs.evaluation import evaluate, load_run
+from hmarl.runs.factory import make_env, make_executor
+from hmarl.runs.training import train
 
 COLUMNS = (
     "episode",
@@ -149,7 +148,7 @@ def test_every_curve_has_at_least_100_points_the_first_ones_early(
 ) -> None:
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-    from hmarl.monitor import PointSchedule
+    from hmarl.runs.monitor import PointSchedule
 
     schedule = PointSchedule.of(log_every=50, episodes=episodes)
     steps = [done for done in range(1, episodes + 1) if done in schedule]

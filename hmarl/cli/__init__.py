@@ -46,7 +46,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.run(args))
     except DomainError as error:
-        print(f"hmarl: error: {error}", file=sys.stderr)
+        for line in str(error).splitlines():  # one line for each mistake found in a file
+            print(f"hmarl: error: {line}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("hmarl: interrupted", file=sys.stderr)

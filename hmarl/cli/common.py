@@ -8,6 +8,7 @@ import sys
 import textwrap
 import threading
 import time
+from collections.abc import Callable
 from typing import Any, NoReturn
 
 from hmarl.errors import ConfigError
@@ -20,10 +21,19 @@ STATUS_SECONDS = float(os.environ.get("HMARL_STATUS_SECONDS", "15"))
 
 
 class Parser(argparse.ArgumentParser):
-    """argparse, but a usage mistake is one line and exit code 2, like every other input mistake."""
+    """argparse, but a usage mistake is one line and exit code 2, like every other input mistake; and a
+    description may be a function, called only when the help is shown (so that building the parser imports no
+    library code)."""
+
+    describe: Callable[[], str] | None = None
 
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+    def format_help(self) -> str:
+        if self.describe is not None:
+            self.description = self.describe()
+        return super().format_help()
 
 
 class Help(argparse.HelpFormatter):
@@ -47,11 +57,16 @@ class Help(argparse.HelpFormatter):
         )  # fmt: skip
 
 
-def command(commands: Commands, name: str, *, help: str, description: str) -> argparse.ArgumentParser:
-    """A command's parser, with the shared help layout."""
+def command(
+    commands: Commands, name: str, *, help: str, description: str | Callable[[], str]
+) -> argparse.ArgumentParser:
+    """A command's parser, with the shared help layout; a `description` that is a function is called when the
+    help is shown."""
     parser: argparse.ArgumentParser = commands.add_parser(
-        name, help=help, description=description, formatter_class=Help
+        name, help=help, description=None if callable(description) else description, formatter_class=Help
     )
+    if callable(description) and isinstance(parser, Parser):
+        parser.describe = description
     return parser
 
 

@@ -43,10 +43,10 @@ def add(commands: Commands) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from hmarl.config import load_experiment
     from hmarl.errors import ConfigError, Stopped
     from hmarl.experiments import compare
     from hmarl.experiments.stats import gain
+    from hmarl.runs.config import load_experiment
 
     at_least(args.seeds, 1, "--seeds")
     at_least(args.episodes, 1, "--episodes")

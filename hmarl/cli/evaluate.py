@@ -33,7 +33,7 @@ def add(commands: Commands) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from hmarl.evaluation import evaluate
+    from hmarl.runs.evaluation import evaluate
 
     at_least(args.seed, 0, "--seed")
     path = Path(args.run_dir) if args.run_dir else SHIPPED_POLICY

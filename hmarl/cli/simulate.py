@@ -37,12 +37,12 @@ def add(commands: Commands) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from hmarl.baselines import Restriction
-    from hmarl.dialogue import RandomPolicy, play_dialogue, render
+    from hmarl.domain.baselines import Restriction
     from hmarl.domain.loader import load_domain
     from hmarl.envs.dialogue import DialogueEnv
     from hmarl.envs.quiz import QuizEnv
-    from hmarl.learners.base import Policy
+    from hmarl.executor.contract import Policy
+    from hmarl.executor.turns import RandomPolicy, play_dialogue, render
     from hmarl.seeding import RunSeeds
 
     at_least(args.seed, 0, "--seed")
@@ -51,9 +51,9 @@ def run(args: argparse.Namespace) -> int:
     policy: Policy
     restriction: Restriction | None = None
     if args.policy:
-        from hmarl.baselines import make_restriction
-        from hmarl.envs import make_env
-        from hmarl.evaluation import load_run
+        from hmarl.domain.baselines import make_restriction
+        from hmarl.runs.evaluation import load_run
+        from hmarl.runs.factory import make_env
 
         config, seed, policy = load_run(Path(args.policy))
         made = make_env(config, seed=seed)

@@ -14,21 +14,26 @@ def _names(text: str) -> list[str]:
     return [name.strip() for name in text.split(",") if name.strip()]
 
 
-def add(commands: Commands) -> None:
+def _description() -> str:
     from hmarl.experiments.study import LEARNERS
-    from hmarl.readings import READINGS
+    from hmarl.sim.readings import READINGS
 
+    return (
+        "Run every named reading of the paper's open choices (docs/simulator.md) with every learner, K seeds each "
+        "(the same seeds, so the same users, across learners), plus each reading's ceiling (the learnt verbal "
+        "policy with an oracle's gestures), as resumable runs under DIR/runs; write DIR/study.md, DIR/study.json "
+        "and DIR/study.png: per reading and learner the mean reward over the last 1000 episodes with 95 % "
+        "intervals, the imitation rate and the reward components, and each joint learner's gains with "
+        f"paired-bootstrap intervals. Readings: {', '.join(READINGS)}. Learners: {', '.join(LEARNERS)}."
+    )
+
+
+def add(commands: Commands) -> None:
     study = command(
         commands,
         "study",
         help="every reading of the paper with every learner: when learnt coordination wins",
-        description="Run every named reading of the paper's open choices (docs/simulator.md) with every learner, "
-        "K seeds each (the same seeds, so the same users, across learners), plus each reading's ceiling (the "
-        "learnt verbal policy with an oracle's gestures), as resumable runs under DIR/runs; write DIR/study.md, "
-        "DIR/study.json and DIR/study.png: per reading and learner the mean reward over the last 1000 "
-        "episodes with 95 % intervals, the imitation rate and the reward components, and each joint learner's "
-        f"gains with paired-bootstrap intervals. Readings: {', '.join(READINGS)}. Learners: "
-        f"{', '.join(LEARNERS)}.",
+        description=_description,
     )
     study.add_argument("--readings", type=_names, metavar="A,B", help="readings to run (default: all)")
     study.add_argument("--learners", type=_names, metavar="A,B", help="learners to run (default: all)")

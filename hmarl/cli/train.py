@@ -53,9 +53,9 @@ def add(commands: Commands) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from hmarl.config import load_experiment, parse_override
-    from hmarl.runs import default_directory
-    from hmarl.training import is_group, resume, resume_seeds, train, train_seeds
+    from hmarl.runs.config import load_experiment, parse_override
+    from hmarl.runs.directory import default_directory
+    from hmarl.runs.training import is_group, resume, resume_seeds, train, train_seeds
 
     at_least(
         args.episodes, 1, "--episodes"

@@ -1,20 +1,4 @@
-"""Domains: the declarative MSMDP hierarchy (variables, actions, subtasks, constraints, transitions, reward)."""
-
-from hmarl.domain.analysis import DomainStats, analyse
-from hmarl.domain.hierarchy import ControlChange, Stack, settle
-from hmarl.domain.loader import load_domain, parse_domain
-from hmarl.domain.spec import Domain, Subtask
-from hmarl.errors import DomainError
-
-__all__ = [
-    "ControlChange",
-    "Domain",
-    "DomainError",
-    "DomainStats",
-    "Stack",
-    "Subtask",
-    "analyse",
-    "load_domain",
-    "parse_domain",
-    "settle",
-]
+"""The domain layer: the declarative MSMDP hierarchy of the paper's section 2 (variables, actions, subtasks,
+constraints, model transitions, reward), read from a domain file (`loader`, into `spec`), its conditions and
+dynamics, the pure stepper of the call stack (`hierarchy`), the reachability search (`analysis`, `cache`), and the
+baselines' gesture restrictions over it (`baselines`)."""

@@ -1,6 +1,9 @@
-"""Gymnasium environments over hmarl domains."""
+"""The environments layer, in two parts.
 
-from hmarl.envs.factory import make_env
-from hmarl.envs.quiz import QuizEnv, RewardComponents
+- Worlds, over a domain file: `dialogue` (any dialogue domain with a user simulator), `quiz` (the Quiz with its
+  users), `bound` (a domain bound to a gymnasium environment, such as Taxi). Each is a `base.PrimitiveEnv`.
+- Hierarchy adapters, which offer a world's whole hierarchy to flat agents: `flat` (the pure stepping, with the
+  joint action mask), `torchrl` (a TorchRL `EnvBase`) and `pettingzoo` (an AEC environment of two agents).
 
-__all__ = ["QuizEnv", "RewardComponents", "make_env"]
+Worlds import no adapter; the adapters import torch or PettingZoo only in their own modules.
+"""

@@ -8,7 +8,7 @@ component by component, as the domain file sets it:
     the domain's events (the Quiz: +10 on entering a correct answer), its terminal reward (+10), -10 when
     s[t+1] = s[t] or s[t+1] = s[t-1] (the observed state), +1 when the robot's gesture imitates the user's:
     the user's recognised gesture in reply to it (`imitation="reply"`), or the user's recognised gesture of the
-    exchange before (`imitation="previous"`); no gesture imitates nothing (`hmarl.readings`).
+    exchange before (`imitation="previous"`); no gesture imitates nothing (`hmarl.sim.readings`).
 
 The environment is generic over the domain and the simulator, and flat: which subtask is in control, and which
 joint actions its constraints allow, is the executor's business (`hmarl.domain.hierarchy`). The observation is
@@ -29,8 +29,8 @@ from hmarl.domain import dynamics
 from hmarl.domain.conditions import State
 from hmarl.domain.spec import Domain, projector
 from hmarl.random_state import generator_from, generator_state
-from hmarl.readings import Imitation, UserMode
 from hmarl.sim.quiz import UserProfile, UserTurn
+from hmarl.sim.readings import Imitation, UserMode
 
 
 class RewardComponents(NamedTuple):
@@ -65,7 +65,7 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
         simulator: the user simulator; its `domain` is the environment's.
         users: `fixed` keeps one user so that a learner can adapt to it, as in the paper; `per_episode` meets
             a new user every episode.
-        imitation: what earns the +1 for imitating, `reply` or `previous` (`hmarl.readings`).
+        imitation: what earns the +1 for imitating, `reply` or `previous` (`hmarl.sim.readings`).
         user_seed: with `fixed`, the seed (or seed sequence: a run's `user` stream, `hmarl.seeding`) that draws
             the user, apart from the dialogues' randomness (so that a
             policy trained with one user can be evaluated on other dialogues with the same user). Without it,

@@ -9,13 +9,13 @@ terminations move control through the executor's own stepper (`hmarl.domain.hier
 
 from __future__ import annotations
 
-import torch
+import numpy as np
 
-from hmarl.baselines import Restriction
+from hmarl.domain.baselines import Restriction
 from hmarl.domain.conditions import State
 from hmarl.domain.hierarchy import Stack, executable, settle
 from hmarl.domain.spec import AllowedActions, Subtask
-from hmarl.executor import PrimitiveEnv
+from hmarl.envs.base import PrimitiveEnv
 
 
 class FlatHierarchy:
@@ -24,7 +24,7 @@ class FlatHierarchy:
     Args:
         env: the primitive environment (`QuizEnv`, `BoundEnv`, ...); its `domain` gives the hierarchy.
         max_steps: cap on an episode's primitive steps (a truncation), as `Executor`'s.
-        restriction: a baseline's gesture restriction (`hmarl.baselines`), applied to every subtask's allowed
+        restriction: a baseline's gesture restriction (`hmarl.domain.baselines`), applied to every subtask's allowed
             joint actions as the executor applies it.
     """
 
@@ -46,7 +46,7 @@ class FlatHierarchy:
         self.steps = 0
         self.stack: Stack = (self.domain.root,)
         """The subtasks in control, root first; empty once the episode has ended."""
-        self._entries: dict[tuple[Stack, State], tuple[dict[int, Stack], torch.Tensor]] = {}
+        self._entries: dict[tuple[Stack, State], tuple[dict[int, Stack], np.ndarray]] = {}
 
     def reset(self, seed: int | None = None) -> None:
         self.env.reset(seed=seed)
@@ -58,18 +58,19 @@ class FlatHierarchy:
         control's own first, then those of the children it may call, in slot order."""
         return self._entry(stack, state)[0]
 
-    def mask(self) -> torch.Tensor:
+    def mask(self) -> np.ndarray:
         """The joint actions allowed now, bool [V * G] (not to be written to)."""
         return self._entry(self.stack, self.env.state)[1]
 
-    def _entry(self, stack: Stack, state: State) -> tuple[dict[int, Stack], torch.Tensor]:
+    def _entry(self, stack: Stack, state: State) -> tuple[dict[int, Stack], np.ndarray]:
         key = (stack, state)
         entry = self._entries.get(key)
         if entry is None:
             pairs = executable(self.domain, stack, state, self._allowed)
             reach = {verbal * self.gestures + gesture: taker for (verbal, gesture), taker in pairs.items()}
-            mask = torch.zeros(self.actions, dtype=torch.bool)
+            mask = np.zeros(self.actions, dtype=bool)
             mask[list(reach)] = True
+            mask.flags.writeable = False
             entry = self._entries[key] = (reach, mask)
         return entry
 

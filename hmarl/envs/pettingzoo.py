@@ -24,8 +24,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from hmarl.baselines import Restriction
-from hmarl.executor import PrimitiveEnv
+from hmarl.domain.baselines import Restriction
+from hmarl.envs.base import PrimitiveEnv
 
 try:
     from gymnasium import spaces
@@ -46,7 +46,7 @@ class HierarchyAEC(AECEnv):  # type: ignore[misc]  # pettingzoo has no type hint
     Args:
         env: the primitive environment (`QuizEnv`, `BoundEnv`, `make_env(config)`, ...).
         max_steps: cap on an episode's exchanges (both agents are truncated), as `Executor`'s.
-        restriction: a baseline's gesture restriction (`hmarl.baselines`), as the executor applies it.
+        restriction: a baseline's gesture restriction (`hmarl.domain.baselines`), as the executor applies it.
     """
 
     metadata: ClassVar[dict[str, Any]] = {
@@ -102,7 +102,7 @@ class HierarchyAEC(AECEnv):  # type: ignore[misc]  # pettingzoo has no type hint
         """The joint actions allowed now, bool [V, G] (none once the episode has ended)."""
         if not self.flat.stack:
             return np.zeros((self.verbal_acts, self.gestures), dtype=bool)
-        return self.flat.mask().numpy().reshape(self.verbal_acts, self.gestures)
+        return self.flat.mask().reshape(self.verbal_acts, self.gestures)
 
     def observe(self, agent: str) -> dict[str, np.ndarray]:
         state, stack = self.flat.env.state, self.flat.stack or (self.domain.root,)

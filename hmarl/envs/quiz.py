@@ -13,9 +13,9 @@ import numpy as np
 from hmarl.domain.loader import load_domain
 from hmarl.envs.dialogue import DialogueEnv, RewardComponents, Simulator
 from hmarl.paths import QUIZ_DOMAIN, QUIZ_USERS
-from hmarl.readings import Reading, UserMode
 from hmarl.sim.config import load_sim_config
 from hmarl.sim.quiz import QuizUserSimulator
+from hmarl.sim.readings import Reading, UserMode
 
 __all__ = ["QuizEnv", "RewardComponents"]
 
@@ -29,7 +29,7 @@ class QuizEnv(DialogueEnv):
         simulator: a simulator object to use instead of `sim` (for scripted users in tests).
         users: `fixed` keeps one user so that a learner can adapt to it, as in the paper; `per_episode` meets
             a new user every episode.
-        reading: the simulator's and the reward's open choices (`hmarl.readings`; default: the default
+        reading: the simulator's and the reward's open choices (`hmarl.sim.readings`; default: the default
             reading). With `simulator` given, only its `imitation` is used: the simulator has its own.
         user_seed: with `fixed`, the seed that draws the user, apart from the dialogues' randomness.
     """

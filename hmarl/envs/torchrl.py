@@ -21,11 +21,11 @@ from torchrl.data import Binary, Categorical, Composite, MultiCategorical, Unbou
 from torchrl.envs import EnvBase, TransformedEnv
 from torchrl.envs.transforms import ActionMask
 
-from hmarl.baselines import Restriction
+from hmarl.domain.baselines import Restriction
 from hmarl.domain.conditions import State
 from hmarl.domain.hierarchy import Stack
+from hmarl.envs.base import PrimitiveEnv
 from hmarl.envs.flat import FlatHierarchy
-from hmarl.executor import PrimitiveEnv
 
 
 class HierarchyEnv(EnvBase):  # type: ignore[misc]  # torchrl has no type hints
@@ -35,7 +35,7 @@ class HierarchyEnv(EnvBase):  # type: ignore[misc]  # torchrl has no type hints
         env: the primitive environment (`QuizEnv`, `BoundEnv`, ...); its `domain` gives the hierarchy.
         max_steps: cap on an episode's primitive steps (a truncation), as `Executor`'s: a TorchRL collector
             walks the hierarchy through this environment instead of through an executor.
-        restriction: a baseline's gesture restriction (`hmarl.baselines`), applied to every subtask's allowed
+        restriction: a baseline's gesture restriction (`hmarl.domain.baselines`), applied to every subtask's allowed
             joint actions as the executor applies it.
     """
 
@@ -76,11 +76,15 @@ class HierarchyEnv(EnvBase):  # type: ignore[misc]  # torchrl has no type hints
     def _observe(self, done: bool) -> TensorDict:
         state = self.env.state
         stack = self.flat.stack if not done else (self.domain.root,)
-        mask = self.flat.mask() if not done else torch.ones(self.actions, dtype=torch.bool)
+        mask = (
+            torch.from_numpy(self.flat.mask().copy())
+            if not done
+            else torch.ones(self.actions, dtype=torch.bool)
+        )
         return TensorDict(
             observation=torch.tensor([state[i] for i in self._observed], dtype=torch.int64),
             subtask=torch.tensor(stack[-1], dtype=torch.int64),
-            action_mask=mask.clone(),
+            action_mask=mask,
             batch_size=[],
         )
 

@@ -1,7 +1,7 @@
 """Ray as the engine: an experiment's jobs as Ray tasks, on a laptop or a cluster.
 
 Each job (one configuration, a group of its seeds, their run directories) is one Ray task of one CPU, trained by
-`hmarl.training.continue_together`: a first attempt starts its runs, and an attempt that Ray retries after a worker
+`hmarl.runs.training.continue_together`: a first attempt starts its runs, and an attempt that Ray retries after a worker
 or a node was lost continues each run from its last checkpoint with the exact resume, so the runs end byte for
 byte as they would have uninterrupted.
 
@@ -34,8 +34,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any, Literal
 
-from hmarl import checkpoints
 from hmarl.errors import ConfigError, Stopped
+from hmarl.runs import checkpoints
 
 if TYPE_CHECKING:
     from hmarl.experiments.plan import Job
@@ -306,7 +306,7 @@ def _task(job: Job, number: int, hub: Any, where: dict[str, Any]) -> list[bool]:
     """One attempt at one job, on whichever node Ray chose."""
     import ray
 
-    from hmarl.training import continue_together
+    from hmarl.runs.training import continue_together
 
     out, homes = Path(where["out"]), [Path(run) for run in job.runs]
     token = out / _TOKEN

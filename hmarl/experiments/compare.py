@@ -14,7 +14,6 @@ from pathlib import Path
 
 import numpy as np
 
-from hmarl.config import ExperimentConfig
 from hmarl.errors import ConfigError
 from hmarl.experiments import engine
 from hmarl.experiments.cluster import RayEngine
@@ -23,7 +22,8 @@ from hmarl.experiments.plan import Plan, PlanFile
 from hmarl.experiments.stats import ci95, final_means
 from hmarl.files import write_json_atomic
 from hmarl.reader import Settings, setting
-from hmarl.runs import run_label
+from hmarl.runs.config import ExperimentConfig
+from hmarl.runs.directory import run_label
 
 
 @dataclass(frozen=True)

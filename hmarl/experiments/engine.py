@@ -1,7 +1,7 @@
 """The engines that run a plan's jobs: in this process, over a process pool, or as Ray tasks.
 
 A job (`hmarl.experiments.plan.Job`) is K seeds of one configuration, trained together by
-`hmarl.training.continue_together` (in lock-step, a neural learner's updates batched), each seed exactly as it
+`hmarl.runs.training.continue_together` (in lock-step, a neural learner's updates batched), each seed exactly as it
 would alone, each run directory continued where it stands: a new one started, a killed one resumed from its
 checkpoint, a finished one kept. So a plan is resumed by running it again. The engine is this process (one
 worker), a process pool on this machine, or Ray (`hmarl.experiments.cluster`: the same jobs as tasks on a
@@ -26,7 +26,7 @@ from hmarl.errors import Stopped
 from hmarl.executor import EpisodeStats
 from hmarl.experiments.cluster import RayEngine
 from hmarl.experiments.plan import Job
-from hmarl.training import continue_together
+from hmarl.runs.training import continue_together
 
 Advance = Callable[[int], None]
 """Called in the parent process with a number of episodes just finished by some worker."""
@@ -88,7 +88,7 @@ def run(
     out: Path,
     ray: RayEngine | None = None,
 ) -> None:
-    """Run the jobs, each run directory continued where it stands (`hmarl.training.continue_together`: a new
+    """Run the jobs, each run directory continued where it stands (`hmarl.runs.training.continue_together`: a new
     one started, a killed one resumed from its checkpoint, a finished one kept), over `workers` processes or as
     Ray tasks (`ray`); Ctrl-C stops them at the end of their episodes, raising `Stopped`."""
     if ray is not None:

@@ -1,8 +1,8 @@
 """What an experiment runs: learners, each a configuration under a label, trained with the same seeds.
 
-A `Plan` names every run directory one way, `ROOT/{label}__{seed}` (`hmarl.runs.seed_run`), splits each
+A `Plan` names every run directory one way, `ROOT/{label}__{seed}` (`hmarl.runs.directory.seed_run`), splits each
 learner's seeds into the jobs an engine runs (`hmarl.experiments.engine`), counts the episodes its runs have
-done, and reads what they wrote (`hmarl.runs.read_episodes`). `compare`, `reproduce` and `study` each build one.
+done, and reads what they wrote (`hmarl.runs.directory.read_episodes`). `compare`, `reproduce` and `study` each build one.
 
 A view's plan file (`reproduce_plan.json`, `study_plan.json`, `compare_plan.json`) holds what it was asked to
 do, so that `--resume DIR` continues it as planned. Every view writes, reads and checks its file through one
@@ -21,12 +21,12 @@ from typing import Any, Generic, TypeVar
 
 import numpy as np
 
-from hmarl import checkpoints
-from hmarl.config import ExperimentConfig
-from hmarl.errors import ConfigError
+from hmarl.errors import ConfigError, DomainError, combine
 from hmarl.files import write_json_atomic
 from hmarl.reader import Reader, Settings
-from hmarl.runs import read_episodes, seed_run
+from hmarl.runs import checkpoints
+from hmarl.runs.config import ExperimentConfig
+from hmarl.runs.directory import read_episodes, seed_run
 
 Group = TypeVar("Group", bound=Settings)
 
@@ -111,8 +111,14 @@ class PlanFile(Generic[Group]):
             raise ConfigError(str(file), "<file>", f"not {self.what}'s plan ({error})") from None
         reader = Reader(str(file), error=ConfigError)
         given = reader.mapping(raw, "<file>")
-        reader.required(given, required(self.fields), "")
-        return reader.settings(self.fields, given, "")
+        mistakes = [reader.fail(name, "missing") for name in required(self.fields) if name not in given]
+        try:
+            plan = reader.settings(self.fields, given, "")
+        except DomainError as error:
+            mistakes.append(error)
+        if mistakes:
+            raise combine(mistakes)
+        return plan
 
     def write(self, out: Path, plan: Group) -> None:
         write_json_atomic(out / self.name, plain(plan))

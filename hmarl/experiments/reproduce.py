@@ -30,7 +30,6 @@ from typing import Any, Literal
 
 import numpy as np
 
-from hmarl.config import ExperimentConfig, load_experiment
 from hmarl.errors import ConfigError
 from hmarl.experiments import engine
 from hmarl.experiments.cluster import RayEngine
@@ -41,7 +40,8 @@ from hmarl.experiments.stats import COMPONENTS, WINDOW, Curves, final_means, lea
 from hmarl.files import write_json_atomic, write_text_atomic
 from hmarl.paths import CONFIGS
 from hmarl.reader import Settings, setting
-from hmarl.runs import run_label
+from hmarl.runs.config import ExperimentConfig, load_experiment
+from hmarl.runs.directory import run_label
 
 Kind = Literal["tabular", "neural", "both"]
 FAMILIES = {
@@ -193,14 +193,7 @@ def _family(
     for name, config in configs.items():
         finals[name] = final_means(curves[name], window)
         summary = learner_summary(curves[name], window)
-        part["learners"][name] = {
-            "experiment": config.name,
-            "mean_last_1000": summary["mean"],
-            "ci95": summary["ci95"],
-            "seeds": summary["seeds"],
-            "components": summary["components"],
-            "per_episode": summary["per_episode"],
-        }
+        part["learners"][name] = {"experiment": config.name, "mean_last_1000": summary.pop("mean"), **summary}
     for baseline in ("verbal_only", "handcoded"):
         part[f"gain_vs_{baseline}"] = paired_gain(finals["joint"], finals[baseline], bootstrap)
         part[f"gain_vs_{baseline}"]["paper"] = PAPER[f"gain_vs_{baseline}"]

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from hmarl.runs import count_column
+from hmarl.runs.directory import count_column
 
 WINDOW = 1000
 """Section 4: "Results from the last 1000 episodes"."""

@@ -1,9 +1,9 @@
 """`hmarl study`: the paper's claim under every reading, with every learner (docs/study.md).
 
-Every named reading of `hmarl.readings.READINGS` is run with every learner of `LEARNERS`, K seeds each, the same
+Every named reading of `hmarl.sim.readings.READINGS` is run with every learner of `LEARNERS`, K seeds each, the same
 seeds (so the same users) across learners and readings. Each run is an ordinary run directory,
 `DIR/runs/{reading}__{learner}__{seed}`, and a study killed at any point continues with `--resume DIR`: finished
-runs are kept, the others continue from their last checkpoint (`hmarl.training.continue_together`), and the
+runs are kept, the others continue from their last checkpoint (`hmarl.runs.training.continue_together`), and the
 result equals the uninterrupted study's. From the runs' episodes.csv files it writes:
 
 - `study.json` and `study.md`: per reading and learner the mean reward over the last 1000 episodes with a 95 %
@@ -28,7 +28,6 @@ from typing import Any
 
 import numpy as np
 
-from hmarl.config import ExperimentConfig, load_experiment
 from hmarl.errors import ConfigError
 from hmarl.experiments import engine
 from hmarl.experiments.cluster import RayEngine
@@ -47,7 +46,8 @@ from hmarl.experiments.stats import (
 from hmarl.files import write_json_atomic, write_text_atomic
 from hmarl.paths import CONFIGS
 from hmarl.reader import Settings, setting
-from hmarl.readings import READINGS
+from hmarl.runs.config import ExperimentConfig, load_experiment
+from hmarl.sim.readings import READINGS
 
 LEARNERS: dict[str, tuple[str, dict[str, Any]]] = {
     "tabular_joint": ("quiz_joint_tabular.yaml", {}),
@@ -72,7 +72,7 @@ class StudyPlan(Settings):
     """What a study was asked to do (`study_plan.json`), so that `--resume` continues it as planned."""
 
     readings: tuple[str, ...] = tuple(READINGS)
-    """Names of `hmarl.readings.READINGS`."""
+    """Names of `hmarl.sim.readings.READINGS`."""
     learners: tuple[str, ...] = tuple(LEARNERS)
     """Names of `LEARNERS` (the ceiling runs with every reading besides them)."""
     seeds: tuple[int, ...] = tuple(range(10))
@@ -113,17 +113,15 @@ def plan(
     checkpoint_every: int | None = None,
 ) -> StudyPlan:
     """A study's plan, every name checked: the readings and learners (default: all), seeds 0..K-1."""
-    chosen_readings = tuple(readings) if readings else tuple(READINGS)
-    chosen_learners = tuple(learners) if learners else tuple(LEARNERS)
-    for flag, names, known in (
-        ("--readings", chosen_readings, READINGS),
-        ("--learners", chosen_learners, LEARNERS),
-    ):
-        for name in names:
-            if name not in known:
-                raise ConfigError("command line", flag, f"unknown name {name!r} (one of: {', '.join(known)})")
-        if len(set(names)) != len(names):
-            raise ConfigError("command line", flag, f"a name given twice: {', '.join(names)}")
+    chosen_readings, chosen_learners = tuple(readings or READINGS), tuple(learners or LEARNERS)
+    try:  # each on its own, so that the error names its flag
+        StudyPlan(readings=chosen_readings)
+    except ValueError as error:
+        raise ConfigError("command line", "--readings", str(error)) from None
+    try:
+        StudyPlan(learners=chosen_learners)
+    except ValueError as error:
+        raise ConfigError("command line", "--learners", str(error)) from None
     if seeds < 1 or episodes < 1:
         raise ConfigError("command line", "--seeds/--episodes", "each must be at least 1")
     if checkpoint_every is not None and checkpoint_every < 1:
@@ -200,14 +198,7 @@ def summarise(runs: Plan, study_plan: StudyPlan, *, bootstrap: int = 10_000) -> 
             curves = runs.curves(label(reading, learner))
             finals[learner] = final_means(curves, window)
             summary = learner_summary(curves, window)
-            measured[learner] = {
-                "mean": summary["mean"],
-                "ci95": summary["ci95"],
-                "seeds": summary["seeds"],
-                "imitation_rate": imitation_rate(curves, window),
-                "components": summary["components"],
-                "per_episode": summary["per_episode"],
-            }
+            measured[learner] = {**summary, "imitation_rate": imitation_rate(curves, window)}
         part["learners"] = measured
         gains: dict[str, Any] = {}
         for joint, kind in JOINT.items():

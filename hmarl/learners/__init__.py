@@ -8,16 +8,10 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from hmarl.learners.base import (
-    AllowedActions,
-    JointAction,
-    Learner,
-    Policy,
-    SubtaskTransition,
-    UpdateStats,
-    smdp_target,
-)
-from hmarl.learners.factory import LearnerGroup, group_learners, make_learner, stamp
+from hmarl.domain.spec import AllowedActions, JointAction
+from hmarl.executor.contract import Learner, Policy, SubtaskTransition, UpdateStats
+from hmarl.learners.base import smdp_target
+from hmarl.learners.factory import LearnerGroup, group_learners, make_learner
 from hmarl.learners.neural_config import NeuralConfig
 from hmarl.learners.tabular import AlphaSchedule, FactoredTabularLearner, TabularConfig, TabularLearner
 
@@ -41,7 +35,6 @@ __all__ = [
     "group_learners",
     "make_learner",
     "smdp_target",
-    "stamp",
 ]
 
 

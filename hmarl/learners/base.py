@@ -1,4 +1,4 @@
-"""The one contract between the hierarchy executor and any learner (tabular or neural), and what they share.
+"""What the learners share (tabular or neural); the contract they keep is `hmarl.executor.contract`.
 
 Both learners choose with the same epsilon-greedy draws (`explore_draw`, then `greedy_position`) and learn towards
 the same SMDP target (`smdp_target`), so that a neural learner built as a table makes exactly the tabular
@@ -7,50 +7,15 @@ learner's choices and updates (the parity tests hold them to it).
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any, NamedTuple, Protocol, TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 
-from hmarl.domain.conditions import State
-from hmarl.domain.spec import AllowedActions, JointAction, Subtask
+from hmarl.domain.spec import JointAction
 
-__all__ = [
-    "AllowedActions",
-    "JointAction",
-    "Learner",
-    "SubtaskTransition",
-    "UpdateStats",
-    "explore_draw",
-    "greedy_position",
-    "smdp_target",
-]
-
-
-class SubtaskTransition(NamedTuple):
-    """One SMDP experience of a subtask: from `state`, `action` ran `tau` primitive steps and earned
-    `reward` = sum_k gamma^k r[t+k+1]; then came `next_state`, where `next_allowed` is allowed. With `terminal`
-    the subtask's episode ended there (no bootstrap); otherwise the target bootstraps from `next_state` over
-    `next_allowed`, which then is never empty."""
-
-    state: State
-    action: JointAction
-    reward: float
-    tau: int
-    next_state: State
-    next_allowed: AllowedActions
-    terminal: bool
-
-
-class UpdateStats(NamedTuple):
-    """What one learning step measured, for logging: the mean absolute TD error and mean Q(s, a) of the samples
-    it learnt from, and the loss that was minimised (None for a table, which minimises none)."""
-
-    td_error: float
-    q: float
-    loss: float | None = None
-    samples: int = 1
+__all__ = ["check_stamp", "epsilon_greedy", "explore_draw", "greedy_position", "smdp_target"]
 
 
 Number = TypeVar("Number")
@@ -84,69 +49,19 @@ def greedy_position(values: list[float] | np.ndarray, rng: np.random.Generator) 
     return tied[int(rng.integers(len(tied)))]
 
 
-class Policy(Protocol):
-    """What a rollout asks of whoever chooses: a learner, or a fixed policy (random, scripted). States are the
-    subtask's own (projected)."""
-
-    def act(
-        self,
-        subtask: Subtask,
-        state: State,
-        allowed: AllowedActions,
-        rng: np.random.Generator,
-        *,
-        explore: bool,
-    ) -> JointAction:
-        """Choose one of `allowed` (never anything else), exploring or greedily."""
-        ...
-
-
-class Learner(Policy, Protocol):
-    """What training, evaluation and checkpoints ask of a learner."""
-
-    gamma: float
-    """The discount of its SMDP targets, gamma**tau; a rollout accumulates the subtasks' returns with the same."""
-
-    def learn(self, subtask: Subtask, transition: SubtaskTransition) -> UpdateStats | None:
-        """Learn from one of the subtask's SMDP transitions; what was measured, if it made an update."""
-        ...
-
-    def end_step(self) -> Sequence[tuple[Subtask, UpdateStats]]:
-        """Called once after each primitive step's transitions were learnt: a learner that updates on a clock
-        of primitive steps (the neural one, from replay) makes its updates here; what each measured."""
-        ...
-
-    kind: str
-    """The `agent.kind` of the experiment file that builds this learner."""
-    state_format: str
-    """How its state is best written: `json` (plain data) or `torch` (holds tensors)."""
-
-    @property
-    def epsilon(self) -> float:
-        """The current exploration rate."""
-        ...
-
-    def value(self, subtask: Subtask, state: State, action: JointAction) -> float:
-        """The learnt Q(state, action) of `subtask`."""
-        ...
-
-    def state_dict(self) -> dict[str, Any]:
-        """Everything needed to continue learning bit for bit."""
-        ...
-
-    def load_state_dict(self, state: Mapping[str, Any]) -> None:
-        """Restore what `state_dict` returned (raises `ValueError` on a mismatch with this learner)."""
-        ...
-
-    def save(self, directory: Path, *, stamp: Mapping[str, Any] | None = None) -> None:
-        """Write what acting needs into a run directory, atomically; `stamp` (what the learner was trained
-        under: domain, kind, gestures allowed) is kept in the file."""
-        ...
-
-    def load(self, directory: Path, *, stamp: Mapping[str, Any] | None = None) -> None:
-        """Read back what `save` wrote; a file that does not fit this learner, or whose stamp differs from
-        `stamp`, raises `ValueError`."""
-        ...
+def epsilon_greedy(
+    pairs: tuple[JointAction, ...],
+    rng: np.random.Generator,
+    epsilon: float | None,
+    values: Callable[[], list[float] | np.ndarray],
+) -> JointAction:
+    """Epsilon-greedy over the allowed `pairs`, as both learners choose: with probability `epsilon` (None: never)
+    a uniform pair, else the pair of the largest of `values()` (computed only then), ties broken at random."""
+    if epsilon is not None:
+        position = explore_draw(len(pairs), rng, epsilon)
+        if position is not None:
+            return pairs[position]
+    return pairs[greedy_position(values(), rng)]
 
 
 def check_stamp(saved: Any, expected: Mapping[str, Any] | None, file: Path) -> None:

@@ -40,21 +40,22 @@ from tensordict.nn import TensorDictModule
 
 from hmarl.domain.analysis import indexed_states
 from hmarl.domain.conditions import State
-from hmarl.domain.spec import Domain, Subtask
+from hmarl.domain.spec import AllowedActions, Domain, JointAction, Subtask
+from hmarl.executor.contract import SubtaskTransition, UpdateStats
 from hmarl.files import write_atomic
-from hmarl.learners.base import (
-    AllowedActions,
-    JointAction,
-    SubtaskTransition,
-    UpdateStats,
-    check_stamp,
-    explore_draw,
-    greedy_position,
+from hmarl.learners.base import check_stamp, epsilon_greedy
+from hmarl.learners.loss import (
+    ACTION,
+    NEXT_MASK,
+    NEXT_OBSERVATION,
+    OBSERVATION,
+    REWARD,
+    STEPS,
+    TERMINATED,
+    SMDPQLoss,
 )
-from hmarl.learners.loss import OBSERVATION, SMDPQLoss
 from hmarl.learners.networks import NetworkShape, NumpyQ, SubtaskQNetwork
 from hmarl.learners.neural_config import NeuralConfig
-from hmarl.learners.replay import Record, as_batch
 from hmarl.learners.stacked import Pending, SubtaskStack, learning_rate, updates_owed
 from hmarl.learners.tabular import TabularConfig
 from hmarl.seeding import RunSeeds
@@ -65,7 +66,7 @@ FILE = "weights.pt"
 _DTYPES = {"float32": torch.float32, "float64": torch.float64}
 
 
-class _SubtaskLearner:
+class SubtaskPart:
     """What one subtask of one learner learns with: network, target, counters; without replay also its own
     optimiser and loss (with replay they are its row of the group's `SubtaskStack`).
 
@@ -141,19 +142,26 @@ class NeuralLearner:
                 self._index[subtask.index] = {state: number for number, state in enumerate(ordered)}
         streams = RunSeeds(seed)
         generator = torch.Generator().manual_seed(streams.integer("weights"))
-        self._learners = [
-            _SubtaskLearner(s, self._shape(s), config, generator, streams.integer("replay", s.index))
+        self.parts = [
+            SubtaskPart(s, self._shape(s), config, generator, streams.integer("replay", s.index))
             for s in domain.subtasks
         ]
         self._split: dict[AllowedActions, tuple[np.ndarray, np.ndarray]] = {}
         self._masks: dict[AllowedActions, torch.Tensor] = {}
         self.steps = 0
         """Primitive steps learnt from (`end_step`): the clock of the updates from replay."""
-        self._window = False
-        self._group: NeuralGroup | None = None
-        self._member = 0
+        self.due = False
+        """Whether the last `end_step` ended a window of `update_every` steps (the group's `update` is owed)."""
+        self.group: NeuralGroup | None = None
+        """The group whose stacks hold this learner's updates from replay (a group of one when alone)."""
+        self.member = 0
+        """This learner's row in its group's stacks."""
         if config.replay:
             NeuralGroup([self])
+
+    def join(self, group: NeuralGroup, member: int) -> None:
+        """Update from now on in `group`'s stacks, as its row `member`."""
+        self.group, self.member = group, member
 
     @classmethod
     def table_equivalent(
@@ -223,10 +231,10 @@ class NeuralLearner:
 
     def module(self, subtask: Subtask) -> TensorDictModule:
         """The subtask's network as a TensorDictModule: `observation` -> `action_value` [.., V * N]."""
-        return self._learners[subtask.index].module
+        return self.parts[subtask.index].module
 
     def network(self, subtask: Subtask) -> SubtaskQNetwork:
-        return self._learners[subtask.index].network
+        return self.parts[subtask.index].network
 
     def encode(self, subtask: Subtask, state: State) -> tuple[int, ...]:
         """The network's input for a projected state: its values, or its number among the indexed states."""
@@ -261,21 +269,20 @@ class NeuralLearner:
         *,
         explore: bool,
     ) -> JointAction:
-        pairs = allowed.pairs
-        if explore:
-            position = explore_draw(len(pairs), rng, self.epsilon)
-            self.choices += 1
-            if position is not None:
-                return pairs[position]
-        verbal, nonverbal = self._parts(allowed)
-        values = self._learners[subtask.index].numpy.values(
-            self.encode(subtask, state), allowed.flat, verbal, nonverbal
-        )
-        return pairs[greedy_position(values, rng)]
+        epsilon = self.epsilon if explore else None
+        self.choices += explore  # the schedule's position counts every exploring choice
+
+        def values() -> np.ndarray:
+            verbal, nonverbal = self._parts(allowed)
+            return self.parts[subtask.index].numpy.values(
+                self.encode(subtask, state), allowed.flat, verbal, nonverbal
+            )
+
+        return epsilon_greedy(allowed.pairs, rng, epsilon, values)
 
     def values(self, subtask: Subtask, state: State) -> np.ndarray:
         """Q(state, ·) of every joint action, as the network computes it: [verbal slots, non-verbal slots]."""
-        network = self._learners[subtask.index].network
+        network = self.parts[subtask.index].network
         with torch.inference_mode():
             q_A = network(torch.tensor([self.encode(subtask, state)]))[0]
         values: np.ndarray = q_A.numpy().reshape(subtask.joint_shape).copy()
@@ -298,7 +305,7 @@ class NeuralLearner:
                 f"{subtask.label}: no joint action is allowed in the non-terminal state "
                 f"{self._shown(subtask, transition.next_state)}, so its value has nothing to take the max of"
             )
-        learner = self._learners[subtask.index]
+        learner = self.parts[subtask.index]
         verbal, nonverbal = transition.action
         observation = self.encode(subtask, transition.state)
         # A terminal next state is never evaluated (and may be one the index does not hold): any input will do.
@@ -309,55 +316,47 @@ class NeuralLearner:
         )
         action = verbal * subtask.joint_shape[1] + nonverbal
         learner.stored += 1
-        if self._group is not None:
-            replay = self._group.stacks[subtask.index].replay
-            mask = replay.mask_number(transition.next_allowed)
-            waiting = Pending(
-                observation,
-                action,
-                transition.reward,
-                transition.tau,
-                next_observation,
-                mask,
-                transition.terminal,
-            )
-            replay.pending[self._member].append(waiting)
+        if self.group is not None:
+            self.group.store(self.member, subtask, transition, observation, action, next_observation)
             return None
-        record = Record(
-            observation,
-            action,
-            transition.reward,
-            transition.tau,
-            next_observation,
-            self._mask(transition.next_allowed),
-            transition.terminal,
+        batch = TensorDict(  # a batch of one, in the replay's layout (TorchRL's keys, `hmarl.learners.loss`)
+            {
+                OBSERVATION: torch.tensor([observation], dtype=torch.long),
+                ACTION: torch.tensor([action], dtype=torch.long),
+                STEPS: torch.tensor([transition.tau], dtype=torch.long),
+                REWARD: torch.tensor([transition.reward], dtype=self._dtype),
+                NEXT_OBSERVATION: torch.tensor([next_observation], dtype=torch.long),
+                NEXT_MASK: self._mask(transition.next_allowed).unsqueeze(0),
+                TERMINATED: torch.tensor([transition.terminal], dtype=torch.bool),
+            },
+            batch_size=[1],
         )
-        return self._update(learner, as_batch([record], self._dtype), visits_key=(observation, action))
+        return self._update(learner, batch, visits_key=(observation, action))
 
     def end_step(self) -> Sequence[tuple[Subtask, UpdateStats]]:
         """The end of a primitive step whose transitions were learnt: after every `update_every`-th, each
         subtask makes the updates from replay it owes (in a group of several learners, the group makes them
         once every learner has stepped: `NeuralGroup.update`). What each update measured."""
-        if self._group is None:
+        if self.group is None:
             return ()
         self.steps += 1
         if self.steps % self.config.update_every == 0:
-            self._window = True
-            if len(self._group.members) == 1:
-                return self._group.update()[0]
+            self.due = True
+            if len(self.group.members) == 1:
+                return self.group.update()[0]
         return ()
 
     def update(self, subtask: Subtask) -> UpdateStats:
         """One update of the subtask's network from a batch of its replay buffer now, owed or not."""
-        if self._group is None:
+        if self.group is None:
             raise ValueError(f"{subtask.label}: a learner without replay updates only from each transition")
         try:
-            return self._group.update_one(self._member, subtask)
+            return self.group.update_one(self.member, subtask)
         except ValueError as error:
             raise ValueError(f"{subtask.label}: {error}") from None
 
     def _update(
-        self, learner: _SubtaskLearner, batch: TensorDict, *, visits_key: tuple[tuple[int, ...], int]
+        self, learner: SubtaskPart, batch: TensorDict, *, visits_key: tuple[tuple[int, ...], int]
     ) -> UpdateStats:
         """One update without replay, from one transition."""
         config = self.config
@@ -394,18 +393,18 @@ class NeuralLearner:
         """Everything needed to continue bit for bit: per subtask the network, target, optimiser, replay buffer
         (with its sampling generator) and counters; the epsilon schedule's position; the settings."""
         subtasks: dict[str, Any] = {}
-        group = self._group
-        for learner in self._learners:
+        group = self.group
+        for learner in self.parts:
             stack = None if group is None else group.stacks[learner.subtask.index]
             subtasks[learner.subtask.name] = {
                 "network": _copied(learner.network.state_dict()),
                 "target": None if learner.target is None else _copied(learner.target.state_dict()),
                 "optimizer": (
-                    stack.optimizer_state(self._member)
+                    stack.optimizer_state(self.member)
                     if stack is not None
                     else learner.optimizer.state_dict()  # type: ignore[union-attr]
                 ),
-                "replay": None if stack is None else stack.replay.state(self._member),
+                "replay": None if stack is None else stack.replay.state(self.member),
                 "stored": learner.stored,
                 "updates": learner.updates,
                 "visits": [[list(s), a, n] for (s, a), n in learner.visits.items()],
@@ -427,12 +426,12 @@ class NeuralLearner:
         for learner, part in self._matching(state).items():
             try:
                 self._load_networks(learner, part)
-                if self._group is None:
+                if self.group is None:
                     learner.optimizer.load_state_dict(part["optimizer"])  # type: ignore[union-attr]
                 else:
-                    stack = self._group.stacks[learner.subtask.index]
-                    stack.optimizer_load(self._member, part["optimizer"])
-                    stack.replay.load_state(self._member, part["replay"])
+                    stack = self.group.stacks[learner.subtask.index]
+                    stack.optimizer_load(self.member, part["optimizer"])
+                    stack.replay.load_state(self.member, part["replay"])
                 learner.stored = int(part["stored"])
                 learner.updates = int(part["updates"])
                 learner.visits = {(tuple(s), int(a)): int(n) for s, a, n in part["visits"]}
@@ -440,9 +439,9 @@ class NeuralLearner:
                 raise ValueError(f"{learner.subtask.label}: the saved state does not fit ({error})") from None
         self.choices = int(state["choices"])
         self.steps = int(state.get("steps", 0))
-        self._window = False
+        self.due = False
 
-    def _matching(self, state: Mapping[str, Any]) -> dict[_SubtaskLearner, Mapping[str, Any]]:
+    def _matching(self, state: Mapping[str, Any]) -> dict[SubtaskPart, Mapping[str, Any]]:
         """Each subtask's part of a saved state, once the state is known to be this learner's."""
         if state.get("kind") != self.kind:
             raise ValueError(f"saved by a {state.get('kind')!r} learner, not a neural one")
@@ -455,7 +454,7 @@ class NeuralLearner:
         saved = state.get("subtasks")
         if not isinstance(saved, Mapping) or set(saved) != {s.name for s in self.domain.subtasks}:
             raise ValueError("saved for other subtasks than this domain's")
-        return {learner: saved[learner.subtask.name] for learner in self._learners}
+        return {learner: saved[learner.subtask.name] for learner in self.parts}
 
     def _indexed(self) -> dict[str, list[list[int]] | None]:
         return {
@@ -463,7 +462,7 @@ class NeuralLearner:
             for s in self.domain.subtasks
         }
 
-    def _load_networks(self, learner: _SubtaskLearner, part: Mapping[str, Any]) -> None:
+    def _load_networks(self, learner: SubtaskPart, part: Mapping[str, Any]) -> None:
         for name, tensor in part["network"].items():
             if not bool(torch.isfinite(tensor).all()):
                 raise ValueError(
@@ -485,7 +484,7 @@ class NeuralLearner:
                 "network": _copied(learner.network.state_dict()),
                 "target": None if learner.target is None else _copied(learner.target.state_dict()),
             }
-            for learner in self._learners
+            for learner in self.parts
         }
         write_atomic(directory / FILE, lambda stream: torch.save(state, stream))
 
@@ -536,11 +535,11 @@ class NeuralGroup:
             raise ValueError("a group's learners must share one domain and one configuration")
         if not first.config.replay:
             raise ValueError("only learners with replay update in batches")
-        saved = [None if m._group is None else m.state_dict() for m in members]
+        saved = [None if m.group is None else m.state_dict() for m in members]
         self.members = list(members)
         self.stacks: list[SubtaskStack] = []
         for subtask in first.domain.subtasks:
-            parts = [m._learners[subtask.index] for m in members]
+            parts = [m.parts[subtask.index] for m in members]
             targets = [p.target for p in parts if p.target is not None]
             self.stacks.append(
                 SubtaskStack(
@@ -553,28 +552,52 @@ class NeuralGroup:
             for part in parts:
                 part.numpy = NumpyQ(part.network)
         for number, (member, state) in enumerate(zip(members, saved, strict=True)):
-            member._group, member._member = self, number
+            member.join(self, number)
             if state is not None:
                 member.load_state_dict(state)
+
+    def store(
+        self,
+        member: int,
+        subtask: Subtask,
+        transition: SubtaskTransition,
+        observation: tuple[int, ...],
+        action: int,
+        next_observation: tuple[int, ...],
+    ) -> None:
+        """Keep one encoded SMDP transition of a member's subtask for its replay (written at the next update)."""
+        replay = self.stacks[subtask.index].replay
+        mask = replay.mask_number(transition.next_allowed)
+        replay.pending[member].append(
+            Pending(
+                observation,
+                action,
+                transition.reward,
+                transition.tau,
+                next_observation,
+                mask,
+                transition.terminal,
+            )
+        )
 
     def update(self) -> list[list[tuple[Subtask, UpdateStats]]]:
         """The updates owed by every learner whose `end_step` ended a window of `update_every` steps, a batched
         call per subtask; per learner, what each of its updates measured."""
         members = self.members
-        ready = [m._window for m in members]
+        ready = [m.due for m in members]
         measured: list[list[tuple[Subtask, UpdateStats]]] = [[] for _ in members]
         if not any(ready):
             return measured
         config = members[0].config
         for stack, subtask in zip(self.stacks, members[0].domain.subtasks, strict=True):
             if config.update_clock == "steps":
-                parts = [m._learners[subtask.index] for m in members]
+                parts = [m.parts[subtask.index] for m in members]
                 due = [r and p.stored >= config.learning_starts for r, p in zip(ready, parts, strict=True)]
                 if any(due):
                     self._apply(stack, subtask, due, measured)
                 continue
             while True:
-                parts = [m._learners[subtask.index] for m in members]
+                parts = [m.parts[subtask.index] for m in members]
                 due = [
                     r and updates_owed(config, p.stored) > p.updates
                     for r, p in zip(ready, parts, strict=True)
@@ -583,7 +606,7 @@ class NeuralGroup:
                     break
                 self._apply(stack, subtask, due, measured)
         for member in members:
-            member._window = False
+            member.due = False
         return measured
 
     def update_one(self, member: int, subtask: Subtask) -> UpdateStats:
@@ -600,7 +623,7 @@ class NeuralGroup:
         due: list[bool],
         measured: list[list[tuple[Subtask, UpdateStats]]],
     ) -> None:
-        parts = [m._learners[subtask.index] for m in self.members]
+        parts = [m.parts[subtask.index] for m in self.members]
         config = self.members[0].config
         stats = stack.update(due, [learning_rate(config, p.updates) for p in parts])
         for number, (part, result) in enumerate(zip(parts, stats, strict=True)):

@@ -36,7 +36,7 @@ from tensordict import TensorDict
 from torch import nn
 
 from hmarl.domain.spec import AllowedActions
-from hmarl.learners.base import UpdateStats
+from hmarl.executor.contract import UpdateStats
 from hmarl.learners.loss import (
     ACTION,
     NEXT_MASK,

@@ -32,18 +32,10 @@ from typing import Any, Literal
 import numpy as np
 
 from hmarl.domain.conditions import State
-from hmarl.domain.spec import Domain, Subtask
+from hmarl.domain.spec import AllowedActions, Domain, JointAction, Subtask
+from hmarl.executor.contract import SubtaskTransition, UpdateStats
 from hmarl.files import write_json_atomic
-from hmarl.learners.base import (
-    AllowedActions,
-    JointAction,
-    SubtaskTransition,
-    UpdateStats,
-    check_stamp,
-    explore_draw,
-    greedy_position,
-    smdp_target,
-)
+from hmarl.learners.base import check_stamp, epsilon_greedy, smdp_target
 from hmarl.reader import Settings, setting
 
 AlphaSchedule = Literal["subtask_updates", "visits", "constant"]
@@ -106,11 +98,8 @@ class TabularLearner:
         explore: bool,
     ) -> JointAction:
         pairs = allowed.pairs
-        if explore:
-            position = explore_draw(len(pairs), rng, self.epsilon)
-            if position is not None:
-                return pairs[position]
-        return pairs[greedy_position(self.pair_values(subtask, state, pairs), rng)]
+        epsilon = self.epsilon if explore else None
+        return epsilon_greedy(pairs, rng, epsilon, lambda: self.pair_values(subtask, state, pairs))
 
     def pair_values(self, subtask: Subtask, state: State, pairs: tuple[JointAction, ...]) -> list[float]:
         """Q(state, a) for each joint action of `pairs`, in order."""

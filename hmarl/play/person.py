@@ -21,9 +21,9 @@ from hmarl.domain.conditions import State
 from hmarl.domain.spec import Domain
 from hmarl.play.io import Person, Robot
 from hmarl.play.understanding import Expecting, Understood, understand
-from hmarl.render import DialogueContext, fill
 from hmarl.sim.config import Question, SimConfig
 from hmarl.sim.quiz import UserProfile, UserTurn
+from hmarl.sim.render import DialogueContext, fill
 
 ATTEMPTS = 3
 """Replies read before an unclear one is taken as an acknowledgement."""

@@ -17,19 +17,20 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
-from hmarl import checkpoints
-from hmarl.baselines import make_restriction
-from hmarl.config import ExperimentConfig
+from hmarl.domain.baselines import make_restriction
 from hmarl.domain.spec import Domain
 from hmarl.envs.dialogue import DialogueEnv
 from hmarl.errors import ConfigError
-from hmarl.evaluation import load_run
 from hmarl.executor import Executor, Step
-from hmarl.learners import Learner, stamp
+from hmarl.learners import Learner
 from hmarl.play.io import Person, PersonLeft, Robot
 from hmarl.play.person import PersonUser
 from hmarl.play.understanding import QUIZ_ACTS, Expecting, understand
-from hmarl.runs import prepare, write_config, write_run_info
+from hmarl.runs import checkpoints
+from hmarl.runs.config import ExperimentConfig
+from hmarl.runs.directory import prepare, write_config, write_run_info
+from hmarl.runs.evaluation import load_run
+from hmarl.runs.factory import stamp
 from hmarl.seeding import RunSeeds
 from hmarl.sim.config import load_sim_config
 

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from hmarl.baselines import handcoded
+from hmarl.domain.baselines import handcoded
 from hmarl.domain.conditions import Condition, parse_condition, value_text
 from hmarl.domain.loader import load_domain
 from hmarl.domain.spec import Domain

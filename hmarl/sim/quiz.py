@@ -5,7 +5,7 @@ P(user gesture | system gesture), an equally distributed 20 % recognition error 
 and confidence scores from Beta(6, 2) for a good recognition and Beta(2, 6) for a bad one. Users differ
 (section 4): each has its own preferred gesture per verbal act, its own ability to answer, its own
 inclination to switch roles or stop. How preferences relate to the intuitive combinations, and whether they
-drive the user's gesture at all, is the `Reading`'s (`hmarl.readings`). All randomness comes from the generator
+drive the user's gesture at all, is the `Reading`'s (`hmarl.sim.readings`). All randomness comes from the generator
 passed in.
 """
 
@@ -19,9 +19,9 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from hmarl.domain.conditions import State
-from hmarl.readings import Reading
 from hmarl.sim.config import SAME_GESTURE, Distribution, Question, SimConfig
 from hmarl.sim.draws import Draws
+from hmarl.sim.readings import Reading
 
 
 @dataclass(frozen=True, slots=True)

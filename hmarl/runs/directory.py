@@ -5,7 +5,7 @@
                       `hmarl train DIR/config.yaml` runs it again
       run.json        the same configuration, the seed, the episodes planned, the hmarl version
       episodes.csv    one row per episode, appended as training goes and flushed at every checkpoint
-      checkpoints/    episode-00001000.ckpt, ...: the last `train.keep_checkpoints` (see `hmarl.checkpoints`)
+      checkpoints/    episode-00001000.ckpt, ...: the last `train.keep_checkpoints` (see `hmarl.runs.checkpoints`)
       events.out.tfevents.*   TensorBoard's (`tensorboard --logdir DIR`)
       qtables.json or weights.pt   the learner, written when training ends
 
@@ -33,15 +33,16 @@ import numpy as np
 import yaml
 
 from hmarl import __version__
-from hmarl.config import ExperimentConfig, parse_experiment
+from hmarl.runs.config import ExperimentConfig, parse_experiment
 from hmarl.errors import ConfigError
 from hmarl.executor import EpisodeStats
 from hmarl.files import write_json_atomic, write_text_atomic
+from hmarl.learners.factory import LEARNER_FILES
 
 RUN_INFO = "run.json"
 GROUP = "group.json"
 """What a directory of K seeds trained in one process holds beside their run directories: the seeds and runs."""
-RUN_FILES = ("config.yaml", RUN_INFO, GROUP, "episodes.csv", "checkpoints", "qtables.json", "weights.pt")
+RUN_FILES = ("config.yaml", RUN_INFO, GROUP, "episodes.csv", "checkpoints", *LEARNER_FILES)
 """What a run directory holds (with TensorBoard's event files)."""
 
 
@@ -57,9 +58,14 @@ def seed_run(root: Path, label: str, seed: int) -> Path:
 
 
 def default_directory(experiment: str, kind: str, seed: int, *, root: Path = Path("runs")) -> Path:
-    """runs/{experiment}__{kind}__{seed}__{time}, unique: a second run started in the same second gets -2."""
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    base = root / f"{seed_run(root, f'{experiment}__{kind}', seed).name}__{stamp}"
+    """runs/{experiment}__{kind}__{seed}__{time}: a run's default directory (`stamped`)."""
+    return stamped(seed_run(root, f"{experiment}__{kind}", seed).name, root=root)
+
+
+def stamped(label: str, *, root: Path = Path("runs")) -> Path:
+    """runs/{label}__{time}, made now and unique: a second one started in the same second gets -2. Every
+    command's default output directory."""
+    base = root / f"{label}__{time.strftime('%Y%m%d-%H%M%S')}"
     candidate, number = base, 1
     while True:
         try:
@@ -72,7 +78,7 @@ def default_directory(experiment: str, kind: str, seed: int, *, root: Path = Pat
 
 def holds_learner(directory: Path) -> bool:
     """Whether a run's learner was saved: the run was trained to its end."""
-    return any((directory / name).is_file() for name in ("qtables.json", "weights.pt"))
+    return any((directory / name).is_file() for name in LEARNER_FILES)
 
 
 def holds_a_run(directory: Path) -> bool:

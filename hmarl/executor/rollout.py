@@ -6,55 +6,37 @@ pushed, a primitive joint action is executed. What the hierarchy does after each
 terminations, which actions in progress completed and how each bootstraps, the step cap's truncation) is the pure
 stepper of `hmarl.domain.hierarchy` (`descend`, `accumulate`, `advance`).
 
-`Executor.rollout` yields each primitive step (`Step`) with the SMDP transitions it completed; a learner learns
-from them before the next choice is made:
+`Executor.rollout` yields each primitive step (`Step`) with the SMDP transitions it completed, and nothing is
+written back into it; a learner learns from them before the next choice is made, through the one function every
+learning loop calls (`hmarl.executor.contract.learn_from`):
 
     episode = executor.rollout(rng, seed=seed)
     for step in episode:
-        for subtask, transition in step.transitions:
-            learner.learn(subtask, transition)
-        learner.end_step()
+        measured = learn_from(learner, step.transitions)
     episode.stats
 
 `Executor.run_episode` is that loop, with an observer that sees every step (transcripts, play, monitoring):
-training, evaluation, `hmarl simulate` and `hmarl play` run on it, with learning and exploring as flags. The
-executor owns the cap on an episode's primitive steps. It knows nothing about tables or networks: learners
-implement `hmarl.learners.Learner`.
+evaluation, `hmarl simulate`, `hmarl play` and the benchmarks run on it, with learning and exploring as flags;
+training steps several runs' rollouts in lock-step with the same `learn_from`. The executor owns the cap on an
+episode's primitive steps. It knows nothing about tables or networks: learners implement
+`hmarl.executor.contract.Learner`, and worlds `hmarl.envs.base.PrimitiveEnv`.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, NamedTuple, Protocol, cast
+from typing import Any, NamedTuple, cast
 
 import numpy as np
 
-from hmarl.baselines import Restriction, make_restriction
+from hmarl.domain.baselines import Restriction
 from hmarl.domain.conditions import State
 from hmarl.domain.hierarchy import Completion, ControlChange, Frame, Stack, accumulate, advance, descend
-from hmarl.domain.spec import Domain, Subtask
-from hmarl.learners.base import AllowedActions, JointAction, Learner, Policy, SubtaskTransition, UpdateStats
-
-if TYPE_CHECKING:
-    from hmarl.config import ExperimentConfig
-
-
-class PrimitiveEnv(Protocol):
-    """What the executor needs of an environment: `QuizEnv` and `BoundEnv` both are one."""
-
-    domain: Domain
-    state: State
-
-    def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[Any, dict[str, Any]]: ...
-
-    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]: ...
-
-    def reset_to(self, state: State) -> Any:
-        """Start an episode in the full state `state`."""
-        ...
+from hmarl.domain.spec import AllowedActions, JointAction, Subtask
+from hmarl.envs.base import PrimitiveEnv
+from hmarl.executor.contract import Learner, Policy, SubtaskTransition, UpdateStats, learn_from
 
 
 class Step(NamedTuple):
@@ -225,17 +207,13 @@ class Executor:
         transitions if `learn`, and telling `observer` each step."""
         episode = self.rollout(rng, explore=explore, seed=seed, start=start)
         learner = cast(Learner, self.learner)  # only asked to learn when `learn`
+        measured: list[tuple[str, UpdateStats]] = []
         for step in episode:
             if learn:
-                for subtask, transition in step.transitions:
-                    measured = learner.learn(subtask, transition)
-                    if measured is not None:
-                        episode.measured.append((subtask.name, measured))
-                for subtask, measured in learner.end_step():
-                    episode.measured.append((subtask.name, measured))
+                measured += learn_from(learner, step.transitions)
             if observer is not None:
                 observer(step)
-        return episode.stats
+        return dataclasses.replace(episode.stats, measured=tuple(measured)) if measured else episode.stats
 
     def transition(self, completion: Completion, full: State) -> SubtaskTransition:
         """A completed frame's SMDP transition into the full state `full`, with what it bootstraps on."""
@@ -274,8 +252,6 @@ class Rollout:
         start: State | None,
     ) -> None:
         self.executor = executor
-        self.measured: list[tuple[str, UpdateStats]] = []
-        """What the learner measured while learning from this episode (the consumer adds to it)."""
         self._stats: EpisodeStats | None = None
         self._steps = self._walk(rng, explore, seed, start)
 
@@ -359,16 +335,4 @@ class Rollout:
             truncated=truncated,
             components=components,
             counts=counts,
-            measured=tuple(self.measured),
         )
-
-
-def make_executor(config: ExperimentConfig, policy: Policy, env: PrimitiveEnv) -> Executor:
-    """The executor of an experiment: its step cap and its baseline's gesture restriction."""
-    return Executor(
-        env,
-        policy,
-        gamma=config.agent.learner.gamma,
-        max_steps=config.env.max_steps,
-        restriction=make_restriction(config, env),
-    )

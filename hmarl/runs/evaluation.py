@@ -15,14 +15,15 @@ from typing import Any
 
 import numpy as np
 
-from hmarl import checkpoints
-from hmarl.config import ExperimentConfig, parse_experiment
-from hmarl.envs import make_env
+from hmarl.runs import checkpoints
+from hmarl.runs.config import ExperimentConfig, parse_experiment
+from hmarl.runs.factory import make_env
 from hmarl.envs.bound import BoundEnv
 from hmarl.errors import ConfigError
-from hmarl.executor import make_executor
-from hmarl.learners import Learner, make_learner, stamp
-from hmarl.runs import read_run_info
+from hmarl.runs.factory import make_executor
+from hmarl.learners import Learner, make_learner
+from hmarl.runs.factory import stamp
+from hmarl.runs.directory import holds_learner, read_run_info
 from hmarl.seeding import RunSeeds
 
 DEFAULT_SEED = 1_000_003
@@ -57,7 +58,7 @@ def load_run(path: Path) -> tuple[ExperimentConfig, int, Learner]:
         learner.load(path, stamp=stamp(config))
     except ValueError as error:
         latest = checkpoints.latest(path)
-        if latest is None or any((path / name).exists() for name in ("qtables.json", "weights.pt")):
+        if latest is None or holds_learner(path):
             raise ConfigError(str(path), f"agent ({config.agent.kind})", str(error)) from None
         return _from_checkpoint(latest)
     return config, seed, learner

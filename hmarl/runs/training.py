@@ -2,8 +2,8 @@
 
 The pieces are built by the factories beside what they make (`make_env`, `make_learner`, `make_executor`).
 `train` runs a new run into a run directory
-(`hmarl.runs`): episodes.csv grows as it goes, TensorBoard points (`hmarl.monitor`), a checkpoint
-every `train.checkpoint_every` (`hmarl.checkpoints`), the learner's files at the end. `resume` continues a run
+(`hmarl.runs.directory`): episodes.csv grows as it goes, TensorBoard points (`hmarl.runs.monitor`), a checkpoint
+every `train.checkpoint_every` (`hmarl.runs.checkpoints`), the learner's files at the end. `resume` continues a run
 from its last checkpoint exactly as if it had never stopped: the rows the stopped run wrote after that checkpoint
 are dropped and made again, the same. Ctrl-C (SIGINT) stops at the end of the episode under way, with a
 checkpoint. Nothing here depends on which learner it is.
@@ -17,24 +17,28 @@ import json
 import signal
 import threading
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import FrameType
 from typing import Any
 
 import numpy as np
 
-from hmarl import checkpoints
-from hmarl.config import ExperimentConfig, parse_experiment
+from hmarl.runs import checkpoints
+from hmarl.runs.config import ExperimentConfig, parse_experiment
 from hmarl.domain.spec import Subtask
-from hmarl.envs import make_env
+from hmarl.runs.factory import make_env
 from hmarl.errors import ConfigError
-from hmarl.executor import EpisodeStats, Executor, PrimitiveEnv, Rollout, Step, make_executor
+from hmarl.executor import EpisodeStats, Executor, Rollout, Step
+from hmarl.executor.contract import learn_from
+from hmarl.envs.base import PrimitiveEnv
+from hmarl.runs.factory import make_executor
 from hmarl.files import write_json_atomic
-from hmarl.learners import Learner, UpdateStats, group_learners, make_learner, stamp
-from hmarl.monitor import Monitor
+from hmarl.learners import Learner, UpdateStats, group_learners, make_learner
+from hmarl.runs.factory import stamp
+from hmarl.runs.monitor import Monitor
 from hmarl.random_state import generator_from, generator_state
-from hmarl.runs import (
+from hmarl.runs.directory import (
     GROUP,
     RUN_INFO,
     EpisodeLog,
@@ -121,6 +125,8 @@ class _Session:
 
     rollout: Rollout | None = None
     _steps: Iterator[Step] | None = None
+    _measured: list[tuple[str, UpdateStats]] = field(default_factory=list)
+    """What the learner measured in the episode under way, by subtask name."""
 
     def advance(self) -> bool:
         """One more primitive step of the episode under way (the first step of a new one if none is, the run's
@@ -131,28 +137,21 @@ class _Session:
                 self.rng, seed=RunSeeds(self.seed).integer("dialogues") if first else None
             )
             self._steps = iter(self.rollout)
-        assert self.rollout is not None
         step = next(self._steps)
-        learner, measured = self.learner, self.rollout.measured
-        for subtask, transition in step.transitions:
-            stats = learner.learn(subtask, transition)
-            if stats is not None:
-                measured.append((subtask.name, stats))
-        for subtask, stats in learner.end_step():
-            measured.append((subtask.name, stats))
+        self._measured += learn_from(self.learner, step.transitions)
         return step.truncated or not step.change.stack
 
     def measured(self, updates: Sequence[tuple[Subtask, UpdateStats]]) -> None:
         """What a group's batched updates measured for this run, in the step just taken."""
-        assert self.rollout is not None
-        self.rollout.measured.extend((subtask.name, stats) for subtask, stats in updates)
+        self._measured += [(subtask.name, stats) for subtask, stats in updates]
 
     def finish(self) -> EpisodeStats:
         """Close the episode that ended with the last step, and log it."""
         assert self._steps is not None and self.rollout is not None
         next(self._steps, None)
-        stats = self.rollout.stats
+        stats = dataclasses.replace(self.rollout.stats, measured=tuple(self._measured))
         self.rollout = self._steps = None
+        self._measured = []
         self.log.write(self.done, stats)
         self.rewards.append(stats.reward)
         self.done += 1

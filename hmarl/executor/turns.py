@@ -13,14 +13,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hmarl.baselines import Restriction
+from hmarl.domain.baselines import Restriction
 from hmarl.domain.conditions import State
-from hmarl.domain.spec import Subtask
+from hmarl.domain.spec import AllowedActions, JointAction, Subtask
 from hmarl.envs.dialogue import DialogueEnv, RewardComponents
 from hmarl.executor import Executor, Step
-from hmarl.learners.base import AllowedActions, JointAction, Policy
-from hmarl.render import DialogueContext, fill
+from hmarl.executor.contract import Policy
 from hmarl.seeding import RunSeeds
+from hmarl.sim.render import DialogueContext, fill
 
 
 @dataclass(frozen=True)

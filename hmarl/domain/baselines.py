@@ -23,15 +23,32 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import Any, Protocol
 
 from hmarl.domain.spec import AllowedActions, Domain, JointAction, Subtask
 from hmarl.errors import ConfigError
 from hmarl.reader import Reader
 from hmarl.yamlio import load_yaml
 
-if TYPE_CHECKING:
-    from hmarl.config import ExperimentConfig
+
+class Gestures(Protocol):
+    """What a baseline is chosen by: an experiment's `agent` group (`agent.nonverbal`, `agent.handcoded`)."""
+
+    @property
+    def nonverbal(self) -> str: ...
+
+    @property
+    def handcoded(self) -> Path | None: ...
+
+
+class Chosen(Protocol):
+    """An experiment, as far as its baseline goes: its file (for errors) and its `agent` group."""
+
+    @property
+    def file(self) -> str: ...
+
+    @property
+    def agent(self) -> Gestures: ...
 
 
 class Restriction(Protocol):
@@ -144,7 +161,7 @@ def handcoded(domain: Domain, path: str | Path) -> GestureRestriction:
     return GestureRestriction("handcoded", tuple(gestures), domain.none_gesture)
 
 
-def make_restriction(config: ExperimentConfig, env: Any) -> Restriction | None:
+def make_restriction(config: Chosen, env: Any) -> Restriction | None:
     """The gesture restriction of the experiment's `agent.nonverbal` over `env` (a `PrimitiveEnv`, whom the
     oracle asks what the user would do; a `Domain` does for every other baseline); None for the joint learner,
     which chooses its gestures."""

@@ -42,7 +42,7 @@ from tensorboard.compat.proto.tensor_shape_pb2 import TensorShapeProto
 from tensorboard.plugins.text.plugin_data_pb2 import TextPluginData
 
 from hmarl.executor import EpisodeStats
-from hmarl.runs import count_column
+from hmarl.runs.directory import count_column
 
 MIN_POINTS = 100
 """The fewest points a curve gets in a run of at least that many episodes."""

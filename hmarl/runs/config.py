@@ -25,11 +25,11 @@ from typing import Any, Literal
 
 import yaml
 
-from hmarl.errors import ConfigError, DomainError
+from hmarl.errors import ConfigError, DomainError, combine
 from hmarl.learners.neural_config import NeuralConfig
 from hmarl.learners.tabular import TabularConfig
 from hmarl.reader import Reader, Settings, setting
-from hmarl.readings import Reading, UserMode
+from hmarl.sim.readings import Reading, UserMode
 from hmarl.yamlio import StrictLoader, load_yaml
 
 NonverbalMode = Literal["joint", "verbal_only", "handcoded", "oracle"]
@@ -47,7 +47,7 @@ class EnvConfig(Settings):
     max_steps: int = setting(200, low=1)
     """Cap on primitive steps per episode (a truncation)."""
     reading: Reading = field(default_factory=Reading)
-    """The simulator's and the reward's open choices (`hmarl.readings`, docs/simulator.md)."""
+    """The simulator's and the reward's open choices (`hmarl.sim.readings`, docs/simulator.md)."""
 
 
 @dataclass(frozen=True)
@@ -56,7 +56,7 @@ class AgentConfig(Settings):
     """Which learner: the tabular reference or the neural variant, configured by the group of that name."""
     nonverbal: NonverbalMode = "joint"
     """`joint` learns gestures; `verbal_only` never gestures; `handcoded` takes them from `handcoded`; `oracle`
-    takes the gesture most likely to be imitated from the simulated user (a reading's ceiling, `hmarl.baselines`)."""
+    takes the gesture most likely to be imitated from the simulated user (a reading's ceiling, `hmarl.domain.baselines`)."""
     handcoded: Path | None = None
     """The verbal-action-to-gesture mapping file of the hand-coded baseline."""
     tabular: TabularConfig = field(default_factory=TabularConfig)
@@ -81,7 +81,7 @@ class TrainConfig(Settings):
     """How many of the latest checkpoints are kept."""
     log_every: int = setting(50, low=1)
     """The most episodes aggregated into one TensorBoard point; a shorter run gets a point every episodes / 100
-    so that its curves have 100 points, and early points at episodes 1, 2, 4, ... (`hmarl.monitor`)."""
+    so that its curves have 100 points, and early points at episodes 1, 2, 4, ... (`hmarl.runs.monitor`)."""
 
 
 @dataclass(frozen=True)
@@ -91,6 +91,11 @@ class ExperimentConfig:
     env: EnvConfig
     agent: AgentConfig
     train: TrainConfig
+
+    @property
+    def learner(self) -> TabularConfig | NeuralConfig:
+        """The settings of the learner `agent.kind` names."""
+        return self.agent.learner
 
     def as_dict(self, *, relative_to: Path | None = None) -> dict[str, Any]:
         """Plain data in the file's layout, with only the chosen learner's group; paths as text, relative to
@@ -125,10 +130,15 @@ def load_experiment(path: str | Path, *, overrides: Sequence[tuple[str, Any, str
     try:
         return parse_experiment(raw, file=file, base=Path(path).parent)
     except ConfigError as error:
-        for key, _, given in overrides:
-            if error.key == key or error.key.startswith(f"{key}."):
-                raise ConfigError(given, error.key, error.message) from None
-        raise
+        raise combine([_where_given(mistake, overrides) for mistake in error.every()]) from None
+
+
+def _where_given(mistake: DomainError, overrides: Sequence[tuple[str, Any, str]]) -> DomainError:
+    """A mistake in an overridden setting, named where the override was given (`--set k=v`, say)."""
+    for key, _, given in overrides:
+        if mistake.key == key or mistake.key.startswith(f"{key}."):
+            return ConfigError(given, mistake.key, mistake.message)
+    return type(mistake)(mistake.file, mistake.key, mistake.message)
 
 
 def parse_override(text: str) -> tuple[str, Any]:
@@ -158,36 +168,28 @@ def _set(raw: dict[str, Any], key: str, value: Any, given: str) -> None:
 
 
 def parse_experiment(raw: Any, *, file: str, base: Path) -> ExperimentConfig:
-    """An experiment from its YAML document; paths are relative to `base`."""
+    """An experiment from its YAML document; paths are relative to `base`. Every mistake in it is found before
+    any is raised (one error lists them all)."""
     reader = Reader(file, error=ConfigError)
     top = reader.mapping(raw, "<document>")
-    reader.keys(top, ("experiment", "env", "agent", "train"), "")
+    known = ("experiment", "env", "agent", "train")
+    mistakes: list[DomainError] = [
+        reader.fail(str(name), f"unknown key (expected one of: {', '.join(sorted(known))})")
+        for name in top
+        if name not in known
+    ]
     if not isinstance(top.get("experiment"), str) or not top["experiment"]:
-        raise reader.fail("experiment", f"expected the experiment's name, got {top.get('experiment')!r}")
-    env_raw = reader.mapping(top.get("env"), "env")
-    agent_raw = reader.mapping(top.get("agent") or {}, "agent")
-
-    reader.keys(env_raw, (f.name for f in dataclasses.fields(EnvConfig)), "env")
-    reader.required(env_raw, ("domain",), "env")
-    simple_env = {k: v for k, v in env_raw.items() if k in ("users", "max_steps")}
-    env = dataclasses.replace(
-        reader.settings(EnvConfig, simple_env, "env", defaults={"domain": Path()}),
-        domain=reader.path(env_raw["domain"], "env.domain", base=base),
-        sim=reader.path(env_raw["sim"], "env.sim", base=base) if env_raw.get("sim") is not None else None,
-        reading=reader.settings(Reading, env_raw.get("reading"), "env.reading"),
-    )
-
-    reader.keys(agent_raw, (f.name for f in dataclasses.fields(AgentConfig)), "agent")
-    simple_agent = {k: v for k, v in agent_raw.items() if k in ("kind", "nonverbal")}
-    agent = reader.settings(AgentConfig, simple_agent, "agent")
-    handcoded = agent_raw.get("handcoded")
-    if agent.nonverbal == "handcoded" and handcoded is None:
-        raise reader.fail("agent.handcoded", "missing: the hand-coded baseline needs its gesture mapping")
-    agent = dataclasses.replace(
-        agent,
-        handcoded=reader.path(handcoded, "agent.handcoded", base=base) if handcoded is not None else None,
-        tabular=reader.settings(TabularConfig, agent_raw.get("tabular"), "agent.tabular"),
-        neural=reader.settings(NeuralConfig, agent_raw.get("neural"), "agent.neural"),
-    )
-    train = reader.settings(TrainConfig, top.get("train"), "train")
-    return ExperimentConfig(name=top["experiment"], file=file, env=env, agent=agent, train=train)
+        mistakes.append(reader.fail("experiment", f"expected the experiment's name, got {top.get('experiment')!r}"))
+    agent_raw = top.get("agent") or {}
+    if isinstance(agent_raw, dict) and agent_raw.get("nonverbal") == "handcoded" and agent_raw.get("handcoded") is None:
+        mistakes.append(reader.fail("agent.handcoded", "missing: the hand-coded baseline needs its gesture mapping"))
+    groups: dict[str, Any] = {}
+    for name, cls, given in (("env", EnvConfig, top.get("env")), ("agent", AgentConfig, agent_raw), ("train", TrainConfig, top.get("train"))):
+        try:
+            given = reader.mapping(given, name) if name == "env" else given
+            groups[name] = reader.settings(cls, given, name, base=base)
+        except DomainError as error:
+            mistakes.append(error)
+    if mistakes:
+        raise combine(mistakes)
+    return ExperimentConfig(name=top["experiment"], file=file, **groups)
