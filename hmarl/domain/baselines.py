@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any, Protocol
 
 from hmarl.domain.spec import AllowedActions, Domain, JointAction, Subtask
-from hmarl.errors import ConfigError
+from hmarl.errors import ConfigError, combine
 from hmarl.reader import Reader
 from hmarl.yamlio import load_yaml
 
@@ -137,28 +137,40 @@ def verbal_only(domain: Domain) -> GestureRestriction:
     return GestureRestriction("verbal_only", (domain.none_gesture,) * len(domain.verbal), domain.none_gesture)
 
 
-def handcoded(domain: Domain, path: str | Path) -> GestureRestriction:
-    """Load a mapping file `{gestures: {VerbalAction: Gesture, ...}}` that covers every verbal action."""
+def gesture_file(domain: Domain, path: str | Path) -> tuple[int, ...]:
+    """A gesture file `{gestures: {VerbalAction: Gesture, ...}}`, one gesture for every verbal action of the
+    domain: the hand-coded baseline's, and the users' intuitive conventions of a simulator file. Every
+    mistake in it is reported in one error, each naming its key."""
     reader = Reader(str(path))
     raw = reader.mapping(load_yaml(path), "<document>")
     reader.keys(raw, ("gestures",), "")
     mapping = reader.mapping(raw.get("gestures"), "gestures")
     gesture_index = {g.name: i for i, g in enumerate(domain.nonverbal)}
     verbal_names = {a.name for a in domain.verbal}
-    for name in mapping:
-        if name not in verbal_names:
-            raise reader.fail(f"gestures.{name}", f"unknown verbal action {name!r}")
+    mistakes = [
+        reader.fail(f"gestures.{name}", f"unknown verbal action {name!r}")
+        for name in mapping
+        if name not in verbal_names
+    ]
     gestures = []
     for action in domain.verbal:
+        name = str(mapping.get(action.name))
         if action.name not in mapping:
-            raise reader.fail(
-                f"gestures.{action.name}", "missing: the mapping must cover every verbal action"
+            mistakes.append(
+                reader.fail(f"gestures.{action.name}", "missing: the mapping must cover every verbal action")
             )
-        name = str(mapping[action.name])
-        if name not in gesture_index:
-            raise reader.fail(f"gestures.{action.name}", f"unknown non-verbal action {name!r}")
-        gestures.append(gesture_index[name])
-    return GestureRestriction("handcoded", tuple(gestures), domain.none_gesture)
+        elif name not in gesture_index:
+            mistakes.append(reader.fail(f"gestures.{action.name}", f"unknown non-verbal action {name!r}"))
+        else:
+            gestures.append(gesture_index[name])
+    if mistakes:
+        raise combine(mistakes)
+    return tuple(gestures)
+
+
+def handcoded(domain: Domain, path: str | Path) -> GestureRestriction:
+    """The hand-coded baseline of a gesture file (`gesture_file`)."""
+    return GestureRestriction("handcoded", gesture_file(domain, path), domain.none_gesture)
 
 
 def make_restriction(config: Chosen, env: Any) -> Restriction | None:

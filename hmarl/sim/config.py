@@ -10,11 +10,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from hmarl.domain.baselines import handcoded
+from hmarl.domain.baselines import gesture_file
 from hmarl.domain.conditions import Condition, parse_condition, value_text
 from hmarl.domain.loader import load_domain
 from hmarl.domain.spec import Domain
-from hmarl.errors import DomainError
+from hmarl.errors import DomainError, combine
 from hmarl.reader import Reader, shown
 from hmarl.yamlio import load_yaml
 
@@ -135,9 +135,11 @@ def load_sim_config(path: str | Path, *, domain: Domain | None = None) -> SimCon
         raise reader.fail("users.intuitive_gestures", "missing: the gesture file users mostly agree with")
     intuitive_file = base / str(users["intuitive_gestures"])
     try:
-        intuitive = handcoded(domain, intuitive_file).gestures
+        intuitive = gesture_file(domain, intuitive_file)
     except DomainError as error:
-        raise reader.fail("users.intuitive_gestures", str(error)) from None
+        raise combine(
+            [reader.fail("users.intuitive_gestures", f"{e.file}: {e.key}: {e.message}") for e in error.every()]
+        ) from None
     names = users.get("names") or ["user"]
     if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
         raise reader.fail("users.names", f"expected a list of names, got {shown(names)}")
