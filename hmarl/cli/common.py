@@ -101,11 +101,6 @@ def at_least(value: int | None, minimum: int, flag: str) -> None:
         raise ConfigError("command line", flag, f"expected a whole number of at least {minimum}, got {value}")
 
 
-def stamped(kind: str) -> str:
-    """runs/{kind}__{time}: a default output directory."""
-    return os.path.join("runs", f"{kind}__{time.strftime('%Y%m%d-%H%M%S')}")
-
-
 class Progress:
     """Progress of a long command on stderr.
 

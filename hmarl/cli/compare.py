@@ -8,7 +8,7 @@ import sys
 import time
 from pathlib import Path
 
-from hmarl.cli.common import Commands, Progress, add_ray, at_least, command, ray_engine, stamped
+from hmarl.cli.common import Commands, Progress, add_ray, at_least, command, ray_engine
 
 
 def add(commands: Commands) -> None:
@@ -46,6 +46,7 @@ def run(args: argparse.Namespace) -> int:
     from hmarl.errors import ConfigError, Stopped
     from hmarl.experiments import compare
     from hmarl.experiments.stats import gain
+    from hmarl.runs import directory
     from hmarl.runs.config import load_experiment
 
     at_least(args.seeds, 1, "--seeds")
@@ -71,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
             args.episodes or configs[0].train.episodes,
             args.window,
         )
-        out = Path(args.out or stamped("compare"))
+        out = Path(args.out or directory.stamped("compare"))
     started = time.perf_counter()
     try:
         with Progress("compare", total=len(configs) * len(seeds) * episodes) as progress:

@@ -7,7 +7,7 @@ import os
 import sys
 from pathlib import Path
 
-from hmarl.cli.common import Commands, Progress, add_ray, at_least, command, ray_engine, stamped
+from hmarl.cli.common import Commands, Progress, add_ray, at_least, command, ray_engine
 
 
 def add(commands: Commands) -> None:
@@ -56,6 +56,7 @@ def run(args: argparse.Namespace) -> int:
     from hmarl.errors import Stopped
     from hmarl.experiments.plan import plain
     from hmarl.experiments.reproduce import ReproducePlan, read_plan, reproduce, runs_of
+    from hmarl.runs import directory
 
     at_least(args.workers, 1, "--workers")
     ray = ray_engine(args)
@@ -66,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
         at_least(args.episodes, 1, "--episodes")
         at_least(args.seeds, 1, "--seeds")
         at_least(args.checkpoint_every, 1, "--checkpoint-every")
-        out = Path(args.out or stamped("reproduce"))
+        out = Path(args.out or directory.stamped("reproduce"))
         plan = ReproducePlan(args.learner, args.episodes, args.seeds, args.checkpoint_every)
     runs = runs_of(plan, out)
     try:

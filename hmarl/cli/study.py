@@ -7,7 +7,7 @@ import os
 import sys
 from pathlib import Path
 
-from hmarl.cli.common import Commands, Progress, add_ray, at_least, command, ray_engine, stamped
+from hmarl.cli.common import Commands, Progress, add_ray, at_least, command, ray_engine
 
 
 def _names(text: str) -> list[str]:
@@ -64,6 +64,7 @@ def add(commands: Commands) -> None:
 def run(args: argparse.Namespace) -> int:
     from hmarl.errors import Stopped
     from hmarl.experiments.study import plan, read_plan, runs_of, study
+    from hmarl.runs import directory
 
     at_least(args.workers, 1, "--workers")
     if args.merge:
@@ -78,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
         chosen = plan(
             readings=args.readings, learners=args.learners, seeds=args.seeds, episodes=args.episodes
         )
-        out = Path(args.out or stamped("study"))
+        out = Path(args.out or directory.stamped("study"))
     runs = runs_of(chosen, out)
     try:
         with Progress("study", total=runs.total(), initial=runs.done() if args.resume else 0) as progress:
@@ -101,10 +102,11 @@ def run(args: argparse.Namespace) -> int:
 def _merge(args: argparse.Namespace) -> int:
     from hmarl.errors import ConfigError
     from hmarl.experiments.study import PLAN, merge, write
+    from hmarl.runs import directory
 
     if args.resume:
         raise ConfigError("command line", "--merge", "merges finished studies: it cannot --resume one")
-    out = Path(args.out or stamped("study"))
+    out = Path(args.out or directory.stamped("study"))
     if (out / PLAN).exists():
         raise ConfigError(str(out), "--out", "is a study's own directory: merge into another")
     results = merge([Path(source) for source in args.merge])

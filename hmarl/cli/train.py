@@ -9,7 +9,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from hmarl.cli.common import Commands, Progress, at_least, command, stamped
+from hmarl.cli.common import Commands, Progress, at_least, command
 from hmarl.errors import ConfigError
 
 
@@ -54,7 +54,7 @@ def add(commands: Commands) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from hmarl.runs.config import load_experiment, parse_override
-    from hmarl.runs.directory import default_directory
+    from hmarl.runs.directory import default_directory, stamped
     from hmarl.runs.training import is_group, resume, resume_seeds, train, train_seeds
 
     at_least(

@@ -138,7 +138,10 @@ def load_sim_config(path: str | Path, *, domain: Domain | None = None) -> SimCon
         intuitive = gesture_file(domain, intuitive_file)
     except DomainError as error:
         raise combine(
-            [reader.fail("users.intuitive_gestures", f"{e.file}: {e.key}: {e.message}") for e in error.every()]
+            [
+                reader.fail("users.intuitive_gestures", f"{e.file}: {e.key}: {e.message}")
+                for e in error.every()
+            ]
         ) from None
     names = users.get("names") or ["user"]
     if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
