@@ -15,7 +15,7 @@ LAYERS = (
     ("base", ("errors", "files", "seeding", "random_state", "yamlio", "reader", "paths")),
     ("domain", ("domain",)),
     ("simulation", ("sim",)),
-    ("worlds", ("envs.base", "envs.dialogue", "envs.quiz", "envs.bound")),
+    ("worlds", ("envs", "envs.base", "envs.dialogue", "envs.quiz", "envs.bound")),
     ("adapters", ("envs.flat", "envs.torchrl", "envs.pettingzoo")),
     ("executor", ("executor",)),
     ("learners", ("learners",)),
@@ -28,17 +28,18 @@ LAYERS = (
 
 
 def layer(module: str) -> int:
+    """The rank of the layer a module belongs to: that of its longest matching entry in `LAYERS`."""
     inner = module.removeprefix("hmarl").removeprefix(".")
     if not inner:
         return 0
     found = [
-        rank
+        (len(part), rank)
         for rank, (_, parts) in enumerate(LAYERS)
         for part in parts
         if inner == part or inner.startswith(f"{part}.")
     ]
     assert found, f"{module} belongs to no layer of docs/architecture.md"
-    return found[0]
+    return max(found)[1]
 
 
 def modules() -> dict[str, Path]:

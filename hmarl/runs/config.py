@@ -179,12 +179,24 @@ def parse_experiment(raw: Any, *, file: str, base: Path) -> ExperimentConfig:
         if name not in known
     ]
     if not isinstance(top.get("experiment"), str) or not top["experiment"]:
-        mistakes.append(reader.fail("experiment", f"expected the experiment's name, got {top.get('experiment')!r}"))
+        mistakes.append(
+            reader.fail("experiment", f"expected the experiment's name, got {top.get('experiment')!r}")
+        )
     agent_raw = top.get("agent") or {}
-    if isinstance(agent_raw, dict) and agent_raw.get("nonverbal") == "handcoded" and agent_raw.get("handcoded") is None:
-        mistakes.append(reader.fail("agent.handcoded", "missing: the hand-coded baseline needs its gesture mapping"))
+    if (
+        isinstance(agent_raw, dict)
+        and agent_raw.get("nonverbal") == "handcoded"
+        and agent_raw.get("handcoded") is None
+    ):
+        mistakes.append(
+            reader.fail("agent.handcoded", "missing: the hand-coded baseline needs its gesture mapping")
+        )
     groups: dict[str, Any] = {}
-    for name, cls, given in (("env", EnvConfig, top.get("env")), ("agent", AgentConfig, agent_raw), ("train", TrainConfig, top.get("train"))):
+    for name, cls, given in (
+        ("env", EnvConfig, top.get("env")),
+        ("agent", AgentConfig, agent_raw),
+        ("train", TrainConfig, top.get("train")),
+    ):
         try:
             given = reader.mapping(given, name) if name == "env" else given
             groups[name] = reader.settings(cls, given, name, base=base)

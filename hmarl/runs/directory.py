@@ -33,11 +33,11 @@ import numpy as np
 import yaml
 
 from hmarl import __version__
-from hmarl.runs.config import ExperimentConfig, parse_experiment
 from hmarl.errors import ConfigError
 from hmarl.executor import EpisodeStats
 from hmarl.files import write_json_atomic, write_text_atomic
 from hmarl.learners.factory import LEARNER_FILES
+from hmarl.runs.config import ExperimentConfig, parse_experiment
 
 RUN_INFO = "run.json"
 GROUP = "group.json"

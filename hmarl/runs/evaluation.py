@@ -15,15 +15,13 @@ from typing import Any
 
 import numpy as np
 
-from hmarl.runs import checkpoints
-from hmarl.runs.config import ExperimentConfig, parse_experiment
-from hmarl.runs.factory import make_env
 from hmarl.envs.bound import BoundEnv
 from hmarl.errors import ConfigError
-from hmarl.runs.factory import make_executor
 from hmarl.learners import Learner, make_learner
-from hmarl.runs.factory import stamp
+from hmarl.runs import checkpoints
+from hmarl.runs.config import ExperimentConfig, parse_experiment
 from hmarl.runs.directory import holds_learner, read_run_info
+from hmarl.runs.factory import make_env, make_executor, stamp
 from hmarl.seeding import RunSeeds
 
 DEFAULT_SEED = 1_000_003

@@ -24,20 +24,16 @@ from typing import Any
 
 import numpy as np
 
-from hmarl.runs import checkpoints
-from hmarl.runs.config import ExperimentConfig, parse_experiment
 from hmarl.domain.spec import Subtask
-from hmarl.runs.factory import make_env
+from hmarl.envs.base import PrimitiveEnv
 from hmarl.errors import ConfigError
 from hmarl.executor import EpisodeStats, Executor, Rollout, Step
 from hmarl.executor.contract import learn_from
-from hmarl.envs.base import PrimitiveEnv
-from hmarl.runs.factory import make_executor
 from hmarl.files import write_json_atomic
 from hmarl.learners import Learner, UpdateStats, group_learners, make_learner
-from hmarl.runs.factory import stamp
-from hmarl.runs.monitor import Monitor
 from hmarl.random_state import generator_from, generator_state
+from hmarl.runs import checkpoints
+from hmarl.runs.config import ExperimentConfig, parse_experiment
 from hmarl.runs.directory import (
     GROUP,
     RUN_INFO,
@@ -52,6 +48,8 @@ from hmarl.runs.directory import (
     write_config,
     write_run_info,
 )
+from hmarl.runs.factory import make_env, make_executor, stamp
+from hmarl.runs.monitor import Monitor
 from hmarl.seeding import RunSeeds
 
 OnEpisode = Callable[[int, EpisodeStats], None]
