@@ -7,3 +7,7 @@
 
 Worlds import no adapter; the adapters import torch or PettingZoo only in their own modules.
 """
+
+from hmarl.envs.quiz import QuizEnv, RewardComponents
+
+__all__ = ["QuizEnv", "RewardComponents"]
