@@ -18,7 +18,8 @@ def add(commands: Commands) -> None:
         help="train several learners over seeds and compare them",
         description="Train each experiment with seeds 0 .. N-1 in parallel and print the mean reward over the "
         "last episodes with a 95 % interval over seeds, and the first experiment's relative gain over each "
-        "other one (the paper's +27 % and +8 %).",
+        "other one (the paper's +27 % and +8 %). Each run goes to DIR/{experiment}__{kind}__{seed}, with "
+        "DIR/results.json and DIR/compare_plan.json; --resume DIR continues a killed comparison.",
     )
     compare.add_argument("configs", nargs="*", help="experiment files; the first is compared with the others")
     compare.add_argument("--seeds", type=int, metavar="N", default=5, help="number of seeds, 0 .. N-1")
