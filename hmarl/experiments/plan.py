@@ -101,7 +101,7 @@ class PlanFile(Generic[Group]):
     forced: bool = False
 
     def read(self, out: Path) -> Group:
-        """The plan of the directory `out`, checked field by field, or one line naming what is wrong."""
+        """The plan of the directory `out`, checked field by field, or an error naming each mistake in it."""
         file = out / self.name
         try:
             raw = json.loads(file.read_text(encoding="utf-8"))
