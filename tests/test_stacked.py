@@ -192,3 +192,32 @@ def test_a_group_of_learners_learns_as_each_alone(clock: str) -> None:
             for part in state["subtasks"].values():
                 assert part["updates"] <= state["steps"] // 3
             assert max(part["updates"] for part in state["subtasks"].values()) > state["steps"] // 3 - 40
+
+
+def test_a_torch_adam_state_of_an_earlier_checkpoint_loads_and_steps_on_as_torch_adam() -> None:
+    """Learners without replay saved torch.optim.Adam's own state; a row of a stack goes on from it exactly."""
+    config = NeuralConfig(
+        dtype="float64", batch_size=8, buffer_size=50, grad_clip=None, target="none", lr=0.05
+    )
+    (reference,) = networks(1)
+    optimiser = torch.optim.Adam(reference.parameters(), lr=config.lr)
+    loss = SMDPQLoss(reference, None, gamma=config.gamma)
+    source = SubtaskStack(networks(1), None, config, seeds=[3])
+    filled(source)
+
+    def torch_step(batch: object) -> None:
+        optimiser.zero_grad()
+        loss(batch)["loss"].backward()
+        optimiser.step()
+
+    for _ in range(3):
+        torch_step(source.replay.sample([True])[0])
+    mine = SubtaskStack([copy.deepcopy(reference)], None, config, seeds=[1])
+    mine.optimizer_load(0, optimiser.state_dict())
+    assert mine.steps == [3]
+    filled(mine)
+    for _ in range(2):
+        mine.update([True], [config.lr])
+        torch_step(mine.replay._batch[0])  # type: ignore[index]  # the batch that update drew
+    for a, b in zip(mine.network.parameters(), reference.parameters(), strict=True):
+        torch.testing.assert_close(a, b, rtol=1e-10, atol=1e-12)

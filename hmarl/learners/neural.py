@@ -2,8 +2,9 @@
 
 Each subtask M(i,j) has its own network (`hmarl.learners.networks`), wrapped as a `TensorDictModule` that reads
 `observation` (the encoded projected state) and writes `action_value` (Q over the flattened joint grid, what
-TorchRL's `QValueActor` reads), a target network, an optimiser, and a replay buffer of its SMDP transitions.
-The update is `hmarl.learners.loss.SMDPQLoss`:
+TorchRL's `QValueActor` reads), a target network, an optimiser, and a replay buffer of its SMDP transitions,
+all of them rows of the subtask's stack (`hmarl.learners.stacked.SubtaskStack`). The update is
+`hmarl.learners.loss.SMDPQLoss`:
 
     y = R + gamma**tau * (1 - terminal) * max_{a' allowed in s'} Q_target(s', a')
 
@@ -13,7 +14,7 @@ stored from the `learning_starts`-th on (so a subtask updates as often as before
 steps later; with `update_clock: steps`, every subtask holding `learning_starts` transitions once). K learners of one configuration share that clock when they run in lock-step, so a
 `NeuralGroup` updates a subtask's K networks in one batched call (`hmarl.learners.stacked`), and a learner
 alone is a group of one: it learns the same way alone or in a batch. Without replay each transition is learnt
-from at once, a batch of one (the table-equivalent network of the parity tests).
+from at once, a batch of one, through the same stack (the table-equivalent network of the parity tests).
 
 Acting is epsilon-greedy over the allowed pairs with the same draws as the tabular learner, the greedy choice
 being the masked joint argmax; it runs in numpy on views of the live parameters (`NumpyQ`), as one choice through
@@ -35,7 +36,6 @@ from typing import Any
 
 import numpy as np
 import torch
-from tensordict import TensorDict
 from tensordict.nn import TensorDictModule
 
 from hmarl.domain.analysis import indexed_states
@@ -44,16 +44,7 @@ from hmarl.domain.spec import AllowedActions, Domain, JointAction, Subtask
 from hmarl.executor.contract import SubtaskTransition, UpdateStats
 from hmarl.files import write_atomic
 from hmarl.learners.base import check_stamp, epsilon_greedy
-from hmarl.learners.loss import (
-    ACTION,
-    NEXT_MASK,
-    NEXT_OBSERVATION,
-    OBSERVATION,
-    REWARD,
-    STEPS,
-    TERMINATED,
-    SMDPQLoss,
-)
+from hmarl.learners.loss import OBSERVATION
 from hmarl.learners.networks import NetworkShape, NumpyQ, SubtaskQNetwork
 from hmarl.learners.neural_config import NeuralConfig
 from hmarl.learners.stacked import Pending, SubtaskStack, learning_rate, updates_owed
@@ -67,8 +58,8 @@ _DTYPES = {"float32": torch.float32, "float64": torch.float64}
 
 
 class SubtaskPart:
-    """What one subtask of one learner learns with: network, target, counters; without replay also its own
-    optimiser and loss (with replay they are its row of the group's `SubtaskStack`).
+    """What one subtask of one learner learns with: network, target, counters (its optimiser state and replay
+    are its row of the group's `SubtaskStack`).
 
     `generator` draws the initial weights; `replay_seed` seeds the replay's sampling."""
 
@@ -88,16 +79,6 @@ class SubtaskPart:
         self.target: SubtaskQNetwork | None = None
         if config.target != "none":
             self.target = copy.deepcopy(self.network).requires_grad_(False)
-        self.optimizer: torch.optim.Optimizer | None = None
-        self.loss: SMDPQLoss | None = None
-        if not config.replay:
-            parameters = list(self.network.parameters())
-            self.optimizer = (
-                torch.optim.Adam(parameters, lr=config.lr, foreach=True)
-                if config.optimizer == "adam"
-                else torch.optim.SGD(parameters, lr=config.lr, foreach=True)
-            )
-            self.loss = SMDPQLoss(self.network, self.target, gamma=config.gamma, loss_function=config.loss)
         self.numpy = NumpyQ(self.network)
         self.stored = 0
         self.updates = 0
@@ -147,17 +128,15 @@ class NeuralLearner:
             for s in domain.subtasks
         ]
         self._split: dict[AllowedActions, tuple[np.ndarray, np.ndarray]] = {}
-        self._masks: dict[AllowedActions, torch.Tensor] = {}
         self.steps = 0
         """Primitive steps learnt from (`end_step`): the clock of the updates from replay."""
         self.due = False
         """Whether the last `end_step` ended a window of `update_every` steps (the group's `update` is owed)."""
-        self.group: NeuralGroup | None = None
-        """The group whose stacks hold this learner's updates from replay (a group of one when alone)."""
+        self.group: NeuralGroup
+        """The group whose stacks hold this learner's networks, optimiser state and replay (one of one alone)."""
         self.member = 0
         """This learner's row in its group's stacks."""
-        if config.replay:
-            NeuralGroup([self])
+        NeuralGroup([self], moving=False)
 
     def join(self, group: NeuralGroup, member: int) -> None:
         """Update from now on in `group`'s stacks, as its row `member`."""
@@ -218,8 +197,8 @@ class NeuralLearner:
             rank=config.rank,
             bias=config.bias,
             dtype=self._dtype,
-            # Plain SGD takes sparse gradients: over a state index the one-hot layer's dense gradient (all of
-            # its thousands of rows, every update) would cost far more than the update itself.
+            # Plain SGD steps sparsely: over a state index the one-hot layer's dense gradient (all of its
+            # thousands of rows, every update) would cost far more than the update itself.
             sparse=config.encoding == "state_index"
             and config.optimizer == "sgd"
             and config.grad_clip is None,
@@ -291,12 +270,6 @@ class NeuralLearner:
     def value(self, subtask: Subtask, state: State, action: JointAction) -> float:
         return float(self.values(subtask, state)[action])
 
-    def _mask(self, allowed: AllowedActions) -> torch.Tensor:
-        mask = self._masks.get(allowed)
-        if mask is None:
-            mask = self._masks[allowed] = torch.from_numpy(allowed.mask.reshape(-1).copy())
-        return mask
-
     def learn(self, subtask: Subtask, transition: SubtaskTransition) -> UpdateStats | None:
         """Store one of the subtask's SMDP transitions for replay (the updates come at `end_step`), or, without
         replay, learn from it at once."""
@@ -316,28 +289,22 @@ class NeuralLearner:
         )
         action = verbal * subtask.joint_shape[1] + nonverbal
         learner.stored += 1
-        if self.group is not None:
-            self.group.store(self.member, subtask, transition, observation, action, next_observation)
+        self.group.store(self.member, subtask, transition, observation, action, next_observation)
+        if self.config.replay:
             return None
-        batch = TensorDict(  # a batch of one, in the replay's layout (TorchRL's keys, `hmarl.learners.loss`)
-            {
-                OBSERVATION: torch.tensor([observation], dtype=torch.long),
-                ACTION: torch.tensor([action], dtype=torch.long),
-                STEPS: torch.tensor([transition.tau], dtype=torch.long),
-                REWARD: torch.tensor([transition.reward], dtype=self._dtype),
-                NEXT_OBSERVATION: torch.tensor([next_observation], dtype=torch.long),
-                NEXT_MASK: self._mask(transition.next_allowed).unsqueeze(0),
-                TERMINATED: torch.tensor([transition.terminal], dtype=torch.bool),
-            },
-            batch_size=[1],
-        )
-        return self._update(learner, batch, visits_key=(observation, action))
+        config = self.config
+        visits = (observation, action)
+        count = learner.visits.get(visits, 0) if config.lr_schedule == "visits" else learner.updates
+        stats = self.group.update_one(self.member, subtask, rate=learning_rate(config, count))
+        if config.lr_schedule == "visits":
+            learner.visits[visits] = learner.visits.get(visits, 0) + 1
+        return stats
 
     def end_step(self) -> Sequence[tuple[Subtask, UpdateStats]]:
         """The end of a primitive step whose transitions were learnt: after every `update_every`-th, each
         subtask makes the updates from replay it owes (in a group of several learners, the group makes them
         once every learner has stepped: `NeuralGroup.update`). What each update measured."""
-        if self.group is None:
+        if not self.config.replay:
             return ()
         self.steps += 1
         if self.steps % self.config.update_every == 0:
@@ -348,63 +315,24 @@ class NeuralLearner:
 
     def update(self, subtask: Subtask) -> UpdateStats:
         """One update of the subtask's network from a batch of its replay buffer now, owed or not."""
-        if self.group is None:
+        if not self.config.replay:
             raise ValueError(f"{subtask.label}: a learner without replay updates only from each transition")
         try:
             return self.group.update_one(self.member, subtask)
         except ValueError as error:
             raise ValueError(f"{subtask.label}: {error}") from None
 
-    def _update(
-        self, learner: SubtaskPart, batch: TensorDict, *, visits_key: tuple[tuple[int, ...], int]
-    ) -> UpdateStats:
-        """One update without replay, from one transition."""
-        config = self.config
-        assert learner.optimizer is not None and learner.loss is not None
-        if config.lr_schedule != "constant":
-            count = learner.visits.get(visits_key, 0) if config.lr_schedule == "visits" else learner.updates
-            rate = learning_rate(config, count)
-            for group in learner.optimizer.param_groups:
-                group["lr"] = rate
-        out = learner.loss(batch)
-        learner.optimizer.zero_grad(set_to_none=True)
-        out["loss"].backward()
-        if config.grad_clip is not None:
-            torch.nn.utils.clip_grad_norm_(list(learner.network.parameters()), config.grad_clip, foreach=True)
-        learner.optimizer.step()
-        learner.updates += 1
-        if config.lr_schedule == "visits":
-            learner.visits[visits_key] = learner.visits.get(visits_key, 0) + 1
-        if learner.target is not None:
-            if config.target == "soft":
-                torch._foreach_lerp_(
-                    list(learner.target.parameters()), list(learner.network.parameters()), config.target_rate
-                )
-            elif learner.updates % config.target_every == 0:
-                learner.target.load_state_dict(learner.network.state_dict())
-        return UpdateStats(
-            td_error=out["td_error"].item(),
-            q=out["q"].item(),
-            loss=out["loss"].item(),
-            samples=batch.batch_size[0],
-        )
-
     def state_dict(self) -> dict[str, Any]:
         """Everything needed to continue bit for bit: per subtask the network, target, optimiser, replay buffer
         (with its sampling generator) and counters; the epsilon schedule's position; the settings."""
         subtasks: dict[str, Any] = {}
-        group = self.group
         for learner in self.parts:
-            stack = None if group is None else group.stacks[learner.subtask.index]
+            stack = self.group.stacks[learner.subtask.index]
             subtasks[learner.subtask.name] = {
                 "network": _copied(learner.network.state_dict()),
                 "target": None if learner.target is None else _copied(learner.target.state_dict()),
-                "optimizer": (
-                    stack.optimizer_state(self.member)
-                    if stack is not None
-                    else learner.optimizer.state_dict()  # type: ignore[union-attr]
-                ),
-                "replay": None if stack is None else stack.replay.state(self.member),
+                "optimizer": stack.optimizer_state(self.member),
+                "replay": stack.replay.state(self.member) if self.config.replay else None,
                 "stored": learner.stored,
                 "updates": learner.updates,
                 "visits": [[list(s), a, n] for (s, a), n in learner.visits.items()],
@@ -426,11 +354,9 @@ class NeuralLearner:
         for learner, part in self._matching(state).items():
             try:
                 self._load_networks(learner, part)
-                if self.group is None:
-                    learner.optimizer.load_state_dict(part["optimizer"])  # type: ignore[union-attr]
-                else:
-                    stack = self.group.stacks[learner.subtask.index]
-                    stack.optimizer_load(self.member, part["optimizer"])
+                stack = self.group.stacks[learner.subtask.index]
+                stack.optimizer_load(self.member, part["optimizer"])
+                if self.config.replay:
                     stack.replay.load_state(self.member, part["replay"])
                 learner.stored = int(part["stored"])
                 learner.updates = int(part["updates"])
@@ -526,16 +452,18 @@ class NeuralGroup:
     `end_step`) and then calls `update`.
 
     Args:
-        members: the learners, each alone or in another group so far (its state moves into this one).
+        members: the learners, each alone or in another group so far.
+        moving: whether the members learnt in groups of their own so far, whose state moves into this one (not
+            so for a learner being built, which makes its group of one).
     """
 
-    def __init__(self, members: Sequence[NeuralLearner]) -> None:
+    def __init__(self, members: Sequence[NeuralLearner], *, moving: bool = True) -> None:
         first = members[0]
         if any(m.config != first.config or m.domain is not first.domain for m in members):
             raise ValueError("a group's learners must share one domain and one configuration")
-        if not first.config.replay:
+        if len(members) > 1 and not first.config.replay:
             raise ValueError("only learners with replay update in batches")
-        saved = [None if m.group is None else m.state_dict() for m in members]
+        saved = [m.state_dict() if moving else None for m in members]
         self.members = list(members)
         self.stacks: list[SubtaskStack] = []
         for subtask in first.domain.subtasks:
@@ -609,11 +537,11 @@ class NeuralGroup:
             member.due = False
         return measured
 
-    def update_one(self, member: int, subtask: Subtask) -> UpdateStats:
-        """One update of one learner's subtask now."""
+    def update_one(self, member: int, subtask: Subtask, *, rate: float | None = None) -> UpdateStats:
+        """One update of one learner's subtask now, at the learning rate `rate` (default: its schedule's)."""
         measured: list[list[tuple[Subtask, UpdateStats]]] = [[] for _ in self.members]
         due = [number == member for number in range(len(self.members))]
-        self._apply(self.stacks[subtask.index], subtask, due, measured)
+        self._apply(self.stacks[subtask.index], subtask, due, measured, rate=rate)
         return measured[member][0][1]
 
     def _apply(
@@ -622,10 +550,13 @@ class NeuralGroup:
         subtask: Subtask,
         due: list[bool],
         measured: list[list[tuple[Subtask, UpdateStats]]],
+        *,
+        rate: float | None = None,
     ) -> None:
         parts = [m.parts[subtask.index] for m in self.members]
         config = self.members[0].config
-        stats = stack.update(due, [learning_rate(config, p.updates) for p in parts])
+        rates = [learning_rate(config, p.updates) if rate is None else rate for p in parts]
+        stats = stack.update(due, rates)
         for number, (part, result) in enumerate(zip(parts, stats, strict=True)):
             if result is None:
                 continue

@@ -12,7 +12,13 @@ Each seed keeps its own everything: weights, target, optimiser moments and step 
 sampling generator, counters. An update is made for the seeds that are due (`due`): when only some are, their
 rows are gathered, updated as a stack of their own and written back, so that the others keep every number and
 draw nothing, and a call costs what its due rows cost. Every due row goes through the same operations as in a
-stack of one, and a seed alone is a stack of one: a seed learns the same way alone or in a batch.
+stack of one, and a seed alone is a stack of one: a seed learns the same way alone or in a batch. A learner without replay is a stack of one
+too, whose storage holds the one transition it is learning from, a batch of one (`StackedReplay.latest`).
+
+Plain SGD on a large one-hot code (`NetworkShape.sparse`: a `state_index` code over thousands of states, the
+table-equivalent network) is sparse: the layer's hot rows are gathered as a tensor of their own, which the loss
+differentiates, and the step adds their gradient back into those rows only, so an update costs what its batch
+touches, not the thousands of rows of the code.
 
 Replay: each seed's transitions of the subtask go to its rows of one stacked storage [K * size] (oldest
 overwritten, as TorchRL's `LazyTensorStorage` with its round-robin writer); the rows that waited since the
@@ -166,9 +172,13 @@ class SubtaskStack:
         for k, target in enumerate(targets or ()):
             assert self.target is not None
             _bind(target, self.target[k], self.layers)
-        width = self.flat.shape[1]
+        # Adam's moments (plain SGD keeps none: a table-equivalent network's rows would be most of the memory).
+        width = self.flat.shape[1] if config.optimizer == "adam" else 0
         self.exp_avg = torch.zeros(self.seeds, width, dtype=self.dtype)
         self.exp_avg_sq = torch.zeros(self.seeds, width, dtype=self.dtype)
+        self.sparse = shape.sparse
+        self._hot: tuple[torch.Tensor, torch.Tensor] | None = None
+        """Sparse: the hot positions [K, B, I] and gathered rows [K, B, I, O] of the last differentiated pass."""
         self.steps = [0] * self.seeds
         """Adam's step count of each seed."""
         self.online = StackedQ(self, self.flat)
@@ -188,8 +198,9 @@ class SubtaskStack:
             loss_function=config.loss,
         )  # fmt: skip
         self.replay = StackedReplay(
-            self.seeds, size=config.buffer_size, batch_size=config.batch_size, seeds=seeds, dtype=self.dtype,
-            inputs=len(shape.sizes), actions=shape.verbal * shape.nonverbal,
+            self.seeds, size=config.buffer_size if config.replay else 1,
+            batch_size=config.batch_size if config.replay else 1, seeds=seeds, dtype=self.dtype,
+            inputs=len(shape.sizes), actions=shape.verbal * shape.nonverbal, latest=not config.replay,
         )  # fmt: skip
         self.inputs = self.network.inputs
 
@@ -216,12 +227,18 @@ class SubtaskStack:
         self, observation_KBI: torch.Tensor, weight_KDO: torch.Tensor, bias_K1O: torch.Tensor | None
     ) -> torch.Tensor:
         """The first layer, on the one-hot code of each seed's encoded states: the code multiplied out for a
-        small code, its hot rows gathered for a large one (as `OneHotLinear`)."""
+        small code, its hot rows gathered for a large one (as `OneHotLinear`); sparse and differentiated, the
+        gathered rows are a tensor of their own (see the module docstring)."""
         seeds, batch, _ = observation_KBI.shape
         columns_KBI = observation_KBI + self.offsets
-        if self.inputs > OneHotLinear.dense_limit:
+        if self.sparse or self.inputs > OneHotLinear.dense_limit:
             rows_K11 = torch.arange(seeds).view(seeds, 1, 1)
-            out_KBO = weight_KDO[rows_K11, columns_KBI].sum(dim=2)
+            if self.sparse and torch.is_grad_enabled():
+                hot_KBIO = weight_KDO.detach()[rows_K11, columns_KBI].requires_grad_(True)
+                self._hot = (columns_KBI, hot_KBIO)
+                out_KBO = hot_KBIO.sum(dim=2)
+            else:
+                out_KBO = weight_KDO[rows_K11, columns_KBI].sum(dim=2)
             return out_KBO if bias_K1O is None else out_KBO + bias_K1O
         code_KBD = torch.zeros(seeds, batch, self.inputs, dtype=self.dtype)
         code_KBD.scatter_(2, columns_KBI, 1.0)
@@ -293,8 +310,11 @@ class SubtaskStack:
         flat.grad = None
         out["loss"].backward()
         gradient_KP = flat.grad
-        assert gradient_KP is not None
         with torch.no_grad():
+            if self.sparse:  # plain SGD, no clipping (`NetworkShape.sparse`)
+                self._sparse_step(flat, gradient_KP, [learning_rates[seed] for seed in rows])
+                return out
+            assert gradient_KP is not None
             if config.grad_clip is not None:
                 norm_K1 = torch.linalg.vector_norm(gradient_KP, dim=1, keepdim=True)
                 gradient_KP.mul_(torch.clamp(config.grad_clip / (norm_K1 + 1e-6), max=1.0))
@@ -306,6 +326,25 @@ class SubtaskStack:
             if target is not None and config.target == "soft":
                 target.lerp_(flat, config.target_rate)
         return out
+
+    def _sparse_step(
+        self, flat: torch.Tensor, gradient_KP: torch.Tensor | None, rates: Sequence[float]
+    ) -> None:
+        """Plain SGD when the layer on the code was differentiated through its gathered rows: their gradient goes
+        back into those rows, and the rest of the parameters (biases, later layers, if any) step densely."""
+        assert self._hot is not None
+        columns_KBI, hot_KBIO = self._hot
+        self._hot = None
+        rates_K = torch.tensor(rates, dtype=self.dtype)
+        if gradient_KP is not None:
+            flat.sub_(gradient_KP * rates_K.unsqueeze(1))
+        if hot_KBIO.grad is not None:
+            layer = self.layers[0]
+            seeds = flat.shape[0]
+            weight_KDO = flat.detach()[:, layer.weight].view(seeds, *layer.weight_shape)
+            rows_K11 = torch.arange(seeds).view(seeds, 1, 1)
+            step_KBIO = hot_KBIO.grad * rates_K.view(seeds, 1, 1, 1).neg()
+            weight_KDO.index_put_((rows_K11, columns_KBI), step_KBIO, accumulate=True)
 
     def _adam(
         self,
@@ -338,6 +377,9 @@ class SubtaskStack:
                 self.target[seed].copy_(self.flat[seed])
 
     def optimizer_state(self, seed: int) -> dict[str, Any]:
+        """One seed's optimiser state: Adam's moments and step count (plain SGD has only the count)."""
+        if self.config.optimizer != "adam":
+            return {"step": self.steps[seed]}
         return {
             "exp_avg": self.exp_avg[seed].clone(),
             "exp_avg_sq": self.exp_avg_sq[seed].clone(),
@@ -345,6 +387,11 @@ class SubtaskStack:
         }
 
     def optimizer_load(self, seed: int, state: dict[str, Any]) -> None:
+        if "param_groups" in state:  # a torch.optim state, as learners without replay saved it before 2026-12
+            state = _from_torch_optim(state, self.exp_avg.shape[1], self.dtype)
+        if self.config.optimizer != "adam":
+            self.steps[seed] = int(state["step"])
+            return
         for name in ("exp_avg", "exp_avg_sq"):
             saved = state[name]
             mine: torch.Tensor = getattr(self, name)
@@ -352,6 +399,20 @@ class SubtaskStack:
                 raise ValueError(f"the optimiser's {name} has another shape")
             mine[seed].copy_(saved)
         self.steps[seed] = int(state["step"])
+
+
+def _from_torch_optim(state: dict[str, Any], width: int, dtype: torch.dtype) -> dict[str, Any]:
+    """A torch.optim.Adam or SGD state of one network (a state per parameter, in the network's order, which is
+    the row's) as a row's state."""
+    parameters = [state["state"].get(number, {}) for number in state["param_groups"][0]["params"]]
+    if not any(parameters):  # SGD, or Adam before its first step
+        zeros = torch.zeros(width, dtype=dtype)
+        return {"exp_avg": zeros, "exp_avg_sq": zeros.clone(), "step": 0}
+    return {
+        "exp_avg": torch.cat([p["exp_avg"].reshape(-1) for p in parameters]).to(dtype),
+        "exp_avg_sq": torch.cat([p["exp_avg_sq"].reshape(-1) for p in parameters]).to(dtype),
+        "step": int(parameters[0]["step"]),
+    }
 
 
 def _bind(network: SubtaskQNetwork, row: torch.Tensor, layers: Sequence[_Layer]) -> None:
@@ -375,6 +436,7 @@ class StackedReplay:
         dtype: the rewards' number type.
         inputs: numbers per encoded state.
         actions: joint actions of the subtask (the width of a mask).
+        latest: a batch is each seed's latest transition, drawn from nothing (a learner without replay).
     """
 
     def __init__(
@@ -387,8 +449,10 @@ class StackedReplay:
         dtype: torch.dtype,
         inputs: int,
         actions: int,
+        latest: bool = False,
     ) -> None:
         self.count, self.size, self.batch_size, self.dtype = count, size, batch_size, dtype
+        self.latest = latest
         self.inputs, self.actions = inputs, actions
         self.generators = [np.random.default_rng(seed) for seed in seeds]
         self.written = [0] * count
@@ -476,7 +540,11 @@ class StackedReplay:
                 held = min(self.written[seed], self.size)
                 if held == 0:
                     raise ValueError("the replay buffer is empty")
-                drawn = self.generators[seed].integers(held, size=batch)
+                drawn = (
+                    (self.written[seed] - 1) % self.size
+                    if self.latest
+                    else self.generators[seed].integers(held, size=batch)
+                )
                 self._index[seed * batch : (seed + 1) * batch] = drawn + seed * self.size
         index = torch.from_numpy(self._index)
         if self._batch is None:
