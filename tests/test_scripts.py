@@ -1,16 +1,19 @@
 """The one-page training scripts are the library's algorithm: the tabular one, written out in full over the
-rollout, learns the very Q-values of `hmarl train` with the same experiment and seed."""
+rollout, learns the very Q-values of `hmarl train` with the same experiment and seed; the neural one, on the
+library's update clock, its weights."""
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import sys
 from pathlib import Path
 from types import ModuleType
 
 import pytest
+import torch
 
-from hmarl.learners import TabularLearner
+from hmarl.learners import NeuralLearner, TabularLearner
 from hmarl.paths import CONFIGS, ROOT
 from hmarl.runs.config import load_experiment
 from hmarl.runs.training import train
@@ -40,3 +43,30 @@ def test_the_tabular_script_learns_what_hmarl_train_learns(seed: int, tmp_path: 
     }
     assert len(library) > 1000
     assert tables.q == library  # every Q-value, to the bit
+
+
+@pytest.mark.parametrize("seed", [0, 3])
+def test_the_neural_script_learns_what_hmarl_train_learns(seed: int, tmp_path: Path) -> None:
+    """In float64, so that torch.optim's Adam and clipping (the script's) and the library's own formulas, which
+    round differently, stay within 1e-9: the same episodes, and every weight of every subtask's network."""
+    page = script("train_neural")
+    episodes, starts = 60, 100
+    args = page.Args(episodes=episodes, seed=seed, dtype="float64", learning_starts=starts)
+    mine = page.main(dataclasses.replace(args, out=str(tmp_path / "script")))
+    config = load_experiment(CONFIGS / "experiments" / "quiz_joint_neural.yaml")
+    neural = dataclasses.replace(config.agent.neural, dtype="float64", learning_starts=starts)
+    config = dataclasses.replace(config, agent=dataclasses.replace(config.agent, neural=neural))
+    result = train(config, out=tmp_path / "run", episodes=episodes, seed=seed)
+    learner = result.learner
+    assert isinstance(learner, NeuralLearner)
+    assert sum(part.updates for part in learner.parts) > 100
+    assert [part.updates for part in learner.parts] == [s.updates for s in mine.subtasks]
+    for subtask, theirs in zip(learner.domain.subtasks, mine.subtasks, strict=True):
+        library, page_weights = learner.network(subtask).state_dict(), theirs.q.state_dict()
+        pairs = [
+            (library["trunk.0.weight"].T, page_weights["body.weight"])
+        ]  # its code's layer: a row per input
+        pairs += [(library[name], page_weights[name]) for name in ("heads.weight", "heads.bias")]
+        pairs += [(library["trunk.0.bias"], page_weights["body.bias"])]
+        for a, b in pairs:
+            torch.testing.assert_close(a, b, rtol=1e-9, atol=1e-9)

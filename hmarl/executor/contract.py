@@ -58,11 +58,8 @@ class Policy(Protocol):
         ...
 
 
-class Learner(Policy, Protocol):
-    """What training, evaluation and checkpoints ask of a learner."""
-
-    gamma: float
-    """The discount of its SMDP targets, gamma**tau; a rollout accumulates the subtasks' returns with the same."""
+class Learns(Protocol):
+    """What learning from a rollout asks (`learn_from`): each transition, then the end of the step."""
 
     def learn(self, subtask: Subtask, transition: SubtaskTransition) -> UpdateStats | None:
         """Learn from one of the subtask's SMDP transitions; what was measured, if it made an update."""
@@ -72,6 +69,13 @@ class Learner(Policy, Protocol):
         """Called once after each primitive step's transitions were learnt: a learner that updates on a clock
         of primitive steps (the neural one, from replay) makes its updates here; what each measured."""
         ...
+
+
+class Learner(Policy, Learns, Protocol):
+    """What training, evaluation and checkpoints ask of a learner."""
+
+    gamma: float
+    """The discount of its SMDP targets, gamma**tau; a rollout accumulates the subtasks' returns with the same."""
 
     kind: str
     """The `agent.kind` of the experiment file that builds this learner."""
@@ -107,7 +111,7 @@ class Learner(Policy, Protocol):
 
 
 def learn_from(
-    learner: Learner, transitions: Sequence[tuple[Subtask, SubtaskTransition]]
+    learner: Learns, transitions: Sequence[tuple[Subtask, SubtaskTransition]]
 ) -> list[tuple[str, UpdateStats]]:
     """Learn from the SMDP transitions one primitive step completed, in order, then end the step: the one way
     every loop that learns (training, `play --learn`, the benchmarks, the scripts) consumes a rollout. What each
