@@ -18,7 +18,8 @@ import dataclasses
 import math
 import types
 import typing
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal, TypeVar, Union
@@ -140,6 +141,27 @@ def shown(raw: Any) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
+class Mistakes:
+    """The mistakes found in one reading of a file, so that a run reports them all, not the first: each part of
+    the file is read inside `with mistakes.part():`, which keeps the part's `DomainError` and goes on; `check`
+    raises every one kept as one error. A part that depends on one that failed is not read (it would only repeat
+    the mistake)."""
+
+    def __init__(self) -> None:
+        self.found: list[DomainError] = []
+
+    @contextmanager
+    def part(self) -> Iterator[None]:
+        try:
+            yield
+        except DomainError as error:
+            self.found.append(error)
+
+    def check(self) -> None:
+        if self.found:
+            raise combine(self.found)
+
+
 class Reader:
     """The checks of one file; every failure is `error(file, key, message)`.
 
@@ -190,18 +212,18 @@ class Reader:
         return (low, high)
 
     def keys(self, raw: Mapping[Any, Any], allowed: Iterable[str], key: str) -> None:
-        """Every key of `raw` is one of `allowed`."""
+        """Every key of `raw` is one of `allowed` (one error naming every other)."""
         known = set(allowed)
-        for name in raw:
-            if name not in known:
-                where = f"{key}.{name}" if key else str(name)
-                raise self.fail(where, f"unknown key (expected one of: {', '.join(sorted(known))})")
+        expected = f"unknown key (expected one of: {', '.join(sorted(known))})"
+        unknown = [self.fail(_join(key, name), expected) for name in raw if name not in known]
+        if unknown:
+            raise combine(unknown)
 
     def required(self, raw: Mapping[Any, Any], names: Iterable[str], key: str) -> None:
-        """Each of `names` is a key of `raw`."""
-        for name in names:
-            if name not in raw:
-                raise self.fail(f"{key}.{name}" if key else name, "missing")
+        """Each of `names` is a key of `raw` (one error naming every one missing)."""
+        missing = [self.fail(_join(key, name), "missing") for name in names if name not in raw]
+        if missing:
+            raise combine(missing)
 
     def path(self, raw: Any, key: str, *, base: Path) -> Path:
         """An existing file, named relative to `base` (the directory of the file being read)."""

@@ -128,13 +128,19 @@ def test_the_question_bank(quiz_sim: SimConfig) -> None:
         assert 3 <= len(question.choices) <= 4 and question.answer in question.choices
 
 
-def _broken(tmp_path: Path, change: Any) -> DomainError:
+def _changed(tmp_path: Path, change: Any) -> tuple[Path, dict[str, Any]]:
+    """The Quiz's simulator file with `change` made to it, written where its own files are still found."""
     raw = yaml.safe_load(QUIZ_USERS.read_text())
     raw["questions"] = str(QUIZ_USERS.parent / raw["questions"])
     raw["users"]["intuitive_gestures"] = str(QUIZ_USERS.parent / raw["users"]["intuitive_gestures"])
     change(raw)
     path = tmp_path / "users.yaml"
     path.write_text(yaml.safe_dump(raw))
+    return path, raw
+
+
+def _broken(tmp_path: Path, change: Any) -> DomainError:
+    path, raw = _changed(tmp_path, change)
     with pytest.raises(DomainError) as caught:
         load_sim_config(path, domain=load_domain(QUIZ_DOMAIN))
     assert caught.value.file in (str(path), raw["questions"]) and "\n" not in str(caught.value)
@@ -173,3 +179,27 @@ def test_a_bad_question_bank_names_its_file_and_question(tmp_path: Path) -> None
     bank.write_text("questions:\n  - {question: What is it, choices: [a, b, c], answer: d}\n")
     error = _broken(tmp_path, lambda raw: raw.update(questions=str(bank)))
     assert (error.file, error.key) == (str(bank), "questions[0].answer") and "'d'" in error.message
+
+
+def test_a_simulator_file_reports_all_its_mistakes_in_one_run(tmp_path: Path) -> None:
+    def break_five(raw: dict[str, Any]) -> None:
+        raw["recognition"].update(speech_error=1.5, speech_eror=0.2)
+        raw["users"].update(conformity=[0.9, 0.5])
+        raw["verbal_responses"]["Request(PlayGame)"] = {"yes": 0.9, "no": 0.2}
+        raw.pop("choices_shown_when")
+
+    path, _ = _changed(tmp_path, break_five)
+    with pytest.raises(DomainError) as caught:
+        load_sim_config(path, domain=load_domain(QUIZ_DOMAIN))
+    found = {(each.file, each.key) for each in caught.value.every()}
+    assert found == {
+        (str(path), key)
+        for key in (
+            "choices_shown_when",
+            "recognition.speech_eror",
+            "recognition.speech_error",
+            "users.conformity",
+            "verbal_responses.Request(PlayGame)",
+        )
+    }
+    assert len(str(caught.value).splitlines()) == 5
