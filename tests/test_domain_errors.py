@@ -171,3 +171,39 @@ def test_command_line_prints_one_line_and_exits_2(tmp_path: Path, capsys: pytest
     assert str(path) in lines[0] and "subtasks.root.children" in lines[0] and "'ghost'" in lines[0]
     assert "Traceback" not in captured.err
     assert captured.out == ""
+
+
+def test_a_domain_file_reports_all_its_mistakes_in_one_run(tmp_path: Path) -> None:
+    """Mistakes in six places, two of them constraints of one subtask: each section is read on its own, and one
+    that names what another section declares is read once that section is right (its errors would repeat)."""
+    document = tiny()
+    document["variables"]["Mood"] = {"values": ["calm"], "initial": "angry"}
+    document["verbal_actions"]["Go"]["effects"] = {"Step": "sideways"}
+    document["nonverbal_groups"] = {"waves": ["Wave", "Bow"]}
+    document["reward"]["terminl"] = 10
+    leaf = document["subtasks"]["leaf"]
+    leaf["constraints"] += [
+        {"when": {"Step": "middle"}, "verbal": ["Jump"]},
+        {"when": {"Stage": "x"}, "verbal": ["Go"]},
+    ]
+    error = error_for(tmp_path, document)
+    # The actions, the reward and the subtasks name variables: they wait for the variables to be right.
+    assert [each.key for each in error.every()] == ["variables.Mood.initial", "nonverbal_groups.waves"]
+    # With the variables right, the sections that read them are read too.
+    document["variables"]["Mood"] = ["calm"]
+    error = error_for(tmp_path, document)
+    assert [each.key for each in error.every()] == [
+        "nonverbal_groups.waves",
+        "verbal_actions.Go.effects.Step",
+        "reward.terminl",
+    ]
+    # With the actions and groups right, the subtasks are read: each constraint's mistake.
+    document["verbal_actions"]["Go"]["effects"] = {"Step": "middle"}
+    document["nonverbal_groups"] = {"waves": ["Wave"]}
+    error = error_for(tmp_path, document)
+    assert [each.key for each in error.every()] == [
+        "reward.terminl",
+        "subtasks.leaf.constraints[1].verbal",
+        "subtasks.leaf.constraints[2].when.Stage",
+    ]
+    assert all(each.file == error.file for each in error.every())

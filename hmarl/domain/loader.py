@@ -9,7 +9,7 @@ never matches, a reachable state with no allowed action) run in `hmarl.domain.an
 from __future__ import annotations
 
 import re
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +29,7 @@ from hmarl.domain.spec import (
     Variable,
     VerbalAction,
 )
-from hmarl.reader import Reader, shown
+from hmarl.reader import Mistakes, Reader, shown
 from hmarl.yamlio import load_yaml
 
 _TOP_KEYS = {
@@ -50,6 +50,7 @@ _TOP_KEYS = {
     "extends",
     "seen_gesture",
 }
+_REQUIRED = ("domain", "variables", "verbal_actions", "nonverbal_actions", "subtasks", "reward")
 _ACTION_NAME = re.compile(r"^(?P<act>[A-Za-z][A-Za-z0-9_]*)(?:\((?P<param>[A-Za-z][A-Za-z0-9_]*)\))?$")
 
 
@@ -175,60 +176,105 @@ def _explorable(domain: Domain) -> bool:
 
 
 def parse_domain(raw: Any, *, file: str) -> Domain:
+    """The domain a file's document describes. Every mistake is found before any is raised (one `DomainError`
+    lists them all): the sections are read each on its own, and one that refers to a section with mistakes
+    (the variables, the actions, the subtasks) is not read, as its errors would only repeat them."""
     reader = _Reader(file)
     top = reader.mapping(raw, "<document>")
-    # Keys starting with `x-` hold YAML anchors for reuse, as in other YAML formats.
-    reader.keys({k: v for k, v in top.items() if not str(k).startswith("x-")}, _TOP_KEYS, "")
-    reader.required(
-        top, ("domain", "variables", "verbal_actions", "nonverbal_actions", "subtasks", "reward"), ""
-    )
-    name = reader.text(top["domain"], "domain")
+    mistakes = Mistakes()
+    with mistakes.part():  # keys starting with `x-` hold YAML anchors for reuse, as in other YAML formats
+        reader.keys({k: v for k, v in top.items() if not str(k).startswith("x-")}, _TOP_KEYS, "")
+    with mistakes.part():
+        reader.required(top, _REQUIRED, "")
+    mistakes.check()
+    part: dict[str, Any] = {}
+
+    def read(name: str, needs: tuple[str, ...], value: Callable[[], Any]) -> None:
+        """`part[name] = value()`, its mistakes kept, if the parts it `needs` were read."""
+        if all(need in part for need in needs):
+            with mistakes.part():
+                part[name] = value()
+
+    read("name", (), lambda: reader.text(top["domain"], "domain"))
     top, seen_gesture = _with_seen_gesture(reader, top)
-
-    variables = _variables(reader, top["variables"])
-    user_acts = {
-        reader.text(act, f"user_acts.{act}"): str(text)
-        for act, text in reader.mapping(top.get("user_acts") or {}, "user_acts").items()
-    }
-    verbal = _verbal_actions(reader, top["verbal_actions"], user_acts)
-    nonverbal, gesture_index = _nonverbal_actions(reader, top["nonverbal_actions"])
-    no_gesture = value_text(top.get("no_gesture", "None"))
-    if no_gesture not in gesture_index:
-        raise reader.fail("no_gesture", f"unknown non-verbal action {no_gesture!r}")
-    groups = _groups(reader, top.get("nonverbal_groups", {}), gesture_index)
-
-    initiatives = _initiatives(reader, top.get("user_initiatives", {}), user_acts)
-    confidence = _confidence(reader, top.get("confidence"))
-
-    subtasks, root = _subtasks(
-        reader, top["subtasks"], verbal, gesture_index, groups, gesture_index[no_gesture]
+    read("variables", (), lambda: _variables(reader, top["variables"]))
+    read("user_acts", (), lambda: _user_acts(reader, top.get("user_acts")))
+    read("gestures", (), lambda: _nonverbal_actions(reader, top["nonverbal_actions"]))
+    read(
+        "no_gesture",
+        ("gestures",),
+        lambda: _no_gesture(reader, top.get("no_gesture", "None"), part["gestures"][1]),
     )
-    parents: dict[int, tuple[int, ...]] = {s.index: () for s in subtasks}
-    for subtask in subtasks:
-        for child in subtask.children:
-            parents[child] = (*parents[child], subtask.index)
-    transitions = _transitions(reader, top.get("transitions", []), subtasks, parents)
-    reward = _reward(reader, top["reward"])
-    environment = _environment(reader, top.get("environment"), verbal)
+    read(
+        "groups", ("gestures",), lambda: _groups(reader, top.get("nonverbal_groups", {}), part["gestures"][1])
+    )
+    read(
+        "verbal",
+        ("variables", "user_acts"),
+        lambda: _verbal_actions(reader, top["verbal_actions"], part["user_acts"]),
+    )
+    read(
+        "initiatives",
+        ("variables", "user_acts"),
+        lambda: _initiatives(reader, top.get("user_initiatives", {}), part["user_acts"]),
+    )
+    read("confidence", ("variables",), lambda: _confidence(reader, top.get("confidence")))
+    read("reward", ("variables",), lambda: _reward(reader, top["reward"]))
+    read("environment", ("verbal",), lambda: _environment(reader, top.get("environment"), part["verbal"]))
+    read(
+        "subtasks",
+        ("verbal", "gestures", "groups", "no_gesture"),
+        lambda: _subtasks(
+            reader, top["subtasks"], part["verbal"], part["gestures"][1], part["groups"], part["no_gesture"]
+        ),
+    )
+    parents: dict[int, tuple[int, ...]] = {}
+    if "subtasks" in part:
+        subtasks, _ = part["subtasks"]
+        parents = {s.index: () for s in subtasks}
+        for subtask in subtasks:
+            for child in subtask.children:
+                parents[child] = (*parents[child], subtask.index)
+    read(
+        "transitions",
+        ("subtasks",),
+        lambda: _transitions(reader, top.get("transitions", []), subtasks, parents),
+    )
+    mistakes.check()
+    (nonverbal, _), (subtasks, root) = part["gestures"], part["subtasks"]
     return Domain(
-        name=name,
+        name=part["name"],
         file=file,
-        variables=variables,
-        verbal=verbal,
+        variables=part["variables"],
+        verbal=part["verbal"],
         nonverbal=nonverbal,
-        nonverbal_groups=groups,
-        none_gesture=gesture_index[no_gesture],
-        user_acts=user_acts,
-        user_initiatives=initiatives,
-        confidence_variable=confidence,
+        nonverbal_groups=part["groups"],
+        none_gesture=part["no_gesture"],
+        user_acts=part["user_acts"],
+        user_initiatives=part["initiatives"],
+        confidence_variable=part["confidence"],
         subtasks=subtasks,
         root=root,
-        transitions=transitions,
-        reward=reward,
+        transitions=part["transitions"],
+        reward=part["reward"],
         parents=parents,
-        environment=environment,
+        environment=part["environment"],
         gesture_variable=None if seen_gesture is None else reader.variable_index[seen_gesture],
     )
+
+
+def _user_acts(reader: _Reader, raw: Any) -> dict[str, str]:
+    return {
+        reader.text(act, f"user_acts.{act}"): str(text)
+        for act, text in reader.mapping(raw or {}, "user_acts").items()
+    }
+
+
+def _no_gesture(reader: _Reader, raw: Any, gesture_index: Mapping[str, int]) -> int:
+    name = value_text(raw)
+    if name not in gesture_index:
+        raise reader.fail("no_gesture", f"unknown non-verbal action {name!r}")
+    return gesture_index[name]
 
 
 def _with_seen_gesture(reader: _Reader, top: Mapping[Any, Any]) -> tuple[Mapping[Any, Any], str | None]:
@@ -266,64 +312,72 @@ def _with_seen_gesture(reader: _Reader, top: Mapping[Any, Any]) -> tuple[Mapping
 
 def _variables(reader: _Reader, raw: Any) -> tuple[Variable, ...]:
     variables: list[Variable] = []
+    mistakes = Mistakes()
     for name, spec in reader.mapping(raw, "variables").items():
-        key = f"variables.{name}"
-        name = reader.text(name, key)
-        hidden = False
-        initial_raw: Any = None
-        if isinstance(spec, Mapping):
-            reader.keys(spec, {"values", "initial", "hidden"}, key)
-            hidden = bool(spec.get("hidden", False))
-            initial_raw = spec.get("initial")
-            spec = spec.get("values")
-        listed = [value_text(v) for v in reader.listing(spec, key)]
-        if not listed:
-            raise reader.fail(key, "a variable needs at least one value")
-        seen: set[str] = set()
-        for value in listed:
-            if value in seen:
-                raise reader.fail(key, f"duplicate value {value!r}")
-            seen.add(value)
-        initial = 0
-        if initial_raw is not None:
-            text = value_text(initial_raw)
-            if text not in listed:
-                raise reader.fail(f"{key}.initial", f"unknown value {text!r} (allowed: {', '.join(listed)})")
-            initial = listed.index(text)
-        if hidden:
-            reader.hidden.add(len(variables))
-        reader.variable_index[name] = len(variables)
-        reader.names.append(name)
-        reader.values.append(tuple(listed))
-        variables.append(Variable(name=name, values=tuple(listed), initial=initial, hidden=hidden))
+        with mistakes.part():
+            key = f"variables.{name}"
+            name = reader.text(name, key)
+            hidden = False
+            initial_raw: Any = None
+            if isinstance(spec, Mapping):
+                reader.keys(spec, {"values", "initial", "hidden"}, key)
+                hidden = bool(spec.get("hidden", False))
+                initial_raw = spec.get("initial")
+                spec = spec.get("values")
+            listed = [value_text(v) for v in reader.listing(spec, key)]
+            if not listed:
+                raise reader.fail(key, "a variable needs at least one value")
+            seen: set[str] = set()
+            for value in listed:
+                if value in seen:
+                    raise reader.fail(key, f"duplicate value {value!r}")
+                seen.add(value)
+            initial = 0
+            if initial_raw is not None:
+                text = value_text(initial_raw)
+                if text not in listed:
+                    raise reader.fail(
+                        f"{key}.initial", f"unknown value {text!r} (allowed: {', '.join(listed)})"
+                    )
+                initial = listed.index(text)
+            if hidden:
+                reader.hidden.add(len(variables))
+            reader.variable_index[name] = len(variables)
+            reader.names.append(name)
+            reader.values.append(tuple(listed))
+            variables.append(Variable(name=name, values=tuple(listed), initial=initial, hidden=hidden))
+    mistakes.check()
     return tuple(variables)
 
 
 def _verbal_actions(reader: _Reader, raw: Any, user_acts: Mapping[str, str]) -> tuple[VerbalAction, ...]:
     actions: list[VerbalAction] = []
+    mistakes = Mistakes()
     for name, spec in reader.mapping(raw, "verbal_actions").items():
-        key = f"verbal_actions.{name}"
-        match = _ACTION_NAME.match(str(name))
-        if match is None:
-            raise reader.fail(key, f"an action is named `Act` or `Act(Parameter)`, got {name!r}")
-        spec = reader.mapping(spec if spec is not None else {}, key)
-        reader.keys(spec, {"say", "effects", "responses"}, key)
-        responses = []
-        for act, effect in reader.mapping(spec.get("responses") or {}, f"{key}.responses").items():
-            act = value_text(act)
-            if act not in user_acts:
-                raise reader.fail(f"{key}.responses.{act}", f"unknown user act {act!r}")
-            responses.append((act, reader.effect(effect, f"{key}.responses.{act}")))
-        actions.append(
-            VerbalAction(
-                name=str(name),
-                speech_act=match["act"],
-                parameter=match["param"] or "",
-                utterance=str(spec.get("say", name)),
-                effect=reader.effect(spec.get("effects"), f"{key}.effects"),
-                responses=tuple(responses),
+        with mistakes.part():
+            key = f"verbal_actions.{name}"
+            match = _ACTION_NAME.match(str(name))
+            if match is None:
+                raise reader.fail(key, f"an action is named `Act` or `Act(Parameter)`, got {name!r}")
+            spec = reader.mapping(spec if spec is not None else {}, key)
+            reader.keys(spec, {"say", "effects", "responses"}, key)
+            responses = []
+            for act, effect in reader.mapping(spec.get("responses") or {}, f"{key}.responses").items():
+                act = value_text(act)
+                if act not in user_acts:
+                    raise reader.fail(f"{key}.responses.{act}", f"unknown user act {act!r}")
+                responses.append((act, reader.effect(effect, f"{key}.responses.{act}")))
+            actions.append(
+                VerbalAction(
+                    name=str(name),
+                    speech_act=match["act"],
+                    parameter=match["param"] or "",
+                    utterance=str(spec.get("say", name)),
+                    effect=reader.effect(spec.get("effects"), f"{key}.effects"),
+                    responses=tuple(responses),
+                )
             )
-        )
+    mistakes.check()
     return tuple(actions)
 
 
@@ -444,107 +498,160 @@ def _subtasks(
         raise reader.fail("subtasks", "at least one subtask is needed")
     subtask_index = {str(name): number for number, name in enumerate(specs)}
     verbal_index = {action.name: number for number, action in enumerate(verbal)}
+    verbal_labels = [repr(action.name) for action in verbal]
+    gesture_labels = [f"non-verbal action {number}" for number in range(len(gesture_index))]
+    subtask_labels = [repr(str(name)) for name in specs]
     ids: dict[tuple[int, int], str] = {}
     subtasks = []
+    mistakes = Mistakes()
     for number, (name, spec) in enumerate(specs.items()):
-        key = f"subtasks.{name}"
-        spec = reader.mapping(spec, key)
-        reader.keys(
-            spec,
-            {"id", "description", "variables", "verbal", "nonverbal", "children", "terminal", "constraints"},
-            key,
-        )
-        reader.required(spec, ("id", "variables", "verbal", "nonverbal", "terminal", "constraints"), key)
-        level_position = spec["id"]
-        if (
-            not isinstance(level_position, list)
-            or len(level_position) != 2
-            or not all(isinstance(x, int) and not isinstance(x, bool) and x >= 0 for x in level_position)
-        ):
-            raise reader.fail(
-                f"{key}.id", f"expected [level, index] of two whole numbers, got {shown(level_position)}"
+        with mistakes.part():
+            key = f"subtasks.{name}"
+            spec = reader.mapping(spec, key)
+            reader.keys(
+                spec,
+                {
+                    "id",
+                    "description",
+                    "variables",
+                    "verbal",
+                    "nonverbal",
+                    "children",
+                    "terminal",
+                    "constraints",
+                },
+                key,
             )
-        subtask_id = (level_position[0], level_position[1])
-        if subtask_id in ids:
-            raise reader.fail(f"{key}.id", f"duplicate id {list(subtask_id)} (also {ids[subtask_id]})")
-        ids[subtask_id] = str(name)
-        seen = _names(reader, spec["variables"], f"{key}.variables", reader.variable_index, "variable")
-        for index in seen:
-            if index in reader.hidden:
+            reader.required(spec, ("id", "variables", "verbal", "nonverbal", "terminal", "constraints"), key)
+            level_position = spec["id"]
+            if (
+                not isinstance(level_position, list)
+                or len(level_position) != 2
+                or not all(isinstance(x, int) and not isinstance(x, bool) and x >= 0 for x in level_position)
+            ):
                 raise reader.fail(
-                    f"{key}.variables", f"{reader.names[index]!r} is hidden: no subtask may observe it"
+                    f"{key}.id", f"expected [level, index] of two whole numbers, got {shown(level_position)}"
                 )
-        own_verbal = _names(reader, spec["verbal"], f"{key}.verbal", verbal_index, "verbal action")
-        own_nonverbal = _gestures(reader, spec["nonverbal"], f"{key}.nonverbal", gesture_index, groups)
-        children = _names(reader, spec.get("children") or [], f"{key}.children", subtask_index, "subtask")
-        if number in children:
-            raise reader.fail(f"{key}.children", f"a subtask cannot be its own child ({name!r})")
-        if children and no_gesture not in own_nonverbal:
-            raise reader.fail(f"{key}.nonverbal", "a subtask with children must allow the no-gesture action")
-        terminal = reader.condition(spec["terminal"], f"{key}.terminal")
-        _only_seen(reader, terminal, seen, f"{key}.terminal")
-        rules = []
-        for rule_number, rule_raw in enumerate(reader.listing(spec["constraints"], f"{key}.constraints")):
-            rule_key = f"{key}.constraints[{rule_number}]"
-            rule_raw = reader.mapping(rule_raw, rule_key)
-            reader.keys(rule_raw, {"when", "verbal", "nonverbal", "children"}, rule_key)
-            when = reader.condition(rule_raw.get("when"), f"{rule_key}.when")
-            _only_seen(reader, when, seen, f"{rule_key}.when")
-            rule_verbal = _names(
-                reader, rule_raw.get("verbal") or [], f"{rule_key}.verbal", verbal_index, "verbal action"
-            )
-            for v in rule_verbal:
-                if v not in own_verbal:
+            subtask_id = (level_position[0], level_position[1])
+            if subtask_id in ids:
+                raise reader.fail(f"{key}.id", f"duplicate id {list(subtask_id)} (also {ids[subtask_id]})")
+            ids[subtask_id] = str(name)
+            seen = _names(reader, spec["variables"], f"{key}.variables", reader.variable_index, "variable")
+            for index in seen:
+                if index in reader.hidden:
                     raise reader.fail(
-                        f"{rule_key}.verbal", f"{verbal[v].name!r} is not among {name}'s verbal actions"
+                        f"{key}.variables", f"{reader.names[index]!r} is hidden: no subtask may observe it"
                     )
-            rule_nonverbal = (
-                _gestures(reader, rule_raw["nonverbal"], f"{rule_key}.nonverbal", gesture_index, groups)
-                if "nonverbal" in rule_raw
-                else (no_gesture,)
-            )
-            for nv in rule_nonverbal:
-                if nv not in own_nonverbal:
-                    raise reader.fail(
-                        f"{rule_key}.nonverbal", f"non-verbal action {nv} is not among {name}'s"
+            own_verbal = _names(reader, spec["verbal"], f"{key}.verbal", verbal_index, "verbal action")
+            own_nonverbal = _gestures(reader, spec["nonverbal"], f"{key}.nonverbal", gesture_index, groups)
+            children = _names(reader, spec.get("children") or [], f"{key}.children", subtask_index, "subtask")
+            if number in children:
+                raise reader.fail(f"{key}.children", f"a subtask cannot be its own child ({name!r})")
+            if children and no_gesture not in own_nonverbal:
+                raise reader.fail(
+                    f"{key}.nonverbal", "a subtask with children must allow the no-gesture action"
+                )
+            terminal = reader.condition(spec["terminal"], f"{key}.terminal")
+            _only_seen(reader, terminal, seen, f"{key}.terminal")
+            rules = []
+            wrong = Mistakes()  # each constraint's mistakes
+            for rule_number, rule_raw in enumerate(reader.listing(spec["constraints"], f"{key}.constraints")):
+                with wrong.part():
+                    rule_key = f"{key}.constraints[{rule_number}]"
+                    rule_raw = reader.mapping(rule_raw, rule_key)
+                    reader.keys(rule_raw, {"when", "verbal", "nonverbal", "children"}, rule_key)
+                    when = reader.condition(rule_raw.get("when"), f"{rule_key}.when")
+                    _only_seen(reader, when, seen, f"{rule_key}.when")
+                    rule_verbal = _names(
+                        reader,
+                        rule_raw.get("verbal") or [],
+                        f"{rule_key}.verbal",
+                        verbal_index,
+                        "verbal action",
                     )
-            rule_children = _names(
-                reader, rule_raw.get("children") or [], f"{rule_key}.children", subtask_index, "subtask"
-            )
-            for c in rule_children:
-                if c not in children:
-                    raise reader.fail(f"{rule_key}.children", f"{list(specs)[c]!r} is not a child of {name}")
-            if not rule_verbal and not rule_children:
-                raise reader.fail(rule_key, "a constraint must allow at least one verbal action or child")
-            rules.append(
-                Rule(
-                    when=when,
-                    verbal=tuple(own_verbal.index(v) for v in rule_verbal),
-                    nonverbal=tuple(own_nonverbal.index(nv) for nv in rule_nonverbal),
-                    children=tuple(children.index(c) for c in rule_children),
-                    key=rule_key,
+                    _within(
+                        reader,
+                        f"{rule_key}.verbal",
+                        rule_verbal,
+                        own_verbal,
+                        verbal_labels,
+                        f"is not among {name}'s verbal actions",
+                    )
+                    rule_nonverbal = (
+                        _gestures(
+                            reader, rule_raw["nonverbal"], f"{rule_key}.nonverbal", gesture_index, groups
+                        )
+                        if "nonverbal" in rule_raw
+                        else (no_gesture,)
+                    )
+                    _within(
+                        reader,
+                        f"{rule_key}.nonverbal",
+                        rule_nonverbal,
+                        own_nonverbal,
+                        gesture_labels,
+                        f"is not among {name}'s",
+                    )
+                    rule_children = _names(
+                        reader,
+                        rule_raw.get("children") or [],
+                        f"{rule_key}.children",
+                        subtask_index,
+                        "subtask",
+                    )
+                    _within(
+                        reader,
+                        f"{rule_key}.children",
+                        rule_children,
+                        children,
+                        subtask_labels,
+                        f"is not a child of {name}",
+                    )
+                    if not rule_verbal and not rule_children:
+                        raise reader.fail(
+                            rule_key, "a constraint must allow at least one verbal action or child"
+                        )
+                    rules.append(
+                        Rule(
+                            when=when,
+                            verbal=tuple(own_verbal.index(v) for v in rule_verbal),
+                            nonverbal=tuple(own_nonverbal.index(nv) for nv in rule_nonverbal),
+                            children=tuple(children.index(c) for c in rule_children),
+                            key=rule_key,
+                        )
+                    )
+            wrong.check()
+            subtasks.append(
+                Subtask(
+                    index=number,
+                    level=subtask_id[0],
+                    position=subtask_id[1],
+                    name=str(name),
+                    variables=seen,
+                    verbal=own_verbal,
+                    nonverbal=own_nonverbal,
+                    children=children,
+                    terminal=terminal,
+                    rules=tuple(rules),
+                    none_slot=own_nonverbal.index(no_gesture) if no_gesture in own_nonverbal else -1,
                 )
             )
-        subtasks.append(
-            Subtask(
-                index=number,
-                level=subtask_id[0],
-                position=subtask_id[1],
-                name=str(name),
-                variables=seen,
-                verbal=own_verbal,
-                nonverbal=own_nonverbal,
-                children=children,
-                terminal=terminal,
-                rules=tuple(rules),
-                none_slot=own_nonverbal.index(no_gesture) if no_gesture in own_nonverbal else -1,
-            )
-        )
+    mistakes.check()
     _check_acyclic(reader, subtasks)
     roots = [s for s in subtasks if not any(s.index in other.children for other in subtasks)]
     if len(roots) != 1:
         raise reader.fail("subtasks", f"exactly one root subtask is needed, found {[s.name for s in roots]}")
     return tuple(subtasks), roots[0].index
+
+
+def _within(
+    reader: _Reader, key: str, picked: tuple[int, ...], own: tuple[int, ...], labels: list[str], outside: str
+) -> None:
+    """A constraint allows only what its subtask has: each of `picked` is one of `own` (else: its label, then
+    `outside`)."""
+    for number in picked:
+        if number not in own:
+            raise reader.fail(key, f"{labels[number]} {outside}")
 
 
 def _only_seen(reader: _Reader, condition: Condition, seen: tuple[int, ...], key: str) -> None:
@@ -579,28 +686,31 @@ def _transitions(
 ) -> tuple[Transition, ...]:
     index = {s.name: s.index for s in subtasks}
     transitions: list[Transition] = []
+    mistakes = Mistakes()
     for number, spec in enumerate(reader.listing(raw or [], "transitions")):
-        key = f"transitions[{number}]"
-        spec = reader.mapping(spec, key)
-        reader.keys(spec, {"name", "from", "when", "to"}, key)
-        reader.required(spec, ("name", "from", "when", "to"), key)
-        name = reader.text(spec["name"], f"{key}.name")
-        if any(t.name == name for t in transitions):
-            raise reader.fail(f"{key}.name", f"duplicate transition name {name!r}")
-        sources = _names(reader, spec["from"], f"{key}.from", index, "subtask")
-        target_name = value_text(spec["to"])
-        if target_name not in index:
-            raise reader.fail(f"{key}.to", f"unknown subtask {target_name!r}")
-        target = index[target_name]
-        for source in sources:
-            above = _ancestors(source, parents)
-            if target not in above and not any(target in subtasks[a].children for a in above):
-                raise reader.fail(
-                    f"{key}.to",
-                    f"{target_name!r} is neither an ancestor of {subtasks[source].name!r} nor a child of one",
-                )
-        when = reader.condition(spec["when"], f"{key}.when")
-        transitions.append(Transition(name=name, sources=frozenset(sources), when=when, target=target))
+        with mistakes.part():
+            key = f"transitions[{number}]"
+            spec = reader.mapping(spec, key)
+            reader.keys(spec, {"name", "from", "when", "to"}, key)
+            reader.required(spec, ("name", "from", "when", "to"), key)
+            name = reader.text(spec["name"], f"{key}.name")
+            if any(t.name == name for t in transitions):
+                raise reader.fail(f"{key}.name", f"duplicate transition name {name!r}")
+            sources = _names(reader, spec["from"], f"{key}.from", index, "subtask")
+            target_name = value_text(spec["to"])
+            if target_name not in index:
+                raise reader.fail(f"{key}.to", f"unknown subtask {target_name!r}")
+            target = index[target_name]
+            for source in sources:
+                above = _ancestors(source, parents)
+                if target not in above and not any(target in subtasks[a].children for a in above):
+                    raise reader.fail(
+                        f"{key}.to",
+                        f"{target_name!r} is neither an ancestor of {subtasks[source].name!r} nor a child of one",
+                    )
+            when = reader.condition(spec["when"], f"{key}.when")
+            transitions.append(Transition(name=name, sources=frozenset(sources), when=when, target=target))
+    mistakes.check()
     return tuple(transitions)
 
 
