@@ -8,8 +8,10 @@ never matches, a reachable state with no allowed action) run in `hmarl.domain.an
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -225,7 +227,9 @@ def parse_domain(raw: Any, *, file: str) -> Domain:
         "subtasks",
         ("verbal", "gestures", "groups", "no_gesture"),
         lambda: _subtasks(
-            reader, top["subtasks"], part["verbal"], part["gestures"][1], part["groups"], part["no_gesture"]
+            reader,
+            top["subtasks"],
+            _Names(part["verbal"], part["gestures"][1], part["groups"], part["no_gesture"]),
         ),
     )
     parents: dict[int, tuple[int, ...]] = {}
@@ -485,157 +489,48 @@ def _gestures(
     return tuple(chosen)
 
 
-def _subtasks(
-    reader: _Reader,
-    raw: Any,
-    verbal: tuple[VerbalAction, ...],
-    gesture_index: Mapping[str, int],
-    groups: Mapping[str, tuple[int, ...]],
-    no_gesture: int,
-) -> tuple[tuple[Subtask, ...], int]:
+@dataclass(frozen=True)
+class _Names:
+    """What a subtask's lists may name: the verbal actions, gestures and groups, and the other subtasks."""
+
+    verbal: tuple[VerbalAction, ...]
+    gestures: Mapping[str, int]
+    groups: Mapping[str, tuple[int, ...]]
+    no_gesture: int
+    subtasks: tuple[str, ...] = ()
+
+    @property
+    def verbal_index(self) -> dict[str, int]:
+        return {action.name: number for number, action in enumerate(self.verbal)}
+
+    @property
+    def subtask_index(self) -> dict[str, int]:
+        return {name: number for number, name in enumerate(self.subtasks)}
+
+
+_SUBTASK_KEYS = (
+    "id",
+    "description",
+    "variables",
+    "verbal",
+    "nonverbal",
+    "children",
+    "terminal",
+    "constraints",
+)
+
+
+def _subtasks(reader: _Reader, raw: Any, names: _Names) -> tuple[tuple[Subtask, ...], int]:
     specs = reader.mapping(raw, "subtasks")
     if not specs:
         raise reader.fail("subtasks", "at least one subtask is needed")
-    subtask_index = {str(name): number for number, name in enumerate(specs)}
-    verbal_index = {action.name: number for number, action in enumerate(verbal)}
-    verbal_labels = [repr(action.name) for action in verbal]
-    gesture_labels = [f"non-verbal action {number}" for number in range(len(gesture_index))]
-    subtask_labels = [repr(str(name)) for name in specs]
+    names = dataclasses.replace(names, subtasks=tuple(str(name) for name in specs))
     ids: dict[tuple[int, int], str] = {}
     subtasks = []
     mistakes = Mistakes()
-    for number, (name, spec) in enumerate(specs.items()):
+    for number, spec in enumerate(specs.values()):
         with mistakes.part():
-            key = f"subtasks.{name}"
-            spec = reader.mapping(spec, key)
-            reader.keys(
-                spec,
-                {
-                    "id",
-                    "description",
-                    "variables",
-                    "verbal",
-                    "nonverbal",
-                    "children",
-                    "terminal",
-                    "constraints",
-                },
-                key,
-            )
-            reader.required(spec, ("id", "variables", "verbal", "nonverbal", "terminal", "constraints"), key)
-            level_position = spec["id"]
-            if (
-                not isinstance(level_position, list)
-                or len(level_position) != 2
-                or not all(isinstance(x, int) and not isinstance(x, bool) and x >= 0 for x in level_position)
-            ):
-                raise reader.fail(
-                    f"{key}.id", f"expected [level, index] of two whole numbers, got {shown(level_position)}"
-                )
-            subtask_id = (level_position[0], level_position[1])
-            if subtask_id in ids:
-                raise reader.fail(f"{key}.id", f"duplicate id {list(subtask_id)} (also {ids[subtask_id]})")
-            ids[subtask_id] = str(name)
-            seen = _names(reader, spec["variables"], f"{key}.variables", reader.variable_index, "variable")
-            for index in seen:
-                if index in reader.hidden:
-                    raise reader.fail(
-                        f"{key}.variables", f"{reader.names[index]!r} is hidden: no subtask may observe it"
-                    )
-            own_verbal = _names(reader, spec["verbal"], f"{key}.verbal", verbal_index, "verbal action")
-            own_nonverbal = _gestures(reader, spec["nonverbal"], f"{key}.nonverbal", gesture_index, groups)
-            children = _names(reader, spec.get("children") or [], f"{key}.children", subtask_index, "subtask")
-            if number in children:
-                raise reader.fail(f"{key}.children", f"a subtask cannot be its own child ({name!r})")
-            if children and no_gesture not in own_nonverbal:
-                raise reader.fail(
-                    f"{key}.nonverbal", "a subtask with children must allow the no-gesture action"
-                )
-            terminal = reader.condition(spec["terminal"], f"{key}.terminal")
-            _only_seen(reader, terminal, seen, f"{key}.terminal")
-            rules = []
-            wrong = Mistakes()  # each constraint's mistakes
-            for rule_number, rule_raw in enumerate(reader.listing(spec["constraints"], f"{key}.constraints")):
-                with wrong.part():
-                    rule_key = f"{key}.constraints[{rule_number}]"
-                    rule_raw = reader.mapping(rule_raw, rule_key)
-                    reader.keys(rule_raw, {"when", "verbal", "nonverbal", "children"}, rule_key)
-                    when = reader.condition(rule_raw.get("when"), f"{rule_key}.when")
-                    _only_seen(reader, when, seen, f"{rule_key}.when")
-                    rule_verbal = _names(
-                        reader,
-                        rule_raw.get("verbal") or [],
-                        f"{rule_key}.verbal",
-                        verbal_index,
-                        "verbal action",
-                    )
-                    _within(
-                        reader,
-                        f"{rule_key}.verbal",
-                        rule_verbal,
-                        own_verbal,
-                        verbal_labels,
-                        f"is not among {name}'s verbal actions",
-                    )
-                    rule_nonverbal = (
-                        _gestures(
-                            reader, rule_raw["nonverbal"], f"{rule_key}.nonverbal", gesture_index, groups
-                        )
-                        if "nonverbal" in rule_raw
-                        else (no_gesture,)
-                    )
-                    _within(
-                        reader,
-                        f"{rule_key}.nonverbal",
-                        rule_nonverbal,
-                        own_nonverbal,
-                        gesture_labels,
-                        f"is not among {name}'s",
-                    )
-                    rule_children = _names(
-                        reader,
-                        rule_raw.get("children") or [],
-                        f"{rule_key}.children",
-                        subtask_index,
-                        "subtask",
-                    )
-                    _within(
-                        reader,
-                        f"{rule_key}.children",
-                        rule_children,
-                        children,
-                        subtask_labels,
-                        f"is not a child of {name}",
-                    )
-                    if not rule_verbal and not rule_children:
-                        raise reader.fail(
-                            rule_key, "a constraint must allow at least one verbal action or child"
-                        )
-                    rules.append(
-                        Rule(
-                            when=when,
-                            verbal=tuple(own_verbal.index(v) for v in rule_verbal),
-                            nonverbal=tuple(own_nonverbal.index(nv) for nv in rule_nonverbal),
-                            children=tuple(children.index(c) for c in rule_children),
-                            key=rule_key,
-                        )
-                    )
-            wrong.check()
-            subtasks.append(
-                Subtask(
-                    index=number,
-                    level=subtask_id[0],
-                    position=subtask_id[1],
-                    name=str(name),
-                    variables=seen,
-                    verbal=own_verbal,
-                    nonverbal=own_nonverbal,
-                    children=children,
-                    terminal=terminal,
-                    rules=tuple(rules),
-                    none_slot=own_nonverbal.index(no_gesture) if no_gesture in own_nonverbal else -1,
-                )
-            )
+            subtasks.append(_subtask(reader, number, spec, names, ids))
     mistakes.check()
     _check_acyclic(reader, subtasks)
     roots = [s for s in subtasks if not any(s.index in other.children for other in subtasks)]
@@ -644,14 +539,110 @@ def _subtasks(
     return tuple(subtasks), roots[0].index
 
 
-def _within(
-    reader: _Reader, key: str, picked: tuple[int, ...], own: tuple[int, ...], labels: list[str], outside: str
-) -> None:
-    """A constraint allows only what its subtask has: each of `picked` is one of `own` (else: its label, then
-    `outside`)."""
-    for number in picked:
-        if number not in own:
-            raise reader.fail(key, f"{labels[number]} {outside}")
+def _subtask(
+    reader: _Reader, number: int, raw: Any, names: _Names, ids: dict[tuple[int, int], str]
+) -> Subtask:
+    """Subtask `number` of the file; `ids` holds the ids of those read before it."""
+    name = names.subtasks[number]
+    key = f"subtasks.{name}"
+    spec = reader.mapping(raw, key)
+    reader.keys(spec, _SUBTASK_KEYS, key)
+    reader.required(spec, [k for k in _SUBTASK_KEYS if k not in ("description", "children")], key)
+    level_position = spec["id"]
+    if (
+        not isinstance(level_position, list)
+        or len(level_position) != 2
+        or not all(isinstance(x, int) and not isinstance(x, bool) and x >= 0 for x in level_position)
+    ):
+        raise reader.fail(
+            f"{key}.id", f"expected [level, index] of two whole numbers, got {shown(level_position)}"
+        )
+    subtask_id = (level_position[0], level_position[1])
+    if subtask_id in ids:
+        raise reader.fail(f"{key}.id", f"duplicate id {list(subtask_id)} (also {ids[subtask_id]})")
+    ids[subtask_id] = name
+    seen = _names(reader, spec["variables"], f"{key}.variables", reader.variable_index, "variable")
+    for index in seen:
+        if index in reader.hidden:
+            raise reader.fail(
+                f"{key}.variables", f"{reader.names[index]!r} is hidden: no subtask may observe it"
+            )
+    own = (
+        _names(reader, spec["verbal"], f"{key}.verbal", names.verbal_index, "verbal action"),
+        _gestures(reader, spec["nonverbal"], f"{key}.nonverbal", names.gestures, names.groups),
+        _names(reader, spec.get("children") or [], f"{key}.children", names.subtask_index, "subtask"),
+    )
+    verbal, nonverbal, children = own
+    if number in children:
+        raise reader.fail(f"{key}.children", f"a subtask cannot be its own child ({name!r})")
+    if children and names.no_gesture not in nonverbal:
+        raise reader.fail(f"{key}.nonverbal", "a subtask with children must allow the no-gesture action")
+    terminal = reader.condition(spec["terminal"], f"{key}.terminal")
+    _only_seen(reader, terminal, seen, f"{key}.terminal")
+    rules = []
+    mistakes = Mistakes()
+    for rule_number, rule in enumerate(reader.listing(spec["constraints"], f"{key}.constraints")):
+        with mistakes.part():
+            rules.append(_rule(reader, rule, f"{key}.constraints[{rule_number}]", name, seen, own, names))
+    mistakes.check()
+    return Subtask(
+        index=number,
+        level=subtask_id[0],
+        position=subtask_id[1],
+        name=name,
+        variables=seen,
+        verbal=verbal,
+        nonverbal=nonverbal,
+        children=children,
+        terminal=terminal,
+        rules=tuple(rules),
+        none_slot=nonverbal.index(names.no_gesture) if names.no_gesture in nonverbal else -1,
+    )
+
+
+def _rule(
+    reader: _Reader,
+    raw: Any,
+    key: str,
+    subtask: str,
+    seen: tuple[int, ...],
+    own: tuple[tuple[int, ...], tuple[int, ...], tuple[int, ...]],
+    names: _Names,
+) -> Rule:
+    """One constraint of L(i,j): where it holds (`when`), the verbal actions, gestures and children it allows,
+    each one of the subtask's `own` (verbal, non-verbal, children); the gesture by default the no-gesture."""
+    spec = reader.mapping(raw, key)
+    reader.keys(spec, {"when", "verbal", "nonverbal", "children"}, key)
+    when = reader.condition(spec.get("when"), f"{key}.when")
+    _only_seen(reader, when, seen, f"{key}.when")
+    verbal = _names(reader, spec.get("verbal") or [], f"{key}.verbal", names.verbal_index, "verbal action")
+    nonverbal = (
+        _gestures(reader, spec["nonverbal"], f"{key}.nonverbal", names.gestures, names.groups)
+        if "nonverbal" in spec
+        else (names.no_gesture,)
+    )
+    children = _names(reader, spec.get("children") or [], f"{key}.children", names.subtask_index, "subtask")
+    outside: tuple[Callable[[int], str], ...] = (
+        lambda v: f"{names.verbal[v].name!r} is not among {subtask}'s verbal actions",
+        lambda nv: f"non-verbal action {nv} is not among {subtask}'s",
+        lambda c: f"{names.subtasks[c]!r} is not a child of {subtask}",
+    )
+    allowed = (verbal, nonverbal, children)
+    for part, picked, mine, unknown in zip(
+        ("verbal", "nonverbal", "children"), allowed, own, outside, strict=True
+    ):
+        for number in picked:
+            if number not in mine:
+                raise reader.fail(f"{key}.{part}", unknown(number))
+    if not verbal and not children:
+        raise reader.fail(key, "a constraint must allow at least one verbal action or child")
+    return Rule(
+        when=when,
+        verbal=tuple(own[0].index(v) for v in verbal),
+        nonverbal=tuple(own[1].index(nv) for nv in nonverbal),
+        children=tuple(own[2].index(c) for c in children),
+        key=key,
+    )
 
 
 def _only_seen(reader: _Reader, condition: Condition, seen: tuple[int, ...], key: str) -> None:
