@@ -292,6 +292,8 @@ class Reader:
                 raise self.fail(key, f"expected true or false, got {value!r}")
             return value
         if hint is int:
+            if isinstance(value, float) and value.is_integer():  # `1e4` episodes, as a person writes them
+                return int(value)
             if isinstance(value, bool) or not isinstance(value, int):
                 raise self.fail(key, f"expected a whole number, got {value!r}")
             return value

@@ -128,9 +128,16 @@ def load_experiment(path: str | Path, *, overrides: Sequence[tuple[str, Any, str
         for key, value, given in overrides:
             _set(raw, key, value, given)
     try:
-        return parse_experiment(raw, file=file, base=Path(path).parent)
+        config = parse_experiment(raw, file=file, base=Path(path).parent)
     except ConfigError as error:
         raise combine([_where_given(mistake, overrides) for mistake in error.every()]) from None
+    unused = "neural" if config.agent.kind == "tabular" else "tabular"
+    for key, _, given in overrides:
+        if key == f"agent.{unused}" or key.startswith(f"agent.{unused}."):
+            raise ConfigError(
+                given, key, f"sets the {unused} learner, but this run's is {config.agent.kind} (agent.kind)"
+            )
+    return config
 
 
 def _where_given(mistake: DomainError, overrides: Sequence[tuple[str, Any, str]]) -> DomainError:
