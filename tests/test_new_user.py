@@ -5,6 +5,7 @@ trouble. Each bad input ends with exit code 2 and one line naming what is wrong.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import pytest
 import yaml
@@ -73,3 +74,78 @@ def test_a_setting_of_the_learner_the_run_does_not_use_is_refused(
         experiment, overrides=[("agent.kind", kind, "--set"), (*parse_override(setting), "--set")]
     )
     assert config.agent.kind == kind
+
+
+def _broken_simulator(tmp_path: Path) -> Path:
+    """The tabular experiment with a simulator file that has a mistake (found only when the run starts)."""
+    sim = yaml.safe_load(QUIZ_USERS.read_text())
+    sim["questions"] = str(QUIZ_USERS.parent / sim["questions"])
+    sim["users"]["intuitive_gestures"] = str(QUIZ_USERS.parent / sim["users"]["intuitive_gestures"])
+    sim["domain"] = str(QUIZ_USERS.parent / sim["domain"])
+    sim["recognition"]["speech_error"] = 1.5
+    (tmp_path / "users.yaml").write_text(yaml.safe_dump(sim))
+    raw: dict[str, Any] = yaml.safe_load(TABULAR.read_text())
+    raw["env"] = {**raw["env"], "domain": str(CONFIGS / "domains" / "quiz.yaml"), "sim": "users.yaml"}
+    experiment = tmp_path / "experiment.yaml"
+    experiment.write_text(yaml.safe_dump(raw))
+    return experiment
+
+
+@pytest.mark.parametrize("seeds", [None, "0-1"])
+def test_a_run_that_fails_to_start_leaves_nothing_that_refuses_its_retry(
+    seeds: str | None, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    experiment = _broken_simulator(tmp_path)
+    out = tmp_path / "run"
+    command = ["train", str(experiment), "--episodes", "5", "--out", str(out)]
+    command += ["--seeds", seeds] if seeds else []
+    for _ in range(2):
+        error = one_line_error(capsys, *command)
+        assert "recognition.speech_error" in error and "already holds a run" not in error
+    assert not out.exists() or not any(p.name in ("config.yaml", "run.json") for p in out.rglob("*"))
+    # A directory that was there before stays, empty of run files.
+    out.mkdir(exist_ok=True)
+    one_line_error(capsys, *command)
+    assert out.is_dir()
+
+
+def test_evaluating_an_experiment_file_says_to_train_it_first(capsys: pytest.CaptureFixture[str]) -> None:
+    error = one_line_error(capsys, "evaluate", str(TABULAR))
+    assert "is an experiment file, not a run" in error and "hmarl train" in error
+
+
+@pytest.mark.parametrize("size", [0, 10, 5000])
+def test_a_truncated_weights_file_says_so(
+    size: int, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "run"
+    assert (
+        main(
+            ["train", str(NEURAL), "--episodes", "2", "--set", "train.checkpoint_every=1", "--out", str(out)]
+        )
+        == 0
+    )
+    weights = out / "weights.pt"
+    weights.write_bytes(weights.read_bytes()[:size])
+    error = one_line_error(capsys, "evaluate", str(out), "--episodes", "2")
+    assert "weights.pt: truncated or corrupt" in error and f"({size} bytes" in error
+    assert "Errno" not in error and "internal miniz error" not in error
+
+
+def test_a_corrupt_last_checkpoint_names_the_intact_one_and_resumes_from_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "run"
+    settings = ["--set", "train.checkpoint_every=10", "--set", "train.keep_checkpoints=3"]
+    assert main(["train", str(TABULAR), "--episodes", "30", *settings, "--out", str(out)]) == 0
+    expected = (out / "episodes.csv").read_bytes()
+    last = sorted((out / "checkpoints").glob("episode-*.json"))[-1]
+    last.write_text('{"episode": 3')  # cut off
+    error = one_line_error(capsys, "train", "--resume", str(out))
+    assert str(last) in error and "episode-00000020.json" in error and "--last-intact" in error
+    assert main(["train", "--resume", str(out), "--last-intact"]) == 0
+    assert (out / "episodes.csv").read_bytes() == expected  # the episodes since, redone to the same bits
+    for checkpoint in (out / "checkpoints").glob("episode-*.json"):
+        checkpoint.write_text("")
+    error = one_line_error(capsys, "train", "--resume", str(out), "--last-intact")
+    assert "no earlier checkpoint is intact" in error

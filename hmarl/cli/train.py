@@ -49,6 +49,10 @@ def add(commands: Commands) -> None:
     )
     train.add_argument("--force", action="store_true", help="replace a run already in --out")
     train.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its last checkpoint")
+    train.add_argument(
+        "--last-intact", action="store_true", help="with --resume: if the last checkpoint is truncated or "
+        "corrupt, continue from the latest one that reads whole (the run then redoes the episodes since)",
+    )  # fmt: skip
     train.set_defaults(run=run)
 
 
@@ -66,15 +70,20 @@ def run(args: argparse.Namespace) -> int:
             raise ConfigError(
                 "command line",
                 "--resume",
-                "continues the run's own configuration: give only DIR (and --episodes)",
+                "continues the run's own configuration: give only DIR (and --episodes, --last-intact)",
             )
         out = Path(args.resume)
         if is_group(out):
             return _report_group(out, resume_seeds, out=out, episodes=args.episodes, started=started)
         with Progress(f"train --resume {out.name}", total=args.episodes or 0) as progress:
-            result = resume(out, episodes=args.episodes, on_start=progress.start, on_episode=progress.episode)
+            result = resume(
+                out, episodes=args.episodes, last_intact=args.last_intact, on_start=progress.start,
+                on_episode=progress.episode,
+            )  # fmt: skip
         name = out.name
     else:
+        if args.last_intact:
+            raise ConfigError("command line", "--last-intact", "goes with --resume DIR")
         if not args.config:
             raise ConfigError("command line", "CONFIG", "missing: give an experiment file, or --resume DIR")
         overrides = [(*parse_override(text), f"--set {text}") for text in args.set]

@@ -420,7 +420,14 @@ class NeuralLearner:
         try:
             state = torch.load(path, weights_only=True)
         except (OSError, RuntimeError, EOFError, ValueError, AttributeError) as error:
-            raise ValueError(f"{path}: cannot be read as a neural learner ({error})") from None
+            # torch's own words for a cut file are a zip library's ("central directory"), an errno of a seek past
+            # the end ("[Errno 22] Invalid argument"), or nothing at all
+            cut = isinstance(error, OSError | EOFError) or not str(error)
+            reason = "it ends before its last record" if cut else str(error).split(". ")[0]
+            raise ValueError(
+                f"{path}: truncated or corrupt ({path.stat().st_size} bytes, not a whole file that torch.save "
+                f"wrote: {reason}); train the run again, or evaluate one of its checkpoints"
+            ) from None
         if not isinstance(state, dict):
             raise ValueError(f"{path}: not a neural learner's state")
         check_stamp(state.pop("run", None), stamp, path)

@@ -110,14 +110,7 @@ def prepare(
                     "already holds a run: "
                     + (existing or "continue it with --resume, or replace it with --force"),
                 )
-            for name in RUN_FILES:
-                path = directory / name
-                if path.is_dir():
-                    shutil.rmtree(path)
-                elif path.exists():
-                    path.unlink()
-            for events in directory.glob("events.out.tfevents.*"):
-                events.unlink()
+            clear_run(directory)
         remove_stale_temporaries(directory)
         try:
             probe = directory / f".write-test-{os.getpid()}"
@@ -129,6 +122,18 @@ def prepare(
         lock.release()
         raise
     return lock
+
+
+def clear_run(directory: Path) -> None:
+    """Remove a run's files from its directory, and nothing else; call only while holding the run's lock."""
+    for name in RUN_FILES:
+        path = directory / name
+        if path.is_dir():
+            shutil.rmtree(path)
+        elif path.exists():
+            path.unlink()
+    for events in directory.glob("events.out.tfevents.*"):
+        events.unlink()
 
 
 def remove_stale_temporaries(directory: Path) -> None:

@@ -48,6 +48,11 @@ class Evaluation:
 
 def load_run(path: Path) -> tuple[ExperimentConfig, int, Learner]:
     """The configuration, seed and learner of a run directory, or of a checkpoint file."""
+    if path.is_file() and path.suffix in (".yaml", ".yml"):
+        raise ConfigError(
+            str(path), "RUN", f"is an experiment file, not a run: train it first (hmarl train {path} --out DIR), "
+            "then give DIR or one of its checkpoints",
+        )  # fmt: skip
     if path.is_file():
         return _from_checkpoint(path)
     config, seed = read_run_info(path)

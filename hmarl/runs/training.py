@@ -39,6 +39,8 @@ from hmarl.runs.directory import (
     RUN_INFO,
     EpisodeLog,
     RunLock,
+    clear_run,
+    holds_a_run,
     holds_learner,
     prepare,
     read_episodes,
@@ -195,11 +197,38 @@ def train(
         dataclasses.replace(config.train, episodes=episodes, seed=seed)
     except ValueError as error:
         raise ConfigError(config.file, "train", str(error)) from None
+    made = [] if out.exists() else [out]
     lock = prepare(out, replace=replace)
     try:
-        return _run([_start(config, out, episodes, seed)], on_start, on_episode, should_stop)[0]
+        session = _start_or_clear(config, out, episodes, seed)
+        return _run([session], on_start, on_episode, should_stop)[0]
+    except BaseException:
+        lock.release()
+        _unmake(made)
+        raise
     finally:
         lock.release()
+
+
+def _start_or_clear(
+    config: ExperimentConfig, out: Path, episodes: int, seed: int, home: Path | None = None
+) -> _Session:
+    """`_start`, or, if it fails (a simulator file that does not load, say), the run's files removed again: a run
+    that never began leaves nothing that would refuse the same command next time."""
+    try:
+        return _start(config, out, episodes, seed, home)
+    except BaseException:
+        clear_run(out)
+        raise
+
+
+def _unmake(directories: Sequence[Path]) -> None:
+    """The directories made for a run that never began, removed again where they hold nothing but their lock
+    (inner ones first)."""
+    for directory in reversed(directories):
+        if directory.is_dir() and [path.name for path in directory.iterdir()] == [".lock"]:
+            (directory / ".lock").unlink()
+            directory.rmdir()
 
 
 def _start(
@@ -225,17 +254,19 @@ def resume(
     out: Path,
     *,
     episodes: int | None = None,
+    last_intact: bool = False,
     on_start: OnStart | None = None,
     on_episode: OnEpisode | None = None,
     should_stop: Callable[[], bool] | None = None,
 ) -> TrainResult:
     """Continue the run in `out` from its last checkpoint, to its planned episodes or to `episodes`; refused
-    while another process holds the run."""
+    while another process holds the run. A last checkpoint that does not read is refused, naming the latest one
+    that does, from which `last_intact` continues."""
     if not out.is_dir():
         raise ConfigError(str(out), "--resume", "is not a run directory (no such directory)")
     with RunLock.acquire(out, option="--resume"):
         remove_stale_temporaries(out)
-        return _run([_continue(out, episodes)], on_start, on_episode, should_stop)[0]
+        return _run([_continue(out, episodes, last_intact=last_intact)], on_start, on_episode, should_stop)[0]
 
 
 def train_seeds(
@@ -253,13 +284,23 @@ def train_seeds(
     `seed_run(out, run_label(config), seed)` that `resume`, `evaluate`, `play` and `simulate --policy` read as any run; `out`
     holds `group.json`, and `resume_seeds(out)` continues them all (see `train_together`)."""
     _check_seeds(config, seeds, episodes)
-    with prepare(out, replace=replace, existing="continue it with --resume, or replace it with --force"):
-        runs = [seed_run(out, run_label(config), seed) for seed in seeds]
+    runs = [seed_run(out, run_label(config), seed) for seed in seeds]
+    made = [path for path in (out, *runs) if not path.exists()]
+    with prepare(
+        out, replace=replace, existing="continue it with --resume, or replace it with --force"
+    ) as lock:
         write_json_atomic(out / GROUP, {"seeds": list(seeds), "runs": [run.name for run in runs]})
-        return train_together(
-            config, seeds=seeds, runs=runs, episodes=episodes, replace=replace, on_start=on_start,
-            on_episode=on_episode, should_stop=should_stop,
-        )  # fmt: skip
+        try:
+            return train_together(
+                config, seeds=seeds, runs=runs, episodes=episodes, replace=replace, on_start=on_start,
+                on_episode=on_episode, should_stop=should_stop,
+            )  # fmt: skip
+        except BaseException:
+            if not any(holds_a_run(run) for run in runs):  # no seed began: the group neither
+                clear_run(out)
+                lock.release()
+                _unmake(made)
+            raise
 
 
 def _check_seeds(config: ExperimentConfig, seeds: Sequence[int], episodes: int | None) -> None:
@@ -295,7 +336,16 @@ def train_together(
     with contextlib.ExitStack() as held:
         for run in runs:
             held.enter_context(prepare(run, replace=replace, existing=existing))
-        sessions = [_start(config, run, episodes, seed) for run, seed in zip(runs, seeds, strict=True)]
+        sessions = []
+        try:
+            for run, seed in zip(runs, seeds, strict=True):
+                sessions.append(_start_or_clear(config, run, episodes, seed))
+        except BaseException:
+            for session in sessions:
+                session.log.close()
+                session.monitor.close()
+                clear_run(session.out)
+            raise
         return _run(sessions, on_start, on_episode, should_stop)
 
 
@@ -372,14 +422,16 @@ def is_group(out: Path) -> bool:
     return (out / GROUP).is_file()
 
 
-def _continue(out: Path, episodes: int | None, home: Path | None = None) -> _Session:
+def _continue(
+    out: Path, episodes: int | None, home: Path | None = None, *, last_intact: bool = False
+) -> _Session:
     found = checkpoints.latest(out)
     if found is None:
         where = str(out)
         if not (out / RUN_INFO).is_file():
             raise ConfigError(where, "--resume", "is not a run directory (no run.json)")
         raise ConfigError(where, "--resume", "has no checkpoint to resume from")
-    payload = checkpoints.read(found)
+    found, payload = _readable(out, found, last_intact=last_intact)
     config = parse_experiment(payload["experiment"], file=str(found), base=home or out)
     seed, done = int(payload["seed"]), int(payload["episode"])
     total = int(payload["episodes"]) if episodes is None else episodes
@@ -410,6 +462,30 @@ def _continue(out: Path, episodes: int | None, home: Path | None = None) -> _Ses
     return _Session(
         config, out, seed, total, done, env, learner, executor, rng, log, monitor, rewards, home or out
     )
+
+
+def _readable(out: Path, latest: Path, *, last_intact: bool) -> tuple[Path, dict[str, Any]]:
+    """The latest checkpoint and its payload; if it does not read, the latest earlier one that does, taken with
+    `last_intact` and named in the error without it."""
+    try:
+        return latest, checkpoints.read(latest)
+    except ConfigError as error:
+        for earlier in reversed(checkpoints.listed(out)):
+            if earlier == latest:
+                continue
+            try:
+                payload = checkpoints.read(earlier)
+            except ConfigError:
+                continue
+            if last_intact:
+                return earlier, payload
+            raise ConfigError(
+                error.file, error.key, f"{error.message}; the checkpoint of episode {payload['episode']} ({earlier}) "
+                f"is intact: hmarl train --resume {out} --last-intact continues from it",
+            ) from None  # fmt: skip
+        raise ConfigError(
+            error.file, error.key, f"{error.message}; no earlier checkpoint is intact"
+        ) from None
 
 
 def _run(
