@@ -2,13 +2,14 @@
 #   make run   installs everything into .venv and runs the main job: the Quiz domain's figures, then the
 #              paper's experiment (hmarl reproduce: Figure 2 and the +27 % / +8 %, into runs/reproduce__{time})
 #   make test  installs everything into .venv and runs the test suite (lint, types, tests)
+#   make install  only installs (the README's first look starts from it)
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 EXTRAS := $(VENV)/.installed-extras
 
-.PHONY: run test lint bench clean
+.PHONY: install run test lint bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -24,6 +25,8 @@ $(STAMP): pyproject.toml
 $(EXTRAS): $(STAMP)
 	$(BIN)/python -m pip install -qq -e '.[dev,ray,pettingzoo]'
 	touch $(EXTRAS)
+
+install: $(STAMP)
 
 run: $(STAMP)
 	$(BIN)/hmarl domain stats configs/domains/quiz.yaml

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import argparse
 import re
+import shlex
 import subprocess
 import sys
 
 import pytest
 
 from hmarl.cli import build_parser
+from hmarl.paths import ROOT
 
 
 def _commands() -> list[tuple[str, ...]]:
@@ -65,3 +67,28 @@ def test_the_top_level_help_names_every_command() -> None:
     for command in ("domain", "simulate", "train", "evaluate", "play", "compare", "reproduce", "study"):
         assert command in text
     assert "+27 % / +8 %" in " ".join(text.split())
+
+
+def test_every_commands_help_ends_with_examples_that_parse() -> None:
+    """Each command's help closes with examples; each is a command line its parser takes as written, naming
+    files that exist (but for the runs an example makes itself)."""
+    for path in _commands():
+        parser = build_parser()
+        for name in path:
+            parser = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices[
+                name
+            ]
+        leaves = not any(isinstance(a, argparse._SubParsersAction) for a in parser._actions)
+        if not path or not leaves:
+            continue
+        text = parser.format_help()
+        assert "Examples:\n" in text, path
+        examples = [line.strip() for line in text.split("Examples:\n")[1].splitlines() if line.strip()]
+        assert examples, path
+        for example in examples:
+            words = shlex.split(example)
+            assert words[: 1 + len(path)] == ["hmarl", *path], example
+            build_parser().parse_args(words[1:])  # a usage mistake would exit
+            for word in words:
+                if word.startswith("configs/"):
+                    assert (ROOT / word).is_file(), example

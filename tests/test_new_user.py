@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from hmarl.cli import main
-from hmarl.paths import CONFIGS, QUIZ_USERS
+from hmarl.paths import CONFIGS, QUIZ_USERS, SHIPPED_POLICY
 from hmarl.runs.config import load_experiment, parse_override
 
 EXPERIMENTS = CONFIGS / "experiments"
@@ -149,3 +149,22 @@ def test_a_corrupt_last_checkpoint_names_the_intact_one_and_resumes_from_it(
         checkpoint.write_text("")
     error = one_line_error(capsys, "train", "--resume", str(out), "--last-intact")
     assert "no earlier checkpoint is intact" in error
+
+
+def test_evaluate_with_no_run_says_what_it_evaluated(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["evaluate", "--episodes", "2"]) == 0
+    printed = capsys.readouterr().out
+    assert f"greedy policy of the policy that ships ({SHIPPED_POLICY}" in printed
+    assert main(["evaluate", str(SHIPPED_POLICY), "--episodes", "2"]) == 0
+    assert f"greedy policy of {SHIPPED_POLICY}:" in capsys.readouterr().out
+
+
+def test_a_resumed_runs_summary_is_named_after_its_experiment(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "some-directory"
+    settings = ["--set", "train.checkpoint_every=10"]
+    assert main(["train", str(TABULAR), "--episodes", "20", *settings, "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["train", "--resume", str(out), "--episodes", "30"]) == 0
+    assert capsys.readouterr().out.startswith("quiz_joint_tabular: 30 episodes")

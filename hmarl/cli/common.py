@@ -8,7 +8,7 @@ import sys
 import textwrap
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any, NoReturn
 
 from hmarl.errors import ConfigError
@@ -51,20 +51,35 @@ class Help(argparse.HelpFormatter):
     def _fill_text(self, text: str, width: int, indent: str) -> str:
         paragraphs = text.split("\n\n")
         return "\n\n".join(
+            textwrap.indent(p, indent) if p.startswith(EXAMPLES) else
             textwrap.fill(" ".join(p.split()), width, initial_indent=indent, subsequent_indent=indent,
                           break_on_hyphens=False)
             for p in paragraphs
         )  # fmt: skip
 
 
+EXAMPLES = "Examples:"
+
+
+def examples_text(examples: Sequence[str]) -> str | None:
+    """A help's closing paragraph of example command lines, kept line by line (`Help`)."""
+    return "\n".join([EXAMPLES, *(f"  {line}" for line in examples)]) if examples else None
+
+
 def command(
-    commands: Commands, name: str, *, help: str, description: str | Callable[[], str]
+    commands: Commands,
+    name: str,
+    *,
+    help: str,
+    description: str | Callable[[], str],
+    examples: Sequence[str] = (),
 ) -> argparse.ArgumentParser:
-    """A command's parser, with the shared help layout; a `description` that is a function is called when the
-    help is shown."""
+    """A command's parser, with the shared help layout and its `examples` (command lines, each shown as written,
+    `tests/test_help.py` parses them); a `description` that is a function is called when the help is shown."""
     parser: argparse.ArgumentParser = commands.add_parser(
-        name, help=help, description=None if callable(description) else description, formatter_class=Help
-    )
+        name, help=help, description=None if callable(description) else description, formatter_class=Help,
+        epilog=examples_text(examples),
+    )  # fmt: skip
     if callable(description) and isinstance(parser, Parser):
         parser.describe = description
     return parser
@@ -152,8 +167,10 @@ class Progress:
         if self._bar is not None:
             self._bar.update(1)
             if done % 20 == 0:
-                recent = self._rewards
-                self._bar.set_postfix(reward=f"{sum(recent) / len(recent):.1f}", refresh=False)
+                recent = self._rewards  # the summary at the end says its own window
+                self._bar.set_postfix_str(
+                    f"mean reward of the last {len(recent)} {sum(recent) / len(recent):.1f}", refresh=False
+                )
 
     def advance(self, episodes: int) -> None:
         """`episodes` more finished, by whichever worker."""

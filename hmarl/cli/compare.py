@@ -16,13 +16,20 @@ def add(commands: Commands) -> None:
         commands,
         "compare",
         help="train several learners over seeds and compare them",
-        description="Train each experiment with seeds 0 .. N-1 in parallel and print the mean reward over the "
+        description="Train each experiment with seeds 0 .. K-1 in parallel and print the mean reward over the "
         "last episodes with a 95 % interval over seeds, and the first experiment's relative gain over each "
         "other one (the paper's +27 % and +8 %). Each run goes to DIR/{experiment}__{kind}__{seed}, with "
         "DIR/results.json and DIR/compare_plan.json; --resume DIR continues a killed comparison.",
+        examples=(
+            "hmarl compare configs/experiments/quiz_joint_tabular.yaml configs/experiments/quiz_verbal_only.yaml --seeds 3 --episodes 2000 "
+            "--out runs/versus",
+            "hmarl compare --resume runs/versus",
+        ),
     )
-    compare.add_argument("configs", nargs="*", help="experiment files; the first is compared with the others")
-    compare.add_argument("--seeds", type=int, metavar="N", default=5, help="number of seeds, 0 .. N-1")
+    compare.add_argument(
+        "configs", metavar="CONFIG", nargs="*", help="experiment files; the first is compared with the others"
+    )
+    compare.add_argument("--seeds", type=int, metavar="K", default=5, help="number of seeds, 0 .. K-1")
     compare.add_argument(
         "--episodes", type=int, metavar="N", help="episodes per run (default: the first file's)"
     )
@@ -30,7 +37,7 @@ def add(commands: Commands) -> None:
         "--window", type=int, metavar="N", default=1000, help="final episodes averaged per run"
     )
     compare.add_argument(
-        "--workers", type=int, metavar="N", default=min(2, os.cpu_count() or 1), help="processes"
+        "--workers", type=int, metavar="W", default=min(2, os.cpu_count() or 1), help="processes"
     )
     compare.add_argument(
         "--out", metavar="DIR", help="directory for the runs (default: runs/compare__{time})"

@@ -6,7 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from hmarl.cli.common import Commands, Help
+from hmarl.cli.common import Commands, Help, examples_text
 
 
 def add(commands: Commands) -> None:
@@ -19,8 +19,14 @@ def add(commands: Commands) -> None:
         "of all variables x all joint actions (the paper's ~10^12), and what the constraints allow in the states "
         "the dialogue can reach (the paper's ~10^4). Also validates the domain.",
         formatter_class=Help,
+        epilog=examples_text(
+            (
+                "hmarl domain stats configs/domains/quiz.yaml",
+                "hmarl domain stats configs/domains/taxi.yaml --json",
+            )
+        ),
     )
-    stats.add_argument("path", help="a domain file, e.g. configs/domains/quiz.yaml")
+    stats.add_argument("path", metavar="DOMAIN", help="a domain file, e.g. configs/domains/quiz.yaml")
     stats.add_argument("--json", action="store_true", help="print JSON")
     stats.set_defaults(run=run)
 

@@ -17,6 +17,11 @@ def add(commands: Commands) -> None:
         help="run a trained policy greedily and report its mean reward",
         description="Run a trained policy greedily, without learning, and report its mean reward with a 95 % "
         "interval and the mean of each reward component. Taxi: every start state once.",
+        examples=(
+            "hmarl evaluate",
+            "hmarl evaluate runs/first --episodes 200",
+            "hmarl evaluate runs/first/checkpoints/episode-00001000.json --json",
+        ),
     )
     evaluate.add_argument(
         "run_dir",
@@ -25,9 +30,11 @@ def add(commands: Commands) -> None:
         help="a run directory, or one of its checkpoint files (default: checkpoints/quiz_joint, which ships)",
     )
     evaluate.add_argument(
-        "--episodes", type=int, help="episodes (default 1000; Taxi: every start state once)"
+        "--episodes", type=int, metavar="N", help="episodes (default 1000; Taxi: every start state once)"
     )
-    evaluate.add_argument("--seed", type=int, default=1_000_003, help="seed of the evaluation dialogues")
+    evaluate.add_argument(
+        "--seed", type=int, metavar="S", default=1_000_003, help="seed of the evaluation dialogues"
+    )
     evaluate.add_argument("--json", action="store_true", help="print JSON")
     evaluate.set_defaults(run=run)
 
@@ -47,8 +54,10 @@ def run(args: argparse.Namespace) -> int:
         else " (one episode: no interval)"
     )
     episodes = "episode" if evaluation.episodes == 1 else "episodes"
+    of = f"the policy that ships ({path}; give RUN for another)" if not args.run_dir else str(path)
     print(
-        f"greedy policy: mean reward {evaluation.mean_reward:.3f}{interval} over {evaluation.episodes} {episodes}"
+        f"greedy policy of {of}: mean reward {evaluation.mean_reward:.3f}{interval} over {evaluation.episodes} "
+        f"{episodes}"
     )
     for name, value in evaluation.components.items():
         print(f"  {name:<16} {value:+.3f} per episode")

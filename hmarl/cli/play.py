@@ -20,10 +20,11 @@ def add(commands: Commands) -> None:
         "(free text: a name, yes or no, a choice by number or word, 'I want to ask you', 'stop', ...) and pick "
         "a gesture. It shows what it understood. Ctrl-D or Ctrl-C ends the session. Each exchange is written to "
         "a JSONL transcript.",
+        examples=("hmarl play", "hmarl play runs/first --learn --save runs/first-played"),
     )
     play.add_argument(
         "checkpoint",
-        metavar="CHECKPOINT",
+        metavar="RUN",
         nargs="?",
         help="a run directory or one of its checkpoint files (default: checkpoints/quiz_joint, which ships)",
     )
@@ -46,7 +47,7 @@ def add(commands: Commands) -> None:
     play.add_argument(
         "--transcript",
         metavar="FILE",
-        help="JSONL transcript (default: CHECKPOINT-play-{time}.jsonl beside it)",
+        help="JSONL transcript (default: RUN-play-{time}.jsonl beside it)",
     )
     play.add_argument("--seed", type=int, metavar="S", help="seed of the questions drawn (default: random)")
     play.set_defaults(run=run)
@@ -61,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
             raise ConfigError("command line", flag, "only with --learn (nothing is learnt otherwise)")
     source = Path(args.checkpoint) if args.checkpoint else SHIPPED_POLICY
     if not source.exists():
-        raise ConfigError(str(source), "CHECKPOINT", "does not exist")
+        raise ConfigError(str(source), "RUN", "does not exist")
     result = play(
         source,
         robot=TerminalRobot(sys.stdout),

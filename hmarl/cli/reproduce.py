@@ -21,6 +21,7 @@ def add(commands: Commands) -> None:
         "DIR/results.md and DIR/results.json: the mean reward over the last 1000 episodes with 95 % intervals, "
         "each reward component, and the joint learner's relative gains beside the paper's +27 % and +8 %. Every "
         "run keeps its TensorBoard events and checkpoints under DIR/runs.",
+        examples=("hmarl reproduce", "hmarl reproduce --learner neural --seeds 2 --out runs/neural-figure2"),
     )
     reproduce.add_argument("--episodes", type=int, metavar="N", default=10_000, help="episodes per run")
     reproduce.add_argument(

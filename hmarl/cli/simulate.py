@@ -18,6 +18,7 @@ def add(commands: Commands) -> None:
         help="print one simulated Quiz dialogue, turn by turn",
         description="Play one dialogue between the robot, choosing allowed joint actions at random, and the "
         "simulated user, and print it turn by turn. Needs a domain with a user simulator (the Quiz).",
+        examples=("hmarl simulate --seed 3", "hmarl simulate --policy runs/first --max-steps 40"),
     )
     simulate.add_argument("--domain", default=str(QUIZ_DOMAIN), help="the domain file")
     simulate.add_argument("--sim", default=str(QUIZ_USERS), help="the user simulator file")

@@ -34,6 +34,11 @@ def add(commands: Commands) -> None:
         "study",
         help="every reading of the paper with every learner: when learnt coordination wins",
         description=_description,
+        examples=(
+            "hmarl study --readings default,response --learners tabular_joint,tabular_handcoded --seeds 3 "
+            "--episodes 3000 --out runs/study",
+            "hmarl study --merge runs/study runs/other-study --out runs/merged",
+        ),
     )
     study.add_argument("--readings", type=_names, metavar="A,B", help="readings to run (default: all)")
     study.add_argument("--learners", type=_names, metavar="A,B", help="learners to run (default: all)")

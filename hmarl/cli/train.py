@@ -22,9 +22,18 @@ def add(commands: Commands) -> None:
         "episodes.csv grows as it goes, TensorBoard logs (tensorboard --logdir DIR) and checkpoints are written "
         "along the way. Ctrl-C stops at the end of the episode under way, with a checkpoint; --resume continues "
         "exactly where the last checkpoint left off. A run directory is used by one process at a time.",
+        examples=(
+            "hmarl train configs/experiments/quiz_joint_tabular.yaml --episodes 2000 --out runs/first",
+            "hmarl train configs/experiments/quiz_joint_neural.yaml --set agent.neural.lr=3e-4 --out runs/lr",
+            "hmarl train configs/experiments/quiz_joint_tabular.yaml --seeds 0-4 --out runs/five",
+            "hmarl train --resume runs/first",
+        ),
     )
     train.add_argument(
-        "config", nargs="?", help="an experiment file, e.g. configs/experiments/quiz_joint_tabular.yaml"
+        "config",
+        metavar="CONFIG",
+        nargs="?",
+        help="an experiment file, e.g. configs/experiments/quiz_joint_tabular.yaml",
     )
     train.add_argument(
         "--set",
@@ -58,7 +67,7 @@ def add(commands: Commands) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from hmarl.runs.config import load_experiment, parse_override
-    from hmarl.runs.directory import default_directory, stamped
+    from hmarl.runs.directory import default_directory, read_run_info, stamped
     from hmarl.runs.training import is_group, resume, resume_seeds, train, train_seeds
 
     at_least(
@@ -80,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
                 out, episodes=args.episodes, last_intact=args.last_intact, on_start=progress.start,
                 on_episode=progress.episode,
             )  # fmt: skip
-        name = out.name
+        name = read_run_info(out)[0].name  # the experiment's, as a new run's summary says
     else:
         if args.last_intact:
             raise ConfigError("command line", "--last-intact", "goes with --resume DIR")
