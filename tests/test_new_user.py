@@ -1,18 +1,23 @@
 """What a new user hit (issue 24, section 5), each a test that failed before its fix: numbers as a person writes
-them, a setting of the learner the run does not use, a start that fails, and diagnoses that name the real
-trouble. Each bad input ends with exit code 2 and one line naming what is wrong."""
+them, a setting of the learner the run does not use, a start that fails, diagnoses that name the real trouble,
+and what `hmarl play` did not understand. Each bad input ends with exit code 2 and one line naming what is
+wrong."""
 
 from __future__ import annotations
 
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 import yaml
 
 from hmarl.cli import main
 from hmarl.paths import CONFIGS, QUIZ_USERS, SHIPPED_POLICY
+from hmarl.play.person import PersonUser, _lookup
+from hmarl.play.understanding import EXPECTED, Expecting, Understood, understand
 from hmarl.runs.config import load_experiment, parse_override
+from hmarl.sim.config import load_sim_config
 
 EXPERIMENTS = CONFIGS / "experiments"
 TABULAR = EXPERIMENTS / "quiz_joint_tabular.yaml"
@@ -168,3 +173,85 @@ def test_a_resumed_runs_summary_is_named_after_its_experiment(
     capsys.readouterr()
     assert main(["train", "--resume", str(out), "--episodes", "30"]) == 0
     assert capsys.readouterr().out.startswith("quiz_joint_tabular: 30 episodes")
+
+
+class _Lines:
+    """A person who types the given lines, and a robot whose notes are kept."""
+
+    def __init__(self, *lines: str) -> None:
+        self.lines = list(lines)
+        self.notes: list[str] = []
+        self.gestures_asked = 0
+
+    def speech(self, prompt: str) -> str:
+        return self.lines.pop(0)
+
+    def gesture(self, prompt: str) -> str:
+        self.gestures_asked += 1
+        return self.lines.pop(0)
+
+    def say(self, text: str) -> None: ...
+
+    def gesture_made(self, name: str, description: str) -> None: ...
+
+    def note(self, text: str) -> None:
+        self.notes.append(text)
+
+
+def _person(*lines: str) -> tuple[PersonUser, _Lines]:
+    typed = _Lines(*lines)
+    robot = type("Robot", (), {"say": typed.say, "gesture": typed.gesture_made, "note": typed.note})()
+    return PersonUser(load_sim_config(QUIZ_USERS), robot, typed), typed
+
+
+YES_NO = Expecting(frozenset({"yes", "no"}))
+
+
+def test_play_understands_bye_and_contractions_without_their_apostrophe() -> None:
+    after_goodbye = Expecting(frozenset({"ack"}))
+    assert understand("bye", after_goodbye) == Understood("ack", EXPECTED)
+    assert understand("Goodbye!", after_goodbye) == Understood("ack", EXPECTED)
+    assert understand("bye", Expecting(frozenset({"yes", "no", "stop"}))) == Understood("stop", EXPECTED)
+    for typed, written in (
+        ("lets go", "let's go"),
+        ("I dont know", "I don't know"),
+        ("thats right", "that's right"),
+    ):
+        for expecting in (
+            YES_NO,
+            after_goodbye,
+            Expecting(frozenset({"feedback_correct", "feedback_incorrect"})),
+        ):
+            assert understand(typed, expecting) == understand(written, expecting), (typed, expecting)
+    assert understand("lets go", after_goodbye) == Understood("ack", EXPECTED)
+
+
+def test_an_empty_line_is_an_acknowledgement_or_asked_again_without_using_a_try() -> None:
+    rng = np.random.default_rng(0)
+    user, _ = _person("", "   ", "qwerty", "zxcv", "yes")
+    understood, texts, gesture = user._understood(YES_NO, rng)
+    assert understood == Understood("yes", EXPECTED) and len(texts) == 5 and gesture is None
+    user, _ = _person("")
+    understood, _, _ = user._understood(Expecting(frozenset({"ack", "yes"})), rng)
+    assert understood == Understood("ack", EXPECTED)
+
+
+def test_speech_and_gesture_on_one_line() -> None:
+    rng = np.random.default_rng(0)
+    user, typed = _person("yes [nod yes]")
+    understood, _, gesture = user._understood(YES_NO, rng)
+    assert understood.act == "yes" and gesture == user.gesture_index("NodYes")
+    user, typed = _person("ok [3]")
+    assert user._understood(Expecting(frozenset({"ack"})), rng)[2] == 2
+    user, typed = _person("no [juggle]")  # no such gesture: said, and the menu will ask
+    understood, _, gesture = user._understood(YES_NO, rng)
+    assert understood.act == "no" and gesture is None and any("juggle" in note for note in typed.notes)
+
+
+def test_a_persons_question_is_not_taken_for_a_bank_question_by_its_function_words() -> None:
+    bank = load_sim_config(QUIZ_USERS).questions
+    assert _lookup(bank, "What is the capital of Italy", ("Rome", "Milan", "Turin")) is None
+    assert _lookup(bank, "What is the capital of Italy") is None
+    found = _lookup(bank, "what's the capital of France", ("Madrid", "Paris", "Rome"))
+    assert found is not None and found.answer == "Paris"
+    assert _lookup(bank, "What is the capital of France", ("Rome", "Milan")) is None  # its answer not offered

@@ -20,7 +20,7 @@ import numpy as np
 from hmarl.domain.conditions import State
 from hmarl.domain.spec import Domain
 from hmarl.play.io import Person, Robot
-from hmarl.play.understanding import Expecting, Understood, understand
+from hmarl.play.understanding import EXPECTED, Expecting, Understood, understand
 from hmarl.sim.config import Question, SimConfig
 from hmarl.sim.quiz import UserProfile, UserTurn
 from hmarl.sim.render import DialogueContext, fill
@@ -110,11 +110,11 @@ class PersonUser:
             question=self.question,
             choices_shown=self.config.choices_shown_when.holds(state),
         )
-        understood, texts = self._understood(expecting, rng)
+        understood, texts, given = self._understood(expecting, rng)
         self._remember(understood, rng)
         shown = f"{understood.act}" + (f" {understood.value!r}" if understood.value else "")
         self.robot.note(f"understood: {shown}, confidence {understood.confidence:.2f}")
-        made = self._gesture()
+        made = self._gesture() if given is None else given
         self.last = Exchange(utterance, texts, understood, self._gestures[made])
         return UserTurn(understood.act, understood.act, understood.confidence, made, made, 1.0)
 
@@ -141,18 +141,41 @@ class PersonUser:
 
     # What the person does
 
-    def _understood(self, expecting: Expecting, rng: np.random.Generator) -> tuple[Understood, list[str]]:
-        texts = []
-        for attempt in range(ATTEMPTS):
+    def _understood(
+        self, expecting: Expecting, rng: np.random.Generator
+    ) -> tuple[Understood, list[str], int | None]:
+        """What the person said, the lines they typed, and the gesture they gave on the same line (`yes [nod]`),
+        if they did. An empty line is an acknowledgement where one is expected, else asked again without
+        counting as a try."""
+        texts: list[str] = []
+        attempt = 0
+        while attempt < ATTEMPTS:
             text = self.person.speech("you> ")
             texts.append(text)
-            understood = understand(text, expecting)
+            speech, gesture = self._split(text)
+            if not speech.strip():
+                if "ack" in expecting.acts:
+                    return Understood("ack", EXPECTED), texts, gesture
+                self.robot.note(f"say something, for instance: {_hint(expecting)}")
+                continue
+            understood = understand(speech, expecting)
             if understood is not None:
-                return understood, texts
-            if attempt < ATTEMPTS - 1:
+                return understood, texts, gesture
+            attempt += 1
+            if attempt < ATTEMPTS:
                 self.robot.note(f"not understood; for instance: {_hint(expecting)}")
         self.robot.note("still not understood: taken as an acknowledgement")
-        return Understood("ack", NOT_UNDERSTOOD), texts
+        return Understood("ack", NOT_UNDERSTOOD), texts, None
+
+    def _split(self, text: str) -> tuple[str, int | None]:
+        """A line's speech and the gesture in square brackets at its end (`yes [nod]`, `ok [3]`), if any."""
+        found = re.match(r"^(.*?)\s*\[([^\[\]]*)\]\s*$", text)
+        if found is None:
+            return text, None
+        gesture = self.gesture_index(found.group(2))
+        if gesture is None:
+            self.robot.note(f"no gesture {found.group(2)[:40]!r}: you will be asked for it")
+        return found.group(1), gesture
 
     def _remember(self, understood: Understood, rng: np.random.Generator) -> None:
         """What later utterances name: the person's name, their choice, their own question and the robot's
@@ -163,7 +186,7 @@ class PersonUser:
         elif act in ("answer_correct", "answer_incorrect") and value:
             self.choice = value
         elif act in ("question_with_answers", "question_without_answers") and value:
-            known = _lookup(self.config.questions, value)
+            known = _lookup(self.config.questions, value, understood.choices)
             choices = understood.choices or (known.choices if known else ())
             if known is not None:
                 answer = known.answer
@@ -231,14 +254,53 @@ def _maybe_variable(domain: Domain, name: str) -> int | None:
         return None
 
 
-def _lookup(bank: tuple[Question, ...], asked: str) -> Question | None:
-    """The bank's question most like `asked` (at least half of the words shared), if any."""
-    words = set(re.findall(r"[a-z0-9]+", asked.lower()))
+_FUNCTION_WORDS = frozenset(
+    [
+        "a",
+        "an",
+        "the",
+        "of",
+        "in",
+        "on",
+        "at",
+        "to",
+        "is",
+        "are",
+        "was",
+        "were",
+        "be",
+        "what",
+        "which",
+        "who",
+        "whom",
+        "whose",
+        "where",
+        "when",
+        "why",
+        "how",
+        "do",
+        "does",
+        "did",
+        "can",
+        "could",
+        "name",
+        "and",
+        "or",
+    ]
+)
+"""Words every question shares: two questions are alike by the words that say what they ask about."""
+
+
+def _lookup(bank: tuple[Question, ...], asked: str, choices: tuple[str, ...] = ()) -> Question | None:
+    """The bank's question most like `asked`: at least half of the words that say what it asks about shared (not
+    "what is the ... of"), and, if the person gave choices, its answer among them."""
+    words = set(re.findall(r"[a-z0-9]+", asked.lower())) - _FUNCTION_WORDS
+    given = {choice.lower() for choice in choices}
     best, best_share = None, 0.5
     for question in bank:
-        theirs = set(re.findall(r"[a-z0-9]+", question.question.lower()))
+        theirs = set(re.findall(r"[a-z0-9]+", question.question.lower())) - _FUNCTION_WORDS
         share = len(words & theirs) / max(len(words | theirs), 1)
-        if share >= best_share:
+        if share >= best_share and (not given or question.answer.lower() in given):
             best, best_share = question, share
     return best
 

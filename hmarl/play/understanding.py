@@ -4,7 +4,8 @@
 knows the robot's situation (`Expecting`): the acts the robot's last action expects as replies, the
 initiatives the person may take now, and the quiz question being asked. Rules, in this order:
 
-- stop ("stop", "quit", "I want to stop", "enough"); a role change ("I want to ask you", "my turn", "you ask
+- stop ("stop", "quit", "I want to stop", "enough"); a farewell ("bye", "see you"), an acknowledgement where
+  the robot's words expect one (its own goodbye) and else the wish to stop; a role change ("I want to ask you", "my turn", "you ask
   me"): `user_asks` / `robot_asks` when the robot asked who asks, else `switch_role` (the Quiz's one act for
   "now I want to ask you" and its reverse);
 - "I don't know", "no idea", "pass"; feedback on the robot's answer ("correct", "right", "wrong", and yes/no
@@ -21,7 +22,8 @@ initiatives the person may take now, and the quiz question being asked. Rules, i
 A rule that names one of the expected acts is understood with confidence 0.9, one that names an act the
 robot did not expect (the dialogue state then stays where it was, as with the simulator's unexpected replies)
 with 0.7, and a guess (a bare word taken as a name, free text taken as an answer or a question) with 0.6.
-Nothing else is understood: the caller asks again.
+Nothing else is understood: the caller asks again. Contractions typed without their apostrophe ("lets go",
+"dont know") are read as with it.
 """
 
 from __future__ import annotations
@@ -41,6 +43,8 @@ QUIZ_ACTS = frozenset(
 """The user acts these rules produce: a domain must have them all to be played with a person."""
 
 EXPECTED, UNEXPECTED, GUESS = 0.9, 0.7, 0.6
+_SAYING = frozenset(QUIZ_ACTS - {"ack", "stop", "switch_role", "robot_asks", "user_asks"})
+"""The replies that say something (a name, yes, an answer, ...), not just that the person goes along."""
 
 
 @dataclass(frozen=True)
@@ -78,6 +82,7 @@ _ACK = {"ok", "okay", "fine", "alright", "good", "great", "cool", "thanks", "nic
 _GREETING = re.compile(r"^(?:hi|hello|hey|good (?:morning|afternoon|evening))\b[,!.]?\s*", re.IGNORECASE)
 _ACK_PHRASES = ("let's go", "go on", "go ahead", "thank you", "all right", "got it")
 _STOP = ("stop", "quit", "i want to stop", "enough", "no more", "i am done", "i'm done", "end the game")
+_BYE = ("bye", "goodbye", "good bye", "bye bye", "see you", "see you later", "farewell", "cheers")
 _I_ASK = ("i want to ask", "i'd like to ask", "i would like to ask", "let me ask", "my turn", "i ask", "i'll ask",
           "i will ask", "me first", "can i ask")  # fmt: skip
 _YOU_ASK = ("you ask", "ask me", "your turn", "you first", "you go first", "you start", "quiz me")
@@ -102,9 +107,20 @@ _QUESTION_START = re.compile(
 )
 
 
+_APOSTROPHES = {
+    "lets": "let's", "dont": "don't", "im": "i'm", "ive": "i've", "thats": "that's", "didnt": "didn't",
+    "doesnt": "doesn't", "isnt": "isn't", "cant": "can't", "wont": "won't", "youre": "you're", "whats": "what's",
+    "youll": "you'll", "wasnt": "wasn't", "arent": "aren't",
+}  # fmt: skip
+"""Contractions as people type them without the apostrophe ("lets go")."""
+_CONTRACTION = re.compile(r"\b(?:" + "|".join(_APOSTROPHES) + r")\b")
+
+
 def normalise(text: str) -> str:
-    """Lower case, single spaces, typographic apostrophes made plain."""
+    """Lower case, single spaces, typographic apostrophes made plain, and contractions typed without one given
+    it ("lets go", "dont know")."""
     text = text.replace("\u2019", "'").replace("\u2018", "'").lower()
+    text = _CONTRACTION.sub(lambda found: _APOSTROPHES[found.group(0)], text)
     return " ".join(text.split())
 
 
@@ -142,6 +158,8 @@ def understand(text: str, expecting: Expecting) -> Understood | None:
         return result("robot_asks" if "robot_asks" in expects else "switch_role")
     if _has(said, _STOP) and not (len(words) > 1 and words[0] == "don't"):
         return result("stop" if "stop" in expects or "no" not in expects else "no")
+    if _has(said, _BYE):  # a farewell: to the robot's own, an acknowledgement; else the wish to stop
+        return result("ack" if "ack" in expects or "stop" not in expects else "stop")
 
     asking = "answer_correct" in expects or "answer_incorrect" in expects
     if _has(said, _DONT_KNOW):
@@ -164,6 +182,9 @@ def understand(text: str, expecting: Expecting) -> Understood | None:
         if answered is not None:
             return answered
 
+    acknowledged = words[0] in _ACK or _has(said, _ACK_PHRASES)
+    if acknowledged and "ack" in expects and not expects & _SAYING:
+        return result("ack")  # "let's go" where the robot expects an acknowledgement, not a yes
     if "yes" in expects or "no" in expects or not (asking or "name" in expects):
         if words[0] in _YES or _has(said, _YES_PHRASES):
             return result("yes")
@@ -186,7 +207,7 @@ def understand(text: str, expecting: Expecting) -> Understood | None:
         if len(choices) >= 2:
             return Understood("answers_given", EXPECTED, ", ".join(choices), choices)
 
-    if words[0] in _ACK or _has(said, _ACK_PHRASES):
+    if acknowledged:
         return result("ack")
     if words[0] in _YES:
         return result("yes")
