@@ -90,7 +90,7 @@ def add_ray(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--ray", nargs="?", const="", metavar="ADDRESS", help="run the runs as Ray tasks, retried from their "
         "checkpoints when a worker or a node is lost: on the cluster at ADDRESS, or on a Ray started here if "
-        "none is given (needs pip install 'hmarl[ray]'; see docs/cluster.md)",
+        "none is given (needs Ray: pip install -e '.[ray]' in a clone; see docs/cluster.md)",
     )  # fmt: skip
     parser.add_argument(
         "--ray-storage", choices=("auto", "shared", "driver"), default="auto", help="with --ray, where the "

@@ -15,7 +15,7 @@ terminations settle after each step), for any dialogue domain, under a baseline'
 Each agent observes a dict: `observation`, int64 [observed variables + 2] (the domain's observed variables as
 value indices, the subtask in control, the verbal act chosen in this exchange or V while none is) and
 `action_mask`, int8 [V] for `verbal`, [G] for `nonverbal` (zeros while it is not that agent's turn).
-Needs `pip install 'hmarl[pettingzoo]'`.
+Needs PettingZoo: in a clone `pip install -e '.[pettingzoo]'`.
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ try:
     from pettingzoo import AECEnv
 except ImportError as error:  # pragma: no cover - the extra is installed wherever the tests run
     raise ImportError(
-        f"hmarl.envs.pettingzoo needs PettingZoo: pip install 'hmarl[pettingzoo]' ({error})"
+        f"hmarl.envs.pettingzoo needs PettingZoo: pip install 'hmarl[pettingzoo]', in a clone pip install -e '.[pettingzoo]' ({error})"
     ) from None
 
 from hmarl.envs.flat import FlatHierarchy

@@ -42,7 +42,7 @@ if TYPE_CHECKING:
 
 Storage = Literal["auto", "shared", "driver"]
 STORAGES: tuple[Storage, ...] = ("auto", "shared", "driver")
-INSTALL = "pip install 'hmarl[ray]'"
+INSTALL = "pip install 'hmarl[ray]' (in a clone: pip install -e '.[ray]')"
 _TOKEN = ".hmarl-ray-token"
 _REPORT_SECONDS = 1.0
 _LOCK_WAIT = 120.0
