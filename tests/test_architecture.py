@@ -12,7 +12,7 @@ from pathlib import Path
 from hmarl.paths import CONFIGS, ROOT
 
 LAYERS = (
-    ("base", ("errors", "files", "seeding", "random_state", "yamlio", "reader", "paths")),
+    ("base", ("errors", "files", "seeding", "random_state", "yamlio", "reader", "paths", "version")),
     ("domain", ("domain",)),
     ("simulation", ("sim",)),
     ("worlds", ("envs", "envs.base", "envs.dialogue", "envs.quiz", "envs.bound")),
@@ -23,15 +23,17 @@ LAYERS = (
     ("experiments", ("experiments",)),
     ("play", ("play",)),
     ("cli", ("cli", "__main__")),
+    ("api", ("api",)),
 )
-"""Bottom to top, each with the modules and packages that belong to it (`hmarl` itself is the base's)."""
+"""Bottom to top, each with the modules and packages that belong to it (`hmarl` itself, the Python API's door,
+is the api's)."""
 
 
 def layer(module: str) -> int:
     """The rank of the layer a module belongs to: that of its longest matching entry in `LAYERS`."""
     inner = module.removeprefix("hmarl").removeprefix(".")
     if not inner:
-        return 0
+        return len(LAYERS) - 1
     found = [
         (len(part), rank)
         for rank, (_, parts) in enumerate(LAYERS)

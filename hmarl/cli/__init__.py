@@ -12,10 +12,10 @@ import os
 import sys
 from collections.abc import Sequence
 
-from hmarl import __version__
 from hmarl.cli import compare, domain, evaluate, play, reproduce, simulate, study, train
 from hmarl.cli.common import Help, Parser
 from hmarl.errors import DomainError
+from hmarl.version import __version__
 
 DESCRIPTION = """\
 Hierarchical multiagent reinforcement learning for robots that coordinate what they say with how they move

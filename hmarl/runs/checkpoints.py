@@ -18,9 +18,9 @@ import re
 from pathlib import Path
 from typing import IO, Any
 
-from hmarl import __version__
 from hmarl.errors import ConfigError
 from hmarl.files import write_atomic
+from hmarl.version import __version__
 
 FORMAT = 1
 """The layout of the payload; a checkpoint of another format is refused."""

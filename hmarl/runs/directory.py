@@ -32,12 +32,12 @@ from typing import Any
 import numpy as np
 import yaml
 
-from hmarl import __version__
 from hmarl.errors import ConfigError
 from hmarl.executor import EpisodeStats
 from hmarl.files import write_json_atomic, write_text_atomic
 from hmarl.learners.factory import LEARNER_FILES
 from hmarl.runs.config import ExperimentConfig, parse_experiment
+from hmarl.version import __version__
 
 RUN_INFO = "run.json"
 GROUP = "group.json"
