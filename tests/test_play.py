@@ -159,6 +159,7 @@ def test_learn_updates_the_table_into_a_new_run_and_leaves_the_loaded_one_alone(
 def test_learn_works_for_the_neural_learner(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     import torch
 
+    monkeypatch.chdir(tmp_path)
     run = tmp_path / "neural"
     config = str(EXPERIMENTS / "quiz_joint_neural.yaml")
     starts = ["--set", "agent.neural.learning_starts=8", "--set", "agent.neural.batch_size=8"]
@@ -175,7 +176,9 @@ def test_learn_works_for_the_neural_learner(tmp_path: Path, monkeypatch: pytest.
         if any(not torch.equal(w, new["subtasks"][name]["network"][k]) for k, w in part["network"].items())
     ]
     assert changed
-    transcripts = list(tmp_path.glob("neural-play-*.jsonl"))  # by default, beside the checkpoint used
+    transcripts = list(
+        (tmp_path / "runs").glob("neural-play-*.jsonl")
+    )  # by default, in runs/ of the directory
     assert len(transcripts) == 1 and read_transcript(transcripts[0])
 
 
@@ -265,10 +268,13 @@ def test_a_baselines_robot_keeps_its_gestures_in_play(
         assert sum(t["gesture"] == mapping[t["robot_act"]] for t in turns) > len(turns) / 2
 
 
-def test_learning_from_a_checkpoint_file_saves_beside_its_run(
+def test_learning_from_a_checkpoint_file_saves_under_runs_of_the_current_directory(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    run = tmp_path / "runs" / "tabular"
+    """Named after the checkpoint's run, in `runs/` of the current directory: never into the run, nor into the
+    package when the run is the one that ships."""
+    monkeypatch.chdir(tmp_path)
+    run = tmp_path / "elsewhere" / "tabular"
     config = str(EXPERIMENTS / "quiz_joint_tabular.yaml")
     assert (
         main(["train", config, "--episodes", "100", "--set", "train.checkpoint_every=50", "--out", str(run)])

@@ -27,7 +27,11 @@ def add(commands: Commands) -> None:
         ),
     )
     compare.add_argument(
-        "configs", metavar="CONFIG", nargs="*", help="experiment files; the first is compared with the others"
+        "configs",
+        metavar="CONFIG",
+        nargs="*",
+        help="experiment files (or shipped experiments by name: "
+        "quiz_joint_tabular); the first is compared with the others",
     )
     compare.add_argument("--seeds", type=int, metavar="K", default=5, help="number of seeds, 0 .. K-1")
     compare.add_argument(
@@ -54,6 +58,7 @@ def run(args: argparse.Namespace) -> int:
     from hmarl.errors import ConfigError, Stopped
     from hmarl.experiments import compare
     from hmarl.experiments.stats import gain
+    from hmarl.paths import experiment
     from hmarl.runs import directory
     from hmarl.runs.config import load_experiment
 
@@ -74,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         if not args.configs:
             raise ConfigError("command line", "CONFIG", "missing: give experiment files, or --resume DIR")
-        configs = [load_experiment(path) for path in args.configs]
+        configs = [load_experiment(experiment(path)) for path in args.configs]
         seeds, episodes, window = (
             list(range(args.seeds)),
             args.episodes or configs[0].train.episodes,

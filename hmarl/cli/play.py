@@ -42,12 +42,12 @@ def add(commands: Commands) -> None:
     play.add_argument(
         "--save",
         metavar="DIR",
-        help="with --learn: the new run directory (default: RUN-online-{time} beside the run)",
+        help="with --learn: the new run directory (default: runs/RUN-online-{time} under the current directory)",
     )
     play.add_argument(
         "--transcript",
         metavar="FILE",
-        help="JSONL transcript (default: RUN-play-{time}.jsonl beside it)",
+        help="JSONL transcript (default: runs/RUN-play-{time}.jsonl under the current directory)",
     )
     play.add_argument("--seed", type=int, metavar="S", help="seed of the questions drawn (default: random)")
     play.set_defaults(run=run)

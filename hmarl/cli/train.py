@@ -33,7 +33,8 @@ def add(commands: Commands) -> None:
         "config",
         metavar="CONFIG",
         nargs="?",
-        help="an experiment file, e.g. configs/experiments/quiz_joint_tabular.yaml",
+        help="an experiment file, e.g. configs/experiments/quiz_joint_tabular.yaml, or the name of a shipped one "
+        "(quiz_joint_tabular)",
     )
     train.add_argument(
         "--set",
@@ -66,6 +67,7 @@ def add(commands: Commands) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from hmarl.paths import experiment
     from hmarl.runs.config import load_experiment, parse_override
     from hmarl.runs.directory import default_directory, read_run_info, stamped
     from hmarl.runs.training import is_group, resume, resume_seeds, train, train_seeds
@@ -102,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
             if args.seeds is not None:
                 raise ConfigError("command line", "--seed", "give --seed or --seeds, not both")
             overrides.append(("train.seed", args.seed, "--seed"))
-        config = load_experiment(args.config, overrides=overrides)
+        config = load_experiment(experiment(args.config), overrides=overrides)
         if args.seeds is not None:
             seeds = parse_seeds(args.seeds)
             out = Path(args.out or stamped(f"{config.name}__{config.agent.kind}__seeds-{args.seeds}"))

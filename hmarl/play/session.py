@@ -80,7 +80,7 @@ def play(
     stream = _open_new(transcript, "--transcript")
     lock = None
     if learn:
-        save = _new_run_beside(source) if save is None else save
+        save = _new_run(source) if save is None else save
         try:
             lock = prepare(save, replace=False, option="--save", existing="name a new directory")
         except ConfigError:
@@ -206,23 +206,25 @@ def _dialogue_domain(config: ExperimentConfig, source: Path) -> Domain:
     return domain
 
 
-def _stem(source: Path) -> str:
-    return source.stem if source.is_file() else source.name
+def _run_of(source: Path) -> Path:
+    """The run directory of `source` (itself, or the run of one of its checkpoint files)."""
+    return source.parent.parent if source.is_file() and source.parent.name == "checkpoints" else source
 
 
 def _new_transcript(source: Path) -> Path:
-    base = source.parent / f"{_stem(source)}-play-{time.strftime('%Y%m%d-%H%M%S')}"
+    """runs/RUN-play-{time}.jsonl under the current directory, never inside the run (which may be the package's)."""
+    base = Path("runs") / f"{_run_of(source).name}-play-{time.strftime('%Y%m%d-%H%M%S')}"
     candidate, number = base.with_suffix(".jsonl"), 1
     while candidate.exists():
         number += 1
         candidate = base.with_name(f"{base.name}-{number}.jsonl")
+    candidate.parent.mkdir(parents=True, exist_ok=True)
     return candidate
 
 
-def _new_run_beside(source: Path) -> Path:
-    """RUN-online-{time} beside the run directory (also when `source` is one of its checkpoint files)."""
-    run = source.parent.parent if source.is_file() and source.parent.name == "checkpoints" else source
-    base = run.parent / f"{_stem(run)}-online-{time.strftime('%Y%m%d-%H%M%S')}"
+def _new_run(source: Path) -> Path:
+    """runs/RUN-online-{time} under the current directory (also when `source` is one of the run's checkpoints)."""
+    base = Path("runs") / f"{_run_of(source).name}-online-{time.strftime('%Y%m%d-%H%M%S')}"
     candidate, number = base, 1
     while candidate.exists():
         number += 1
