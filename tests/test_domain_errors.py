@@ -12,6 +12,7 @@ from hmarl.cli import main
 from hmarl.domain.analysis import analyse
 from hmarl.domain.loader import load_domain
 from hmarl.errors import DomainError
+from hmarl.paths import QUIZ_DOMAIN, QUIZ_USERS
 from tests.tiny import tiny, write
 
 
@@ -207,3 +208,29 @@ def test_a_domain_file_reports_all_its_mistakes_in_one_run(tmp_path: Path) -> No
         "subtasks.leaf.constraints[2].when.Stage",
     ]
     assert all(each.file == error.file for each in error.every())
+
+
+def test_domain_check_says_what_it_checked_and_reports_every_mistake(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["domain", "check", str(QUIZ_DOMAIN), "--sim", str(QUIZ_USERS)]) == 0
+    printed = capsys.readouterr().out
+    assert "domain 'quiz' is valid: 21 variables, 80 verbal and 20 non-verbal actions, 5 subtasks" in printed
+    assert (
+        "reachable states; every constraint matches" in printed and "simulator is valid for 'quiz'" in printed
+    )
+    document = tiny()
+    document["subtasks"]["root"]["children"] = ["ghost"]
+    assert main(["domain", "check", str(write(tmp_path, document))]) == 2
+    assert "'ghost'" in capsys.readouterr().err
+    sim = yaml.safe_load(QUIZ_USERS.read_text())
+    for key in ("questions", "domain"):
+        sim[key] = str(QUIZ_USERS.parent / sim[key])
+    sim["users"]["intuitive_gestures"] = str(QUIZ_USERS.parent / sim["users"]["intuitive_gestures"])
+    sim["recognition"]["speech_error"] = 1.5
+    sim["users"]["conformity"] = [0.9, 0.5]
+    broken = tmp_path / "users.yaml"
+    broken.write_text(yaml.safe_dump(sim))
+    assert main(["domain", "check", str(QUIZ_DOMAIN), "--sim", str(broken)]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 2 and all(str(broken) in line for line in lines)

@@ -1,4 +1,5 @@
-"""`hmarl domain stats`: a domain's variables, actions, subtasks and state-action spaces, counted."""
+"""`hmarl domain stats`: a domain's variables, actions, subtasks and state-action spaces, counted; `hmarl domain
+check`: a domain validated, with its simulator file if one is given, saying what was checked."""
 
 from __future__ import annotations
 
@@ -29,6 +30,24 @@ def add(commands: Commands) -> None:
     stats.add_argument("path", metavar="DOMAIN", help="a domain file, e.g. configs/domains/quiz.yaml")
     stats.add_argument("--json", action="store_true", help="print JSON")
     stats.set_defaults(run=run)
+    check = domain_commands.add_parser(
+        "check",
+        help="validate a domain file, and a simulator file against it",
+        description="Validate a domain file (every name, reference, condition and effect, then the search of "
+        "the states its dialogue can reach: every constraint matches one, every reachable state allows a joint "
+        "action), and with --sim a simulator file against it, and say what was checked. Every mistake is one "
+        "line naming the file, the key and the value; exit code 2.",
+        formatter_class=Help,
+        epilog=examples_text(
+            (
+                "hmarl domain check configs/domains/quiz.yaml --sim configs/sim/quiz_users.yaml",
+                "hmarl domain check configs/domains/taxi.yaml",
+            )
+        ),
+    )
+    check.add_argument("path", metavar="DOMAIN", help="a domain file")
+    check.add_argument("--sim", metavar="SIM", help="a simulator file to check against the domain")
+    check.set_defaults(run=run_check)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -57,4 +76,38 @@ def run(args: argparse.Namespace) -> int:
     )
     for label, (states, pairs) in stats.per_subtask.items():
         print(f"    {label:<26} {states:>7} states {pairs:>8} state-actions")
+    return 0
+
+
+def run_check(args: argparse.Namespace) -> int:
+    from hmarl.domain.analysis import analyse, explorable
+    from hmarl.domain.loader import load_domain
+
+    domain = load_domain(args.path, analyse=False)
+    levels = len({subtask.level for subtask in domain.subtasks})
+    print(
+        f"{args.path}: domain {domain.name!r} is valid: {len(domain.variables)} variables, {len(domain.verbal)} "
+        f"verbal and {len(domain.nonverbal)} non-verbal actions, {len(domain.subtasks)} subtasks on {levels} "
+        f"levels, {len(domain.transitions)} model transitions, {len(domain.user_acts)} user acts; every name, "
+        "reference, condition and effect checked"
+    )
+    if explorable(domain):
+        stats = analyse(domain)  # a constraint that never matches, or a dead end, is a DomainError here
+        print(
+            f"  searched: {stats.reachable_states:,} reachable states; every constraint matches one of them, and "
+            "each allows a joint action to the subtask in control"
+        )
+    else:
+        print(
+            "  not searched: no action or reply of the file changes the state, so there is no dialogue to follow"
+        )
+    if args.sim:
+        from hmarl.sim.config import load_sim_config
+
+        sim = load_sim_config(args.sim, domain=domain)
+        print(
+            f"{args.sim}: simulator is valid for {domain.name!r}: reply tables for {len(sim.verbal_responses) - 1} "
+            f"verbal actions and {len(sim.gesture_responses) - 1} gestures (and a default row each), "
+            f"{len(sim.questions)} questions, users named from {len(sim.names)} names"
+        )
     return 0
