@@ -7,42 +7,38 @@ import argparse
 import json
 from pathlib import Path
 
-from hmarl.cli.common import Commands, Help, examples_text
+from hmarl.cli.common import Commands, command
 
 
 def add(commands: Commands) -> None:
     domain = commands.add_parser("domain", help="inspect a domain file", description="Inspect a domain file.")
     domain_commands = domain.add_subparsers(dest="domain_command", required=True, metavar="COMMAND")
-    stats = domain_commands.add_parser(
+    stats = command(
+        domain_commands,
         "stats",
         help="count variables, actions and state-action spaces",
         description="Count a domain's variables, actions and subtasks, and its state-action spaces: all values "
         "of all variables x all joint actions (the paper's ~10^12), and what the constraints allow in the states "
         "the dialogue can reach (the paper's ~10^4). Also validates the domain.",
-        formatter_class=Help,
-        epilog=examples_text(
-            (
-                "hmarl domain stats configs/domains/quiz.yaml",
-                "hmarl domain stats configs/domains/taxi.yaml --json",
-            )
+        examples=(
+            "hmarl domain stats configs/domains/quiz.yaml",
+            "hmarl domain stats configs/domains/taxi.yaml --json",
         ),
     )
     stats.add_argument("path", metavar="DOMAIN", help="a domain file, e.g. configs/domains/quiz.yaml")
     stats.add_argument("--json", action="store_true", help="print JSON")
     stats.set_defaults(run=run)
-    check = domain_commands.add_parser(
+    check = command(
+        domain_commands,
         "check",
         help="validate a domain file, and a simulator file against it",
         description="Validate a domain file (every name, reference, condition and effect, then the search of "
         "the states its dialogue can reach: every constraint matches one, every reachable state allows a joint "
         "action), and with --sim a simulator file against it, and say what was checked. Every mistake is one "
         "line naming the file, the key and the value; exit code 2.",
-        formatter_class=Help,
-        epilog=examples_text(
-            (
-                "hmarl domain check configs/domains/quiz.yaml --sim configs/sim/quiz_users.yaml",
-                "hmarl domain check configs/domains/taxi.yaml",
-            )
+        examples=(
+            "hmarl domain check configs/domains/quiz.yaml --sim configs/sim/quiz_users.yaml",
+            "hmarl domain check configs/domains/taxi.yaml",
         ),
     )
     check.add_argument("path", metavar="DOMAIN", help="a domain file")
