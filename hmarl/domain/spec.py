@@ -248,6 +248,19 @@ class RewardSpec:
     terminal_when: Condition | None = None
     """The terminal states `terminal` is paid on entering; None for the root's terminal states (the end)."""
 
+    @property
+    def components(self) -> tuple[str, ...]:
+        """The reward's parts, as logged: each event's name (the Quiz's `correct_answer`), then `terminal`,
+        `repeated_state` and `imitation`; none where the reward is the environment's."""
+        if self.from_environment:
+            return ()
+        return (
+            *dict.fromkeys(event.name for event in self.events),
+            "terminal",
+            "repeated_state",
+            "imitation",
+        )
+
 
 @dataclass(frozen=True, slots=True)
 class EnvironmentBinding:

@@ -19,6 +19,8 @@ draws a new question from its bank when one is started) and say what it is about
 
 from __future__ import annotations
 
+from collections import namedtuple
+from functools import cache
 from typing import Any, NamedTuple, Protocol
 
 import gymnasium as gym
@@ -34,7 +36,8 @@ from hmarl.sim.readings import Imitation, UserMode
 
 
 class RewardComponents(NamedTuple):
-    """Section 3's reward, kept apart so that each part can be logged."""
+    """Section 3's reward in the Quiz, kept apart so that each part can be logged (another domain's parts are
+    its own events' names, then the same three: `components_type`)."""
 
     correct_answer: float = 0.0
     terminal: float = 0.0
@@ -44,6 +47,19 @@ class RewardComponents(NamedTuple):
     @property
     def total(self) -> float:
         return self.correct_answer + self.terminal + self.repeated_state + self.imitation
+
+
+@cache
+def components_type(names: tuple[str, ...]) -> type[Any]:
+    """The named tuple of a domain's reward parts (`RewardSpec.components`), with their `total`: the Quiz's is
+    `RewardComponents`."""
+    if names == RewardComponents._fields:
+        return RewardComponents
+    base = namedtuple("RewardComponents", names)  # type: ignore[misc]
+    made: type[Any] = type(
+        "RewardComponents", (base,), {"__slots__": (), "total": property(lambda self: sum(self))}
+    )
+    return made
 
 
 class Simulator(Protocol):
@@ -75,8 +91,9 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
     """
 
     metadata = {"render_modes": ["ansi"]}  # noqa: RUF012 - gymnasium's Env declares it so
-    reward_components = RewardComponents._fields
-    """The parts of the reward that `info["reward_components"]` reports, in order."""
+    reward_components: tuple[str, ...] = RewardComponents._fields
+    """The parts of the reward that `info["reward_components"]` reports, in order (the domain's:
+    `RewardSpec.components`)."""
 
     def __init__(
         self,
@@ -111,6 +128,13 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
             [len(domain_.verbal), len(domain_.nonverbal)], dtype=np.int64
         )
         self._root_terminal = domain_.subtasks[domain_.root].terminal
+        self.reward_components = domain_.reward.components
+        self._parts = components_type(self.reward_components)
+        events = domain_.reward.events
+        self._events = tuple(
+            tuple(e for e in events if e.name == name) for name in dict.fromkeys(e.name for e in events)
+        )
+        """The reward's events, by component."""
         self._observe_action = getattr(simulator, "observe_action", None)
         self.user: UserProfile | None = None
         self.state: State = domain_.initial_state()
@@ -218,23 +242,19 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def _reward(
         self, before: State, after: State, dialogue: tuple[int, ...], gesture: int, turn: UserTurn | None
-    ) -> RewardComponents:
+    ) -> Any:
         spec = self.domain.reward
-        correct = sum(
-            e.value for e in spec.events if e.entering.holds(after) and not e.entering.holds(before)
-        )
+        entered = [
+            sum(e.value for e in events if e.entering.holds(after) and not e.entering.holds(before))
+            for events in self._events
+        ]
         reached = spec.terminal_when or self._root_terminal
         terminal = spec.terminal if reached.holds(after) and not reached.holds(before) else 0.0
         repeated = spec.repeated_state if dialogue in self._history else 0.0
         imitated = (
             turn is not None and gesture == turn.recognised_gesture and gesture != self.domain.none_gesture
         )
-        return RewardComponents(
-            correct_answer=correct,
-            terminal=terminal,
-            repeated_state=repeated,
-            imitation=spec.imitation if imitated else 0.0,
-        )
+        return self._parts(*entered, terminal, repeated, spec.imitation if imitated else 0.0)
 
     def render(self) -> str | None:
         if self.render_mode != "ansi":

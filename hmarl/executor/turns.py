@@ -38,7 +38,12 @@ class Turn:
     recognised_gesture: str
     act_confidence: float
     reward: RewardComponents
+    """The reward's parts (the domain's: `hmarl.envs.dialogue.components_type`)."""
     transitions: tuple[str, ...]
+
+
+_LABELS = {"correct_answer": "answer", "repeated_state": "repeat"}
+"""The shorter names a turn's line gives the Quiz's reward parts."""
 
 
 class RandomPolicy:
@@ -131,9 +136,9 @@ def render(turns: Sequence[Turn]) -> Iterator[str]:
         yield f"    robot: {turn.robot_says}  <{turn.gesture}>"
         yield f"    user:  {turn.user_says}  <{turn.user_gesture}>{heard} (confidence {turn.act_confidence:.2f})"
         parts = turn.reward
+        named = ", ".join(f"{_LABELS.get(n, n)} {v:+g}" for n, v in zip(parts._fields, parts, strict=True))
         yield (
-            f"    reward {parts.total:+g} (answer {parts.correct_answer:+g}, terminal {parts.terminal:+g}, "
-            f"repeat {parts.repeated_state:+g}, imitation {parts.imitation:+g})"
+            f"    reward {parts.total:+g} ({named})"
             + (f"  -> {', '.join(turn.transitions)}" if turn.transitions else "")
         )
     yield f"total reward {total:+g}"
