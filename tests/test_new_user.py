@@ -255,3 +255,12 @@ def test_a_persons_question_is_not_taken_for_a_bank_question_by_its_function_wor
     found = _lookup(bank, "what's the capital of France", ("Madrid", "Paris", "Rome"))
     assert found is not None and found.answer == "Paris"
     assert _lookup(bank, "What is the capital of France", ("Rome", "Milan")) is None  # its answer not offered
+
+
+def test_a_refused_comparison_leaves_no_default_directory(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    error = one_line_error(capsys, "compare", str(TABULAR), str(TABULAR), "--seeds", "1")
+    assert "given twice" in error
+    assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir())

@@ -85,6 +85,8 @@ def run(args: argparse.Namespace) -> int:
             args.episodes or configs[0].train.episodes,
             args.window,
         )
+        # Checked before a default directory is made for it, so that a refused comparison leaves none.
+        compare.plan(configs, seeds=seeds, episodes=episodes, window=window, workers=args.workers)
         out = Path(args.out or directory.stamped("compare"))
     started = time.perf_counter()
     try:

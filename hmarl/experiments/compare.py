@@ -73,7 +73,7 @@ def compare(
 ) -> list[LearnerResult]:
     """Train every configuration with every seed into `out` (over `workers` processes, or as Ray tasks), or
     with `resume` continue the comparison planned there; the result per configuration, in the order given."""
-    chosen = _plan(configs, seeds=seeds, episodes=episodes, window=window, workers=workers)
+    chosen = plan(configs, seeds=seeds, episodes=episodes, window=window, workers=workers)
     PLAN_FILE.claim(out, chosen, resume=resume)
     runs = Plan(out, tuple((run_label(config), config) for config in configs), chosen.seeds, episodes)
     engine.run(runs.jobs(workers), workers, progress, out, ray)
@@ -109,7 +109,7 @@ def planned(out: Path) -> ComparePlan:
     return PLAN_FILE.read(out)
 
 
-def _plan(
+def plan(
     configs: Sequence[ExperimentConfig], *, seeds: Sequence[int], episodes: int, window: int, workers: int
 ) -> ComparePlan:
     """A comparison's plan, checked: each experiment once, counts of at least one."""
