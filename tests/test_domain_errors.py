@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -10,7 +13,7 @@ import yaml
 
 from hmarl.cli import main
 from hmarl.domain.analysis import analyse
-from hmarl.domain.loader import load_domain
+from hmarl.domain.loader import load_domain, parse_domain, read_document
 from hmarl.errors import DomainError
 from hmarl.paths import QUIZ_DOMAIN, QUIZ_USERS
 from tests.tiny import tiny, write
@@ -232,5 +235,26 @@ def test_domain_check_says_what_it_checked_and_reports_every_mistake(
     broken = tmp_path / "users.yaml"
     broken.write_text(yaml.safe_dump(sim))
     assert main(["domain", "check", str(QUIZ_DOMAIN), "--sim", str(broken)]) == 2
-    lines = capsys.readouterr().err.strip().splitlines()
+    lines = [line for line in capsys.readouterr().err.splitlines() if line.startswith("hmarl: error:")]
     assert len(lines) == 2 and all(str(broken) in line for line in lines)
+
+
+def test_domain_stats_says_how_far_a_long_search_is() -> None:
+    """The Quiz's search is told how far it is every 10,000 states; the command shows it (here at once, not after
+    a second)."""
+    calls: list[tuple[int, int]] = []
+    fresh = parse_domain(read_document(QUIZ_DOMAIN)[0], file=str(QUIZ_DOMAIN))  # searched by no one yet
+    analyse(fresh, progress=lambda *now: calls.append(now))
+    assert len(calls) >= 10  # 12 for the Quiz today
+    assert [visited for visited, _ in calls] == [10_000 * n for n in range(1, len(calls) + 1)]
+    # In a process of its own (this one has searched the Quiz already), with status lines at once.
+    done = subprocess.run(
+        [sys.executable, "-m", "hmarl", "domain", "stats", str(QUIZ_DOMAIN)],
+        capture_output=True, text=True, env={**os.environ, "HMARL_STATUS_SECONDS": "0"}, timeout=300,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    shown = done.stderr.splitlines()
+    assert len(shown) == len(calls)
+    assert shown[-1].startswith(
+        f"hmarl domain stats: searching the reachable states: {calls[-1][0]:,} visited"
+    )

@@ -5,9 +5,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
+import time
 from pathlib import Path
 
-from hmarl.cli.common import Commands, command
+from hmarl.cli.common import STATUS_SECONDS, Commands, command
 
 
 def add(commands: Commands) -> None:
@@ -46,6 +48,35 @@ def add(commands: Commands) -> None:
     check.set_defaults(run=run_check)
 
 
+class Searching:
+    """How far a domain's reachability search is, on stderr, once it has run for a second, then every second
+    (`HMARL_STATUS_SECONDS`, if shorter): on a terminal one line rewritten, elsewhere a line each time."""
+
+    def __init__(self, what: str) -> None:
+        self.what = what
+        self.every = min(1.0, STATUS_SECONDS)
+        self.last = time.perf_counter()
+        self.shown = False
+        self.terminal = sys.stderr.isatty()
+
+    def __call__(self, visited: int, waiting: int) -> None:
+        now = time.perf_counter()
+        if now - self.last < self.every:
+            return
+        self.last, self.shown = now, True
+        line = f"{self.what}: searching the reachable states: {visited:,} visited, {waiting:,} waiting"
+        print(
+            f"\r{line}" if self.terminal else line,
+            end="" if self.terminal else "\n",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    def done(self) -> None:
+        if self.shown and self.terminal:
+            print(file=sys.stderr)
+
+
 def run(args: argparse.Namespace) -> int:
     from hmarl.domain import cache
     from hmarl.domain.analysis import analyse
@@ -53,7 +84,11 @@ def run(args: argparse.Namespace) -> int:
 
     # Always a fresh search (it validates and counts at once), not the cached one that other commands use.
     domain = load_domain(args.path, analyse=False)
-    stats = analyse(domain)
+    searching = Searching("hmarl domain stats")
+    try:
+        stats = analyse(domain, progress=searching)
+    finally:
+        searching.done()
     cache.store(Path(args.path).read_bytes(), stats)
     if args.json:
         print(json.dumps(stats.as_json(), indent=2))
@@ -88,7 +123,11 @@ def run_check(args: argparse.Namespace) -> int:
         "reference, condition and effect checked"
     )
     if explorable(domain):
-        stats = analyse(domain)  # a constraint that never matches, or a dead end, is a DomainError here
+        searching = Searching("hmarl domain check")
+        try:  # a constraint that never matches, or a dead end, is a DomainError here
+            stats = analyse(domain, progress=searching)
+        finally:
+            searching.done()
         print(
             f"  searched: {stats.reachable_states:,} reachable states; every constraint matches one of them, and "
             "each allows a joint action to the subtask in control"

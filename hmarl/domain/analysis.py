@@ -19,7 +19,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections import deque
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 
 from hmarl.domain import dynamics
@@ -164,8 +164,13 @@ def explorable(domain: Domain) -> bool:
     return any(assignment for effect in _effects(domain) for _, assignment in effect.cases)
 
 
-def analyse(domain: Domain) -> DomainStats:
-    """Search the reachable states, raise `DomainError` on what the constraints get wrong, and count."""
+PROGRESS_EVERY = 10_000
+"""States taken from the search's queue between two calls of `analyse`'s `progress`."""
+
+
+def analyse(domain: Domain, *, progress: Callable[[int, int], None] | None = None) -> DomainStats:
+    """Search the reachable states, raise `DomainError` on what the constraints get wrong, and count;
+    `progress(visited, waiting)` is told how far the search is every `PROGRESS_EVERY` states."""
     cached = _CACHE.get(id(domain))
     if cached is not None and cached[0] is domain:
         return cached[1]
@@ -204,8 +209,12 @@ def analyse(domain: Domain) -> DomainStats:
     projected: dict[int, set[State]] = {s.index: set() for s in domain.subtasks}
     stacked: dict[int, set[State]] = {s.index: set() for s in domain.subtasks}
     matched: set[str] = set()
+    visited = 0
     while queue:
         stack, state = queue.popleft()
+        visited += 1
+        if progress is not None and visited % PROGRESS_EVERY == 0:
+            progress(visited, len(queue))
         subtask = domain.subtasks[stack[-1]]
         projected[subtask.index].add(subtask.project(state))
         for below in stack[:-1]:
