@@ -100,10 +100,11 @@ class Policy:
         current = self.domain.subtasks[self.domain.root] if subtask is None else self._subtask(subtask)
         path = [current.name]
         while True:
-            if subtask is None and not self._executor.allowed(current, full):
+            allowed = self._executor.allowed(current, full)
+            if subtask is None and not allowed:
                 current = self._running(current, full)  # it waits on a child: that child decides
             else:
-                action = self._greedy(current, full)
+                action = self._greedy(current, full, allowed)
                 child = current.slot_child(action[0])
                 if child is None:
                     break
@@ -164,17 +165,12 @@ class Policy:
         raise ValueError(f"{name!r} is not a subtask of {self.domain.name} (it has: {names})")
 
     def _allowed(self, subtask: Subtask, full: State) -> AllowedActions:
-        allowed = self._executor.allowed(subtask, full)
-        if not allowed:
-            raise ValueError(f"{subtask.name}: its constraints allow nothing in this state")
-        return allowed
+        return _some(subtask, self._executor.allowed(subtask, full))
 
-    def _greedy(self, subtask: Subtask, full: State) -> JointAction:
+    def _greedy(self, subtask: Subtask, full: State, allowed: AllowedActions) -> JointAction:
         # Ties among equal values are broken by a generator of its own, so one state gets one answer.
         rng = np.random.default_rng(0)
-        return self.learner.act(
-            subtask, subtask.project(full), self._allowed(subtask, full), rng, explore=False
-        )
+        return self.learner.act(subtask, subtask.project(full), _some(subtask, allowed), rng, explore=False)
 
     def _names(self, subtask: Subtask, pair: JointAction) -> tuple[str, str]:
         child = subtask.slot_child(pair[0])
@@ -184,6 +180,13 @@ class Policy:
             else self.domain.verbal[subtask.verbal[pair[0]]].name
         )
         return verbal, self.domain.nonverbal[subtask.nonverbal[pair[1]]].name
+
+
+def _some(subtask: Subtask, allowed: AllowedActions) -> AllowedActions:
+    """`allowed`, or the error that the subtask may do nothing in the state asked about."""
+    if not allowed:
+        raise ValueError(f"{subtask.name}: its constraints allow nothing in this state")
+    return allowed
 
 
 def load(path: str | Path) -> Policy:

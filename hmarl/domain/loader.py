@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 import re
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -498,14 +498,13 @@ class _Names:
     groups: Mapping[str, tuple[int, ...]]
     no_gesture: int
     subtasks: tuple[str, ...] = ()
+    verbal_index: dict[str, int] = field(init=False)
+    subtask_index: dict[str, int] = field(init=False)
+    """Each verbal action's and subtask's number by name, made once (every subtask and constraint reads them)."""
 
-    @property
-    def verbal_index(self) -> dict[str, int]:
-        return {action.name: number for number, action in enumerate(self.verbal)}
-
-    @property
-    def subtask_index(self) -> dict[str, int]:
-        return {name: number for number, name in enumerate(self.subtasks)}
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "verbal_index", {a.name: n for n, a in enumerate(self.verbal)})
+        object.__setattr__(self, "subtask_index", {name: n for n, name in enumerate(self.subtasks)})
 
 
 _SUBTASK_KEYS = (
