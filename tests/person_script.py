@@ -38,9 +38,12 @@ class ScriptedPerson(io.RawIOBase):
     asked its own question and heard the answer, it says "stop". It leaves (end of input) after `limit` lines.
     """
 
-    def __init__(self, screen: io.StringIO, limit: int = 400) -> None:
+    def __init__(
+        self, screen: io.StringIO, limit: int = 400, answers: list[tuple[str, str]] | None = None
+    ) -> None:
         self.screen = screen
         self.limit = limit
+        self.answers = ANSWERS if answers is None else answers
         self.lines: list[str] = []
         self.switched = self.asked = self.stopped = False
         self._pending = b""
@@ -73,7 +76,7 @@ class ScriptedPerson(io.RawIOBase):
             self.switched = True
             reply = "Now I want to ask you"
         else:
-            reply = next((answer for cue, answer in ANSWERS if cue in last), "ok")
+            reply = next((answer for cue, answer in self.answers if cue in last), "ok")
             self.asked |= self.switched and cue_is_answer(last)
         self.lines.append(reply)
         return reply

@@ -15,7 +15,7 @@ LAYERS = (
     ("base", ("errors", "files", "seeding", "random_state", "yamlio", "reader", "paths", "version")),
     ("domain", ("domain",)),
     ("simulation", ("sim",)),
-    ("worlds", ("envs", "envs.base", "envs.dialogue", "envs.quiz", "envs.bound")),
+    ("worlds", ("envs", "envs.base", "envs.dialogue", "envs.simulated", "envs.quiz", "envs.bound")),
     ("adapters", ("envs.flat", "envs.torchrl", "envs.pettingzoo")),
     ("executor", ("executor",)),
     ("learners", ("learners",)),

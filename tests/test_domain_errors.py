@@ -227,8 +227,8 @@ def test_domain_check_says_what_it_checked_and_reports_every_mistake(
     assert main(["domain", "check", str(write(tmp_path, document))]) == 2
     assert "'ghost'" in capsys.readouterr().err
     sim = yaml.safe_load(QUIZ_USERS.read_text())
-    for key in ("questions", "domain"):
-        sim[key] = str(QUIZ_USERS.parent / sim[key])
+    sim["domain"] = str(QUIZ_USERS.parent / sim["domain"])
+    sim["quiz"]["questions"] = str(QUIZ_USERS.parent / sim["quiz"]["questions"])
     sim["users"]["intuitive_gestures"] = str(QUIZ_USERS.parent / sim["users"]["intuitive_gestures"])
     sim["recognition"]["speech_error"] = 1.5
     sim["users"]["conformity"] = [0.9, 0.5]

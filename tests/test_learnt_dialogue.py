@@ -45,7 +45,7 @@ class PerfectUser:
     acts: list[str] = field(default_factory=list)
 
     def new_user(self, rng: np.random.Generator) -> UserProfile:
-        return UserProfile("Charles", 1.0, 1.0, (0.0, 0.0), 0.0, {})
+        return UserProfile("Charles", (0.0, 0.0), 0.0, {}, 1.0, 1.0)
 
     def begin_dialogue(self) -> None:
         self.switched = self.stopped = False

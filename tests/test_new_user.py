@@ -18,6 +18,7 @@ from hmarl.play.person import PersonUser, _lookup
 from hmarl.play.understanding import EXPECTED, Expecting, Understood, understand
 from hmarl.runs.config import load_experiment, parse_override
 from hmarl.sim.config import load_sim_config
+from tests.sims import quiz_of
 
 EXPERIMENTS = CONFIGS / "experiments"
 TABULAR = EXPERIMENTS / "quiz_joint_tabular.yaml"
@@ -84,7 +85,7 @@ def test_a_setting_of_the_learner_the_run_does_not_use_is_refused(
 def _broken_simulator(tmp_path: Path) -> Path:
     """The tabular experiment with a simulator file that has a mistake (found only when the run starts)."""
     sim = yaml.safe_load(QUIZ_USERS.read_text())
-    sim["questions"] = str(QUIZ_USERS.parent / sim["questions"])
+    sim["quiz"]["questions"] = str(QUIZ_USERS.parent / sim["quiz"]["questions"])
     sim["users"]["intuitive_gestures"] = str(QUIZ_USERS.parent / sim["users"]["intuitive_gestures"])
     sim["domain"] = str(QUIZ_USERS.parent / sim["domain"])
     sim["recognition"]["speech_error"] = 1.5
@@ -249,7 +250,7 @@ def test_speech_and_gesture_on_one_line() -> None:
 
 
 def test_a_persons_question_is_not_taken_for_a_bank_question_by_its_function_words() -> None:
-    bank = load_sim_config(QUIZ_USERS).questions
+    bank = quiz_of(load_sim_config(QUIZ_USERS)).questions
     assert _lookup(bank, "What is the capital of Italy", ("Rome", "Milan", "Turin")) is None
     assert _lookup(bank, "What is the capital of Italy") is None
     found = _lookup(bank, "what's the capital of France", ("Madrid", "Paris", "Rome"))

@@ -18,6 +18,7 @@ from hmarl.play.session import TRANSCRIPT_FIELDS
 from hmarl.runs.evaluation import load_run
 from hmarl.sim.config import load_sim_config
 from tests.person_script import ScriptedPerson, Stdin
+from tests.sims import quiz_of
 
 EXPERIMENTS = CONFIGS / "experiments"
 
@@ -73,7 +74,7 @@ def test_a_scripted_person_plays_a_whole_game_with_a_role_switch(
     assert turns[0]["utterance"] == "Hi, my name is NAO, what is your name?"
     assert any(t["utterance"] == "Nice to meet you Charles." for t in turns)
     asked = next(t for t in turns if str(t["utterance"]).startswith("The question is:"))
-    bank = load_sim_config(CONFIGS / "sim" / "quiz_users.yaml").questions
+    bank = quiz_of(load_sim_config(CONFIGS / "sim" / "quiz_users.yaml")).questions
     assert any(str(asked["utterance"]).startswith(f"The question is: {q.question}") for q in bank), asked
     assert [t["turn"] for t in turns] == list(range(1, len(turns) + 1))
     assert sum(t["reward"] for t in turns) == pytest.approx(

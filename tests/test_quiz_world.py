@@ -88,7 +88,7 @@ class Saying:
     said: list[str] = field(default_factory=list)
 
     def new_user(self, rng: np.random.Generator) -> UserProfile:
-        return UserProfile("Anna", 1.0, 1.0, (0.0, 0.0), 0.0, {})
+        return UserProfile("Anna", (0.0, 0.0), 0.0, {}, 1.0, 1.0)
 
     def respond(
         self, user: UserProfile, state: tuple[int, ...], verbal: int, gesture: int, rng: object

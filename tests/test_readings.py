@@ -20,6 +20,7 @@ from hmarl.runs.config import load_experiment
 from hmarl.sim.config import SimConfig
 from hmarl.sim.quiz import QuizUserSimulator
 from hmarl.sim.readings import READINGS, Reading
+from tests.sims import intuitive_of
 
 USERS = 300
 
@@ -42,7 +43,7 @@ def test_individual_preferences_agree_with_the_intuitive_file_by_chance_alone(
         # the same draws: the same user but for its preferences
         assert dataclasses.replace(after, preferred=before.preferred) == before
         for verbal, name in enumerate(names):
-            intuitive = quiz_sim.intuitive_gestures[verbal]
+            intuitive = intuitive_of(quiz_sim)[verbal]
             assert after.preferred[name] in allowed[verbal]
             agree["conventional"] += before.preferred[name] == intuitive
             agree["individual"] += after.preferred[name] == intuitive

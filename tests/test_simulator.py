@@ -17,6 +17,7 @@ from hmarl.errors import DomainError
 from hmarl.paths import QUIZ_DOMAIN, QUIZ_USERS
 from hmarl.sim.config import SimConfig, load_sim_config
 from hmarl.sim.quiz import QuizUserSimulator
+from tests.sims import intuitive_of, quiz_of
 
 SAMPLES = 40_000
 
@@ -75,7 +76,7 @@ def test_users_mostly_share_the_intuitive_gestures_and_differ_individually(
     simulator = QuizUserSimulator(quiz_sim)
     rng = np.random.default_rng(7)
     users = [simulator.new_user(rng) for _ in range(400)]
-    intuitive = dict(zip((a.name for a in quiz.verbal), quiz_sim.intuitive_gestures, strict=True))
+    intuitive = dict(zip((a.name for a in quiz.verbal), intuitive_of(quiz_sim), strict=True))
     shares = [sum(u.preferred[name] == g for name, g in intuitive.items()) / len(intuitive) for u in users]
     mean_c = sum(quiz_sim.conformity) / 2
     default = dict(quiz_sim.preferred_gestures["default"])
@@ -83,7 +84,7 @@ def test_users_mostly_share_the_intuitive_gestures_and_differ_individually(
         dict(quiz_sim.preferred_gestures.get(a.speech_act, quiz_sim.preferred_gestures["default"])).get(
             quiz.nonverbal[g].name, 0.0
         )
-        for a, g in zip(quiz.verbal, quiz_sim.intuitive_gestures, strict=True)
+        for a, g in zip(quiz.verbal, intuitive_of(quiz_sim), strict=True)
     ]
     expected = mean_c + (1 - mean_c) * sum(chance) / len(chance)
     assert abs(np.mean(shares) - expected) <= 0.02, (np.mean(shares), expected, default)
@@ -92,8 +93,8 @@ def test_users_mostly_share_the_intuitive_gestures_and_differ_individually(
     # No two users alike, and every user departs from the convention somewhere.
     assert len({tuple(sorted(u.preferred.items())) for u in users}) == len(users)
     assert max(shares) < 1.0
-    abilities = [u.p_correct_with_answers for u in users]
-    low, high = quiz_sim.p_correct_with_answers
+    abilities = [float(u.p_correct_with_answers or 0.0) for u in users]
+    low, high = quiz_of(quiz_sim).p_correct_with_answers
     assert low <= min(abilities) < max(abilities) <= high
 
 
@@ -107,13 +108,14 @@ def test_answers_follow_the_users_ability(quiz: Domain, quiz_sim: SimConfig) -> 
     )
     acts = Counter(simulator.respond(user, state, ask, quiz.none_gesture, rng).act for _ in range(SAMPLES))
     answered = acts["answer_correct"] + acts["answer_incorrect"]
+    assert user.p_correct_with_answers is not None
     assert abs(acts["answer_correct"] / answered - user.p_correct_with_answers) <= 0.015
 
 
 def test_a_bad_simulator_file_names_the_key(tmp_path: Path, quiz: Domain) -> None:
     raw = yaml.safe_load(QUIZ_USERS.read_text())
     raw["verbal_responses"]["Request(PlayGame)"] = {"yes": 0.9, "no": 0.2}
-    raw["questions"] = str(QUIZ_USERS.parent / raw["questions"])
+    raw["quiz"]["questions"] = str(QUIZ_USERS.parent / raw["quiz"]["questions"])
     path = tmp_path / "users.yaml"
     path.write_text(yaml.safe_dump(raw))
     with pytest.raises(DomainError) as caught:
@@ -123,15 +125,15 @@ def test_a_bad_simulator_file_names_the_key(tmp_path: Path, quiz: Domain) -> Non
 
 
 def test_the_question_bank(quiz_sim: SimConfig) -> None:
-    assert len(quiz_sim.questions) >= 40
-    for question in quiz_sim.questions:
+    assert len(quiz_of(quiz_sim).questions) >= 40
+    for question in quiz_of(quiz_sim).questions:
         assert 3 <= len(question.choices) <= 4 and question.answer in question.choices
 
 
 def _changed(tmp_path: Path, change: Any) -> tuple[Path, dict[str, Any]]:
     """The Quiz's simulator file with `change` made to it, written where its own files are still found."""
     raw = yaml.safe_load(QUIZ_USERS.read_text())
-    raw["questions"] = str(QUIZ_USERS.parent / raw["questions"])
+    raw["quiz"]["questions"] = str(QUIZ_USERS.parent / raw["quiz"]["questions"])
     raw["users"]["intuitive_gestures"] = str(QUIZ_USERS.parent / raw["users"]["intuitive_gestures"])
     change(raw)
     path = tmp_path / "users.yaml"
@@ -143,7 +145,7 @@ def _broken(tmp_path: Path, change: Any) -> DomainError:
     path, raw = _changed(tmp_path, change)
     with pytest.raises(DomainError) as caught:
         load_sim_config(path, domain=load_domain(QUIZ_DOMAIN))
-    assert caught.value.file in (str(path), raw["questions"]) and "\n" not in str(caught.value)
+    assert caught.value.file in (str(path), raw["quiz"].get("questions")) and "\n" not in str(caught.value)
     return caught.value
 
 
@@ -153,8 +155,13 @@ def _broken(tmp_path: Path, change: Any) -> DomainError:
         (lambda raw: raw.update(recognitoin={}), "recognitoin", "unknown key"),
         (lambda raw: raw["recognition"].update(speech_eror=0.2), "recognition.speech_eror", "unknown key"),
         (lambda raw: raw["users"].update(conformty=[0.5, 0.9]), "users.conformty", "unknown key"),
-        (lambda raw: raw["robot_accuracy"].update(sometimes=0.5), "robot_accuracy.sometimes", "unknown key"),
-        (lambda raw: raw.pop("gesture_responses"), "gesture_responses", "missing"),
+        (
+            lambda raw: raw["quiz"]["robot_accuracy"].update(sometimes=0.5),
+            "quiz.robot_accuracy.sometimes",
+            "unknown key",
+        ),
+        (lambda raw: raw["quiz"].pop("questions"), "quiz.questions", "missing"),
+        (lambda raw: raw.update(questions="questions.yaml"), "questions", "move it into `quiz:`"),
         (lambda raw: raw["recognition"].update(gesture_error=1.5), "recognition.gesture_error", "1.5"),
         (lambda raw: raw["users"].update(conformity=[0.9, 0.5]), "users.conformity", "low end exceeds"),
         (lambda raw: raw["users"].update(expressiveness=0.7), "users.expressiveness", "range [low, high]"),
@@ -177,7 +184,7 @@ def test_every_mistake_in_a_simulator_file_names_the_key(
 def test_a_bad_question_bank_names_its_file_and_question(tmp_path: Path) -> None:
     bank = tmp_path / "questions.yaml"
     bank.write_text("questions:\n  - {question: What is it, choices: [a, b, c], answer: d}\n")
-    error = _broken(tmp_path, lambda raw: raw.update(questions=str(bank)))
+    error = _broken(tmp_path, lambda raw: raw["quiz"].update(questions=str(bank)))
     assert (error.file, error.key) == (str(bank), "questions[0].answer") and "'d'" in error.message
 
 
@@ -186,7 +193,7 @@ def test_a_simulator_file_reports_all_its_mistakes_in_one_run(tmp_path: Path) ->
         raw["recognition"].update(speech_error=1.5, speech_eror=0.2)
         raw["users"].update(conformity=[0.9, 0.5])
         raw["verbal_responses"]["Request(PlayGame)"] = {"yes": 0.9, "no": 0.2}
-        raw.pop("choices_shown_when")
+        raw["quiz"].pop("choices_shown_when")
 
     path, _ = _changed(tmp_path, break_five)
     with pytest.raises(DomainError) as caught:
@@ -195,7 +202,7 @@ def test_a_simulator_file_reports_all_its_mistakes_in_one_run(tmp_path: Path) ->
     assert found == {
         (str(path), key)
         for key in (
-            "choices_shown_when",
+            "quiz.choices_shown_when",
             "recognition.speech_eror",
             "recognition.speech_error",
             "users.conformity",

@@ -27,7 +27,7 @@ class ScriptedUser:
     replies: list[tuple[str, str]]
 
     def new_user(self, rng: np.random.Generator) -> UserProfile:
-        return UserProfile("Charles", 1.0, 1.0, (0.0, 0.0), 1.0, {"default": 0})
+        return UserProfile("Charles", (0.0, 0.0), 1.0, {"default": 0}, 1.0, 1.0)
 
     def next_question(self, rng: np.random.Generator) -> Question:
         return Question(

@@ -1,9 +1,6 @@
 # The multimodal user simulation of section 3 for the Quiz domain.
 # Acts and gestures are those of configs/domains/quiz.yaml; the file is validated against that domain.
 domain: ../domains/quiz.yaml
-questions: questions.yaml
-new_question_when: {QuestionState: unasked}         # a question of the bank is drawn when one is started
-choices_shown_when: {QuestionState: [askedWithAnswers, reaskedWithAnswers]}   # the user has seen the choices
 
 recognition:
   speech_error: 0.2        # the paper's equally distributed 20 % speech and gesture recognition error rate
@@ -11,7 +8,8 @@ recognition:
   good_confidence: [6, 2]  # Beta(alpha, beta) of a correct recognition's confidence score
   bad_confidence: [2, 6]   # ... and of a wrong one
 
-# P(user verbal act | system verbal act). Two entries are resolved per user and question:
+# P(user verbal act | system verbal act). Two entries are the Quiz extension's (`quiz:` below), resolved per user
+# and question:
 #   answer   -> answer_correct or answer_incorrect, by the user's ability (with or without the choices shown)
 #   feedback -> feedback_correct or feedback_incorrect, by the robot's accuracy
 verbal_responses:
@@ -62,8 +60,6 @@ gesture_responses:
 users:
   conformity: [0.5, 0.9]
   intuitive_gestures: ../baselines/quiz_handcoded_gestures.yaml
-  p_correct_with_answers: [0.5, 0.9]
-  p_correct_without_answers: [0.2, 0.6]
   initiatives:              # per-turn probability of a user initiative where the domain allows it
     switch_role: [0.0, 0.08]
     stop: [0.0, 0.04]
@@ -82,7 +78,13 @@ users:
     Classify: {Thinking: 0.6, Wait: 0.4}
     Retrieve: {Thinking: 0.5, Wait: 0.5}
 
-# How often the robot's own answer is right when the user asks (the robot's knowledge, not recognition).
-robot_accuracy:
-  with_answers: 0.85
-  without_answers: 0.6
+# The Quiz extension: what only a domain of questions and answers has (docs/simulator-format.md).
+quiz:
+  questions: questions.yaml
+  new_question_when: {QuestionState: unasked}         # a question of the bank is drawn when one is started
+  choices_shown_when: {QuestionState: [askedWithAnswers, reaskedWithAnswers]}   # the user has seen the choices
+  p_correct_with_answers: [0.5, 0.9]     # a user's chance of answering right, with the choices shown ...
+  p_correct_without_answers: [0.2, 0.6]  # ... and without them (drawn per user from these ranges)
+  robot_accuracy:       # how often the robot's own answer is right when the user asks (its knowledge, not recognition)
+    with_answers: 0.85
+    without_answers: 0.6

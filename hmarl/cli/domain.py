@@ -140,9 +140,13 @@ def run_check(args: argparse.Namespace) -> int:
         from hmarl.sim.config import load_sim_config
 
         sim = load_sim_config(args.sim, domain=domain)
+        listed = len(sim.verbal_responses) - 1
+        intuitive = "no intuitive gestures" if sim.intuitive_gestures is None else "intuitive gestures"
         print(
-            f"{args.sim}: simulator is valid for {domain.name!r}: reply tables for {len(sim.verbal_responses) - 1} "
-            f"verbal actions and {len(sim.gesture_responses) - 1} gestures (and a default row each), "
-            f"{len(sim.questions)} questions, users named from {len(sim.names)} names"
+            f"{args.sim}: simulator is valid for {domain.name!r}: replies to {listed} of {len(domain.verbal)} "
+            f"verbal actions by their own row (the others by the default row), reactions to gestures "
+            f"({len(sim.gesture_responses) - 1} by their own row), recognition, users with {intuitive} and "
+            f"{len(sim.names)} name{'s' if len(sim.names) != 1 else ''}"
+            + ("" if sim.quiz is None else f"; the Quiz extension with {len(sim.quiz.questions)} questions")
         )
     return 0

@@ -1,4 +1,4 @@
-"""`hmarl simulate`: one simulated Quiz dialogue printed turn by turn, with a random robot or a trained one."""
+"""`hmarl simulate`: one simulated dialogue printed turn by turn, with a random robot or a trained one."""
 
 from __future__ import annotations
 
@@ -15,13 +15,20 @@ def add(commands: Commands) -> None:
     simulate = command(
         commands,
         "simulate",
-        help="print one simulated Quiz dialogue, turn by turn",
+        help="print one simulated dialogue, turn by turn",
         description="Play one dialogue between the robot, choosing allowed joint actions at random, and the "
-        "simulated user, and print it turn by turn. Needs a domain with a user simulator (the Quiz).",
-        examples=("hmarl simulate --seed 3", "hmarl simulate --policy runs/first --max-steps 40"),
+        "simulated user, and print it turn by turn. Needs a dialogue domain and its simulator file (by default "
+        "the Quiz's).",
+        examples=(
+            "hmarl simulate --seed 3",
+            "hmarl simulate --policy runs/first --max-steps 40",
+            "hmarl simulate --domain my_robot/my_robot.yaml --sim my_robot/sim.yaml",
+        ),
     )
-    simulate.add_argument("--domain", default=str(QUIZ_DOMAIN), help="the domain file")
-    simulate.add_argument("--sim", default=str(QUIZ_USERS), help="the user simulator file")
+    simulate.add_argument("--domain", metavar="DOMAIN", help="the domain file (default: the Quiz)")
+    simulate.add_argument(
+        "--sim", metavar="SIM", help="the user simulator file (default: the Quiz's, with the Quiz domain)"
+    )
     simulate.add_argument(
         "--seed", type=int, metavar="S", default=0, help="seed of the user and the dialogue"
     )
@@ -41,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
     from hmarl.domain.baselines import Restriction
     from hmarl.domain.loader import load_domain
     from hmarl.envs.dialogue import DialogueEnv
-    from hmarl.envs.quiz import QuizEnv
+    from hmarl.envs.simulated import SimulatedEnv
     from hmarl.executor.contract import Policy
     from hmarl.executor.turns import RandomPolicy, play_dialogue, render
     from hmarl.seeding import RunSeeds
@@ -64,10 +71,15 @@ def run(args: argparse.Namespace) -> int:
         restriction = make_restriction(config, env)
         heading = f"the greedy policy of {args.policy}, with that run's user"
     else:
-        domain = load_domain(args.domain)
+        domain_file = QUIZ_DOMAIN if args.domain is None else Path(args.domain)
+        domain = load_domain(domain_file)
         if domain.environment is not None:
-            raise ConfigError(args.domain, "environment", not_a_dialogue(domain))
-        env = QuizEnv(domain=args.domain, sim=args.sim, user_seed=RunSeeds(args.seed).sequence("user"))
+            raise ConfigError(str(domain_file), "environment", not_a_dialogue(domain))
+        if args.domain is not None and args.sim is None:
+            raise ConfigError("command line", "--sim", f"missing: name the simulator file of {args.domain}")
+        env = SimulatedEnv(
+            domain=domain_file, sim=args.sim or QUIZ_USERS, user_seed=RunSeeds(args.seed).sequence("user")
+        )
         policy = RandomPolicy()
         heading = "the robot picks allowed joint actions at random"
     print(f"A simulated dialogue (seed {args.seed}); {heading}.")

@@ -38,10 +38,21 @@ def add(commands: Commands) -> None:
             "hmarl study --readings default,response --learners tabular_joint,tabular_handcoded --seeds 3 "
             "--episodes 3000 --out runs/study",
             "hmarl study --merge runs/study runs/other-study --out runs/merged",
+            "hmarl study --domain museum_guide --seeds 3 --episodes 3000",
+            "hmarl study --domain my_robot --experiments my_robot_files --seeds 3 --episodes 2000",
         ),
     )
     study.add_argument("--readings", type=_names, metavar="A,B", help="readings to run (default: all)")
     study.add_argument("--learners", type=_names, metavar="A,B", help="learners to run (default: all)")
+    study.add_argument(
+        "--domain", metavar="NAME", default="quiz", help="the domain whose learners are studied: their "
+        "experiment files are NAME_joint_tabular.yaml, NAME_handcoded.yaml, ...; readings and learners it cannot "
+        "run are skipped, and the report says why",
+    )  # fmt: skip
+    study.add_argument(
+        "--experiments", metavar="DIR", help="the directory of those files, e.g. one hmarl init wrote "
+        "(default: the shipped configs/experiments)",
+    )  # fmt: skip
     study.add_argument("--seeds", type=int, metavar="K", default=10, help="seeds per reading and learner")
     study.add_argument("--episodes", type=int, metavar="N", default=10_000, help="episodes per run")
     study.add_argument(
@@ -82,7 +93,12 @@ def run(args: argparse.Namespace) -> int:
         at_least(args.seeds, 1, "--seeds")
         at_least(args.episodes, 1, "--episodes")
         chosen = plan(
-            readings=args.readings, learners=args.learners, seeds=args.seeds, episodes=args.episodes
+            readings=args.readings,
+            learners=args.learners,
+            seeds=args.seeds,
+            episodes=args.episodes,
+            domain=args.domain,
+            experiments=args.experiments,
         )
         out = Path(args.out or directory.stamped("study"))
     runs = runs_of(chosen, out)

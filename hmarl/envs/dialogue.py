@@ -31,8 +31,8 @@ from hmarl.domain import dynamics
 from hmarl.domain.conditions import State
 from hmarl.domain.spec import Domain, projector
 from hmarl.random_state import generator_from, generator_state
-from hmarl.sim.quiz import UserProfile, UserTurn
 from hmarl.sim.readings import Imitation, UserMode
+from hmarl.sim.users import UserProfile, UserTurn
 
 
 class RewardComponents(NamedTuple):

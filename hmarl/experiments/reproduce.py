@@ -36,7 +36,7 @@ from hmarl.experiments.cluster import RayEngine
 from hmarl.experiments.engine import Advance
 from hmarl.experiments.plan import Plan, PlanFile
 from hmarl.experiments.report import pyplot, save_figure
-from hmarl.experiments.stats import COMPONENTS, WINDOW, Curves, final_means, learner_summary, paired_gain
+from hmarl.experiments.stats import WINDOW, Curves, final_means, learner_summary, paired_gain
 from hmarl.files import write_json_atomic, write_text_atomic
 from hmarl.paths import CONFIGS
 from hmarl.reader import Settings, setting
@@ -324,18 +324,19 @@ def _family_markdown(kind: str | None, part: dict[str, Any], window: int) -> lis
             else f"{gain['interval'][0]:+.1f} % to {gain['interval'][1]:+.1f} %"
         )
         lines.append(f"| over {baseline} | {gain['value']:+.1f} % | {interval} | +{gain['paper']:.0f} % |")
+    names = list(next(iter(part["learners"].values()))["components"])
     lines += [
         "",
         "Reward per episode by component (mean; share of the parts' absolute sum):",
         "",
-        "| learner | " + " | ".join(COMPONENTS) + " |",
-        "|---|" + "---|" * len(COMPONENTS),
+        "| learner | " + " | ".join(names) + " |",
+        "|---|" + "---|" * len(names),
     ]
     for name, learner in part["learners"].items():
         components = learner["components"]
         lines.append(
             f"| {name} | "
-            + " | ".join(f"{components[c]['mean']:+.2f} ({components[c]['share']:.0%})" for c in COMPONENTS)
+            + " | ".join(f"{components[c]['mean']:+.2f} ({components[c]['share']:.0%})" for c in names)
             + " |"
         )
     lines += ["", f"Settings: {part['settings']['text']}.", ""]

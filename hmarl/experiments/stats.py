@@ -19,8 +19,14 @@ from hmarl.runs.directory import count_column
 
 WINDOW = 1000
 """Section 4: "Results from the last 1000 episodes"."""
-COMPONENTS = ("correct_answer", "terminal", "repeated_state", "imitation")
-"""The Quiz's reward components, in the order the reports show them."""
+
+
+def component_names(curves: Curves) -> tuple[str, ...]:
+    """The reward's components of a learner's runs, in their episodes.csv order (the domain's: the Quiz's are
+    correct_answer, terminal, repeated_state, imitation): the columns that have a count column beside them."""
+    columns = curves[0]
+    return tuple(name for name in columns if name != "reward" and count_column(name) in columns)
+
 
 # Two-sided 95 % critical values of Student's t for 1 to 30 degrees of freedom.
 _T95 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131,
@@ -71,18 +77,21 @@ def paired_gain(joint: np.ndarray, baseline: np.ndarray, samples: int) -> dict[s
 def components(curves: Curves, window: int) -> dict[str, dict[str, float]]:
     """Each reward component's mean per episode over the last episodes (mean over seeds), and its share of the
     reward's parts in absolute value."""
-    means = {name: float(np.mean([c[name][-window:].mean() for c in curves])) for name in COMPONENTS}
+    names = component_names(curves)
+    means = {name: float(np.mean([c[name][-window:].mean() for c in curves])) for name in names}
     scale = sum(abs(v) for v in means.values()) or 1.0
     return {name: {"mean": value, "share": abs(value) / scale} for name, value in means.items()}
 
 
 def per_episode(curves: Curves, window: int) -> dict[str, float]:
-    """How the dialogues went over the last episodes: exchanges, rounds finished, correct answers, imitations,
-    repeated states, truncations (means per episode over seeds)."""
+    """How the dialogues went over the last episodes: exchanges, rounds finished, truncations, then how often
+    each event, imitation and repeated state was paid (the Quiz's: correct answers), means per episode over
+    seeds."""
     columns = {"length": "length", "rounds_completed": count_column("terminal"), "truncated": "truncated"}
-    columns.update(
-        {count_column(name): count_column(name) for name in ("correct_answer", "imitation", "repeated_state")}
-    )
+    names = component_names(curves)
+    paid = [name for name in names if name not in ("terminal", "imitation", "repeated_state")]
+    paid += [name for name in ("imitation", "repeated_state") if name in names]
+    columns.update({count_column(name): count_column(name) for name in paid})
     return {
         label: float(np.mean([c[key][-window:].mean() for c in curves])) for label, key in columns.items()
     }

@@ -36,7 +36,6 @@ from hmarl.experiments.plan import Plan, PlanFile, plain
 from hmarl.experiments.report import gain_text, pyplot, save_figure
 from hmarl.experiments.reproduce import PAPER
 from hmarl.experiments.stats import (
-    COMPONENTS,
     WINDOW,
     final_means,
     imitation_rate,
@@ -50,16 +49,18 @@ from hmarl.runs.config import ExperimentConfig, load_experiment
 from hmarl.sim.readings import READINGS
 
 LEARNERS: dict[str, tuple[str, dict[str, Any]]] = {
-    "tabular_joint": ("quiz_joint_tabular.yaml", {}),
-    "tabular_factored": ("quiz_factored_tabular.yaml", {}),
-    "tabular_verbal_only": ("quiz_verbal_only.yaml", {}),
-    "tabular_handcoded": ("quiz_handcoded.yaml", {}),
-    "neural_joint": ("quiz_joint_neural.yaml", {}),
-    "neural_verbal_only": ("quiz_verbal_only_neural.yaml", {}),
-    "neural_handcoded": ("quiz_handcoded_neural.yaml", {}),
+    "tabular_joint": ("joint_tabular.yaml", {}),
+    "tabular_factored": ("factored_tabular.yaml", {}),
+    "tabular_verbal_only": ("verbal_only.yaml", {}),
+    "tabular_handcoded": ("handcoded.yaml", {}),
+    "neural_joint": ("joint_neural.yaml", {}),
+    "neural_verbal_only": ("verbal_only_neural.yaml", {}),
+    "neural_handcoded": ("handcoded_neural.yaml", {}),
 }
-"""The study's learners by name: an experiment file of `configs/experiments/`, and settings over it."""
-CEILING = ("ceiling", "quiz_handcoded.yaml", {"agent.nonverbal": "oracle"})
+"""The study's learners by name: an experiment file `{domain}_{file}` of the study's experiment directory (the
+shipped `configs/experiments/` by default, where the Quiz has all seven: `quiz_joint_tabular.yaml`, ...; `hmarl
+init` writes four), and settings over it."""
+CEILING = ("ceiling", "handcoded.yaml", {"agent.nonverbal": "oracle"})
 """The reading's ceiling, run with every reading: the tabular verbal learner with the oracle's gestures."""
 JOINT = {"tabular_joint": "tabular", "tabular_factored": "tabular", "neural_joint": "neural"}
 """The joint learners, and the kind whose baselines each is measured against."""
@@ -80,6 +81,10 @@ class StudyPlan(Settings):
     episodes: int = setting(10_000, low=1)
     checkpoint_every: int | None = setting(None, low=1)
     """Episodes between two checkpoints of each run (None: the experiment files', 1000)."""
+    domain: str = "quiz"
+    """The domain's name: the learners' experiment files are `{domain}_{file}` of `LEARNERS`."""
+    experiments: str | None = None
+    """The directory of those files (None: the shipped `configs/experiments/`)."""
 
     def check(self) -> None:
         for kind, names, known in (
@@ -104,6 +109,30 @@ PLAN = "study_plan.json"
 PLAN_FILE = PlanFile(PLAN, "a study directory", StudyPlan, ("runs", "study.json", "study.md", "study.png"))
 
 
+def experiment_file(learner: str, *, domain: str = "quiz", experiments: str | None = None) -> Path:
+    """The experiment file of one of `LEARNERS` (or the ceiling) for `domain`."""
+    file = CEILING[1] if learner == CEILING[0] else LEARNERS[learner][0]
+    return (CONFIGS / "experiments" if experiments is None else Path(experiments)) / f"{domain}_{file}"
+
+
+def skipped(domain: str = "quiz", experiments: str | None = None) -> dict[str, dict[str, str]]:
+    """The readings and learners a study of `domain` cannot run, each with why: a reading that rests on a Quiz-only
+    file (the gesture-aware Quiz), a learner without its experiment file."""
+    readings = {
+        name: f"rests on {reading.described()['env.domain']}, the Quiz with the user's last gesture in its state "
+        f"(seen_gesture); {domain!r} has no such variant"
+        for name, reading in READINGS.items()
+        if reading.domain is not None and domain != "quiz"
+    }
+    shown = "configs/experiments" if experiments is None else experiments
+    learners = {
+        name: f"no experiment file {shown}/{experiment_file(name, domain=domain, experiments=experiments).name}"
+        for name in LEARNERS
+        if not experiment_file(name, domain=domain, experiments=experiments).is_file()
+    }
+    return {kind: found for kind, found in (("readings", readings), ("learners", learners)) if found}
+
+
 def plan(
     *,
     readings: Sequence[str] | None,
@@ -111,9 +140,24 @@ def plan(
     seeds: int,
     episodes: int,
     checkpoint_every: int | None = None,
+    domain: str = "quiz",
+    experiments: str | None = None,
 ) -> StudyPlan:
-    """A study's plan, every name checked: the readings and learners (default: all), seeds 0..K-1."""
-    chosen_readings, chosen_learners = tuple(readings or READINGS), tuple(learners or LEARNERS)
+    """A study's plan, every name checked: the readings and learners (default: all that `domain` can run, its
+    experiment files in `experiments`), seeds 0..K-1."""
+    cannot = skipped(domain, experiments)
+    ceiling = experiment_file(CEILING[0], domain=domain, experiments=experiments)
+    if not ceiling.is_file():
+        raise ConfigError(str(ceiling), "<file>", "missing: the study's ceiling and hand-coded baseline run from "
+                          f"it (hmarl init writes {domain}_handcoded.yaml)")  # fmt: skip
+    for flag, asked, kind in (("--readings", readings, "readings"), ("--learners", learners, "learners")):
+        for name in asked or ():
+            if name in cannot.get(kind, {}):
+                raise ConfigError(
+                    "command line", flag, f"{name!r} cannot run on {domain!r}: {cannot[kind][name]}"
+                )
+    chosen_readings = tuple(readings or (r for r in READINGS if r not in cannot.get("readings", {})))
+    chosen_learners = tuple(learners or (n for n in LEARNERS if n not in cannot.get("learners", {})))
     try:  # each on its own, so that the error names its flag
         StudyPlan(readings=chosen_readings)
     except ValueError as error:
@@ -126,22 +170,32 @@ def plan(
         raise ConfigError("command line", "--seeds/--episodes", "each must be at least 1")
     if checkpoint_every is not None and checkpoint_every < 1:
         raise ConfigError("command line", "--checkpoint-every", f"must be at least 1, got {checkpoint_every}")
-    return StudyPlan(chosen_readings, chosen_learners, tuple(range(seeds)), episodes, checkpoint_every)
+    return StudyPlan(
+        chosen_readings, chosen_learners, tuple(range(seeds)), episodes, checkpoint_every, domain, experiments
+    )
 
 
 def read_plan(out: Path) -> StudyPlan:
     return PLAN_FILE.read(out)
 
 
-def experiment(reading: str, learner: str, *, checkpoint_every: int | None = None) -> ExperimentConfig:
+def experiment(
+    reading: str,
+    learner: str,
+    *,
+    checkpoint_every: int | None = None,
+    domain: str = "quiz",
+    experiments: str | None = None,
+) -> ExperimentConfig:
     """The configuration of one learner (or "ceiling") under one reading, named `{reading}.{learner}`."""
-    file, settings = (CEILING[1], CEILING[2]) if learner == CEILING[0] else LEARNERS[learner]
+    settings = CEILING[2] if learner == CEILING[0] else LEARNERS[learner][1]
     given = f"hmarl study (reading {reading})"
     chosen = {**READINGS[reading].overrides(), **settings}
     if checkpoint_every is not None:
         chosen["train.checkpoint_every"] = checkpoint_every
     overrides = [(key, value, given) for key, value in chosen.items()]
-    config = load_experiment(CONFIGS / "experiments" / file, overrides=overrides)
+    file = experiment_file(learner, domain=domain, experiments=experiments)
+    config = load_experiment(file, overrides=overrides)
     return dataclasses.replace(config, name=f"{reading}.{learner}")
 
 
@@ -151,7 +205,16 @@ def runs_of(study_plan: StudyPlan, out: Path) -> Plan:
     queued last."""
     order = sorted(study_plan.every(), key=lambda name: not name.startswith("neural"))
     learners = tuple(
-        (label(reading, learner), experiment(reading, learner, checkpoint_every=study_plan.checkpoint_every))
+        (
+            label(reading, learner),
+            experiment(
+                reading,
+                learner,
+                checkpoint_every=study_plan.checkpoint_every,
+                domain=study_plan.domain,
+                experiments=study_plan.experiments,
+            ),
+        )
         for learner in order
         for reading in study_plan.readings
     )
@@ -221,12 +284,16 @@ def summarise(runs: Plan, study_plan: StudyPlan, *, bootstrap: int = 10_000) -> 
             if f"{kind}_handcoded" in finals and f"{kind}_verbal_only" in finals
         }
         readings[reading] = part
-    return {
+    results = {
         "plan": plain(study_plan),
         "window": window,
         "paper": {**PAPER, "ratio_handcoded_over_verbal_only": PAPER_RATIO},
         "readings": readings,
     }
+    cannot = skipped(study_plan.domain, study_plan.experiments)
+    if cannot:
+        results["skipped"] = cannot
+    return results
 
 
 def _read_results(source: Path) -> tuple[Path, dict[str, Any]]:
@@ -263,6 +330,7 @@ def merge(sources: Sequence[Path]) -> dict[str, Any]:
             ("plan.seeds", results["plan"]["seeds"], first["plan"]["seeds"]),
             ("plan.episodes", results["plan"]["episodes"], first["plan"]["episodes"]),
             ("window", results["window"], first["window"]),
+            ("plan.domain", results["plan"].get("domain", "quiz"), first["plan"].get("domain", "quiz")),
         ):
             if value != expected:
                 raise ConfigError(str(file), key, f"{value!r} differs from {expected!r} in {first_file}")
@@ -282,10 +350,12 @@ def merge(sources: Sequence[Path]) -> dict[str, Any]:
             "seeds": first["plan"]["seeds"],
             "episodes": first["plan"]["episodes"],
             "checkpoint_every": intervals.pop() if len(intervals) == 1 else None,
+            **{key: first["plan"][key] for key in ("domain", "experiments") if key in first["plan"]},
         },
         "window": first["window"],
         "paper": first["paper"],
         "readings": {reading: readings[reading][1] for reading in order},
+        **({"skipped": first["skipped"]} if "skipped" in first else {}),
         "wall_seconds": sum(float(results.get("wall_seconds", 0.0)) for _, results in found),
         "merged": [
             {"readings": list(results["readings"]), "wall_seconds": results.get("wall_seconds")}
@@ -305,7 +375,8 @@ def write(results: dict[str, Any], out: Path) -> None:
 def markdown(results: dict[str, Any]) -> str:
     study_plan, window = results["plan"], results["window"]
     lines = [
-        f"# The study: {len(study_plan['readings'])} readings x {len(study_plan['learners'])} learners (and the "
+        f"# The study{'' if study_plan.get('domain', 'quiz') == 'quiz' else ' of ' + study_plan['domain']}: "
+        f"{len(study_plan['readings'])} readings x {len(study_plan['learners'])} learners (and the "
         f"ceiling) x {len(study_plan['seeds'])} seeds x {study_plan['episodes']} episodes",
         "",
         f"Mean reward over the last {window} episodes, 95 % interval over seeds; imitations per exchange; gains "
@@ -333,19 +404,19 @@ def markdown(results: dict[str, Any]) -> str:
         ratio = part["ratio_handcoded_over_verbal_only"]
         cells = [f"{ratio[kind]:.2f}" if kind in ratio else "" for kind in ("tabular", "neural")]
         lines.append(f"| {reading} | {' | '.join(cells)} |")
+    first = next(iter(results["readings"].values()))["learners"]
+    names = list(next(iter(first.values()))["components"])
     lines += [
         "",
         "## Every learner",
         "",
-        "| reading | learner | mean reward | 95 % CI | imitations per exchange | "
-        + " | ".join(COMPONENTS)
-        + " |",
-        "|---|---|---|---|---|" + "---|" * len(COMPONENTS),
+        "| reading | learner | mean reward | 95 % CI | imitations per exchange | " + " | ".join(names) + " |",
+        "|---|---|---|---|---|" + "---|" * len(names),
     ]
     for reading, part in results["readings"].items():
         for learner, row in part["learners"].items():
             spread = "(one seed)" if row["ci95"] is None else f"+- {row['ci95']:.2f}"
-            parts = " | ".join(f"{row['components'][c]['mean']:+.2f}" for c in COMPONENTS)
+            parts = " | ".join(f"{row['components'][c]['mean']:+.2f}" for c in names)
             lines.append(
                 f"| {reading} | {learner} | {row['mean']:.2f} | {spread} | {row['imitation_rate']:.3f} | {parts} |"
             )
@@ -353,6 +424,11 @@ def markdown(results: dict[str, Any]) -> str:
     for reading, part in results["readings"].items():
         settings = ", ".join(f"{k.removeprefix('env.')}={v}" for k, v in part["settings"].items())
         lines.append(f"- `{reading}`: {part['text']} ({settings}).")
+    for kind, found in results.get("skipped", {}).items():
+        lines += [
+            "",
+            f"Skipped {kind}: " + "; ".join(f"`{name}` ({why})" for name, why in found.items()) + ".",
+        ]
     if "merged" in results:
         lines += ["", "Merged from studies of " + "; ".join(
             f"{', '.join(part['readings'])} ({part['wall_seconds']:.0f} s)"

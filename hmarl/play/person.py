@@ -20,10 +20,10 @@ import numpy as np
 from hmarl.domain.conditions import State
 from hmarl.domain.spec import Domain
 from hmarl.play.io import Person, Robot
-from hmarl.play.understanding import EXPECTED, Expecting, Understood, understand
+from hmarl.play.understanding import EXPECTED, FUNCTION_WORDS, Expecting, Understood, Vocabulary, understand
 from hmarl.sim.config import Question, SimConfig
-from hmarl.sim.quiz import UserProfile, UserTurn
 from hmarl.sim.render import DialogueContext, fill
+from hmarl.sim.users import UserProfile, UserTurn
 
 ATTEMPTS = 3
 """Replies read before an unclear one is taken as an acknowledgement."""
@@ -69,13 +69,14 @@ class PersonUser:
         self._expected = tuple(
             _replies(config.verbal_responses.get(action.name, default)) for action in domain.verbal
         )
+        self.vocabulary = Vocabulary.of(domain.user_acts)
         self._asker = _maybe_variable(domain, "Asker")
         self._correct = _maybe_variable(domain, "Correct")
 
     # The simulator's interface (hmarl.envs.dialogue.Simulator)
 
     def new_user(self, rng: np.random.Generator) -> UserProfile:
-        return UserProfile("friend", 0.0, 0.0, tuple(0.0 for _ in self.domain.user_initiatives), 0.0, {})
+        return UserProfile("friend", tuple(0.0 for _ in self.domain.user_initiatives), 0.0, {})
 
     def begin_dialogue(self) -> None:
         self.question = None
@@ -83,10 +84,13 @@ class PersonUser:
         self.last = None
 
     def observe_action(self, before: State, after: State, rng: np.random.Generator) -> None:
-        """Start a question of the bank where the simulator would."""
-        started = self.config.new_question_when
+        """Start a question of the bank where the simulator would (a domain with the Quiz extension)."""
+        quiz = self.config.quiz
+        if quiz is None:
+            return
+        started = quiz.new_question_when
         if started.holds(after) and not started.holds(before):
-            bank = self.config.questions
+            bank = quiz.questions
             self.question = bank[int(rng.integers(len(bank)))]
             self.choice = None
 
@@ -108,7 +112,7 @@ class PersonUser:
         expecting = Expecting(
             acts=self._expected[verbal] | {i.act for i in domain.user_initiatives if i.when.holds(state)},
             question=self.question,
-            choices_shown=self.config.choices_shown_when.holds(state),
+            choices_shown=self.config.quiz is not None and self.config.quiz.choices_shown_when.holds(state),
         )
         understood, texts, given = self._understood(expecting, rng)
         self._remember(understood, rng)
@@ -156,16 +160,27 @@ class PersonUser:
             if not speech.strip():
                 if "ack" in expecting.acts:
                     return Understood("ack", EXPECTED), texts, gesture
-                self.robot.note(f"say something, for instance: {_hint(expecting)}")
+                self.robot.note(f"say something, for instance: {self.hint(expecting)}")
                 continue
-            understood = understand(speech, expecting)
+            understood = understand(speech, expecting, self.vocabulary)
             if understood is not None:
                 return understood, texts, gesture
             attempt += 1
             if attempt < ATTEMPTS:
-                self.robot.note(f"not understood; for instance: {_hint(expecting)}")
+                self.robot.note(f"not understood; for instance: {self.hint(expecting)}")
         self.robot.note("still not understood: taken as an acknowledgement")
         return Understood("ack", NOT_UNDERSTOOD), texts, None
+
+    def hint(self, expecting: Expecting) -> str:
+        """What the person might say now: the Quiz's examples for its acts, a domain's own lines for its others."""
+        hints = [
+            hint for act, hint in _HINTS.items() if act in expecting.acts and act in self.domain.user_acts
+        ]
+        for act in self.domain.user_acts:
+            if act in expecting.acts and act not in _HINTS:
+                line = re.sub(r"\s*\{[^}]*\}\s*", " ", self.domain.user_acts[act]).strip(" .")
+                hints.append(line or act.replace("_", " "))
+        return "; ".join(dict.fromkeys(hints)) or "okay"
 
     def _split(self, text: str) -> tuple[str, int | None]:
         """A line's speech and the gesture in square brackets at its end (`yes [nod]`, `ok [3]`), if any."""
@@ -186,7 +201,8 @@ class PersonUser:
         elif act in ("answer_correct", "answer_incorrect") and value:
             self.choice = value
         elif act in ("question_with_answers", "question_without_answers") and value:
-            known = _lookup(self.config.questions, value, understood.choices)
+            bank = () if self.config.quiz is None else self.config.quiz.questions
+            known = _lookup(bank, value, understood.choices)
             choices = understood.choices or (known.choices if known else ())
             if known is not None:
                 answer = known.answer
@@ -254,40 +270,9 @@ def _maybe_variable(domain: Domain, name: str) -> int | None:
         return None
 
 
-_FUNCTION_WORDS = frozenset(
-    [
-        "a",
-        "an",
-        "the",
-        "of",
-        "in",
-        "on",
-        "at",
-        "to",
-        "is",
-        "are",
-        "was",
-        "were",
-        "be",
-        "what",
-        "which",
-        "who",
-        "whom",
-        "whose",
-        "where",
-        "when",
-        "why",
-        "how",
-        "do",
-        "does",
-        "did",
-        "can",
-        "could",
-        "name",
-        "and",
-        "or",
-    ]
-)
+_FUNCTION_WORDS = FUNCTION_WORDS | {
+    "what", "which", "who", "whom", "whose", "where", "when", "why", "how", "do", "does", "did", "can", "could", "name",
+}  # fmt: skip
 """Words every question shares: two questions are alike by the words that say what they ask about."""
 
 
@@ -320,8 +305,3 @@ _HINTS = {
     "stop": "stop",
     "ack": "okay",
 }
-
-
-def _hint(expecting: Expecting) -> str:
-    hints = [hint for act, hint in _HINTS.items() if act in expecting.acts]
-    return "; ".join(dict.fromkeys(hints)) or "okay"

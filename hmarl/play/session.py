@@ -25,7 +25,7 @@ from hmarl.executor import Executor, Step
 from hmarl.learners import Learner
 from hmarl.play.io import Person, PersonLeft, Robot
 from hmarl.play.person import PersonUser
-from hmarl.play.understanding import QUIZ_ACTS, Expecting, understand
+from hmarl.play.understanding import Expecting, understand
 from hmarl.runs import checkpoints
 from hmarl.runs.config import ExperimentConfig
 from hmarl.runs.directory import prepare, write_config, write_run_info
@@ -193,15 +193,6 @@ def _dialogue_domain(config: ExperimentConfig, source: Path) -> Domain:
     if domain.environment is not None or config.env.sim is None:
         raise ConfigError(
             str(source), "env.domain", f"play needs a dialogue domain; {domain.name!r} is not one"
-        )
-    missing = sorted(QUIZ_ACTS - set(domain.user_acts))
-    extra = sorted(set(domain.user_acts) - QUIZ_ACTS)
-    if missing or extra:
-        raise ConfigError(
-            str(source),
-            "env.domain",
-            f"play understands the Quiz's user acts; domain {domain.name!r} "
-            + (f"lacks {', '.join(missing)}" if missing else f"has others ({', '.join(extra)})"),
         )
     return domain
 

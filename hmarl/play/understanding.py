@@ -24,6 +24,12 @@ robot did not expect (the dialogue state then stays where it was, as with the si
 with 0.7, and a guess (a bare word taken as a name, free text taken as an answer or a question) with 0.6.
 Nothing else is understood: the caller asks again. Contractions typed without their apostrophe ("lets go",
 "dont know") are read as with it.
+
+A domain of one's own (`Vocabulary`) keeps the rules above for the acts it shares with the Quiz (yes, no, a name,
+an acknowledgement, ...), and understands its other acts by what its domain file says a user says
+(`user_acts: act: "words"`): the act's name typed as words ("paintings" for `paintings`), or at least half of the
+words of its line that say something ("I have to go" for "Sorry, I have to go now."); an act the rules give that the
+domain does not have is not understood.
 """
 
 from __future__ import annotations
@@ -68,6 +74,55 @@ class Understood:
     choices: tuple[str, ...] = ()
     """The choices of a question the person asks."""
 
+
+@dataclass(frozen=True)
+class Vocabulary:
+    """What the user acts of a domain sound like: each act's name as words, and the words of its line in the domain
+    file that say something (placeholders and function words left out)."""
+
+    acts: frozenset[str]
+    names: dict[str, str]
+    words: dict[str, frozenset[str]]
+
+    @classmethod
+    def of(cls, user_acts: dict[str, str]) -> Vocabulary:
+        names = {act: " ".join(_words(normalise(act.replace("_", " ")))) for act in user_acts}
+        words = {
+            act: frozenset(_words(normalise(re.sub(r"\{[^}]*\}", " ", line)))) - CONTENTLESS
+            for act, line in user_acts.items()
+        }
+        return cls(frozenset(user_acts), names, words)
+
+    @property
+    def quiz_only(self) -> bool:
+        """Whether the rules alone understand every act (the Quiz's, or some of them)."""
+        return self.acts <= QUIZ_ACTS
+
+    def match(self, said: str, expecting: Expecting) -> Understood | None:
+        """The act whose name `said` contains, else the one with the largest share (at least half) of its line's
+        words in `said`; an expected act first among equals."""
+        words = set(_words(said))
+        best: tuple[float, bool, str] | None = None
+        for act in self.acts - QUIZ_ACTS:
+            share = 1.0 if _has(said, (self.names[act],)) else 0.0
+            if share == 0.0 and self.words[act]:
+                share = len(self.words[act] & words) / len(self.words[act])
+            if share >= 0.5 and (best is None or (share, act in expecting.acts) > best[:2]):
+                best = (share, act in expecting.acts, act)
+        if best is None:
+            return None
+        return Understood(best[2], _act(best[2], expecting))
+
+
+FUNCTION_WORDS = frozenset(
+    {"a", "an", "the", "of", "in", "on", "at", "to", "is", "are", "was", "were", "be", "and", "or"}
+)
+"""Words every sentence shares."""
+CONTENTLESS = FUNCTION_WORDS | {
+    "i", "you", "it", "me", "my", "we", "our", "this", "that", "these", "those", "so", "but", "please", "would",
+    "like", "want", "do", "does", "did", "can", "could", "will", "shall", "some", "any",
+}  # fmt: skip
+"""Words that say nothing about which act a line is."""
 
 _WORD_NUMBERS = {
     "one": 1, "first": 1, "a": 1, "two": 2, "second": 2, "b": 2, "three": 3, "third": 3, "c": 3,
@@ -139,8 +194,25 @@ def _act(act: str, expecting: Expecting, *, guess: bool = False) -> float:
     return EXPECTED if act in expecting.acts else UNEXPECTED
 
 
-def understand(text: str, expecting: Expecting) -> Understood | None:
-    """The user act `text` says in the situation `expecting`, or None if these rules cannot tell."""
+def understand(text: str, expecting: Expecting, vocabulary: Vocabulary | None = None) -> Understood | None:
+    """The user act `text` says in the situation `expecting`, or None if these rules cannot tell; with a domain's
+    `vocabulary`, among its acts (the module docstring)."""
+    if vocabulary is None or vocabulary.quiz_only:
+        understood = _by_rules(text, expecting)
+        if vocabulary is not None and understood is not None and understood.act not in vocabulary.acts:
+            return None
+        return understood
+    ruled = _by_rules(text, expecting)
+    if ruled is not None and ruled.act in vocabulary.acts and ruled.act in expecting.acts:
+        return ruled
+    matched = vocabulary.match(normalise(text), expecting)
+    if matched is not None:
+        return matched
+    return ruled if ruled is not None and ruled.act in vocabulary.acts else None
+
+
+def _by_rules(text: str, expecting: Expecting) -> Understood | None:
+    """The rules of the module docstring, for the Quiz's acts."""
     said = normalise(text)
     words = _words(said)
     if not words:

@@ -9,7 +9,7 @@ from hmarl.domain.baselines import make_restriction
 from hmarl.domain.loader import load_domain
 from hmarl.envs.base import PrimitiveEnv
 from hmarl.envs.bound import BoundEnv
-from hmarl.envs.quiz import QuizEnv
+from hmarl.envs.simulated import SimulatedEnv
 from hmarl.errors import ConfigError
 from hmarl.executor import Executor, Policy
 from hmarl.runs.config import ExperimentConfig
@@ -26,7 +26,7 @@ def make_env(config: ExperimentConfig, *, seed: int) -> PrimitiveEnv:
         raise ConfigError(
             config.file, "env.sim", "missing: a domain without a bound environment needs a simulator"
         )
-    return QuizEnv(
+    return SimulatedEnv(
         domain=config.env.domain,
         sim=config.env.sim,
         users=config.env.users,

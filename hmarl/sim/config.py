@@ -1,4 +1,11 @@
-"""The user simulator's configuration: response tables, recognition errors, user profiles, the question bank.
+"""The user simulator's file: response tables, recognition errors, the users' variation, and an optional Quiz extension.
+
+The core is section 3's simulation for any dialogue domain: P(user act | system verbal act) and P(user gesture |
+system gesture), recognition errors with Beta confidence scores, and users who differ (their preferred gestures,
+their conformity to a shared convention, their expressiveness, their initiatives, their names). Every key of the
+core has a documented default (docs/simulator-format.md), so a file of one line (`domain: my_robot.yaml`) is a
+neutral simulator. What only the Quiz has (a question bank, answers and their correctness, the robot's own
+accuracy, when the choices have been shown) is the optional `quiz:` section, `QuizExtension`.
 
 Validated against its domain on load (`hmarl.reader`): every mistake in the file is found in one reading, each
 naming the file, the key and the value, and all are raised as one `DomainError`.
@@ -21,11 +28,24 @@ from hmarl.reader import Mistakes, Reader, shown
 from hmarl.yamlio import load_yaml
 
 PSEUDO_ACTS = ("answer", "feedback")
-"""Table entries resolved per user and question: `answer` by the user's ability, `feedback` by the robot's."""
+"""Table entries of the Quiz extension, resolved per user and question: `answer` by the user's ability,
+`feedback` by the robot's accuracy."""
 SAME_GESTURE = "same"
 
 Distribution = tuple[tuple[str, float], ...]
 Range = tuple[float, float]
+
+DEFAULTS: dict[str, Any] = {
+    "recognition.speech_error": 0.2,
+    "recognition.gesture_error": 0.2,
+    "recognition.good_confidence": (6.0, 2.0),
+    "recognition.bad_confidence": (2.0, 6.0),
+    "users.conformity": (0.5, 0.9),
+    "users.expressiveness": (0.6, 0.95),
+    "users.names": ("user",),
+}
+"""The core's defaults that are values (section 3's recognition; the Quiz users' spans). The tables' defaults
+depend on the domain: see `load_sim_config`."""
 
 
 @dataclass(frozen=True)
@@ -33,6 +53,22 @@ class Question:
     question: str
     choices: tuple[str, ...]
     answer: str
+
+
+@dataclass(frozen=True)
+class QuizExtension:
+    """The `quiz:` section: what a domain of questions and answers adds to the core."""
+
+    questions: tuple[Question, ...]
+    new_question_when: Condition
+    """A question is drawn from the bank when the robot's action makes this hold (it did not before)."""
+    choices_shown_when: Condition
+    """Where this holds, the question's choices have been given (the user's ability with the choices applies)."""
+    robot_accuracy_with_answers: float
+    robot_accuracy_without_answers: float
+    p_correct_with_answers: Range
+    """The span of a user's probability of answering right with the choices shown."""
+    p_correct_without_answers: Range
 
 
 @dataclass(frozen=True)
@@ -49,110 +85,185 @@ class SimConfig:
     """P(user act | system verbal act), by action name, with a `default` row."""
     gesture_responses: dict[str, Distribution]
     """P(user gesture | system gesture), by gesture name, with a `default` row; `same` mirrors the robot."""
-    p_correct_with_answers: Range
-    p_correct_without_answers: Range
     initiatives: dict[str, Range]
     expressiveness: Range
     names: tuple[str, ...]
     preferred_gestures: dict[str, Distribution]
     """Per situation (speech act of the robot's utterance, or `default`), the distribution of a user's own
     preference where it departs from the intuitive one."""
-    intuitive_gestures: tuple[int, ...]
-    """By verbal action, the gesture most users find natural with it (the convention users share)."""
+    intuitive_gestures: tuple[int, ...] | None
+    """By verbal action, the gesture most users find natural with it (the convention users share); None where
+    the file names none (then every preference is the user's own)."""
     conformity: Range
     """The share of a user's preferences that are the intuitive gesture (drawn per user from this range)."""
-    robot_accuracy_with_answers: float
-    robot_accuracy_without_answers: float
-    questions: tuple[Question, ...]
-    new_question_when: Condition
-    """A question is drawn from the bank when the robot's action makes this hold (it did not before)."""
-    choices_shown_when: Condition
-    """Where this holds, the question's choices have been given (the user's ability with the choices applies)."""
+    quiz: QuizExtension | None = None
+    """The Quiz extension, where the file has a `quiz:` section."""
 
 
-_KEYS = (
-    "domain", "questions", "new_question_when", "choices_shown_when", "recognition", "verbal_responses",
-    "gesture_responses", "users", "robot_accuracy",
-)  # fmt: skip
+_KEYS = ("domain", "recognition", "verbal_responses", "gesture_responses", "users", "quiz")
 _RECOGNITION = ("speech_error", "gesture_error", "good_confidence", "bad_confidence")
-_ACCURACY = ("with_answers", "without_answers")
-"""The keys of `robot_accuracy`: `SimConfig.robot_accuracy_{key}`."""
-_USER_SPANS = ("conformity", "p_correct_with_answers", "p_correct_without_answers", "expressiveness")
+_USER_SPANS = ("conformity", "expressiveness")
 _USER_KEYS = (*_USER_SPANS, "intuitive_gestures", "initiatives", "names", "preferred_gestures")
+_QUIZ_KEYS = (
+    "questions", "new_question_when", "choices_shown_when", "robot_accuracy", "p_correct_with_answers",
+    "p_correct_without_answers",
+)  # fmt: skip
+_ACCURACY = ("with_answers", "without_answers")
+"""The keys of `quiz.robot_accuracy`: `QuizExtension.robot_accuracy_{key}`."""
 
 
 def load_sim_config(path: str | Path, *, domain: Domain | None = None) -> SimConfig:
     """Load a simulator file; its `domain` key (relative to the file) names the domain unless one is given.
-    Every mistake in the file is found before any is raised: one `DomainError` lists them all."""
+    Every mistake in the file is found before any is raised: one `DomainError` lists them all.
+
+    Where the file is silent: section 3's recognition (20 % errors, Beta(6, 2) and Beta(2, 6) confidences); a verbal
+    action without a row (and no `default` row) is answered uniformly with one of the replies it expects (with one
+    of the domain's `acknowledgements` if it expects none); a gesture without a row (and no `default` row) gets no gesture in
+    reaction; a user's own preferences are uniform over the domain's gestures; no initiatives; no intuitive
+    gestures (so no conformity); the spans of `DEFAULTS`."""
     file = str(path)
     reader = Reader(file)
     raw = reader.mapping(load_yaml(path), "<document>")
     base = Path(path).parent
     mistakes = Mistakes()
     with mistakes.part():
-        reader.keys(raw, _KEYS, "")
-    with mistakes.part():
-        reader.required(raw, [key for key in _KEYS if key != "domain"], "")
+        _known_keys(reader, raw, _KEYS, "", moved=_QUIZ_KEYS)
     if domain is None:
         reader.required(raw, ("domain",), "")
         domain = load_domain(base / str(raw["domain"]))
     values: dict[str, Any] = {"file": file, "domain": domain}
 
-    def section(name: str, keys: Iterable[str]) -> Mapping[Any, Any] | None:
-        """A section's mapping, its keys checked (None where it is missing, reported already, or no mapping)."""
-        if name not in raw:
-            return None
+    def section(name: str, keys: Iterable[str], moved: Iterable[str] = ()) -> Mapping[Any, Any]:
+        """A section's mapping, its keys checked (empty where it is missing or no mapping: reported)."""
+        if raw.get(name) is None:
+            return {}
         with mistakes.part():
             found = reader.mapping(raw[name], name)
             with mistakes.part():
-                reader.keys(found, keys, name)
+                _known_keys(reader, found, keys, name, moved=moved)
             return found
-        return None
+        return {}
 
-    if (recognition := section("recognition", _RECOGNITION)) is not None:
-        for key in _RECOGNITION:
-            with mistakes.part():
+    recognition = section("recognition", _RECOGNITION)
+    for key in _RECOGNITION:
+        with mistakes.part():
+            given = recognition.get(key)
+            if given is None:
+                values[key] = DEFAULTS[f"recognition.{key}"]
+            else:
                 read = reader.probability if key.endswith("error") else partial(_beta, reader)
-                values[key] = read(recognition.get(key), f"recognition.{key}")
-    if (accuracy := section("robot_accuracy", _ACCURACY)) is not None:
-        for key in _ACCURACY:
-            with mistakes.part():
-                values[f"robot_accuracy_{key}"] = reader.probability(
-                    accuracy.get(key), f"robot_accuracy.{key}"
-                )
+                values[key] = read(given, f"recognition.{key}")
+    quiz = section("quiz", _QUIZ_KEYS)
     acts, gestures = set(domain.user_acts), {g.name for g in domain.nonverbal}
-    for key, rows, outcomes in (
-        ("verbal_responses", {a.name for a in domain.verbal}, acts | set(PSEUDO_ACTS)),
-        ("gesture_responses", gestures, gestures | {SAME_GESTURE}),
-    ):
-        if key in raw:
-            with mistakes.part():
-                values[key] = _rows(reader, raw[key], key, rows, outcomes)
-    if "questions" in raw:
+    verbal_defaults = _verbal_defaults(domain)
+    none = domain.nonverbal[domain.none_gesture].name
+    for key, rows, outcomes, defaults in (
+        ("verbal_responses", {a.name for a in domain.verbal}, acts | set(PSEUDO_ACTS if quiz else ()),
+         verbal_defaults),
+        ("gesture_responses", gestures, gestures | {SAME_GESTURE}, {"default": ((none, 1.0),)}),
+    ):  # fmt: skip
         with mistakes.part():
-            values["questions"] = _questions(base / str(raw["questions"]))
-    for key in ("new_question_when", "choices_shown_when"):
-        if key in raw:
-            with mistakes.part():
-                values[key] = _condition(raw[key], domain, file, key)
-    if (users := section("users", _USER_KEYS)) is not None:
-        for key in _USER_SPANS:
-            with mistakes.part():
-                values[key] = reader.span(users.get(key), f"users.{key}")
-        speech_acts = {a.speech_act for a in domain.verbal}
+            given = {} if raw.get(key) is None else _rows(reader, raw[key], key, rows, outcomes)
+            values[key] = given if "default" in given else {**defaults, **given}
+    users = section("users", _USER_KEYS, moved=("p_correct_with_answers", "p_correct_without_answers"))
+    for key in _USER_SPANS:
         with mistakes.part():
-            key = "users.preferred_gestures"
-            values["preferred_gestures"] = _rows(
-                reader, users.get("preferred_gestures"), key, speech_acts, gestures
-            )
-        with mistakes.part():
-            values["initiatives"] = _initiatives(reader, users.get("initiatives"), domain)
-        with mistakes.part():
-            values["intuitive_gestures"] = _intuitive(reader, users, base, domain)
-        with mistakes.part():
-            values["names"] = _user_names(reader, users.get("names"))
+            given = users.get(key)
+            values[key] = DEFAULTS[f"users.{key}"] if given is None else reader.span(given, f"users.{key}")
+    speech_acts = {a.speech_act for a in domain.verbal}
+    with mistakes.part():
+        given = users.get("preferred_gestures")
+        uniform = {"default": tuple((g.name, 1.0 / len(domain.nonverbal)) for g in domain.nonverbal)}
+        found = (
+            {} if given is None else _rows(reader, given, "users.preferred_gestures", speech_acts, gestures)
+        )
+        values["preferred_gestures"] = found if "default" in found else {**uniform, **found}
+    with mistakes.part():
+        values["initiatives"] = _initiatives(reader, users.get("initiatives"), domain)
+    with mistakes.part():
+        values["intuitive_gestures"] = _intuitive(reader, users, base, domain)
+    with mistakes.part():
+        values["names"] = _user_names(reader, users.get("names"))
+    if quiz:
+        values["quiz"] = _quiz(reader, quiz, base, domain, mistakes)
     mistakes.check()
     return SimConfig(**values)
+
+
+def _known_keys(
+    reader: Reader, raw: Mapping[Any, Any], keys: Iterable[str], where: str, *, moved: Iterable[str]
+) -> None:
+    """Every key of `raw` is one of `keys`; one that belongs to the Quiz extension says so (older files had the
+    Quiz's keys beside the core's)."""
+    moved = set(moved)
+    wrong = [
+        reader.fail(
+            f"{where}.{key}" if where else str(key), "a key of the Quiz extension: move it into `quiz:`"
+        )
+        for key in raw
+        if key in moved
+    ]
+    with_moved = Mistakes()
+    with with_moved.part():
+        reader.keys({k: v for k, v in raw.items() if k not in moved}, keys, where)
+    if wrong or with_moved.found:
+        raise combine([*wrong, *with_moved.found])
+
+
+def acknowledgements(domain: Domain) -> tuple[str, ...]:
+    """The user acts that say nothing but that the user goes along: those no verbal action expects and that are no
+    initiative (the Quiz's `ack`); where there are none, every act that is no initiative."""
+    initiatives = {i.act for i in domain.user_initiatives}
+    expected = {act for action in domain.verbal for act, _ in action.responses}
+    replies = [act for act in domain.user_acts if act not in initiatives]
+    return tuple(act for act in replies if act not in expected) or tuple(replies) or tuple(domain.user_acts)
+
+
+def _verbal_defaults(domain: Domain) -> dict[str, Distribution]:
+    """The neutral table: every action answered uniformly with one of its expected replies, with one of the
+    `acknowledgements` where it expects none (the `default` row)."""
+    every = acknowledgements(domain)
+    rows: dict[str, Distribution] = (
+        {"default": tuple((act, 1.0 / len(every)) for act in every)} if every else {}
+    )
+    for action in domain.verbal:
+        replies = tuple(dict.fromkeys(act for act, _ in action.responses))
+        if replies:
+            rows[action.name] = tuple((act, 1.0 / len(replies)) for act in replies)
+    return rows
+
+
+def _quiz(
+    reader: Reader, quiz: Mapping[Any, Any], base: Path, domain: Domain, mistakes: Mistakes
+) -> QuizExtension | None:
+    """The `quiz:` section, every key required (None where one is wrong: its mistake is in `mistakes`)."""
+    values: dict[str, Any] = {}
+    with mistakes.part():
+        reader.required(quiz, _QUIZ_KEYS, "quiz")
+    if "questions" in quiz:
+        with mistakes.part():
+            values["questions"] = _questions(base / str(quiz["questions"]))
+    for key in ("new_question_when", "choices_shown_when"):
+        if key in quiz:
+            with mistakes.part():
+                values[key] = _condition(quiz[key], domain, reader.file, f"quiz.{key}")
+    if "robot_accuracy" in quiz:
+        with mistakes.part():
+            accuracy = reader.mapping(quiz["robot_accuracy"], "quiz.robot_accuracy")
+            with mistakes.part():
+                reader.keys(accuracy, _ACCURACY, "quiz.robot_accuracy")
+            for key in _ACCURACY:
+                with mistakes.part():
+                    values[f"robot_accuracy_{key}"] = reader.probability(
+                        accuracy.get(key), f"quiz.robot_accuracy.{key}"
+                    )
+    for key in ("p_correct_with_answers", "p_correct_without_answers"):
+        if key in quiz:
+            with mistakes.part():
+                values[key] = reader.span(quiz[key], f"quiz.{key}")
+    if len(values) < len(_QUIZ_KEYS) + 1:
+        return None  # its mistakes are in `mistakes`
+    return QuizExtension(**values)
 
 
 def _initiatives(reader: Reader, raw: Any, domain: Domain) -> dict[str, Range]:
@@ -171,10 +282,13 @@ def _initiatives(reader: Reader, raw: Any, domain: Domain) -> dict[str, Range]:
     return initiatives
 
 
-def _intuitive(reader: Reader, users: Mapping[Any, Any], base: Path, domain: Domain) -> tuple[int, ...]:
-    """The gesture file users mostly agree with, its mistakes reported under `users.intuitive_gestures`."""
-    if "intuitive_gestures" not in users:
-        raise reader.fail("users.intuitive_gestures", "missing: the gesture file users mostly agree with")
+def _intuitive(
+    reader: Reader, users: Mapping[Any, Any], base: Path, domain: Domain
+) -> tuple[int, ...] | None:
+    """The gesture file users mostly agree with, its mistakes reported under `users.intuitive_gestures` (None
+    where the file names none)."""
+    if users.get("intuitive_gestures") is None:
+        return None
     try:
         return gesture_file(domain, base / str(users["intuitive_gestures"]))
     except DomainError as error:
@@ -221,8 +335,6 @@ def _rows(
             if row != "default" and row not in row_names:
                 raise reader.fail(f"{key}.{row}", f"unknown name {row!r}")
             rows[row] = _row(reader, distribution, f"{key}.{row}", outcomes)
-    if "default" not in rows and not mistakes.found:
-        raise reader.fail(f"{key}.default", "missing: the row used for everything not listed")
     mistakes.check()
     return rows
 
@@ -238,8 +350,8 @@ def _row(reader: Reader, raw: Any, where: str, outcomes: set[str]) -> Distributi
             entries[outcome] = reader.probability(probability, f"{where}.{outcome}")
     mistakes.check()
     total = sum(entries.values())
-    if abs(total - 1.0) > 1e-9:
-        raise reader.fail(where, f"probabilities sum to {total:g}, not 1")
+    if abs(total - 1.0) > 1e-6:
+        raise reader.fail(where, f"probabilities sum to {total:.9g}, not 1")
     return tuple(entries.items())
 
 

@@ -1,249 +1,64 @@
-"""The Quiz user simulator: what a user says and does in reply to the robot, as the robot recognises it.
+"""The Quiz user simulator: the core simulator (`hmarl.sim.users`) with the simulator file's `quiz:` extension.
 
-Section 3 of the paper: user acts drawn from P(user verbal act | system verbal act), gestures from
-P(user gesture | system gesture), an equally distributed 20 % recognition error for speech and for gestures,
-and confidence scores from Beta(6, 2) for a good recognition and Beta(2, 6) for a bad one. Users differ
-(section 4): each has its own preferred gesture per verbal act, its own ability to answer, its own
-inclination to switch roles or stop. How preferences relate to the intuitive combinations, and whether they
-drive the user's gesture at all, is the `Reading`'s (`hmarl.sim.readings`). All randomness comes from the generator
-passed in.
+A question is drawn from the bank when the robot starts one; a user's ability to answer (with and without the
+choices shown) is drawn with the user; the tables' pseudo-acts resolve per user and question: `answer` to a
+correct or incorrect answer by the user's ability, `feedback` to correct or incorrect feedback by the robot's own
+accuracy.
 """
 
 from __future__ import annotations
 
-from bisect import bisect_right
-from dataclasses import dataclass
-from itertools import accumulate
-from typing import Any, NamedTuple
+from collections.abc import Callable
 
 import numpy as np
 
 from hmarl.domain.conditions import State
-from hmarl.sim.config import SAME_GESTURE, Distribution, Question, SimConfig
-from hmarl.sim.draws import Draws
+from hmarl.sim.config import Question, QuizExtension, SimConfig
 from hmarl.sim.readings import Reading
+from hmarl.sim.users import UserProfile, UserSimulator, UserTurn
+
+__all__ = ["QuizUserSimulator", "UserProfile", "UserTurn"]
 
 
-@dataclass(frozen=True, slots=True)
-class UserProfile:
-    """One simulated user, drawn once: the per-user parameters of the simulation."""
-
-    name: str
-    p_correct_with_answers: float
-    p_correct_without_answers: float
-    initiatives: tuple[float, ...]
-    """Per-turn probability of each of the domain's user initiatives, in the domain's order."""
-    expressiveness: float
-    preferred: dict[str, int]
-    """Verbal action name -> the gesture index this user prefers with it."""
-
-    def as_dict(self) -> dict[str, Any]:
-        return {
-            "name": self.name,
-            "p_correct_with_answers": self.p_correct_with_answers,
-            "p_correct_without_answers": self.p_correct_without_answers,
-            "initiatives": list(self.initiatives),
-            "expressiveness": self.expressiveness,
-            "preferred": dict(self.preferred),
-        }
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> UserProfile:
-        return cls(
-            name=str(data["name"]),
-            p_correct_with_answers=float(data["p_correct_with_answers"]),
-            p_correct_without_answers=float(data["p_correct_without_answers"]),
-            initiatives=tuple(float(x) for x in data["initiatives"]),
-            expressiveness=float(data["expressiveness"]),
-            preferred={str(k): int(v) for k, v in data["preferred"].items()},
-        )
-
-
-class UserTurn(NamedTuple):
-    """The user's reply as it happened and as the robot recognised it."""
-
-    act: str
-    recognised_act: str
-    act_confidence: float
-    gesture: int
-    recognised_gesture: int
-    gesture_confidence: float
-
-
-class _Sampler:
-    """Draws from a finite distribution with one uniform number (faster than `Generator.choice`)."""
-
-    __slots__ = ("cumulative", "outcomes")
-
-    def __init__(self, distribution: Distribution) -> None:
-        self.outcomes = tuple(outcome for outcome, _ in distribution)
-        self.cumulative = tuple(accumulate(p for _, p in distribution))
-
-    def draw(self, uniform: float) -> str:
-        """The outcome at `uniform`, a number in [0, 1)."""
-        position = bisect_right(self.cumulative, uniform * self.cumulative[-1])
-        return self.outcomes[min(position, len(self.outcomes) - 1)]
-
-
-_GOOD, _BAD = 0, 1
-"""Which Beta parameters of `Draws`: a correct recognition's, a wrong one's."""
-
-
-class QuizUserSimulator:
-    """Replies to the robot's joint actions in the Quiz domain of `config.domain`, under `reading`'s
-    `preferences` and `user_gesture` (its `imitation` is the environment's reward)."""
+class QuizUserSimulator(UserSimulator):
+    """Replies to the robot's joint actions in the Quiz domain of `config.domain` (`UserSimulator`), with the
+    questions, answers and accuracies of `config.quiz`."""
 
     def __init__(self, config: SimConfig, reading: Reading | None = None) -> None:
-        self.config = config
-        self.reading = reading or Reading()
-        domain = config.domain
-        self.domain = domain
-        self._acts = tuple(domain.user_acts)
-        self._act_index = {act: number for number, act in enumerate(self._acts)}
-        self._draws = Draws((config.good_confidence, config.bad_confidence))
-        self._gesture_names = tuple(g.name for g in domain.nonverbal)
-        self._gesture_index = {name: number for number, name in enumerate(self._gesture_names)}
-        self._gesture_index[SAME_GESTURE] = -1
-        default = config.verbal_responses["default"]
-        self._verbal = tuple(_Sampler(config.verbal_responses.get(a.name, default)) for a in domain.verbal)
-        self._situation = tuple(a.speech_act for a in domain.verbal)
-        self._names = tuple(a.name for a in domain.verbal)
-        gesture_default = config.gesture_responses["default"]
-        self._gesture = tuple(
-            _Sampler(config.gesture_responses.get(name, gesture_default)) for name in self._gesture_names
-        )
-        self._mirrors = tuple(
-            sum(
-                p
-                for outcome, p in config.gesture_responses.get(name, gesture_default)
-                if outcome in (name, SAME_GESTURE)
-            )
-            for name in self._gesture_names
-        )
-        """By gesture g of the robot, P(the user reacts with g | g)."""
-        self._preferences = {s: _Sampler(d) for s, d in config.preferred_gestures.items()}
-        self._initiatives = domain.user_initiatives
-        self._new_question = config.new_question_when
-        self._choices_shown = config.choices_shown_when
+        if config.quiz is None:
+            raise ValueError(f"{config.file}: quiz: missing: the Quiz simulator needs the `quiz:` extension")
+        super().__init__(config, reading)
+        self.quiz: QuizExtension = config.quiz
         self.question: Question | None = None
         """The question of the bank being asked now (None before the first)."""
 
-    def state_dict(self) -> dict[str, Any]:
-        """The random numbers drawn ahead (all else is the generator passed in, or fixed configuration)."""
-        return {"draws": self._draws.state_dict()}
-
-    def load_state_dict(self, state: dict[str, Any], rng: np.random.Generator) -> None:
-        """Continue as the saved simulator would have, drawing from `rng` (restored by its owner)."""
-        self._draws.load_state_dict(state["draws"], rng)
-
-    def new_user(self, rng: np.random.Generator) -> UserProfile:
-        """Draw a user: every range's value uniformly; for each verbal action, under `conventional`
-        preferences the intuitive gesture with the user's conformity, else one of its own from the situation's
-        distribution; under `individual` ones, a gesture uniformly among those the domain allows with it."""
-        config = self.config
-
-        def uniform(span: tuple[float, float]) -> float:
-            return float(span[0] + (span[1] - span[0]) * rng.random())
-
-        gestures = self._gesture_names
-        conformity = uniform(config.conformity)
-        default = self._preferences["default"]
-        preferred = {}
-        individual = self.reading.preferences == "individual"
-        allowed = self.domain.gestures_with
-        for action, intuitive, situation, own_choice in zip(
-            self.domain.verbal, config.intuitive_gestures, self._situation, allowed, strict=True
-        ):
-            # Both readings make the same draws, so that a seed's user differs in its preferences alone: the
-            # first draw is the conformity test (conventional) or picks the gesture uniformly (individual).
-            first = float(rng.random())
-            if first < conformity:
-                preferred[action.name] = intuitive
-            else:
-                own = self._preferences.get(situation, default)
-                preferred[action.name] = gestures.index(own.draw(float(rng.random())))
-            if individual:
-                preferred[action.name] = own_choice[int(first * len(own_choice))]
-        return UserProfile(
-            name=config.names[int(rng.integers(len(config.names)))],
-            p_correct_with_answers=uniform(config.p_correct_with_answers),
-            p_correct_without_answers=uniform(config.p_correct_without_answers),
-            initiatives=tuple(uniform(config.initiatives.get(i.act, (0.0, 0.0))) for i in self._initiatives),
-            expressiveness=uniform(config.expressiveness),
-            preferred=preferred,
-        )
+    def _ability(self, uniform: Callable[[tuple[float, float]], float]) -> dict[str, float]:
+        return {
+            "p_correct_with_answers": uniform(self.quiz.p_correct_with_answers),
+            "p_correct_without_answers": uniform(self.quiz.p_correct_without_answers),
+        }
 
     def next_question(self, rng: np.random.Generator) -> Question:
-        return self.config.questions[int(rng.integers(len(self.config.questions)))]
+        return self.quiz.questions[int(rng.integers(len(self.quiz.questions)))]
 
     def begin_dialogue(self) -> None:
         self.question = None
 
     def observe_action(self, before: State, after: State, rng: np.random.Generator) -> None:
         """Draw the next question from the bank when the robot's action starts one."""
-        if self._new_question.holds(after) and not self._new_question.holds(before):
+        started = self.quiz.new_question_when
+        if started.holds(after) and not started.holds(before):
             self.question = self.next_question(rng)
 
-    def respond(
-        self, user: UserProfile, state: State, verbal: int, gesture: int, rng: np.random.Generator
-    ) -> UserTurn:
-        """The user's reply to the robot's joint action `(verbal, gesture)`, given the state it produced."""
-        config, draws = self.config, self._draws
-        draws.bind(rng)
-        act = self._verbal_act(user, state, verbal)
-        heard, act_confidence = self._recognise(self._act_index[act], len(self._acts), config.speech_error)
-        # Both readings make the same draws, so that `response` changes the gestures and nothing else: where the
-        # user would have been expressive, its reaction is drawn with that draw, rescaled (uniform again).
-        first = draws.uniform()
-        if first >= user.expressiveness:
-            user_gesture = self._react(gesture, draws.uniform())
-        elif self.reading.user_gesture == "preference":
-            user_gesture = user.preferred[self._names[verbal]]
-        else:
-            user_gesture = self._react(gesture, first / user.expressiveness)
-        seen, gesture_confidence = self._recognise(
-            user_gesture, len(self._gesture_names), config.gesture_error
-        )
-        return UserTurn(act, self._acts[heard], act_confidence, user_gesture, seen, gesture_confidence)
-
-    def _react(self, gesture: int, uniform: float) -> int:
-        """The user's reaction to the robot's `gesture`, from P(a^nv,usr | a^nv,sys) at `uniform`."""
-        drawn = self._gesture_index[self._gesture[gesture].draw(uniform)]
-        return gesture if drawn < 0 else drawn
-
-    def imitation_chances(self, user: UserProfile, verbal: int) -> tuple[float, ...]:
-        """For each gesture g the robot could make with `verbal`, the probability that the user's gesture in
-        reply is recognised as g: P(user makes g) * (1 - error) + P(user makes another) * error / (gestures - 1)."""
-        size, error = len(self._gesture_names), self.config.gesture_error
-        expressiveness = user.expressiveness if self.reading.user_gesture == "preference" else 0.0
-        preferred = user.preferred[self._names[verbal]]
-        chances = []
-        for gesture, reacts in enumerate(self._mirrors):
-            makes = expressiveness * (preferred == gesture) + (1.0 - expressiveness) * reacts
-            chances.append(makes * (1.0 - error) + (1.0 - makes) * error / (size - 1))
-        return tuple(chances)
-
-    def _verbal_act(self, user: UserProfile, state: State, verbal: int) -> str:
+    def _resolve(self, act: str, user: UserProfile, state: State) -> str:
+        if act not in ("answer", "feedback"):
+            return act
         uniform = self._draws.uniform
-        for initiative, probability in zip(self._initiatives, user.initiatives, strict=True):
-            if probability > 0.0 and initiative.when.holds(state) and uniform() < probability:
-                return initiative.act
-        act = self._verbal[verbal].draw(uniform())
-        with_answers = self._choices_shown.holds(state)
+        quiz = self.quiz
+        with_answers = quiz.choices_shown_when.holds(state)
         if act == "answer":
             p = user.p_correct_with_answers if with_answers else user.p_correct_without_answers
+            assert p is not None
             return "answer_correct" if uniform() < p else "answer_incorrect"
-        if act == "feedback":
-            config = self.config
-            p = config.robot_accuracy_with_answers if with_answers else config.robot_accuracy_without_answers
-            return "feedback_correct" if uniform() < p else "feedback_incorrect"
-        return act
-
-    def _recognise(self, truth: int, size: int, error: float) -> tuple[int, float]:
-        """A recognition error replaces the truth by another of the `size` items, uniformly, with a bad
-        confidence score; a correct recognition has a good one."""
-        draws = self._draws
-        if draws.uniform() < error:
-            other = draws.below(size - 1)
-            return other + (other >= truth), draws.beta(_BAD)
-        return truth, draws.beta(_GOOD)
+        p = quiz.robot_accuracy_with_answers if with_answers else quiz.robot_accuracy_without_answers
+        return "feedback_correct" if uniform() < p else "feedback_incorrect"
