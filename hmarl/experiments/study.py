@@ -372,10 +372,17 @@ def write(results: dict[str, Any], out: Path) -> None:
     figure(results, out / "study.png")
 
 
+def _quiz(results: dict[str, Any]) -> bool:
+    """Whether a study is of the Quiz, whose gains the paper's +27 % and +8 % are a reference for."""
+    return bool(results["plan"].get("domain", "quiz") == "quiz")
+
+
 def markdown(results: dict[str, Any]) -> str:
     study_plan, window = results["plan"], results["window"]
+    quiz = _quiz(results)
+    paper = (" paper |", "---|") if quiz else ("", "")
     lines = [
-        f"# The study{'' if study_plan.get('domain', 'quiz') == 'quiz' else ' of ' + study_plan['domain']}: "
+        f"# The study{'' if quiz else ' of ' + study_plan['domain']}: "
         f"{len(study_plan['readings'])} readings x {len(study_plan['learners'])} learners (and the "
         f"ceiling) x {len(study_plan['seeds'])} seeds x {study_plan['episodes']} episodes",
         "",
@@ -384,18 +391,20 @@ def markdown(results: dict[str, Any]) -> str:
         "",
         "## Gains of learnt coordination",
         "",
-        "| reading | learner | over verbal-only | over hand-coded | paper |",
-        "|---|---|---|---|---|",
+        "| reading | learner | over verbal-only | over hand-coded |" + paper[0],
+        "|---|---|---|---|" + paper[1],
     ]
     for reading, part in results["readings"].items():
         for learner, gain in part["gains"].items():
             lines.append(
                 f"| {reading} | {learner} | {gain_text(gain.get('vs_verbal_only'))} | "
-                f"{gain_text(gain.get('vs_handcoded'))} | +27 % / +8 % |"
+                f"{gain_text(gain.get('vs_handcoded'))} |" + (" +27 % / +8 % |" if quiz else "")
             )
+    implied = results["paper"]["ratio_handcoded_over_verbal_only"]
     lines += [
         "",
-        f"## Consistency: hand-coded / verbal-only (the paper's numbers imply {results['paper']['ratio_handcoded_over_verbal_only']:.2f})",
+        "## Consistency: hand-coded / verbal-only"
+        + (f" (the paper's numbers imply {implied:.2f})" if quiz else ""),
         "",
         "| reading | tabular | neural |",
         "|---|---|---|",
@@ -469,16 +478,18 @@ def figure(results: dict[str, Any], path: Path, *, title: str | None = None) -> 
         color, marker = styles[mark]
         label = "ceiling (oracle gestures)" if mark == "ceiling" else mark.replace("_", " ")
         axes.errorbar(xs, ys, yerr=[low, high], fmt=marker, color=color, capsize=3, label=label, markersize=7)
-    axes.axhline(
-        PAPER["gain_vs_handcoded"], color="tab:green", linestyle="--", linewidth=1, label="paper: +8 %"
-    )
+    if _quiz(results):
+        axes.axhline(
+            PAPER["gain_vs_handcoded"], color="tab:green", linestyle="--", linewidth=1, label="paper: +8 %"
+        )
     axes.axhline(0.0, color="grey", linewidth=0.8)
     axes.set_xticks(range(len(readings)), readings)
     axes.set_ylabel("gain over hand-coded gestures (%)")
     seeds, episodes = len(results["plan"]["seeds"]), results["plan"]["episodes"]
     axes.set_title(
         title
-        or f"Learnt coordination against hand-coded gestures, per reading ({seeds} seeds x {episodes} episodes)",
+        or f"Learnt coordination against hand-coded gestures, per reading ({seeds} seeds x {episodes} episodes)"
+        + ("" if _quiz(results) else f", {results['plan']['domain']}"),
         fontsize=9,
     )
     axes.legend(fontsize=7, loc="best")
