@@ -13,8 +13,9 @@ Pairs, each a measurement of hmarl and an anchor taken in the same run, with the
   a 200-episode one, which gets a point every 2 episodes), against none; a point's checksum, ours against
   TensorBoard's;
 - neural updates/s on the Quiz root's network (the largest: 40 verbal slots x 20 gestures) at batch 64 and
-  256, against a plain PyTorch loop doing the same update on a copy of the same network (tensors preallocated
-  and indexed, the same target, loss, Adam, clipping and Polyak step);
+  256, on the default (fused) backend and on the autograd reference, each against a plain PyTorch loop doing
+  the same update on a copy of the same network (tensors preallocated and indexed, the same target, loss,
+  Adam, clipping and Polyak step), and the fused backend against the autograd one;
 - neural `learn` per transition, each its own primitive step (`learn` then `end_step`: storing in the replay
   buffer, an update every 4), against the plain loop storing into its tensors;
 - choices/s of the neural learner on one state, against the tabular learner's;
@@ -164,11 +165,14 @@ def taxi_flat_q_learning(steps: int) -> Callable[[], float]:
 class NeuralBench:
     """The Quiz root's neural learner with a full replay buffer, and a plain PyTorch twin of its update."""
 
-    def __init__(self, batch: int) -> None:
+    def __init__(self, batch: int, backend: str = "fused") -> None:
         env = QuizEnv()
         domain = env.domain
         self.root: Subtask = domain.subtask("root")
-        config = NeuralConfig(batch_size=batch, learning_starts=batch, update_every=4, buffer_size=20_000)
+        config = NeuralConfig(
+            batch_size=batch, learning_starts=batch, update_every=4, buffer_size=20_000,
+            backend=backend,  # type: ignore[arg-type]
+        )  # fmt: skip
         self.learner = NeuralLearner(domain, config, seed=0)
         rng = np.random.default_rng(0)
         states = sorted(analyse(domain).states["root"])
@@ -408,14 +412,27 @@ def main() -> None:
     ]
     for batch in (64, 256):
         bench = NeuralBench(batch)
-        pairs.append(
+        reference = NeuralBench(batch, backend="autograd")
+        pairs += [
             (
-                f"neural update, batch {batch}",
+                f"update fused, batch {batch}",
                 bench.updates(args.updates),
                 f"plain PyTorch, batch {batch}",
                 bench.plain_updates(args.updates),
-            )
-        )
+            ),
+            (
+                f"update autograd, batch {batch}",
+                reference.updates(args.updates),
+                f"plain PyTorch, batch {batch}",
+                bench.plain_updates(args.updates),
+            ),
+            (
+                f"update fused, batch {batch}",
+                bench.updates(args.updates),
+                f"update autograd, batch {batch}",
+                reference.updates(args.updates),
+            ),
+        ]
         if batch == 64:
             pairs.append(
                 (

@@ -23,11 +23,17 @@ from tests.test_resume import CASES, command
 EXPERIMENTS = CONFIGS / "experiments"
 
 
-@pytest.mark.parametrize("kind", ["tabular", "neural"])
-def test_each_seed_of_a_group_is_its_single_run(kind: str, tmp_path: Path) -> None:
+KINDS = [("tabular", None), ("neural", "fused"), ("neural", "autograd")]
+"""The learners, the neural one on either backend."""
+
+
+@pytest.mark.parametrize(("kind", "backend"), KINDS)
+def test_each_seed_of_a_group_is_its_single_run(kind: str, backend: str | None, tmp_path: Path) -> None:
     experiment, settings = CASES[kind]
     overrides = [("train.episodes", 120 if kind == "tabular" else 40, "test")]
     overrides += [(*parse_override(setting), "test") for setting in settings[1:]]
+    if backend is not None:
+        overrides.append(("agent.neural.backend", backend, "test"))
     config = load_experiment(experiment, overrides=overrides)
     seeds = [2, 0, 5]
     results = train_seeds(config, seeds=seeds, out=tmp_path / "group")
@@ -61,12 +67,16 @@ def test_neural_seeds_in_float64_learn_in_a_batch_as_alone_for_300_episodes(tmp_
         assert same_state(state, alone.learner.state_dict())
 
 
-@pytest.mark.parametrize("kind", ["tabular", "neural"])
-def test_a_killed_group_resumes_to_the_uninterrupted_one(kind: str, tmp_path: Path) -> None:
+@pytest.mark.parametrize(("kind", "backend"), KINDS)
+def test_a_killed_group_resumes_to_the_uninterrupted_one(
+    kind: str, backend: str | None, tmp_path: Path
+) -> None:
     """SIGKILL once every seed has a checkpoint: the seeds resume from checkpoints at different episodes (for
     the neural learner, at different positions of their update clocks) and end as the uninterrupted group."""
     experiment, settings = CASES[kind]
     sets = [part for setting in settings[1:] for part in ("--set", setting)]
+    if backend is not None:
+        sets += ["--set", f"agent.neural.backend={backend}"]
     sets += ["--episodes", "2000" if kind == "tabular" else "300"]
     if kind == "tabular":
         sets += ["--set", "train.checkpoint_every=200"]

@@ -15,6 +15,7 @@ LearningRateSchedule = Literal["constant", "subtask_updates", "visits"]
 LossFunction = Literal["l2", "smooth_l1"]
 DType = Literal["float32", "float64"]
 UpdateClock = Literal["transitions", "steps"]
+Backend = Literal["fused", "autograd"]
 
 
 @dataclass(frozen=True)
@@ -69,6 +70,11 @@ class NeuralConfig(Settings):
     every `update_every`-th primitive step, every subtask holding `learning_starts` transitions makes one update,
     however many it stored since (a clock that seeds trained together share exactly, so their updates of a
     subtask always fall in one batched call; it changes how often each subtask learns)."""
+    backend: Backend = "fused"
+    """How an update is computed: `fused`, written out in numpy without an autograd graph
+    (`hmarl.learners.fused`); `autograd`, the reference: `SMDPQLoss`, `backward` and the stack's Adam in torch. The
+    same maths, equal to rounding (the tests hold them to 1e-10 in float64). Plain SGD on a `state_index` code
+    without clipping (the table-equivalent network, which steps sparsely) is always `autograd`'s."""
     target: Target = "soft"
     """The bootstrap's network: `soft` (Polyak-averaged copy), `hard` (periodically copied), `none` (itself)."""
     target_rate: float = setting(0.01, low=0.0, high=1.0, open_low=True)

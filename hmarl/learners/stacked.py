@@ -43,6 +43,7 @@ from torch import nn
 
 from hmarl.domain.spec import AllowedActions
 from hmarl.executor.contract import UpdateStats
+from hmarl.learners.fused import ADAM_BETAS, ADAM_EPS, FusedUpdate
 from hmarl.learners.loss import (
     ACTION,
     NEXT_MASK,
@@ -56,10 +57,6 @@ from hmarl.learners.loss import (
 from hmarl.learners.networks import OneHotLinear, SubtaskQNetwork
 from hmarl.learners.neural_config import NeuralConfig
 from hmarl.random_state import generator_from, generator_state
-
-ADAM_BETAS = (0.9, 0.999)
-ADAM_EPS = 1e-8
-"""torch.optim.Adam's defaults."""
 
 
 class Pending(NamedTuple):
@@ -203,6 +200,10 @@ class SubtaskStack:
             inputs=len(shape.sizes), actions=shape.verbal * shape.nonverbal, latest=not config.replay,
         )  # fmt: skip
         self.inputs = self.network.inputs
+        self.fused = FusedUpdate(self) if config.backend == "fused" and not self.sparse else None
+        """The update written out (`hmarl.learners.fused`), or None for the autograd reference."""
+        self._fused_views: dict[int, dict[str, np.ndarray]] = {}
+        self._fused_arrays: list[np.ndarray | None] = []
 
     @staticmethod
     def _layout(network: SubtaskQNetwork) -> list[_Layer]:
@@ -280,7 +281,7 @@ class SubtaskStack:
                 self.exp_avg_sq.index_copy_(0, index, exp_avg_sq)
                 if self.target is not None and target is not None:
                     self.target.index_copy_(0, index, target)
-        measured = torch.stack([out["seed_loss"], out["td_error"], out["q"]]).tolist()
+        measured = out
         samples = batch.batch_size[1]
         stats: list[UpdateStats | None] = [None] * self.seeds
         for position, seed in enumerate(rows):
@@ -303,17 +304,21 @@ class SubtaskStack:
         batch: TensorDict,
         *,
         partial: bool = False,
-    ) -> TensorDict:
-        """The update of the networks in `flat` (the stack's rows `rows`, every one due), in place."""
+    ) -> list[list[float]]:
+        """The update of the networks in `flat` (the stack's rows `rows`, every one due), in place; per row its
+        mean loss, mean absolute TD error and mean Q(s, a)."""
         config = self.config
+        if self.fused is not None:
+            return self._learn_fused(flat, target, exp_avg, exp_avg_sq, rows, learning_rates, batch)
         out: TensorDict = (self._partial_loss if partial else self.loss)(batch)
         flat.grad = None
         out["loss"].backward()
         gradient_KP = flat.grad
         with torch.no_grad():
+            measured: list[list[float]] = torch.stack([out["seed_loss"], out["td_error"], out["q"]]).tolist()
             if self.sparse:  # plain SGD, no clipping (`NetworkShape.sparse`)
                 self._sparse_step(flat, gradient_KP, [learning_rates[seed] for seed in rows])
-                return out
+                return measured
             assert gradient_KP is not None
             if config.grad_clip is not None:
                 norm_K1 = torch.linalg.vector_norm(gradient_KP, dim=1, keepdim=True)
@@ -325,7 +330,66 @@ class SubtaskStack:
                 flat.sub_(gradient_KP * torch.tensor(rates, dtype=self.dtype).unsqueeze(1))
             if target is not None and config.target == "soft":
                 target.lerp_(flat, config.target_rate)
-        return out
+        return measured
+
+    def _learn_fused(
+        self,
+        flat: torch.Tensor,
+        target: torch.Tensor | None,
+        exp_avg: torch.Tensor,
+        exp_avg_sq: torch.Tensor,
+        rows: Sequence[int],
+        learning_rates: Sequence[float],
+        batch: TensorDict,
+    ) -> list[list[float]]:
+        """`_learn` on the fused backend: the same update on numpy views of the same tensors."""
+        assert self.fused is not None
+        rates = [learning_rates[seed] for seed in rows]
+        step_sizes, corrections = (
+            self._adam_numbers(rows, rates) if self.config.optimizer == "adam" else ((), ())
+        )
+        arrays = self._fused_views.get(id(batch)) if batch is self.replay._batch else None
+        if arrays is None:  # the replay's batch is one tensordict, overwritten: its views are made once
+            arrays = {name: batch.get(key).numpy() for name, key in _FUSED_KEYS}
+            if batch is self.replay._batch:
+                self._fused_views = {id(batch): arrays}
+        own = flat is self.flat
+        if own and not self._fused_arrays:  # the stack's own tensors: their numpy views made once
+            self._fused_arrays = [
+                tensor.detach().numpy() if tensor is not None else None
+                for tensor in (self.flat, self.target, self.exp_avg, self.exp_avg_sq)
+            ]
+        numpy_flat, numpy_target, numpy_avg, numpy_avg_sq = (
+            self._fused_arrays
+            if own
+            else [t.detach().numpy() if t is not None else None for t in (flat, target, exp_avg, exp_avg_sq)]
+        )
+        assert numpy_flat is not None and numpy_avg is not None and numpy_avg_sq is not None
+        measured = self.fused.learn(
+            self.replay.masks,
+            numpy_flat,
+            numpy_target,
+            numpy_avg,
+            numpy_avg_sq,
+            step_sizes,
+            corrections,
+            rates,
+            arrays,
+        )
+        result: list[list[float]] = measured.tolist()
+        return result
+
+    def _adam_numbers(self, rows: Sequence[int], rates: Sequence[float]) -> tuple[list[float], list[float]]:
+        """Each row's Adam step size lr / (1 - beta1**t) and correction sqrt(1 - beta2**t), its step count t moved
+        on by one (in double precision, as torch.optim.Adam)."""
+        beta1, beta2 = ADAM_BETAS
+        step_sizes, corrections = [], []
+        for seed, rate in zip(rows, rates, strict=True):
+            self.steps[seed] += 1
+            step = self.steps[seed]
+            step_sizes.append(rate / (1 - beta1**step))
+            corrections.append(math.sqrt(1 - beta2**step))
+        return step_sizes, corrections
 
     def _sparse_step(
         self, flat: torch.Tensor, gradient_KP: torch.Tensor | None, rates: Sequence[float]
@@ -358,12 +422,7 @@ class SubtaskStack:
         """torch.optim.Adam's step (its formulas, bias corrections in double precision) with a step count per
         seed."""
         beta1, beta2 = ADAM_BETAS
-        step_sizes, corrections = [], []
-        for seed, rate in zip(rows, rates, strict=True):
-            self.steps[seed] += 1
-            step = self.steps[seed]
-            step_sizes.append(rate / (1 - beta1**step))
-            corrections.append(math.sqrt(1 - beta2**step))
+        step_sizes, corrections = self._adam_numbers(rows, rates)
         exp_avg.lerp_(gradient_KP, 1 - beta1)
         exp_avg_sq.mul_(beta2).add_(gradient_KP.square().mul_(1 - beta2))
         numbers = torch.tensor([step_sizes, corrections], dtype=self.dtype).unsqueeze(2)
@@ -460,6 +519,7 @@ class StackedReplay:
         self.pending: list[list[Pending]] = [[] for _ in range(count)]
         self._storage: dict[str, torch.Tensor] | None = None
         self._masks = torch.ones(1, actions, dtype=torch.bool)
+        self._mask_array = self._masks.numpy()
         """The distinct masks seen, by number; number 0 (every action) is what a row never written holds."""
         self._numbers: dict[int, int] = {}
         self._by_bytes: dict[bytes, int] = {self._masks[0].numpy().tobytes(): 0}
@@ -467,6 +527,15 @@ class StackedReplay:
         self._batch: TensorDict | None = None
         self._rows: dict[str, torch.Tensor] = {}
         self._index: np.ndarray = np.zeros(count * batch_size, dtype=np.int64)
+        self._arrays: dict[str, np.ndarray] | None = None
+        """The storage's tensors as numpy views."""
+        self._views: list[tuple[np.ndarray, np.ndarray]] | None = None
+        """Each storage tensor and the batch's rows drawn from it, as numpy views."""
+
+    @property
+    def masks(self) -> np.ndarray:
+        """The table of distinct masks [M, A], by number."""
+        return self._mask_array
 
     def mask_number(self, allowed: AllowedActions) -> int:
         """The number of the allowed set's mask in the table (added when first seen)."""
@@ -483,6 +552,7 @@ class StackedReplay:
         if number is None:
             number = self._by_bytes[key] = len(self._masks)
             self._masks = torch.cat([self._masks, torch.from_numpy(mask.astype(bool)).unsqueeze(0)])
+            self._mask_array = self._masks.numpy()
         return number
 
     def _tensors(self) -> dict[str, torch.Tensor]:
@@ -514,19 +584,21 @@ class StackedReplay:
         if not rows:
             return
         storage = self._tensors()
-        index = torch.tensor(positions, dtype=torch.long)
+        if self._arrays is None:  # numpy views of the storage: an indexed write costs a few microseconds
+            self._arrays = {key: tensor.numpy() for key, tensor in storage.items()}
+        arrays = self._arrays
         columns = list(zip(*rows, strict=True))
         observation, action, reward, tau, next_observation, mask, terminal = columns
-        for key, values, dtype in (
-            (OBSERVATION, observation, torch.long),
-            (ACTION, action, torch.long),
-            (STEPS, tau, torch.long),
-            ("reward", reward, self.dtype),
-            ("next_observation", next_observation, torch.long),
-            ("mask", mask, torch.long),
-            ("terminated", terminal, torch.bool),
+        for key, values in (
+            (OBSERVATION, observation),
+            (ACTION, action),
+            (STEPS, tau),
+            ("reward", reward),
+            ("next_observation", next_observation),
+            ("mask", mask),
+            ("terminated", terminal),
         ):
-            storage[key].index_copy_(0, index, torch.tensor(values, dtype=dtype))
+            arrays[key][positions] = values
 
     def sample(self, due: Sequence[bool]) -> TensorDict:
         """A batch [K, B] drawn uniformly with replacement from each due seed's rows by its own generator; a
@@ -557,9 +629,12 @@ class StackedReplay:
                 {name: shaped[key] for name, key in _BATCH_KEYS}, batch_size=[self.count, batch]
             )
             return self._batch
-        for key, tensor in storage.items():
-            torch.index_select(tensor, 0, index, out=self._rows[key])
-        torch.index_select(self._masks, 0, self._rows["mask"], out=self._rows["next_mask"])
+        if self._views is None:  # numpy's take costs a few microseconds, torch's index_select ten
+            self._views = [(storage[key].numpy(), self._rows[key].numpy()) for key in storage]
+        index_np = self._index
+        for source, rows in self._views:
+            source.take(index_np, axis=0, out=rows)
+        self._mask_array.take(self._rows["mask"].numpy(), axis=0, out=self._rows["next_mask"].numpy())
         return self._batch
 
     def state(self, seed: int) -> dict[str, Any]:
@@ -594,6 +669,7 @@ class StackedReplay:
         self.generators[seed] = generator_from(state["generator"])
 
 
+MASK_NUMBER = ("next", "mask_number")
 _BATCH_KEYS = (
     (OBSERVATION, OBSERVATION),
     (ACTION, ACTION),
@@ -602,8 +678,20 @@ _BATCH_KEYS = (
     (NEXT_OBSERVATION, "next_observation"),
     (NEXT_MASK, "next_mask"),
     (TERMINATED, "terminated"),
+    (MASK_NUMBER, "mask"),
 )
-"""The loss's keys (TorchRL's) and the storage's tensors they are read from."""
+"""The loss's keys (TorchRL's) and the storage's tensors they are read from (the mask's number in the table
+beside the mask, for the fused update)."""
+_FUSED_KEYS = (
+    ("observation", OBSERVATION),
+    ("action", ACTION),
+    ("steps", STEPS),
+    ("reward", REWARD),
+    ("next_observation", NEXT_OBSERVATION),
+    ("mask_number", MASK_NUMBER),
+    ("terminated", TERMINATED),
+)
+"""The batch's tensors as the fused update names them."""
 _SAVED_KEYS = (
     ("observation", OBSERVATION),
     ("action", ACTION),

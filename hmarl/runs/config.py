@@ -174,6 +174,18 @@ def _set(raw: dict[str, Any], key: str, value: Any, given: str) -> None:
     node[parts[-1]] = value
 
 
+def parse_saved(raw: Any, *, file: str, base: Path) -> ExperimentConfig:
+    """A run's own configuration, as its run.json or a checkpoint saved it (every setting written out): a neural
+    run saved before `agent.neural.backend` existed was trained on the autograd backend, and goes on on it, so
+    that its resume stays exact."""
+    agent = raw.get("agent") if isinstance(raw, dict) else None
+    if isinstance(agent, dict) and agent.get("kind") == "neural":
+        neural = agent.get("neural")
+        if isinstance(neural, dict) and "backend" not in neural:
+            raw = {**raw, "agent": {**agent, "neural": {**neural, "backend": "autograd"}}}
+    return parse_experiment(raw, file=file, base=base)
+
+
 def parse_experiment(raw: Any, *, file: str, base: Path) -> ExperimentConfig:
     """An experiment from its YAML document; paths are relative to `base`. Every mistake in it is found before
     any is raised (one error lists them all)."""

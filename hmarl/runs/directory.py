@@ -36,7 +36,7 @@ from hmarl.errors import ConfigError
 from hmarl.executor import EpisodeStats
 from hmarl.files import write_json_atomic, write_text_atomic
 from hmarl.learners.factory import LEARNER_FILES
-from hmarl.runs.config import ExperimentConfig, parse_experiment
+from hmarl.runs.config import ExperimentConfig, parse_saved
 from hmarl.version import __version__
 
 RUN_INFO = "run.json"
@@ -226,7 +226,7 @@ def read_run_info(directory: Path) -> tuple[ExperimentConfig, int]:
         raise ConfigError(str(directory), "RUN", f"is a group of seeds' runs{example}")
     try:
         saved = json.loads((directory / RUN_INFO).read_text(encoding="utf-8"))
-        config = parse_experiment(saved["config"], file=file, base=directory)
+        config = parse_saved(saved["config"], file=file, base=directory)
         seed = saved["seed"]
     except (OSError, UnicodeDecodeError, json.JSONDecodeError, TypeError, KeyError) as error:
         raise ConfigError(file, "<file>", f"not a training run ({error})") from None

@@ -19,7 +19,7 @@ from hmarl.envs.bound import BoundEnv
 from hmarl.errors import ConfigError
 from hmarl.learners import Learner, make_learner
 from hmarl.runs import checkpoints
-from hmarl.runs.config import ExperimentConfig, parse_experiment
+from hmarl.runs.config import ExperimentConfig, parse_saved
 from hmarl.runs.directory import holds_learner, read_run_info
 from hmarl.runs.factory import make_env, make_executor, stamp
 from hmarl.seeding import RunSeeds
@@ -69,7 +69,7 @@ def load_run(path: Path) -> tuple[ExperimentConfig, int, Learner]:
 
 def _from_checkpoint(path: Path) -> tuple[ExperimentConfig, int, Learner]:
     payload = checkpoints.read(path)
-    config = parse_experiment(payload["experiment"], file=str(path), base=path.parent.parent)
+    config = parse_saved(payload["experiment"], file=str(path), base=path.parent.parent)
     seed = int(payload["seed"])
     learner = make_learner(make_env(config, seed=seed).domain, config, seed=seed)
     try:

@@ -33,7 +33,7 @@ from hmarl.files import write_json_atomic
 from hmarl.learners import Learner, UpdateStats, group_learners, make_learner
 from hmarl.random_state import generator_from, generator_state
 from hmarl.runs import checkpoints
-from hmarl.runs.config import ExperimentConfig, parse_experiment
+from hmarl.runs.config import ExperimentConfig, parse_saved
 from hmarl.runs.directory import (
     GROUP,
     RUN_INFO,
@@ -432,7 +432,7 @@ def _continue(
             raise ConfigError(where, "--resume", "is not a run directory (no run.json)")
         raise ConfigError(where, "--resume", "has no checkpoint to resume from")
     found, payload = _readable(out, found, last_intact=last_intact)
-    config = parse_experiment(payload["experiment"], file=str(found), base=home or out)
+    config = parse_saved(payload["experiment"], file=str(found), base=home or out)
     seed, done = int(payload["seed"]), int(payload["episode"])
     total = int(payload["episodes"]) if episodes is None else episodes
     if total < done:

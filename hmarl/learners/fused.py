@@ -1,0 +1,292 @@
+"""The stack's update written out: forward, SMDP target, the loss's gradient, clipping, the optimiser and the
+target's average, in numpy, with no autograd graph (issue 25).
+
+A subtask's network is small (the Quiz root's is 46-64-63): its update at batch 64 is a few MFLOP, microseconds of
+arithmetic, and the autograd path (`SMDPQLoss`, `backward`, the stack's Adam) pays instead for dispatching about a
+hundred small torch operations (~10 us each here). The same maths written out needs about thirty array
+operations, and numpy's cost per operation is a few microseconds: `scripts/bench.py` measures both backends side by
+side (`update_fused` against `update_autograd` and a plain PyTorch loop).
+
+For the stacked rows [K, P] of `hmarl.learners.stacked.SubtaskStack` and a batch [K, B] of each seed's replay:
+
+    forward     h_0 = code(s) W_0 + b_0,  h_l = relu(h_{l-1}) W_l^T + b_l   (the heads: the last h)
+    target      y = R + gamma**tau (1 - terminal) max_{a' allowed in s'} Q_target(s', a'), the max taken over each
+                next state's allowed joint actions only (a few dozen of the Quiz root's 860), not over the
+                masked grid: the same values, so the same max, exactly
+    loss        mean over the batch of l(Q(s, a) - y), l2 (d**2 / 2) or Huber (delta 1), summed over seeds
+    gradient    dL/dQ(s, a) = l'(d) / B, into the heads Q(s, a) reads (Q_v and Q_nv; U[v] and W[nv] for the
+                low-rank interaction; the pair's output for the joint head), then back through each layer:
+                dW_l = dh_l^T relu(h_{l-1}), db_l = sum over the batch, dh_{l-1} = (dh_l W_l) [h_{l-1} > 0]
+    step        the gradient's norm clipped per seed, Adam's (or SGD's) step, the soft target's Polyak average
+
+Every row is its own seed: no operation mixes rows, so a seed's numbers are the same alone or in a stack. The
+reference is the autograd backend (`backend: autograd`), which the tests hold this one to, update for update.
+Plain SGD on a sparse code (the table-equivalent network, `NetworkShape.sparse`) stays on the reference.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from hmarl.learners.networks import OneHotLinear
+
+if TYPE_CHECKING:
+    from hmarl.learners.stacked import SubtaskStack
+
+ADAM_BETAS = (0.9, 0.999)
+ADAM_EPS = 1e-8
+"""torch.optim.Adam's defaults."""
+
+
+class FusedUpdate:
+    """One subtask stack's update in numpy (see the module docstring), on views of the stack's tensors."""
+
+    def __init__(self, stack: SubtaskStack) -> None:
+        config, shape = stack.config, stack.network.shape
+        self.config = config
+        self.layers = stack.layers
+        self.verbal, self.nonverbal, self.rank, self.head = (
+            shape.verbal,
+            shape.nonverbal,
+            shape.rank,
+            shape.head,
+        )
+        self.outputs = shape.outputs
+        self.offsets = stack.offsets.numpy()
+        self.inputs = stack.inputs
+        self.dense = self.inputs <= OneHotLinear.dense_limit
+        self.dtype = np.dtype(str(shape.dtype).removeprefix("torch."))
+        self._views: dict[int, tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray | None]]]] = {}
+        """Layer views of the stack's own arrays (flat, target, the gradient), by the array's id."""
+        self._gradients: dict[tuple[int, ...], np.ndarray] = {}
+        self._bases: dict[tuple[int, int, int], np.ndarray] = {}
+        """By (seeds, batch, width), each row's first position in a flat [K, B, width] array."""
+        self._table: tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+        """For the masks seen so far (their number): each mask's allowed joint actions, padded to the longest
+        (as verbal and non-verbal positions of the heads for the factored heads), and where the padding is."""
+
+    def _weights(self, rows_KP: np.ndarray) -> list[tuple[np.ndarray, np.ndarray | None]]:
+        """Each layer's weight and bias as views of the rows (kept for arrays that persist: the stack's own)."""
+        known = self._views.get(id(rows_KP))
+        if known is not None and known[0] is rows_KP:
+            return known[1]
+        seeds = rows_KP.shape[0]
+        views = [
+            (
+                rows_KP[:, layer.weight].reshape(seeds, *layer.weight_shape),
+                None if layer.bias is None else rows_KP[:, layer.bias].reshape(seeds, 1, -1),
+            )
+            for layer in self.layers
+        ]
+        if len(self._views) >= 8:  # gathered rows of a partial stack come and go: start again
+            self._views.clear()
+        self._views[id(rows_KP)] = (rows_KP, views)
+        return views
+
+    def _gradient(self, shape: tuple[int, ...]) -> np.ndarray:
+        """The gradient's array [K, P], one per stack size, reused (every entry is written by each update)."""
+        gradient = self._gradients.get(shape)
+        if gradient is None:
+            gradient = self._gradients[shape] = np.empty(shape, dtype=self.dtype)
+        return gradient
+
+    def _code(self, observation_KBI: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The hot positions [K, B, I] of each state's one-hot code, and the code [K, B, D] where it is dense."""
+        seeds, batch, _ = observation_KBI.shape
+        columns_KBI = observation_KBI + self.offsets
+        if not self.dense:
+            return columns_KBI, columns_KBI
+        code_KBD = np.zeros((seeds, batch, self.inputs), dtype=self.dtype)
+        code_KBD.reshape(-1)[(columns_KBI + self._base(seeds, batch, self.inputs)).reshape(-1)] = 1.0
+        return columns_KBI, code_KBD
+
+    def _base(self, seeds: int, batch: int, width: int) -> np.ndarray:
+        """Each row's first position [K, B, 1] in a flat [K, B, width] array."""
+        base = self._bases.get((seeds, batch, width))
+        if base is None:
+            base = np.arange(seeds * batch).reshape(seeds, batch, 1) * width
+            self._bases[(seeds, batch, width)] = base
+        return base
+
+    def _pairs(self, masks: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The table of `_table` for the masks [M, A] (made again when masks were added), and each mask's count."""
+        if self._table is None or self._table[0] != len(masks):
+            counts = masks.sum(axis=1)
+            width = max(1, int(counts.max()))
+            allowed = np.zeros((len(masks), width), dtype=np.int64)
+            padding = np.ones((len(masks), width), dtype=bool)
+            for number, mask in enumerate(masks):
+                found = np.flatnonzero(mask)
+                allowed[number, : len(found)] = found
+                padding[number, : len(found)] = False
+            if self.head == "joint":
+                first, second = allowed, allowed
+            else:
+                verbal, nonverbal = np.divmod(allowed, self.nonverbal)
+                first, second = verbal, self.verbal + nonverbal
+            self._table = (len(masks), np.stack([first, second]), allowed, padding, counts)
+        return self._table[1], self._table[2], self._table[3], self._table[4]
+
+    def _next_max(self, heads_KBO: np.ndarray, masks: np.ndarray, numbers_KB: np.ndarray) -> np.ndarray:
+        """max over the allowed joint actions of each row's next state of Q(s', a') [K, B] (-inf where none is)."""
+        seeds, batch, outputs = heads_KBO.shape
+        positions, allowed, padding, counts = self._pairs(masks)
+        width = max(
+            1, int(counts[numbers_KB].max())
+        )  # the table's widest rows (every action: number 0) are rare
+        positions, allowed, padding = positions[:, :, :width], allowed[:, :width], padding[:, :width]
+        flat = heads_KBO.reshape(-1)
+        base = self._base(seeds, batch, outputs)
+        if self.head == "joint":
+            q_KBW = flat[positions[0][numbers_KB] + base]
+        else:
+            q_KBW = flat[positions[0][numbers_KB] + base] + flat[positions[1][numbers_KB] + base]
+            if self.head == "factored_lowrank":
+                v, n, rank = self.verbal, self.nonverbal, self.rank
+                verbal, nonverbal = np.divmod(allowed[numbers_KB], n)
+                ranks = np.arange(rank)
+                u = flat[(v + n + verbal[..., None] * rank + ranks) + base[..., None]]
+                w = flat[(v + n + v * rank + nonverbal[..., None] * rank + ranks) + base[..., None]]
+                q_KBW = q_KBW + (u * w).sum(axis=3)
+        np.copyto(q_KBW, -np.inf, where=padding[numbers_KB])
+        best: np.ndarray = q_KBW.max(axis=2)
+        return best
+
+    def _forward(
+        self, weights: list[tuple[np.ndarray, np.ndarray | None]], observation_KBI: np.ndarray
+    ) -> tuple[np.ndarray, list[np.ndarray], np.ndarray, np.ndarray]:
+        """The heads [K, B, O], each later layer's input (after its ReLU), the code's positions and the code."""
+        columns_KBI, code_KBD = self._code(observation_KBI)
+        (weight, bias), *rest = weights
+        if self.dense:
+            out = code_KBD @ weight
+        else:
+            rows = np.arange(weight.shape[0])[:, None, None]
+            out = weight[rows, columns_KBI].sum(axis=2)
+        if bias is not None:
+            out += bias
+        inputs: list[np.ndarray] = []
+        for weight, bias in rest:
+            np.maximum(out, 0.0, out=out)
+            inputs.append(out)
+            out = out @ weight.transpose(0, 2, 1)
+            if bias is not None:
+                out += bias
+        return out, inputs, columns_KBI, code_KBD
+
+    def learn(
+        self,
+        masks: np.ndarray,
+        flat_KP: np.ndarray,
+        target_KP: np.ndarray | None,
+        exp_avg_KP: np.ndarray,
+        exp_avg_sq_KP: np.ndarray,
+        step_sizes: Sequence[float],
+        corrections: Sequence[float],
+        rates: Sequence[float],
+        batch: dict[str, np.ndarray],
+    ) -> np.ndarray:
+        """One update of every row, in place; per row, the mean loss over its batch, its mean absolute TD error and
+        its mean Q(s, a) ([3, K]). `masks` is the replay's table of masks, which the batch's `mask_number` names. `step_sizes` and `corrections` are Adam's (lr / (1 - beta1**t), sqrt(1 -
+        beta2**t)), `rates` the learning rates (SGD's step, and nothing else)."""
+        config = self.config
+        seeds, batch_size = batch["action"].shape
+        # The target, from the target network's rows (the network's own without one).
+        bootstrap = self._weights(flat_KP if target_KP is None else target_KP)
+        next_heads = self._forward(bootstrap, batch["next_observation"])[0]
+        next_q = self._next_max(next_heads, masks, batch["mask_number"])
+        terminal = batch["terminated"]
+        next_q[terminal] = 0.0
+        target_KB = (
+            batch["reward"] + config.gamma ** batch["steps"].astype(self.dtype) * (1 - terminal) * next_q
+        )
+        # The online network's Q(s, a) and the loss.
+        weights = self._weights(flat_KP)
+        heads_KBO, inputs, columns_KBI, code_KBD = self._forward(weights, batch["observation"])
+        action = batch["action"]
+        k_idx = np.arange(seeds)[:, None]
+        b_idx = np.arange(batch_size)[None, :]
+        v, n, rank = self.verbal, self.nonverbal, self.rank
+        if self.head == "joint":
+            q_KB = heads_KBO[k_idx, b_idx, action]
+        else:
+            verbal, nonverbal = np.divmod(action, n)
+            q_KB = heads_KBO[k_idx, b_idx, verbal] + heads_KBO[k_idx, b_idx, v + nonverbal]
+            if self.head == "factored_lowrank":
+                u_start, w_start = v + n, v + n + v * rank
+                u_positions = u_start + verbal[:, :, None] * rank + np.arange(rank)
+                w_positions = w_start + nonverbal[:, :, None] * rank + np.arange(rank)
+                u_KBR = np.take_along_axis(heads_KBO, u_positions, axis=2)
+                w_KBR = np.take_along_axis(heads_KBO, w_positions, axis=2)
+                q_KB = q_KB + (u_KBR * w_KBR).sum(axis=2)
+        error_KB = q_KB - target_KB
+        absolute = np.abs(error_KB)
+        if config.loss == "l2":
+            per_sample = 0.5 * error_KB * error_KB
+            slope_KB = error_KB / batch_size
+        else:
+            per_sample = np.where(absolute < 1.0, 0.5 * error_KB * error_KB, absolute - 0.5)
+            slope_KB = np.clip(error_KB, -1.0, 1.0) / batch_size
+        measured = np.empty((3, seeds), dtype=self.dtype)  # np.mean's sum then division, without its wrapper
+        np.add.reduce(per_sample, axis=1, out=measured[0])
+        np.add.reduce(absolute, axis=1, out=measured[1])
+        np.add.reduce(q_KB, axis=1, out=measured[2])
+        measured /= batch_size
+        # The gradient of the heads Q(s, a) read, then back through the layers.
+        out_KBO = np.zeros_like(heads_KBO)
+        if self.head == "joint":
+            out_KBO[k_idx, b_idx, action] = slope_KB
+        else:
+            out_KBO[k_idx, b_idx, verbal] = slope_KB
+            out_KBO[k_idx, b_idx, v + nonverbal] = slope_KB
+            if self.head == "factored_lowrank":
+                np.put_along_axis(out_KBO, u_positions, slope_KB[:, :, None] * w_KBR, axis=2)
+                np.put_along_axis(out_KBO, w_positions, slope_KB[:, :, None] * u_KBR, axis=2)
+        gradient_KP = self._gradient(flat_KP.shape)
+        gradients = self._weights(gradient_KP)
+        for number in range(len(weights) - 1, 0, -1):
+            (weight, _), (weight_gradient, bias_gradient) = weights[number], gradients[number]
+            below = inputs[number - 1]
+            np.matmul(out_KBO.transpose(0, 2, 1), below, out=weight_gradient)
+            if bias_gradient is not None:
+                out_KBO.sum(axis=1, keepdims=True, out=bias_gradient)
+            out_KBO = out_KBO @ weight
+            out_KBO *= below > 0.0
+        weight_gradient, bias_gradient = gradients[0]
+        if self.dense:
+            np.matmul(code_KBD.transpose(0, 2, 1), out_KBO, out=weight_gradient)
+        else:
+            weight_gradient[...] = 0.0
+            rows = np.arange(seeds)[:, None, None]
+            np.add.at(weight_gradient, (rows, columns_KBI), out_KBO[:, :, None, :])
+        if bias_gradient is not None:
+            out_KBO.sum(axis=1, keepdims=True, out=bias_gradient)
+        # Clipping, the optimiser, the target.
+        if config.grad_clip is not None:
+            norm_K1 = np.sqrt(np.einsum("kp,kp->k", gradient_KP, gradient_KP))[:, None]
+            gradient_KP *= np.minimum(config.grad_clip / (norm_K1 + 1e-6), 1.0)
+        if config.optimizer == "adam":
+            beta1, beta2 = ADAM_BETAS
+            _lerp(exp_avg_KP, gradient_KP, 1 - beta1)
+            exp_avg_sq_KP *= beta2
+            exp_avg_sq_KP += gradient_KP * gradient_KP * (1 - beta2)
+            numbers = np.array([step_sizes, corrections], dtype=self.dtype)[:, :, None]
+            denominator_KP = np.sqrt(exp_avg_sq_KP) / numbers[1]
+            denominator_KP += ADAM_EPS
+            flat_KP -= exp_avg_KP * numbers[0] / denominator_KP
+        else:
+            flat_KP -= gradient_KP * np.array(rates, dtype=self.dtype)[:, None]
+        if target_KP is not None and config.target == "soft":
+            _lerp(target_KP, flat_KP, config.target_rate)
+        return measured
+
+
+def _lerp(start: np.ndarray, end: np.ndarray, weight: float) -> None:
+    """start moved `weight` of the way to `end`, in place, with torch.lerp's formulas (one from each end)."""
+    if weight < 0.5:
+        start += (end - start) * weight
+    else:
+        start[...] = end - (end - start) * (1.0 - weight)
