@@ -5,10 +5,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+import yaml
 
 from hmarl.domain import cache
 from hmarl.domain.analysis import analyse
-from hmarl.domain.loader import parse_domain
+from hmarl.domain.loader import load_domain, parse_domain
 from hmarl.yamlio import load_yaml
 from tests.tiny import tiny, write
 
@@ -45,3 +46,20 @@ def test_an_unreadable_or_unwritable_cache_changes_nothing(
     monkeypatch.setenv("HMARL_CACHE_DIR", str(blocked / "below"))
     cache.store(content, stats)  # cannot be written: silently nothing
     assert cache.load(content) is None
+
+
+def test_a_domain_loaded_again_is_the_same_object_until_one_of_its_files_changes(tmp_path: Path) -> None:
+    """A second load of an unchanged file (and of the files it extends) is not parsed again; a change to either
+    is read."""
+    base = write(tmp_path, tiny(), "base.yaml")
+    child = tmp_path / "child.yaml"
+    child.write_text("extends: base.yaml\ndomain: child\n")
+    first = load_domain(child)
+    assert load_domain(child) is first
+    changed = tiny()
+    changed["user_acts"] = {"ok": "Okay.", "no": "No."}
+    base.write_text(yaml.safe_dump(changed, sort_keys=False) + "\n# longer\n")
+    again = load_domain(child)
+    assert again is not first and set(again.user_acts) == {"ok", "no"}
+    child.write_text("extends: base.yaml\ndomain: renamed\n")
+    assert load_domain(child).name == "renamed"

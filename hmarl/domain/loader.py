@@ -123,6 +123,9 @@ def load_domain(path: str | Path, *, analyse: bool = True) -> Domain:
     (`hmarl.domain.cache`).
     """
     file = str(path)
+    known = _known(path, analyse)
+    if known is not None:
+        return known
     raw, sources = read_document(path)
     try:
         statuses = [Path(source).stat() for source in sources]
@@ -149,7 +152,25 @@ def load_domain(path: str | Path, *, analyse: bool = True) -> Domain:
             cache.store(content, run_analysis(domain))
     if key is not None:
         _LOADED[key] = domain
+        _SOURCES[(str(Path(path).resolve()), analyse)] = key
     return domain
+
+
+_SOURCES: dict[tuple[str, bool], tuple[Any, ...]] = {}
+"""By a domain file loaded before, the key it was loaded under (its files, and their times and sizes then)."""
+
+
+def _known(path: str | Path, analyse: bool) -> Domain | None:
+    """The domain loaded before from `path`, if none of its files changed since: found without parsing them again
+    (a YAML parse of the Quiz costs about as much as a hundred of its episodes)."""
+    try:
+        key = _SOURCES.get((str(Path(path).resolve()), analyse))
+        if key is None:
+            return None
+        now = tuple((status.st_mtime_ns, status.st_size) for status in (Path(f).stat() for f in key[0]))
+    except OSError:
+        return None
+    return _LOADED.get(key) if now == key[1] else None
 
 
 def read_document(path: str | Path, *, seen: tuple[str, ...] = ()) -> tuple[Any, list[Path]]:
