@@ -6,6 +6,7 @@ from __future__ import annotations
 import subprocess
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -30,7 +31,7 @@ KINDS = [("tabular", None), ("neural", "fused"), ("neural", "autograd")]
 @pytest.mark.parametrize(("kind", "backend"), KINDS)
 def test_each_seed_of_a_group_is_its_single_run(kind: str, backend: str | None, tmp_path: Path) -> None:
     experiment, settings = CASES[kind]
-    overrides = [("train.episodes", 120 if kind == "tabular" else 40, "test")]
+    overrides: list[tuple[str, Any, str]] = [("train.episodes", 120 if kind == "tabular" else 40, "test")]
     overrides += [(*parse_override(setting), "test") for setting in settings[1:]]
     if backend is not None:
         overrides.append(("agent.neural.backend", backend, "test"))
