@@ -1,4 +1,4 @@
-"""`hmarl play`: a person plays the Quiz with a trained robot in the terminal."""
+"""`hmarl play`: a person plays a dialogue with a trained robot in the terminal (the Quiz, or any dialogue domain)."""
 
 from __future__ import annotations
 
@@ -15,10 +15,11 @@ def add(commands: Commands) -> None:
     play = command(
         commands,
         "play",
-        help="play the Quiz with a trained robot in the terminal",
-        description="Play Quiz dialogues with a trained robot: it speaks and gestures, you type what you say "
-        "(free text: a name, yes or no, a choice by number or word, 'I want to ask you', 'stop', ...) and pick "
-        "a gesture. It shows what it understood. Ctrl-D or Ctrl-C ends the session. Each exchange is written to "
+        help="play dialogues with a trained robot in the terminal (the Quiz, or any dialogue domain)",
+        description="Play dialogues with a trained robot: it speaks and gestures, you type what you say "
+        "(free text: in the Quiz a name, yes or no, a choice by number or word, 'I want to ask you', 'stop', ...; "
+        "in another domain its own lines, or an act's name) and pick a gesture, or give it in brackets on the "
+        "same line ('yes [nod yes]'). It shows what it understood. Ctrl-D or Ctrl-C ends the session. Each exchange is written to "
         "a JSONL transcript.",
         examples=("hmarl play", "hmarl play runs/first --learn --save runs/first-played"),
     )
