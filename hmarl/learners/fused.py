@@ -27,27 +27,44 @@ Plain SGD on a sparse code (the table-equivalent network, `NetworkShape.sparse`)
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
-from hmarl.learners.networks import OneHotLinear
-
-if TYPE_CHECKING:
-    from hmarl.learners.stacked import SubtaskStack
+from hmarl.learners.networks import OneHotLinear, SubtaskQNetwork
+from hmarl.learners.neural_config import NeuralConfig
 
 ADAM_BETAS = (0.9, 0.999)
 ADAM_EPS = 1e-8
 """torch.optim.Adam's defaults."""
 
 
-class FusedUpdate:
-    """One subtask stack's update in numpy (see the module docstring), on views of the stack's tensors."""
+class Layer(Protocol):
+    """Where one layer's weight and bias lie in a row of the stack (`hmarl.learners.stacked`'s layout)."""
 
-    def __init__(self, stack: SubtaskStack) -> None:
-        config, shape = stack.config, stack.network.shape
+    @property
+    def weight(self) -> slice: ...
+
+    @property
+    def weight_shape(self) -> tuple[int, ...]: ...
+
+    @property
+    def bias(self) -> slice | None: ...
+
+
+class FusedUpdate:
+    """One subtask stack's update in numpy (see the module docstring), on views of the stack's tensors.
+
+    Args:
+        config: the learners' settings.
+        network: one seed's network (its shape, code offsets and inputs).
+        layers: where each layer lies in a row of the stack, in order.
+    """
+
+    def __init__(self, config: NeuralConfig, network: SubtaskQNetwork, layers: Sequence[Layer]) -> None:
+        shape = network.shape
         self.config = config
-        self.layers = stack.layers
+        self.layers = layers
         self.verbal, self.nonverbal, self.rank, self.head = (
             shape.verbal,
             shape.nonverbal,
@@ -55,8 +72,8 @@ class FusedUpdate:
             shape.head,
         )
         self.outputs = shape.outputs
-        self.offsets = stack.offsets.numpy()
-        self.inputs = stack.inputs
+        self.offsets = network.offsets.numpy()
+        self.inputs = network.inputs
         self.dense = self.inputs <= OneHotLinear.dense_limit
         self.dtype = np.dtype(str(shape.dtype).removeprefix("torch."))
         self._views: dict[int, tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray | None]]]] = {}

@@ -200,7 +200,11 @@ class SubtaskStack:
             inputs=len(shape.sizes), actions=shape.verbal * shape.nonverbal, latest=not config.replay,
         )  # fmt: skip
         self.inputs = self.network.inputs
-        self.fused = FusedUpdate(self) if config.backend == "fused" and not self.sparse else None
+        self.fused = (
+            FusedUpdate(config, self.network, self.layers)
+            if config.backend == "fused" and not self.sparse
+            else None
+        )
         """The update written out (`hmarl.learners.fused`), or None for the autograd reference."""
         self._fused_views: dict[int, dict[str, np.ndarray]] = {}
         self._fused_arrays: list[np.ndarray | None] = []
