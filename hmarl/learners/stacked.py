@@ -206,7 +206,7 @@ class SubtaskStack:
             else None
         )
         """The update written out (`hmarl.learners.fused`), or None for the autograd reference."""
-        self._fused_views: dict[int, dict[str, np.ndarray]] = {}
+        self._fused_batch: tuple[TensorDict, dict[str, np.ndarray]] | None = None
         self._fused_arrays: list[np.ndarray | None] = []
 
     @staticmethod
@@ -352,11 +352,13 @@ class SubtaskStack:
         step_sizes, corrections = (
             self._adam_numbers(rows, rates) if self.config.optimizer == "adam" else ((), ())
         )
-        arrays = self._fused_views.get(id(batch)) if batch is self.replay._batch else None
-        if arrays is None:  # the replay's batch is one tensordict, overwritten: its views are made once
+        # The replay's batch is one tensordict, overwritten by each draw: its views are made once.
+        if self._fused_batch is not None and self._fused_batch[0] is batch:
+            arrays = self._fused_batch[1]
+        else:
             arrays = {name: batch.get(key).numpy() for name, key in _FUSED_KEYS}
             if batch is self.replay._batch:
-                self._fused_views = {id(batch): arrays}
+                self._fused_batch = (batch, arrays)
         own = flat is self.flat
         if own and not self._fused_arrays:  # the stack's own tensors: their numpy views made once
             self._fused_arrays = [
