@@ -40,7 +40,9 @@ lint: $(EXTRAS)
 test: lint
 	$(BIN)/python -m pytest -n auto
 
+# Stable-Baselines3 (the `bench` extra) for the Taxi rows against its DQN; without it they are skipped.
 bench: $(STAMP)
+	$(BIN)/python -m pip install -qq -e '.[bench]'
 	$(BIN)/python scripts/bench.py
 
 clean:

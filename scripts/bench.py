@@ -24,10 +24,18 @@ Pairs, each a measurement of hmarl and an anchor taken in the same run, with the
   (a run is minutes long; `--run-episodes 0` leaves the row out);
 - `neural_seeds_batched`: episodes/s of K = 10 neural Quiz seeds trained in one process in lock-step
   (`hmarl train --seeds 0-9`, a subtask's updates of the 10 seeds batched), against the same 10 seeds as
-  single runs one after the other, `--seeds-episodes` episodes each (500 by default; 0 leaves the row out).
+  single runs one after the other on the reference (autograd) backend, and on the fused one, `--seeds-episodes`
+  episodes each (500 by default; 0 leaves the rows out);
+- `sb3_dqn_taxi`, `cleanrl_dqn_taxi`: steps/s of hmarl's neural Taxi (its seven subtasks' networks) against
+  Stable-Baselines3's DQN and a CleanRL-style single-file DQN (`scripts/dqn_taxi.py`) on Taxi-v4, with the
+  same network, batch and update ratio (`scripts/peers.py` says what is matched and what cannot be), each the
+  best of R runs of `--taxi-steps` steps; and the steps each needs before its greedy return over the 300 start
+  states is the optimum 7.93 (`--taxi-budget`, `--taxi-seeds`, `--taxi-eval-every`). Without
+  Stable-Baselines3 (the `bench` extra; `make bench` installs it) its rows are skipped, with a line that says so.
 
 Each rate is the best of R interleaved repeats, so that a burst of load on a shared machine does not decide it.
-`--json` prints the rows as a JSON list of objects with keys name, rate, anchor, anchor_rate, ratio.
+`--json` prints the rows as a JSON list of objects with keys name, rate, anchor, anchor_rate, ratio (the Taxi
+rows add the gradient steps per step, or, with unit "steps", the steps to the optimum per seed).
 """
 
 from __future__ import annotations
@@ -36,6 +44,7 @@ import argparse
 import copy
 import json
 import os
+import sys
 import tempfile
 import time
 from collections.abc import Callable
@@ -337,14 +346,19 @@ def whole_run(experiment: str, episodes: int) -> Callable[[], float]:
     return run
 
 
-def seeds_run(experiment: str, episodes: int, seeds: list[int], *, batched: bool) -> Callable[[], float]:
+def seeds_run(
+    experiment: str, episodes: int, seeds: list[int], *, batched: bool, backend: str = "fused"
+) -> Callable[[], float]:
     """Episodes/s (all seeds' episodes) of `seeds` trained in one process (`train_seeds`) or one after the
-    other (`train`)."""
+    other (`train`), on the neural `backend`."""
     from hmarl.paths import CONFIGS
     from hmarl.runs.config import load_experiment
     from hmarl.runs.training import train, train_seeds
 
-    config = load_experiment(CONFIGS / "experiments" / f"{experiment}.yaml")
+    config = load_experiment(
+        CONFIGS / "experiments" / f"{experiment}.yaml",
+        overrides=[("agent.neural.backend", backend, "scripts/bench.py")],
+    )
 
     def run() -> float:
         out = Path(tempfile.mkdtemp(prefix="hmarl-bench-"))
@@ -381,6 +395,20 @@ def main() -> None:
     parser.add_argument(
         "--seeds-episodes", type=int, default=500, help="episodes per seed of the neural_seeds_batched row"
     )
+    parser.add_argument(
+        "--taxi-steps",
+        type=int,
+        default=20_000,
+        help="steps of each run of the Taxi speed rows (0: leave out)",
+    )
+    parser.add_argument(
+        "--taxi-budget",
+        type=int,
+        default=150_000,
+        help="steps of the Taxi steps-to-optimum rows (0: leave out)",
+    )
+    parser.add_argument("--taxi-seeds", type=int, default=1, help="seeds of the Taxi steps-to-optimum rows")
+    parser.add_argument("--taxi-eval-every", type=int, default=5_000, help="steps between greedy evaluations")
     args = parser.parse_args()
     torch.set_num_threads(1)
     pairs: list[tuple[str, Callable[[], float], str, Callable[[], float]]] = [
@@ -464,15 +492,22 @@ def main() -> None:
         once.add("neural_run")
     if args.seeds_episodes > 0:
         seeds = list(range(10))
-        pairs.append(
+        batched = seeds_run("quiz_joint_neural", args.seeds_episodes, seeds, batched=True)
+        pairs += [
             (
                 "neural_seeds_batched",
-                seeds_run("quiz_joint_neural", args.seeds_episodes, seeds, batched=True),
-                "10 single runs in turn",
+                batched,
+                "10 single runs, autograd",
+                seeds_run("quiz_joint_neural", args.seeds_episodes, seeds, batched=False, backend="autograd"),
+            ),
+            (
+                "neural_seeds_batched, fused",
+                batched,
+                "10 single runs, fused",
                 seeds_run("quiz_joint_neural", args.seeds_episodes, seeds, batched=False),
-            )
-        )
-        once.add("neural_seeds_batched")
+            ),
+        ]
+        once |= {"neural_seeds_batched", "neural_seeds_batched, fused"}
     rows: list[dict[str, Any]] = []
     for name, run, anchor_name, anchor in pairs:
         rate, anchor_rate = best_of(1 if name in once else args.repeats, run, anchor)
@@ -485,6 +520,8 @@ def main() -> None:
                 "ratio": rate / anchor_rate,
             }
         )
+    if args.taxi_steps > 0 or args.taxi_budget > 0:
+        rows += taxi_rows(args)
     if args.json:
         print(json.dumps(rows, indent=1))
         return
@@ -492,10 +529,108 @@ def main() -> None:
         f"{'measured':<30} {'per s':>10} {'us each':>8}   {'anchor, same run':<30} {'per s':>10} {'ratio':>6}"
     )
     for row in rows:
+        if row.get("unit") == "steps":
+            print(
+                f"{row['name']:<30} {_steps(row['rate']):>10} {'':>8}   {row['anchor']:<30}"
+                f" {_steps(row['anchor_rate']):>10} {_ratio(row['ratio']):>6}   (steps, {row['note']})"
+            )
+            continue
         print(
             f"{row['name']:<30} {row['rate']:>10,.0f} {1e6 / row['rate']:>8.1f}   {row['anchor']:<30}"
             f" {row['anchor_rate']:>10,.0f} {row['ratio']:>6.2f}"
+            + (f"   ({row['note']})" if "note" in row else "")
         )
+
+
+def _steps(value: float | None) -> str:
+    return "not" if value is None else f"{value:,.0f}"
+
+
+def _ratio(value: float | None) -> str:
+    return "-" if value is None else f"{value:.2f}"
+
+
+def taxi_rows(args: argparse.Namespace) -> list[dict[str, Any]]:
+    """hmarl's neural Taxi against Stable-Baselines3's DQN and the CleanRL-style loop (`scripts/peers.py`): steps/s
+    at the same update ratio, each the best of `--repeats` runs of `--taxi-steps` steps, interleaved; and, over
+    `--taxi-seeds` seeds, the steps each needs before its greedy return over the 300 start states is the optimum
+    7.93 (evaluated every `--taxi-eval-every` steps, within `--taxi-budget` steps)."""
+    import peers
+
+    learners: dict[str, Callable[..., dict[str, Any]]] = {"cleanrl": peers.cleanrl_taxi}
+    try:
+        import stable_baselines3  # noqa: F401
+    except ImportError:
+        print(
+            "sb3_dqn_taxi: skipped, stable-baselines3 is not installed (make bench, or pip install -e '.[bench]')",
+            file=sys.stderr,
+        )
+    else:
+        learners = {"sb3": peers.sb3_taxi, **learners}
+    names = {
+        "sb3": ("sb3_dqn_taxi", "SB3 DQN, Taxi-v4"),
+        "cleanrl": ("cleanrl_dqn_taxi", "CleanRL-style DQN"),
+    }
+    rows: list[dict[str, Any]] = []
+    if args.taxi_steps > 0:
+        best: dict[str, dict[str, Any]] = {}
+        for _ in range(args.repeats):
+            for key, learner in {"hmarl": peers.hmarl_taxi, **learners}.items():
+                result = learner(args.taxi_steps)
+                if key not in best or result["steps_per_s"] > best[key]["steps_per_s"]:
+                    best[key] = result
+        ours = best["hmarl"]
+        for key in learners:
+            theirs = best[key]
+            rows.append(
+                {
+                    "name": names[key][0],
+                    "rate": ours["steps_per_s"],
+                    "anchor": names[key][1],
+                    "anchor_rate": theirs["steps_per_s"],
+                    "ratio": ours["steps_per_s"] / theirs["steps_per_s"],
+                    "updates_per_step": ours["updates"] / ours["steps"],
+                    "anchor_updates_per_step": theirs["updates"] / args.taxi_steps,
+                    "note": f"hmarl neural Taxi steps/s; gradient steps per step {ours['updates'] / ours['steps']:.3f}"
+                    f" against {theirs['updates'] / args.taxi_steps:.3f}",
+                }
+            )
+    if args.taxi_budget > 0:
+        reached: dict[str, list[int | None]] = {}
+        for seed in range(args.taxi_seeds):
+            for key, learner in {"hmarl": peers.hmarl_taxi, **learners}.items():
+                result = learner(args.taxi_budget, eval_every=args.taxi_eval_every, seed=seed)
+                reached.setdefault(key, []).append(peers.first_at_optimum(result["history"]))
+        ours_steps = reached["hmarl"]
+        for key in learners:
+            theirs_steps = reached[key]
+            mine, other = _median(ours_steps), _median(theirs_steps)
+            rows.append(
+                {
+                    "name": f"{names[key][0]}, steps to 7.93",
+                    "unit": "steps",
+                    "rate": mine,
+                    "anchor": names[key][1],
+                    "anchor_rate": other,
+                    "ratio": None if mine is None or other is None else other / mine,
+                    "per_seed": ours_steps,
+                    "anchor_per_seed": theirs_steps,
+                    "note": f"median of {args.taxi_seeds} seeds, per seed {ours_steps} against {theirs_steps};"
+                    f" evaluated every {args.taxi_eval_every:,} steps, within {args.taxi_budget:,}; ratio: how"
+                    " many times fewer",
+                }
+            )
+    return rows
+
+
+def _median(steps: list[int | None]) -> float | None:
+    """The median of the steps to the optimum, a seed that never reached it counting as the largest; None if
+    half of the seeds or more never did."""
+    ordered = sorted(steps, key=lambda step: float("inf") if step is None else step)
+    middle = ordered[(len(ordered) - 1) // 2 : len(ordered) // 2 + 1]
+    if any(step is None for step in middle):
+        return None
+    return float(np.mean([step for step in middle if step is not None]))
 
 
 if __name__ == "__main__":
