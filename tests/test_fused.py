@@ -7,6 +7,8 @@ from __future__ import annotations
 import copy
 import dataclasses
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -143,3 +145,30 @@ def test_a_run_saved_before_the_backend_setting_goes_on_on_the_reference(tmp_pat
     (out / "run.json").write_text(json.dumps(info))
     assert read_run_info(out)[0].agent.neural.backend == "autograd"
     assert yaml.safe_load((out / "config.yaml").read_text())["agent"]["neural"]["backend"] == "fused"
+
+
+@pytest.mark.parametrize(("backend", "loads"), [("fused", False), ("autograd", True)])
+def test_only_the_reference_backend_imports_torchrl_and_tensordict(backend: str, loads: bool) -> None:
+    """The fused update reads the replay as numpy: a run on it spares the ~2 s of importing torchrl and
+    tensordict (torch._dynamo with them), which the reference's TorchRL loss needs."""
+    script = f"""
+import sys
+from hmarl.paths import CONFIGS
+from hmarl.runs.config import load_experiment
+from hmarl.runs.factory import make_env, make_executor
+from hmarl.learners import make_learner
+import numpy as np
+config = load_experiment(
+    CONFIGS / "experiments" / "quiz_joint_neural.yaml",
+    overrides=[("agent.neural.backend", "{backend}", "test"), ("agent.neural.learning_starts", 64, "test")],
+)
+env = make_env(config, seed=0)
+learner = make_learner(env.domain, config, seed=0)
+executor = make_executor(config, learner, env)
+rng = np.random.default_rng(0)
+updates = sum(len(executor.run_episode(rng).measured) for _ in range(30))
+assert updates > 0, "no update was made"
+print(sorted(name for name in ("torchrl", "tensordict") if name in sys.modules))
+"""
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == ("['tensordict', 'torchrl']" if loads else "[]"), done.stderr

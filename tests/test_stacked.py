@@ -69,7 +69,7 @@ def test_each_seed_steps_as_torch_adam_with_clipping_on_its_own_network() -> Non
     optimisers = [torch.optim.Adam(n.parameters(), lr=CONFIG.lr) for n in references]
     for _ in range(ROUNDS):
         stack.update([True, True, True], [CONFIG.lr] * 3)
-        batch = stack.replay._batch  # the batch that update drew
+        batch = stack.replay.batch  # the batch that update drew
         assert batch is not None
         for seed, (network, target, optimiser) in enumerate(
             zip(references, reference_targets, optimisers, strict=True)
@@ -218,6 +218,6 @@ def test_a_torch_adam_state_of_an_earlier_checkpoint_loads_and_steps_on_as_torch
     filled(mine)
     for _ in range(2):
         mine.update([True], [config.lr])
-        torch_step(mine.replay._batch[0])  # type: ignore[index]  # the batch that update drew
+        torch_step(mine.replay.batch[0])  # the batch that update drew
     for a, b in zip(mine.network.parameters(), reference.parameters(), strict=True):
         torch.testing.assert_close(a, b, rtol=1e-10, atol=1e-12)

@@ -27,17 +27,18 @@ from tensordict.utils import NestedKey
 from torchrl.objectives import LossModule
 
 from hmarl.learners.base import smdp_target
+from hmarl.learners.keys import (
+    ACTION,
+    NEXT_MASK,
+    NEXT_OBSERVATION,
+    OBSERVATION,
+    REWARD,
+    STEPS,
+    TERMINATED,
+    WEIGHT,
+)
 
 LossFunction = Literal["l2", "smooth_l1"]
-
-OBSERVATION = "observation"
-ACTION = "action"
-STEPS = "steps_to_next_obs"
-REWARD = ("next", "reward")
-NEXT_OBSERVATION = ("next", "observation")
-NEXT_MASK = ("next", "action_mask")
-TERMINATED = ("next", "terminated")
-WEIGHT = "weight"
 
 
 class QNetwork(Protocol):

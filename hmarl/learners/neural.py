@@ -1,10 +1,11 @@
 """Neural HSMQ-learning on TorchRL and tensordict: per subtask a Q-network with verbal and non-verbal heads.
 
-Each subtask M(i,j) has its own network (`hmarl.learners.networks`), wrapped as a `TensorDictModule` that reads
-`observation` (the encoded projected state) and writes `action_value` (Q over the flattened joint grid, what
-TorchRL's `QValueActor` reads), a target network, an optimiser, and a replay buffer of its SMDP transitions,
-all of them rows of the subtask's stack (`hmarl.learners.stacked.SubtaskStack`). The update is
-`hmarl.learners.loss.SMDPQLoss`:
+Each subtask M(i,j) has its own network (`hmarl.learners.networks`; `module` gives it as a `TensorDictModule`
+that reads `observation`, the encoded projected state, and writes `action_value`, Q over the flattened joint
+grid, what TorchRL's `QValueActor` reads), a target network, an optimiser, and a replay buffer of its SMDP
+transitions in TorchRL's keys, all of them rows of the subtask's stack (`hmarl.learners.stacked.SubtaskStack`).
+The update is `hmarl.learners.loss.SMDPQLoss` (the `autograd` backend) or the same maths written out
+(`hmarl.learners.fused`, the default, which imports neither torchrl nor tensordict):
 
     y = R + gamma**tau * (1 - terminal) * max_{a' allowed in s'} Q_target(s', a')
 
@@ -32,11 +33,10 @@ import copy
 import dataclasses
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
-from tensordict.nn import TensorDictModule
 
 from hmarl.domain.analysis import indexed_states
 from hmarl.domain.conditions import State
@@ -44,14 +44,16 @@ from hmarl.domain.spec import AllowedActions, Domain, JointAction, Subtask
 from hmarl.executor.contract import SubtaskTransition, UpdateStats
 from hmarl.files import write_atomic
 from hmarl.learners.base import check_stamp, epsilon_greedy
-from hmarl.learners.loss import OBSERVATION
+from hmarl.learners.keys import ACTION_VALUE, OBSERVATION
 from hmarl.learners.networks import NetworkShape, NumpyQ, SubtaskQNetwork
 from hmarl.learners.neural_config import NeuralConfig
 from hmarl.learners.stacked import Pending, SubtaskStack, learning_rate, updates_owed
 from hmarl.learners.tabular import TabularConfig
 from hmarl.seeding import RunSeeds
 
-ACTION_VALUE = "action_value"
+if TYPE_CHECKING:
+    from tensordict.nn import TensorDictModule
+
 FILE = "weights.pt"
 """The torch-native file a neural learner writes into a run directory."""
 _DTYPES = {"float32": torch.float32, "float64": torch.float64}
@@ -75,7 +77,6 @@ class SubtaskPart:
         self.replay_seed = replay_seed
         self.network = SubtaskQNetwork(shape)
         self.network.initialise(generator, constant=config.initial_weight)
-        self.module = TensorDictModule(self.network, in_keys=[OBSERVATION], out_keys=[ACTION_VALUE])
         self.target: SubtaskQNetwork | None = None
         if config.target != "none":
             self.target = copy.deepcopy(self.network).requires_grad_(False)
@@ -210,7 +211,11 @@ class NeuralLearner:
 
     def module(self, subtask: Subtask) -> TensorDictModule:
         """The subtask's network as a TensorDictModule: `observation` -> `action_value` [.., V * N]."""
-        return self.parts[subtask.index].module
+        from tensordict.nn import TensorDictModule  # tensordict only when asked: the fused update needs none
+
+        return TensorDictModule(
+            self.parts[subtask.index].network, in_keys=[OBSERVATION], out_keys=[ACTION_VALUE]
+        )
 
     def network(self, subtask: Subtask) -> SubtaskQNetwork:
         return self.parts[subtask.index].network

@@ -25,7 +25,7 @@ overwritten, as TorchRL's `LazyTensorStorage` with its round-robin writer); the 
 last update of any seed are written in one indexed copy per key, and a batch of every seed is one indexed read
 per key. TorchRL's `TensorDictReplayBuffer` writes one buffer per call (an `extend` costs ~300 us here, as much
 for one row as for forty), so K buffers cannot be written or sampled in one call; the storage's layout and its
-keys are TorchRL's (`hmarl.learners.loss`). Allowed-action masks of next states are stored as numbers into a
+keys are TorchRL's (`hmarl.learners.keys`). Allowed-action masks of next states are stored as numbers into a
 table of the distinct masks seen (a subtask sees a few hundred), not as one boolean grid per transition.
 """
 
@@ -34,29 +34,33 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 import torch
-from tensordict import TensorDict
 from torch import nn
 
 from hmarl.domain.spec import AllowedActions
 from hmarl.executor.contract import UpdateStats
 from hmarl.learners.fused import ADAM_BETAS, ADAM_EPS, FusedUpdate
-from hmarl.learners.loss import (
+from hmarl.learners.keys import (
     ACTION,
+    MASK_NUMBER,
     NEXT_MASK,
     NEXT_OBSERVATION,
     OBSERVATION,
     REWARD,
     STEPS,
     TERMINATED,
-    SMDPQLoss,
 )
 from hmarl.learners.networks import OneHotLinear, SubtaskQNetwork
 from hmarl.learners.neural_config import NeuralConfig
 from hmarl.random_state import generator_from, generator_state
+
+if TYPE_CHECKING:
+    from tensordict import TensorDict
+
+    from hmarl.learners.loss import SMDPQLoss
 
 
 class Pending(NamedTuple):
@@ -179,34 +183,38 @@ class SubtaskStack:
         self.steps = [0] * self.seeds
         """Adam's step count of each seed."""
         self.online = StackedQ(self, self.flat)
-        self.loss = SMDPQLoss(
-            self.online,
-            None if self.target is None else StackedQ(self, self.target),
-            gamma=config.gamma,
-            loss_function=config.loss,
-        )
-        # The same loss on networks rebuilt from the due seeds' gathered rows, when only some are due.
-        self._partial = (
-            StackedQ(self, self.flat),
-            StackedQ(self, self.flat if self.target is None else self.target),
-        )
-        self._partial_loss = SMDPQLoss(
-            self._partial[0], None if self.target is None else self._partial[1], gamma=config.gamma,
-            loss_function=config.loss,
-        )  # fmt: skip
-        self.replay = StackedReplay(
-            self.seeds, size=config.buffer_size if config.replay else 1,
-            batch_size=config.batch_size if config.replay else 1, seeds=seeds, dtype=self.dtype,
-            inputs=len(shape.sizes), actions=shape.verbal * shape.nonverbal, latest=not config.replay,
-        )  # fmt: skip
-        self.inputs = self.network.inputs
         self.fused = (
             FusedUpdate(config, self.network, self.layers)
             if config.backend == "fused" and not self.sparse
             else None
         )
         """The update written out (`hmarl.learners.fused`), or None for the autograd reference."""
-        self._fused_batch: tuple[TensorDict, dict[str, np.ndarray]] | None = None
+        # The same loss on networks rebuilt from the due seeds' gathered rows, when only some are due.
+        self._partial = (
+            StackedQ(self, self.flat),
+            StackedQ(self, self.flat if self.target is None else self.target),
+        )
+        self.loss: SMDPQLoss | None = None
+        """The reference's TorchRL loss (None on the fused backend, which imports neither torchrl nor
+        tensordict)."""
+        self._partial_loss: SMDPQLoss | None = None
+        if self.fused is None:
+            from hmarl.learners.loss import SMDPQLoss
+
+            bootstrap = None if self.target is None else StackedQ(self, self.target)
+            self.loss = SMDPQLoss(self.online, bootstrap, gamma=config.gamma, loss_function=config.loss)
+            self._partial_loss = SMDPQLoss(
+                self._partial[0], None if self.target is None else self._partial[1], gamma=config.gamma,
+                loss_function=config.loss,
+            )  # fmt: skip
+        self.replay = StackedReplay(
+            self.seeds, size=config.buffer_size if config.replay else 1,
+            batch_size=config.batch_size if config.replay else 1, seeds=seeds, dtype=self.dtype,
+            inputs=len(shape.sizes), actions=shape.verbal * shape.nonverbal, latest=not config.replay,
+        )  # fmt: skip
+        self.inputs = self.network.inputs
+        self._fused_batch: dict[str, np.ndarray] | None = None
+        """The replay's drawn rows as the fused update reads them, [K, B] numpy views made once."""
         self._fused_arrays: list[np.ndarray | None] = []
 
     @staticmethod
@@ -259,7 +267,7 @@ class SubtaskStack:
         seeds are due, their rows are gathered and updated alone, so that a call costs what its due seeds' rows
         do, and then written back. Per seed, what it measured."""
         rows = [seed for seed, wanted in enumerate(due) if wanted]
-        batch = self.replay.sample(due)
+        batch = self._fused_draw(due) if self.fused is not None else self.replay.sample(due)
         if len(rows) == self.seeds:
             out = self._learn(
                 self.flat, self.target, self.exp_avg, self.exp_avg_sq, rows, learning_rates, batch
@@ -276,9 +284,12 @@ class SubtaskStack:
             self._partial[0].use(flat)
             if target is not None:
                 self._partial[1].use(target)
-            out = self._learn(
-                flat, target, exp_avg, exp_avg_sq, rows, learning_rates, batch[index], partial=True
+            gathered = (
+                {name: array[rows] for name, array in batch.items()}
+                if isinstance(batch, dict)
+                else batch[index]
             )
+            out = self._learn(flat, target, exp_avg, exp_avg_sq, rows, learning_rates, gathered, partial=True)
             with torch.no_grad():
                 self.flat.index_copy_(0, index, flat)
                 self.exp_avg.index_copy_(0, index, exp_avg)
@@ -286,7 +297,7 @@ class SubtaskStack:
                 if self.target is not None and target is not None:
                     self.target.index_copy_(0, index, target)
         measured = out
-        samples = batch.batch_size[1]
+        samples = self.replay.batch_size
         stats: list[UpdateStats | None] = [None] * self.seeds
         for position, seed in enumerate(rows):
             stats[seed] = UpdateStats(
@@ -305,16 +316,19 @@ class SubtaskStack:
         exp_avg_sq: torch.Tensor,
         rows: Sequence[int],
         learning_rates: Sequence[float],
-        batch: TensorDict,
+        batch: TensorDict | dict[str, np.ndarray],
         *,
         partial: bool = False,
     ) -> list[list[float]]:
-        """The update of the networks in `flat` (the stack's rows `rows`, every one due), in place; per row its
-        mean loss, mean absolute TD error and mean Q(s, a)."""
+        """The update of the networks in `flat` (the stack's rows `rows`, every one due), in place, from their
+        batch (a tensordict; on the fused backend its numpy arrays); per row its mean loss, mean absolute TD
+        error and mean Q(s, a)."""
         config = self.config
-        if self.fused is not None:
+        if isinstance(batch, dict):
             return self._learn_fused(flat, target, exp_avg, exp_avg_sq, rows, learning_rates, batch)
-        out: TensorDict = (self._partial_loss if partial else self.loss)(batch)
+        loss = self._partial_loss if partial else self.loss
+        assert loss is not None  # the reference backend's
+        out: TensorDict = loss(batch)
         flat.grad = None
         out["loss"].backward()
         gradient_KP = flat.grad
@@ -344,7 +358,7 @@ class SubtaskStack:
         exp_avg_sq: torch.Tensor,
         rows: Sequence[int],
         learning_rates: Sequence[float],
-        batch: TensorDict,
+        arrays: dict[str, np.ndarray],
     ) -> list[list[float]]:
         """`_learn` on the fused backend: the same update on numpy views of the same tensors."""
         assert self.fused is not None
@@ -352,13 +366,6 @@ class SubtaskStack:
         step_sizes, corrections = (
             self._adam_numbers(rows, rates) if self.config.optimizer == "adam" else ((), ())
         )
-        # The replay's batch is one tensordict, overwritten by each draw: its views are made once.
-        if self._fused_batch is not None and self._fused_batch[0] is batch:
-            arrays = self._fused_batch[1]
-        else:
-            arrays = {name: batch.get(key).numpy() for name, key in _FUSED_KEYS}
-            if batch is self.replay._batch:
-                self._fused_batch = (batch, arrays)
         own = flat is self.flat
         if own and not self._fused_arrays:  # the stack's own tensors: their numpy views made once
             self._fused_arrays = [
@@ -384,6 +391,18 @@ class SubtaskStack:
         )
         result: list[list[float]] = measured.tolist()
         return result
+
+    def _fused_draw(self, due: Sequence[bool]) -> dict[str, np.ndarray]:
+        """A draw of the replay (`StackedReplay.draw`) as the fused update reads it: its rows as [K, B] numpy
+        views, made once (every draw overwrites the same rows), named as `FusedUpdate.learn` names them."""
+        drawn = self.replay.draw(due)
+        if self._fused_batch is None:
+            seeds, batch = self.seeds, self.replay.batch_size
+            self._fused_batch = {
+                name: drawn[key].numpy().reshape(seeds, batch, *drawn[key].shape[1:])
+                for name, key in _FUSED_KEYS
+            }
+        return self._fused_batch
 
     def _adam_numbers(self, rows: Sequence[int], rates: Sequence[float]) -> tuple[list[float], list[float]]:
         """Each row's Adam step size lr / (1 - beta1**t) and correction sqrt(1 - beta2**t), its step count t moved
@@ -532,6 +551,7 @@ class StackedReplay:
         self._held: list[AllowedActions] = []
         self._batch: TensorDict | None = None
         self._rows: dict[str, torch.Tensor] = {}
+        """The last draw's rows [K * B] of each storage tensor, overwritten by every draw."""
         self._index: np.ndarray = np.zeros(count * batch_size, dtype=np.int64)
         self._arrays: dict[str, np.ndarray] | None = None
         """The storage's tensors as numpy views."""
@@ -606,10 +626,10 @@ class StackedReplay:
         ):
             arrays[key][positions] = values
 
-    def sample(self, due: Sequence[bool]) -> TensorDict:
-        """A batch [K, B] drawn uniformly with replacement from each due seed's rows by its own generator; a
-        seed not due draws nothing (its part of the batch holds whatever it held). The same tensordict object
-        each time, overwritten."""
+    def draw(self, due: Sequence[bool]) -> dict[str, torch.Tensor]:
+        """Rows [K * B] of each storage tensor, a batch drawn uniformly with replacement from each due seed's
+        rows by its own generator; a seed not due draws nothing (its part holds whatever it held). The same
+        tensors each time, overwritten."""
         self.flush()
         storage = self._tensors()
         batch = self.batch_size
@@ -624,22 +644,38 @@ class StackedReplay:
                     else self.generators[seed].integers(held, size=batch)
                 )
                 self._index[seed * batch : (seed + 1) * batch] = drawn + seed * self.size
-        index = torch.from_numpy(self._index)
-        if self._batch is None:
+        if self._views is None:
+            index = torch.from_numpy(self._index)
             self._rows = {key: storage[key][index] for key in storage}
-            self._rows["next_mask"] = self._masks[self._rows["mask"]]
-            shaped = {
-                key: tensor.view(self.count, batch, *tensor.shape[1:]) for key, tensor in self._rows.items()
-            }
-            self._batch = TensorDict(
-                {name: shaped[key] for name, key in _BATCH_KEYS}, batch_size=[self.count, batch]
-            )
-            return self._batch
-        if self._views is None:  # numpy's take costs a few microseconds, torch's index_select ten
+            # numpy's take costs a few microseconds, torch's index_select ten
             self._views = [(storage[key].numpy(), self._rows[key].numpy()) for key in storage]
+            return self._rows
         index_np = self._index
         for source, rows in self._views:
             source.take(index_np, axis=0, out=rows)
+        return self._rows
+
+    def sample(self, due: Sequence[bool]) -> TensorDict:
+        """A draw (`draw`) as a tensordict [K, B] in TorchRL's keys, with each next state's mask written out
+        (what `SMDPQLoss` reads). The same tensordict object each time, overwritten."""
+        self.draw(due)
+        return self.batch
+
+    @property
+    def batch(self) -> TensorDict:
+        """The last draw as a tensordict [K, B] (see `sample`)."""
+        if self._batch is None:
+            from tensordict import TensorDict  # only the reference backend and the tests read a tensordict
+
+            self._rows["next_mask"] = self._masks[self._rows["mask"]]
+            shaped = {
+                key: tensor.view(self.count, self.batch_size, *tensor.shape[1:])
+                for key, tensor in self._rows.items()
+            }
+            self._batch = TensorDict(
+                {name: shaped[key] for name, key in _BATCH_KEYS}, batch_size=[self.count, self.batch_size]
+            )
+            return self._batch
         self._mask_array.take(self._rows["mask"].numpy(), axis=0, out=self._rows["next_mask"].numpy())
         return self._batch
 
@@ -675,7 +711,6 @@ class StackedReplay:
         self.generators[seed] = generator_from(state["generator"])
 
 
-MASK_NUMBER = ("next", "mask_number")
 _BATCH_KEYS = (
     (OBSERVATION, OBSERVATION),
     (ACTION, ACTION),
@@ -692,12 +727,12 @@ _FUSED_KEYS = (
     ("observation", OBSERVATION),
     ("action", ACTION),
     ("steps", STEPS),
-    ("reward", REWARD),
-    ("next_observation", NEXT_OBSERVATION),
-    ("mask_number", MASK_NUMBER),
-    ("terminated", TERMINATED),
+    ("reward", "reward"),
+    ("next_observation", "next_observation"),
+    ("mask_number", "mask"),
+    ("terminated", "terminated"),
 )
-"""The batch's tensors as the fused update names them."""
+"""The fused update's names of the storage's tensors."""
 _SAVED_KEYS = (
     ("observation", OBSERVATION),
     ("action", ACTION),
