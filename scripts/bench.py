@@ -43,6 +43,7 @@ from __future__ import annotations
 import argparse
 import copy
 import json
+import math
 import os
 import sys
 import tempfile
@@ -204,6 +205,7 @@ class NeuralBench:
             self.learner.learn(self.root, transition)
         self.learner.update(self.root)  # writes the waiting transitions into the buffer, outside the timing
         self.plain = PlainUpdate(self.learner, self.root, batch, self.transitions * 4)
+        self.hand = HandDerivedUpdate(self.learner, self.root, batch, self.transitions * 4)
         self.state = self.transitions[0].state
         self.allowed = self.transitions[0].next_allowed
         self.rng = np.random.default_rng(1)
@@ -222,6 +224,15 @@ class NeuralBench:
             start = time.perf_counter()
             for _ in range(count):
                 self.plain.update()
+            return count / (time.perf_counter() - start)
+
+        return run
+
+    def hand_updates(self, count: int) -> Callable[[], float]:
+        def run() -> float:
+            start = time.perf_counter()
+            for _ in range(count):
+                self.hand.update()
             return count / (time.perf_counter() - start)
 
         return run
@@ -328,6 +339,96 @@ class PlainUpdate:
         self.optimizer.step()
         with torch.no_grad():
             torch._foreach_lerp_(self.target_parameters, self.parameters, 0.01)
+
+
+class HandDerivedUpdate(PlainUpdate):
+    """The plain loop's update with its gradients written out in torch (the fused maths in torch operations,
+    for a factored head on one hidden layer): about 30 tensor operations, no autograd graph, one flat Adam over
+    a parameter vector, one norm, one `lerp`. The measurement that decides between torch and numpy for the
+    fused backend; its gradient is checked against autograd's on a batch when it is built."""
+
+    def __init__(
+        self, learner: NeuralLearner, subtask: Subtask, batch: int, transitions: list[SubtaskTransition]
+    ) -> None:
+        super().__init__(learner, subtask, batch, transitions)
+        shape = self.network.shape
+        assert shape.head == "factored" and len(shape.hidden) == 1 and shape.bias, (
+            "the probe covers this case"
+        )
+        self.verbal, self.offsets = shape.verbal, self.network.offsets
+        sizes = [p.numel() for p in self.parameters]
+        shapes = [tuple(p.shape) for p in self.parameters]
+
+        def views(flat: torch.Tensor) -> list[torch.Tensor]:
+            return [part.view(size) for part, size in zip(torch.split(flat, sizes), shapes, strict=True)]
+
+        self.flat = torch.cat([p.detach().reshape(-1) for p in self.parameters])
+        self.target_flat = torch.cat([p.reshape(-1) for p in self.target_parameters])
+        self.gradient = torch.zeros_like(self.flat)
+        self.online, self.bootstrap, self.grads = (
+            views(self.flat),
+            views(self.target_flat),
+            views(self.gradient),
+        )
+        self.exp_avg, self.exp_avg_sq, self.step_count = (
+            torch.zeros_like(self.flat),
+            torch.zeros_like(self.flat),
+            0,
+        )
+        inputs = self.network.inputs
+        self.code, self.next_code = torch.zeros(batch, inputs), torch.zeros(batch, inputs)
+        self.heads_gradient = torch.zeros(batch, shape.verbal + shape.nonverbal)
+        index = torch.randint(self.filled, (batch,), generator=torch.Generator().manual_seed(5))
+        expected = self.autograd_gradient(index)
+        self.compute_gradient(index)
+        torch.testing.assert_close(self.gradient, expected, rtol=1e-4, atol=1e-6)
+
+    def autograd_gradient(self, index: torch.Tensor) -> torch.Tensor:
+        observation, action = self.observation[index], self.action[index]
+        q = self.network.pair_values(self.network.head_values(observation), action)
+        loss = (0.5 * (q - self.targets(index)).square()).mean()
+        grads = torch.autograd.grad(loss, self.parameters)
+        return torch.cat([g.reshape(-1) for g in grads])
+
+    def targets(self, index: torch.Tensor) -> torch.Tensor:
+        (weight, bias, head_weight, head_bias), batch, verbal = self.bootstrap, self.batch, self.verbal
+        with torch.no_grad():
+            code = self.next_code.zero_().scatter_(1, self.next_observation[index] + self.offsets, 1.0)
+            heads = torch.addmm(head_bias, torch.addmm(bias, code, weight).relu_(), head_weight.t())
+            grid = (heads[:, :verbal, None] + heads[:, None, verbal:]).view(batch, -1)
+            terminated = self.terminated[index]
+            best = grid.masked_fill_(~self.mask[index], -torch.inf).amax(1).masked_fill_(terminated, 0.0)
+            return self.reward[index] + self.gamma ** self.steps[index].float() * (~terminated) * best
+
+    def compute_gradient(self, index: torch.Tensor) -> None:
+        (weight, bias, head_weight, head_bias), batch = self.online, self.batch
+        weight_gradient, bias_gradient, head_weight_gradient, head_bias_gradient = self.grads
+        target = self.targets(index)
+        code = self.code.zero_().scatter_(1, self.observation[index] + self.offsets, 1.0)
+        before = torch.addmm(bias, code, weight)
+        hidden = before.relu()
+        heads = torch.addmm(head_bias, hidden, head_weight.t())
+        action = self.action[index]
+        read = torch.stack([action // self.nonverbal, action % self.nonverbal + self.verbal], dim=1)
+        slope = (heads.gather(1, read).sum(1) - target).div_(batch)
+        out = self.heads_gradient.zero_().scatter_add_(1, read, slope[:, None].expand(batch, 2))
+        torch.mm(out.t(), hidden, out=head_weight_gradient)
+        torch.sum(out, 0, out=head_bias_gradient)
+        below = torch.mm(out, head_weight).mul_(before > 0)
+        torch.mm(code.t(), below, out=weight_gradient)
+        torch.sum(below, 0, out=bias_gradient)
+
+    def update(self) -> None:
+        self.compute_gradient(torch.randint(self.filled, (self.batch,), generator=self.generator))
+        gradient = self.gradient
+        gradient.mul_(torch.clamp(10.0 / (torch.linalg.vector_norm(gradient) + 1e-6), max=1.0))
+        self.step_count += 1
+        beta1, beta2 = 0.9, 0.999
+        self.exp_avg.lerp_(gradient, 1 - beta1)
+        self.exp_avg_sq.mul_(beta2).addcmul_(gradient, gradient, value=1 - beta2)
+        denominator = (self.exp_avg_sq.sqrt() / math.sqrt(1 - beta2**self.step_count)).add_(1e-8)
+        self.flat.addcdiv_(self.exp_avg, denominator, value=-1e-3 / (1 - beta1**self.step_count))
+        self.target_flat.lerp_(self.flat, 0.01)
 
 
 def whole_run(experiment: str, episodes: int) -> Callable[[], float]:
@@ -459,6 +560,18 @@ def main() -> None:
                 bench.updates(args.updates),
                 f"update autograd, batch {batch}",
                 reference.updates(args.updates),
+            ),
+            (
+                f"hand-derived torch, batch {batch}",
+                bench.hand_updates(args.updates),
+                f"plain PyTorch, batch {batch}",
+                bench.plain_updates(args.updates),
+            ),
+            (
+                f"update fused, batch {batch}",
+                bench.updates(args.updates),
+                f"hand-derived torch, batch {batch}",
+                bench.hand_updates(args.updates),
             ),
         ]
         if batch == 64:
@@ -597,10 +710,13 @@ def taxi_rows(args: argparse.Namespace) -> list[dict[str, Any]]:
             )
     if args.taxi_budget > 0:
         reached: dict[str, list[int | None]] = {}
+        speeds: dict[str, list[tuple[float, float]]] = {}
         for seed in range(args.taxi_seeds):
             for key, learner in {"hmarl": peers.hmarl_taxi, **learners}.items():
                 result = learner(args.taxi_budget, eval_every=args.taxi_eval_every, seed=seed)
                 reached.setdefault(key, []).append(peers.first_at_optimum(result["history"]))
+                steps = result.get("steps", args.taxi_budget)
+                speeds.setdefault(key, []).append((result["steps_per_s"], result["updates"] / steps))
         ours_steps = reached["hmarl"]
         for key in learners:
             theirs_steps = reached[key]
@@ -618,6 +734,21 @@ def taxi_rows(args: argparse.Namespace) -> list[dict[str, Any]]:
                     "note": f"median of {args.taxi_seeds} seeds, per seed {ours_steps} against {theirs_steps};"
                     f" evaluated every {args.taxi_eval_every:,} steps, within {args.taxi_budget:,}; ratio: how"
                     " many times fewer",
+                }
+            )
+            ours_rate, theirs_rate = (float(np.mean([r for r, _ in speeds[k]])) for k in ("hmarl", key))
+            ours_ratio, theirs_ratio = (float(np.mean([u for _, u in speeds[k]])) for k in ("hmarl", key))
+            rows.append(
+                {
+                    "name": f"{names[key][0]}, {args.taxi_budget // 1000}k steps",
+                    "rate": ours_rate,
+                    "anchor": names[key][1],
+                    "anchor_rate": theirs_rate,
+                    "ratio": ours_rate / theirs_rate,
+                    "updates_per_step": ours_ratio,
+                    "anchor_updates_per_step": theirs_ratio,
+                    "note": f"the same runs' steps/s (evaluations excluded), mean of {args.taxi_seeds} seeds;"
+                    f" gradient steps per step {ours_ratio:.3f} against {theirs_ratio:.3f}",
                 }
             )
     return rows

@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 from types import ModuleType
 
+import numpy as np
 import pytest
 import torch
 
@@ -70,3 +71,30 @@ def test_the_neural_script_learns_what_hmarl_train_learns(seed: int, tmp_path: P
         pairs += [(library["trunk.0.bias"], page_weights["body.bias"])]
         for a, b in pairs:
             torch.testing.assert_close(a, b, rtol=1e-9, atol=1e-9)
+
+
+def test_the_dqn_scripts_evaluator_gives_taxis_optimum_to_an_optimal_policy() -> None:
+    """scripts/dqn_taxi.py's greedy evaluation (the bench's steps-to-optimum rows): Q* by value iteration on
+    Taxi's own tables gives the known optimum, 7.93, and a policy that never drops off gives -200."""
+    page = script("dqn_taxi")
+    import gymnasium as gym
+
+    tables = page.taxi_tables(gym.make("Taxi-v4").unwrapped)
+    starts, follow, reward, done = tables
+    assert len(starts) == 300
+    q = np.zeros(follow.shape)
+    for _ in range(100):
+        q = reward + 0.99 * np.where(done, 0.0, q.max(axis=1)[follow])
+    assert page.greedy_return(lambda states: q[states], tables) == pytest.approx(7.93, abs=0.005)
+    north = np.zeros(follow.shape)
+    north[:, 1] = 1.0
+    assert page.greedy_return(lambda states: north[states], tables) == -200.0
+
+
+def test_the_dqn_script_makes_one_gradient_step_every_train_frequency_steps() -> None:
+    page = script("dqn_taxi")
+    given = "--total-timesteps 600 --learning-starts 100 --train-frequency 4 --batch-size 16 --hidden 8"
+    result = page.train(page.arguments([*given.split(), "--eval-every", "300"]))
+    # CleanRL's rule: at every step past learning_starts whose number is a multiple of train_frequency
+    assert result["updates"] == len([step for step in range(600) if step > 100 and step % 4 == 0]) == 124
+    assert [step for step, _ in result["history"]] == [300, 600]
