@@ -172,3 +172,34 @@ print(sorted(name for name in ("torchrl", "tensordict") if name in sys.modules))
 """
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
     assert done.stdout.strip() == ("['tensordict', 'torchrl']" if loads else "[]"), done.stderr
+
+
+def test_without_replay_the_fused_update_learns_each_transition_as_the_reference_does() -> None:
+    """A learner without replay (plain SGD on each transition as it comes, a batch of one; the `visits`
+    schedule's setting) on a dense code runs on the fused backend too: 1,000 transitions, float64."""
+    config = NeuralConfig(
+        dtype="float64", optimizer="sgd", replay=False, target="none", lr=0.05, hidden=(16,), grad_clip=None
+    )
+    shape = _shape(config, (3, 4, 2), (16,))
+    stacks = []
+    for backend in ("fused", "autograd"):
+        stack = _stack(shape, dataclasses.replace(config, backend=backend))
+        draw = np.random.default_rng(9)
+        actions = shape.verbal * shape.nonverbal
+        for number in range(UPDATES):
+            mask = draw.random(actions) < 0.5
+            mask[0] = True
+            observation = tuple(int(draw.integers(n)) for n in shape.sizes)
+            following = tuple(int(draw.integers(n)) for n in shape.sizes)
+            stack.replay.pending[0].append(
+                Pending(
+                    observation, int(draw.integers(actions)), float(draw.normal()), int(draw.integers(1, 4)),
+                    following, stack.replay._intern(mask), bool(draw.random() < 0.2),
+                )
+            )  # fmt: skip
+            stack.update([True, False], [config.lr / (1 + number / 100), config.lr])
+        stacks.append(stack)
+    fused, reference = stacks
+    assert fused.fused is not None and reference.fused is None
+    assert float((fused.flat.detach() - reference.flat.detach()).abs().max()) < 1e-10
+    assert float((fused.flat.detach() - _stack(shape, config).flat.detach()).abs().max()) > 1e-3  # it learnt
