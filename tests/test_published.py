@@ -1,0 +1,125 @@
+"""The README's study and reproduction numbers are the files', to the digit shown: its table of readings and the
+oracle's figures against docs/study/study.json (the merge of the studies that made them), its two tables of
+Figure 2's learners and their gains against the results.json of the reproductions that made them
+(docs/reproduce/tabular.json, neural.json)."""
+
+from __future__ import annotations
+
+import json
+import re
+from typing import Any
+
+import pytest
+
+from hmarl.paths import ROOT
+
+STUDY = json.loads((ROOT / "docs" / "study" / "study.json").read_text(encoding="utf-8"))
+README = (ROOT / "README.md").read_text(encoding="utf-8")
+ROWS = {
+    "default": "default",
+    "response": "response",
+    "individual preferences": "individual",
+    "+1 for copying the previous gesture": "previous",
+    "a new user every episode": "per_episode",
+    "gesture-aware state": "aware",
+}
+"""The README's label of each reading (how its row begins), and the reading's name in study.json."""
+
+
+def _table() -> dict[str, list[str]]:
+    start = README.index("| reading (10 seeds x 10,000 episodes) |")
+    rows: dict[str, list[str]] = {}
+    for line in README[start:].splitlines()[2:]:
+        if not line.startswith("|"):
+            break
+        cells = [cell.strip() for cell in re.split(r"(?<!\\)\|", line)[1:-1]]
+        (reading,) = [name for label, name in ROWS.items() if cells[0].startswith(label)]
+        rows[reading] = cells[1:]
+    return rows
+
+
+def _gain(reading: dict[str, Any], learner: str) -> str:
+    return f"{reading['gains'][learner]['vs_handcoded']['value']:+.1f} %"
+
+
+def test_the_readmes_study_table_is_study_json_to_the_digit() -> None:
+    rows = _table()
+    assert set(rows) == set(STUDY["readings"]), "every reading of the study has its row, and no other"
+    for name, cells in rows.items():
+        reading = STUDY["readings"][name]
+        learners = reading["learners"]
+        expected = [
+            f"{learners['tabular_handcoded']['mean']:.2f}",
+            f"{learners['tabular_joint']['mean']:.2f}",
+            _gain(reading, "tabular_joint"),
+            _gain(reading, "ceiling"),
+            _gain(reading, "neural_joint"),
+        ]
+        assert cells == expected, name
+
+
+@pytest.mark.parametrize(
+    ("shown", "reading", "path"),
+    [
+        ("32.82 under `default`", "default", ("learners", "neural_handcoded", "mean")),
+        ("is above its 31.28", "default", ("learners", "ceiling", "mean")),
+        ("-0.9 %, 95 % CI -5.8 % to +4.0 %", "response", ("gains", "tabular_joint", "vs_handcoded")),
+        ("+1.6 %, -7.9 % to +10.3 %", "previous", ("gains", "tabular_joint", "vs_handcoded")),
+        ("is +5.4 % above the baseline in reward", "default", ("gains", "ceiling", "vs_handcoded", "value")),
+    ],
+)
+def test_the_readmes_study_prose_is_study_json(shown: str, reading: str, path: tuple[str, ...]) -> None:
+    assert shown in README, f"the README no longer says {shown!r}: update this test with it"
+    value: Any = STUDY["readings"][reading]
+    for key in path:
+        value = value[key]
+    written = re.findall(r"[-+]?\d+\.(\d+)", shown)
+    numbers = [float(n) for n in re.findall(r"[-+]?\d+\.\d+", shown)]
+    # a gain: its value, then its interval's ends; else the one number
+    values = [value["value"], *value["interval"]] if isinstance(value, dict) else [value]
+    assert numbers == [round(v, len(digits)) for v, digits in zip(values, written, strict=True)]
+
+
+REPRODUCED = {
+    kind: json.loads((ROOT / "docs" / "reproduce" / f"{kind}.json").read_text(encoding="utf-8"))
+    for kind in ("tabular", "neural")
+}
+"""The results.json of `hmarl reproduce --learner tabular` and `--learner neural` that the README shows."""
+
+
+@pytest.mark.parametrize(("kind", "header"), [("tabular", "| learner |"), ("neural", "| neural learner |")])
+def test_the_readmes_reproduction_tables_are_their_results_json(kind: str, header: str) -> None:
+    start = README.index(f"{header} mean reward, last 1000 episodes")
+    lines = README[start:].splitlines()[2:5]
+    results = REPRODUCED[kind]["learners"]
+    for line, learner in zip(lines, ("joint", "verbal_only", "handcoded"), strict=True):
+        _, reward, imitations = (cell.strip() for cell in line.strip("|").split("|"))
+        measured = results[learner]
+        assert reward == f"{measured['mean_last_1000']:.2f} +- {measured['ci95']:.2f}", (kind, learner)
+        shown = measured["per_episode"]["imitations"]
+        assert imitations == ("0" if shown == 0 else f"{shown:.2f}"), (kind, learner)
+
+
+def test_the_readmes_reproduction_gains_are_their_results_json() -> None:
+    prose = " ".join(README.split())
+    tabular, neural = (REPRODUCED[kind] for kind in ("tabular", "neural"))
+
+    def said(gain: dict[str, Any], before: str, after: str, ends: str) -> str:
+        low, high = gain["interval"]
+        return f"{gain['value']:+.1f} % {before}{ends.format(low, high)}{after}"
+
+    expected = [
+        said(
+            tabular["gain_vs_verbal_only"],
+            "over verbal-only (paired bootstrap 95 % CI ",
+            ";",
+            "{:+.0f} % to {:+.0f} %",
+        ),
+        said(tabular["gain_vs_handcoded"], "over hand-coded gestures (", ";", "{:.1f} % to {:.1f} %"),
+        said(neural["gain_vs_verbal_only"], "over verbal-only (", ")", "{:+.0f} % to {:+.0f} %"),
+        said(neural["gain_vs_handcoded"], "over the hand-coded gestures (", ")", "{:.1f} % to {:.1f} %"),
+    ]
+    for text in expected:
+        assert text in prose, text
+    assert tabular["seeds"] == neural["seeds"] == 10
+    assert tabular["episodes"] == neural["episodes"] == 10_000
