@@ -12,11 +12,14 @@ import pytest
 from hmarl.domain.baselines import OracleGestures, make_restriction
 from hmarl.domain.spec import Domain
 from hmarl.envs.quiz import QuizEnv
+from hmarl.envs.simulated import SimulatedEnv
 from hmarl.errors import ConfigError
 from hmarl.executor import Executor, Step
+from hmarl.experiments.study import experiment
 from hmarl.learners import TabularConfig, TabularLearner
 from hmarl.paths import CONFIGS, ROOT
 from hmarl.runs.config import load_experiment
+from hmarl.runs.factory import make_env, make_executor
 from hmarl.sim.config import SimConfig
 from hmarl.sim.quiz import QuizUserSimulator
 from hmarl.sim.readings import READINGS, Reading
@@ -242,3 +245,41 @@ def test_a_study_reports_a_reading_without_the_machine_s_paths() -> None:
         assert shown.keys() == named.overrides().keys(), name
         assert (ROOT / shown.get("env.domain", "configs")).exists(), name
     assert READINGS["aware"].described()["env.domain"] == "configs/domains/quiz_gesture_aware.yaml"
+
+
+@pytest.mark.parametrize("reading", ["default", "response", "previous", "aware"])
+def test_the_oracles_imitation_reward_is_what_its_chances_say(reading: str) -> None:
+    """The ceiling's imitation reward, by Monte Carlo over its own episodes, against `imitation_chances` at each
+    of its choices: exactly, where the +1 is for copying the gesture seen before (`previous`, `aware`); within
+    four standard errors where it is the user's reply (`default`, `response`)."""
+
+    config = experiment(reading, "ceiling")
+    env = make_env(config, seed=3)
+    assert isinstance(env, SimulatedEnv)
+    learner = TabularLearner(env.domain, TabularConfig(epsilon=0.3))
+    executor = make_executor(config, learner, env)
+    rng = np.random.default_rng(3)
+    none = env.domain.none_gesture
+    expected = realised = spread = 0.0
+    gestures = 0
+    for n in range(60 if reading in ("default", "response") else 20):
+        steps: list[Step] = []
+        executor.run_episode(rng, seed=3 if n == 0 else None, observer=steps.append)
+        seen = None
+        for step in steps:
+            paid = step.info["reward_components"].imitation
+            if step.verbal >= 0:
+                if config.env.reading.imitation == "previous":
+                    chance = float(step.nonverbal == seen and step.nonverbal != none)
+                    assert paid == chance
+                else:
+                    chance = env.imitation_chances(step.verbal)[step.nonverbal]
+                expected, realised, spread = (
+                    expected + chance,
+                    realised + paid,
+                    spread + chance * (1 - chance),
+                )
+                gestures += step.nonverbal != none
+            seen = env.domain.nonverbal_index(step.info["recognised_gesture"])
+    assert gestures > 100 and realised > 20  # the oracle gestured, and was paid
+    assert abs(realised - expected) <= 4 * spread**0.5 + 1e-9, (realised, expected, spread)
