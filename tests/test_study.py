@@ -67,8 +67,13 @@ def test_a_tiny_study_writes_every_file_and_a_killed_one_resumes_to_it(
     merges_into_the_study_of_both(reference, tmp_path, capsys)
 
     killed_dir = tmp_path / "killed"
+    began = time.perf_counter()
     kill_after_checkpoints(["study", *TINY, "--out", str(killed_dir)], killed_dir, 12)
+    killed_after = time.perf_counter() - began
     assert not (killed_dir / "study.json").exists(), "killed before the end"
+    # the killed study's time, recorded up to its last beat (every 5 s; the process's start, its imports, is not in it)
+    before = json.loads((killed_dir / "study_time.json").read_text(encoding="utf-8"))["wall_seconds"]
+    assert killed_after - 15.0 < before <= killed_after
     runs = killed_dir / "runs"
     finished = {
         r.name: (r / "episodes.csv").stat().st_mtime_ns
@@ -81,7 +86,9 @@ def test_a_tiny_study_writes_every_file_and_a_killed_one_resumes_to_it(
         if not (r / "qtables.json").exists() and list(r.glob("checkpoints/episode-*"))
     }
     assert partial, "some run was killed between two checkpoints"
+    began = time.perf_counter()
     assert main(["study", "--resume", str(killed_dir)]) == 0
+    resumed_for = time.perf_counter() - began
     # finished runs were kept as they were, the others continued from their checkpoints (not started again)
     assert {name: (runs / name / "episodes.csv").stat().st_mtime_ns for name in finished} == finished
     assert {name: (runs / name / "episodes.csv").stat().st_ino for name in partial} == partial
@@ -89,6 +96,8 @@ def test_a_tiny_study_writes_every_file_and_a_killed_one_resumes_to_it(
         again = killed_dir / "runs" / run.name
         assert (again / "episodes.csv").read_bytes() == (run / "episodes.csv").read_bytes(), run.name
     resumed = json.loads((killed_dir / "study.json").read_text(encoding="utf-8"))
+    # a resumed study's time is every invocation's: the killed one's and the resumed one's
+    assert before + 0.5 * resumed_for < resumed["wall_seconds"] <= before + resumed_for
     resumed.pop("wall_seconds"), results.pop("wall_seconds")
     assert resumed == results
     assert _without_time((killed_dir / "study.md").read_text(encoding="utf-8")) == _without_time(markdown)

@@ -106,7 +106,32 @@ class StudyPlan(Settings):
 
 PLAN = "study_plan.json"
 """What the view was asked to do, so that `--resume` continues it as planned."""
-PLAN_FILE = PlanFile(PLAN, "a study directory", StudyPlan, ("runs", "study.json", "study.md", "study.png"))
+CLOCK = "study_time.json"
+"""The study's wall time so far, over every invocation of it (`StudyClock`)."""
+PLAN_FILE = PlanFile(
+    PLAN, "a study directory", StudyPlan, ("runs", CLOCK, "study.json", "study.md", "study.png")
+)
+
+
+class StudyClock:
+    """A study's wall time over every invocation of it: what the earlier ones recorded in `CLOCK` (a killed one up
+    to its last beat, a few seconds before it died), plus this one's. Beats come with the runs' episodes."""
+
+    def __init__(self, out: Path, *, resume: bool, every: float = 5.0) -> None:
+        self.path, self.every = out / CLOCK, every
+        self.before = 0.0
+        if resume and self.path.is_file():
+            self.before = float(json.loads(self.path.read_text(encoding="utf-8"))["wall_seconds"])
+        self.started = self.last = time.perf_counter()
+
+    def total(self) -> float:
+        return self.before + time.perf_counter() - self.started
+
+    def beat(self, *, now: bool = False) -> None:
+        """Record the time so far, at most every `every` seconds (`now`: whatever the time since the last)."""
+        if now or time.perf_counter() - self.last >= self.every:
+            write_json_atomic(self.path, {"wall_seconds": self.total()})
+            self.last = time.perf_counter()
 
 
 def experiment_file(learner: str, *, domain: str = "quiz", experiments: str | None = None) -> Path:
@@ -237,14 +262,25 @@ def study(
 ) -> dict[str, Any]:
     """Run (or, with `resume`, continue) the study into `out` over `workers` processes (or as Ray tasks, each
     group of seeds `workers` ways) and write its files; its results."""
-    started = time.perf_counter()
     if workers < 1:
         raise ConfigError("command line", "--workers", "must be at least 1")
     PLAN_FILE.claim(out, study_plan, resume=resume)
+    clock = StudyClock(out, resume=resume)
+    clock.beat(now=True)
+
+    def advance(episodes: int) -> None:
+        clock.beat()
+        if progress is not None:
+            progress(episodes)
+
     runs = runs_of(study_plan, out)
-    engine.run(runs.jobs(workers), workers, progress, out, ray)
+    try:
+        engine.run(runs.jobs(workers), workers, advance, out, ray)
+    finally:  # stopped (Ctrl-C) or failed: what it ran counts when it is resumed
+        clock.beat(now=True)
     results = summarise(runs, study_plan, bootstrap=bootstrap)
-    results["wall_seconds"] = time.perf_counter() - started
+    results["wall_seconds"] = clock.total()
+    clock.beat(now=True)
     write(results, out)
     return results
 
