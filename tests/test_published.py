@@ -123,3 +123,62 @@ def test_the_readmes_reproduction_gains_are_their_results_json() -> None:
         assert text in prose, text
     assert tabular["seeds"] == neural["seeds"] == 10
     assert tabular["episodes"] == neural["episodes"] == 10_000
+
+
+STUDY_DOC = (ROOT / "docs" / "study.md").read_text(encoding="utf-8")
+
+
+def _rows(header: str) -> dict[str, list[str]]:
+    """docs/study.md's table under `header`, by reading."""
+    start = STUDY_DOC.index(header)
+    rows: dict[str, list[str]] = {}
+    for line in STUDY_DOC[start:].splitlines()[2:]:
+        if not line.startswith("| `"):
+            break
+        cells = [cell.strip() for cell in line.strip("|").split("|")]
+        rows[cells[0].strip("`")] = cells[1:]
+    return rows
+
+
+def _mean(learner: dict[str, Any]) -> str:
+    return f"{learner['mean']:.2f} +- {learner['ci95']:.2f}"
+
+
+def _interval(gain: dict[str, Any], *, bold: bool = False) -> str:
+    low, high = gain["interval"]
+    value = f"{gain['value']:+.1f} %"
+    return f"{f'**{value}**' if bold else value} ({low:+.1f} to {high:+.1f})"
+
+
+def test_the_study_docs_tables_are_study_json_to_the_digit() -> None:
+    table = _rows("| reading | hand-coded | verbal-only | joint (table) |")
+    network = _rows("| reading | hand-coded | verbal-only | joint (network) |")
+    assert set(table) == set(network) == set(STUDY["readings"])
+    for name, reading in STUDY["readings"].items():
+        learners, gains = reading["learners"], reading["gains"]
+        assert table[name] == [
+            *(
+                _mean(learners[f"tabular_{kind}"])
+                for kind in ("handcoded", "verbal_only", "joint", "factored")
+            ),
+            _mean(learners["ceiling"]),
+            _interval(gains["tabular_joint"]["vs_handcoded"], bold=True),
+            _interval(gains["tabular_factored"]["vs_handcoded"]),
+            _interval(gains["ceiling"]["vs_handcoded"]),
+            _interval(gains["tabular_joint"]["vs_verbal_only"]),
+        ], name
+        imitations = " / ".join(
+            f"{learners[learner]['per_episode']['imitations']:.2f}"
+            for learner in ("neural_joint", "neural_handcoded", "ceiling")
+        )
+        answers = " / ".join(
+            f"{learners[learner]['per_episode']['correct_answers']:.2f}"
+            for learner in ("neural_joint", "ceiling")
+        )
+        assert network[name] == [
+            *(_mean(learners[f"neural_{kind}"]) for kind in ("handcoded", "verbal_only", "joint")),
+            _interval(gains["neural_joint"]["vs_handcoded"], bold=True),
+            _interval(gains["neural_joint"]["vs_verbal_only"]),
+            imitations,
+            answers,
+        ], name
