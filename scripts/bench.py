@@ -172,6 +172,18 @@ def taxi_flat_q_learning(steps: int) -> Callable[[], float]:
     return run
 
 
+def _repeated(count: int, call: Callable[[], object]) -> Callable[[], float]:
+    """Calls/s of `count` calls of `call`."""
+
+    def run() -> float:
+        start = time.perf_counter()
+        for _ in range(count):
+            call()
+        return count / (time.perf_counter() - start)
+
+    return run
+
+
 class NeuralBench:
     """The Quiz root's neural learner with a full replay buffer, and a plain PyTorch twin of its update."""
 
@@ -211,31 +223,13 @@ class NeuralBench:
         self.rng = np.random.default_rng(1)
 
     def updates(self, count: int) -> Callable[[], float]:
-        def run() -> float:
-            start = time.perf_counter()
-            for _ in range(count):
-                self.learner.update(self.root)
-            return count / (time.perf_counter() - start)
-
-        return run
+        return _repeated(count, lambda: self.learner.update(self.root))
 
     def plain_updates(self, count: int) -> Callable[[], float]:
-        def run() -> float:
-            start = time.perf_counter()
-            for _ in range(count):
-                self.plain.update()
-            return count / (time.perf_counter() - start)
-
-        return run
+        return _repeated(count, self.plain.update)
 
     def hand_updates(self, count: int) -> Callable[[], float]:
-        def run() -> float:
-            start = time.perf_counter()
-            for _ in range(count):
-                self.hand.update()
-            return count / (time.perf_counter() - start)
-
-        return run
+        return _repeated(count, self.hand.update)
 
     def learning(self, count: int) -> Callable[[], float]:
         def run() -> float:
