@@ -13,6 +13,7 @@ from hmarl.envs.quiz import QuizEnv
 from hmarl.executor import Executor
 from hmarl.executor.turns import RandomPolicy, play_dialogue
 from hmarl.learners import TabularLearner
+from hmarl.seeding import RunSeeds
 
 
 def test_check_env_passes() -> None:
@@ -68,6 +69,40 @@ def test_fixed_user_is_kept_across_episodes_and_renewed_per_episode() -> None:
         profiles.append(renewed.user)
     assert len({id(p) for p in profiles}) == 6
     assert len({p.p_correct_with_answers for p in profiles if p is not None}) == 6
+
+
+def test_per_episode_users_come_from_a_stream_of_their_own() -> None:
+    """Two learners of one seed meet the same users in the same order however differently their dialogues go,
+    which is what the study's pairing by seed needs (issue 26), and a saved environment goes on with them."""
+
+    def run(exploration: int, saved: dict | None = None) -> tuple[list[dict], list[int], dict]:
+        env = QuizEnv(users="per_episode", user_seed=RunSeeds(3).sequence("user"))
+        if saved is not None:
+            env.load_state_dict(saved)
+        executor = Executor(env, TabularLearner(env.domain), max_steps=40)
+        rng = np.random.default_rng(exploration)
+        met, lengths = [], []
+        for episode in range(6):
+            stats = executor.run_episode(rng, seed=0 if episode == 0 and saved is None else None)
+            assert env.user is not None
+            met.append(env.user.as_dict())
+            lengths.append(stats.steps)
+        return met, lengths, env.state_dict()
+
+    users, lengths, saved = run(0)
+    other_users, other_lengths, _ = run(1)
+    assert lengths != other_lengths  # the dialogues differ, so they drew from the dialogues' stream unalike
+    assert users == other_users
+    assert len({json.dumps(u, sort_keys=True) for u in users}) == 6
+    later, _, _ = run(0, saved)  # the next six, after a save, as twelve unsaved episodes go on
+    env = QuizEnv(users="per_episode", user_seed=RunSeeds(3).sequence("user"))
+    executor = Executor(env, TabularLearner(env.domain), max_steps=40)
+    rng = np.random.default_rng(2)
+    for episode in range(12):
+        executor.run_episode(rng, seed=0 if episode == 0 else None)
+        if episode >= 6:
+            assert env.user is not None
+            assert env.user.as_dict() == later[episode - 6]
 
 
 def test_a_dialogue_is_capped_by_the_executor_not_by_the_environment() -> None:

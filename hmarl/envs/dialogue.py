@@ -137,6 +137,9 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
         """The reward's events, by component."""
         self._observe_action = getattr(simulator, "observe_action", None)
         self.user: UserProfile | None = None
+        self._users_rng: np.random.Generator | None = None
+        """`per_episode` with a `user_seed`: the stream each episode's user is drawn from, apart from the
+        dialogues' (so every learner of a seed meets the same users in the same order)."""
         self.state: State = domain_.initial_state()
         self.last_turn: UserTurn | None = None
         self._history: list[tuple[int, ...]] = []
@@ -146,7 +149,7 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         if self.users == "per_episode":
-            self.user = self.simulator.new_user(self.np_random)
+            self.user = self.simulator.new_user(self._user_stream())
         elif self.user_seed is not None:
             if self.user is None:
                 self.user = self.simulator.new_user(np.random.default_rng(self.user_seed))
@@ -160,6 +163,14 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
         seen = self._seen(self.state)
         self._history = [self._dialogue(self.state)]
         return np.array(seen, dtype=np.int64), {"user": self.user.name}
+
+    def _user_stream(self) -> np.random.Generator:
+        """Where a `per_episode` user comes from: the user seed's own stream, or without one the dialogues'."""
+        if self.user_seed is None:
+            return self.np_random
+        if self._users_rng is None:
+            self._users_rng = np.random.default_rng(self.user_seed)
+        return self._users_rng
 
     def reset_to(self, state: State) -> np.ndarray:
         """Start a dialogue in the full state `state` (the user and the simulator as after `reset()`)."""
@@ -176,17 +187,21 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def state_dict(self) -> dict[str, Any]:
         """What the environment needs to go on between episodes exactly as it would have: its generator, the
-        simulator's numbers drawn ahead, and the user (a dialogue in progress is not saved)."""
+        simulator's numbers drawn ahead, the user and where the next `per_episode` user comes from (a dialogue in
+        progress is not saved)."""
         return {
             "np_random": generator_state(self.np_random),
             "simulator": self.simulator.state_dict(),
             "user": None if self.user is None else self.user.as_dict(),
+            "users_rng": None if self._users_rng is None else generator_state(self._users_rng),
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.np_random = generator_from(state["np_random"])
         self.simulator.load_state_dict(state["simulator"], self.np_random)
         self.user = None if state["user"] is None else UserProfile.from_dict(state["user"])
+        users = state.get("users_rng")
+        self._users_rng = None if users is None else generator_from(users)
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self.user is None:

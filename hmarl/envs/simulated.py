@@ -29,7 +29,9 @@ class SimulatedEnv(DialogueEnv):
             a new user every episode.
         reading: the simulator's and the reward's open choices (`hmarl.sim.readings`; default: the default
             reading). With `simulator` given, only its `imitation` is used: the simulator has its own.
-        user_seed: with `fixed`, the seed that draws the user, apart from the dialogues' randomness.
+        user_seed: the seed of the stream that draws the user (`fixed`) or each episode's user (`per_episode`),
+            apart from the dialogues' randomness, so two learners of one seed meet the same users in the same
+            order however differently their dialogues go. Without it the user comes from the dialogues' stream.
     """
 
     def __init__(
