@@ -305,6 +305,12 @@ class Reader:
             if not isinstance(value, str):
                 raise self.fail(key, f"expected text, got {value!r}")
             return value
+        if origin in (dict, Mapping) and typing.get_args(hint) == (str, Any):
+            found = self.mapping(value, key)
+            for name in found:
+                if not isinstance(name, str) or not name:
+                    raise self.fail(key, f"expected names as keys, got {name!r}")
+            return dict(found)
         if origin is tuple and typing.get_args(hint) == (int, ...):
             if not isinstance(value, list) or any(
                 isinstance(v, bool) or not isinstance(v, int) for v in value

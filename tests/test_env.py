@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from typing import Any
 
 import numpy as np
 import pytest
@@ -75,7 +76,9 @@ def test_per_episode_users_come_from_a_stream_of_their_own() -> None:
     """Two learners of one seed meet the same users in the same order however differently their dialogues go,
     which is what the study's pairing by seed needs (issue 26), and a saved environment goes on with them."""
 
-    def run(exploration: int, saved: dict | None = None) -> tuple[list[dict], list[int], dict]:
+    def run(
+        exploration: int, saved: dict[str, Any] | None = None
+    ) -> tuple[list[dict[str, Any]], list[int], dict[str, Any]]:
         env = QuizEnv(users="per_episode", user_seed=RunSeeds(3).sequence("user"))
         if saved is not None:
             env.load_state_dict(saved)

@@ -7,7 +7,9 @@ environment does is `hmarl.envs.dialogue.DialogueEnv`'s.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -32,6 +34,8 @@ class SimulatedEnv(DialogueEnv):
         user_seed: the seed of the stream that draws the user (`fixed`) or each episode's user (`per_episode`),
             apart from the dialogues' randomness, so two learners of one seed meet the same users in the same
             order however differently their dialogues go. Without it the user comes from the dialogues' stream.
+        sim_settings: keys of the simulator file laid over the file's (`hmarl.sim.config.load_sim_config`), a
+            mistake in them named where they were given, `sim_given` (an experiment's `env.sim_settings`).
     """
 
     def __init__(
@@ -43,13 +47,16 @@ class SimulatedEnv(DialogueEnv):
         users: UserMode = "fixed",
         reading: Reading | None = None,
         user_seed: int | np.random.SeedSequence | None = None,
+        sim_settings: Mapping[str, Any] | None = None,
+        sim_given: str | None = None,
         render_mode: str | None = None,
     ) -> None:
         reading = reading or Reading()
         if simulator is None:
             if sim is None:
                 raise ValueError("give a simulator file (sim) or a simulator object (simulator)")
-            simulator = make_simulator(load_sim_config(sim, domain=load_domain(domain)), reading)
+            config = load_sim_config(sim, domain=load_domain(domain), settings=sim_settings, given=sim_given)
+            simulator = make_simulator(config, reading)
         super().__init__(
             simulator, users=users, imitation=reading.imitation, user_seed=user_seed, render_mode=render_mode
         )

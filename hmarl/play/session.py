@@ -75,7 +75,7 @@ def play(
     config, train_seed, learner = load_run(source if latest is None else latest)
     domain = _dialogue_domain(config, source)
     assert config.env.sim is not None
-    sim = load_sim_config(config.env.sim, domain=domain)
+    sim = load_sim_config(config.env.sim, domain=domain, settings=config.env.sim_settings, given=str(source))
     transcript = _new_transcript(source) if transcript is None else transcript
     stream = _open_new(transcript, "--transcript")
     lock = None

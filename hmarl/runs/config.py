@@ -48,6 +48,10 @@ class EnvConfig(Settings):
     """Cap on primitive steps per episode (a truncation)."""
     reading: Reading = field(default_factory=Reading)
     """The simulator's and the reward's open choices (`hmarl.sim.readings`, docs/simulator.md)."""
+    sim_settings: dict[str, Any] = field(default_factory=dict)
+    """Keys of the simulator file laid over the file's own, nested as in the file (`{users: {conformity: [0.7,
+    0.7]}}`: every user conforms with 0.7), so that an experiment, or a study's `--vary`, can set any of them
+    without a copy of the file. Checked as the file's keys are, and named here when wrong."""
 
 
 @dataclass(frozen=True)
@@ -106,6 +110,8 @@ class ExperimentConfig:
                 return {f.name: plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
             if isinstance(value, tuple):
                 return [plain(item) for item in value]
+            if isinstance(value, dict):
+                return {key: plain(item) for key, item in value.items()}
             if isinstance(value, Path):
                 return str(value) if relative_to is None else os.path.relpath(value, relative_to.resolve())
             return value

@@ -32,6 +32,8 @@ def make_env(config: ExperimentConfig, *, seed: int) -> PrimitiveEnv:
         users=config.env.users,
         reading=config.env.reading,
         user_seed=RunSeeds(seed).sequence("user"),
+        sim_settings=config.env.sim_settings,
+        sim_given=config.file,
     )
 
 

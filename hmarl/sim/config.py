@@ -112,9 +112,17 @@ _ACCURACY = ("with_answers", "without_answers")
 """The keys of `quiz.robot_accuracy`: `QuizExtension.robot_accuracy_{key}`."""
 
 
-def load_sim_config(path: str | Path, *, domain: Domain | None = None) -> SimConfig:
+def load_sim_config(
+    path: str | Path,
+    *,
+    domain: Domain | None = None,
+    settings: Mapping[str, Any] | None = None,
+    given: str | None = None,
+) -> SimConfig:
     """Load a simulator file; its `domain` key (relative to the file) names the domain unless one is given.
-    Every mistake in the file is found before any is raised: one `DomainError` lists them all.
+    `settings` are keys laid over the file's, nested as in the file (an experiment's `env.sim_settings`); a
+    mistake in one of them is named where they were `given` (`{given}: env.sim_settings.{key}`). Every mistake
+    is found before any is raised: one `DomainError` lists them all.
 
     Where the file is silent: section 3's recognition (20 % errors, Beta(6, 2) and Beta(2, 6) confidences); a verbal
     action without a row (and no `default` row) is answered uniformly with one of the replies it expects (with one
@@ -122,9 +130,45 @@ def load_sim_config(path: str | Path, *, domain: Domain | None = None) -> SimCon
     reaction; a user's own preferences are uniform over the domain's gestures; no initiatives; no intuitive
     gestures (so no conformity); the spans of `DEFAULTS`."""
     file = str(path)
+    raw = Reader(file).mapping(load_yaml(path), "<document>")
+    if not settings:
+        return _read(raw, file, Path(path).parent, domain)
+    try:
+        return _read(_laid_over(raw, settings), file, Path(path).parent, domain)
+    except DomainError as error:
+        laid = set(_dotted(settings))
+        raise combine([_where_laid(mistake, laid, given) for mistake in error.every()]) from None
+
+
+def _laid_over(raw: Mapping[Any, Any], settings: Mapping[Any, Any]) -> dict[Any, Any]:
+    """The file's mapping with `settings` laid over it: a mapping into a mapping key by key, any other value in
+    place of the file's."""
+    laid = dict(raw)
+    for key, value in settings.items():
+        inner = laid.get(key)
+        both = isinstance(value, Mapping) and isinstance(inner, Mapping)
+        laid[key] = _laid_over(inner, value) if both else value  # type: ignore[arg-type]
+    return laid
+
+
+def _dotted(settings: Mapping[Any, Any], prefix: str = "") -> Iterable[str]:
+    for key, value in settings.items():
+        if isinstance(value, Mapping) and value:
+            yield from _dotted(value, f"{prefix}{key}.")
+        else:
+            yield f"{prefix}{key}"
+
+
+def _where_laid(mistake: DomainError, laid: set[str], given: str | None) -> DomainError:
+    """A mistake in a key that `settings` set, named where they were given."""
+    if any(mistake.key == key or mistake.key.startswith(f"{key}.") for key in laid):
+        return type(mistake)(given or mistake.file, f"env.sim_settings.{mistake.key}", mistake.message)
+    return mistake
+
+
+def _read(raw: Mapping[Any, Any], file: str, base: Path, domain: Domain | None) -> SimConfig:
+    """The simulator of a file's mapping (`load_sim_config`)."""
     reader = Reader(file)
-    raw = reader.mapping(load_yaml(path), "<document>")
-    base = Path(path).parent
     mistakes = Mistakes()
     with mistakes.part():
         _known_keys(reader, raw, _KEYS, "", moved=_QUIZ_KEYS)
