@@ -68,7 +68,7 @@ def test_a_wrong_sim_setting_is_named_in_the_experiment(
 
 
 def test_a_sim_setting_is_not_a_mapping_of_names(tmp_path: Path) -> None:
-    with pytest.raises(DomainError, match="env.sim_settings"):
+    with pytest.raises(DomainError, match=r"env\.sim_settings"):
         load_experiment(TABULAR, overrides=[("env.sim_settings", [1, 2], "test")])
 
 

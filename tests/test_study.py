@@ -10,12 +10,14 @@ import subprocess
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from hmarl.cli import main
-from hmarl.experiments.study import CEILING, JOINT, PLAN, experiment
+from hmarl.experiments.study import CEILING, JOINT, PLAN, abscissa, crossings, experiment
 from hmarl.files import write_json_atomic
 from hmarl.paths import ROOT
+from hmarl.runs.directory import read_episodes
 from hmarl.sim.readings import READINGS
 from tests.test_resume import command
 
@@ -209,3 +211,78 @@ def test_the_published_study_is_the_merge_of_its_parts(tmp_path: Path) -> None:
     assert merged == published
     assert list(published["readings"]) == list(READINGS)
     assert published["plan"]["seeds"] == list(range(10)) and published["plan"]["episodes"] == 10_000
+
+
+SWEEP = "env.sim_settings.users.conformity=[[0, 0], [1, 1]]"
+
+
+def test_a_study_varies_a_setting_over_a_list_of_values(tmp_path: Path) -> None:
+    """`--vary`: every reading at each value, each point's runs exactly the runs `--set` would give, a table and a
+    figure of the gains against the value, and a plan that resumes as it was."""
+    out = tmp_path / "sweep"
+    learners = "tabular_joint,tabular_handcoded"
+    args = [
+        "--readings",
+        "default",
+        "--learners",
+        learners,
+        "--seeds",
+        "2",
+        "--episodes",
+        "60",
+        "--workers",
+        "1",
+    ]
+    assert main(["study", *args, "--vary", SWEEP, "--out", str(out)]) == 0
+    results = json.loads((out / "study.json").read_text(encoding="utf-8"))
+    assert list(results["readings"]) == ["default~conformity0", "default~conformity1"]
+    for index, part in enumerate(results["readings"].values()):
+        value = [index, index]
+        assert part["varied"] == {"reading": "default", "key": SWEEP.split("=")[0], "value": value}
+        assert part["settings"]["env.sim_settings.users.conformity"] == value
+        assert set(part["gains"]) == {"tabular_joint", CEILING[0]}
+    runs = out / "runs"
+    none, every = (read_episodes(runs / f"default~conformity{i}__tabular_joint__1") for i in (0, 1))
+    assert not np.array_equal(none["reward"], every["reward"])  # the setting was applied
+    alone = tmp_path / "alone"
+    setting = "env.sim_settings.users.conformity=[1, 1]"
+    file = str(ROOT / "configs" / "experiments" / "quiz_joint_tabular.yaml")
+    assert (
+        main(["train", file, "--seed", "1", "--episodes", "60", "--set", setting, "--out", str(alone)]) == 0
+    )
+    trained = read_episodes(alone)
+    for column in ("reward", "length", "imitations"):
+        assert np.array_equal(trained[column], every[column]), column
+    text = (out / "study.md").read_text(encoding="utf-8")
+    assert "## default, env.sim_settings.users.conformity varied: gain over hand-coded" in text
+    assert "Where the mean gain crosses zero" in text and "myopic imitation oracle" in text
+    assert (out / "sweep.png").stat().st_size > 10_000 and not (out / "study.png").exists()
+    assert json.loads((out / PLAN).read_text(encoding="utf-8"))["vary"] == [SWEEP]
+    assert main(["study", "--resume", str(out), "--workers", "1"]) == 0
+    again = json.loads((out / "study.json").read_text(encoding="utf-8"))
+    assert again["readings"] == results["readings"]
+
+
+def test_a_wrong_vary_is_one_line_naming_the_value(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    for vary, words in (
+        ("env.sim_settings.users.conformity=[[0, 2]]", "env.sim_settings.users.conformity=[0, 2]"),
+        ("env.sim_settings.users.conformty=[[0, 0]]", "unknown key"),
+        ("agent.tabular.epsilon=0.1", "a YAML list"),
+        ("agent.tabular.epsilon=[0.1, 7]", "epsilon"),
+    ):
+        code = main(["study", "--readings", "default", "--learners", "tabular_joint", "--vary", vary,
+                     "--seeds", "1", "--episodes", "5", "--out", str(tmp_path / "x")])  # fmt: skip
+        error = capsys.readouterr().err
+        assert code == 2 and "--vary" in error and words in error, error
+        assert len(error.strip().splitlines()) == 1, error
+        assert not (tmp_path / "x").exists()
+
+
+def test_where_a_curve_crosses_zero() -> None:
+    assert crossings([0.0, 1.0, 2.0], [-1.0, 1.0, 3.0]) == [0.5]
+    assert crossings([0.0, 0.5, 1.0], [2.0, 1.0, 0.5]) == []
+    assert crossings([0.0, 1.0, 2.0], [1.0, 0.0, -1.0]) == [1.0]
+    assert crossings([0.0, 1.0, 2.0], [1.0, -1.0, 1.0]) == [0.5, 1.5]
+    assert abscissa([0.3, 0.3]) == 0.3 and abscissa(2) == 2.0 and abscissa("fixed") is None

@@ -20,8 +20,8 @@ def _description() -> str:
 
     return (
         "Run every named reading of the paper's open choices (docs/simulator.md) with every learner, K seeds each "
-        "(the same seeds, so the same users, across learners), plus each reading's ceiling (the learnt verbal "
-        "policy with an oracle's gestures), as resumable runs under DIR/runs; write DIR/study.md, DIR/study.json "
+        "(the same seeds, so the same users, across learners), plus each reading's myopic imitation oracle (the "
+        "learnt verbal policy with, at each exchange, the gesture the user is likeliest to imitate), as resumable runs under DIR/runs; write DIR/study.md, DIR/study.json "
         "and DIR/study.png: per reading and learner the mean reward over the last 1000 episodes with 95 % "
         "intervals, the imitation rate and the reward components, and each joint learner's gains with "
         f"paired-bootstrap intervals. Readings: {', '.join(READINGS)}. Learners: {', '.join(LEARNERS)}."
@@ -39,6 +39,8 @@ def add(commands: Commands) -> None:
             "--episodes 3000 --out runs/study",
             "hmarl study --merge runs/study runs/other-study --out runs/merged",
             "hmarl study --domain museum_guide --seeds 3 --episodes 3000",
+            "hmarl study --readings default --learners tabular_joint,tabular_handcoded --vary "
+            "'env.sim_settings.users.conformity=[[0, 0], [0.5, 0.5], [1, 1]]' --seeds 3 --episodes 3000",
             "hmarl study --domain my_robot --experiments my_robot_files --seeds 3 --episodes 2000",
         ),
     )
@@ -52,6 +54,13 @@ def add(commands: Commands) -> None:
     study.add_argument(
         "--experiments", metavar="DIR", help="the directory of those files, e.g. one hmarl init wrote "
         "(default: the shipped configs/experiments)",
+    )  # fmt: skip
+    study.add_argument(
+        "--vary", action="append", metavar="KEY=LIST", help="run every reading at each value of a setting, the "
+        "others as the reading has them (repeatable: one setting varied at a time, not a grid); KEY is an "
+        "experiment's dotted key, the simulator file's under env.sim_settings, LIST a YAML list, e.g. "
+        "'env.sim_settings.users.conformity=[[0, 0], [0.5, 0.5], [1, 1]]'; writes DIR/sweep.png and says where "
+        "each gain crosses zero",
     )  # fmt: skip
     study.add_argument("--seeds", type=int, metavar="K", default=10, help="seeds per reading and learner")
     study.add_argument("--episodes", type=int, metavar="N", default=10_000, help="episodes per run")
@@ -99,6 +108,7 @@ def run(args: argparse.Namespace) -> int:
             episodes=args.episodes,
             domain=args.domain,
             experiments=args.experiments,
+            vary=args.vary,
         )
         out = Path(args.out or directory.stamped("study"))
     runs = runs_of(chosen, out)

@@ -74,6 +74,19 @@ def paired_gain(joint: np.ndarray, baseline: np.ndarray, samples: int) -> dict[s
     return {"value": float(value), "ci95": float((high - low) / 2), "interval": [float(low), float(high)]}
 
 
+def paired_ratio(numerator: np.ndarray, denominator: np.ndarray, samples: int) -> dict[str, Any]:
+    """The ratio of two learners' mean rewards (hand-coded / verbal-only beside the paper's implied 1.18) and its
+    95 % paired-bootstrap interval, on the resamples `paired_gain` draws."""
+    rng = np.random.default_rng(0)
+    value = float(numerator.mean() / denominator.mean())
+    if len(numerator) < 2:
+        return {"value": value, "interval": None}
+    picks = rng.integers(len(numerator), size=(samples, len(numerator)))
+    resampled = numerator[picks].mean(axis=1) / denominator[picks].mean(axis=1)
+    low, high = np.percentile(resampled, [2.5, 97.5])
+    return {"value": value, "interval": [float(low), float(high)]}
+
+
 def components(curves: Curves, window: int) -> dict[str, dict[str, float]]:
     """Each reward component's mean per episode over the last episodes (mean over seeds), and its share of the
     reward's parts in absolute value."""

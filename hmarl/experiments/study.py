@@ -10,10 +10,16 @@ result equals the uninterrupted study's. From the runs' episodes.csv files it wr
   interval over seeds, the imitation rate (imitations per exchange) and the reward's components; per reading
   each joint learner's relative gain over verbal-only and over hand-coded gestures of its own kind, with 95 %
   paired-bootstrap intervals, the ratio hand-coded / verbal-only (beside the 1.27 / 1.08 = 1.18 that the paper's
-  two numbers imply, a consistency check, never a target), and the reading's ceiling: the learnt verbal policy
-  with the oracle's gestures (`agent.nonverbal: oracle`, tabular);
-- `study.png`: per reading, each joint learner's gain over hand-coded with its interval, the ceiling's, and the
+  two numbers imply, a consistency check, never a target, with its interval), and the reading's myopic imitation
+  oracle (key `ceiling`): the learnt verbal policy with, at each exchange, the gesture the user is likeliest to
+  imitate (`agent.nonverbal: oracle`, tabular). It bounds imitation, not reward;
+- `study.png`: per reading, each joint learner's gain over hand-coded with its interval, the oracle's, and the
   paper's +8 % as a line.
+
+With `vary` (`--vary KEY=[V1, V2, ...]`, repeatable) every reading is run at each value of each setting, one
+setting varied at a time (`points`): the users' conformity to the hand-coded file, an epsilon, any key an
+experiment file or its simulator file (`env.sim_settings`) has. study.md then says, per reading and setting, each
+gain over hand-coded at each value and where its mean crosses zero, and `sweep.png` draws it with its 95 % band.
 """
 
 from __future__ import annotations
@@ -23,12 +29,13 @@ import json
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from itertools import pairwise
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from hmarl.errors import ConfigError
+from hmarl.errors import ConfigError, DomainError, combine
 from hmarl.experiments import engine
 from hmarl.experiments.cluster import RayEngine
 from hmarl.experiments.engine import Advance
@@ -41,11 +48,12 @@ from hmarl.experiments.stats import (
     imitation_rate,
     learner_summary,
     paired_gain,
+    paired_ratio,
 )
 from hmarl.files import write_json_atomic, write_text_atomic
 from hmarl.paths import CONFIGS
 from hmarl.reader import Settings, setting
-from hmarl.runs.config import ExperimentConfig, load_experiment
+from hmarl.runs.config import ExperimentConfig, load_experiment, parse_override
 from hmarl.sim.readings import READINGS
 
 LEARNERS: dict[str, tuple[str, dict[str, Any]]] = {
@@ -61,7 +69,9 @@ LEARNERS: dict[str, tuple[str, dict[str, Any]]] = {
 shipped `configs/experiments/` by default, where the Quiz has all seven: `quiz_joint_tabular.yaml`, ...; `hmarl
 init` writes four), and settings over it."""
 CEILING = ("ceiling", "handcoded.yaml", {"agent.nonverbal": "oracle"})
-"""The reading's ceiling, run with every reading: the tabular verbal learner with the oracle's gestures."""
+"""The reading's myopic imitation oracle, run with every reading: the tabular verbal learner with the gesture the
+user is likeliest to imitate at each exchange. Its key, `ceiling`, is the name it had when the first studies were
+written; it bounds imitation, not reward."""
 JOINT = {"tabular_joint": "tabular", "tabular_factored": "tabular", "neural_joint": "neural"}
 """The joint learners, and the kind whose baselines each is measured against."""
 PAPER_RATIO = (100.0 + PAPER["gain_vs_verbal_only"]) / (100.0 + PAPER["gain_vs_handcoded"])
@@ -75,7 +85,7 @@ class StudyPlan(Settings):
     readings: tuple[str, ...] = tuple(READINGS)
     """Names of `hmarl.sim.readings.READINGS`."""
     learners: tuple[str, ...] = tuple(LEARNERS)
-    """Names of `LEARNERS` (the ceiling runs with every reading besides them)."""
+    """Names of `LEARNERS` (the myopic imitation oracle runs with every reading besides them)."""
     seeds: tuple[int, ...] = tuple(range(10))
     """Seeds 0..K-1, the same for every reading and learner (so the same users)."""
     episodes: int = setting(10_000, low=1)
@@ -85,6 +95,9 @@ class StudyPlan(Settings):
     """The domain's name: the learners' experiment files are `{domain}_{file}` of `LEARNERS`."""
     experiments: str | None = None
     """The directory of those files (None: the shipped `configs/experiments/`)."""
+    vary: tuple[str, ...] | None = None
+    """Settings varied over lists of values, each `KEY=[V1, V2, ...]` (an experiment's dotted key, as `--set`
+    takes it): every reading is run at each value of each, one setting varied at a time (`points`)."""
 
     def check(self) -> None:
         for kind, names, known in (
@@ -98,10 +111,64 @@ class StudyPlan(Settings):
                 raise ValueError(f"expected distinct names of {kind}s, got {list(names)!r}")
         if list(self.seeds) != list(range(len(self.seeds))) or not self.seeds:
             raise ValueError(f"expected seeds 0..K-1, got {list(self.seeds)!r}")
+        variations(self.vary or ())
 
     def every(self) -> tuple[str, ...]:
-        """The planned learners and the ceiling."""
+        """The planned learners and the myopic imitation oracle."""
         return (*self.learners, CEILING[0])
+
+
+@dataclass(frozen=True)
+class Point:
+    """What a study runs every learner under: a reading, or a reading with one setting at one value."""
+
+    name: str
+    """The point's name in study.json and its runs' labels: the reading's, or `{reading}~{setting}{i}`."""
+    reading: str
+    key: str | None = None
+    """The dotted key varied (None: the reading as it is)."""
+    value: Any = None
+
+    def settings(self) -> dict[str, Any]:
+        return {} if self.key is None else {self.key: self.value}
+
+
+def variations(vary: Sequence[str]) -> list[tuple[str, list[Any]]]:
+    """Each `KEY=[V1, V2, ...]` of `StudyPlan.vary` as the key and its values (a ValueError says what is wrong)."""
+    found: list[tuple[str, list[Any]]] = []
+    for text in vary:
+        try:
+            key, values = parse_override(text)
+        except ConfigError:
+            raise ValueError(
+                f"{text!r}: expected KEY=[V1, V2, ...] with a dotted key, e.g. "
+                "env.sim_settings.users.conformity=[[0, 0], [0.5, 0.5]]"
+            ) from None
+        if not isinstance(values, list) or not values:
+            raise ValueError(f"{text!r}: the values of {key} are a YAML list, e.g. {key}=[0.1, 0.2]")
+        if key in (k for k, _ in found):
+            raise ValueError(f"{text!r}: {key} is varied twice")
+        found.append((key, values))
+    return found
+
+
+def points(study_plan: StudyPlan) -> list[Point]:
+    """The study's points: each reading as it is, or, with `vary`, each reading at each value of each varied
+    setting, the others as the reading has them (6 + 3 points for 6 and 3 values, not a grid of 18)."""
+    varied = variations(study_plan.vary or ())
+    if not varied:
+        return [Point(reading, reading) for reading in study_plan.readings]
+    tails = [key.rsplit(".", 1)[-1] for key, _ in varied]
+    names = [
+        tail if tails.count(tail) == 1 else key.replace(".", "_")
+        for (key, _), tail in zip(varied, tails, strict=True)
+    ]
+    return [
+        Point(f"{reading}~{name}{index}", reading, key, value)
+        for reading in study_plan.readings
+        for (key, values), name in zip(varied, names, strict=True)
+        for index, value in enumerate(values)
+    ]
 
 
 PLAN = "study_plan.json"
@@ -109,7 +176,7 @@ PLAN = "study_plan.json"
 CLOCK = "study_time.json"
 """The study's wall time so far, over every invocation of it (`StudyClock`)."""
 PLAN_FILE = PlanFile(
-    PLAN, "a study directory", StudyPlan, ("runs", CLOCK, "study.json", "study.md", "study.png")
+    PLAN, "a study directory", StudyPlan, ("runs", CLOCK, "study.json", "study.md", "study.png", "sweep.png")
 )
 
 
@@ -135,7 +202,7 @@ class StudyClock:
 
 
 def experiment_file(learner: str, *, domain: str = "quiz", experiments: str | None = None) -> Path:
-    """The experiment file of one of `LEARNERS` (or the ceiling) for `domain`."""
+    """The experiment file of one of `LEARNERS` (or the oracle, `ceiling`) for `domain`."""
     file = CEILING[1] if learner == CEILING[0] else LEARNERS[learner][0]
     return (CONFIGS / "experiments" if experiments is None else Path(experiments)) / f"{domain}_{file}"
 
@@ -167,13 +234,15 @@ def plan(
     checkpoint_every: int | None = None,
     domain: str = "quiz",
     experiments: str | None = None,
+    vary: Sequence[str] | None = None,
 ) -> StudyPlan:
     """A study's plan, every name checked: the readings and learners (default: all that `domain` can run, its
-    experiment files in `experiments`), seeds 0..K-1."""
+    experiment files in `experiments`), seeds 0..K-1, and the settings varied (each value checked as the
+    experiment files would check it, with every learner, before anything runs)."""
     cannot = skipped(domain, experiments)
     ceiling = experiment_file(CEILING[0], domain=domain, experiments=experiments)
     if not ceiling.is_file():
-        raise ConfigError(str(ceiling), "<file>", "missing: the study's ceiling and hand-coded baseline run from "
+        raise ConfigError(str(ceiling), "<file>", "missing: the study's imitation oracle and hand-coded baseline run from "
                           f"it (hmarl init writes {domain}_handcoded.yaml)")  # fmt: skip
     for flag, asked, kind in (("--readings", readings, "readings"), ("--learners", learners, "learners")):
         for name in asked or ():
@@ -195,9 +264,44 @@ def plan(
         raise ConfigError("command line", "--seeds/--episodes", "each must be at least 1")
     if checkpoint_every is not None and checkpoint_every < 1:
         raise ConfigError("command line", "--checkpoint-every", f"must be at least 1, got {checkpoint_every}")
-    return StudyPlan(
-        chosen_readings, chosen_learners, tuple(range(seeds)), episodes, checkpoint_every, domain, experiments
+    try:
+        StudyPlan(vary=tuple(vary) if vary else None)
+    except ValueError as error:
+        raise ConfigError("command line", "--vary", str(error)) from None
+    chosen = StudyPlan(
+        chosen_readings,
+        chosen_learners,
+        tuple(range(seeds)),
+        episodes,
+        checkpoint_every,
+        domain,
+        experiments,
+        tuple(vary) if vary else None,
     )
+    if vary:
+        _check_points(chosen)
+    return chosen
+
+
+def _check_points(study_plan: StudyPlan) -> None:
+    """Every varied value with every learner, checked as a run would check it (its experiment, its simulator),
+    each mistake named by the `--vary` value that made it."""
+    from hmarl.runs.factory import make_env
+
+    for point in points(study_plan):
+        for learner in study_plan.every():
+            try:
+                config = experiment(point.reading, learner, point=point, domain=study_plan.domain,
+                                    experiments=study_plan.experiments)  # fmt: skip
+                make_env(config, seed=0)
+            except DomainError as error:
+                shown = f"{point.key}={json.dumps(point.value)} ({learner})"
+                raise combine(
+                    [
+                        ConfigError("command line", "--vary", f"{shown}: {m.key}: {m.message}")
+                        for m in error.every()
+                    ]
+                ) from None
 
 
 def read_plan(out: Path) -> StudyPlan:
@@ -211,37 +315,42 @@ def experiment(
     checkpoint_every: int | None = None,
     domain: str = "quiz",
     experiments: str | None = None,
+    point: Point | None = None,
 ) -> ExperimentConfig:
-    """The configuration of one learner (or "ceiling") under one reading, named `{reading}.{learner}`."""
+    """The configuration of one learner (or the oracle, "ceiling") under one reading, named `{reading}.{learner}`, or at
+    one `point` of it (its setting over the reading's), named `{point}.{learner}`."""
     settings = CEILING[2] if learner == CEILING[0] else LEARNERS[learner][1]
     given = f"hmarl study (reading {reading})"
     chosen = {**READINGS[reading].overrides(), **settings}
     if checkpoint_every is not None:
         chosen["train.checkpoint_every"] = checkpoint_every
     overrides = [(key, value, given) for key, value in chosen.items()]
+    if point is not None:
+        overrides += [(key, value, "hmarl study --vary") for key, value in point.settings().items()]
     file = experiment_file(learner, domain=domain, experiments=experiments)
     config = load_experiment(file, overrides=overrides)
-    return dataclasses.replace(config, name=f"{reading}.{learner}")
+    return dataclasses.replace(config, name=f"{reading if point is None else point.name}.{learner}")
 
 
 def runs_of(study_plan: StudyPlan, out: Path) -> Plan:
     """The study's runs, `DIR/runs/{reading}__{learner}__{seed}`: every reading with every learner and the
-    ceiling, the neural learners first, so that the longest jobs are spread over every worker rather than
+    oracle, the neural learners first, so that the longest jobs are spread over every worker rather than
     queued last."""
     order = sorted(study_plan.every(), key=lambda name: not name.startswith("neural"))
     learners = tuple(
         (
-            label(reading, learner),
+            label(point.name, learner),
             experiment(
-                reading,
+                point.reading,
                 learner,
                 checkpoint_every=study_plan.checkpoint_every,
                 domain=study_plan.domain,
                 experiments=study_plan.experiments,
+                point=point if point.key is not None else None,
             ),
         )
         for learner in order
-        for reading in study_plan.readings
+        for point in points(study_plan)
     )
     return Plan(out / "runs", learners, study_plan.seeds, study_plan.episodes)
 
@@ -289,12 +398,19 @@ def summarise(runs: Plan, study_plan: StudyPlan, *, bootstrap: int = 10_000) -> 
     """The study's numbers from its runs' episodes.csv files."""
     window = min(WINDOW, study_plan.episodes)
     readings: dict[str, Any] = {}
-    for reading in study_plan.readings:
+    for point in points(study_plan):
+        reading = point.reading
         finals: dict[str, np.ndarray] = {}
-        part: dict[str, Any] = {"text": READINGS[reading].text, "settings": READINGS[reading].described()}
+        part: dict[str, Any] = {
+            "text": READINGS[reading].text,
+            "settings": {**READINGS[reading].described(), **point.settings()},
+        }
+        if point.key is not None:
+            part["varied"] = {"reading": reading, "key": point.key, "value": point.value}
+            part["text"] += f"; {point.key} = {json.dumps(point.value)}"
         measured: dict[str, Any] = {}
         for learner in study_plan.every():
-            curves = runs.curves(label(reading, learner))
+            curves = runs.curves(label(point.name, learner))
             finals[learner] = final_means(curves, window)
             summary = learner_summary(curves, window)
             measured[learner] = {**summary, "imitation_rate": imitation_rate(curves, window)}
@@ -319,9 +435,11 @@ def summarise(runs: Plan, study_plan: StudyPlan, *, bootstrap: int = 10_000) -> 
             for kind in ("tabular", "neural")
             if f"{kind}_handcoded" in finals and f"{kind}_verbal_only" in finals
         }
-        readings[reading] = part
+        part["ratio_interval"] = ratio_intervals(measured, bootstrap)
+        readings[point.name] = part
+    shown = {key: value for key, value in plain(study_plan).items() if key != "vary" or value is not None}
     results = {
-        "plan": plain(study_plan),
+        "plan": shown,
         "window": window,
         "paper": {**PAPER, "ratio_handcoded_over_verbal_only": PAPER_RATIO},
         "readings": readings,
@@ -330,6 +448,20 @@ def summarise(runs: Plan, study_plan: StudyPlan, *, bootstrap: int = 10_000) -> 
     if cannot:
         results["skipped"] = cannot
     return results
+
+
+def ratio_intervals(learners: dict[str, Any], bootstrap: int = 10_000) -> dict[str, Any]:
+    """Per kind, hand-coded / verbal-only with its 95 % paired-bootstrap interval, from the learners' per-seed
+    means (so that a study written before the interval existed gets it in a merge, from its own numbers)."""
+    return {
+        kind: paired_ratio(
+            np.array(learners[f"{kind}_handcoded"]["seeds"]),
+            np.array(learners[f"{kind}_verbal_only"]["seeds"]),
+            bootstrap,
+        )
+        for kind in ("tabular", "neural")
+        if f"{kind}_handcoded" in learners and f"{kind}_verbal_only" in learners
+    }
 
 
 def _read_results(source: Path) -> tuple[Path, dict[str, Any]]:
@@ -373,12 +505,15 @@ def merge(sources: Sequence[Path]) -> dict[str, Any]:
         for reading, part in results["readings"].items():
             if reading in readings:
                 raise ConfigError(str(file), "readings", f"{reading!r} is also in {readings[reading][0]}")
+            if "ratio_interval" not in part:
+                part = {**part, "ratio_interval": ratio_intervals(part["learners"])}
             readings[reading] = (file, part)
     known = list(READINGS)
     order = sorted(readings, key=lambda name: known.index(name) if name in known else len(known))
     learners = {name for _, results in found for name in results["plan"]["learners"]}
     every = list(LEARNERS)
     intervals = {results["plan"].get("checkpoint_every") for _, results in found}
+    varied = list(dict.fromkeys(text for _, results in found for text in results["plan"].get("vary") or ()))
     return {
         "plan": {
             "readings": order,
@@ -387,6 +522,7 @@ def merge(sources: Sequence[Path]) -> dict[str, Any]:
             "episodes": first["plan"]["episodes"],
             "checkpoint_every": intervals.pop() if len(intervals) == 1 else None,
             **{key: first["plan"][key] for key in ("domain", "experiments") if key in first["plan"]},
+            **({"vary": varied} if varied else {}),
         },
         "window": first["window"],
         "paper": first["paper"],
@@ -405,7 +541,10 @@ def write(results: dict[str, Any], out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
     write_json_atomic(out / "study.json", results)
     write_text_atomic(out / "study.md", markdown(results))
-    figure(results, out / "study.png")
+    if any("varied" not in part for part in results["readings"].values()):
+        figure(results, out / "study.png")
+    if sweeps(results):
+        sweep_figure(results, out / "sweep.png")
 
 
 def _quiz(results: dict[str, Any]) -> bool:
@@ -420,7 +559,7 @@ def markdown(results: dict[str, Any]) -> str:
     lines = [
         f"# The study{'' if quiz else ' of ' + study_plan['domain']}: "
         f"{len(study_plan['readings'])} readings x {len(study_plan['learners'])} learners (and the "
-        f"ceiling) x {len(study_plan['seeds'])} seeds x {study_plan['episodes']} episodes",
+        f"myopic imitation oracle) x {len(study_plan['seeds'])} seeds x {study_plan['episodes']} episodes",
         "",
         f"Mean reward over the last {window} episodes, 95 % interval over seeds; imitations per exchange; gains "
         "with 95 % paired-bootstrap intervals over seeds (the same seeds, so the same users, for every learner).",
@@ -433,7 +572,7 @@ def markdown(results: dict[str, Any]) -> str:
     for reading, part in results["readings"].items():
         for learner, gain in part["gains"].items():
             lines.append(
-                f"| {reading} | {learner} | {gain_text(gain.get('vs_verbal_only'))} | "
+                f"| {reading} | {_MARKS.get(learner, learner)} | {gain_text(gain.get('vs_verbal_only'))} | "
                 f"{gain_text(gain.get('vs_handcoded'))} |" + (" +27 % / +8 % |" if quiz else "")
             )
     implied = results["paper"]["ratio_handcoded_over_verbal_only"]
@@ -447,8 +586,16 @@ def markdown(results: dict[str, Any]) -> str:
     ]
     for reading, part in results["readings"].items():
         ratio = part["ratio_handcoded_over_verbal_only"]
-        cells = [f"{ratio[kind]:.2f}" if kind in ratio else "" for kind in ("tabular", "neural")]
+        spans = part.get("ratio_interval", {})
+        cells = [
+            (f"{ratio[kind]:.2f}" + (f" ({spans[kind]['interval'][0]:.2f} to {spans[kind]['interval'][1]:.2f})"
+                                     if spans.get(kind, {}).get("interval") else ""))
+            if kind in ratio else ""
+            for kind in ("tabular", "neural")
+        ]  # fmt: skip
         lines.append(f"| {reading} | {' | '.join(cells)} |")
+    lines += ["", "(95 % paired-bootstrap intervals over seeds.)"]
+    lines += _sweep_lines(results)
     first = next(iter(results["readings"].values()))["learners"]
     names = list(next(iter(first.values()))["components"])
     lines += [
@@ -463,7 +610,7 @@ def markdown(results: dict[str, Any]) -> str:
             spread = "(one seed)" if row["ci95"] is None else f"+- {row['ci95']:.2f}"
             parts = " | ".join(f"{row['components'][c]['mean']:+.2f}" for c in names)
             lines.append(
-                f"| {reading} | {learner} | {row['mean']:.2f} | {spread} | {row['imitation_rate']:.3f} | {parts} |"
+                f"| {reading} | {_MARKS.get(learner, learner)} | {row['mean']:.2f} | {spread} | {row['imitation_rate']:.3f} | {parts} |"
             )
     lines += ["", "## The readings", ""]
     for reading, part in results["readings"].items():
@@ -485,9 +632,93 @@ def markdown(results: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def sweeps(results: dict[str, Any]) -> dict[tuple[str, str], list[tuple[str, Any]]]:
+    """The varied points of a study, by reading and key, in their order: each point's name and value."""
+    found: dict[tuple[str, str], list[tuple[str, Any]]] = {}
+    for name, part in results["readings"].items():
+        varied = part.get("varied")
+        if varied is not None:
+            found.setdefault((varied["reading"], varied["key"]), []).append((name, varied["value"]))
+    return found
+
+
+def abscissa(value: Any) -> float | None:
+    """Where a varied value lies on a sweep's axis: a number as it is, a range [low, high] at its middle (the
+    range [c, c], every user at c, at c); None for what is no number."""
+    if isinstance(value, bool):
+        return None
+    if isinstance(value, int | float):
+        return float(value)
+    if (
+        isinstance(value, list)
+        and value
+        and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
+    ):
+        return float(np.mean(value))
+    return None
+
+
+def crossings(xs: Sequence[float], ys: Sequence[float]) -> list[float]:
+    """Where a piecewise-linear curve through the points crosses zero (a point on zero counts once)."""
+    found: list[float] = []
+    for (x0, y0), (x1, y1) in pairwise(zip(xs, ys, strict=True)):
+        if y0 == 0.0:
+            found.append(x0)
+        elif y0 * y1 < 0.0:
+            found.append(x0 + (x1 - x0) * y0 / (y0 - y1))
+    if ys and ys[-1] == 0.0:
+        found.append(xs[-1])
+    return found
+
+
+def _sweep_lines(results: dict[str, Any]) -> list[str]:
+    """study.md's part on the varied settings: per reading and key, each joint learner's and the oracle's gain
+    over hand-coded at each value, and where the curve of each learner's gains crosses zero."""
+    lines: list[str] = []
+    for (reading, key), found in sweeps(results).items():
+        marks = [
+            m for m in (*JOINT, CEILING[0]) if any(m in results["readings"][n]["gains"] for n, _ in found)
+        ]
+        lines += [
+            "",
+            f"## {reading}, {key} varied: gain over hand-coded",
+            "",
+            f"| {key} | " + " | ".join(_MARKS.get(m, m) for m in marks) + " |",
+            "|---|" + "---|" * len(marks),
+        ]
+        for name, value in found:
+            gains = results["readings"][name]["gains"]
+            cells = [gain_text(gains.get(m, {}).get("vs_handcoded")) for m in marks]
+            lines.append(f"| {json.dumps(value)} | " + " | ".join(cells) + " |")
+        where = []
+        for mark in marks:
+            points_ = [(abscissa(v), results["readings"][n]["gains"].get(mark, {}).get("vs_handcoded"))
+                       for n, v in found]  # fmt: skip
+            shown = [(x, g["value"]) for x, g in points_ if x is not None and g is not None]
+            if len(shown) < 2 or len(shown) < len(points_):
+                continue
+            shown.sort()
+            at = crossings([x for x, _ in shown], [y for _, y in shown])
+            where.append(
+                f"{_MARKS.get(mark, mark)}: "
+                + (", ".join(f"{x:.2f}" for x in at) if at else "does not cross zero in this range")
+            )
+        if where:
+            lines += [
+                "",
+                "Where the mean gain crosses zero (linear between the points): " + "; ".join(where) + ".",
+            ]
+    return lines
+
+
+_MARKS = {CEILING[0]: "myopic imitation oracle"}
+"""How the report names a learner where its key is not its name: the oracle's key, `ceiling`, is the name it had
+when the first studies were written (it bounds imitation, not reward: docs/study.md)."""
+
+
 def figure(results: dict[str, Any], path: Path, *, title: str | None = None) -> None:
     """`study.png`: per reading, each joint learner's gain over hand-coded gestures with its interval, and the
-    ceiling's; `title` replaces the one the plan gives."""
+    oracle's; `title` replaces the one the plan gives."""
     plt = pyplot()
     readings = list(results["readings"])
     marks = [*JOINT, "ceiling"]
@@ -512,7 +743,7 @@ def figure(results: dict[str, Any], path: Path, *, title: str | None = None) -> 
             low.append(gain["value"] - interval[0])
             high.append(interval[1] - gain["value"])
         color, marker = styles[mark]
-        label = "ceiling (oracle gestures)" if mark == "ceiling" else mark.replace("_", " ")
+        label = _MARKS.get(mark, mark.replace("_", " "))
         axes.errorbar(xs, ys, yerr=[low, high], fmt=marker, color=color, capsize=3, label=label, markersize=7)
     if _quiz(results):
         axes.axhline(
@@ -530,5 +761,45 @@ def figure(results: dict[str, Any], path: Path, *, title: str | None = None) -> 
     )
     axes.legend(fontsize=7, loc="best")
     axes.grid(alpha=0.3, axis="y")
+    figure_.tight_layout()
+    save_figure(figure_, path)
+
+
+def sweep_figure(results: dict[str, Any], path: Path) -> None:
+    """`sweep.png`: per reading and varied key, each joint learner's gain over hand-coded against the value,
+    with its 95 % interval as a band, and the myopic imitation oracle's."""
+    plt = pyplot()
+    found = sweeps(results)
+    colors = {"tabular_joint": "tab:red", "tabular_factored": "tab:orange", "neural_joint": "tab:purple",
+              CEILING[0]: "black"}  # fmt: skip
+    figure_, axes = plt.subplots(1, len(found), figsize=(5.0 * len(found), 4.0), dpi=120, squeeze=False)
+    for axis, ((reading, key), named) in zip(axes[0], found.items(), strict=True):
+        numeric = all(abscissa(value) is not None for _, value in named)
+        for mark, color in colors.items():
+            shown = []
+            for index, (name, value) in enumerate(named):
+                gain = results["readings"][name]["gains"].get(mark, {}).get("vs_handcoded")
+                if gain is not None:
+                    x = abscissa(value) if numeric else float(index)
+                    interval = gain["interval"] or [gain["value"], gain["value"]]
+                    shown.append((x, gain["value"], interval[0], interval[1]))
+            if not shown:
+                continue
+            shown.sort()
+            xs, ys, low, high = (list(column) for column in zip(*shown, strict=True))
+            axis.plot(xs, ys, marker="o", color=color, label=_MARKS.get(mark, mark.replace("_", " ")))
+            axis.fill_between(xs, low, high, color=color, alpha=0.15)
+        axis.axhline(0.0, color="grey", linewidth=0.8)
+        if not numeric:
+            axis.set_xticks(range(len(named)), [json.dumps(value) for _, value in named], fontsize=7)
+        axis.set_xlabel(key + (" (a range at its middle)" if numeric else ""), fontsize=8)
+        axis.set_ylabel("gain over hand-coded gestures (%)")
+        axis.set_title(f"{reading}: {key.rsplit('.', 1)[-1]} varied", fontsize=9)
+        axis.grid(alpha=0.3)
+        axis.legend(fontsize=7, loc="best")
+    seeds, episodes = len(results["plan"]["seeds"]), results["plan"]["episodes"]
+    figure_.suptitle(
+        f"Where learnt coordination wins ({seeds} seeds x {episodes} episodes, 95 % bands)", fontsize=9
+    )
     figure_.tight_layout()
     save_figure(figure_, path)
