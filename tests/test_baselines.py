@@ -4,14 +4,20 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
+import numpy as np
 import pytest
 
 from hmarl.domain.analysis import analyse, full_state
-from hmarl.domain.baselines import handcoded, verbal_only
+from hmarl.domain.baselines import gesture_file, handcoded, make_restriction, population_gestures, verbal_only
 from hmarl.domain.spec import Domain, JointAction, Subtask
-from hmarl.errors import DomainError
+from hmarl.envs.quiz import QuizEnv
+from hmarl.errors import ConfigError, DomainError
 from hmarl.paths import CONFIGS
+from hmarl.runs.config import load_experiment
+from hmarl.runs.factory import make_env
+from hmarl.sim.readings import Reading
 
 MAPPING = CONFIGS / "baselines" / "quiz_handcoded_gestures.yaml"
 
@@ -87,3 +93,50 @@ def test_a_mapping_with_an_unknown_verbal_action_is_refused(tmp_path: Path, quiz
     with pytest.raises(DomainError) as caught:
         handcoded(quiz, path)
     assert caught.value.key == "gestures.Juggle(Balls)" and "unknown verbal action" in caught.value.message
+
+
+def _chances(env: Any, users: int, seed: int) -> np.ndarray:
+    """Each verbal act's and gesture's chance of the +1, averaged over users of a stream of its own."""
+    rng = np.random.default_rng(seed)
+    total = np.zeros((len(env.domain.verbal), len(env.domain.nonverbal)))
+    for _ in range(users):
+        user = env.simulator.new_user(rng)
+        for verbal in range(len(env.domain.verbal)):
+            total[verbal] += env.simulator.imitation_chances(user, verbal)
+    return total / users
+
+
+@pytest.mark.parametrize("preferences", ["conventional", "individual"])
+def test_population_gestures_are_the_best_fixed_gesture_over_the_users(preferences: str) -> None:
+    """The fair baseline's gesture per verbal act is, on users it never saw, within sampling noise of the best
+    one fixed gesture; with users who share the file's convention it is the file."""
+    env = QuizEnv(reading=Reading(preferences=preferences))  # type: ignore[arg-type]
+    chosen = population_gestures(env)
+    assert chosen == population_gestures(env), "a fixed stream: the same gestures every time"
+    fresh = _chances(env, 1000, seed=7)
+    none = env.domain.none_gesture
+    for verbal, (gesture, allowed) in enumerate(zip(chosen, env.domain.gestures_with, strict=True)):
+        assert gesture in allowed and gesture != none
+        best = max(fresh[verbal, g] for g in allowed if g != none)
+        assert fresh[verbal, gesture] >= best - 0.03, env.domain.verbal[verbal].name
+    file = gesture_file(env.domain, CONFIGS / "baselines" / "quiz_handcoded_gestures.yaml")
+    agree = sum(a == b for a, b in zip(chosen, file, strict=True))
+    if preferences == "conventional":
+        assert agree == len(file)
+    else:
+        assert agree < len(file) // 2  # the users' own preferences are not the file's
+
+
+def test_population_gestures_refuse_a_copy_of_the_previous_gesture() -> None:
+    config = load_experiment(
+        CONFIGS / "experiments" / "quiz_handcoded.yaml",
+        overrides=[("agent.nonverbal", "population", "test"), ("env.reading.imitation", "previous", "test")],
+    )
+    with pytest.raises(ConfigError, match=r"agent\.nonverbal") as raised:
+        make_env_and_restriction(config)
+    assert "previous" in str(raised.value)
+
+
+def make_env_and_restriction(config: Any) -> Any:
+    env = make_env(config, seed=0)
+    return make_restriction(config, env)

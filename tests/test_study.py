@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from hmarl.cli import main
-from hmarl.experiments.study import CEILING, JOINT, PLAN, abscissa, crossings, experiment
+from hmarl.experiments.study import CEILING, JOINT, PLAN, POPULATION, abscissa, crossings, experiment
 from hmarl.files import write_json_atomic
 from hmarl.paths import ROOT
 from hmarl.runs.directory import read_episodes
@@ -136,7 +136,10 @@ def merges_into_the_study_of_both(
     other_seeds = tmp_path / "other_seeds.json"
     write_json_atomic(other_seeds, {**results, "plan": {**results["plan"], "seeds": [0, 1, 2]}})
     for sources, words in (
-        ([parts[0], reference], ["'previous' is also in", str(reference / "study.json")]),
+        (
+            [parts[0], reference],
+            ["also ran in", "merge each learner's runs once", str(reference / "study.json")],
+        ),
         ([parts[0], other_seeds], ["plan.seeds", str(other_seeds), "[0, 1, 2]"]),
         ([parts[0], tmp_path], ["holds no study.json", str(tmp_path)]),
         ([reference / PLAN], ["plan: missing", str(reference / PLAN)]),
@@ -286,3 +289,50 @@ def test_where_a_curve_crosses_zero() -> None:
     assert crossings([0.0, 1.0, 2.0], [1.0, 0.0, -1.0]) == [1.0]
     assert crossings([0.0, 1.0, 2.0], [1.0, -1.0, 1.0]) == [0.5, 1.5]
     assert abscissa([0.3, 0.3]) == 0.3 and abscissa(2) == 2.0 and abscissa("fixed") is None
+
+
+def test_the_population_baseline_and_a_merge_of_learners_of_one_reading(tmp_path: Path) -> None:
+    """Population-fixed gestures run where the +1 is for the reply and are skipped, saying why, where it is for a
+    copy; studies of different learners under the same readings merge into the study of all of them."""
+    common = ["--readings", "default,previous", "--seeds", "2", "--episodes", "80", "--workers", "1"]
+    studies = {}
+    for name, learners in (
+        ("joint", "tabular_joint,tabular_handcoded"),
+        ("population", "tabular_population"),
+        ("all", "tabular_joint,tabular_handcoded,tabular_population"),
+    ):
+        assert main(["study", *common, "--learners", learners, "--out", str(tmp_path / name)]) == 0
+        studies[name] = json.loads((tmp_path / name / "study.json").read_text(encoding="utf-8"))
+    together = studies["all"]["readings"]
+    assert set(together["default"]["learners"]) == {
+        "tabular_joint",
+        "tabular_handcoded",
+        POPULATION,
+        CEILING[0],
+    }
+    assert set(together["default"]["gains"]["tabular_joint"]) == {"vs_handcoded", "vs_population"}
+    assert set(together["default"]["gains"][POPULATION]) == {"vs_handcoded"}
+    assert POPULATION not in together["previous"]["learners"]
+    assert "previous gesture" in together["previous"]["skipped"][POPULATION]
+    assert "Not run: population-fixed gestures" in (tmp_path / "all" / "study.md").read_text(encoding="utf-8")
+    merged = tmp_path / "merged"
+    assert (
+        main(
+            ["study", "--merge", str(tmp_path / "joint"), str(tmp_path / "population"), "--out", str(merged)]
+        )
+        == 0
+    )
+    assert json.loads((merged / "study.json").read_text(encoding="utf-8"))["readings"] == together
+    assert (
+        main(
+            [
+                "study",
+                "--merge",
+                str(tmp_path / "joint"),
+                str(tmp_path / "all"),
+                "--out",
+                str(tmp_path / "m2"),
+            ]
+        )
+        == 2
+    )

@@ -17,6 +17,11 @@ Beyond the paper, a reading's ceiling (`hmarl study`):
   (whose table does not hold gestures), the gesture is the oracle's (`perform`). It is myopic (it does not plan
   which gesture the user will make next), so it bounds what gestures can earn per exchange, not what a policy
   could ever earn.
+
+And a fair baseline that does not adapt (`agent.nonverbal: population`): with each verbal action, the one gesture
+most likely to earn the +1 over the simulator's whole population of users, the same for every user
+(`population_gestures`). It knows the convention users share, as the hand-coded file claims to, and nothing of
+the user in front of it, so a learner's gain over it is what adapting to a user is worth.
 """
 
 from __future__ import annotations
@@ -24,6 +29,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
+
+import numpy as np
 
 from hmarl.domain.spec import AllowedActions, Domain, JointAction, Subtask
 from hmarl.errors import ConfigError, combine
@@ -133,6 +140,33 @@ class OracleGestures:
         return self.none_gesture if self.none_gesture in gestures else gestures[0]
 
 
+POPULATION_USERS = 2000
+"""Users drawn to estimate the population's chances (`population_gestures`)."""
+POPULATION_STREAM = np.random.SeedSequence(0, spawn_key=(1000,))
+"""Where they come from: a stream of its own, apart from every run's (`hmarl.seeding`), so that every run and
+every seed has the same fixed gestures."""
+
+
+def population_gestures(env: Any, *, users: int = POPULATION_USERS) -> tuple[int, ...]:
+    """For each verbal action, the gesture the domain allows with it whose chance of the +1 for imitating, averaged
+    over `users` users the simulator draws (`imitation_chances`, the user's reply), is highest; no gesture where
+    none has a chance. A Monte Carlo estimate on a fixed stream: every call gives the same gestures."""
+    simulator, domain = env.simulator, env.domain
+    rng = np.random.default_rng(POPULATION_STREAM)
+    total = np.zeros((len(domain.verbal), len(domain.nonverbal)))
+    for _ in range(users):
+        user = simulator.new_user(rng)
+        for verbal in range(len(domain.verbal)):
+            total[verbal] += simulator.imitation_chances(user, verbal)
+    none = domain.none_gesture
+    chosen = []
+    for verbal, allowed in enumerate(domain.gestures_with):
+        made = [g for g in allowed if g != none]
+        best = max(made, key=lambda g: total[verbal, g], default=none)
+        chosen.append(best if best != none and total[verbal, best] > 0.0 else none)
+    return tuple(chosen)
+
+
 def verbal_only(domain: Domain) -> GestureRestriction:
     return GestureRestriction("verbal_only", (domain.none_gesture,) * len(domain.verbal), domain.none_gesture)
 
@@ -193,4 +227,15 @@ def make_restriction(config: Chosen, env: Any) -> Restriction | None:
                 "'oracle' needs a simulated user that says what it would do (a person cannot be an oracle)",
             )
         return OracleGestures(env)
+    if config.agent.nonverbal == "population":
+        if not hasattr(getattr(env, "simulator", None), "imitation_chances"):
+            raise ConfigError(config.file, "agent.nonverbal",
+                              "'population' needs a simulator whose users it can draw (a person is no population)")  # fmt: skip
+        if getattr(env, "imitation", "reply") != "reply":
+            raise ConfigError(
+                config.file, "agent.nonverbal", "'population' is computed for the +1 of the user's reply "
+                f"(env.reading.imitation: reply), not {env.imitation!r}: a copy of the previous gesture depends "
+                "on the dialogue, not on the verbal act alone",
+            )  # fmt: skip
+        return GestureRestriction("population", population_gestures(env), domain.none_gesture)
     return None

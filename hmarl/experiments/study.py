@@ -44,7 +44,6 @@ from hmarl.experiments.report import gain_text, pyplot, save_figure
 from hmarl.experiments.reproduce import PAPER
 from hmarl.experiments.stats import (
     WINDOW,
-    final_means,
     imitation_rate,
     learner_summary,
     paired_gain,
@@ -61,6 +60,7 @@ LEARNERS: dict[str, tuple[str, dict[str, Any]]] = {
     "tabular_factored": ("factored_tabular.yaml", {}),
     "tabular_verbal_only": ("verbal_only.yaml", {}),
     "tabular_handcoded": ("handcoded.yaml", {}),
+    "tabular_population": ("handcoded.yaml", {"agent.nonverbal": "population"}),
     "neural_joint": ("joint_neural.yaml", {}),
     "neural_verbal_only": ("verbal_only_neural.yaml", {}),
     "neural_handcoded": ("handcoded_neural.yaml", {}),
@@ -72,6 +72,10 @@ CEILING = ("ceiling", "handcoded.yaml", {"agent.nonverbal": "oracle"})
 """The reading's myopic imitation oracle, run with every reading: the tabular verbal learner with the gesture the
 user is likeliest to imitate at each exchange. Its key, `ceiling`, is the name it had when the first studies were
 written; it bounds imitation, not reward."""
+POPULATION = "tabular_population"
+"""The fair fixed baseline: the table's verbal learner with, for each verbal act, the one gesture most likely to
+be imitated over the simulator's population (`agent.nonverbal: population`); it knows the users' shared
+convention and nothing of the user in front of it."""
 JOINT = {"tabular_joint": "tabular", "tabular_factored": "tabular", "neural_joint": "neural"}
 """The joint learners, and the kind whose baselines each is measured against."""
 PAPER_RATIO = (100.0 + PAPER["gain_vs_verbal_only"]) / (100.0 + PAPER["gain_vs_handcoded"])
@@ -201,6 +205,15 @@ class StudyClock:
             self.last = time.perf_counter()
 
 
+def cannot_run(reading: str, learner: str) -> str | None:
+    """Why a learner has no runs under a reading (None: it has): the population-fixed gestures are computed for
+    the +1 of the user's reply, not for a copy of the previous gesture, which depends on the dialogue."""
+    settings = LEARNERS.get(learner, ("", {}))[1]
+    if settings.get("agent.nonverbal") == "population" and READINGS[reading].reading.imitation != "reply":
+        return "population-fixed gestures are computed for the +1 of the user's reply, not of a copy of the previous gesture"
+    return None
+
+
 def experiment_file(learner: str, *, domain: str = "quiz", experiments: str | None = None) -> Path:
     """The experiment file of one of `LEARNERS` (or the oracle, `ceiling`) for `domain`."""
     file = CEILING[1] if learner == CEILING[0] else LEARNERS[learner][0]
@@ -290,6 +303,8 @@ def _check_points(study_plan: StudyPlan) -> None:
 
     for point in points(study_plan):
         for learner in study_plan.every():
+            if cannot_run(point.reading, learner) is not None:
+                continue
             try:
                 config = experiment(point.reading, learner, point=point, domain=study_plan.domain,
                                     experiments=study_plan.experiments)  # fmt: skip
@@ -351,6 +366,7 @@ def runs_of(study_plan: StudyPlan, out: Path) -> Plan:
         )
         for learner in order
         for point in points(study_plan)
+        if cannot_run(point.reading, learner) is None
     )
     return Plan(out / "runs", learners, study_plan.seeds, study_plan.episodes)
 
@@ -400,7 +416,6 @@ def summarise(runs: Plan, study_plan: StudyPlan, *, bootstrap: int = 10_000) -> 
     readings: dict[str, Any] = {}
     for point in points(study_plan):
         reading = point.reading
-        finals: dict[str, np.ndarray] = {}
         part: dict[str, Any] = {
             "text": READINGS[reading].text,
             "settings": {**READINGS[reading].described(), **point.settings()},
@@ -410,32 +425,15 @@ def summarise(runs: Plan, study_plan: StudyPlan, *, bootstrap: int = 10_000) -> 
             part["text"] += f"; {point.key} = {json.dumps(point.value)}"
         measured: dict[str, Any] = {}
         for learner in study_plan.every():
+            why = cannot_run(reading, learner)
+            if why is not None:
+                part.setdefault("skipped", {})[learner] = why
+                continue
             curves = runs.curves(label(point.name, learner))
-            finals[learner] = final_means(curves, window)
             summary = learner_summary(curves, window)
             measured[learner] = {**summary, "imitation_rate": imitation_rate(curves, window)}
         part["learners"] = measured
-        gains: dict[str, Any] = {}
-        for joint, kind in JOINT.items():
-            if joint not in finals:
-                continue
-            for baseline in ("verbal_only", "handcoded"):
-                other = f"{kind}_{baseline}"
-                if other in finals:
-                    gains.setdefault(joint, {})[f"vs_{baseline}"] = paired_gain(
-                        finals[joint], finals[other], bootstrap
-                    )
-        if "tabular_handcoded" in finals:
-            gains["ceiling"] = {
-                "vs_handcoded": paired_gain(finals["ceiling"], finals["tabular_handcoded"], bootstrap)
-            }
-        part["gains"] = gains
-        part["ratio_handcoded_over_verbal_only"] = {
-            kind: float(finals[f"{kind}_handcoded"].mean() / finals[f"{kind}_verbal_only"].mean())
-            for kind in ("tabular", "neural")
-            if f"{kind}_handcoded" in finals and f"{kind}_verbal_only" in finals
-        }
-        part["ratio_interval"] = ratio_intervals(measured, bootstrap)
+        part.update(compared(measured, bootstrap))
         readings[point.name] = part
     shown = {key: value for key, value in plain(study_plan).items() if key != "vary" or value is not None}
     results = {
@@ -448,6 +446,39 @@ def summarise(runs: Plan, study_plan: StudyPlan, *, bootstrap: int = 10_000) -> 
     if cannot:
         results["skipped"] = cannot
     return results
+
+
+def compared(learners: dict[str, Any], bootstrap: int = 10_000) -> dict[str, Any]:
+    """A reading's comparisons from its learners' per-seed means (`learner_summary`'s `seeds`, the same numbers
+    the runs give, so a merge of parts computes what one study would): each joint learner's gains over the
+    baselines of its kind, the oracle's and the population-fixed gestures' over hand-coded, the ratio
+    hand-coded / verbal-only and its interval."""
+    finals = {name: np.array(row["seeds"]) for name, row in learners.items()}
+    gains: dict[str, Any] = {}
+    for joint, kind in JOINT.items():
+        if joint not in finals:
+            continue
+        for baseline in ("verbal_only", "handcoded", "population"):
+            other = f"{kind}_{baseline}"
+            if other in finals:
+                gains.setdefault(joint, {})[f"vs_{baseline}"] = paired_gain(
+                    finals[joint], finals[other], bootstrap
+                )
+    for other in (CEILING[0], POPULATION):
+        if other in finals and "tabular_handcoded" in finals:
+            gains[other] = {
+                "vs_handcoded": paired_gain(finals[other], finals["tabular_handcoded"], bootstrap)
+            }
+    ratio = {
+        kind: float(finals[f"{kind}_handcoded"].mean() / finals[f"{kind}_verbal_only"].mean())
+        for kind in ("tabular", "neural")
+        if f"{kind}_handcoded" in finals and f"{kind}_verbal_only" in finals
+    }
+    return {
+        "gains": gains,
+        "ratio_handcoded_over_verbal_only": ratio,
+        "ratio_interval": ratio_intervals(learners, bootstrap),
+    }
 
 
 def ratio_intervals(learners: dict[str, Any], bootstrap: int = 10_000) -> dict[str, Any]:
@@ -484,10 +515,38 @@ def _read_results(source: Path) -> tuple[Path, dict[str, Any]]:
     return file, results
 
 
+def _joined(earlier: tuple[Path, Any], later: tuple[Path, Any]) -> Any:
+    """One reading of two studies that ran different learners under it (the same reading, the same seeds): their
+    learners together, and every comparison computed anew from the per-seed means, as one study would. A learner
+    both ran (the oracle, which runs with every study) must have the same numbers in both."""
+    (first_file, first), (file, part) = earlier, later
+    for key in ("text", "settings", "varied"):
+        if first.get(key) != part.get(key):
+            raise ConfigError(str(file), f"readings.{key}", f"{part.get(key)!r} differs from {first.get(key)!r} "
+                              f"in {first_file}: not the same reading")  # fmt: skip
+    for name in sorted(set(first["learners"]) & set(part["learners"])):  # the oracle runs with every study
+        if name != CEILING[0]:
+            raise ConfigError(str(file), "readings", f"{name} under {part['text']!r} also ran in {first_file}: "
+                              "merge each learner's runs once")  # fmt: skip
+        if first["learners"][name] != part["learners"][name]:
+            raise ConfigError(str(file), f"readings.learners.{name}", f"differs from its runs in {first_file}: "
+                              "a learner run twice must give the same numbers (the same seeds)")  # fmt: skip
+    every = [*LEARNERS, CEILING[0]]
+    learners = {**first["learners"], **part["learners"]}
+    learners = {
+        name: learners[name]
+        for name in sorted(learners, key=lambda n: every.index(n) if n in every else len(every))
+    }
+    joined = {key: value for key, value in first.items() if key in ("text", "settings", "varied")}
+    skipped = {**first.get("skipped", {}), **part.get("skipped", {})}
+    return {**joined, "learners": learners, **compared(learners), **({"skipped": skipped} if skipped else {})}
+
+
 def merge(sources: Sequence[Path]) -> dict[str, Any]:
     """One study's results from finished studies (each a study directory or its study.json), every reading from
-    exactly one of them: the results a study of all their readings gives (each reading's numbers depend only on
-    its own runs), except `wall_seconds`, their sum. Their seeds, episodes and window must agree."""
+    one of them, or from several that ran different learners under it (`_joined`): the results a study of all
+    their readings and learners gives (each reading's numbers depend only on its own runs), except
+    `wall_seconds`, their sum. Their seeds, episodes and window must agree."""
     if not sources:
         raise ConfigError("command line", "--merge", "name at least one study")
     found = [_read_results(source) for source in sources]
@@ -504,8 +563,8 @@ def merge(sources: Sequence[Path]) -> dict[str, Any]:
                 raise ConfigError(str(file), key, f"{value!r} differs from {expected!r} in {first_file}")
         for reading, part in results["readings"].items():
             if reading in readings:
-                raise ConfigError(str(file), "readings", f"{reading!r} is also in {readings[reading][0]}")
-            if "ratio_interval" not in part:
+                part = _joined(readings[reading], (file, part))
+            elif "ratio_interval" not in part:
                 part = {**part, "ratio_interval": ratio_intervals(part["learners"])}
             readings[reading] = (file, part)
     known = list(READINGS)
@@ -556,6 +615,10 @@ def markdown(results: dict[str, Any]) -> str:
     study_plan, window = results["plan"], results["window"]
     quiz = _quiz(results)
     paper = (" paper |", "---|") if quiz else ("", "")
+    population = any(
+        "vs_population" in g for part in results["readings"].values() for g in part["gains"].values()
+    )
+    fair = (" over population-fixed |", "---|") if population else ("", "")
     lines = [
         f"# The study{'' if quiz else ' of ' + study_plan['domain']}: "
         f"{len(study_plan['readings'])} readings x {len(study_plan['learners'])} learners (and the "
@@ -566,14 +629,16 @@ def markdown(results: dict[str, Any]) -> str:
         "",
         "## Gains of learnt coordination",
         "",
-        "| reading | learner | over verbal-only | over hand-coded |" + paper[0],
-        "|---|---|---|---|" + paper[1],
+        "| reading | learner | over verbal-only | over hand-coded |" + fair[0] + paper[0],
+        "|---|---|---|---|" + fair[1] + paper[1],
     ]
     for reading, part in results["readings"].items():
         for learner, gain in part["gains"].items():
             lines.append(
                 f"| {reading} | {_MARKS.get(learner, learner)} | {gain_text(gain.get('vs_verbal_only'))} | "
-                f"{gain_text(gain.get('vs_handcoded'))} |" + (" +27 % / +8 % |" if quiz else "")
+                f"{gain_text(gain.get('vs_handcoded'))} |"
+                + (f" {gain_text(gain.get('vs_population'))} |" if fair[0] else "")
+                + (" +27 % / +8 % |" if quiz else "")
             )
     implied = results["paper"]["ratio_handcoded_over_verbal_only"]
     lines += [
@@ -615,7 +680,10 @@ def markdown(results: dict[str, Any]) -> str:
     lines += ["", "## The readings", ""]
     for reading, part in results["readings"].items():
         settings = ", ".join(f"{k.removeprefix('env.')}={v}" for k, v in part["settings"].items())
-        lines.append(f"- `{reading}`: {part['text']} ({settings}).")
+        not_run = "".join(
+            f" Not run: {_MARKS.get(n, n)} ({why})." for n, why in part.get("skipped", {}).items()
+        )
+        lines.append(f"- `{reading}`: {part['text']} ({settings}).{not_run}")
     for kind, found in results.get("skipped", {}).items():
         lines += [
             "",
@@ -711,7 +779,7 @@ def _sweep_lines(results: dict[str, Any]) -> list[str]:
     return lines
 
 
-_MARKS = {CEILING[0]: "myopic imitation oracle"}
+_MARKS = {CEILING[0]: "myopic imitation oracle", POPULATION: "population-fixed gestures"}
 """How the report names a learner where its key is not its name: the oracle's key, `ceiling`, is the name it had
 when the first studies were written (it bounds imitation, not reward: docs/study.md)."""
 
@@ -721,12 +789,13 @@ def figure(results: dict[str, Any], path: Path, *, title: str | None = None) -> 
     oracle's; `title` replaces the one the plan gives."""
     plt = pyplot()
     readings = list(results["readings"])
-    marks = [*JOINT, "ceiling"]
+    marks = [*JOINT, "ceiling", POPULATION]
     styles = {
         "tabular_joint": ("tab:red", "x"),
         "tabular_factored": ("tab:orange", "s"),
         "neural_joint": ("tab:purple", "o"),
         "ceiling": ("black", "_"),
+        POPULATION: ("tab:blue", "D"),
     }
     figure_, axes = plt.subplots(figsize=(max(6.0, 1.6 * len(readings) + 2), 4.5), dpi=120)
     shown = [m for m in marks if any(m in results["readings"][r]["gains"] for r in readings)]

@@ -32,7 +32,7 @@ from hmarl.reader import Reader, Settings, setting
 from hmarl.sim.readings import Reading, UserMode
 from hmarl.yamlio import StrictLoader, load_yaml
 
-NonverbalMode = Literal["joint", "verbal_only", "handcoded", "oracle"]
+NonverbalMode = Literal["joint", "verbal_only", "handcoded", "oracle", "population"]
 LearnerKind = Literal["tabular", "neural"]
 
 
@@ -60,7 +60,9 @@ class AgentConfig(Settings):
     """Which learner: the tabular reference or the neural variant, configured by the group of that name."""
     nonverbal: NonverbalMode = "joint"
     """`joint` learns gestures; `verbal_only` never gestures; `handcoded` takes them from `handcoded`; `oracle`
-    takes the gesture most likely to be imitated from the simulated user (a reading's ceiling, `hmarl.domain.baselines`)."""
+    takes the gesture most likely to be imitated from the simulated user (a reading's myopic imitation oracle);
+    `population` the one gesture per verbal act most likely to be imitated over the simulator's users, the same
+    for every user (a fair baseline that does not adapt; `hmarl.domain.baselines`)."""
     handcoded: Path | None = None
     """The verbal-action-to-gesture mapping file of the hand-coded baseline."""
     tabular: TabularConfig = field(default_factory=TabularConfig)
