@@ -14,7 +14,16 @@ import numpy as np
 import pytest
 
 from hmarl.cli import main
-from hmarl.experiments.study import CEILING, JOINT, PLAN, POPULATION, abscissa, crossings, experiment
+from hmarl.experiments.study import (
+    CEILING,
+    JOINT,
+    PLAN,
+    POPULATION,
+    abscissa,
+    crossings,
+    experiment,
+    main_effects,
+)
 from hmarl.files import write_json_atomic
 from hmarl.paths import ROOT
 from hmarl.runs.directory import read_episodes
@@ -241,7 +250,8 @@ def test_a_study_varies_a_setting_over_a_list_of_values(tmp_path: Path) -> None:
     assert list(results["readings"]) == ["default~conformity0", "default~conformity1"]
     for index, part in enumerate(results["readings"].values()):
         value = [index, index]
-        assert part["varied"] == {"reading": "default", "key": SWEEP.split("=")[0], "value": value}
+        key = SWEEP.split("=")[0]
+        assert part["varied"] == {"reading": "default", "settings": {key: value}, "key": key, "value": value}
         assert part["settings"]["env.sim_settings.users.conformity"] == value
         assert set(part["gains"]) == {"tabular_joint", CEILING[0]}
     runs = out / "runs"
@@ -336,3 +346,38 @@ def test_the_population_baseline_and_a_merge_of_learners_of_one_reading(tmp_path
         )
         == 2
     )
+
+
+def test_a_grid_crosses_the_varied_settings_and_reports_main_effects(tmp_path: Path) -> None:
+    out = tmp_path / "grid"
+    args = ["--readings", "default", "--learners", "tabular_joint,tabular_handcoded", "--seeds", "2"]
+    vary = ["--vary", "env.reading.imitation=[reply, previous]", "--vary", "env.users=[fixed, per_episode]"]
+    assert (
+        main(["study", *args, "--episodes", "40", "--workers", "1", "--grid", *vary, "--out", str(out)]) == 0
+    )
+    results = json.loads((out / "study.json").read_text(encoding="utf-8"))
+    assert list(results["readings"]) == [
+        "default~imitation0~users0", "default~imitation0~users1", "default~imitation1~users0",
+        "default~imitation1~users1",
+    ]  # fmt: skip
+    cell = results["readings"]["default~imitation1~users0"]
+    assert cell["varied"] == {
+        "reading": "default",
+        "settings": {"env.reading.imitation": "previous", "env.users": "fixed"},
+    }
+    assert (
+        cell["settings"]["env.reading.imitation"] == "previous" and cell["settings"]["env.users"] == "fixed"
+    )
+    text = (out / "study.md").read_text(encoding="utf-8")
+    assert "a factorial of env.reading.imitation x env.users" in text and "Main effects" in text
+    assert results["plan"]["grid"] is True
+
+
+def test_main_effects_average_the_other_factors() -> None:
+    cells = [
+        ({"a": 0, "b": "x"}, 1.0),
+        ({"a": 0, "b": "y"}, 3.0),
+        ({"a": 1, "b": "x"}, 5.0),
+        ({"a": 1, "b": "y"}, 11.0),
+    ]
+    assert main_effects(cells) == {"a": [(0, 2.0), (1, 8.0)], "b": [("x", 3.0), ("y", 7.0)]}

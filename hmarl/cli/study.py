@@ -62,6 +62,10 @@ def add(commands: Commands) -> None:
         "'env.sim_settings.users.conformity=[[0, 0], [0.5, 0.5], [1, 1]]'; writes DIR/sweep.png and says where "
         "each gain crosses zero",
     )  # fmt: skip
+    study.add_argument(
+        "--grid", action="store_true", help="with --vary: run every combination of the values (a factorial), "
+        "and report each factor's main effect on the gains",
+    )  # fmt: skip
     study.add_argument("--seeds", type=int, metavar="K", default=10, help="seeds per reading and learner")
     study.add_argument("--episodes", type=int, metavar="N", default=10_000, help="episodes per run")
     study.add_argument(
@@ -109,6 +113,7 @@ def run(args: argparse.Namespace) -> int:
             domain=args.domain,
             experiments=args.experiments,
             vary=args.vary,
+            grid=args.grid,
         )
         out = Path(args.out or directory.stamped("study"))
     runs = runs_of(chosen, out)

@@ -29,7 +29,7 @@ import json
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from itertools import pairwise
+from itertools import pairwise, product
 from pathlib import Path
 from typing import Any
 
@@ -102,6 +102,8 @@ class StudyPlan(Settings):
     vary: tuple[str, ...] | None = None
     """Settings varied over lists of values, each `KEY=[V1, V2, ...]` (an experiment's dotted key, as `--set`
     takes it): every reading is run at each value of each, one setting varied at a time (`points`)."""
+    grid: bool | None = None
+    """With `vary`: every combination of the values instead (a factorial)."""
 
     def check(self) -> None:
         for kind, names, known in (
@@ -116,6 +118,8 @@ class StudyPlan(Settings):
         if list(self.seeds) != list(range(len(self.seeds))) or not self.seeds:
             raise ValueError(f"expected seeds 0..K-1, got {list(self.seeds)!r}")
         variations(self.vary or ())
+        if self.grid and not self.vary:
+            raise ValueError("a grid crosses the --vary settings: give at least one")
 
     def every(self) -> tuple[str, ...]:
         """The planned learners and the myopic imitation oracle."""
@@ -124,17 +128,24 @@ class StudyPlan(Settings):
 
 @dataclass(frozen=True)
 class Point:
-    """What a study runs every learner under: a reading, or a reading with one setting at one value."""
+    """What a study runs every learner under: a reading, or a reading with some settings at given values."""
 
     name: str
-    """The point's name in study.json and its runs' labels: the reading's, or `{reading}~{setting}{i}`."""
+    """The point's name in study.json and its runs' labels: the reading's, or `{reading}~{setting}{i}...`."""
     reading: str
-    key: str | None = None
-    """The dotted key varied (None: the reading as it is)."""
-    value: Any = None
+    varied: tuple[tuple[str, Any], ...] = ()
+    """The dotted keys set and their values (none: the reading as it is)."""
 
     def settings(self) -> dict[str, Any]:
-        return {} if self.key is None else {self.key: self.value}
+        return dict(self.varied)
+
+    def shown(self) -> str:
+        return "; ".join(f"{key} = {json.dumps(value)}" for key, value in self.varied)
+
+    def described(self) -> dict[str, Any]:
+        """study.json's `varied`: the reading and the settings, and with one setting its key and value."""
+        single = {"key": self.varied[0][0], "value": self.varied[0][1]} if len(self.varied) == 1 else {}
+        return {"reading": self.reading, "settings": self.settings(), **single}
 
 
 def variations(vary: Sequence[str]) -> list[tuple[str, list[Any]]]:
@@ -158,7 +169,8 @@ def variations(vary: Sequence[str]) -> list[tuple[str, list[Any]]]:
 
 def points(study_plan: StudyPlan) -> list[Point]:
     """The study's points: each reading as it is, or, with `vary`, each reading at each value of each varied
-    setting, the others as the reading has them (6 + 3 points for 6 and 3 values, not a grid of 18)."""
+    setting, the others as the reading has them (6 + 3 points for 6 and 3 values, not a grid of 18), or with
+    `grid` at every combination of the values (a factorial: 2 x 2 x 2 points for three settings of two)."""
     varied = variations(study_plan.vary or ())
     if not varied:
         return [Point(reading, reading) for reading in study_plan.readings]
@@ -167,8 +179,18 @@ def points(study_plan: StudyPlan) -> list[Point]:
         tail if tails.count(tail) == 1 else key.replace(".", "_")
         for (key, _), tail in zip(varied, tails, strict=True)
     ]
+    if study_plan.grid:
+        return [
+            Point(
+                reading + "".join(f"~{name}{index}" for name, (index, _) in zip(names, cell, strict=True)),
+                reading,
+                tuple((key, value) for (key, _), (_, value) in zip(varied, cell, strict=True)),
+            )
+            for reading in study_plan.readings
+            for cell in product(*(list(enumerate(values)) for _, values in varied))
+        ]
     return [
-        Point(f"{reading}~{name}{index}", reading, key, value)
+        Point(f"{reading}~{name}{index}", reading, ((key, value),))
         for reading in study_plan.readings
         for (key, values), name in zip(varied, names, strict=True)
         for index, value in enumerate(values)
@@ -205,11 +227,12 @@ class StudyClock:
             self.last = time.perf_counter()
 
 
-def cannot_run(reading: str, learner: str) -> str | None:
-    """Why a learner has no runs under a reading (None: it has): the population-fixed gestures are computed for
-    the +1 of the user's reply, not for a copy of the previous gesture, which depends on the dialogue."""
+def cannot_run(point: Point, learner: str) -> str | None:
+    """Why a learner has no runs at a point (None: it has): the population-fixed gestures are computed for the +1
+    of the user's reply, not for a copy of the previous gesture, which depends on the dialogue."""
     settings = LEARNERS.get(learner, ("", {}))[1]
-    if settings.get("agent.nonverbal") == "population" and READINGS[reading].reading.imitation != "reply":
+    imitation = point.settings().get("env.reading.imitation", READINGS[point.reading].reading.imitation)
+    if settings.get("agent.nonverbal") == "population" and imitation != "reply":
         return "population-fixed gestures are computed for the +1 of the user's reply, not of a copy of the previous gesture"
     return None
 
@@ -248,6 +271,7 @@ def plan(
     domain: str = "quiz",
     experiments: str | None = None,
     vary: Sequence[str] | None = None,
+    grid: bool = False,
 ) -> StudyPlan:
     """A study's plan, every name checked: the readings and learners (default: all that `domain` can run, its
     experiment files in `experiments`), seeds 0..K-1, and the settings varied (each value checked as the
@@ -278,7 +302,7 @@ def plan(
     if checkpoint_every is not None and checkpoint_every < 1:
         raise ConfigError("command line", "--checkpoint-every", f"must be at least 1, got {checkpoint_every}")
     try:
-        StudyPlan(vary=tuple(vary) if vary else None)
+        StudyPlan(vary=tuple(vary) if vary else None, grid=grid or None)
     except ValueError as error:
         raise ConfigError("command line", "--vary", str(error)) from None
     chosen = StudyPlan(
@@ -290,6 +314,7 @@ def plan(
         domain,
         experiments,
         tuple(vary) if vary else None,
+        grid or None,
     )
     if vary:
         _check_points(chosen)
@@ -303,14 +328,14 @@ def _check_points(study_plan: StudyPlan) -> None:
 
     for point in points(study_plan):
         for learner in study_plan.every():
-            if cannot_run(point.reading, learner) is not None:
+            if cannot_run(point, learner) is not None:
                 continue
             try:
                 config = experiment(point.reading, learner, point=point, domain=study_plan.domain,
                                     experiments=study_plan.experiments)  # fmt: skip
                 make_env(config, seed=0)
             except DomainError as error:
-                shown = f"{point.key}={json.dumps(point.value)} ({learner})"
+                shown = f"{', '.join(f'{k}={json.dumps(v)}' for k, v in point.varied)} ({learner})"
                 raise combine(
                     [
                         ConfigError("command line", "--vary", f"{shown}: {m.key}: {m.message}")
@@ -361,12 +386,12 @@ def runs_of(study_plan: StudyPlan, out: Path) -> Plan:
                 checkpoint_every=study_plan.checkpoint_every,
                 domain=study_plan.domain,
                 experiments=study_plan.experiments,
-                point=point if point.key is not None else None,
+                point=point if point.varied else None,
             ),
         )
         for learner in order
         for point in points(study_plan)
-        if cannot_run(point.reading, learner) is None
+        if cannot_run(point, learner) is None
     )
     return Plan(out / "runs", learners, study_plan.seeds, study_plan.episodes)
 
@@ -420,12 +445,12 @@ def summarise(runs: Plan, study_plan: StudyPlan, *, bootstrap: int = 10_000) -> 
             "text": READINGS[reading].text,
             "settings": {**READINGS[reading].described(), **point.settings()},
         }
-        if point.key is not None:
-            part["varied"] = {"reading": reading, "key": point.key, "value": point.value}
-            part["text"] += f"; {point.key} = {json.dumps(point.value)}"
+        if point.varied:
+            part["varied"] = point.described()
+            part["text"] += f"; {point.shown()}"
         measured: dict[str, Any] = {}
         for learner in study_plan.every():
-            why = cannot_run(reading, learner)
+            why = cannot_run(point, learner)
             if why is not None:
                 part.setdefault("skipped", {})[learner] = why
                 continue
@@ -435,7 +460,7 @@ def summarise(runs: Plan, study_plan: StudyPlan, *, bootstrap: int = 10_000) -> 
         part["learners"] = measured
         part.update(compared(measured, bootstrap))
         readings[point.name] = part
-    shown = {key: value for key, value in plain(study_plan).items() if key != "vary" or value is not None}
+    shown = {key: value for key, value in plain(study_plan).items() if key not in ("vary", "grid") or value}
     results = {
         "plan": shown,
         "window": window,
@@ -600,7 +625,7 @@ def write(results: dict[str, Any], out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
     write_json_atomic(out / "study.json", results)
     write_text_atomic(out / "study.md", markdown(results))
-    if any("varied" not in part for part in results["readings"].values()):
+    if any("key" not in part.get("varied", {}) for part in results["readings"].values()):
         figure(results, out / "study.png")
     if sweeps(results):
         sweep_figure(results, out / "sweep.png")
@@ -661,6 +686,7 @@ def markdown(results: dict[str, Any]) -> str:
         lines.append(f"| {reading} | {' | '.join(cells)} |")
     lines += ["", "(95 % paired-bootstrap intervals over seeds.)"]
     lines += _sweep_lines(results)
+    lines += _factorial_lines(results)
     first = next(iter(results["readings"].values()))["learners"]
     names = list(next(iter(first.values()))["components"])
     lines += [
@@ -705,7 +731,7 @@ def sweeps(results: dict[str, Any]) -> dict[tuple[str, str], list[tuple[str, Any
     found: dict[tuple[str, str], list[tuple[str, Any]]] = {}
     for name, part in results["readings"].items():
         varied = part.get("varied")
-        if varied is not None:
+        if varied is not None and "key" in varied:
             found.setdefault((varied["reading"], varied["key"]), []).append((name, varied["value"]))
     return found
 
@@ -776,6 +802,71 @@ def _sweep_lines(results: dict[str, Any]) -> list[str]:
                 "",
                 "Where the mean gain crosses zero (linear between the points): " + "; ".join(where) + ".",
             ]
+    return lines
+
+
+def factorials(
+    results: dict[str, Any],
+) -> dict[tuple[str, tuple[str, ...]], list[tuple[str, dict[str, Any]]]]:
+    """The cells of a study's grids, by reading and the keys crossed, in their order: each cell's name and
+    settings."""
+    found: dict[tuple[str, tuple[str, ...]], list[tuple[str, dict[str, Any]]]] = {}
+    for name, part in results["readings"].items():
+        varied = part.get("varied")
+        if varied is not None and len(varied.get("settings", {})) > 1:
+            key = (varied["reading"], tuple(varied["settings"]))
+            found.setdefault(key, []).append((name, varied["settings"]))
+    return found
+
+
+def main_effects(cells: Sequence[tuple[dict[str, Any], float]]) -> dict[str, list[tuple[Any, float]]]:
+    """Per factor, each of its values with the mean, over the cells at that value, of a measure (a gain): a
+    factorial's main effects (the other factors averaged over)."""
+    effects: dict[str, list[tuple[Any, float]]] = {}
+    for key in cells[0][0] if cells else ():
+        values: list[Any] = []
+        for settings, _ in cells:
+            if settings[key] not in values:
+                values.append(settings[key])
+        effects[key] = [
+            (value, float(np.mean([measure for settings, measure in cells if settings[key] == value])))
+            for value in values
+        ]
+    return effects
+
+
+def _factorial_lines(results: dict[str, Any]) -> list[str]:
+    """study.md's part on a grid: each cell's gains over hand-coded, and each factor's main effect on them."""
+    lines: list[str] = []
+    for (reading, keys), cells in factorials(results).items():
+        gains_of = {name: results["readings"][name]["gains"] for name, _ in cells}
+        marks = [m for m in (*JOINT, CEILING[0], POPULATION) if any(m in g for g in gains_of.values())]
+        lines += [
+            "",
+            f"## {reading}, a factorial of {' x '.join(keys)}: gain over hand-coded",
+            "",
+            "| " + " | ".join(keys) + " | " + " | ".join(_MARKS.get(m, m) for m in marks) + " |",
+            "|" + "---|" * (len(keys) + len(marks)),
+        ]
+        for name, settings in cells:
+            shown = [json.dumps(settings[key]) for key in keys]
+            gains = [gain_text(gains_of[name].get(m, {}).get("vs_handcoded")) for m in marks]
+            lines.append("| " + " | ".join([*shown, *gains]) + " |")
+        lines += [
+            "",
+            "Main effects (the mean gain over the cells at each value, the other factors averaged over):",
+        ]
+        for mark in marks:
+            measured = [(settings, gains_of[name][mark]["vs_handcoded"]["value"]) for name, settings in cells
+                        if "vs_handcoded" in gains_of[name].get(mark, {})]  # fmt: skip
+            if len(measured) < len(cells):
+                continue
+            effects = main_effects(measured)
+            said = "; ".join(
+                f"{key.rsplit('.', 1)[-1]} " + " -> ".join(f"{json.dumps(v)} {m:+.1f} %" for v, m in levels)
+                for key, levels in effects.items()
+            )
+            lines.append(f"- {_MARKS.get(mark, mark)}: {said}.")
     return lines
 
 
