@@ -381,3 +381,22 @@ def test_main_effects_average_the_other_factors() -> None:
         ({"a": 1, "b": "y"}, 11.0),
     ]
     assert main_effects(cells) == {"a": [(0, 2.0), (1, 8.0)], "b": [("x", 3.0), ("y", 7.0)]}
+
+
+def test_the_gains_along_training_end_at_the_studys_gains(tmp_path: Path) -> None:
+    """study.json's trajectory: 20 points from the first full window to the end, each the mean over the window
+    before it; at the end, the study's own gains; learning.png draws them."""
+    out = tmp_path / "long"
+    args = ["--readings", "default", "--learners", "tabular_joint,tabular_handcoded", "--seeds", "2"]
+    assert main(["study", *args, "--episodes", "1100", "--workers", "1", "--out", str(out)]) == 0
+    part = json.loads((out / "study.json").read_text(encoding="utf-8"))["readings"]["default"]
+    track = part["trajectory"]
+    assert track["episodes"][0] == 1000 and track["episodes"][-1] == 1100 and len(track["episodes"]) == 20
+    assert set(track["gain_vs_handcoded"]) == {"tabular_joint", CEILING[0]}
+    for mark, gain in track["gain_vs_handcoded"].items():
+        assert gain["value"][-1] == part["gains"][mark]["vs_handcoded"]["value"]
+    runs = [read_episodes(out / "runs" / f"default__tabular_joint__{seed}") for seed in (0, 1)]
+    middle = track["episodes"][9]
+    expected = np.mean([run["reward"][middle - 1000 : middle].mean() for run in runs])
+    assert track["mean_reward"]["tabular_joint"][9] == pytest.approx(expected, abs=1e-12)
+    assert (out / "learning.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

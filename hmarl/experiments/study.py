@@ -44,6 +44,7 @@ from hmarl.experiments.report import gain_text, pyplot, save_figure
 from hmarl.experiments.reproduce import PAPER
 from hmarl.experiments.stats import (
     WINDOW,
+    Curves,
     imitation_rate,
     learner_summary,
     paired_gain,
@@ -202,7 +203,10 @@ PLAN = "study_plan.json"
 CLOCK = "study_time.json"
 """The study's wall time so far, over every invocation of it (`StudyClock`)."""
 PLAN_FILE = PlanFile(
-    PLAN, "a study directory", StudyPlan, ("runs", CLOCK, "study.json", "study.md", "study.png", "sweep.png")
+    PLAN,
+    "a study directory",
+    StudyPlan,
+    ("runs", CLOCK, "study.json", "study.md", "study.png", "sweep.png", "learning.png"),
 )
 
 
@@ -449,16 +453,18 @@ def summarise(runs: Plan, study_plan: StudyPlan, *, bootstrap: int = 10_000) -> 
             part["varied"] = point.described()
             part["text"] += f"; {point.shown()}"
         measured: dict[str, Any] = {}
+        every: dict[str, Curves] = {}
         for learner in study_plan.every():
             why = cannot_run(point, learner)
             if why is not None:
                 part.setdefault("skipped", {})[learner] = why
                 continue
-            curves = runs.curves(label(point.name, learner))
+            curves = every[learner] = runs.curves(label(point.name, learner))
             summary = learner_summary(curves, window)
             measured[learner] = {**summary, "imitation_rate": imitation_rate(curves, window)}
         part["learners"] = measured
         part.update(compared(measured, bootstrap))
+        part["trajectory"] = trajectory(every, study_plan.episodes, window, bootstrap)
         readings[point.name] = part
     shown = {key: value for key, value in plain(study_plan).items() if key not in ("vary", "grid") or value}
     results = {
@@ -471,6 +477,40 @@ def summarise(runs: Plan, study_plan: StudyPlan, *, bootstrap: int = 10_000) -> 
     if cannot:
         results["skipped"] = cannot
     return results
+
+
+TRAJECTORY_POINTS = 20
+"""Where along training a study measures its comparisons again (`trajectory`)."""
+
+
+def _against_handcoded() -> list[tuple[str, str]]:
+    """Each learner measured against hand-coded gestures, and the hand-coded learner of its kind."""
+    return [*((joint, f"{kind}_handcoded") for joint, kind in JOINT.items()),
+            (CEILING[0], "tabular_handcoded"), (POPULATION, "tabular_handcoded")]  # fmt: skip
+
+
+def trajectory(curves: dict[str, Curves], episodes: int, window: int, bootstrap: int) -> dict[str, Any]:
+    """How the comparisons went over training (is a gap slow learning, or where it ends?): at 20 evenly spaced
+    episodes, the last the runs' end, each learner's mean reward over the `window` episodes before it (the mean
+    over seeds), and each joint learner's, the oracle's and the population-fixed gestures' gain over hand-coded
+    of their kind with 95 % paired-bootstrap intervals (at the end, the study's own gains)."""
+    ends = sorted({int(end) for end in np.rint(np.linspace(window, episodes, TRAJECTORY_POINTS))})
+    per_seed = {
+        name: np.array([[c["reward"][end - window : end].mean() for c in runs] for end in ends])
+        for name, runs in curves.items()
+    }
+    gains: dict[str, Any] = {}
+    for mark, baseline in _against_handcoded():
+        if mark in per_seed and baseline in per_seed:
+            found = [
+                paired_gain(per_seed[mark][i], per_seed[baseline][i], bootstrap) for i in range(len(ends))
+            ]
+            gains[mark] = {"value": [g["value"] for g in found], "interval": [g["interval"] for g in found]}
+    return {
+        "episodes": ends,
+        "mean_reward": {name: [float(v) for v in means.mean(axis=1)] for name, means in per_seed.items()},
+        "gain_vs_handcoded": gains,
+    }
 
 
 def compared(learners: dict[str, Any], bootstrap: int = 10_000) -> dict[str, Any]:
@@ -629,6 +669,8 @@ def write(results: dict[str, Any], out: Path) -> None:
         figure(results, out / "study.png")
     if sweeps(results):
         sweep_figure(results, out / "sweep.png")
+    if any("trajectory" in part for part in results["readings"].values()):
+        learning_figure(results, out / "learning.png")
 
 
 def _quiz(results: dict[str, Any]) -> bool:
@@ -687,6 +729,7 @@ def markdown(results: dict[str, Any]) -> str:
     lines += ["", "(95 % paired-bootstrap intervals over seeds.)"]
     lines += _sweep_lines(results)
     lines += _factorial_lines(results)
+    lines += _trajectory_lines(results)
     first = next(iter(results["readings"].values()))["learners"]
     names = list(next(iter(first.values()))["components"])
     lines += [
@@ -870,6 +913,30 @@ def _factorial_lines(results: dict[str, Any]) -> list[str]:
     return lines
 
 
+def _trajectory_lines(results: dict[str, Any]) -> list[str]:
+    """study.md's part on the gains along training: each over hand-coded at the first, middle and last point."""
+    tracks = [
+        (name, part["trajectory"]) for name, part in results["readings"].items() if "trajectory" in part
+    ]
+    if not tracks or len(tracks[0][1]["episodes"]) < 3:
+        return []
+    ends = tracks[0][1]["episodes"]
+    picks = [0, len(ends) // 2, len(ends) - 1]
+    window = results["window"]
+    lines = [
+        "",
+        f"## Along training: gain over hand-coded over the {window} episodes before (learning.png)",
+        "",
+        "| reading | learner | " + " | ".join(f"episode {ends[i]}" for i in picks) + " |",
+        "|---|---|" + "---|" * len(picks),
+    ]
+    for name, track in tracks:
+        for mark, gain in track["gain_vs_handcoded"].items():
+            cells = [gain_text({"value": gain["value"][i], "interval": gain["interval"][i]}) for i in picks]
+            lines.append(f"| {name} | {_MARKS.get(mark, mark)} | " + " | ".join(cells) + " |")
+    return lines
+
+
 _MARKS = {CEILING[0]: "myopic imitation oracle", POPULATION: "population-fixed gestures"}
 """How the report names a learner where its key is not its name: the oracle's key, `ceiling`, is the name it had
 when the first studies were written (it bounds imitation, not reward: docs/study.md)."""
@@ -961,5 +1028,38 @@ def sweep_figure(results: dict[str, Any], path: Path) -> None:
     figure_.suptitle(
         f"Where learnt coordination wins ({seeds} seeds x {episodes} episodes, 95 % bands)", fontsize=9
     )
+    figure_.tight_layout()
+    save_figure(figure_, path)
+
+
+def learning_figure(results: dict[str, Any], path: Path) -> None:
+    """`learning.png`: per reading (or point), each gain over hand-coded along training, over the window of
+    episodes before each point, with its 95 % band: whether a gap closes with more episodes or stays."""
+    plt = pyplot()
+    parts = [(name, part["trajectory"]) for name, part in results["readings"].items() if "trajectory" in part]
+    columns = min(3, len(parts))
+    rows = -(-len(parts) // columns)
+    figure_, axes = plt.subplots(rows, columns, figsize=(4.6 * columns, 3.4 * rows), dpi=110, squeeze=False)
+    colors = {"tabular_joint": "tab:red", "tabular_factored": "tab:orange", "neural_joint": "tab:purple",
+              CEILING[0]: "black", POPULATION: "tab:blue"}  # fmt: skip
+    for axis, (name, track) in zip(axes.flat, parts, strict=False):
+        for mark, gain in track["gain_vs_handcoded"].items():
+            low = [v if i is None else i[0] for v, i in zip(gain["value"], gain["interval"], strict=True)]
+            high = [v if i is None else i[1] for v, i in zip(gain["value"], gain["interval"], strict=True)]
+            color = colors.get(mark, "grey")
+            axis.plot(
+                track["episodes"], gain["value"], color=color, label=_MARKS.get(mark, mark.replace("_", " "))
+            )
+            axis.fill_between(track["episodes"], low, high, color=color, alpha=0.15)
+        axis.axhline(0.0, color="grey", linewidth=0.8)
+        axis.set_title(name, fontsize=9)
+        axis.set_xlabel("episodes", fontsize=8)
+        axis.set_ylabel("gain over hand-coded (%)", fontsize=8)
+        axis.grid(alpha=0.3)
+    for axis in list(axes.flat)[len(parts) :]:
+        axis.set_visible(False)
+    axes.flat[0].legend(fontsize=7, loc="best")
+    window = results["window"]
+    figure_.suptitle(f"Gains along training, each over the {window} episodes before (95 % bands)", fontsize=9)
     figure_.tight_layout()
     save_figure(figure_, path)
