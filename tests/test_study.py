@@ -14,16 +14,9 @@ import numpy as np
 import pytest
 
 from hmarl.cli import main
-from hmarl.experiments.study import (
-    CEILING,
-    JOINT,
-    PLAN,
-    POPULATION,
-    abscissa,
-    crossings,
-    experiment,
-    main_effects,
-)
+from hmarl.experiments.roster import CEILING, JOINT, POPULATION
+from hmarl.experiments.study import PLAN, experiment
+from hmarl.experiments.study_report import abscissa, crossings, main_effects
 from hmarl.files import write_json_atomic
 from hmarl.paths import ROOT
 from hmarl.runs.directory import read_episodes

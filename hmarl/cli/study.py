@@ -15,7 +15,7 @@ def _names(text: str) -> list[str]:
 
 
 def _description() -> str:
-    from hmarl.experiments.study import LEARNERS
+    from hmarl.experiments.roster import LEARNERS
     from hmarl.sim.readings import READINGS
 
     return (
@@ -137,7 +137,9 @@ def run(args: argparse.Namespace) -> int:
 
 def _merge(args: argparse.Namespace) -> int:
     from hmarl.errors import ConfigError
-    from hmarl.experiments.study import PLAN, merge, write
+    from hmarl.experiments.study import PLAN
+    from hmarl.experiments.study_report import write
+    from hmarl.experiments.study_results import merge
     from hmarl.runs import directory
 
     if args.resume:

@@ -1,0 +1,35 @@
+"""The study's learners by name (`hmarl study`, docs/study.md): the experiment file each is run from and the
+settings over it, the myopic imitation oracle and the population-fixed baseline, which joint learner is measured
+against which baselines, and the ratio the paper's two gains imply."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from hmarl.experiments.reproduce import PAPER
+
+LEARNERS: dict[str, tuple[str, dict[str, Any]]] = {
+    "tabular_joint": ("joint_tabular.yaml", {}),
+    "tabular_factored": ("factored_tabular.yaml", {}),
+    "tabular_verbal_only": ("verbal_only.yaml", {}),
+    "tabular_handcoded": ("handcoded.yaml", {}),
+    "tabular_population": ("handcoded.yaml", {"agent.nonverbal": "population"}),
+    "neural_joint": ("joint_neural.yaml", {}),
+    "neural_verbal_only": ("verbal_only_neural.yaml", {}),
+    "neural_handcoded": ("handcoded_neural.yaml", {}),
+}
+"""The study's learners by name: an experiment file `{domain}_{file}` of the study's experiment directory (the
+shipped `configs/experiments/` by default, where the Quiz has all seven: `quiz_joint_tabular.yaml`, ...; `hmarl
+init` writes four), and settings over it."""
+CEILING = ("ceiling", "handcoded.yaml", {"agent.nonverbal": "oracle"})
+"""The reading's myopic imitation oracle, run with every reading: the tabular verbal learner with the gesture the
+user is likeliest to imitate at each exchange. Its key, `ceiling`, is the name it had when the first studies were
+written; it bounds imitation, not reward."""
+POPULATION = "tabular_population"
+"""The fair fixed baseline: the table's verbal learner with, for each verbal act, the one gesture most likely to
+be imitated over the simulator's population (`agent.nonverbal: population`); it knows the users' shared
+convention and nothing of the user in front of it."""
+JOINT = {"tabular_joint": "tabular", "tabular_factored": "tabular", "neural_joint": "neural"}
+"""The joint learners, and the kind whose baselines each is measured against."""
+PAPER_RATIO = (100.0 + PAPER["gain_vs_verbal_only"]) / (100.0 + PAPER["gain_vs_handcoded"])
+"""Hand-coded / verbal-only as the paper's +27 % and +8 % imply it when all three play one game: 1.18."""

@@ -1,0 +1,422 @@
+"""A study's report from its results: study.md (the gains, the ratios, every learner, the sweeps, the
+factorials, the gains along training) and its figures, study.png, sweep.png and learning.png (docs/study.md)."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from itertools import pairwise
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hmarl.experiments.report import gain_text, pyplot, save_figure
+from hmarl.experiments.reproduce import PAPER
+from hmarl.experiments.roster import CEILING, JOINT, POPULATION
+from hmarl.files import write_json_atomic, write_text_atomic
+
+
+def write(results: dict[str, Any], out: Path) -> None:
+    """study.json, study.md and study.png of `results` into `out`, each written whole or not at all."""
+    out.mkdir(parents=True, exist_ok=True)
+    write_json_atomic(out / "study.json", results)
+    write_text_atomic(out / "study.md", markdown(results))
+    if any("key" not in part.get("varied", {}) for part in results["readings"].values()):
+        figure(results, out / "study.png")
+    if sweeps(results):
+        sweep_figure(results, out / "sweep.png")
+    if any("trajectory" in part for part in results["readings"].values()):
+        learning_figure(results, out / "learning.png")
+
+
+def _quiz(results: dict[str, Any]) -> bool:
+    """Whether a study is of the Quiz, whose gains the paper's +27 % and +8 % are a reference for."""
+    return bool(results["plan"].get("domain", "quiz") == "quiz")
+
+
+def markdown(results: dict[str, Any]) -> str:
+    study_plan, window = results["plan"], results["window"]
+    quiz = _quiz(results)
+    paper = (" paper |", "---|") if quiz else ("", "")
+    population = any(
+        "vs_population" in g for part in results["readings"].values() for g in part["gains"].values()
+    )
+    fair = (" over population-fixed |", "---|") if population else ("", "")
+    lines = [
+        f"# The study{'' if quiz else ' of ' + study_plan['domain']}: "
+        f"{len(study_plan['readings'])} readings x {len(study_plan['learners'])} learners (and the "
+        f"myopic imitation oracle) x {len(study_plan['seeds'])} seeds x {study_plan['episodes']} episodes",
+        "",
+        f"Mean reward over the last {window} episodes, 95 % interval over seeds; imitations per exchange; gains "
+        "with 95 % paired-bootstrap intervals over seeds (the same seeds, so the same users, for every learner).",
+        "",
+        "## Gains of learnt coordination",
+        "",
+        "| reading | learner | over verbal-only | over hand-coded |" + fair[0] + paper[0],
+        "|---|---|---|---|" + fair[1] + paper[1],
+    ]
+    for reading, part in results["readings"].items():
+        for learner, gain in part["gains"].items():
+            lines.append(
+                f"| {reading} | {_MARKS.get(learner, learner)} | {gain_text(gain.get('vs_verbal_only'))} | "
+                f"{gain_text(gain.get('vs_handcoded'))} |"
+                + (f" {gain_text(gain.get('vs_population'))} |" if fair[0] else "")
+                + (" +27 % / +8 % |" if quiz else "")
+            )
+    implied = results["paper"]["ratio_handcoded_over_verbal_only"]
+    lines += [
+        "",
+        "## Consistency: hand-coded / verbal-only"
+        + (f" (the paper's numbers imply {implied:.2f})" if quiz else ""),
+        "",
+        "| reading | tabular | neural |",
+        "|---|---|---|",
+    ]
+    for reading, part in results["readings"].items():
+        ratio = part["ratio_handcoded_over_verbal_only"]
+        spans = part.get("ratio_interval", {})
+        cells = [
+            (f"{ratio[kind]:.2f}" + (f" ({spans[kind]['interval'][0]:.2f} to {spans[kind]['interval'][1]:.2f})"
+                                     if spans.get(kind, {}).get("interval") else ""))
+            if kind in ratio else ""
+            for kind in ("tabular", "neural")
+        ]  # fmt: skip
+        lines.append(f"| {reading} | {' | '.join(cells)} |")
+    lines += ["", "(95 % paired-bootstrap intervals over seeds.)"]
+    lines += _sweep_lines(results)
+    lines += _factorial_lines(results)
+    lines += _trajectory_lines(results)
+    first = next(iter(results["readings"].values()))["learners"]
+    names = list(next(iter(first.values()))["components"])
+    lines += [
+        "",
+        "## Every learner",
+        "",
+        "| reading | learner | mean reward | 95 % CI | imitations per exchange | " + " | ".join(names) + " |",
+        "|---|---|---|---|---|" + "---|" * len(names),
+    ]
+    for reading, part in results["readings"].items():
+        for learner, row in part["learners"].items():
+            spread = "(one seed)" if row["ci95"] is None else f"+- {row['ci95']:.2f}"
+            parts = " | ".join(f"{row['components'][c]['mean']:+.2f}" for c in names)
+            lines.append(
+                f"| {reading} | {_MARKS.get(learner, learner)} | {row['mean']:.2f} | {spread} | {row['imitation_rate']:.3f} | {parts} |"
+            )
+    lines += ["", "## The readings", ""]
+    for reading, part in results["readings"].items():
+        settings = ", ".join(f"{k.removeprefix('env.')}={v}" for k, v in part["settings"].items())
+        not_run = "".join(
+            f" Not run: {_MARKS.get(n, n)} ({why})." for n, why in part.get("skipped", {}).items()
+        )
+        lines.append(f"- `{reading}`: {part['text']} ({settings}).{not_run}")
+    for kind, found in results.get("skipped", {}).items():
+        lines += [
+            "",
+            f"Skipped {kind}: " + "; ".join(f"`{name}` ({why})" for name, why in found.items()) + ".",
+        ]
+    if "merged" in results:
+        lines += ["", "Merged from studies of " + "; ".join(
+            f"{', '.join(part['readings'])} ({part['wall_seconds']:.0f} s)"
+            if part["wall_seconds"] is not None else ", ".join(part["readings"])
+            for part in results["merged"]
+        ) + "."]  # fmt: skip
+    if "wall_seconds" in results:
+        lines += ["", f"{results['wall_seconds']:.0f} s."]
+    return "\n".join(lines) + "\n"
+
+
+def sweeps(results: dict[str, Any]) -> dict[tuple[str, str], list[tuple[str, Any]]]:
+    """The varied points of a study, by reading and key, in their order: each point's name and value."""
+    found: dict[tuple[str, str], list[tuple[str, Any]]] = {}
+    for name, part in results["readings"].items():
+        varied = part.get("varied")
+        if varied is not None and "key" in varied:
+            found.setdefault((varied["reading"], varied["key"]), []).append((name, varied["value"]))
+    return found
+
+
+def abscissa(value: Any) -> float | None:
+    """Where a varied value lies on a sweep's axis: a number as it is, a range [low, high] at its middle (the
+    range [c, c], every user at c, at c); None for what is no number."""
+    if isinstance(value, bool):
+        return None
+    if isinstance(value, int | float):
+        return float(value)
+    if (
+        isinstance(value, list)
+        and value
+        and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
+    ):
+        return float(np.mean(value))
+    return None
+
+
+def crossings(xs: Sequence[float], ys: Sequence[float]) -> list[float]:
+    """Where a piecewise-linear curve through the points crosses zero (a point on zero counts once)."""
+    found: list[float] = []
+    for (x0, y0), (x1, y1) in pairwise(zip(xs, ys, strict=True)):
+        if y0 == 0.0:
+            found.append(x0)
+        elif y0 * y1 < 0.0:
+            found.append(x0 + (x1 - x0) * y0 / (y0 - y1))
+    if ys and ys[-1] == 0.0:
+        found.append(xs[-1])
+    return found
+
+
+def _sweep_lines(results: dict[str, Any]) -> list[str]:
+    """study.md's part on the varied settings: per reading and key, each joint learner's and the oracle's gain
+    over hand-coded at each value, and where the curve of each learner's gains crosses zero."""
+    lines: list[str] = []
+    for (reading, key), found in sweeps(results).items():
+        marks = [
+            m for m in (*JOINT, CEILING[0]) if any(m in results["readings"][n]["gains"] for n, _ in found)
+        ]
+        lines += [
+            "",
+            f"## {reading}, {key} varied: gain over hand-coded",
+            "",
+            f"| {key} | " + " | ".join(_MARKS.get(m, m) for m in marks) + " |",
+            "|---|" + "---|" * len(marks),
+        ]
+        for name, value in found:
+            gains = results["readings"][name]["gains"]
+            cells = [gain_text(gains.get(m, {}).get("vs_handcoded")) for m in marks]
+            lines.append(f"| {json.dumps(value)} | " + " | ".join(cells) + " |")
+        where = []
+        for mark in marks:
+            points_ = [(abscissa(v), results["readings"][n]["gains"].get(mark, {}).get("vs_handcoded"))
+                       for n, v in found]  # fmt: skip
+            shown = [(x, g["value"]) for x, g in points_ if x is not None and g is not None]
+            if len(shown) < 2 or len(shown) < len(points_):
+                continue
+            shown.sort()
+            at = crossings([x for x, _ in shown], [y for _, y in shown])
+            where.append(
+                f"{_MARKS.get(mark, mark)}: "
+                + (", ".join(f"{x:.2f}" for x in at) if at else "does not cross zero in this range")
+            )
+        if where:
+            lines += [
+                "",
+                "Where the mean gain crosses zero (linear between the points): " + "; ".join(where) + ".",
+            ]
+    return lines
+
+
+def factorials(
+    results: dict[str, Any],
+) -> dict[tuple[str, tuple[str, ...]], list[tuple[str, dict[str, Any]]]]:
+    """The cells of a study's grids, by reading and the keys crossed, in their order: each cell's name and
+    settings."""
+    found: dict[tuple[str, tuple[str, ...]], list[tuple[str, dict[str, Any]]]] = {}
+    for name, part in results["readings"].items():
+        varied = part.get("varied")
+        if varied is not None and len(varied.get("settings", {})) > 1:
+            key = (varied["reading"], tuple(varied["settings"]))
+            found.setdefault(key, []).append((name, varied["settings"]))
+    return found
+
+
+def main_effects(cells: Sequence[tuple[dict[str, Any], float]]) -> dict[str, list[tuple[Any, float]]]:
+    """Per factor, each of its values with the mean, over the cells at that value, of a measure (a gain): a
+    factorial's main effects (the other factors averaged over)."""
+    effects: dict[str, list[tuple[Any, float]]] = {}
+    for key in cells[0][0] if cells else ():
+        values: list[Any] = []
+        for settings, _ in cells:
+            if settings[key] not in values:
+                values.append(settings[key])
+        effects[key] = [
+            (value, float(np.mean([measure for settings, measure in cells if settings[key] == value])))
+            for value in values
+        ]
+    return effects
+
+
+def _factorial_lines(results: dict[str, Any]) -> list[str]:
+    """study.md's part on a grid: each cell's gains over hand-coded, and each factor's main effect on them."""
+    lines: list[str] = []
+    for (reading, keys), cells in factorials(results).items():
+        gains_of = {name: results["readings"][name]["gains"] for name, _ in cells}
+        marks = [m for m in (*JOINT, CEILING[0], POPULATION) if any(m in g for g in gains_of.values())]
+        lines += [
+            "",
+            f"## {reading}, a factorial of {' x '.join(keys)}: gain over hand-coded",
+            "",
+            "| " + " | ".join(keys) + " | " + " | ".join(_MARKS.get(m, m) for m in marks) + " |",
+            "|" + "---|" * (len(keys) + len(marks)),
+        ]
+        for name, settings in cells:
+            shown = [json.dumps(settings[key]) for key in keys]
+            gains = [gain_text(gains_of[name].get(m, {}).get("vs_handcoded")) for m in marks]
+            lines.append("| " + " | ".join([*shown, *gains]) + " |")
+        lines += [
+            "",
+            "Main effects (the mean gain over the cells at each value, the other factors averaged over):",
+        ]
+        for mark in marks:
+            measured = [(settings, gains_of[name][mark]["vs_handcoded"]["value"]) for name, settings in cells
+                        if "vs_handcoded" in gains_of[name].get(mark, {})]  # fmt: skip
+            if len(measured) < len(cells):
+                continue
+            effects = main_effects(measured)
+            said = "; ".join(
+                f"{key.rsplit('.', 1)[-1]} " + " -> ".join(f"{json.dumps(v)} {m:+.1f} %" for v, m in levels)
+                for key, levels in effects.items()
+            )
+            lines.append(f"- {_MARKS.get(mark, mark)}: {said}.")
+    return lines
+
+
+def _trajectory_lines(results: dict[str, Any]) -> list[str]:
+    """study.md's part on the gains along training: each over hand-coded at the first, middle and last point."""
+    tracks = [
+        (name, part["trajectory"]) for name, part in results["readings"].items() if "trajectory" in part
+    ]
+    if not tracks or len(tracks[0][1]["episodes"]) < 3:
+        return []
+    ends = tracks[0][1]["episodes"]
+    picks = [0, len(ends) // 2, len(ends) - 1]
+    window = results["window"]
+    lines = [
+        "",
+        f"## Along training: gain over hand-coded over the {window} episodes before (learning.png)",
+        "",
+        "| reading | learner | " + " | ".join(f"episode {ends[i]}" for i in picks) + " |",
+        "|---|---|" + "---|" * len(picks),
+    ]
+    for name, track in tracks:
+        for mark, gain in track["gain_vs_handcoded"].items():
+            cells = [gain_text({"value": gain["value"][i], "interval": gain["interval"][i]}) for i in picks]
+            lines.append(f"| {name} | {_MARKS.get(mark, mark)} | " + " | ".join(cells) + " |")
+    return lines
+
+
+_MARKS = {CEILING[0]: "myopic imitation oracle", POPULATION: "population-fixed gestures"}
+"""How the report names a learner where its key is not its name: the oracle's key, `ceiling`, is the name it had
+when the first studies were written (it bounds imitation, not reward: docs/study.md)."""
+
+
+def figure(results: dict[str, Any], path: Path, *, title: str | None = None) -> None:
+    """`study.png`: per reading, each joint learner's gain over hand-coded gestures with its interval, and the
+    oracle's; `title` replaces the one the plan gives."""
+    plt = pyplot()
+    readings = list(results["readings"])
+    marks = [*JOINT, "ceiling", POPULATION]
+    styles = {
+        "tabular_joint": ("tab:red", "x"),
+        "tabular_factored": ("tab:orange", "s"),
+        "neural_joint": ("tab:purple", "o"),
+        "ceiling": ("black", "_"),
+        POPULATION: ("tab:blue", "D"),
+    }
+    figure_, axes = plt.subplots(figsize=(max(6.0, 1.6 * len(readings) + 2), 4.5), dpi=120)
+    shown = [m for m in marks if any(m in results["readings"][r]["gains"] for r in readings)]
+    for number, mark in enumerate(shown):
+        offset = (number - (len(shown) - 1) / 2) * 0.15
+        xs, ys, low, high = [], [], [], []
+        for x, reading in enumerate(readings):
+            gain = results["readings"][reading]["gains"].get(mark, {}).get("vs_handcoded")
+            if gain is None:
+                continue
+            xs.append(x + offset)
+            ys.append(gain["value"])
+            interval = gain["interval"] or [gain["value"], gain["value"]]
+            low.append(gain["value"] - interval[0])
+            high.append(interval[1] - gain["value"])
+        color, marker = styles[mark]
+        label = _MARKS.get(mark, mark.replace("_", " "))
+        axes.errorbar(xs, ys, yerr=[low, high], fmt=marker, color=color, capsize=3, label=label, markersize=7)
+    if _quiz(results):
+        axes.axhline(
+            PAPER["gain_vs_handcoded"], color="tab:green", linestyle="--", linewidth=1, label="paper: +8 %"
+        )
+    axes.axhline(0.0, color="grey", linewidth=0.8)
+    axes.set_xticks(range(len(readings)), readings)
+    axes.set_ylabel("gain over hand-coded gestures (%)")
+    seeds, episodes = len(results["plan"]["seeds"]), results["plan"]["episodes"]
+    axes.set_title(
+        title
+        or f"Learnt coordination against hand-coded gestures, per reading ({seeds} seeds x {episodes} episodes)"
+        + ("" if _quiz(results) else f", {results['plan']['domain']}"),
+        fontsize=9,
+    )
+    axes.legend(fontsize=7, loc="best")
+    axes.grid(alpha=0.3, axis="y")
+    figure_.tight_layout()
+    save_figure(figure_, path)
+
+
+def sweep_figure(results: dict[str, Any], path: Path) -> None:
+    """`sweep.png`: per reading and varied key, each joint learner's gain over hand-coded against the value,
+    with its 95 % interval as a band, and the myopic imitation oracle's."""
+    plt = pyplot()
+    found = sweeps(results)
+    colors = {"tabular_joint": "tab:red", "tabular_factored": "tab:orange", "neural_joint": "tab:purple",
+              CEILING[0]: "black"}  # fmt: skip
+    figure_, axes = plt.subplots(1, len(found), figsize=(5.0 * len(found), 4.0), dpi=120, squeeze=False)
+    for axis, ((reading, key), named) in zip(axes[0], found.items(), strict=True):
+        numeric = all(abscissa(value) is not None for _, value in named)
+        for mark, color in colors.items():
+            shown = []
+            for index, (name, value) in enumerate(named):
+                gain = results["readings"][name]["gains"].get(mark, {}).get("vs_handcoded")
+                if gain is not None:
+                    x = abscissa(value) if numeric else float(index)
+                    interval = gain["interval"] or [gain["value"], gain["value"]]
+                    shown.append((x, gain["value"], interval[0], interval[1]))
+            if not shown:
+                continue
+            shown.sort()
+            xs, ys, low, high = (list(column) for column in zip(*shown, strict=True))
+            axis.plot(xs, ys, marker="o", color=color, label=_MARKS.get(mark, mark.replace("_", " ")))
+            axis.fill_between(xs, low, high, color=color, alpha=0.15)
+        axis.axhline(0.0, color="grey", linewidth=0.8)
+        if not numeric:
+            axis.set_xticks(range(len(named)), [json.dumps(value) for _, value in named], fontsize=7)
+        axis.set_xlabel(key + (" (a range at its middle)" if numeric else ""), fontsize=8)
+        axis.set_ylabel("gain over hand-coded gestures (%)")
+        axis.set_title(f"{reading}: {key.rsplit('.', 1)[-1]} varied", fontsize=9)
+        axis.grid(alpha=0.3)
+        axis.legend(fontsize=7, loc="best")
+    seeds, episodes = len(results["plan"]["seeds"]), results["plan"]["episodes"]
+    figure_.suptitle(
+        f"Where learnt coordination wins ({seeds} seeds x {episodes} episodes, 95 % bands)", fontsize=9
+    )
+    figure_.tight_layout()
+    save_figure(figure_, path)
+
+
+def learning_figure(results: dict[str, Any], path: Path) -> None:
+    """`learning.png`: per reading (or point), each gain over hand-coded along training, over the window of
+    episodes before each point, with its 95 % band: whether a gap closes with more episodes or stays."""
+    plt = pyplot()
+    parts = [(name, part["trajectory"]) for name, part in results["readings"].items() if "trajectory" in part]
+    columns = min(3, len(parts))
+    rows = -(-len(parts) // columns)
+    figure_, axes = plt.subplots(rows, columns, figsize=(4.6 * columns, 3.4 * rows), dpi=110, squeeze=False)
+    colors = {"tabular_joint": "tab:red", "tabular_factored": "tab:orange", "neural_joint": "tab:purple",
+              CEILING[0]: "black", POPULATION: "tab:blue"}  # fmt: skip
+    for axis, (name, track) in zip(axes.flat, parts, strict=False):
+        for mark, gain in track["gain_vs_handcoded"].items():
+            low = [v if i is None else i[0] for v, i in zip(gain["value"], gain["interval"], strict=True)]
+            high = [v if i is None else i[1] for v, i in zip(gain["value"], gain["interval"], strict=True)]
+            color = colors.get(mark, "grey")
+            axis.plot(
+                track["episodes"], gain["value"], color=color, label=_MARKS.get(mark, mark.replace("_", " "))
+            )
+            axis.fill_between(track["episodes"], low, high, color=color, alpha=0.15)
+        axis.axhline(0.0, color="grey", linewidth=0.8)
+        axis.set_title(name, fontsize=9)
+        axis.set_xlabel("episodes", fontsize=8)
+        axis.set_ylabel("gain over hand-coded (%)", fontsize=8)
+        axis.grid(alpha=0.3)
+    for axis in list(axes.flat)[len(parts) :]:
+        axis.set_visible(False)
+    axes.flat[0].legend(fontsize=7, loc="best")
+    window = results["window"]
+    figure_.suptitle(f"Gains along training, each over the {window} episodes before (95 % bands)", fontsize=9)
+    figure_.tight_layout()
+    save_figure(figure_, path)

@@ -1,0 +1,223 @@
+"""A study's numbers once its runs are summarised: the comparisons between its learners, how they went along
+training, and the merge of finished studies into one (docs/study.md).
+
+Every comparison is computed from the learners' per-seed means (`hmarl.experiments.stats`), so a merge of studies
+that ran different learners under one reading computes what the one study of them all would.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hmarl.errors import ConfigError
+from hmarl.experiments.roster import CEILING, JOINT, LEARNERS, POPULATION
+from hmarl.experiments.stats import Curves, paired_gain, paired_ratio
+from hmarl.sim.readings import READINGS
+
+TRAJECTORY_POINTS = 20
+"""Where along training a study measures its comparisons again (`trajectory`)."""
+
+
+def _against_handcoded() -> list[tuple[str, str]]:
+    """Each learner measured against hand-coded gestures, and the hand-coded learner of its kind."""
+    return [*((joint, f"{kind}_handcoded") for joint, kind in JOINT.items()),
+            (CEILING[0], "tabular_handcoded"), (POPULATION, "tabular_handcoded")]  # fmt: skip
+
+
+def trajectory(curves: dict[str, Curves], episodes: int, window: int, bootstrap: int) -> dict[str, Any]:
+    """How the comparisons went over training (is a gap slow learning, or where it ends?): at 20 evenly spaced
+    episodes, the last the runs' end, each seed's mean reward over the `window` episodes before it, and from
+    those (`along`) each learner's mean over seeds and each gain over hand-coded with its interval."""
+    ends = sorted({int(end) for end in np.rint(np.linspace(window, episodes, TRAJECTORY_POINTS))})
+    seeds = {
+        name: [[float(c["reward"][end - window : end].mean()) for c in runs] for end in ends]
+        for name, runs in curves.items()
+    }
+    return along({"episodes": ends, "seeds": seeds}, bootstrap)
+
+
+def along(track: dict[str, Any], bootstrap: int = 10_000) -> dict[str, Any]:
+    """A trajectory's means and gains from its per-seed means (`seeds`: by learner, one row per point, one value
+    per seed): each learner's mean over seeds, and each joint learner's, the oracle's and the population-fixed
+    gestures' gain over hand-coded of their kind with 95 % paired-bootstrap intervals (at the end, the study's own
+    gains)."""
+    per_seed = {name: np.array(rows) for name, rows in track["seeds"].items()}
+    gains: dict[str, Any] = {}
+    for mark, baseline in _against_handcoded():
+        if mark in per_seed and baseline in per_seed:
+            found = [
+                paired_gain(per_seed[mark][i], per_seed[baseline][i], bootstrap)
+                for i in range(len(track["episodes"]))
+            ]
+            gains[mark] = {"value": [g["value"] for g in found], "interval": [g["interval"] for g in found]}
+    return {
+        "episodes": track["episodes"],
+        "seeds": track["seeds"],
+        "mean_reward": {name: [float(v) for v in means.mean(axis=1)] for name, means in per_seed.items()},
+        "gain_vs_handcoded": gains,
+    }
+
+
+def compared(learners: dict[str, Any], bootstrap: int = 10_000) -> dict[str, Any]:
+    """A reading's comparisons from its learners' per-seed means (`learner_summary`'s `seeds`, the same numbers
+    the runs give, so a merge of parts computes what one study would): each joint learner's gains over the
+    baselines of its kind, the oracle's and the population-fixed gestures' over hand-coded, the ratio
+    hand-coded / verbal-only and its interval."""
+    finals = {name: np.array(row["seeds"]) for name, row in learners.items()}
+    gains: dict[str, Any] = {}
+    for joint, kind in JOINT.items():
+        if joint not in finals:
+            continue
+        for baseline in ("verbal_only", "handcoded", "population"):
+            other = f"{kind}_{baseline}"
+            if other in finals:
+                gains.setdefault(joint, {})[f"vs_{baseline}"] = paired_gain(
+                    finals[joint], finals[other], bootstrap
+                )
+    for other in (CEILING[0], POPULATION):
+        if other in finals and "tabular_handcoded" in finals:
+            gains[other] = {
+                "vs_handcoded": paired_gain(finals[other], finals["tabular_handcoded"], bootstrap)
+            }
+    ratio = {
+        kind: float(finals[f"{kind}_handcoded"].mean() / finals[f"{kind}_verbal_only"].mean())
+        for kind in ("tabular", "neural")
+        if f"{kind}_handcoded" in finals and f"{kind}_verbal_only" in finals
+    }
+    return {
+        "gains": gains,
+        "ratio_handcoded_over_verbal_only": ratio,
+        "ratio_interval": ratio_intervals(learners, bootstrap),
+    }
+
+
+def ratio_intervals(learners: dict[str, Any], bootstrap: int = 10_000) -> dict[str, Any]:
+    """Per kind, hand-coded / verbal-only with its 95 % paired-bootstrap interval, from the learners' per-seed
+    means (so that a study written before the interval existed gets it in a merge, from its own numbers)."""
+    return {
+        kind: paired_ratio(
+            np.array(learners[f"{kind}_handcoded"]["seeds"]),
+            np.array(learners[f"{kind}_verbal_only"]["seeds"]),
+            bootstrap,
+        )
+        for kind in ("tabular", "neural")
+        if f"{kind}_handcoded" in learners and f"{kind}_verbal_only" in learners
+    }
+
+
+def _read_results(source: Path) -> tuple[Path, dict[str, Any]]:
+    """A finished study's study.json (`source` is its directory or the file) and the file's path."""
+    file = source / "study.json" if source.is_dir() else source
+    try:
+        results = json.loads(file.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(str(source), "--merge", "holds no study.json: is the study finished?") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise ConfigError(str(file), "<file>", f"not a study's results ({error})") from None
+    if not isinstance(results, dict):
+        raise ConfigError(str(file), "<file>", "not a study's results (not an object)")
+    for key, kind in (("plan", dict), ("readings", dict), ("window", int)):
+        if not isinstance(results.get(key), kind):
+            raise ConfigError(str(file), key, f"missing or not a {kind.__name__}: not a study's results")
+    for key in ("seeds", "episodes", "learners"):
+        if key not in results["plan"]:
+            raise ConfigError(str(file), f"plan.{key}", "missing: not a study's results")
+    return file, results
+
+
+def _joined(earlier: tuple[Path, Any], later: tuple[Path, Any]) -> Any:
+    """One reading of two studies that ran different learners under it (the same reading, the same seeds): their
+    learners together, and every comparison computed anew from the per-seed means, as one study would. A learner
+    both ran (the oracle, which runs with every study) must have the same numbers in both."""
+    (first_file, first), (file, part) = earlier, later
+    for key in ("text", "settings", "varied"):
+        if first.get(key) != part.get(key):
+            raise ConfigError(str(file), f"readings.{key}", f"{part.get(key)!r} differs from {first.get(key)!r} "
+                              f"in {first_file}: not the same reading")  # fmt: skip
+    for name in sorted(set(first["learners"]) & set(part["learners"])):  # the oracle runs with every study
+        if name != CEILING[0]:
+            raise ConfigError(str(file), "readings", f"{name} under {part['text']!r} also ran in {first_file}: "
+                              "merge each learner's runs once")  # fmt: skip
+        if first["learners"][name] != part["learners"][name]:
+            raise ConfigError(str(file), f"readings.learners.{name}", f"differs from its runs in {first_file}: "
+                              "a learner run twice must give the same numbers (the same seeds)")  # fmt: skip
+    every = [*LEARNERS, CEILING[0]]
+    learners = {**first["learners"], **part["learners"]}
+    learners = {
+        name: learners[name]
+        for name in sorted(learners, key=lambda n: every.index(n) if n in every else len(every))
+    }
+    joined = {key: value for key, value in first.items() if key in ("text", "settings", "varied")}
+    skipped = {**first.get("skipped", {}), **part.get("skipped", {})}
+    tracks = [found.get("trajectory") for found in (first, part)]
+    track = {}
+    if all(t is not None and "seeds" in t for t in tracks) and tracks[0]["episodes"] == tracks[1]["episodes"]:
+        rows = {**tracks[0]["seeds"], **tracks[1]["seeds"]}
+        track = {
+            "trajectory": along({"episodes": tracks[0]["episodes"], "seeds": {n: rows[n] for n in learners}})
+        }
+    return {
+        **joined,
+        "learners": learners,
+        **compared(learners),
+        **track,
+        **({"skipped": skipped} if skipped else {}),
+    }
+
+
+def merge(sources: Sequence[Path]) -> dict[str, Any]:
+    """One study's results from finished studies (each a study directory or its study.json), every reading from
+    one of them, or from several that ran different learners under it (`_joined`): the results a study of all
+    their readings and learners gives (each reading's numbers depend only on its own runs), except
+    `wall_seconds`, their sum. Their seeds, episodes and window must agree."""
+    if not sources:
+        raise ConfigError("command line", "--merge", "name at least one study")
+    found = [_read_results(source) for source in sources]
+    first_file, first = found[0]
+    readings: dict[str, tuple[Path, Any]] = {}
+    for file, results in found:
+        for key, value, expected in (
+            ("plan.seeds", results["plan"]["seeds"], first["plan"]["seeds"]),
+            ("plan.episodes", results["plan"]["episodes"], first["plan"]["episodes"]),
+            ("window", results["window"], first["window"]),
+            ("plan.domain", results["plan"].get("domain", "quiz"), first["plan"].get("domain", "quiz")),
+        ):
+            if value != expected:
+                raise ConfigError(str(file), key, f"{value!r} differs from {expected!r} in {first_file}")
+        for reading, part in results["readings"].items():
+            if reading in readings:
+                part = _joined(readings[reading], (file, part))
+            elif "ratio_interval" not in part:
+                part = {**part, "ratio_interval": ratio_intervals(part["learners"])}
+            readings[reading] = (file, part)
+    known = list(READINGS)
+    order = sorted(readings, key=lambda name: known.index(name) if name in known else len(known))
+    learners = {name for _, results in found for name in results["plan"]["learners"]}
+    every = list(LEARNERS)
+    intervals = {results["plan"].get("checkpoint_every") for _, results in found}
+    varied = list(dict.fromkeys(text for _, results in found for text in results["plan"].get("vary") or ()))
+    return {
+        "plan": {
+            "readings": order,
+            "learners": sorted(learners, key=lambda name: every.index(name) if name in every else len(every)),
+            "seeds": first["plan"]["seeds"],
+            "episodes": first["plan"]["episodes"],
+            "checkpoint_every": intervals.pop() if len(intervals) == 1 else None,
+            **{key: first["plan"][key] for key in ("domain", "experiments") if key in first["plan"]},
+            **({"vary": varied} if varied else {}),
+        },
+        "window": first["window"],
+        "paper": first["paper"],
+        "readings": {reading: readings[reading][1] for reading in order},
+        **({"skipped": first["skipped"]} if "skipped" in first else {}),
+        "wall_seconds": sum(float(results.get("wall_seconds", 0.0)) for _, results in found),
+        "merged": [
+            {"readings": list(results["readings"]), "wall_seconds": results.get("wall_seconds")}
+            for _, results in found
+        ],
+    }
