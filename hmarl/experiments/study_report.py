@@ -408,10 +408,17 @@ def learning_figure(results: dict[str, Any], path: Path) -> None:
                 track["episodes"], gain["value"], color=color, label=_MARKS.get(mark, mark.replace("_", " "))
             )
             axis.fill_between(track["episodes"], low, high, color=color, alpha=0.15)
-        axis.axhline(0.0, color="grey", linewidth=0.8)
+        if track["gain_vs_handcoded"]:
+            axis.axhline(0.0, color="grey", linewidth=0.8)
+            axis.set_ylabel("gain over hand-coded (%)", fontsize=8)
+        else:  # no hand-coded learner to measure against: the learners' rewards
+            for mark, means in track["mean_reward"].items():
+                axis.plot(
+                    track["episodes"], means, color=colors.get(mark, "grey"), label=_MARKS.get(mark, mark)
+                )
+            axis.set_ylabel("mean reward", fontsize=8)
         axis.set_title(name, fontsize=9)
         axis.set_xlabel("episodes", fontsize=8)
-        axis.set_ylabel("gain over hand-coded (%)", fontsize=8)
         axis.grid(alpha=0.3)
     for axis in list(axes.flat)[len(parts) :]:
         axis.set_visible(False)
