@@ -66,6 +66,8 @@ def test_the_readmes_study_table_is_study_json_to_the_digit() -> None:
         ("-0.9 %, 95 % CI -5.8 % to +4.0 %", "response", ("gains", "tabular_joint", "vs_handcoded")),
         ("+1.6 %, -7.9 % to +10.3 %", "previous", ("gains", "tabular_joint", "vs_handcoded")),
         ("is +5.4 % above the baseline in reward", "default", ("gains", "ceiling", "vs_handcoded", "value")),
+        ("+15.3 %, +6.2 % to +24.8 %", "individual", ("gains", "tabular_joint", "vs_population")),
+        ("-14.2 %, -17.2 % to -11.8 %", "response", ("gains", "tabular_joint", "vs_population")),
     ],
 )
 def test_the_readmes_study_prose_is_study_json(shown: str, reading: str, path: tuple[str, ...]) -> None:
@@ -181,4 +183,18 @@ def test_the_study_docs_tables_are_study_json_to_the_digit() -> None:
             _interval(gains["neural_joint"]["vs_verbal_only"]),
             imitations,
             answers,
+        ], name
+
+
+def test_the_study_docs_population_table_is_study_json_to_the_digit() -> None:
+    rows = _rows("| reading | hand-coded | population-fixed | joint (table) |")
+    expected = {name for name, reading in STUDY["readings"].items() if "tabular_population" in reading["learners"]}
+    assert set(rows) == expected == {"default", "individual", "response", "per_episode"}
+    for name, cells in rows.items():
+        learners, gains = STUDY["readings"][name]["learners"], STUDY["readings"][name]["gains"]
+        assert cells == [
+            *(_mean(learners[f"tabular_{kind}"]) for kind in ("handcoded", "population", "joint")),
+            _interval(gains["tabular_population"]["vs_handcoded"]),
+            _interval(gains["tabular_joint"]["vs_population"], bold=True),
+            _interval(gains["tabular_factored"]["vs_population"]),
         ], name
