@@ -71,7 +71,7 @@ def test_the_readmes_study_table_is_study_json_to_the_digit() -> None:
     ],
 )
 def test_the_readmes_study_prose_is_study_json(shown: str, reading: str, path: tuple[str, ...]) -> None:
-    assert shown in README, f"the README no longer says {shown!r}: update this test with it"
+    assert shown in " ".join(README.split()), f"the README no longer says {shown!r}: update this test with it"
     value: Any = STUDY["readings"][reading]
     for key in path:
         value = value[key]
