@@ -188,7 +188,9 @@ def test_the_study_docs_tables_are_study_json_to_the_digit() -> None:
 
 def test_the_study_docs_population_table_is_study_json_to_the_digit() -> None:
     rows = _rows("| reading | hand-coded | population-fixed | joint (table) |")
-    expected = {name for name, reading in STUDY["readings"].items() if "tabular_population" in reading["learners"]}
+    expected = {
+        name for name, reading in STUDY["readings"].items() if "tabular_population" in reading["learners"]
+    }
     assert set(rows) == expected == {"default", "individual", "response", "per_episode"}
     for name, cells in rows.items():
         learners, gains = STUDY["readings"][name]["learners"], STUDY["readings"][name]["gains"]
