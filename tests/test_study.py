@@ -16,7 +16,7 @@ import pytest
 from hmarl.cli import main
 from hmarl.experiments.roster import CEILING, JOINT, POPULATION
 from hmarl.experiments.study import PLAN, experiment
-from hmarl.experiments.study_report import abscissa, crossings, main_effects
+from hmarl.experiments.study_report import abscissa, crossings, main_effects, sweeps
 from hmarl.files import write_json_atomic
 from hmarl.paths import ROOT
 from hmarl.runs.directory import read_episodes
@@ -292,6 +292,28 @@ def test_where_a_curve_crosses_zero() -> None:
     assert crossings([0.0, 1.0, 2.0], [1.0, 0.0, -1.0]) == [1.0]
     assert crossings([0.0, 1.0, 2.0], [1.0, -1.0, 1.0]) == [0.5, 1.5]
     assert abscissa([0.3, 0.3]) == 0.3 and abscissa(2) == 2.0 and abscissa("fixed") is None
+
+
+def test_a_sweep_lists_its_values_on_their_axis_whatever_order_they_were_given_in() -> None:
+    """A list given out of order (a prefix chosen for a second study) is reported in the values' order; values
+    that lie on no axis keep the order given."""
+    key = "env.sim_settings.users.conformity"
+
+    def point(reading: str, value: object) -> dict[str, object]:
+        return {"varied": {"reading": reading, "settings": {key: value}, "key": key, "value": value}}
+
+    given = [[0, 0], [0.4, 0.4], [1, 1], [0.2, 0.2]]
+    words = ["fixed", "per_episode"]
+    readings = {f"default~conformity{i}": point("default", v) for i, v in enumerate(given)}
+    readings |= {f"other~users{i}": point("other", v) for i, v in enumerate(words)}
+    found = sweeps({"readings": readings})
+    assert found[("default", key)] == [
+        ("default~conformity0", [0, 0]),
+        ("default~conformity3", [0.2, 0.2]),
+        ("default~conformity1", [0.4, 0.4]),
+        ("default~conformity2", [1, 1]),
+    ]
+    assert [value for _, value in found[("other", key)]] == words
 
 
 def test_the_population_baseline_and_a_merge_of_learners_of_one_reading(tmp_path: Path) -> None:

@@ -127,12 +127,16 @@ def markdown(results: dict[str, Any]) -> str:
 
 
 def sweeps(results: dict[str, Any]) -> dict[tuple[str, str], list[tuple[str, Any]]]:
-    """The varied points of a study, by reading and key, in their order: each point's name and value."""
+    """The varied points of a study, by reading and key: each point's name and value, in the order of the values
+    where every value lies on an axis (`abscissa`; a list need not be given in order), else as given."""
     found: dict[tuple[str, str], list[tuple[str, Any]]] = {}
     for name, part in results["readings"].items():
         varied = part.get("varied")
         if varied is not None and "key" in varied:
             found.setdefault((varied["reading"], varied["key"]), []).append((name, varied["value"]))
+    for named in found.values():
+        if all(abscissa(value) is not None for _, value in named):
+            named.sort(key=lambda point: abscissa(point[1]))  # type: ignore[arg-type, return-value]
     return found
 
 
@@ -171,7 +175,9 @@ def _sweep_lines(results: dict[str, Any]) -> list[str]:
     lines: list[str] = []
     for (reading, key), found in sweeps(results).items():
         marks = [
-            m for m in (*JOINT, CEILING[0]) if any(m in results["readings"][n]["gains"] for n, _ in found)
+            m
+            for m in (*JOINT, CEILING[0], POPULATION)
+            if any(m in results["readings"][n]["gains"] for n, _ in found)
         ]
         lines += [
             "",
@@ -355,7 +361,7 @@ def sweep_figure(results: dict[str, Any], path: Path) -> None:
     plt = pyplot()
     found = sweeps(results)
     colors = {"tabular_joint": "tab:red", "tabular_factored": "tab:orange", "neural_joint": "tab:purple",
-              CEILING[0]: "black"}  # fmt: skip
+              CEILING[0]: "black", POPULATION: "tab:blue"}  # fmt: skip
     figure_, axes = plt.subplots(1, len(found), figsize=(5.0 * len(found), 4.0), dpi=120, squeeze=False)
     for axis, ((reading, key), named) in zip(axes[0], found.items(), strict=True):
         numeric = all(abscissa(value) is not None for _, value in named)
