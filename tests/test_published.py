@@ -9,11 +9,16 @@ import json
 import re
 from typing import Any
 
+import numpy as np
 import pytest
 
+from hmarl.domain.baselines import POPULATION_STREAM, POPULATION_USERS
+from hmarl.envs.quiz import QuizEnv
 from hmarl.paths import ROOT
+from hmarl.sim.readings import Reading
 
 STUDY = json.loads((ROOT / "docs" / "study" / "study.json").read_text(encoding="utf-8"))
+CONFORMITY0 = json.loads((ROOT / "docs" / "study" / "conformity0" / "study.json").read_text(encoding="utf-8"))
 README = (ROOT / "README.md").read_text(encoding="utf-8")
 ROWS = {
     "default": "default",
@@ -130,12 +135,13 @@ def test_the_readmes_reproduction_gains_are_their_results_json() -> None:
 STUDY_DOC = (ROOT / "docs" / "study.md").read_text(encoding="utf-8")
 
 
-def _rows(header: str) -> dict[str, list[str]]:
-    """docs/study.md's table under `header`, by reading."""
+def _rows(header: str, *, begins: str = "| `") -> dict[str, list[str]]:
+    """docs/study.md's table under `header`, by its first column (a reading's name, unless a row `begins`
+    otherwise)."""
     start = STUDY_DOC.index(header)
     rows: dict[str, list[str]] = {}
     for line in STUDY_DOC[start:].splitlines()[2:]:
-        if not line.startswith("| `"):
+        if not line.startswith(begins):
             break
         cells = [cell.strip() for cell in line.strip("|").split("|")]
         rows[cells[0].strip("`")] = cells[1:]
@@ -200,3 +206,70 @@ def test_the_study_docs_population_table_is_study_json_to_the_digit() -> None:
             _interval(gains["tabular_joint"]["vs_population"], bold=True),
             _interval(gains["tabular_factored"]["vs_population"]),
         ], name
+
+
+def _allowed_share(env: Any) -> float:
+    """The share of users' preferences that the robot may make with their verbal act, over the population
+    baseline's 2,000 users."""
+    rng = np.random.default_rng(POPULATION_STREAM)
+    names = [action.name for action in env.domain.verbal]
+    allowed = total = 0
+    for _ in range(POPULATION_USERS):
+        user = env.simulator.new_user(rng)
+        for verbal, name in enumerate(names):
+            allowed += user.preferred[name] in env.domain.gestures_with[verbal]
+            total += 1
+    return allowed / total
+
+
+def test_the_study_docs_two_meanings_of_unrelated_are_their_json_and_simulator() -> None:
+    """The table of the two meanings of "unrelated preferences": conformity 0's gains from its study's JSON,
+    `individual`'s from study.json, and the share of preferences allowed with their act from the simulator."""
+    rows = _rows("| preferences (10 seeds x 10,000 episodes) | allowed with their act |", begins="| ")
+    assert set(rows) == {"conformity 0 (the audit's)", "individual"}
+    sources = {
+        "conformity 0 (the audit's)": (CONFORMITY0["readings"]["default~conformity0"], QuizEnv(
+            sim_settings={"users": {"conformity": [0, 0]}})),
+        "individual": (STUDY["readings"]["individual"], QuizEnv(reading=Reading(preferences="individual"))),
+    }  # fmt: skip
+    for name, (reading, env) in sources.items():
+        learners, gains = reading["learners"], reading["gains"]
+        oracle, handcoded = (
+            learners["ceiling"]["imitation_rate"],
+            learners["tabular_handcoded"]["imitation_rate"],
+        )
+        assert rows[name] == [
+            f"{100 * _allowed_share(env):.1f} %".replace("100.0 %", "100 %"),
+            *(
+                _interval(gains[learner]["vs_handcoded"])
+                for learner in ("tabular_joint", "tabular_factored", "ceiling", "tabular_population")
+            ),
+            _interval(gains["tabular_joint"]["vs_population"]),
+            f"{oracle:.2f} - {handcoded:.2f} = {oracle - handcoded:.2f}",
+        ], name
+
+
+def _prose(start: str, end: str) -> str:
+    """docs/study.md's text from `start` to `end`, its line breaks read as spaces."""
+    text = " ".join(STUDY_DOC.split())
+    begin = text.index(start)
+    return text[begin : text.index(end, begin)]
+
+
+def test_the_study_docs_imitations_and_ratios_are_study_json() -> None:
+    """The prose under the table: each reading's imitations per exchange and each ratio hand-coded /
+    verbal-only with its interval, to the digit shown."""
+    imitations = _prose("Imitations per exchange (joint / factored / hand-coded / oracle):", "The learners")
+    ratios = _prose("the table gives:", "Only `previous`")
+    table, network = ratios.split("; the network:")
+    for name, reading in STUDY["readings"].items():
+        learners = reading["learners"]
+        rates = " / ".join(
+            f"{learners[learner]['imitation_rate']:.2f}"
+            for learner in ("tabular_joint", "tabular_factored", "tabular_handcoded", "ceiling")
+        )
+        assert f"{name} {rates}" in imitations, name
+        for kind, text in (("tabular", table), ("neural", network)):
+            ratio = reading["ratio_interval"][kind]
+            low, high = ratio["interval"]
+            assert f"{name} {ratio['value']:.2f} ({low:.2f} to {high:.2f})" in text, (name, kind)
