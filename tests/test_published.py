@@ -273,3 +273,120 @@ def test_the_study_docs_imitations_and_ratios_are_study_json() -> None:
             ratio = reading["ratio_interval"][kind]
             low, high = ratio["interval"]
             assert f"{name} {ratio['value']:.2f} ({low:.2f} to {high:.2f})" in text, (name, kind)
+
+
+def test_the_study_docs_say_how_far_apart_the_correct_answers_lie() -> None:
+    """'The same game otherwise': the range of the correct answers' reward over the table's learners and the
+    oracle, and its widest spread within one reading."""
+    text = _prose("the reward for correct answers lies between", "so the gaps are imitation")
+    within = []
+    every = []
+    for reading in STUDY["readings"].values():
+        means = [
+            learner["components"]["correct_answer"]["mean"]
+            for name, learner in reading["learners"].items()
+            if not name.startswith("neural")
+        ]
+        every += means
+        within.append(max(means) - min(means))
+    assert f"between {min(every):+.1f} and {max(every):+.1f} per episode" in text, text
+    assert f"at most {max(within):.1f} apart within a reading" in text, text
+
+
+def _support_figures() -> list[str]:
+    """What 'What the tables support' must say, each figure formatted from study.json as the text shows it."""
+    readings = STUDY["readings"]
+
+    def learner(reading: str, name: str) -> dict[str, Any]:
+        found: dict[str, Any] = readings[reading]["learners"][name]
+        return found
+
+    def gain(reading: str, name: str, vs: str = "vs_handcoded") -> tuple[float, float, float]:
+        found = readings[reading]["gains"][name][vs]
+        return found["value"], *found["interval"]
+
+    def bracket(reading: str, name: str, vs: str = "vs_handcoded") -> str:  # +20.5 % (+2.8 to +43.8)
+        value, low, high = gain(reading, name, vs)
+        return f"{value:+.1f} % ({low:+.1f} to {high:+.1f})"
+
+    def comma(reading: str, name: str) -> str:  # +1.6 %, -7.9 to +10.3
+        value, low, high = gain(reading, name)
+        return f"{value:+.1f} %, {low:+.1f} to {high:+.1f}"
+
+    def whole(reading: str, name: str) -> str:  # +19 % (+14 % to +26 %)
+        value, low, high = gain(reading, name)
+        return f"{value:+.0f} % ({low:+.0f} % to {high:+.0f} %)"
+
+    def per_episode(reading: str, name: str, measure: str = "imitations") -> float:
+        return float(learner(reading, name)["per_episode"][measure])
+
+    def component(reading: str, name: str, part: str) -> float:
+        return float(learner(reading, name)["components"][part]["mean"])
+
+    def ratio(reading: str, kind: str) -> str:
+        found = readings[reading]["ratio_interval"][kind]
+        return f"{found['value']:.2f}, {found['interval'][0]:.2f} to {found['interval'][1]:.2f}"
+
+    default_net = gain("default", "neural_joint")
+    short = {
+        r: per_episode(r, "neural_handcoded") - per_episode(r, "neural_joint")
+        for r in ("per_episode", "default")
+    }
+    return [
+        f"hand-coded gestures by {whole('individual', 'tabular_joint')}",
+        f"on the same network by {whole('individual', 'neural_joint')}",
+        f"the joint table {bracket('aware', 'tabular_joint')}",
+        f"the factored table {bracket('aware', 'tabular_factored')}",
+        f"the network {bracket('aware', 'neural_joint')}",
+        f"ties with the file ({comma('previous', 'tabular_joint')}; the factored table "
+        f"{comma('previous', 'tabular_factored')})",
+        f"the network wins, {bracket('previous', 'neural_joint')}",
+        f"(the table {ratio('previous', 'tabular')}; the network {ratio('previous', 'neural')})",
+        f"{gain('previous', 'neural_joint', 'vs_verbal_only')[0]:+.1f} % over verbal-only and "
+        f"{gain('previous', 'neural_joint')[0]:+.1f} % over hand-coded",
+        f"only {gain('default', 'ceiling')[0]:+.1f} % above it",
+        f"the neural hand-coded learner ({learner('default', 'neural_handcoded')['mean']:.2f}) is above it "
+        f"({learner('default', 'ceiling')['mean']:.2f})",
+        f"({per_episode('default', 'tabular_joint'):.1f} imitations per episode against "
+        f"{per_episode('default', 'tabular_handcoded'):.1f})",
+        f"({per_episode('default', 'neural_joint'):.1f} against {per_episode('default', 'neural_handcoded'):.1f})",
+        f"{default_net[0]:+.1f} % ({default_net[1]:+.1f} % to {default_net[2]:+.1f} %)",
+        f"the oracle is {bracket('per_episode', 'ceiling')}",
+        f"the joint table loses by {bracket('per_episode', 'tabular_joint')}",
+        f"the network by {bracket('per_episode', 'neural_joint')}",
+        f"imitating {per_episode('per_episode', 'neural_joint'):.2f} times per episode against the file's "
+        f"{per_episode('per_episode', 'neural_handcoded'):.2f} and the oracle's "
+        f"{per_episode('per_episode', 'ceiling'):.2f}",
+        f"({short['per_episode']:.1f} imitations short of the file, against {short['default']:.1f} under `default`)",
+        f"the joint table ties with the file ({comma('response', 'tabular_joint')})",
+        f"the network ({comma('response', 'neural_joint')})",
+        f"({per_episode('response', 'neural_joint'):.2f} times per episode against "
+        f"{per_episode('response', 'neural_handcoded'):.2f}; the oracle {per_episode('response', 'ceiling'):.2f})",
+        f"({component('response', 'neural_joint', 'repeated_state'):.2f} against "
+        f"{component('response', 'neural_handcoded', 'repeated_state'):.2f})",
+        f"copies {per_episode('aware', 'neural_joint'):.2f} times per episode, against "
+        f"{per_episode('aware', 'neural_handcoded'):.2f} for the hand-coded file and "
+        f"{per_episode('aware', 'ceiling'):.2f} for the oracle",
+        f"(correct answers {component('aware', 'neural_joint', 'correct_answer'):+.1f} per episode against "
+        f"{component('aware', 'ceiling', 'correct_answer'):+.1f}",
+        f"its reward, {learner('aware', 'neural_joint')['mean']:.2f}, is above the oracle's "
+        f"{learner('aware', 'ceiling')['mean']:.2f}",
+        f"(`individual`: {gain('individual', 'tabular_factored')[0]:+.0f} % against the joint table's "
+        f"{gain('individual', 'tabular_joint')[0]:+.0f} %)",
+        "("
+        + ", ".join(f"{gain(r, 'ceiling')[0]:+.0f} %" for r in ("individual", "previous", "aware"))
+        + " over hand-coded)",
+        f"({per_episode('individual', 'neural_joint'):.2f} imitations per episode against the oracle's "
+        f"{per_episode('individual', 'ceiling'):.2f})",
+        f"({per_episode('previous', 'neural_joint'):.2f} against {per_episode('previous', 'ceiling'):.2f})",
+        f"({default_net[0]:+.1f} % against {gain('default', 'tabular_joint')[0]:+.1f} %)",
+        f"(hand-coded {learner('default', 'neural_handcoded')['mean']:.2f} against the table's "
+        f"{learner('default', 'tabular_handcoded')['mean']:.2f} under `default`)",
+        f"({per_episode('default', 'neural_handcoded', 'correct_answers'):.1f} correct answers against "
+        f"{per_episode('default', 'tabular_handcoded', 'correct_answers'):.1f})",
+    ]
+
+
+@pytest.mark.parametrize("figure", _support_figures())
+def test_what_the_study_tables_support_says_only_what_study_json_shows(figure: str) -> None:
+    assert figure in _prose("## What the tables support", "The default reading stays as argued")
