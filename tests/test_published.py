@@ -390,3 +390,28 @@ def _support_figures() -> list[str]:
 @pytest.mark.parametrize("figure", _support_figures())
 def test_what_the_study_tables_support_says_only_what_study_json_shows(figure: str) -> None:
     assert figure in _prose("## What the tables support", "The default reading stays as argued")
+
+
+@pytest.mark.parametrize(
+    ("shown", "reading", "learner"),
+    [
+        ("(the joint table {}, the network {};", "default", ("tabular_joint", "neural_joint")),
+        ("the oracle is {} above the file", "default", ("ceiling",)),
+        ("(`individual`: the table {}, {} to {}; the network {})", "individual",
+         ("tabular_joint", "tabular_joint.interval", "neural_joint")),
+        ("(`aware`: {}, the network {})", "aware", ("tabular_joint", "neural_joint")),
+        ("and the network wins ({})", "previous", ("neural_joint",)),
+        ("it loses ({}, the network {})", "per_episode", ("tabular_joint", "neural_joint")),
+    ],
+)  # fmt: skip
+def test_the_readmes_rounded_study_figures_are_study_json(
+    shown: str, reading: str, learner: tuple[str, ...]
+) -> None:
+    """The README's prose rounds the gains over hand-coded to whole percents; each is study.json's."""
+    gains = STUDY["readings"][reading]["gains"]
+    figures: list[str] = []
+    for name in learner:  # a learner's gain, or with `.interval` its interval's two ends
+        gain = gains[name.removesuffix(".interval")]["vs_handcoded"]
+        ends = gain["interval"] if name.endswith(".interval") else [gain["value"]]
+        figures += [f"{end:+.0f} %" for end in ends]
+    assert shown.format(*figures) in " ".join(README.split())
