@@ -207,15 +207,33 @@ def test_every_reading_and_learner_makes_a_configuration() -> None:
         assert experiment(reading, CEILING[0]).agent.nonverbal == "oracle"
 
 
-def test_the_published_study_is_the_merge_of_its_parts(tmp_path: Path) -> None:
-    """docs/study holds the merge of the studies kept in docs/study/parts, one per reading, and every reading."""
-    parts = sorted((ROOT / "docs" / "study" / "parts").glob("*.json"))
+PUBLISHED = sorted(
+    path.parent.relative_to(ROOT / "docs").as_posix()
+    for path in (ROOT / "docs").glob("**/parts")
+    if path.is_dir()
+)
+"""Every published study made of parts: `docs/X/parts/*.json` merged into `docs/X/study.json`."""
+
+
+@pytest.mark.parametrize("published", PUBLISHED)
+def test_a_published_study_is_the_merge_of_its_parts(tmp_path: Path, published: str) -> None:
+    """A study published in docs is the merge of the studies kept in its `parts`, leaf for leaf, and so are its
+    report and figures' inputs."""
+    parts = sorted((ROOT / "docs" / published / "parts").glob("*.json"))
     assert main(["study", "--merge", *map(str, parts), "--out", str(tmp_path / "merged")]) == 0
     merged = json.loads((tmp_path / "merged" / "study.json").read_text(encoding="utf-8"))
+    found = json.loads((ROOT / "docs" / published / "study.json").read_text(encoding="utf-8"))
+    assert merged == found
+    assert (tmp_path / "merged" / "study.md").read_text(encoding="utf-8") == (
+        ROOT / "docs" / published / "study.md"
+    ).read_text(encoding="utf-8")
+    assert found["plan"]["seeds"] == list(range(10)) and found["plan"]["episodes"] == 10_000
+
+
+def test_the_published_study_has_every_reading() -> None:
+    assert "study" in PUBLISHED
     published = json.loads((ROOT / "docs" / "study" / "study.json").read_text(encoding="utf-8"))
-    assert merged == published
     assert list(published["readings"]) == list(READINGS)
-    assert published["plan"]["seeds"] == list(range(10)) and published["plan"]["episodes"] == 10_000
 
 
 SWEEP = "env.sim_settings.users.conformity=[[0, 0], [1, 1]]"
