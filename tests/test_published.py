@@ -12,13 +12,14 @@ from typing import Any
 import numpy as np
 import pytest
 
-from hmarl.domain.baselines import POPULATION_STREAM, POPULATION_USERS
+from hmarl.domain.baselines import POPULATION_STREAM, POPULATION_USERS, gesture_file, population_gestures
 from hmarl.envs.quiz import QuizEnv
 from hmarl.paths import ROOT
 from hmarl.sim.readings import Reading
 
 STUDY = json.loads((ROOT / "docs" / "study" / "study.json").read_text(encoding="utf-8"))
-CONFORMITY0 = json.loads((ROOT / "docs" / "study" / "conformity0" / "study.json").read_text(encoding="utf-8"))
+SWEEP = json.loads((ROOT / "docs" / "study" / "sweep" / "study.json").read_text(encoding="utf-8"))
+SWEEP_DOC = (ROOT / "docs" / "study" / "sweep" / "study.md").read_text(encoding="utf-8")
 README = (ROOT / "README.md").read_text(encoding="utf-8")
 ROWS = {
     "default": "default",
@@ -228,7 +229,7 @@ def test_the_study_docs_two_meanings_of_unrelated_are_their_json_and_simulator()
     rows = _rows("| preferences (10 seeds x 10,000 episodes) | allowed with their act |", begins="| ")
     assert set(rows) == {"conformity 0 (the audit's)", "individual"}
     sources = {
-        "conformity 0 (the audit's)": (CONFORMITY0["readings"]["default~conformity0"], QuizEnv(
+        "conformity 0 (the audit's)": (SWEEP["readings"]["default~conformity0"], QuizEnv(
             sim_settings={"users": {"conformity": [0, 0]}})),
         "individual": (STUDY["readings"]["individual"], QuizEnv(reading=Reading(preferences="individual"))),
     }  # fmt: skip
@@ -415,3 +416,72 @@ def test_the_readmes_rounded_study_figures_are_study_json(
         ends = gain["interval"] if name.endswith(".interval") else [gain["value"]]
         figures += [f"{end:+.0f} %" for end in ends]
     assert shown.format(*figures) in " ".join(README.split())
+
+
+def _table_lines(text: str, header: str) -> list[str]:
+    """The table under the line `header` of a markdown text, its header and rows."""
+    lines = text.splitlines()
+    start = lines.index(header)
+    rows = []
+    for line in lines[start:]:
+        if not line.startswith("|"):
+            break
+        rows.append(line)
+    return rows
+
+
+@pytest.mark.parametrize("key", ["conformity", "expressiveness"])
+def test_the_study_docs_sweep_tables_are_the_sweeps_report(key: str) -> None:
+    """docs/study.md's sweep tables are the ones docs/study/sweep/study.md was written with, from its JSON."""
+    header = next(
+        line for line in SWEEP_DOC.splitlines() if line.startswith(f"| env.sim_settings.users.{key} |")
+    )
+    generated = _table_lines(SWEEP_DOC, header)
+    assert len(generated) == 2 + {"conformity": 6, "expressiveness": 3}[key]
+    assert _table_lines(STUDY_DOC, header) == generated
+
+
+def test_what_the_sweep_shows_is_its_json() -> None:
+    readings = SWEEP["readings"]
+
+    def gain(point: str, learner: str, vs: str = "vs_handcoded") -> dict[str, Any]:
+        found: dict[str, Any] = readings[f"default~{point}"]["gains"][learner][vs]
+        return found
+
+    text = _prose("What it shows:", "## The same on the network")
+    figures = [
+        f"falls from {gain('conformity0', 'tabular_joint')['value']:+.1f} % at c = 0",
+        f"to {gain('conformity2', 'tabular_joint')['value']:+.1f} % at c = 1",
+        f"from {gain('conformity0', 'tabular_factored')['value']:+.1f} % at c = 0",
+        f"The oracle is {gain('conformity0', 'ceiling')['value']:+.1f} % above the file at c = 0",
+        f"is {gain('expressiveness2', 'tabular_joint')['value']:+.1f} % to "
+        f"{gain('expressiveness1', 'tabular_joint')['value']:+.1f} %",
+        f"(+{gain('conformity0', 'tabular_population')['value']:.1f} % over the file)",
+        "({:+.1f} %, {:+.1f} to {:+.1f})".format(
+            gain("conformity3", "tabular_population")["value"],
+            *gain("conformity3", "tabular_population")["interval"],
+        ),
+    ]
+    for figure in figures:
+        assert figure in text, figure
+    assert gain("conformity2", "ceiling")["value"] == 0.0  # "exactly the file at c = 1"
+    for point in ("conformity3", "conformity1", "conformity4", "conformity5", "conformity2"):  # c >= 0.2
+        for learner in ("tabular_joint", "tabular_factored"):
+            assert gain(point, learner)["interval"][1] < 0.0, (point, learner)
+    crossing = re.search(r"tabular_factored: ([0-9.]+);", SWEEP_DOC)
+    assert crossing is not None and f"crosses at c = {crossing.group(1)}" in text
+    assert "tabular_joint: does not cross zero in this range" in SWEEP_DOC
+
+
+def test_the_population_gestures_are_the_file_from_conformity_0_4() -> None:
+    """The sweep's reason for running the population baseline on four values only: its gestures' agreement with
+    the file at c = 0, 0.2 and 0.4 and at the three expressivenesses, as docs/study.md gives it."""
+    text = _prose("The population-fixed gestures are the file's, for all 80 acts", "The values of c")
+    file = gesture_file(QuizEnv().domain, ROOT / "configs" / "baselines" / "quiz_handcoded_gestures.yaml")
+    cases = [("conformity", c, agree) for c, agree in ((0, 32), (0.2, 58), (0.4, 80))]
+    cases += [("expressiveness", e, 80) for e in (0.6, 0.775, 0.95)]  # at the default conformity
+    for key, value, agree in cases:
+        env = QuizEnv(sim_settings={"users": {key: [value, value]}})
+        found = sum(a == b for a, b in zip(population_gestures(env), file, strict=True))
+        assert found == agree, (key, value)
+    assert "They agree with it on 58 acts at c = 0.2 and 32 at c = 0" in text
