@@ -485,3 +485,45 @@ def test_the_population_gestures_are_the_file_from_conformity_0_4() -> None:
         found = sum(a == b for a, b in zip(population_gestures(env), file, strict=True))
         assert found == agree, (key, value)
     assert "They agree with it on 58 acts at c = 0.2 and 32 at c = 0" in text
+
+
+SENSITIVITY = json.loads((ROOT / "docs" / "study" / "sensitivity" / "study.json").read_text(encoding="utf-8"))
+
+
+def test_the_study_docs_sensitivity_check_is_its_json() -> None:
+    """The sensitivity check's table, row for row, and what the text draws from it."""
+    rows = _rows("| setting (5 seeds x 10,000 episodes) |")
+    points = SENSITIVITY["readings"].values()
+    expected = {}
+    for point in points:
+        learners, gains = point["learners"], point["gains"]["tabular_joint"]
+        name = f"{point['varied']['key'].rsplit('.', 1)[-1]} = {json.dumps(point['varied']['value'])}"
+        expected[name] = [
+            *(
+                _mean(learners[k])
+                for k in ("tabular_joint", "tabular_verbal_only", "tabular_handcoded", "ceiling")
+            ),
+            _interval(gains["vs_handcoded"]),
+            _interval(gains["vs_verbal_only"]),
+        ]
+    assert rows == expected
+    text = _prose("**No setting closes the gap.**", "## The same on the network")
+    joint = [point["gains"]["tabular_joint"]["vs_handcoded"] for point in points]
+    assert (
+        f"between {max(g['value'] for g in joint):+.1f} % and {min(g['value'] for g in joint):+.1f} %" in text
+    )
+    assert all(g["interval"][1] < 0.0 for g in joint)  # "each interval below zero"
+    best = {
+        learner: max(point["learners"][learner]["mean"] for point in points)
+        for learner in ("tabular_joint", "tabular_verbal_only", "tabular_handcoded")
+    }
+    defaults = SENSITIVITY["readings"]["default~alpha_scale1"]["learners"]
+    assert best["tabular_handcoded"] == defaults["tabular_handcoded"]["mean"]  # "best at the defaults"
+    assert f"the joint table {best['tabular_joint']:.2f} at `alpha_scale = 300`" in text
+    assert f"verbal-only {best['tabular_verbal_only']:.2f} at `alpha_scale = 30`" in text
+    over_handcoded = 100 * (best["tabular_joint"] / best["tabular_handcoded"] - 1)
+    over_verbal = 100 * (best["tabular_joint"] / best["tabular_verbal_only"] - 1)
+    assert (
+        f"table is {over_handcoded:+.1f} % below hand-coded and {over_verbal:+.1f} % above verbal-only"
+        in text
+    )

@@ -227,11 +227,16 @@ def test_a_published_study_is_the_merge_of_its_parts(tmp_path: Path, published: 
     assert (tmp_path / "merged" / "study.md").read_text(encoding="utf-8") == (
         ROOT / "docs" / published / "study.md"
     ).read_text(encoding="utf-8")
-    assert found["plan"]["seeds"] == list(range(10)) and found["plan"]["episodes"] == 10_000
+    seeds, episodes = PUBLISHED_SIZE[published]  # fixed before the study ran
+    assert found["plan"]["seeds"] == list(range(seeds)) and found["plan"]["episodes"] == episodes
+
+
+PUBLISHED_SIZE = {"study": (10, 10_000), "study/sweep": (10, 10_000), "study/sensitivity": (5, 10_000)}
+"""Each published study's seeds and episodes, as issue 26 fixed them before it ran."""
 
 
 def test_the_published_study_has_every_reading() -> None:
-    assert "study" in PUBLISHED
+    assert set(PUBLISHED) == set(PUBLISHED_SIZE)
     published = json.loads((ROOT / "docs" / "study" / "study.json").read_text(encoding="utf-8"))
     assert list(published["readings"]) == list(READINGS)
 

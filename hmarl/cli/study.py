@@ -131,7 +131,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"hmarl study: stopped; continue it with: hmarl study --resume {out}", file=sys.stderr)
         return 130
     print((out / "study.md").read_text(encoding="utf-8"))
-    print(f"study.png, study.md and study.json written to {out} in {results['wall_seconds']:.0f} s")
+    print(f"study.md, study.json and {_figures(out)} written to {out} in {results['wall_seconds']:.0f} s")
     return 0
 
 
@@ -150,5 +150,13 @@ def _merge(args: argparse.Namespace) -> int:
     results = merge([Path(source) for source in args.merge])
     write(results, out)
     print((out / "study.md").read_text(encoding="utf-8"))
-    print(f"study.png, study.md and study.json of {len(args.merge)} studies written to {out}")
+    count = len(args.merge)
+    print(
+        f"study.md, study.json and {_figures(out)} of {count} {'study' if count == 1 else 'studies'} written to {out}"
+    )
     return 0
+
+
+def _figures(out: Path) -> str:
+    """The figures a study's report drew (`study_report.write`: study.png, sweep.png, learning.png)."""
+    return ", ".join(sorted(path.name for path in out.glob("*.png"))) or "no figure"

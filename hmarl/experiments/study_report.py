@@ -43,9 +43,12 @@ def markdown(results: dict[str, Any]) -> str:
         "vs_population" in g for part in results["readings"].values() for g in part["gains"].values()
     )
     fair = (" over population-fixed |", "---|") if population else ("", "")
+    shown = len(results["readings"])
+    varied = any("varied" in part for part in results["readings"].values())
+    kind = ("point" if varied else "reading") + ("" if shown == 1 else "s")
     lines = [
         f"# The study{'' if quiz else ' of ' + study_plan['domain']}: "
-        f"{len(study_plan['readings'])} readings x {len(study_plan['learners'])} learners (and the "
+        f"{shown} {kind} x {len(study_plan['learners'])} learners (and the "
         f"myopic imitation oracle) x {len(study_plan['seeds'])} seeds x {study_plan['episodes']} episodes",
         "",
         f"Mean reward over the last {window} episodes, 95 % interval over seeds; imitations per exchange; gains "
