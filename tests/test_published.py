@@ -527,3 +527,23 @@ def test_the_study_docs_sensitivity_check_is_its_json() -> None:
         f"table is {over_handcoded:+.1f} % below hand-coded and {over_verbal:+.1f} % above verbal-only"
         in text
     )
+
+
+def test_the_readmes_sweep_sentence_is_the_sweeps_and_sensitivitys_json() -> None:
+    text = " ".join(README.split())
+    sweep = SWEEP["readings"]
+    tie = sweep["default~conformity0"]["gains"]["tabular_joint"]["vs_handcoded"]
+    full = sweep["default~conformity2"]["gains"]["tabular_joint"]["vs_handcoded"]
+    assert sweep["default~conformity2"]["varied"]["value"] == [1, 1]
+    low, high = tie["interval"]
+    assert (
+        f"a tie at c = 0 ({tie['value']:+.1f} %, {low:+.1f} % to {high:+.1f} %), {full['value']:+.1f} %"
+        in text
+    )
+    assert all(
+        point["gains"]["tabular_joint"]["vs_handcoded"]["value"] < 0.0
+        for name, point in sweep.items()
+        if "conformity" in name
+    )  # "never crosses zero"
+    gains = [p["gains"]["tabular_joint"]["vs_handcoded"]["value"] for p in SENSITIVITY["readings"].values()]
+    assert f"closes the gap ({max(gains):+.1f} % to {min(gains):+.1f} %)" in text
