@@ -174,6 +174,13 @@ def test_ctrl_c_stops_at_an_episode_end_with_a_checkpoint_and_resumes(tmp_path: 
     assert (out / "episodes.csv").read_bytes().count(b"\n") == done + 51
 
 
+def _interruptible() -> None:
+    """In the child before it runs: SIGINT back to its default. A test suite started in the background by a
+    non-interactive shell inherits SIGINT ignored, and Python then installs no KeyboardInterrupt handler, so the
+    Ctrl-C this test sends would never arrive; a terminal's Ctrl-C reaches a foreground command with it default."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("group", [True, False], ids=["terminal's Ctrl-C", "parent only"])
 def test_ctrl_c_stops_a_comparisons_workers_promptly(group: bool, tmp_path: Path) -> None:
@@ -186,6 +193,7 @@ def test_ctrl_c_stops_a_comparisons_workers_promptly(group: bool, tmp_path: Path
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         start_new_session=True,
+        preexec_fn=_interruptible,
     )
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and len(list(tmp_path.glob("*/events.out.tfevents.*"))) < 2:
