@@ -6,6 +6,7 @@ import argparse
 import os
 import sys
 from pathlib import Path
+from typing import Any
 
 from hmarl.cli.common import Commands, Progress, add_ray, at_least, command, ray_engine
 
@@ -131,7 +132,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"hmarl study: stopped; continue it with: hmarl study --resume {out}", file=sys.stderr)
         return 130
     print((out / "study.md").read_text(encoding="utf-8"))
-    print(f"study.md, study.json and {_figures(out)} written to {out} in {results['wall_seconds']:.0f} s")
+    print(f"study.md, study.json and {_figures(results)} written to {out} in {results['wall_seconds']:.0f} s")
     return 0
 
 
@@ -152,11 +153,12 @@ def _merge(args: argparse.Namespace) -> int:
     print((out / "study.md").read_text(encoding="utf-8"))
     count = len(args.merge)
     print(
-        f"study.md, study.json and {_figures(out)} of {count} {'study' if count == 1 else 'studies'} written to {out}"
+        f"study.md, study.json and {_figures(results)} of {count} {'study' if count == 1 else 'studies'} written to {out}"
     )
     return 0
 
 
-def _figures(out: Path) -> str:
-    """The figures a study's report drew (`study_report.write`: study.png, sweep.png, learning.png)."""
-    return ", ".join(sorted(path.name for path in out.glob("*.png"))) or "no figure"
+def _figures(results: dict[str, Any]) -> str:
+    from hmarl.experiments.study_report import figures
+
+    return ", ".join(figures(results)) or "no figure"

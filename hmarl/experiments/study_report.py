@@ -16,18 +16,29 @@ from hmarl.experiments.reproduce import PAPER
 from hmarl.experiments.roster import CEILING, JOINT, POPULATION
 from hmarl.files import write_json_atomic, write_text_atomic
 
+_COLORS = {"tabular_joint": "tab:red", "tabular_factored": "tab:orange", "neural_joint": "tab:purple",
+           CEILING[0]: "black", POPULATION: "tab:blue"}  # fmt: skip
+"""Each learner's colour in the figures."""
+
 
 def write(results: dict[str, Any], out: Path) -> None:
-    """study.json, study.md and study.png of `results` into `out`, each written whole or not at all."""
+    """study.json, study.md and the figures of `results` (`figures`) into `out`, each written whole or not at all."""
     out.mkdir(parents=True, exist_ok=True)
     write_json_atomic(out / "study.json", results)
     write_text_atomic(out / "study.md", markdown(results))
-    if any("key" not in part.get("varied", {}) for part in results["readings"].values()):
-        figure(results, out / "study.png")
-    if sweeps(results):
-        sweep_figure(results, out / "sweep.png")
-    if any("trajectory" in part for part in results["readings"].values()):
-        learning_figure(results, out / "learning.png")
+    drawers = {"study.png": figure, "sweep.png": sweep_figure, "learning.png": learning_figure}
+    for name in figures(results):
+        drawers[name](results, out / name)
+
+
+def figures(results: dict[str, Any]) -> list[str]:
+    """The figures a study's report draws: study.png where a point is a reading (not a sweep's), sweep.png for a
+    sweep, learning.png where gains were measured along training."""
+    parts = results["readings"].values()
+    drawn = ["study.png"] if any("key" not in part.get("varied", {}) for part in parts) else []
+    drawn += ["sweep.png"] if sweeps(results) else []
+    drawn += ["learning.png"] if any("trajectory" in part for part in parts) else []
+    return drawn
 
 
 def _quiz(results: dict[str, Any]) -> bool:
@@ -139,7 +150,7 @@ def sweeps(results: dict[str, Any]) -> dict[tuple[str, str], list[tuple[str, Any
             found.setdefault((varied["reading"], varied["key"]), []).append((name, varied["value"]))
     for named in found.values():
         if all(abscissa(value) is not None for _, value in named):
-            named.sort(key=lambda point: abscissa(point[1]))  # type: ignore[arg-type, return-value]
+            named.sort(key=lambda point: abscissa(point[1]) or 0.0)
     return found
 
 
@@ -363,8 +374,7 @@ def sweep_figure(results: dict[str, Any], path: Path) -> None:
     with its 95 % interval as a band, and the myopic imitation oracle's."""
     plt = pyplot()
     found = sweeps(results)
-    colors = {"tabular_joint": "tab:red", "tabular_factored": "tab:orange", "neural_joint": "tab:purple",
-              CEILING[0]: "black", POPULATION: "tab:blue"}  # fmt: skip
+    colors = _COLORS
     figure_, axes = plt.subplots(1, len(found), figsize=(5.0 * len(found), 4.0), dpi=120, squeeze=False)
     for axis, ((reading, key), named) in zip(axes[0], found.items(), strict=True):
         numeric = all(abscissa(value) is not None for _, value in named)
@@ -406,8 +416,7 @@ def learning_figure(results: dict[str, Any], path: Path) -> None:
     columns = min(3, len(parts))
     rows = -(-len(parts) // columns)
     figure_, axes = plt.subplots(rows, columns, figsize=(4.6 * columns, 3.4 * rows), dpi=110, squeeze=False)
-    colors = {"tabular_joint": "tab:red", "tabular_factored": "tab:orange", "neural_joint": "tab:purple",
-              CEILING[0]: "black", POPULATION: "tab:blue"}  # fmt: skip
+    colors = _COLORS
     for axis, (name, track) in zip(axes.flat, parts, strict=False):
         for mark, gain in track["gain_vs_handcoded"].items():
             low = [v if i is None else i[0] for v, i in zip(gain["value"], gain["interval"], strict=True)]
