@@ -256,17 +256,35 @@ class Reader:
                     mistakes.append(error)
         needed = {name: values[name] for name in _required(cls) if name in values}
         if len(needed) == len(_required(cls)):
-            for name, value in values.items():
-                try:  # one setting at a time, so that the error names the key that is out of range
-                    cls(**{**needed, name: value})
-                except ValueError as error:
-                    mistakes.append(self.fail(_join(key, name), str(error)))
+            mistakes += self._out_of_range(cls, needed, values, key)
         if mistakes:
             raise combine(mistakes)
         try:
             return cls(**values)
         except ValueError as error:
             raise self.fail(key or "<file>", str(error)) from None
+
+    def _out_of_range(
+        self, cls: type[Group], needed: dict[str, Any], values: dict[str, Any], key: str
+    ) -> list[DomainError]:
+        """The given settings that a group refuses, each named by its key: a setting is tried alone (beside the
+        required ones), so that the error names the key that is out of range; one refused alone is tried again
+        beside every setting accepted alone, so that a setting valid only together with another (a grid with
+        the settings it crosses) is not blamed for the other's absence."""
+        refused: dict[str, ValueError] = {}
+        for name, value in values.items():
+            try:
+                cls(**{**needed, name: value})
+            except ValueError as error:
+                refused[name] = error
+        accepted = {name: value for name, value in values.items() if name not in refused}
+        mistakes = []
+        for name, alone in refused.items():
+            try:
+                cls(**{**needed, **accepted, name: values[name]})
+            except ValueError:
+                mistakes.append(self.fail(_join(key, name), str(alone)))
+        return mistakes
 
     def typed(self, value: Any, hint: Any, key: str, *, base: Path | None = None) -> Any:
         """`value` as the annotation `hint` wants it, or an error naming `key`."""

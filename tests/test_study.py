@@ -15,7 +15,7 @@ import pytest
 
 from hmarl.cli import main
 from hmarl.experiments.roster import CEILING, JOINT, POPULATION
-from hmarl.experiments.study import PLAN, experiment
+from hmarl.experiments.study import PLAN, PLAN_FILE, experiment
 from hmarl.experiments.study_report import abscissa, crossings, main_effects, sweeps
 from hmarl.files import write_json_atomic
 from hmarl.paths import ROOT
@@ -196,6 +196,30 @@ def test_bad_input_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str
     assert "--learners" in capsys.readouterr().err
     assert main(["study", "--resume", str(tmp_path / "nothing")]) == 2
     assert "not a study directory" in capsys.readouterr().err
+
+
+def test_a_plans_settings_valid_only_together_are_read_together(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A grid is valid only beside the settings it crosses: a plan file with both reads back; one without them, or
+    with a bad learner beside them, is refused in one line naming the key at fault and no other."""
+    out = tmp_path / "study"
+    out.mkdir()
+    grid = {
+        "readings": ["default"], "learners": ["tabular_joint"], "seeds": [0], "episodes": 10,
+        "checkpoint_every": None, "domain": "quiz", "experiments": None, "vary": None, "grid": True,
+    }  # fmt: skip
+    crossed = {**grid, "vary": ["env.users=[fixed, per_episode]"]}
+    write_json_atomic(out / PLAN, crossed)
+    assert PLAN_FILE.read(out).grid is True
+    for plan, at_fault, blameless in (
+        (grid, "grid:", "learners:"),
+        ({**crossed, "learners": ["tabular_jiont"]}, "learners:", "grid:"),
+    ):
+        write_json_atomic(out / PLAN, plan)
+        assert main(["study", "--resume", str(out), "--workers", "1"]) == 2
+        error = capsys.readouterr().err
+        assert at_fault in error and blameless not in error and len(error.strip().splitlines()) == 1, error
 
 
 def test_every_reading_and_learner_makes_a_configuration() -> None:
@@ -409,6 +433,10 @@ def test_a_grid_crosses_the_varied_settings_and_reports_main_effects(tmp_path: P
     text = (out / "study.md").read_text(encoding="utf-8")
     assert "a factorial of env.reading.imitation x env.users" in text and "Main effects" in text
     assert results["plan"]["grid"] is True
+    # A grid's plan reads back (its grid is valid only beside the settings it crosses), so a killed grid resumes.
+    (out / "study.json").unlink()
+    assert main(["study", "--resume", str(out), "--workers", "1"]) == 0
+    assert json.loads((out / "study.json").read_text(encoding="utf-8"))["readings"] == results["readings"]
 
 
 def test_main_effects_average_the_other_factors() -> None:
