@@ -448,7 +448,7 @@ def test_what_the_sweep_shows_is_its_json() -> None:
         found: dict[str, Any] = readings[f"default~{point}"]["gains"][learner][vs]
         return found
 
-    text = _prose("What it shows:", "## The same on the network")
+    text = _prose("What it shows:", "## Which of `aware`'s changes")
     figures = [
         f"falls from {gain('conformity0', 'tabular_joint')['value']:+.1f} % at c = 0",
         f"to {gain('conformity2', 'tabular_joint')['value']:+.1f} % at c = 1",
@@ -547,3 +547,152 @@ def test_the_readmes_sweep_sentence_is_the_sweeps_and_sensitivitys_json() -> Non
     )  # "never crosses zero"
     gains = [p["gains"]["tabular_joint"]["vs_handcoded"]["value"] for p in SENSITIVITY["readings"].values()]
     assert f"closes the gap ({max(gains):+.1f} % to {min(gains):+.1f} %)" in text
+
+
+FACTORIAL = json.loads((ROOT / "docs" / "study" / "factorial" / "study.json").read_text(encoding="utf-8"))
+FACTORIAL_DOC = (ROOT / "docs" / "study" / "factorial" / "study.md").read_text(encoding="utf-8")
+CORNERS = {
+    "default~domain0~imitation0~users0": "default",
+    "default~domain0~imitation1~users0": "previous",
+    "default~domain0~imitation0~users1": "per_episode",
+    "default~domain1~imitation1~users1": "aware",
+}
+"""The factorial's cells that are readings of the study."""
+
+
+@pytest.mark.parametrize("cell", CORNERS)
+def test_the_factorials_cells_that_are_readings_are_the_readings_runs(cell: str) -> None:
+    """Same experiments, seeds and code, so the same runs: every learner's every figure, seed by seed."""
+    found = FACTORIAL["readings"][cell]["learners"]
+    published = STUDY["readings"][CORNERS[cell]]["learners"]
+    for learner, measured in found.items():
+        assert measured == published[learner], (cell, learner)
+
+
+def test_the_study_docs_factorial_is_its_json() -> None:
+    """The gains table and main effects are the factorial's report; the rewards table and the prose its JSON."""
+    header = next(line for line in FACTORIAL_DOC.splitlines() if line.startswith("| env.domain |"))
+    assert _table_lines(STUDY_DOC, header) == _table_lines(FACTORIAL_DOC, header)
+    effects = [line for line in FACTORIAL_DOC.splitlines() if line.startswith("- ") and ": domain " in line]
+    assert len(effects) == 2 and all(line in STUDY_DOC.splitlines() for line in effects)
+    cells = {
+        tuple(part["varied"]["settings"].values()): part for part in FACTORIAL["readings"].values()
+    }  # (domain, imitation, users)
+    expected = ["| env.domain | env.reading.imitation | env.users | hand-coded | joint (table) | oracle |"]
+    expected.append("|---|---|---|---|---|---|")
+    for (domain, imitation, users), part in cells.items():
+        shown = [_mean(part["learners"][k]) for k in ("tabular_handcoded", "tabular_joint", "ceiling")]
+        expected.append(
+            f"| `{domain.rsplit('/', 1)[-1]}` | {imitation} | {users} | " + " | ".join(shown) + " |"
+        )
+    assert _table_lines(STUDY_DOC, expected[0]) == expected
+
+    quiz, aware = "../domains/quiz.yaml", "../domains/quiz_gesture_aware.yaml"
+
+    def gain(domain: str, imitation: str, users: str) -> dict[str, Any]:
+        found: dict[str, Any] = cells[(domain, imitation, users)]["gains"]["tabular_joint"]["vs_handcoded"]
+        return found
+
+    def mean(domain: str, imitation: str, users: str, learner: str) -> float:
+        return float(cells[(domain, imitation, users)]["learners"][learner]["mean"])
+
+    def apart(a: dict[str, Any], b: dict[str, Any]) -> bool:
+        return bool(a["interval"][1] < b["interval"][0] or b["interval"][1] < a["interval"][0])
+
+    text = _prose(
+        "**The +1 for copying the previous gesture carries the gain.**", "## Is any learner favoured"
+    )
+    effect = {
+        key.rsplit(".", 1)[-1]: [
+            float(np.mean([gain(*c)["value"] for c in cells if c[i] == value])) for value in values
+        ]
+        for i, (key, values) in enumerate(
+            (
+                ("domain", (quiz, aware)),
+                ("imitation", ("reply", "previous")),
+                ("users", ("fixed", "per_episode")),
+            )
+        )
+    }
+    assert (
+        f"from {effect['imitation'][0]:+.1f} % (the +1 for the reply) to {effect['imitation'][1]:+.1f} %"
+        in text
+    )
+    moved = {key: values[1] - values[0] for key, values in effect.items()}
+    assert f"{moved['imitation']:.1f} points" in text
+    assert f"the gesture in the state moves it by {moved['domain']:+.1f} points" in text
+    assert f"a new user every episode by {moved['users']:+.1f}." in text
+    assert max(abs(moved["domain"]), abs(moved["users"])) < moved["imitation"]  # "carries the gain"
+    # The gesture in the state, with the +1 for the reply: apart with fixed users, overlapping with new ones.
+    for users, said in (("fixed", "the intervals apart"), ("per_episode", "the intervals overlapping")):
+        with_it, without = gain(aware, "reply", users), gain(quiz, "reply", users)
+        assert f"{with_it['value']:+.1f} %" in text and f"{without['value']:+.1f} % without" in text
+        assert apart(with_it, without) == (said == "the intervals apart"), users
+        assert with_it["value"] < without["value"]  # "costs the table against the file"
+    for users in ("fixed", "per_episode"):  # with the +1 for a copy: the gain rises, the intervals apart
+        low, high = gain(quiz, "previous", users), gain(aware, "previous", users)
+        assert f"from {low['value']:+.1f} % to {high['value']:+.1f} %" in text
+        assert high["value"] > low["value"] and apart(low, high), users
+    # A new user every episode: every pair of cells overlaps, and one is reversed.
+    pairs = [
+        (gain(d, i, "fixed"), gain(d, i, "per_episode")) for d in (quiz, aware) for i in ("reply", "previous")
+    ]
+    assert not any(apart(a, b) for a, b in pairs)
+    assert sum(b["value"] > a["value"] for a, b in pairs) == 1
+    assert (
+        f"main effect is {effect['users'][0]:+.1f} % with fixed users and {effect['users'][1]:+.1f} %" in text
+    )
+    assert (
+        "`aware`'s {} ({:+.1f} to {:+.1f})".format(
+            _interval(gain(aware, "previous", "per_episode")).split(" (")[0],
+            *gain(aware, "previous", "per_episode")["interval"],
+        )
+        in text
+    )
+    assert _interval(gain(aware, "previous", "fixed")) in text
+    # The small base under previous.
+    rates = {
+        imitation: [
+            cells[c]["learners"]["tabular_handcoded"]["imitation_rate"] for c in cells if c[1] == imitation
+        ]
+        for imitation in ("reply", "previous")
+    }
+    assert (
+        f"an imitation rate of {min(rates['previous']):.2f} to {max(rates['previous']):.2f}, against "
+        f"{min(rates['reply']):.2f} to {max(rates['reply']):.2f} for the reply" in text
+    )
+    for domain in (quiz, aware):
+        for learner in ("tabular_handcoded", "tabular_joint"):
+            before, after = (
+                mean(domain, "reply", "fixed", learner),
+                mean(domain, "previous", "fixed", learner),
+            )
+            assert f"{before:.2f} to {after:.2f}" in text and after < before, (domain, learner)
+    ahead = mean(aware, "previous", "fixed", "tabular_joint") - mean(
+        aware, "previous", "fixed", "tabular_handcoded"
+    )
+    assert (
+        f"the table is {ahead:.2f} above the file in reward, which is the {gain(aware, 'previous', 'fixed')['value']:+.1f} %"
+        in text
+    )
+    for _, imitation, users in cells:  # "every learner's reward is lower with the gesture in the state"
+        for learner in ("tabular_handcoded", "tabular_joint", "ceiling"):
+            assert mean(aware, imitation, users, learner) < mean(quiz, imitation, users, learner)
+
+
+def test_the_readmes_factorial_sentence_is_the_factorials_json() -> None:
+    cells = FACTORIAL["readings"].values()
+
+    def effect(imitation: str) -> float:
+        return float(
+            np.mean(
+                [
+                    part["gains"]["tabular_joint"]["vs_handcoded"]["value"]
+                    for part in cells
+                    if part["varied"]["settings"]["env.reading.imitation"] == imitation
+                ]
+            )
+        )
+
+    shown = f"{effect('reply'):+.1f} % with the +1 for the reply, {effect('previous'):+.1f} % for a copy"
+    assert shown in " ".join(README.split())

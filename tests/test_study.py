@@ -16,7 +16,7 @@ import pytest
 from hmarl.cli import main
 from hmarl.experiments.roster import CEILING, JOINT, POPULATION
 from hmarl.experiments.study import PLAN, PLAN_FILE, experiment
-from hmarl.experiments.study_report import abscissa, crossings, main_effects, sweeps
+from hmarl.experiments.study_report import _tick, abscissa, crossings, main_effects, sweeps
 from hmarl.files import write_json_atomic
 from hmarl.paths import ROOT
 from hmarl.runs.directory import read_episodes
@@ -255,7 +255,12 @@ def test_a_published_study_is_the_merge_of_its_parts(tmp_path: Path, published: 
     assert found["plan"]["seeds"] == list(range(seeds)) and found["plan"]["episodes"] == episodes
 
 
-PUBLISHED_SIZE = {"study": (10, 10_000), "study/sweep": (10, 10_000), "study/sensitivity": (5, 10_000)}
+PUBLISHED_SIZE = {
+    "study": (10, 10_000),
+    "study/sweep": (10, 10_000),
+    "study/sensitivity": (5, 10_000),
+    "study/factorial": (10, 10_000),
+}
 """Each published study's seeds and episodes, as issue 26 fixed them before it ran."""
 
 
@@ -437,6 +442,13 @@ def test_a_grid_crosses_the_varied_settings_and_reports_main_effects(tmp_path: P
     (out / "study.json").unlink()
     assert main(["study", "--resume", str(out), "--workers", "1"]) == 0
     assert json.loads((out / "study.json").read_text(encoding="utf-8"))["readings"] == results["readings"]
+
+
+def test_a_grid_cell_is_labelled_by_its_values_and_a_reading_by_its_name() -> None:
+    cell = {"varied": {"settings": {"env.domain": "../domains/quiz_gesture_aware.yaml", "env.seeds": [1, 2]}}}
+    assert _tick("default~domain1~seeds0", cell) == "quiz_gesture_aware\n[1, 2]"
+    assert _tick("previous", {"varied": {"key": "k", "value": 1}}) == "previous"
+    assert _tick("previous", {}) == "previous"
 
 
 def test_main_effects_average_the_other_factors() -> None:

@@ -319,6 +319,18 @@ _MARKS = {CEILING[0]: "myopic imitation oracle", POPULATION: "population-fixed g
 when the first studies were written (it bounds imitation, not reward: docs/study.md)."""
 
 
+def _tick(name: str, part: dict[str, Any]) -> str:
+    """A point's label on an axis: a reading's name, or a grid cell's values one to a line, a file by its stem."""
+    settings = part.get("varied", {}).get("settings")
+    if not settings:
+        return name
+    return "\n".join(
+        Path(value).stem if isinstance(value, str) and "/" in value else str(value) if isinstance(value, str)
+        else json.dumps(value)
+        for value in settings.values()
+    )  # fmt: skip
+
+
 def figure(results: dict[str, Any], path: Path, *, title: str | None = None) -> None:
     """`study.png`: per reading, each joint learner's gain over hand-coded gestures with its interval, and the
     oracle's; `title` replaces the one the plan gives."""
@@ -354,12 +366,19 @@ def figure(results: dict[str, Any], path: Path, *, title: str | None = None) -> 
             PAPER["gain_vs_handcoded"], color="tab:green", linestyle="--", linewidth=1, label="paper: +8 %"
         )
     axes.axhline(0.0, color="grey", linewidth=0.8)
-    axes.set_xticks(range(len(readings)), readings)
+    parts = [results["readings"][reading] for reading in readings]
+    cells = [part["varied"]["settings"] for part in parts if "settings" in part.get("varied", {})]
+    grid = len(cells) == len(parts)  # a grid's cells by their values, the settings named once
+    ticks = [_tick(name, part) for name, part in zip(readings, parts, strict=True)]
+    axes.set_xticks(range(len(readings)), ticks, fontsize=8 if grid else None)
+    if grid:
+        axes.set_xlabel(" / ".join(cells[0]), fontsize=8)
     axes.set_ylabel("gain over hand-coded gestures (%)")
     seeds, episodes = len(results["plan"]["seeds"]), results["plan"]["episodes"]
     axes.set_title(
         title
-        or f"Learnt coordination against hand-coded gestures, per reading ({seeds} seeds x {episodes} episodes)"
+        or f"Learnt coordination against hand-coded gestures, per {'cell' if grid else 'reading'} ({seeds} seeds x "
+        f"{episodes} episodes)"
         + ("" if _quiz(results) else f", {results['plan']['domain']}"),
         fontsize=9,
     )
