@@ -576,7 +576,9 @@ def test_the_study_docs_factorial_is_its_json() -> None:
     effects = [line for line in FACTORIAL_DOC.splitlines() if line.startswith("- ") and ": domain " in line]
     assert len(effects) == 2 and all(line in STUDY_DOC.splitlines() for line in effects)
     cells = {
-        tuple(part["varied"]["settings"].values()): part for part in FACTORIAL["readings"].values()
+        tuple(part["varied"]["settings"].values()): part
+        for part in FACTORIAL["readings"].values()
+        if "env.domain" in part["varied"]["settings"]
     }  # (domain, imitation, users)
     expected = ["| env.domain | env.reading.imitation | env.users | hand-coded | joint (table) | oracle |"]
     expected.append("|---|---|---|---|---|---|")
@@ -681,7 +683,8 @@ def test_the_study_docs_factorial_is_its_json() -> None:
 
 
 def test_the_readmes_factorial_sentence_is_the_factorials_json() -> None:
-    cells = FACTORIAL["readings"].values()
+    cells = [part for part in FACTORIAL["readings"].values() if "env.domain" in part["varied"]["settings"]]
+    assert len(cells) == 8
 
     def effect(imitation: str) -> float:
         return float(
@@ -696,3 +699,60 @@ def test_the_readmes_factorial_sentence_is_the_factorials_json() -> None:
 
     shown = f"{effect('reply'):+.1f} % with the +1 for the reply, {effect('previous'):+.1f} % for a copy"
     assert shown in " ".join(README.split())
+
+
+def test_the_individual_by_previous_grid_is_its_runs_and_its_json() -> None:
+    """Its cells with conventional preferences are the factorial's runs, its (individual, reply) cell the
+    `individual` reading's; its tables are its report and JSON, and its prose its figures."""
+    readings = FACTORIAL["readings"]
+    same = {
+        "default~preferences0~imitation0": readings["default~domain0~imitation0~users0"],
+        "default~preferences0~imitation1": readings["default~domain0~imitation1~users0"],
+        "default~preferences1~imitation0": STUDY["readings"]["individual"],
+    }
+    for cell, other in same.items():
+        for learner, measured in readings[cell]["learners"].items():
+            assert measured == other["learners"][learner], (cell, learner)
+    header = next(
+        line for line in FACTORIAL_DOC.splitlines() if line.startswith("| env.reading.preferences |")
+    )
+    assert _table_lines(STUDY_DOC, header) == _table_lines(FACTORIAL_DOC, header)
+    effects = [
+        line for line in FACTORIAL_DOC.splitlines() if line.startswith("- ") and ": preferences " in line
+    ]
+    assert len(effects) == 2 and all(line in STUDY_DOC.splitlines() for line in effects)
+    cells = {
+        tuple(part["varied"]["settings"].values()): part
+        for part in readings.values()
+        if "env.reading.preferences" in part["varied"]["settings"]
+    }
+    expected = ["| env.reading.preferences | env.reading.imitation | hand-coded | joint (table) | oracle |"]
+    expected.append("|---|---|---|---|---|")
+    for (preferences, imitation), part in cells.items():
+        shown = [_mean(part["learners"][k]) for k in ("tabular_handcoded", "tabular_joint", "ceiling")]
+        expected.append(f"| {preferences} | {imitation} | " + " | ".join(shown) + " |")
+    assert _table_lines(STUDY_DOC, expected[0]) == expected
+
+    def gain(preferences: str, imitation: str) -> dict[str, Any]:
+        found: dict[str, Any] = cells[(preferences, imitation)]["gains"]["tabular_joint"]["vs_handcoded"]
+        return found
+
+    def apart(a: dict[str, Any], b: dict[str, Any]) -> bool:
+        return bool(a["interval"][1] < b["interval"][0] or b["interval"][1] < a["interval"][0])
+
+    text = _prose("**With the +1 for the reply, the users' own", "## Is any learner favoured")
+    reply = gain("conventional", "reply"), gain("individual", "reply")
+    copy = gain("conventional", "previous"), gain("individual", "previous")
+    assert f"({reply[0]['value']:+.1f} % to {reply[1]['value']:+.1f} %, the intervals apart)" in text
+    assert apart(*reply) and reply[0]["value"] < 0.0 < reply[1]["value"]
+    assert f"{copy[0]['value']:+.1f} % with conventional preferences, {copy[1]['value']:+.1f} % with" in text
+    assert not apart(*copy)
+    handcoded = [
+        cells[(p, "previous")]["learners"]["tabular_handcoded"]["mean"]
+        for p in ("conventional", "individual")
+    ]
+    assert "({:.2f} and {:.2f})".format(*handcoded) in text
+    assert f"with a copy ({copy[1]['value']:+.1f} %) gain no more than" in text
+    assert f"alone ({reply[1]['value']:+.1f} %), the intervals overlapping" in text and not apart(
+        copy[1], reply[1]
+    )

@@ -449,6 +449,7 @@ def test_a_grid_cell_is_labelled_by_its_values_and_a_reading_by_its_name() -> No
     assert _tick("default~domain1~seeds0", cell) == "quiz_gesture_aware\n[1, 2]"
     assert _tick("previous", {"varied": {"key": "k", "value": 1}}) == "previous"
     assert _tick("previous", {}) == "previous"
+    assert _tick("default~domain1~seeds0", cell, keyed=True) == "domain quiz_gesture_aware\nseeds [1, 2]"
 
 
 def test_main_effects_average_the_other_factors() -> None:

@@ -319,16 +319,18 @@ _MARKS = {CEILING[0]: "myopic imitation oracle", POPULATION: "population-fixed g
 when the first studies were written (it bounds imitation, not reward: docs/study.md)."""
 
 
-def _tick(name: str, part: dict[str, Any]) -> str:
-    """A point's label on an axis: a reading's name, or a grid cell's values one to a line, a file by its stem."""
+def _tick(name: str, part: dict[str, Any], *, keyed: bool = False) -> str:
+    """A point's label on an axis: a reading's name, or a grid cell's values one to a line, a file by its stem;
+    `keyed`: each value after its key's last part (cells of grids over different settings side by side)."""
     settings = part.get("varied", {}).get("settings")
     if not settings:
         return name
-    return "\n".join(
-        Path(value).stem if isinstance(value, str) and "/" in value else str(value) if isinstance(value, str)
+    shown = {
+        key: Path(value).stem if isinstance(value, str) and "/" in value else str(value) if isinstance(value, str)
         else json.dumps(value)
-        for value in settings.values()
-    )  # fmt: skip
+        for key, value in settings.items()
+    }  # fmt: skip
+    return "\n".join(f"{key.rsplit('.', 1)[-1]} {value}" if keyed else value for key, value in shown.items())
 
 
 def figure(results: dict[str, Any], path: Path, *, title: str | None = None) -> None:
@@ -368,10 +370,11 @@ def figure(results: dict[str, Any], path: Path, *, title: str | None = None) -> 
     axes.axhline(0.0, color="grey", linewidth=0.8)
     parts = [results["readings"][reading] for reading in readings]
     cells = [part["varied"]["settings"] for part in parts if "settings" in part.get("varied", {})]
-    grid = len(cells) == len(parts)  # a grid's cells by their values, the settings named once
-    ticks = [_tick(name, part) for name, part in zip(readings, parts, strict=True)]
-    axes.set_xticks(range(len(readings)), ticks, fontsize=8 if grid else None)
-    if grid:
+    grid = len(cells) == len(parts)
+    one = grid and all(list(cell) == list(cells[0]) for cell in cells)  # one grid: the settings named once
+    ticks = [_tick(name, part, keyed=grid and not one) for name, part in zip(readings, parts, strict=True)]
+    axes.set_xticks(range(len(readings)), ticks, fontsize=7 if grid else None)
+    if one:
         axes.set_xlabel(" / ".join(cells[0]), fontsize=8)
     axes.set_ylabel("gain over hand-coded gestures (%)")
     seeds, episodes = len(results["plan"]["seeds"]), results["plan"]["episodes"]
