@@ -644,13 +644,7 @@ def test_the_study_docs_factorial_is_its_json() -> None:
     assert (
         f"main effect is {effect['users'][0]:+.1f} % with fixed users and {effect['users'][1]:+.1f} %" in text
     )
-    assert (
-        "`aware`'s {} ({:+.1f} to {:+.1f})".format(
-            _interval(gain(aware, "previous", "per_episode")).split(" (")[0],
-            *gain(aware, "previous", "per_episode")["interval"],
-        )
-        in text
-    )
+    assert f"`aware`'s {_interval(gain(aware, 'previous', 'per_episode'))}" in text
     assert _interval(gain(aware, "previous", "fixed")) in text
     # The small base under previous.
     rates = {

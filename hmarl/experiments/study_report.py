@@ -319,18 +319,23 @@ _MARKS = {CEILING[0]: "myopic imitation oracle", POPULATION: "population-fixed g
 when the first studies were written (it bounds imitation, not reward: docs/study.md)."""
 
 
+def _shown(value: Any) -> str:
+    """A setting's value as an axis shows it: a file by its stem, other text as it is, the rest as JSON."""
+    if isinstance(value, str):
+        return Path(value).stem if "/" in value else value
+    return json.dumps(value)
+
+
 def _tick(name: str, part: dict[str, Any], *, keyed: bool = False) -> str:
-    """A point's label on an axis: a reading's name, or a grid cell's values one to a line, a file by its stem;
-    `keyed`: each value after its key's last part (cells of grids over different settings side by side)."""
+    """A point's label on an axis: a reading's name, or a grid cell's values one to a line; `keyed`: each value
+    after its key's last part (cells of grids over different settings side by side)."""
     settings = part.get("varied", {}).get("settings")
     if not settings:
         return name
-    shown = {
-        key: Path(value).stem if isinstance(value, str) and "/" in value else str(value) if isinstance(value, str)
-        else json.dumps(value)
+    return "\n".join(
+        f"{key.rsplit('.', 1)[-1]} {_shown(value)}" if keyed else _shown(value)
         for key, value in settings.items()
-    }  # fmt: skip
-    return "\n".join(f"{key.rsplit('.', 1)[-1]} {value}" if keyed else value for key, value in shown.items())
+    )
 
 
 def figure(results: dict[str, Any], path: Path, *, title: str | None = None) -> None:
