@@ -415,6 +415,43 @@ def test_the_population_baseline_and_a_merge_of_learners_of_one_reading(tmp_path
     )
 
 
+def test_a_study_without_the_oracle_runs_its_learners_alone_and_resumes_so(tmp_path: Path) -> None:
+    """`--no-oracle` runs the named learners only, their numbers those of a study with the oracle (each run
+    depends on its own seed alone); its plan keeps the choice, so `--resume` does not add the oracle."""
+    common = ["--readings", "default", "--learners", "tabular_joint,tabular_handcoded", "--seeds", "2"]
+    common += ["--episodes", "80", "--workers", "1"]
+    for name, extra in (("with", []), ("without", ["--no-oracle"])):
+        assert main(["study", *common, *extra, "--out", str(tmp_path / name)]) == 0
+    found = {
+        name: json.loads((tmp_path / name / "study.json").read_text(encoding="utf-8"))
+        for name in ("with", "without")
+    }
+    alone = found["without"]["readings"]["default"]
+    assert set(alone["learners"]) == {"tabular_joint", "tabular_handcoded"}
+    assert set(alone["gains"]) == {"tabular_joint"} and set(alone["trajectory"]["gain_vs_handcoded"]) == {
+        "tabular_joint"
+    }
+    beside = found["with"]["readings"]["default"]
+    assert CEILING[0] in beside["learners"]
+    for learner in ("tabular_joint", "tabular_handcoded"):
+        assert alone["learners"][learner] == beside["learners"][learner]
+    assert alone["gains"]["tabular_joint"] == beside["gains"]["tabular_joint"]
+    assert found["without"]["plan"]["oracle"] is False and "oracle" not in found["with"]["plan"]
+    assert sorted(path.name for path in (tmp_path / "without" / "runs").iterdir()) == [
+        f"default__{learner}__{seed}" for learner in ("tabular_handcoded", "tabular_joint") for seed in (0, 1)
+    ]
+    report = (tmp_path / "without" / "study.md").read_text(encoding="utf-8")
+    assert (
+        "oracle" not in report.splitlines()[0]
+        and "oracle" in (tmp_path / "with" / "study.md").read_text(encoding="utf-8").splitlines()[0]
+    )
+    assert main(["study", "--resume", str(tmp_path / "without")]) == 0
+    assert json.loads((tmp_path / "without" / "study.json").read_text(encoding="utf-8"))["readings"] == {
+        "default": alone
+    }
+    assert not any(CEILING[0] in path.name for path in (tmp_path / "without" / "runs").iterdir())
+
+
 def test_a_grid_crosses_the_varied_settings_and_reports_main_effects(tmp_path: Path) -> None:
     out = tmp_path / "grid"
     args = ["--readings", "default", "--learners", "tabular_joint,tabular_handcoded", "--seeds", "2"]

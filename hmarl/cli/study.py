@@ -22,7 +22,8 @@ def _description() -> str:
     return (
         "Run every named reading of the paper's open choices (docs/simulator.md) with every learner, K seeds each "
         "(the same seeds, so the same users, across learners), plus each reading's myopic imitation oracle (the "
-        "learnt verbal policy with, at each exchange, the gesture the user is likeliest to imitate), as resumable runs under DIR/runs; write DIR/study.md, DIR/study.json "
+        "learnt verbal policy with, at each exchange, the gesture the user is likeliest to imitate; not with "
+        "--no-oracle), as resumable runs under DIR/runs; write DIR/study.md, DIR/study.json "
         "and DIR/study.png: per reading and learner the mean reward over the last 1000 episodes with 95 % "
         "intervals, the imitation rate and the reward components, and each joint learner's gains with "
         f"paired-bootstrap intervals. Readings: {', '.join(READINGS)}. Learners: {', '.join(LEARNERS)}."
@@ -66,6 +67,10 @@ def add(commands: Commands) -> None:
     study.add_argument(
         "--grid", action="store_true", help="with --vary: run every combination of the values (a factorial), "
         "and report each factor's main effect on the gains",
+    )  # fmt: skip
+    study.add_argument(
+        "--no-oracle", dest="oracle", action="store_false", help="leave out the myopic imitation oracle, which "
+        "otherwise runs with every reading (its gains then go from the report)",
     )  # fmt: skip
     study.add_argument("--seeds", type=int, metavar="K", default=10, help="seeds per reading and learner")
     study.add_argument("--episodes", type=int, metavar="N", default=10_000, help="episodes per run")
@@ -115,6 +120,7 @@ def run(args: argparse.Namespace) -> int:
             experiments=args.experiments,
             vary=args.vary,
             grid=args.grid,
+            oracle=args.oracle,
         )
         out = Path(args.out or directory.stamped("study"))
     runs = runs_of(chosen, out)

@@ -75,6 +75,9 @@ class StudyPlan(Settings):
     takes it): every reading is run at each value of each, one setting varied at a time (`points`)."""
     grid: bool | None = None
     """With `vary`: every combination of the values instead (a factorial)."""
+    oracle: bool = True
+    """Whether the myopic imitation oracle runs beside the learners (`--no-oracle`: where it is not asked for,
+    as in a study of the learning budget, whose oracle would cost a learner's runs)."""
 
     def check(self) -> None:
         for kind, names, known in (
@@ -93,8 +96,8 @@ class StudyPlan(Settings):
             raise ValueError("a grid crosses the --vary settings: give at least one")
 
     def every(self) -> tuple[str, ...]:
-        """The planned learners and the myopic imitation oracle."""
-        return (*self.learners, CEILING[0])
+        """The planned learners and, unless left out, the myopic imitation oracle."""
+        return (*self.learners, CEILING[0]) if self.oracle else self.learners
 
 
 @dataclass(frozen=True)
@@ -246,6 +249,7 @@ def plan(
     experiments: str | None = None,
     vary: Sequence[str] | None = None,
     grid: bool = False,
+    oracle: bool = True,
 ) -> StudyPlan:
     """A study's plan, every name checked: the readings and learners (default: all that `domain` can run, its
     experiment files in `experiments`), seeds 0..K-1, and the settings varied (each value checked as the
@@ -289,6 +293,7 @@ def plan(
         experiments,
         tuple(vary) if vary else None,
         grid or None,
+        oracle,
     )
     if vary:
         _check_points(chosen)
@@ -370,6 +375,14 @@ def runs_of(study_plan: StudyPlan, out: Path) -> Plan:
     return Plan(out / "runs", learners, study_plan.seeds, study_plan.episodes)
 
 
+def _shown(key: str, value: Any) -> bool:
+    """Whether study.json's plan shows a setting: the ones that came later only where a study set them, so
+    that a study that does not use them writes the file the earlier ones wrote."""
+    if key in ("vary", "grid"):
+        return bool(value)
+    return key != "oracle" or not value
+
+
 def label(reading: str, learner: str) -> str:
     return f"{reading}__{learner}"
 
@@ -436,7 +449,7 @@ def summarise(runs: Plan, study_plan: StudyPlan, *, bootstrap: int = 10_000) -> 
         part.update(compared(measured, bootstrap))
         part["trajectory"] = trajectory(every, study_plan.episodes, window, bootstrap)
         readings[point.name] = part
-    shown = {key: value for key, value in plain(study_plan).items() if key not in ("vary", "grid") or value}
+    shown = {key: value for key, value in plain(study_plan).items() if _shown(key, value)}
     results = {
         "plan": shown,
         "window": window,

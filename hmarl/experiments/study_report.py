@@ -57,10 +57,11 @@ def markdown(results: dict[str, Any]) -> str:
     shown = len(results["readings"])
     varied = any("varied" in part for part in results["readings"].values())
     kind = ("point" if varied else "reading") + ("" if shown == 1 else "s")
+    oracle = any(CEILING[0] in part["learners"] for part in results["readings"].values())
     lines = [
         f"# The study{'' if quiz else ' of ' + study_plan['domain']}: "
-        f"{shown} {kind} x {len(study_plan['learners'])} learners (and the "
-        f"myopic imitation oracle) x {len(study_plan['seeds'])} seeds x {study_plan['episodes']} episodes",
+        f"{shown} {kind} x {len(study_plan['learners'])} learners{' (and the myopic imitation oracle)' * oracle} "
+        f"x {len(study_plan['seeds'])} seeds x {study_plan['episodes']} episodes",
         "",
         f"Mean reward over the last {window} episodes, 95 % interval over seeds; imitations per exchange; gains "
         "with 95 % paired-bootstrap intervals over seeds (the same seeds, so the same users, for every learner).",
