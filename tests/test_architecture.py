@@ -22,6 +22,7 @@ LAYERS = (
     ("runs", ("runs",)),
     ("experiments", ("experiments",)),
     ("play", ("play",)),
+    ("serve", ("serve",)),
     ("cli", ("cli", "__main__")),
     ("api", ("api",)),
 )

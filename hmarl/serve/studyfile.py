@@ -1,0 +1,326 @@
+"""A user study's file, `hmarl serve STUDY.yaml` (docs/user-study.md): what the participants play and answer.
+
+It names the conditions (each a trained run or checkpoint, optionally with its gestures replaced by a baseline's,
+or an online learner that goes on learning from every participant of it), the games each participant plays and
+their order, an optional practice game, the consent text, the questionnaire after each game (its items, the
+scale they come from, attention checks), the completion code and how participants arrive (a token the server
+mints, or an id from the link). It is read through the one schema reader, so every mistake names the file, the
+key and the value, all of them in one reading; `digest` is the hash of its bytes, which the store keeps with the
+data so that a server refuses to continue a database made under another file.
+
+The conditions' runs are only checked to exist here; loading them (their domain, their learners) is the
+server's, which names this file's key when one cannot be used.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+from hmarl.errors import ConfigError
+from hmarl.reader import Mistakes, Reader, shown
+from hmarl.yamlio import load_yaml
+
+Order = Literal["counterbalanced", "fixed"]
+"""`counterbalanced`: a balanced Latin square over the conditions when each participant plays each condition once,
+a balanced random order otherwise (`hmarl.serve.order`); `fixed`: the conditions in the file's order."""
+Arrival = Literal["token", "link"]
+"""`token`: the server mints an unguessable token at the consent page; `link`: the participant's id comes in the
+link's query parameter `link_parameter`, as recruiting platforms pass one."""
+Gestures = Literal["verbal_only", "handcoded"]
+"""A baseline's gestures in place of the run's own: none, or the hand-coded mapping."""
+
+NAME = re.compile(r"^[a-z][a-z0-9_]{0,39}$")
+"""A condition's or an item's name: it is a column of the exports."""
+TEXT_LIMIT = 4_000
+"""The longest consent text, item or title the file may give (characters)."""
+
+
+@dataclass(frozen=True)
+class Condition:
+    name: str
+    run: Path
+    """A run directory or checkpoint file: the robot's policy."""
+    gestures: Gestures | None = None
+    """None: the run's own gestures; else a baseline's, with the run's verbal policy."""
+    handcoded: Path | None = None
+    """With `gestures: handcoded`, the mapping file (None: the run's own, or its domain's shipped one)."""
+    online: bool = False
+    """The learner goes on learning from every game of this condition, one update at a time."""
+
+
+@dataclass(frozen=True)
+class Item:
+    name: str
+    text: str
+    low: str
+    """What the scale's lowest point means, e.g. `strongly disagree` or, in a semantic differential, `incompetent`."""
+    high: str
+    expect: int | None = None
+    """An attention check's expected answer (None: an item of the questionnaire)."""
+
+
+@dataclass(frozen=True)
+class Questionnaire:
+    points: int
+    """The scale's points, 1 .. points."""
+    source: str
+    """Where the items come from: a published scale, or `own items`."""
+    items: tuple[Item, ...]
+    attention: tuple[Item, ...] = ()
+
+    def every(self) -> tuple[Item, ...]:
+        return (*self.items, *self.attention)
+
+
+@dataclass(frozen=True)
+class StudyFile:
+    file: Path
+    digest: str
+    """The sha256 of the file's bytes."""
+    title: str
+    consent: str
+    conditions: tuple[Condition, ...]
+    games: int
+    """Games per participant, the practice game aside."""
+    order: Order
+    practice: str | None
+    """The condition of a practice game played first (its answers are kept, and marked practice), or None."""
+    questionnaire: Questionnaire
+    completion_code: str
+    arrival: Arrival
+    link_parameter: str
+    idle_minutes: float
+    """A session not heard from for this long is expired: its token no longer opens it."""
+    seed: int
+    """The base of every game's seed (`hmarl.serve.order.game_seed`)."""
+    speech: bool
+    """Whether the page offers to speak the robot's words with the browser's speech synthesis."""
+
+    def condition(self, name: str) -> Condition:
+        return next(c for c in self.conditions if c.name == name)
+
+
+_KEYS = {
+    "title": "a line shown at the top of every page",
+    "consent": "the text a participant agrees to before anything is stored",
+    "conditions": "name: {run, gestures, handcoded, online}",
+    "games": "games per participant",
+    "order": "counterbalanced or fixed",
+    "practice": "a condition's name",
+    "questionnaire": "{points, source, items, attention}",
+    "completion_code": "shown at the end",
+    "arrival": "token or link",
+    "link_parameter": "the link's query parameter with arrival: link",
+    "idle_minutes": "minutes before an idle session expires",
+    "seed": "the base of the games' seeds",
+    "speech": "true or false",
+}
+_REQUIRED = ("title", "consent", "conditions", "questionnaire", "completion_code")
+
+
+def read_study(path: str | Path) -> StudyFile:
+    """The study file at `path`, every key checked (one error naming each mistake: file, key, value)."""
+    file = Path(path)
+    name = str(file)
+    try:
+        data = file.read_bytes()
+    except OSError as error:
+        raise ConfigError(name, "<file>", f"cannot be read: {error.strerror}") from None
+    raw = load_yaml(file)
+    reader = Reader(name, error=ConfigError)
+    given = reader.mapping(raw, "<file>")
+    mistakes = Mistakes()
+    with mistakes.part():
+        reader.keys(given, _KEYS, "")
+    with mistakes.part():
+        reader.required(given, _REQUIRED, "")
+    mistakes.check()
+    base = file.resolve().parent
+    found: dict[str, Any] = {}
+    for key, read in (
+        ("title", lambda v, k: _text(reader, v, k, limit=200)),
+        ("consent", lambda v, k: _text(reader, v, k)),
+        ("completion_code", lambda v, k: _code(reader, v, k)),
+        ("conditions", lambda v, k: _conditions(reader, v, k, base)),
+        ("questionnaire", lambda v, k: _questionnaire(reader, v, k)),
+        ("games", lambda v, k: _whole(reader, v, k, low=1, high=100)),
+        ("order", lambda v, k: _choice(reader, v, k, ("counterbalanced", "fixed"))),
+        ("arrival", lambda v, k: _choice(reader, v, k, ("token", "link"))),
+        ("link_parameter", lambda v, k: _parameter(reader, v, k)),
+        ("idle_minutes", lambda v, k: _minutes(reader, v, k)),
+        ("seed", lambda v, k: _whole(reader, v, k, low=0, high=2**31 - 1)),
+        ("speech", lambda v, k: _flag(reader, v, k)),
+    ):
+        if key in given:
+            with mistakes.part():
+                found[key] = read(given[key], key)
+    if "practice" in given:
+        with mistakes.part():
+            practice = reader.text(given["practice"], "practice")
+            names = [c.name for c in found.get("conditions", ())]
+            if "conditions" in found and practice not in names:
+                raise reader.fail("practice", f"{practice!r} is not a condition (one of: {', '.join(names)})")
+            found["practice"] = practice
+    mistakes.check()
+    conditions = found["conditions"]
+    arrival = found.get("arrival", "token")
+    if arrival == "link" and "link_parameter" not in found:
+        raise reader.fail("link_parameter", "missing: arrival: link names the link's query parameter")
+    return StudyFile(
+        file=file,
+        digest=hashlib.sha256(data).hexdigest(),
+        title=found["title"],
+        consent=found["consent"],
+        conditions=conditions,
+        games=found.get("games", len(conditions)),
+        order=found.get("order", "counterbalanced"),
+        practice=found.get("practice"),
+        questionnaire=found["questionnaire"],
+        completion_code=found["completion_code"],
+        arrival=arrival,
+        link_parameter=found.get("link_parameter", "participant"),
+        idle_minutes=found.get("idle_minutes", 60.0),
+        seed=found.get("seed", 0),
+        speech=found.get("speech", True),
+    )
+
+
+def _text(reader: Reader, raw: Any, key: str, *, limit: int = TEXT_LIMIT) -> str:
+    text = reader.text(raw, key).strip()
+    if not text:
+        raise reader.fail(key, "expected a non-empty text, got only spaces")
+    if len(text) > limit:
+        raise reader.fail(key, f"at most {limit} characters, got {len(text)}")
+    return text
+
+
+def _code(reader: Reader, raw: Any, key: str) -> str:
+    text = reader.text(str(raw) if isinstance(raw, int) and not isinstance(raw, bool) else raw, key)
+    if not re.fullmatch(r"[A-Za-z0-9_-]{1,64}", text):
+        raise reader.fail(key, f"expected 1-64 letters, digits, '-' or '_', got {shown(raw)}")
+    return text
+
+
+def _name(reader: Reader, raw: Any, key: str) -> str:
+    if not isinstance(raw, str) or not NAME.fullmatch(raw):
+        raise reader.fail(
+            key, f"expected a name of lower-case letters, digits and '_' (a column), got {shown(raw)}"
+        )
+    return raw
+
+
+def _whole(reader: Reader, raw: Any, key: str, *, low: int, high: int) -> int:
+    if isinstance(raw, bool) or not isinstance(raw, int) or not low <= raw <= high:
+        raise reader.fail(key, f"expected a whole number from {low} to {high}, got {shown(raw)}")
+    return raw
+
+
+def _minutes(reader: Reader, raw: Any, key: str) -> float:
+    value = reader.number(raw, key)
+    if not 1.0 <= value <= 7 * 24 * 60:
+        raise reader.fail(key, f"expected minutes from 1 to a week (10080), got {shown(raw)}")
+    return value
+
+
+def _flag(reader: Reader, raw: Any, key: str) -> bool:
+    if not isinstance(raw, bool):
+        raise reader.fail(key, f"expected true or false, got {shown(raw)}")
+    return raw
+
+
+def _choice(reader: Reader, raw: Any, key: str, choices: tuple[str, ...]) -> Any:
+    if raw not in choices:
+        raise reader.fail(key, f"expected one of {', '.join(choices)}, got {shown(raw)}")
+    return raw
+
+
+def _parameter(reader: Reader, raw: Any, key: str) -> str:
+    if not isinstance(raw, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]{0,39}", raw):
+        raise reader.fail(key, f"expected a query parameter's name (letters, digits, '_'), got {shown(raw)}")
+    return raw
+
+
+def _conditions(reader: Reader, raw: Any, key: str, base: Path) -> tuple[Condition, ...]:
+    given = reader.mapping(raw, key)
+    if not given:
+        raise reader.fail(key, "expected at least one condition")
+    mistakes = Mistakes()
+    conditions = []
+    for name, spec in given.items():
+        at = f"{key}.{name}"
+        with mistakes.part():
+            _name(reader, name, at)
+            fields = reader.mapping(spec, at)
+            reader.keys(fields, ("run", "gestures", "handcoded", "online"), at)
+            reader.required(fields, ("run",), at)
+            run = _run(reader, fields["run"], f"{at}.run", base)
+            gestures = None
+            if "gestures" in fields:
+                gestures = _choice(reader, fields["gestures"], f"{at}.gestures", ("verbal_only", "handcoded"))
+            handcoded = None
+            if "handcoded" in fields:
+                if gestures != "handcoded":
+                    raise reader.fail(f"{at}.handcoded", "a mapping file goes with gestures: handcoded")
+                handcoded = reader.path(fields["handcoded"], f"{at}.handcoded", base=base)
+            online = _flag(reader, fields.get("online", False), f"{at}.online")
+            if online and gestures is not None:
+                raise reader.fail(f"{at}.online", "an online learner learns its own gestures: drop gestures")
+            conditions.append(Condition(name, run, gestures, handcoded, online))
+    mistakes.check()
+    return tuple(conditions)
+
+
+def _run(reader: Reader, raw: Any, key: str, base: Path) -> Path:
+    if not isinstance(raw, str) or not raw:
+        raise reader.fail(key, f"expected a run directory or checkpoint file, got {shown(raw)}")
+    path = (base / raw).resolve()
+    if not path.exists():
+        raise reader.fail(key, f"no such run directory or checkpoint {raw!r}")
+    return path
+
+
+def _questionnaire(reader: Reader, raw: Any, key: str) -> Questionnaire:
+    given = reader.mapping(raw, key)
+    reader.keys(given, ("points", "source", "items", "attention"), key)
+    reader.required(given, ("points", "source", "items"), key)
+    points = _whole(reader, given["points"], f"{key}.points", low=2, high=11)
+    source = _text(reader, given["source"], f"{key}.source", limit=500)
+    items = _items(reader, given["items"], f"{key}.items", points, attention=False)
+    attention = _items(reader, given.get("attention", []), f"{key}.attention", points, attention=True)
+    if not items:
+        raise reader.fail(f"{key}.items", "expected at least one item")
+    names = [item.name for item in (*items, *attention)]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise reader.fail(key, f"item names must differ: {', '.join(twice)} twice")
+    return Questionnaire(points, source, items, attention)
+
+
+def _items(reader: Reader, raw: Any, key: str, points: int, *, attention: bool) -> tuple[Item, ...]:
+    mistakes = Mistakes()
+    items = []
+    for i, spec in enumerate(reader.listing(raw, key)):
+        at = f"{key}[{i}]"
+        with mistakes.part():
+            fields = reader.mapping(spec, at)
+            allowed = ("name", "text", "low", "high", *(("expect",) if attention else ()))
+            reader.keys(fields, allowed, at)
+            reader.required(fields, allowed, at)
+            expect = None
+            if attention:
+                expect = _whole(reader, fields["expect"], f"{at}.expect", low=1, high=points)
+            items.append(
+                Item(
+                    _name(reader, fields["name"], f"{at}.name"),
+                    _text(reader, fields["text"], f"{at}.text", limit=500),
+                    _text(reader, fields["low"], f"{at}.low", limit=60),
+                    _text(reader, fields["high"], f"{at}.high", limit=60),
+                    expect,
+                )
+            )
+    mistakes.check()
+    return tuple(items)
