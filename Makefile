@@ -21,9 +21,10 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install -qq -e '.[dev]'
 	touch $(STAMP)
 
-# The optional extras, so that the tests exercise them: Ray (--ray) and PettingZoo. make run needs neither.
+# The optional extras, so that the tests exercise them: Ray (--ray), PettingZoo and the browser study (web).
+# make run needs none of them.
 $(EXTRAS): $(STAMP)
-	$(BIN)/python -m pip install -qq -e '.[dev,ray,pettingzoo]'
+	$(BIN)/python -m pip install -qq -e '.[dev,ray,pettingzoo,web]'
 	touch $(EXTRAS)
 
 install: $(STAMP)

@@ -1,0 +1,411 @@
+"""A user study's database: participants, their games, every move of the robot and exchange with the person, and
+the questionnaire's answers, through SQLAlchemy Core (`--db URL`; SQLite by default, the one that is tested).
+
+What the server shows is derived from what is stored: a game is rebuilt by replaying its moves and exchanges
+(`hmarl.serve.game`), so nothing a participant saw as accepted lives only in memory. Each request's writes are
+one transaction, committed before the reply is sent. On SQLite the file is in WAL mode with `synchronous=FULL`:
+a committed transaction is on disk (the WAL fsynced at every commit) when the commit returns, so it survives the
+server being killed at any moment and, on a disk that honours fsync, the machine losing power; `NORMAL` would
+survive a killed process but could lose the last commits to a power cut.
+
+The study file's hash is kept in `meta`, and a store made under another file is refused. Participants are known
+by the sha256 of their token (the token itself is only in their link), and appear in exports by a pseudonym of
+their own. A withdrawal deletes every row of the participant.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import secrets
+import threading
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from hmarl.errors import ConfigError
+from hmarl.serve.studyfile import StudyFile
+
+SCHEMA = 1
+"""The version of the tables below; a store of another version is refused."""
+
+
+def _tables() -> Any:
+    import sqlalchemy as sa
+
+    meta = sa.MetaData()
+    sa.Table(
+        "meta", meta,
+        sa.Column("key", sa.String(64), primary_key=True),
+        sa.Column("value", sa.Text, nullable=False),
+    )  # fmt: skip
+    sa.Table(
+        "participants", meta,
+        sa.Column("id", sa.Integer, primary_key=True, autoincrement=True),
+        sa.Column("number", sa.Integer, nullable=False, unique=True),
+        sa.Column("pseudonym", sa.String(32), nullable=False, unique=True),
+        sa.Column("token_hash", sa.String(64), nullable=False, unique=True),
+        sa.Column("external_id", sa.String(128), nullable=True, unique=True),
+        sa.Column("created_at", sa.Float, nullable=False),
+        sa.Column("last_seen", sa.Float, nullable=False),
+        sa.Column("finished_at", sa.Float, nullable=True),
+    )  # fmt: skip
+    sa.Table(
+        "games", meta,
+        sa.Column("id", sa.Integer, primary_key=True, autoincrement=True),
+        sa.Column("participant_id", sa.Integer, sa.ForeignKey("participants.id", ondelete="CASCADE"),
+                  nullable=False, index=True),
+        sa.Column("position", sa.Integer, nullable=False),
+        sa.Column("condition", sa.String(40), nullable=False),
+        sa.Column("practice", sa.Boolean, nullable=False),
+        sa.Column("seed", sa.BigInteger, nullable=False),
+        sa.Column("started_at", sa.Float, nullable=True),
+        sa.Column("ended_at", sa.Float, nullable=True),
+        sa.Column("ended", sa.String(16), nullable=True),
+        sa.Column("turns", sa.Integer, nullable=False, default=0),
+        sa.Column("reward", sa.Float, nullable=False, default=0.0),
+        sa.Column("imitations", sa.Integer, nullable=False, default=0),
+        sa.UniqueConstraint("participant_id", "position"),
+    )  # fmt: skip
+    sa.Table(
+        "moves", meta,
+        sa.Column("game_id", sa.Integer, sa.ForeignKey("games.id", ondelete="CASCADE"), primary_key=True),
+        sa.Column("turn", sa.Integer, primary_key=True),
+        sa.Column("decisions", sa.Text, nullable=False),
+        sa.Column("shown", sa.Text, nullable=False),
+        sa.Column("chosen_at", sa.Float, nullable=False),
+    )  # fmt: skip
+    sa.Table(
+        "exchanges", meta,
+        sa.Column("id", sa.Integer, primary_key=True, autoincrement=True),
+        sa.Column("game_id", sa.Integer, sa.ForeignKey("games.id", ondelete="CASCADE"), nullable=False,
+                  index=True),
+        sa.Column("turn", sa.Integer, nullable=False),
+        sa.Column("text", sa.Text, nullable=False),
+        sa.Column("gesture", sa.String(64), nullable=False),
+        sa.Column("outcome", sa.Text, nullable=False),
+        sa.Column("shown_at", sa.Float, nullable=False),
+        sa.Column("replied_at", sa.Float, nullable=False),
+        sa.UniqueConstraint("game_id", "turn"),
+    )  # fmt: skip
+    sa.Table(
+        "answers", meta,
+        sa.Column("game_id", sa.Integer, sa.ForeignKey("games.id", ondelete="CASCADE"), primary_key=True),
+        sa.Column("item", sa.String(40), primary_key=True),
+        sa.Column("value", sa.Integer, nullable=False),
+        sa.Column("shown_at", sa.Float, nullable=False),
+        sa.Column("answered_at", sa.Float, nullable=False),
+    )  # fmt: skip
+    return meta
+
+
+@dataclass(frozen=True)
+class Participant:
+    id: int
+    number: int
+    """Its place in the order of arrival (0, 1, ...), never reused: the row of its order of games."""
+    pseudonym: str
+    external_id: str | None
+    created_at: float
+    last_seen: float
+    finished_at: float | None
+
+
+@dataclass(frozen=True)
+class Game:
+    id: int
+    participant_id: int
+    position: int
+    condition: str
+    practice: bool
+    seed: int
+    started_at: float | None
+    ended_at: float | None
+    ended: str | None
+    """None while it is played (or not begun); `finished` (the dialogue's end) or `cut` (the step cap)."""
+    turns: int
+    reward: float
+    imitations: int
+
+
+@dataclass(frozen=True)
+class Move:
+    """What the robot did before the person's reply of `turn`: its decisions (every choice of the hierarchy's
+    learners, in order, so that a rebuilt game takes the same) and what the page showed."""
+
+    turn: int
+    decisions: list[Any]
+    shown: dict[str, Any]
+    chosen_at: float
+
+
+@dataclass(frozen=True)
+class Exchange:
+    id: int
+    """Its place in the order of commits, over every game: an online learner learns in this order."""
+    game_id: int
+    turn: int
+    text: str
+    gesture: str
+    outcome: dict[str, Any]
+    """What the robot understood, the reward and its components."""
+    shown_at: float
+    replied_at: float
+
+
+@dataclass(frozen=True)
+class PlannedGame:
+    position: int
+    condition: str
+    practice: bool
+    seed: int
+
+
+def token_hash(token: str) -> str:
+    return hashlib.sha256(token.encode("utf-8")).hexdigest()
+
+
+def default_url(study: StudyFile) -> str:
+    """The SQLite file beside the study file: `STUDY.db`."""
+    return f"sqlite:///{study.file.with_suffix('.db').resolve()}"
+
+
+class Store:
+    """A study's database (see the module docstring). Writes are serialised in the process (SQLite has one
+    writer); every method that writes is one transaction."""
+
+    def __init__(self, url: str, study: StudyFile) -> None:
+        import sqlalchemy as sa
+
+        self.url, self.study = url, study
+        self._sa = sa
+        try:
+            self.engine = sa.create_engine(url)
+        except (sa.exc.ArgumentError, ImportError) as error:
+            raise ConfigError(url, "--db", f"not a database URL SQLAlchemy can open ({error})") from None
+        if self.engine.dialect.name == "sqlite":
+            sa.event.listen(self.engine, "connect", _sqlite_pragmas)
+        self.tables = _tables()
+        self._write = threading.Lock()
+        try:
+            self._claim()
+        except sa.exc.SQLAlchemyError as error:
+            raise ConfigError(url, "--db", f"cannot be opened ({type(error).__name__}: {error})") from None
+
+    def _claim(self) -> None:
+        """Create the tables in a new database, or check that this one was made by this study file."""
+        sa, meta = self._sa, self.tables.tables["meta"]
+        with self._write, self.engine.begin() as db:
+            self.tables.create_all(db)
+            found = {key: value for key, value in db.execute(sa.select(meta.c.key, meta.c.value))}
+            if not found:
+                rows = {"schema": str(SCHEMA), "study_digest": self.study.digest,
+                        "study_file": self.study.file.name, "participants": "0"}  # fmt: skip
+                db.execute(meta.insert(), [{"key": k, "value": v} for k, v in rows.items()])
+                return
+        if found.get("schema") != str(SCHEMA):
+            raise ConfigError(
+                self.url, "meta.schema", f"is {found.get('schema')!r}; this hmarl writes {SCHEMA}"
+            )
+        if found.get("study_digest") != self.study.digest:
+            raise ConfigError(
+                self.url, "meta.study_digest", f"the data were made under another study file "
+                f"({found.get('study_file')}, sha256 {str(found.get('study_digest'))[:12]}...), not "
+                f"{self.study.file.name} (sha256 {self.study.digest[:12]}...): give that file, or a new --db",
+            )  # fmt: skip
+
+    @contextmanager
+    def _writing(self) -> Iterator[Any]:
+        with self._write, self.engine.begin() as db:
+            yield db
+
+    def close(self) -> None:
+        self.engine.dispose()
+
+    # Participants
+
+    def add_participant(
+        self, *, token: str, external_id: str | None, now: float, plan: Any
+    ) -> tuple[Participant, list[Game]]:
+        """A new participant, numbered next in the order of arrival, and their games as `plan(number)` lays
+        them out (a list of `PlannedGame`), in one transaction."""
+        sa, t = self._sa, self.tables.tables
+        with self._writing() as db:
+            counter = t["meta"].c
+            number = int(
+                db.execute(sa.select(counter.value).where(counter.key == "participants")).scalar_one()
+            )
+            db.execute(t["meta"].update().where(counter.key == "participants").values(value=str(number + 1)))
+            row = {"number": number, "pseudonym": secrets.token_hex(8), "token_hash": token_hash(token),
+                   "external_id": external_id, "created_at": now, "last_seen": now}  # fmt: skip
+            participant_id = db.execute(t["participants"].insert().values(**row)).inserted_primary_key[0]
+            planned: Sequence[PlannedGame] = plan(number)
+            db.execute(
+                t["games"].insert(),
+                [{"participant_id": participant_id, "position": g.position, "condition": g.condition,
+                  "practice": g.practice, "seed": g.seed, "turns": 0, "reward": 0.0, "imitations": 0}
+                 for g in planned],
+            )  # fmt: skip
+        participant = self.participant(token)
+        assert participant is not None
+        return participant, self.games(participant.id)
+
+    def participant(self, token: str) -> Participant | None:
+        return self._participant(self.tables.tables["participants"].c.token_hash == token_hash(token))
+
+    def participant_by_external(self, external_id: str) -> Participant | None:
+        return self._participant(self.tables.tables["participants"].c.external_id == external_id)
+
+    def _participant(self, where: Any) -> Participant | None:
+        table = self.tables.tables["participants"]
+        with self.engine.connect() as db:
+            row = db.execute(self._sa.select(table).where(where)).mappings().first()
+        if row is None:
+            return None
+        return Participant(**{k: row[k] for k in Participant.__dataclass_fields__})
+
+    def participants(self) -> list[Participant]:
+        table = self.tables.tables["participants"]
+        with self.engine.connect() as db:
+            rows = db.execute(self._sa.select(table).order_by(table.c.number)).mappings().all()
+        return [Participant(**{k: row[k] for k in Participant.__dataclass_fields__}) for row in rows]
+
+    def touch(self, participant_id: int, now: float, *, finished: bool = False) -> None:
+        table = self.tables.tables["participants"]
+        values: dict[str, Any] = {"last_seen": now, **({"finished_at": now} if finished else {})}
+        with self._writing() as db:
+            db.execute(table.update().where(table.c.id == participant_id).values(**values))
+
+    def withdraw(self, participant_id: int) -> None:
+        """Delete every row of the participant: answers, exchanges, moves, games and the participant."""
+        t, sa = self.tables.tables, self._sa
+        with self._writing() as db:
+            games = sa.select(t["games"].c.id).where(t["games"].c.participant_id == participant_id)
+            for name in ("answers", "exchanges", "moves"):
+                db.execute(t[name].delete().where(t[name].c.game_id.in_(games)))
+            db.execute(t["games"].delete().where(t["games"].c.participant_id == participant_id))
+            db.execute(t["participants"].delete().where(t["participants"].c.id == participant_id))
+
+    # Games
+
+    def games(self, participant_id: int) -> list[Game]:
+        table = self.tables.tables["games"]
+        with self.engine.connect() as db:
+            rows = db.execute(
+                self._sa.select(table)
+                .where(table.c.participant_id == participant_id)
+                .order_by(table.c.position)
+            ).mappings()
+            return [Game(**{k: row[k] for k in Game.__dataclass_fields__}) for row in rows]
+
+    def game(self, game_id: int) -> Game:
+        table = self.tables.tables["games"]
+        with self.engine.connect() as db:
+            row = db.execute(self._sa.select(table).where(table.c.id == game_id)).mappings().one()
+        return Game(**{k: row[k] for k in Game.__dataclass_fields__})
+
+    def moves(self, game_id: int) -> list[Move]:
+        table = self.tables.tables["moves"]
+        with self.engine.connect() as db:
+            rows = db.execute(
+                self._sa.select(table).where(table.c.game_id == game_id).order_by(table.c.turn)
+            ).mappings()
+            return [
+                Move(r["turn"], json.loads(r["decisions"]), json.loads(r["shown"]), r["chosen_at"])
+                for r in rows
+            ]
+
+    def exchanges(self, game_id: int) -> list[Exchange]:
+        table = self.tables.tables["exchanges"]
+        return self._exchanges(table.c.game_id == game_id, table.c.turn)
+
+    def exchanges_under(self, condition: str, *, after: int = 0) -> list[Exchange]:
+        """Every exchange of the condition's games with an id above `after`, in the order committed."""
+        exchanges, games = self.tables.tables["exchanges"], self.tables.tables["games"]
+        ids = self._sa.select(games.c.id).where(games.c.condition == condition)
+        return self._exchanges((exchanges.c.game_id.in_(ids)) & (exchanges.c.id > after), exchanges.c.id)
+
+    def _exchanges(self, where: Any, order: Any) -> list[Exchange]:
+        table = self.tables.tables["exchanges"]
+        with self.engine.connect() as db:
+            rows = db.execute(self._sa.select(table).where(where).order_by(order)).mappings()
+            return [Exchange(**{**r, "outcome": json.loads(r["outcome"])}) for r in rows]
+
+    def start_game(self, game_id: int, move: Move) -> None:
+        """The game's first move, and its start, in one transaction."""
+        t = self.tables.tables
+        with self._writing() as db:
+            db.execute(
+                t["games"].update().where(t["games"].c.id == game_id).values(started_at=move.chosen_at)
+            )
+            db.execute(t["moves"].insert().values(**_move_row(game_id, move)))
+
+    def commit_exchange(
+        self,
+        game_id: int,
+        exchange: dict[str, Any],
+        following: Move | None,
+        *,
+        ended: str | None,
+        reward: float,
+        imitations: int,
+    ) -> int:
+        """The person's reply of one turn, the robot's next move (None: the game ended) and the game's running
+        totals, in one transaction; the exchange's id (its place in the order of commits)."""
+        t = self.tables.tables
+        with self._writing() as db:
+            row = {**exchange, "game_id": game_id, "outcome": json.dumps(exchange["outcome"])}
+            exchange_id = int(db.execute(t["exchanges"].insert().values(**row)).inserted_primary_key[0])
+            if following is not None:
+                db.execute(t["moves"].insert().values(**_move_row(game_id, following)))
+            values: dict[str, Any] = {"turns": exchange["turn"], "reward": reward, "imitations": imitations}
+            if ended is not None:
+                values |= {"ended": ended, "ended_at": exchange["replied_at"]}
+            db.execute(t["games"].update().where(t["games"].c.id == game_id).values(**values))
+        return exchange_id
+
+    # Answers
+
+    def answer(self, game_id: int, answers: dict[str, int], *, shown_at: float, now: float) -> None:
+        table = self.tables.tables["answers"]
+        with self._writing() as db:
+            db.execute(
+                table.insert(),
+                [{"game_id": game_id, "item": item, "value": value, "shown_at": shown_at, "answered_at": now}
+                 for item, value in answers.items()],
+            )  # fmt: skip
+
+    def answers(self, game_id: int) -> dict[str, int]:
+        table = self.tables.tables["answers"]
+        with self.engine.connect() as db:
+            rows = db.execute(self._sa.select(table.c.item, table.c.value).where(table.c.game_id == game_id))
+            return {item: value for item, value in rows}
+
+    def rows(self, name: str) -> list[dict[str, Any]]:
+        """Every row of a table, in its key's order (the exports read these)."""
+        table = self.tables.tables[name]
+        with self.engine.connect() as db:
+            found = db.execute(self._sa.select(table).order_by(*table.primary_key.columns)).mappings().all()
+        return [dict(row) for row in found]
+
+
+def _move_row(game_id: int, move: Move) -> dict[str, Any]:
+    return {"game_id": game_id, "turn": move.turn, "decisions": json.dumps(move.decisions),
+            "shown": json.dumps(move.shown, ensure_ascii=False), "chosen_at": move.chosen_at}  # fmt: skip
+
+
+def _sqlite_pragmas(connection: Any, _: Any) -> None:
+    cursor = connection.cursor()
+    cursor.execute("PRAGMA journal_mode=WAL")
+    cursor.execute("PRAGMA synchronous=FULL")
+    cursor.execute("PRAGMA foreign_keys=ON")
+    cursor.execute("PRAGMA busy_timeout=10000")
+    cursor.close()
+
+
+def sqlite_file(url: str) -> Path | None:
+    """The file of a SQLite URL (None for another database)."""
+    prefix = "sqlite:///"
+    return Path(url[len(prefix) :]) if url.startswith(prefix) and len(url) > len(prefix) else None
