@@ -1,0 +1,292 @@
+"""A game of the study, driven one request at a time and rebuilt from what is stored.
+
+A live dialogue is a loop blocked on the person's next reply, which a restarted server cannot continue. Here a game
+is a function of what the store holds: its seed, the robot's decisions (every choice of the hierarchy's learners,
+in the order made) and the person's inputs (each line typed, with the gesture picked). `play` replays them
+through the executor, the dialogue environment and the person in the simulator's place that `hmarl play` uses
+(`hmarl.play.person.PersonUser`), the decisions forced, so that a learner that has changed since (the online
+one) replays what it did; it stops where the next input is needed. What the page shows then is what the robot
+said, did and noted since the last input. Given a new input, the game goes on past where it stopped: the new
+decisions are the learner's own and, with `learn` (the online condition), the learner learns from the SMDP
+transitions that the new input completed, before its next choice, as in training.
+
+A `Robot` is a condition's policy: a run's learner under the run's own gestures, or under a baseline's
+(verbal-only, hand-coded), loaded once.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hmarl.domain.baselines import Restriction, handcoded, make_restriction, verbal_only
+from hmarl.domain.conditions import State
+from hmarl.domain.spec import AllowedActions, Domain, JointAction, Subtask
+from hmarl.envs.dialogue import DialogueEnv
+from hmarl.errors import ConfigError
+from hmarl.executor import Executor
+from hmarl.executor.contract import Learner, learn_from
+from hmarl.play.person import PersonUser
+from hmarl.runs.config import ExperimentConfig
+from hmarl.runs.evaluation import load_run
+from hmarl.sim.config import SimConfig, load_sim_config
+
+
+@dataclass(frozen=True)
+class Input:
+    """One line the person sent: what they typed, and the gesture they picked (a gesture's name, `""` for
+    none)."""
+
+    text: str
+    gesture: str
+
+
+@dataclass(frozen=True)
+class Shown:
+    """What the page shows while it waits for the person: the robot's words and gesture (None: it said or made
+    none since the last input) and the system's notes (what it understood, the reward, a hint)."""
+
+    said: str | None = None
+    gesture: str | None = None
+    notes: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """A primitive step of the game: the exchange the person's input completed."""
+
+    turn: int
+    input: int
+    """The index of the input that completed it (earlier inputs of the same turn were not understood)."""
+    robot_act: str
+    gesture: str
+    understood: str
+    confidence: float
+    reward: float
+    components: dict[str, float]
+
+
+@dataclass(frozen=True)
+class Played:
+    decisions: tuple[JointAction, ...]
+    """Every decision so far, the forced ones and the new."""
+    shown: Shown
+    outcomes: tuple[Outcome, ...]
+    consumed: int
+    """Inputs the game has read."""
+    ended: str | None
+    """None while it waits for an input; `finished` at the dialogue's end, `cut` at the step cap."""
+
+    @property
+    def reward(self) -> float:
+        return sum(o.reward for o in self.outcomes)
+
+    @property
+    def imitations(self) -> int:
+        return sum(1 for o in self.outcomes if o.components.get("imitation", 0.0) > 0.0)
+
+
+@dataclass
+class Robot:
+    """A condition's policy, loaded once: the run's learner with its gestures (or a baseline's), its domain and
+    its simulator file (for the question bank and what each act expects)."""
+
+    config: ExperimentConfig
+    learner: Learner
+    domain: Domain
+    sim: SimConfig
+    restriction: Restriction | None
+    gestures: tuple[str, ...] = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.gestures = tuple(g.name for g in self.domain.nonverbal)
+
+    @classmethod
+    def load(cls, run: Path, *, gestures: str | None, mapping: Path | None, file: str, key: str) -> Robot:
+        """The policy of `run` (a run directory or checkpoint), with `gestures` a baseline's (None: its own);
+        a run that cannot be played with a person is named by `file` and `key`, the study file's."""
+        from hmarl.domain.loader import load_domain
+
+        try:
+            config, _, learner = load_run(run)
+            domain = load_domain(config.env.domain)
+        except ConfigError as error:
+            raise ConfigError(
+                file, key, f"{run}: {error.every()[0].key}: {error.every()[0].message}"
+            ) from None
+        if domain.environment is not None or config.env.sim is None:
+            raise ConfigError(
+                file, key, f"{run}: {domain.name!r} is not a dialogue domain: a person cannot play it"
+            )
+        sim = load_sim_config(config.env.sim, domain=domain, settings=config.env.sim_settings, given=str(run))
+        if gestures == "verbal_only":
+            restriction: Restriction | None = verbal_only(domain)
+        elif gestures == "handcoded":
+            source = mapping or config.agent.handcoded or _shipped_mapping(domain)
+            if source is None:
+                raise ConfigError(
+                    file, key, f"gestures: handcoded needs a mapping: {run} has none, give handcoded: FILE"
+                )
+            restriction = handcoded(domain, source)
+        elif config.agent.nonverbal in ("oracle", "population"):
+            raise ConfigError(file, key, f"{run}: its gestures ({config.agent.nonverbal}) are computed from a "
+                              "simulated user's, and a person is none")  # fmt: skip
+        else:
+            restriction = make_restriction(config, domain)
+        return cls(config, learner, domain, sim, restriction)
+
+    def play(
+        self,
+        seed: int,
+        decisions: Sequence[JointAction],
+        inputs: Sequence[Input],
+        *,
+        learn: bool = False,
+        rng: np.random.Generator | None = None,
+    ) -> Played:
+        """The game of `seed` replayed with `decisions` forced and `inputs` read, then, with every decision
+        used, going on with the learner's own (see the module docstring); with `learn`, learning from the step
+        that the last input completed (give `learn` only when that input is new: its step is learnt once).
+        `rng`: the exploration generator of an online learner (it plays greedily, as `hmarl play --learn`
+        does, so the generator is only passed along)."""
+        person = _Replayed(inputs)
+        shown = _Shown(person)
+        user = PersonUser(self.sim, shown, person)
+        env = DialogueEnv(user, imitation=self.config.env.reading.imitation)
+        policy = _Forced(self.learner, decisions)
+        executor = Executor(env, policy, max_steps=self.config.env.max_steps, restriction=self.restriction)
+        rng = np.random.default_rng(0) if rng is None else rng
+        outcomes: list[Outcome] = []
+        ended: str | None = None
+        last = None
+        try:
+            for step in executor.rollout(rng, explore=False, seed=seed):
+                exchange = user.last
+                assert exchange is not None
+                parts = step.info["reward_components"]._asdict()
+                outcomes.append(
+                    Outcome(
+                        step.number, person.read - 1, self.domain.verbal[step.verbal].name,
+                        self.gestures[step.nonverbal], exchange.understood.act, exchange.understood.confidence,
+                        step.reward, parts,
+                    )
+                )  # fmt: skip
+                if learn and person.read == len(inputs):  # the step the new input completed
+                    learn_from(self.learner, step.transitions)
+                shown.note(_reward_note(step.reward, parts))
+                last = step
+            assert last is not None
+            ended = "cut" if last.truncated and not last.terminated else "finished"
+        except _Waiting:
+            pass
+        if person.read < len(inputs):
+            raise ValueError(f"the game read {person.read} of {len(inputs)} inputs: they are not this game's")
+        return Played(tuple(policy.made), shown.since(person.read), tuple(outcomes), person.read, ended)
+
+
+def _shipped_mapping(domain: Domain) -> Path | None:
+    from hmarl.paths import CONFIGS
+
+    path = CONFIGS / "baselines" / f"{domain.name}_handcoded_gestures.yaml"
+    return path if path.is_file() else None
+
+
+def _reward_note(reward: float, parts: dict[str, float]) -> str:
+    paid = ", ".join(f"{name} {value:+g}" for name, value in parts.items() if value)
+    return f"reward {reward:+g}" + (f" ({paid})" if paid else "")
+
+
+class _Waiting(Exception):
+    """The game needs the person's next input."""
+
+
+class _Replayed:
+    """The person, as the inputs stored: each line in turn, then `_Waiting`."""
+
+    def __init__(self, inputs: Sequence[Input]) -> None:
+        self.inputs = inputs
+        self.read = 0
+
+    def speech(self, prompt: str) -> str:
+        if self.read >= len(self.inputs):
+            raise _Waiting
+        self.read += 1
+        return self.inputs[self.read - 1].text
+
+    def gesture(self, prompt: str) -> str:
+        return self.inputs[self.read - 1].gesture
+
+
+class _Shown:
+    """The robot as the page shows it: what it said, made and noted, each after how many inputs."""
+
+    def __init__(self, person: _Replayed) -> None:
+        self.person = person
+        self.events: list[tuple[str, str]] = []
+        self.at: list[int] = []
+
+    def say(self, text: str) -> None:
+        self._add("say", text)
+
+    def gesture(self, name: str, description: str) -> None:
+        self._add("gesture", name)
+
+    def note(self, text: str) -> None:
+        self._add("note", text)
+
+    def _add(self, kind: str, text: str) -> None:
+        self.events.append((kind, text))
+        self.at.append(self.person.read)
+
+    def since(self, read: int) -> Shown:
+        """What happened after the `read`-th input (the page's view while it waits for the next)."""
+        said = gesture = None
+        notes = []
+        for (kind, text), at in zip(self.events, self.at, strict=True):
+            if at < read:
+                continue
+            if kind == "say":
+                said = text
+            elif kind == "gesture":
+                gesture = text
+            else:
+                notes.append(text)
+        return Shown(said, gesture, tuple(notes))
+
+
+class _Forced:
+    """A learner whose first decisions are given (checked against what is allowed), and whose later ones are its
+    own; `made` is every decision in order. Anything else is the learner's."""
+
+    def __init__(self, learner: Learner, decisions: Sequence[JointAction]) -> None:
+        self.learner = learner
+        self.forced = list(decisions)
+        self.made: list[JointAction] = []
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.learner, name)
+
+    def act(
+        self,
+        subtask: Subtask,
+        state: State,
+        allowed: AllowedActions,
+        rng: np.random.Generator,
+        *,
+        explore: bool,
+    ) -> JointAction:
+        index = len(self.made)
+        if index < len(self.forced):
+            action = tuple(self.forced[index])
+            if action not in allowed.pairs:
+                raise ValueError(
+                    f"decision {index} {action} is not allowed in {subtask.label}: not this game's"
+                )
+        else:
+            action = self.learner.act(subtask, state, allowed, rng, explore=explore)
+        self.made.append(action)
+        return action
