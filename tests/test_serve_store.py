@@ -36,10 +36,11 @@ def _plan(number: int) -> list[PlannedGame]:
     ]
 
 
-def _exchange(turn: int, text: str = "yes") -> dict[str, object]:
+def _exchange(seq: int, text: str = "yes") -> dict[str, object]:
     outcome = {"understood": "yes", "reward": 1.0}
     return {
-        "turn": turn,
+        "seq": seq,
+        "turn": seq,
         "text": text,
         "gesture": "Nod",
         "outcome": outcome,
@@ -90,17 +91,17 @@ def test_participants_games_exchanges_and_a_withdrawal(tmp_path: Path) -> None:
         (0, "learnt", True, 0), (1, "handcoded", False, 1), (2, "learnt", False, 2)
     ]  # fmt: skip
     game = games[0]
-    store.start_game(game.id, Move(1, [[0, 1]], {"utterance": "Hello!"}, 5.0))
+    store.start_game(game.id, Move(0, [[0, 1]], {"utterance": "Hello!"}, 5.0))
     other = store.games(second.id)[0]
-    store.start_game(other.id, Move(1, [[0, 2]], {"utterance": "Hi!"}, 5.5))
+    store.start_game(other.id, Move(0, [[0, 2]], {"utterance": "Hi!"}, 5.5))
     ids = [
-        store.commit_exchange(game.id, _exchange(1), Move(2, [[3, 4]], {"utterance": "Ready?"}, 6.0),
-                              ended=None, reward=1.0, imitations=1),
-        store.commit_exchange(other.id, _exchange(1, "no"), None, ended="finished", reward=-10.0, imitations=0),
-        store.commit_exchange(game.id, _exchange(2), None, ended="finished", reward=11.0, imitations=1),
+        store.commit_exchange(game.id, _exchange(1), Move(1, [[3, 4]], {"utterance": "Ready?"}, 6.0),
+                              ended=None, turns=1, reward=1.0, imitations=1),
+        store.commit_exchange(other.id, _exchange(1, "no"), None, ended="finished", turns=1, reward=-10.0, imitations=0),
+        store.commit_exchange(game.id, _exchange(2), None, ended="finished", turns=2, reward=11.0, imitations=1),
     ]  # fmt: skip
     assert ids == sorted(ids)
-    assert [m.turn for m in store.moves(game.id)] == [1, 2] and store.moves(game.id)[1].decisions == [[3, 4]]
+    assert [m.seq for m in store.moves(game.id)] == [0, 1] and store.moves(game.id)[1].decisions == [[3, 4]]
     assert [e.text for e in store.exchanges(game.id)] == ["yes", "yes"]
     assert [e.id for e in store.exchanges_under("learnt")] == [ids[0], ids[2]]
     assert [e.id for e in store.exchanges_under("learnt", after=ids[0])] == [ids[2]]
@@ -124,11 +125,11 @@ from hmarl.serve.studyfile import read_study
 store = Store(sys.argv[1], read_study(sys.argv[2]))
 _, games = store.add_participant(token="t", external_id=None, now=0.0,
                                  plan=lambda n: [PlannedGame(0, "learnt", False, 1)])
-store.start_game(games[0].id, Move(1, [], {}, 0.0))
+store.start_game(games[0].id, Move(0, [], {}, 0.0))
 for turn in range(1, 10_000):
-    store.commit_exchange(games[0].id, {"turn": turn, "text": "x" * 200, "gesture": "Nod", "outcome": {},
-                          "shown_at": 0.0, "replied_at": 0.0}, Move(turn + 1, [], {}, 0.0),
-                          ended=None, reward=0.0, imitations=0)
+    store.commit_exchange(games[0].id, {"seq": turn, "turn": turn, "text": "x" * 200, "gesture": "Nod", "outcome": {},
+                          "shown_at": 0.0, "replied_at": 0.0}, Move(turn, [], {}, 0.0),
+                          ended=None, turns=turn, reward=0.0, imitations=0)
     print(turn, flush=True)
 """
 

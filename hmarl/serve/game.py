@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from hmarl.domain.baselines import Restriction, handcoded, make_restriction, verbal_only
+from hmarl.domain.baselines import GestureRestriction, Restriction, handcoded, make_restriction, verbal_only
 from hmarl.domain.conditions import State
 from hmarl.domain.spec import AllowedActions, Domain, JointAction, Subtask
 from hmarl.envs.dialogue import DialogueEnv
@@ -124,14 +124,14 @@ class Robot:
             )
         sim = load_sim_config(config.env.sim, domain=domain, settings=config.env.sim_settings, given=str(run))
         if gestures == "verbal_only":
-            restriction: Restriction | None = verbal_only(domain)
+            restriction: Restriction | None = _Replaced(verbal_only(domain))
         elif gestures == "handcoded":
             source = mapping or config.agent.handcoded or _shipped_mapping(domain)
             if source is None:
                 raise ConfigError(
                     file, key, f"gestures: handcoded needs a mapping: {run} has none, give handcoded: FILE"
                 )
-            restriction = handcoded(domain, source)
+            restriction = _Replaced(handcoded(domain, source))
         elif config.agent.nonverbal in ("oracle", "population"):
             raise ConfigError(file, key, f"{run}: its gestures ({config.agent.nonverbal}) are computed from a "
                               "simulated user's, and a person is none")  # fmt: skip
@@ -186,6 +186,28 @@ class Robot:
         if person.read < len(inputs):
             raise ValueError(f"the game read {person.read} of {len(inputs)} inputs: they are not this game's")
         return Played(tuple(policy.made), shown.since(person.read), tuple(outcomes), person.read, ended)
+
+
+@dataclass(frozen=True)
+class _Replaced:
+    """A baseline's gestures made in place of a learner's own. The learner chooses its joint action among all
+    that the constraints allow, so that the verbal act is the one its policy chooses; the executor then makes,
+    with that act, the baseline's gesture (its mapping's where the constraints allow it, else none, else the
+    first allowed: the baselines' rule). Restricting the learner to the baseline's pairs instead would ask a
+    joint learner for values of pairs it never tried, which are not its verbal policy."""
+
+    baseline: GestureRestriction
+
+    @property
+    def name(self) -> str:
+        return f"{self.baseline.name} in place of the learner's"
+
+    def restrict_actions(self, subtask: Subtask, allowed: AllowedActions) -> AllowedActions:
+        return allowed
+
+    def perform(self, subtask: Subtask, verbal_slot: int, state: State) -> int:
+        allowed = tuple(pair for pair in subtask.allowed_actions(state).pairs if pair[0] == verbal_slot)
+        return int(subtask.nonverbal[self.baseline.restrict(subtask, allowed)[0][1]])
 
 
 def _shipped_mapping(domain: Domain) -> Path | None:

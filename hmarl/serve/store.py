@@ -72,7 +72,7 @@ def _tables() -> Any:
     sa.Table(
         "moves", meta,
         sa.Column("game_id", sa.Integer, sa.ForeignKey("games.id", ondelete="CASCADE"), primary_key=True),
-        sa.Column("turn", sa.Integer, primary_key=True),
+        sa.Column("seq", sa.Integer, primary_key=True),
         sa.Column("decisions", sa.Text, nullable=False),
         sa.Column("shown", sa.Text, nullable=False),
         sa.Column("chosen_at", sa.Float, nullable=False),
@@ -82,13 +82,14 @@ def _tables() -> Any:
         sa.Column("id", sa.Integer, primary_key=True, autoincrement=True),
         sa.Column("game_id", sa.Integer, sa.ForeignKey("games.id", ondelete="CASCADE"), nullable=False,
                   index=True),
+        sa.Column("seq", sa.Integer, nullable=False),
         sa.Column("turn", sa.Integer, nullable=False),
         sa.Column("text", sa.Text, nullable=False),
         sa.Column("gesture", sa.String(64), nullable=False),
         sa.Column("outcome", sa.Text, nullable=False),
         sa.Column("shown_at", sa.Float, nullable=False),
         sa.Column("replied_at", sa.Float, nullable=False),
-        sa.UniqueConstraint("game_id", "turn"),
+        sa.UniqueConstraint("game_id", "seq"),
     )  # fmt: skip
     sa.Table(
         "answers", meta,
@@ -132,10 +133,11 @@ class Game:
 
 @dataclass(frozen=True)
 class Move:
-    """What the robot did before the person's reply of `turn`: its decisions (every choice of the hierarchy's
-    learners, in order, so that a rebuilt game takes the same) and what the page showed."""
+    """What the robot did after the game's `seq`-th input (0: at its start): its decisions (every choice of the
+    hierarchy's learners, in order, so that a rebuilt game takes the same; none after a line it did not
+    understand) and what the page showed."""
 
-    turn: int
+    seq: int
     decisions: list[Any]
     shown: dict[str, Any]
     chosen_at: float
@@ -143,14 +145,19 @@ class Move:
 
 @dataclass(frozen=True)
 class Exchange:
+    """One input of the person's: a line typed and the gesture picked."""
+
     id: int
     """Its place in the order of commits, over every game: an online learner learns in this order."""
     game_id: int
+    seq: int
+    """Its place among the game's inputs, from 1."""
     turn: int
+    """The primitive step (exchange of the dialogue) it belongs to, from 1."""
     text: str
     gesture: str
     outcome: dict[str, Any]
-    """What the robot understood, the reward and its components."""
+    """What the robot understood, the reward and its components (empty for a line it did not understand)."""
     shown_at: float
     replied_at: float
 
@@ -278,6 +285,16 @@ class Store:
         with self._writing() as db:
             db.execute(table.update().where(table.c.id == participant_id).values(**values))
 
+    def retoken(self, participant_id: int, token: str, now: float) -> None:
+        """A new token for a participant who came back with their link (the old one no longer opens it)."""
+        table = self.tables.tables["participants"]
+        with self._writing() as db:
+            db.execute(
+                table.update()
+                .where(table.c.id == participant_id)
+                .values(token_hash=token_hash(token), last_seen=now)
+            )
+
     def withdraw(self, participant_id: int) -> None:
         """Delete every row of the participant: answers, exchanges, moves, games and the participant."""
         t, sa = self.tables.tables, self._sa
@@ -310,16 +327,16 @@ class Store:
         table = self.tables.tables["moves"]
         with self.engine.connect() as db:
             rows = db.execute(
-                self._sa.select(table).where(table.c.game_id == game_id).order_by(table.c.turn)
+                self._sa.select(table).where(table.c.game_id == game_id).order_by(table.c.seq)
             ).mappings()
             return [
-                Move(r["turn"], json.loads(r["decisions"]), json.loads(r["shown"]), r["chosen_at"])
+                Move(r["seq"], json.loads(r["decisions"]), json.loads(r["shown"]), r["chosen_at"])
                 for r in rows
             ]
 
     def exchanges(self, game_id: int) -> list[Exchange]:
         table = self.tables.tables["exchanges"]
-        return self._exchanges(table.c.game_id == game_id, table.c.turn)
+        return self._exchanges(table.c.game_id == game_id, table.c.seq)
 
     def exchanges_under(self, condition: str, *, after: int = 0) -> list[Exchange]:
         """Every exchange of the condition's games with an id above `after`, in the order committed."""
@@ -349,10 +366,11 @@ class Store:
         following: Move | None,
         *,
         ended: str | None,
+        turns: int,
         reward: float,
         imitations: int,
     ) -> int:
-        """The person's reply of one turn, the robot's next move (None: the game ended) and the game's running
+        """The person's input, what the robot did after it (None: the game ended) and the game's running
         totals, in one transaction; the exchange's id (its place in the order of commits)."""
         t = self.tables.tables
         with self._writing() as db:
@@ -360,7 +378,7 @@ class Store:
             exchange_id = int(db.execute(t["exchanges"].insert().values(**row)).inserted_primary_key[0])
             if following is not None:
                 db.execute(t["moves"].insert().values(**_move_row(game_id, following)))
-            values: dict[str, Any] = {"turns": exchange["turn"], "reward": reward, "imitations": imitations}
+            values: dict[str, Any] = {"turns": turns, "reward": reward, "imitations": imitations}
             if ended is not None:
                 values |= {"ended": ended, "ended_at": exchange["replied_at"]}
             db.execute(t["games"].update().where(t["games"].c.id == game_id).values(**values))
@@ -392,7 +410,7 @@ class Store:
 
 
 def _move_row(game_id: int, move: Move) -> dict[str, Any]:
-    return {"game_id": game_id, "turn": move.turn, "decisions": json.dumps(move.decisions),
+    return {"game_id": game_id, "seq": move.seq, "decisions": json.dumps(move.decisions),
             "shown": json.dumps(move.shown, ensure_ascii=False), "chosen_at": move.chosen_at}  # fmt: skip
 
 

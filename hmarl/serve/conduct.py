@@ -1,0 +1,305 @@
+"""A study as its participants go through it, one request at a time, everything derived from the store.
+
+`Conductor` is what the web server asks: a participant arrives (and agrees to the consent text), sees where they
+are (`view`), sends a line and a gesture (`reply`), answers the questionnaire after a game (`answer`), or
+withdraws. Where they are is worked out from the store at every request: their games in order, the first that
+is not over being played, a game over whose questionnaire is not answered being asked about, and the completion
+code when every game is answered. So a participant who reloads, or comes back with their link, continues where
+they were, and so does everyone after a restart.
+
+Every input is checked before anything is stored (`Refused`, which the server turns into a 4xx): a line of at
+most `MAX_TEXT` characters, a gesture of the domain's, answers to exactly the questionnaire's items within its
+scale. A participant's requests are served one at a time (a lock per participant); an online condition's under
+its learner's lock, so that it learns in the order of commits.
+"""
+
+from __future__ import annotations
+
+import secrets
+import threading
+import time
+import unicodedata
+from collections.abc import Callable
+from contextlib import nullcontext
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from hmarl.errors import ConfigError
+from hmarl.serve.game import Input, Robot, Shown
+from hmarl.serve.online import Online
+from hmarl.serve.order import game_seed, games_of
+from hmarl.serve.store import Game, Move, Participant, PlannedGame, Store
+from hmarl.serve.studyfile import StudyFile
+
+MAX_TEXT = 300
+"""Characters of a line a participant may send (as `hmarl play` reads)."""
+
+
+class Refused(Exception):
+    """A request that is not valid: `status` is the HTTP status it gets (400 malformed, 403 no such session,
+    409 not now, 410 expired), `message` what it says. Nothing of it is stored."""
+
+    def __init__(self, status: int, message: str) -> None:
+        super().__init__(message)
+        self.status, self.message = status, message
+
+
+@dataclass(frozen=True)
+class Line:
+    """One exchange as the page lists it: what the robot said and made, what the person sent."""
+
+    said: str | None
+    gesture: str | None
+    text: str
+    their_gesture: str
+
+
+class Conductor:
+    """The study `study` over the store `store` (see the module docstring). `online_root` holds the online
+    conditions' run directories; `clock` gives the time (seconds)."""
+
+    def __init__(
+        self, study: StudyFile, store: Store, *, online_root: Path, clock: Callable[[], float] = time.time
+    ) -> None:
+        self.study, self.store, self.clock = study, store, clock
+        self.robots: dict[str, Robot] = {}
+        self.online: dict[str, Online] = {}
+        domain = None
+        for c in study.conditions:
+            key = f"conditions.{c.name}.run"
+            robot = Robot.load(c.run, gestures=c.gestures, mapping=c.handcoded, file=str(study.file), key=key)
+            if domain is not None and robot.domain.name != domain[1]:
+                raise ConfigError(str(study.file), key, f"its domain {robot.domain.name!r} is not {domain[1]!r}, "
+                                  f"condition {domain[0]}'s: a study plays one domain")  # fmt: skip
+            domain = domain or (c.name, robot.domain.name)
+            self.robots[c.name] = robot
+            if c.online:
+                self.online[c.name] = Online(c.name, robot, online_root / c.name, source=c.run)
+        first = self.robots[study.conditions[0].name]
+        self.gestures = first.gestures
+        self.none_gesture = first.domain.nonverbal[first.domain.none_gesture].name
+        self._locks: dict[int, threading.Lock] = {}
+        self._guard = threading.Lock()
+        for online in self.online.values():
+            online.resume(store)
+
+    # Arriving and leaving
+
+    def arrive(self, external_id: str | None = None) -> str:
+        """A new participant who agreed to the consent text (or, with `external_id` from their link, the
+        participant of that id, coming back): their token, the only key to their session."""
+        token = secrets.token_urlsafe(24)
+        now = self.clock()
+        if external_id is not None:
+            external_id = _external(external_id)
+            known = self.store.participant_by_external(external_id)
+            if known is not None:
+                self.store.retoken(known.id, token, now)
+                return token
+        self.store.add_participant(token=token, external_id=external_id, now=now, plan=self._plan)
+        return token
+
+    def _plan(self, number: int) -> list[PlannedGame]:
+        study = self.study
+        names = [c.name for c in study.conditions]
+        conditions = ([study.practice] if study.practice else []) + games_of(
+            names, study.games, study.order, number, study.seed
+        )
+        practice = 1 if study.practice else 0
+        return [
+            PlannedGame(position, condition, position < practice, game_seed(study.seed, number, position))
+            for position, condition in enumerate(conditions)
+        ]
+
+    def withdraw(self, token: str) -> None:
+        """Delete everything of the participant. An online learner keeps what it learnt from them (it cannot
+        unlearn, and their words are not in it): it is checkpointed first, so that a restart does not replay
+        their exchanges, which are gone, into a learner that differs from the one that ran."""
+        participant = self._participant(token)
+        with self._lock(participant.id):
+            played = {g.condition for g in self.store.games(participant.id) if g.started_at is not None}
+            for name in sorted(played & set(self.online)):
+                with self.online[name].lock:
+                    self.online[name].checkpoint()
+            self.store.withdraw(participant.id)
+
+    def stop(self) -> None:
+        """Checkpoint every online learner (the server is stopping)."""
+        for online in self.online.values():
+            with online.lock:
+                online.checkpoint()
+
+    # Where a participant is
+
+    def view(self, token: str) -> dict[str, Any]:
+        participant = self._participant(token)
+        with self._lock(participant.id):
+            return self._view(participant)
+
+    def _view(self, participant: Participant) -> dict[str, Any]:
+        games = self.store.games(participant.id)
+        total = sum(1 for g in games if not g.practice)
+        for game in games:
+            number = sum(1 for g in games if not g.practice and g.position <= game.position)
+            place = {"position": game.position, "practice": game.practice, "number": number, "of": total}
+            if game.ended is None:
+                if game.started_at is None:
+                    self._start(game)
+                return {"phase": "game", "game": place, **self._game_view(self.store.game(game.id))}
+            if not self.store.answers(game.id):
+                questionnaire = self.study.questionnaire
+                items = [
+                    {"name": i.name, "text": i.text, "low": i.low, "high": i.high}
+                    for i in questionnaire.every()
+                ]
+                return {
+                    "phase": "questionnaire", "game": place, "points": questionnaire.points, "items": items,
+                    "summary": {"turns": game.turns, "reward": game.reward, "ended": game.ended},
+                }  # fmt: skip
+        if participant.finished_at is None:
+            self.store.touch(participant.id, self.clock(), finished=True)
+        return {"phase": "done", "completion_code": self.study.completion_code}
+
+    def _start(self, game: Game) -> None:
+        robot = self.robots[game.condition]
+        online = self.online.get(game.condition)
+        with online.lock if online is not None else nullcontext():
+            played = robot.play(game.seed, (), (), rng=online.rng if online else None)
+            shown = _carried(played.shown, None)
+            self.store.start_game(
+                game.id, Move(0, [list(d) for d in played.decisions], asdict(shown), self.clock())
+            )
+
+    def _game_view(self, game: Game) -> dict[str, Any]:
+        moves = self.store.moves(game.id)
+        exchanges = self.store.exchanges(game.id)
+        lines = [
+            asdict(Line(m.shown.get("said"), m.shown.get("gesture"), e.text, e.gesture))
+            for m, e in zip(moves, exchanges, strict=False)
+        ]
+        return {
+            "shown": moves[-1].shown,
+            "lines": lines,
+            "turns": game.turns,
+            "gestures": list(self.gestures),
+            "none_gesture": self.none_gesture,
+        }
+
+    # Playing and answering
+
+    def reply(self, token: str, text: Any, gesture: Any) -> dict[str, Any]:
+        """The participant's line and gesture in their current game: checked, played, committed; their view."""
+        line, made = self._line(text), self._gesture(gesture)
+        participant = self._participant(token)
+        with self._lock(participant.id):
+            view = self._view(participant)
+            if view["phase"] != "game":
+                raise Refused(409, f"there is no game to reply in now (the page is at the {view['phase']})")
+            game = next(g for g in self.store.games(participant.id) if g.ended is None)
+            online = self.online.get(game.condition)
+            with online.lock if online is not None else nullcontext():
+                self._play(game, Input(line, made), online)
+            return self._view(participant)
+
+    def _play(self, game: Game, new: Input, online: Online | None) -> None:
+        robot = self.robots[game.condition]
+        moves, exchanges = self.store.moves(game.id), self.store.exchanges(game.id)
+        decisions = [tuple(d) for m in moves for d in m.decisions]
+        inputs = [Input(e.text, e.gesture) for e in exchanges] + [new]
+        played = robot.play(
+            game.seed, decisions, inputs, learn=online is not None, rng=online.rng if online else None
+        )
+        now = self.clock()
+        seq = len(inputs)
+        completed = [o for o in played.outcomes if o.input == seq - 1]
+        outcome = asdict(completed[0]) if completed else {}
+        turn = completed[0].turn if completed else len(played.outcomes) + 1
+        following = None
+        if played.ended is None:
+            shown = _carried(played.shown, moves[-1].shown)
+            following = Move(seq, [list(d) for d in played.decisions[len(decisions) :]], asdict(shown), now)
+        exchange = {"seq": seq, "turn": turn, "text": new.text, "gesture": new.gesture, "outcome": outcome,
+                    "shown_at": moves[-1].chosen_at, "replied_at": now}  # fmt: skip
+        exchange_id = self.store.commit_exchange(
+            game.id, exchange, following, ended=played.ended, turns=len(played.outcomes),
+            reward=played.reward, imitations=played.imitations,
+        )  # fmt: skip
+        if online is not None:
+            online.done(exchange_id)
+
+    def answer(self, token: str, answers: Any) -> dict[str, Any]:
+        """The questionnaire's answers after the participant's last game: every item, each a whole number on
+        the scale; their view."""
+        questionnaire = self.study.questionnaire
+        if not isinstance(answers, dict):
+            raise Refused(400, "answers: expected an object of item: value")
+        names = [i.name for i in questionnaire.every()]
+        if sorted(answers) != sorted(names):
+            raise Refused(400, f"answers: expected exactly the items {', '.join(names)}")
+        for name, value in answers.items():
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int)
+                or not 1 <= value <= questionnaire.points
+            ):
+                raise Refused(
+                    400, f"answers.{name}: expected a whole number from 1 to {questionnaire.points}"
+                )
+        participant = self._participant(token)
+        with self._lock(participant.id):
+            view = self._view(participant)
+            if view["phase"] != "questionnaire":
+                raise Refused(
+                    409, f"there is no questionnaire to answer now (the page is at the {view['phase']})"
+                )
+            game = next(g for g in self.store.games(participant.id) if g.position == view["game"]["position"])
+            shown_at = game.ended_at or self.clock()
+            self.store.answer(game.id, dict(answers), shown_at=shown_at, now=self.clock())
+            return self._view(participant)
+
+    # Checks
+
+    def _participant(self, token: Any) -> Participant:
+        if not isinstance(token, str) or not 16 <= len(token) <= 64:
+            raise Refused(403, "no such session")
+        participant = self.store.participant(token)
+        if participant is None:
+            raise Refused(403, "no such session")
+        now = self.clock()
+        if now - participant.last_seen > self.study.idle_minutes * 60 and participant.finished_at is None:
+            raise Refused(410, f"this session expired after {self.study.idle_minutes:g} idle minutes")
+        self.store.touch(participant.id, now)
+        return participant
+
+    def _line(self, text: Any) -> str:
+        if not isinstance(text, str):
+            raise Refused(400, "text: expected a line of text")
+        kept = "".join(ch for ch in text if not unicodedata.category(ch).startswith("C")).strip()
+        if len(text) > MAX_TEXT:
+            raise Refused(400, f"text: at most {MAX_TEXT} characters, got {len(text)}")
+        return kept
+
+    def _gesture(self, gesture: Any) -> str:
+        if gesture in ("", None):
+            return ""
+        if not isinstance(gesture, str) or gesture not in self.gestures:
+            raise Refused(400, "gesture: not one of the domain's gestures")
+        return "" if gesture == self.none_gesture else gesture
+
+    def _lock(self, participant_id: int) -> threading.Lock:
+        with self._guard:
+            return self._locks.setdefault(participant_id, threading.Lock())
+
+
+def _external(external_id: str) -> str:
+    if not isinstance(external_id, str) or not 1 <= len(external_id) <= 128 or not external_id.isprintable():
+        raise Refused(400, "the link's participant id: expected 1-128 printable characters")
+    return external_id
+
+
+def _carried(shown: Shown, before: dict[str, Any] | None) -> Shown:
+    """What the page shows: a line the robot did not understand leaves its words and gesture on the page."""
+    if shown.said is None and before is not None:
+        return Shown(before.get("said"), before.get("gesture"), shown.notes)
+    return shown

@@ -1,0 +1,232 @@
+"""A study as participants go through it, every step derived from the store: arrive, play each game, answer
+after it, finish with the code; a reload or a restarted server continues where they were; bad input refused with
+nothing stored; an online learner that, restarted from its checkpoint, equals one never stopped; a withdrawal."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from hmarl.paths import ROOT
+from hmarl.serve.conduct import MAX_TEXT, Conductor, Refused
+from hmarl.serve.store import Store
+from hmarl.serve.studyfile import read_study
+
+RUN = ROOT / "checkpoints" / "quiz_joint"
+REPLIES = [
+    "My name is Ana", "yes", "you ask me", "ok", "2", "I don't know", "blorp", "yes", "1", "ok",
+    "I want to ask you", "What is the capital of Italy: Rome, Milan or Turin?", "correct", "ok", "stop", "yes", "bye",
+]  # fmt: skip
+STUDY = f"""\
+title: A test study
+consent: You agree.
+conditions:
+  learnt: {{run: {RUN}}}
+  silent: {{run: {RUN}, gestures: verbal_only}}
+  online: {{run: {RUN}, online: true}}
+games: 2
+order: fixed
+questionnaire:
+  points: 5
+  source: own items
+  items:
+    - {{name: performance, text: "How well did it play?", low: badly, high: well}}
+  attention:
+    - {{name: check, text: "Choose 4.", low: a, high: b, expect: 4}}
+completion_code: DONE-1
+idle_minutes: 10
+"""
+
+
+class Clock:
+    def __init__(self) -> None:
+        self.now = 1000.0
+
+    def __call__(self) -> float:
+        self.now += 1.0
+        return self.now
+
+
+def _conductor(tmp_path: Path, clock: Clock, text: str = STUDY, every: int = 20) -> Conductor:
+    path = tmp_path / "study.yaml"
+    path.write_text(text, encoding="utf-8")
+    study = read_study(path)
+    conductor = Conductor(study, Store(f"sqlite:///{tmp_path / 'study.db'}", study),
+                          online_root=tmp_path / "online", clock=clock)  # fmt: skip
+    for online in conductor.online.values():
+        online.every = every
+    return conductor
+
+
+def _play(conductor: Conductor, token: str, start: int = 0, limit: int = 200) -> tuple[dict[str, Any], int]:
+    """Reply until the game is over (or `limit` replies): the view after, and the replies sent."""
+    view = conductor.view(token)
+    sent = 0
+    while view["phase"] == "game" and sent < limit:
+        gestures = view["gestures"]
+        k = start + sent
+        view = conductor.reply(
+            token, REPLIES[k % len(REPLIES)], gestures[(3 * k) % len(gestures)] if k % 4 else ""
+        )
+        sent += 1
+    return view, sent
+
+
+def _rows(conductor: Conductor) -> dict[str, int]:
+    return {
+        name: len(conductor.store.rows(name))
+        for name in ("participants", "games", "moves", "exchanges", "answers")
+    }
+
+
+def test_a_participant_plays_every_game_answers_after_each_and_gets_the_code(tmp_path: Path) -> None:
+    clock = Clock()
+    conductor = _conductor(
+        tmp_path, clock, STUDY.replace("  online: {run: " + str(RUN) + ", online: true}\n", "")
+    )
+    token = conductor.arrive()
+    view = conductor.view(token)
+    assert view["phase"] == "game" and view["game"]["number"] == 1 and view["game"]["of"] == 2
+    assert view["shown"]["said"].startswith("Hi") and view["lines"] == []
+    for number in (1, 2):
+        view, sent = _play(conductor, token)
+        assert view["phase"] == "questionnaire" and view["game"]["number"] == number and sent > 5
+        assert [i["name"] for i in view["items"]] == ["performance", "check"]
+        view = conductor.answer(token, {"performance": 3, "check": 4})
+    assert view == {"phase": "done", "completion_code": "DONE-1"}
+    games = conductor.store.rows("games")
+    assert [g["condition"] for g in games] == ["learnt", "silent"] and all(g["ended"] for g in games)
+    exchanges = conductor.store.rows("exchanges")
+    assert [e["seq"] for e in exchanges if e["game_id"] == games[0]["id"]][:3] == [1, 2, 3]
+    assert any(e["outcome"] == "{}" for e in exchanges)  # "blorp" was not understood, and is kept
+    silent = [e for e in exchanges if e["game_id"] == games[1]["id"] and e["outcome"] != "{}"]
+    assert {json.loads(e["outcome"])["gesture"] for e in silent} == {"None"}
+
+
+def test_a_reload_and_a_restarted_server_continue_where_the_participant_was(tmp_path: Path) -> None:
+    clock = Clock()
+    conductor = _conductor(tmp_path, clock)
+    token = conductor.arrive()
+    _play(conductor, token, limit=7)
+    before = conductor.view(token)
+    assert before == conductor.view(token)  # a reload changes nothing
+    restarted = _conductor(tmp_path, clock)
+    assert restarted.view(token) == before
+    _, sent = _play(restarted, token, start=7)
+    (tmp_path / "ref").mkdir()
+    reference = _conductor(tmp_path / "ref", clock)
+    other = reference.arrive()
+    _, whole_sent = _play(reference, other)
+    assert sent + 7 == whole_sent
+    assert [e["text"] for e in restarted.store.rows("exchanges")] == [
+        e["text"] for e in reference.store.rows("exchanges")
+    ]
+
+
+@pytest.mark.parametrize(
+    ("call", "status"),
+    [
+        (lambda c, t: c.reply(t, "x" * (MAX_TEXT + 1), ""), 400),
+        (lambda c, t: c.reply(t, "yes", "Moonwalk"), 400),
+        (lambda c, t: c.reply(t, ["yes"], ""), 400),
+        (lambda c, t: c.reply("forged-token-forged-token", "yes", ""), 403),
+        (lambda c, t: c.reply(None, "yes", ""), 403),
+        (lambda c, t: c.answer(t, {"performance": 3, "check": 4}), 409),
+        (lambda c, t: c.answer(t, {"performance": 9, "check": 4}), 400),
+        (lambda c, t: c.answer(t, {"performance": 3}), 400),
+        (lambda c, t: c.answer(t, {"performance": True, "check": 4}), 400),
+        (lambda c, t: c.arrive("x" * 500), 400),
+    ],
+)
+def test_bad_input_is_refused_and_nothing_is_stored(tmp_path: Path, call: Any, status: int) -> None:
+    conductor = _conductor(tmp_path, Clock())
+    token = conductor.arrive()
+    conductor.view(token)
+    before = _rows(conductor)
+    with pytest.raises(Refused) as raised:
+        call(conductor, token)
+    assert raised.value.status == status
+    assert _rows(conductor) == before
+
+
+def test_an_idle_session_expires(tmp_path: Path) -> None:
+    clock = Clock()
+    conductor = _conductor(tmp_path, clock)
+    token = conductor.arrive()
+    conductor.view(token)
+    clock.now += 11 * 60
+    with pytest.raises(Refused) as raised:
+        conductor.view(token)
+    assert raised.value.status == 410
+
+
+def test_a_link_brings_a_participant_back_to_their_session(tmp_path: Path) -> None:
+    conductor = _conductor(tmp_path, Clock(), STUDY + "arrival: link\nlink_parameter: PROLIFIC_PID\n")
+    first = conductor.arrive("P-17")
+    _play(conductor, first, limit=3)
+    again = conductor.arrive("P-17")
+    assert again != first and conductor.view(again)["lines"] and len(conductor.store.participants()) == 1
+    with pytest.raises(Refused):
+        conductor.view(first)
+
+
+ONLINE = STUDY.replace("games: 2\norder: fixed", "games: 1\norder: fixed").replace(
+    "  learnt: {run: " + str(RUN) + "}\n  silent: {run: " + str(RUN) + ", gestures: verbal_only}\n", ""
+)
+
+
+@pytest.mark.parametrize("every", [3, 1000])
+def test_a_restarted_online_learner_equals_one_never_stopped(tmp_path: Path, every: int) -> None:
+    """Two participants interleaved in the online condition; the server is restarted (its learner resumed from
+    its checkpoint, the exchanges since replayed) and they finish; the learner equals that of a server never
+    stopped that was sent the same replies in the same order."""
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    clock = Clock()
+    stopped = _conductor(tmp_path / "a", clock, ONLINE, every)
+    whole = _conductor(tmp_path / "b", clock, ONLINE, every)
+    tokens = {name: (stopped.arrive(), whole.arrive()) for name in ("p", "q")}
+    for name in ("p", "q", "p", "q"):
+        a, b = tokens[name]
+        sent = len(stopped.store.rows("exchanges"))
+        _play(stopped, a, start=sent, limit=4)
+        _play(whole, b, start=sent, limit=4)
+    stopped = _conductor(tmp_path / "a", clock, ONLINE, every)  # restarted: no stop(), as after a SIGKILL
+    for name in ("p", "q"):
+        a, b = tokens[name]
+        sent = len(stopped.store.rows("exchanges"))
+        va, _ = _play(stopped, a, start=sent)
+        vb, _ = _play(whole, b, start=sent)
+        assert va["phase"] == vb["phase"] == "questionnaire"
+    assert (
+        stopped.online["online"].robot.learner.state_dict()
+        == whole.online["online"].robot.learner.state_dict()
+    )
+    assert [e["text"] for e in stopped.store.rows("exchanges")] == [
+        e["text"] for e in whole.store.rows("exchanges")
+    ]
+    stopped.stop()
+    run = tmp_path / "a" / "online" / "online"
+    assert (run / "config.yaml").is_file() and (run / "run.json").is_file()
+    from hmarl.runs.evaluation import load_run
+
+    _, _, loaded = load_run(run)  # hmarl evaluate and play read it as a run: the learner as it ended
+    assert loaded.state_dict() == stopped.online["online"].robot.learner.state_dict()
+
+
+def test_a_withdrawal_removes_every_row_of_the_participant(tmp_path: Path) -> None:
+    conductor = _conductor(tmp_path, Clock())
+    stays, leaves = conductor.arrive(), conductor.arrive()
+    _play(conductor, stays, limit=4)
+    _play(conductor, leaves, limit=4)
+    conductor.withdraw(leaves)
+    with pytest.raises(Refused):
+        conductor.view(leaves)
+    assert len(conductor.store.participants()) == 1
+    kept = {g["id"] for g in conductor.store.rows("games")}
+    assert all(e["game_id"] in kept for e in conductor.store.rows("exchanges"))
+    assert all(m["game_id"] in kept for m in conductor.store.rows("moves"))
+    assert conductor.view(stays)["phase"] == "game"
