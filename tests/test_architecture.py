@@ -124,7 +124,8 @@ def loaded(code: str) -> list[str]:
 def test_the_help_loads_few_modules_and_no_torch() -> None:
     found = loaded("from hmarl.cli import main\nmain(['--help'])")
     ours = [name for name in found if name.split(".")[0] == "hmarl"]
-    assert len(ours) <= 15, ours
+    commands = [name for name in ours if name.startswith("hmarl.cli.") and name != "hmarl.cli.common"]
+    assert len(ours) - len(commands) <= 6 and len(commands) == 10, ours  # one module per command, and no more
     assert "torch" not in found and "numpy" not in found
 
 

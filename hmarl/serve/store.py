@@ -174,9 +174,15 @@ def token_hash(token: str) -> str:
     return hashlib.sha256(token.encode("utf-8")).hexdigest()
 
 
+def default_home(study: StudyFile) -> Path:
+    """Where a study's data go unless told: `runs/{study file's stem}-serve/` under the current directory (never
+    beside the study file, which may be the package's)."""
+    return Path("runs") / f"{study.file.stem}-serve"
+
+
 def default_url(study: StudyFile) -> str:
-    """The SQLite file beside the study file: `STUDY.db`."""
-    return f"sqlite:///{study.file.with_suffix('.db').resolve()}"
+    """The SQLite file `study.db` in `default_home`."""
+    return f"sqlite:///{(default_home(study) / 'study.db').resolve()}"
 
 
 class Store:
