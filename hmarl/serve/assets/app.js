@@ -46,6 +46,9 @@ function problem(error) {
   main.prepend(box);
 }
 
+// Long gesture names (StandingWithArmsBack) may break between their words.
+const words = (name) => name.replace(/([a-z])([A-Z])/g, "$1\u200b$2");
+
 function picture(name, size) {
   return el("img", { src: `/gestures/${encodeURIComponent(name)}.svg`, alt: name, width: size, height: size * 1.25 });
 }
@@ -70,7 +73,7 @@ function renderGame(view) {
   const shown = view.shown;
   const robot = el("section", { class: "card robot", "aria-live": "polite" },
     el("figure", {}, shown.gesture ? picture(shown.gesture, 150) : picture(view.none_gesture, 150),
-      el("figcaption", { text: shown.gesture ? shown.gesture : "no gesture" })),
+      el("figcaption", { text: shown.gesture ? words(shown.gesture) : "no gesture" })),
     el("div", { class: "bubble" }, el("p", { class: "said", text: shown.said || "" }),
       ...understoodNotes(shown.notes || []).map((n) => el("p", { class: "note", text: n }))));
   const history = el("ol", { class: "history" },
@@ -94,7 +97,7 @@ function renderGame(view) {
           other.setAttribute("aria-checked", on ? "true" : "false");
         }
       },
-    }, picture(name, 56), el("span", { text: value === "" ? "no gesture" : name }));
+    }, picture(name, 56), el("span", { text: value === "" ? "no gesture" : words(name) }));
     choices.append(button);
   }
   const text = el("input", { id: "reply", type: "text", maxlength: "300", autocomplete: "off",

@@ -1,0 +1,187 @@
+"""The study in a real browser: Playwright drives Debian's chromium against `hmarl serve` on this machine. Two
+participants play their games to the end, one reloads mid-game, both answer every questionnaire and get the
+code; the export then holds exactly what they typed and picked. Screenshots of a gesture and of the
+questionnaire are saved (`HMARL_SCREENSHOTS=DIR` keeps them there).
+
+`make test` (and so CI, which runs as root) installs chromium when it is missing; on a machine without it and
+without root, this test is skipped with one line naming the package."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from hmarl.paths import ROOT
+
+CHROMIUM = shutil.which("chromium") or ("/usr/bin/chromium" if Path("/usr/bin/chromium").exists() else None)
+if CHROMIUM is None:
+    if os.geteuid() == 0:
+        raise RuntimeError(
+            "chromium is missing: make test installs Debian's chromium package (apt-get install chromium)"
+        )
+    pytest.skip("needs Debian's chromium package (apt-get install chromium)", allow_module_level=True)
+
+from playwright.sync_api import Page, sync_playwright  # noqa: E402
+
+RUN = ROOT / "checkpoints" / "quiz_joint"
+SECRET = "browser-test-secret"
+REPLIES = [
+    "My name is Ana", "yes", "you ask me", "ok", "2", "I don't know", "blorp", "yes", "1", "ok",
+    "I want to ask you", "What is the capital of Italy: Rome, Milan or Turin?", "correct", "ok", "stop", "yes", "bye",
+]  # fmt: skip
+GESTURES = ["", "NodYes", "Hello", "Thinking", "OpenLeftArm"]
+STUDY = f"""\
+title: Play a quiz with a robot
+consent: |
+  You will play two short quiz games with a robot.
+
+  Nothing that identifies you is stored.
+conditions:
+  learnt: {{run: {RUN}}}
+  silent: {{run: {RUN}, gestures: verbal_only}}
+questionnaire:
+  points: 5
+  source: own items
+  items:
+    - {{name: performance, text: "How well did the robot play this game?", low: very badly, high: very well}}
+  attention:
+    - {{name: check, text: "To show that you read this, choose the middle point.", low: first, high: last, expect: 3}}
+completion_code: BROWSER-OK
+"""
+FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+         "--disable-background-networking", "--disable-component-update", "--disable-sync"]  # fmt: skip
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@pytest.fixture
+def server(tmp_path: Path) -> Iterator[str]:
+    (tmp_path / "study.yaml").write_text(STUDY, encoding="utf-8")
+    port = _free_port()
+    env = {**os.environ, "HMARL_SECRET": SECRET}
+    process = subprocess.Popen(
+        [sys.executable, "-m", "hmarl", "serve", "study.yaml", "--port", str(port)],
+        cwd=tmp_path, env=env, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    url = f"http://127.0.0.1:{port}"
+    for _ in range(300):
+        try:
+            urllib.request.urlopen(url, timeout=1).close()
+            break
+        except OSError:
+            if process.poll() is not None:
+                raise RuntimeError(
+                    process.stderr.read() if process.stderr else "the server stopped"
+                ) from None
+            time.sleep(0.1)
+    yield url
+    process.terminate()
+    process.wait(timeout=30)
+
+
+def _play_game(page: Page, typed: list[tuple[str, str]], *, reload_at: int | None = None) -> None:
+    """Reply until the questionnaire shows, recording every (text, gesture) sent."""
+    while page.locator("#reply").count():
+        if reload_at is not None and len(typed) == reload_at:
+            before = page.locator(".history li").count()
+            page.reload()
+            page.wait_for_selector("#reply")
+            assert page.locator(".history li").count() == before  # the game continues where it was
+        k = len(typed)
+        text, gesture = REPLIES[k % len(REPLIES)], GESTURES[k % len(GESTURES)]
+        page.fill("#reply", text)
+        page.click(f'button.gesture[data-gesture="{gesture}"]')
+        with page.expect_response(lambda r: r.url.endswith("/reply")) as response:
+            page.click("form.reply button.primary")
+        assert response.value.status == 200
+        typed.append((text, gesture))
+        page.wait_for_function("document.querySelector('form.reply button.primary') === null || "
+                               "!document.querySelector('form.reply button.primary').disabled")  # fmt: skip
+        assert len(typed) < 150, "the game did not end"
+
+
+def _answer(page: Page, values: dict[str, int]) -> None:
+    page.wait_for_selector("form.questionnaire")
+    for name, value in values.items():
+        page.check(f'input[name="{name}"][value="{value}"]')
+    with page.expect_response(lambda r: r.url.endswith("/answer")) as response:
+        page.click("form.questionnaire button.primary")
+    assert response.value.status == 200
+
+
+def _export(url: str) -> list[dict[str, Any]]:
+    request = urllib.request.Request(
+        f"{url}/admin/export.jsonl", headers={"Authorization": f"Bearer {SECRET}"}
+    )
+    with urllib.request.urlopen(request, timeout=10) as response:
+        return [json.loads(line) for line in response.read().decode("utf-8").splitlines()]
+
+
+def test_two_participants_play_to_the_end_in_chromium_and_the_data_hold_exactly_that(
+    server: str, tmp_path: Path
+) -> None:
+    shots = Path(os.environ.get("HMARL_SCREENSHOTS", tmp_path / "screenshots"))
+    shots.mkdir(parents=True, exist_ok=True)
+    played: dict[str, list[tuple[str, str]]] = {}
+    with sync_playwright() as playwright:
+        browser = playwright.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
+        for who, reload_at in (("first", 5), ("second", None)):
+            page = browser.new_context(viewport={"width": 900, "height": 1000}).new_page()
+            page.goto(server)
+            page.click("#agree")
+            page.wait_for_url("**/s/*")
+            page.wait_for_selector("#reply")
+            assert page.locator(".said").inner_text().startswith("Hi")
+            if who == "first":  # the robot's first gesture, and a reply being typed
+                assert page.locator(".robot figcaption").inner_text() == "Hello"
+                page.fill("#reply", "My name is Ana")
+                page.click('button.gesture[data-gesture="Hello"]')
+                page.screenshot(path=str(shots / "game.png"), full_page=True)
+            typed: list[tuple[str, str]] = []
+            for game in range(2):
+                _play_game(page, typed, reload_at=reload_at if game == 0 else None)
+                if who == "first" and game == 0:
+                    page.check('input[name="performance"][value="4"]')
+                    page.screenshot(path=str(shots / "questionnaire.png"), full_page=True)
+                _answer(page, {"performance": 4 - game, "check": 3})
+            page.wait_for_selector(".code")
+            assert page.locator(".code").inner_text() == "BROWSER-OK"
+            played[who] = typed
+        browser.close()
+    records = _export(server)
+    exchanges = [r for r in records if r["kind"] == "exchange"]
+    by_person: dict[int, list[tuple[str, str]]] = {}
+    for r in exchanges:
+        by_person.setdefault(r["number"], []).append((r["text"], r["gesture"]))
+    assert by_person == {0: played["first"], 1: played["second"]}
+    answers = sorted(
+        (r["number"], r["game"], r["item"], r["value"]) for r in records if r["kind"] == "answer"
+    )
+    assert answers == sorted((n, g, item, v) for n in (0, 1) for g in (0, 1)
+                             for item, v in (("performance", 4 - g), ("check", 3)))  # fmt: skip
+    games = [r for r in records if r["kind"] == "game"]
+    assert len(games) == 4 and all(g["ended"] == "finished" for g in games)
+    assert {(g["number"], g["condition"]) for g in games} == {
+        (0, "learnt"),
+        (0, "silent"),
+        (1, "silent"),
+        (1, "learnt"),
+    }
+    assert (shots / "game.png").stat().st_size > 10_000 and (
+        shots / "questionnaire.png"
+    ).stat().st_size > 10_000
