@@ -8,21 +8,14 @@ without root, this test is skipped with one line naming the package."""
 
 from __future__ import annotations
 
-import json
 import os
 import shutil
-import socket
-import subprocess
-import sys
-import time
-import urllib.request
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
 
 import pytest
 
-from hmarl.paths import ROOT
+from tests.serving import REPLIES, RUN, Server, study_text
 
 CHROMIUM = shutil.which("chromium") or ("/usr/bin/chromium" if Path("/usr/bin/chromium").exists() else None)
 if CHROMIUM is None:
@@ -34,64 +27,18 @@ if CHROMIUM is None:
 
 from playwright.sync_api import Page, sync_playwright  # noqa: E402
 
-RUN = ROOT / "checkpoints" / "quiz_joint"
-SECRET = "browser-test-secret"
-REPLIES = [
-    "My name is Ana", "yes", "you ask me", "ok", "2", "I don't know", "blorp", "yes", "1", "ok",
-    "I want to ask you", "What is the capital of Italy: Rome, Milan or Turin?", "correct", "ok", "stop", "yes", "bye",
-]  # fmt: skip
 GESTURES = ["", "NodYes", "Hello", "Thinking", "OpenLeftArm"]
-STUDY = f"""\
-title: Play a quiz with a robot
-consent: |
-  You will play two short quiz games with a robot.
-
-  Nothing that identifies you is stored.
-conditions:
-  learnt: {{run: {RUN}}}
-  silent: {{run: {RUN}, gestures: verbal_only}}
-questionnaire:
-  points: 5
-  source: own items
-  items:
-    - {{name: performance, text: "How well did the robot play this game?", low: very badly, high: very well}}
-  attention:
-    - {{name: check, text: "To show that you read this, choose the middle point.", low: first, high: last, expect: 3}}
-completion_code: BROWSER-OK
-"""
+STUDY = study_text(f"  learnt: {{run: {RUN}}}\n  silent: {{run: {RUN}, gestures: verbal_only}}\n")
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
          "--disable-background-networking", "--disable-component-update", "--disable-sync"]  # fmt: skip
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 @pytest.fixture
 def server(tmp_path: Path) -> Iterator[str]:
     (tmp_path / "study.yaml").write_text(STUDY, encoding="utf-8")
-    port = _free_port()
-    env = {**os.environ, "HMARL_SECRET": SECRET}
-    process = subprocess.Popen(
-        [sys.executable, "-m", "hmarl", "serve", "study.yaml", "--port", str(port)],
-        cwd=tmp_path, env=env, stderr=subprocess.PIPE, text=True,
-    )  # fmt: skip
-    url = f"http://127.0.0.1:{port}"
-    for _ in range(300):
-        try:
-            urllib.request.urlopen(url, timeout=1).close()
-            break
-        except OSError:
-            if process.poll() is not None:
-                raise RuntimeError(
-                    process.stderr.read() if process.stderr else "the server stopped"
-                ) from None
-            time.sleep(0.1)
-    yield url
-    process.terminate()
-    process.wait(timeout=30)
+    running = Server(tmp_path).start()
+    yield running.url
+    running.stop()
 
 
 def _play_game(page: Page, typed: list[tuple[str, str]], *, reload_at: int | None = None) -> None:
@@ -124,14 +71,6 @@ def _answer(page: Page, values: dict[str, int]) -> None:
     assert response.value.status == 200
 
 
-def _export(url: str) -> list[dict[str, Any]]:
-    request = urllib.request.Request(
-        f"{url}/admin/export.jsonl", headers={"Authorization": f"Bearer {SECRET}"}
-    )
-    with urllib.request.urlopen(request, timeout=10) as response:
-        return [json.loads(line) for line in response.read().decode("utf-8").splitlines()]
-
-
 def test_two_participants_play_to_the_end_in_chromium_and_the_data_hold_exactly_that(
     server: str, tmp_path: Path
 ) -> None:
@@ -160,10 +99,10 @@ def test_two_participants_play_to_the_end_in_chromium_and_the_data_hold_exactly_
                     page.screenshot(path=str(shots / "questionnaire.png"), full_page=True)
                 _answer(page, {"performance": 4 - game, "check": 3})
             page.wait_for_selector(".code")
-            assert page.locator(".code").inner_text() == "BROWSER-OK"
+            assert page.locator(".code").inner_text() == "SERVE-OK"
             played[who] = typed
         browser.close()
-    records = _export(server)
+    records = Server(tmp_path, port=int(server.rsplit(":", 1)[1])).export()
     exchanges = [r for r in records if r["kind"] == "exchange"]
     by_person: dict[int, list[tuple[str, str]]] = {}
     for r in exchanges:
