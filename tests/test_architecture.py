@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from hmarl.cli import COMMANDS
 from hmarl.paths import CONFIGS, ROOT
 
 LAYERS = (
@@ -125,7 +126,7 @@ def test_the_help_loads_few_modules_and_no_torch() -> None:
     found = loaded("from hmarl.cli import main\nmain(['--help'])")
     ours = [name for name in found if name.split(".")[0] == "hmarl"]
     commands = [name for name in ours if name.startswith("hmarl.cli.") and name != "hmarl.cli.common"]
-    assert len(ours) - len(commands) <= 6 and len(commands) == 10, ours  # one module per command, and no more
+    assert len(ours) - len(commands) <= 6 and len(commands) == len(COMMANDS), ours  # one module per command
     assert "torch" not in found and "numpy" not in found
 
 

@@ -12,7 +12,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from hmarl.cli import compare, domain, evaluate, init, play, reproduce, serve, simulate, study, train
+from hmarl.cli import compare, domain, evaluate, init, play, reproduce, results, serve, simulate, study, train
 from hmarl.cli.common import Help, Parser
 from hmarl.errors import DomainError
 from hmarl.version import __version__
@@ -21,7 +21,7 @@ DESCRIPTION = """\
 Hierarchical multiagent reinforcement learning for robots that coordinate what they say with how they move
 (Cuayahuitl and Dethlefs): train, evaluate and compare learners on dialogue domains such as the Quiz."""
 
-COMMANDS = (init, domain, simulate, train, evaluate, play, compare, reproduce, study, serve)
+COMMANDS = (init, domain, simulate, train, evaluate, play, compare, reproduce, study, serve, results)
 """The commands, in the order the help lists them."""
 
 

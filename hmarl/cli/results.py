@@ -1,0 +1,62 @@
+"""`hmarl results STUDY.yaml`: a user study's data exported, and its report per condition (docs/user-study.md)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from hmarl.cli.common import Commands, command
+from hmarl.errors import ConfigError
+
+
+def add(commands: Commands) -> None:
+    results = command(
+        commands,
+        "results",
+        help="a user study's data, pseudonymous, and its report: ratings per condition, paired tests, a figure",
+        description="Export the data of the study of STUDY.yaml (records.jsonl, games.csv, exchanges.csv, "
+        "answers.csv: pseudonymous, withdrawn participants absent) and write report.md, report.json and "
+        "ratings.png: per condition each item's mean rating with its 95 % interval and the in-game measures "
+        "(reward, imitations and exchanges per dialogue), per pair of conditions Wilcoxon's paired test, and "
+        "Friedman's over all of them. Practice games and participants who failed an attention check or did not "
+        "finish are left out of the analysis (and counted). Needs the web extra (pip install -e '.[web]').",
+        examples=(
+            "hmarl results configs/studies/quiz_pilot.yaml",
+            "hmarl results my_study.yaml --db sqlite:///s.db --out report",
+        ),
+    )
+    results.add_argument("study", metavar="STUDY.yaml", help="the study file the data were gathered under")
+    results.add_argument(
+        "--db",
+        metavar="URL",
+        help="the database (default: the one hmarl serve uses, runs/STUDY-serve/study.db)",
+    )
+    results.add_argument("--out", metavar="DIR", help="where to write (default: runs/STUDY-serve/results/)")
+    results.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        import scipy  # noqa: F401
+        import sqlalchemy  # noqa: F401
+    except ImportError as error:
+        raise ConfigError("command line", "results", f"needs the web extra ({error.name} is missing): "
+                          "pip install -e '.[web]'") from None  # fmt: skip
+    from hmarl.serve import results
+    from hmarl.serve.store import Store, default_home, default_url, sqlite_file
+    from hmarl.serve.studyfile import read_study
+
+    study = read_study(args.study)
+    url = args.db or default_url(study)
+    file = sqlite_file(url)
+    if file is not None and not file.is_file():
+        raise ConfigError(url, "--db", "no such database: has hmarl serve run this study here?")
+    store = Store(url, study)
+    out = Path(args.out) if args.out else default_home(study) / "results"
+    found = results.write(study, store, out)
+    store.close()
+    print((out / "report.md").read_text(encoding="utf-8"))
+    print(
+        f"{found['participants']['in_data']} participants; report.md, report.json, ratings.png and the data in {out}"
+    )
+    return 0
