@@ -166,3 +166,48 @@ def test_every_gesture_has_a_drawing_of_its_own(client: TestClient) -> None:
         assert ET.fromstring(response.text).tag.endswith("svg")
     assert client.get("/gestures/Moonwalk.svg").status_code == 404
     assert pose_of("Moonwalk").mark == "M"
+
+
+def test_a_domains_own_drawing_is_served_in_place_of_the_generated_one(tmp_path: Path) -> None:
+    from hmarl.serve.pictograms import drawing
+
+    own = tmp_path / "quiz.gestures"
+    own.mkdir()
+    (own / "Hello.svg").write_text(
+        '<svg xmlns="http://www.w3.org/2000/svg"><title>mine</title></svg>', encoding="utf-8"
+    )
+    assert "mine" in drawing("Hello", own=own) and "mine" not in drawing("Bye", own=own)
+
+
+def test_behind_a_tls_proxy_the_cookie_is_secure(client: TestClient) -> None:
+    page = client.get("/", headers={"X-Forwarded-Proto": "https"})
+    secure = TestClient(client.app, base_url="https://testserver").get("/")
+    assert (
+        "secure" in secure.headers["set-cookie"].lower()
+        and "secure" not in page.headers["set-cookie"].lower()
+    )
+
+
+def test_a_study_of_another_dialogue_domain_is_played_and_drawn(tmp_path: Path) -> None:
+    """The museum guide, a domain of its own with its generic simulator: trained briefly, then served."""
+    from hmarl.cli import main
+
+    run = tmp_path / "museum"
+    assert main(["train", str(ROOT / "configs" / "experiments" / "museum_guide_joint_tabular.yaml"), "--out", str(run),
+                 "--set", "train.episodes=30"]) == 0  # fmt: skip
+    path = tmp_path / "study.yaml"
+    path.write_text(STUDY.replace(str(RUN), str(run)), encoding="utf-8")
+    study = read_study(path)
+    conductor = Conductor(
+        study, Store(f"sqlite:///{tmp_path / 'study.db'}", study), online_root=tmp_path / "o"
+    )
+    web = TestClient(create_app(conductor, secret=SECRET))
+    csrf = _csrf(web)
+    token = _post(web, "/api/arrive", {}, csrf).json()["token"]
+    view = web.get(f"/api/s/{token}/view").json()
+    assert view["phase"] == "game" and view["shown"]["said"] and "Wave" in view["gestures"]
+    assert "quiz" not in json.dumps(view).lower()
+    view = _post(web, f"/api/s/{token}/reply", {"text": "yes", "gesture": "Wave"}, csrf).json()
+    assert view["lines"][0]["their_gesture"] == "Wave"
+    for name in view["gestures"]:
+        assert web.get(f"/gestures/{name}.svg").status_code == 200

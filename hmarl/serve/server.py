@@ -54,7 +54,7 @@ def create_app(conductor: Conductor, *, secret: str, pictograms: Path | None = N
     study = conductor.study
     descriptions = {g.name: g.description for g in next(iter(conductor.robots.values())).domain.nonverbal}
 
-    def page(body: str, *, token: str = "", csrf: str) -> HTMLResponse:
+    def page(body: str, *, token: str = "", csrf: str, secure: bool = False) -> HTMLResponse:
         title = html.escape(study.title)
         meta = (
             f'<meta name="hmarl-csrf" content="{csrf}"><meta name="hmarl-token" content="{html.escape(token)}">'
@@ -67,7 +67,7 @@ def create_app(conductor: Conductor, *, secret: str, pictograms: Path | None = N
             f'<main id="main">{body}</main><script src="/assets/app.js"></script></body></html>'
         )
         response = HTMLResponse(text, headers=HEADERS)
-        response.set_cookie(CSRF, csrf, httponly=True, samesite="strict", path="/")
+        response.set_cookie(CSRF, csrf, httponly=True, samesite="strict", path="/", secure=secure)
         return response
 
     def csrf_of(request: Request) -> str:
@@ -94,7 +94,7 @@ def create_app(conductor: Conductor, *, secret: str, pictograms: Path | None = N
             f'<button id="agree" class="primary" data-external="{html.escape(external)}">I agree, start</button>'
             "</section>"
         )
-        return page(body, csrf=csrf_of(request))
+        return page(body, csrf=csrf_of(request), secure=request.url.scheme == "https")
 
     async def participant_page(request: Request) -> Response:
         token = request.path_params["token"]
@@ -102,7 +102,12 @@ def create_app(conductor: Conductor, *, secret: str, pictograms: Path | None = N
             await run_in_threadpool(conductor.view, token)
         except Refused as refused:
             return _error_page(refused.status, _why(refused))
-        return page('<p class="loading">Loading...</p>', token=token, csrf=csrf_of(request))
+        return page(
+            '<p class="loading">Loading...</p>',
+            token=token,
+            csrf=csrf_of(request),
+            secure=request.url.scheme == "https",
+        )
 
     async def arrive(request: Request) -> Response:
         body = await _json_body(request)
