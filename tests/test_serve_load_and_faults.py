@@ -1,8 +1,8 @@
 """`hmarl serve` under load and under faults, as a user runs it.
 
-- Load: 50 participants at once (a thread each), each arriving and sending 8 replies of their own; no exchange is
-  lost, none lands in another's session. The reply times are printed, never asserted (the machines are shared);
-  `scripts/bench_serve.py` measures them.
+- Load: 50 participants at once (a thread each), each arriving and sending 8 replies of their own, 0.5 to 1.5 s
+  apart (a person takes longer to read and type); no exchange is lost, none lands in another's session. The
+  reply times are printed, never asserted (the machines are shared).
 - Faults: the server is SIGKILLed mid-game, twice, and restarted; the participants continue where they were, and
   the online learner, after a clean stop, equals that of a server never killed that was sent the same replies in
   the same order, entry for entry.
@@ -10,7 +10,9 @@
 
 from __future__ import annotations
 
+import random
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -29,9 +31,11 @@ def test_fifty_participants_at_once_lose_nothing_and_see_only_their_own(tmp_path
         failures: list[str] = []
 
         def play(i: int, person: Participant) -> None:
+            pauses = random.Random(i)
             try:
                 person.arrive()
                 for k in range(REPLIES_EACH):
+                    time.sleep(pauses.uniform(0.5, 1.5))
                     view = person.reply(f"participant {i} reply {k}")
                     assert view["lines"][-1]["text"] == f"participant {i} reply {k}", view["lines"][-1]
             except Exception as error:  # reported below, with the participant
@@ -53,7 +57,7 @@ def test_fifty_participants_at_once_lose_nothing_and_see_only_their_own(tmp_path
     assert sent == {
         i: [f"participant {i} reply {k}" for k in range(REPLIES_EACH)] for i in range(PARTICIPANTS)
     }
-    times = np.array([t for p in people for t in p.times[2:]])  # the replies and views, not the arrival
+    times = np.array([t for p in people for t in p.times[2:]])  # the replies, not the arrival and first view
     print(f"\n{len(times)} requests of {PARTICIPANTS} participants at once: median {np.median(times) * 1e3:.0f} ms, "
           f"95th percentile {np.percentile(times, 95) * 1e3:.0f} ms")  # fmt: skip
 

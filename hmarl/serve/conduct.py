@@ -36,6 +36,11 @@ MAX_TEXT = 300
 """Characters of a line a participant may send (as `hmarl play` reads)."""
 
 
+TOUCH_EVERY = 15.0
+"""Seconds between two records of a participant's last request: idleness is measured to this, and a request
+inside it writes nothing but what it changes."""
+
+
 class Refused(Exception):
     """A request that is not valid: `status` is the HTTP status it gets (400 malformed, 403 no such session,
     409 not now, 410 expired), `message` what it says. Nothing of it is stored."""
@@ -193,10 +198,13 @@ class Conductor:
         line, made = self._line(text), self._gesture(gesture)
         participant = self._participant(token)
         with self._lock(participant.id):
-            view = self._view(participant)
-            if view["phase"] != "game":
-                raise Refused(409, f"there is no game to reply in now (the page is at the {view['phase']})")
-            game = next(g for g in self.store.games(participant.id) if g.ended is None)
+            games = self.store.games(participant.id)
+            game = next((g for g in games if g.ended is None), None)
+            if game is None or any(not self.store.answers(g.id) for g in games if g.position < game.position):
+                phase = self._view(participant)["phase"]
+                raise Refused(409, f"there is no game to reply in now (the page is at the {phase})")
+            if game.started_at is None:  # its page was never asked for: begin it as the page would have
+                self._start(game)
             online = self.online.get(game.condition)
             with online.lock if online is not None else nullcontext():
                 self._play(game, Input(line, made), online)
@@ -269,7 +277,8 @@ class Conductor:
         now = self.clock()
         if now - participant.last_seen > self.study.idle_minutes * 60 and participant.finished_at is None:
             raise Refused(410, f"this session expired after {self.study.idle_minutes:g} idle minutes")
-        self.store.touch(participant.id, now)
+        if now - participant.last_seen >= TOUCH_EVERY:
+            self.store.touch(participant.id, now)
         return participant
 
     def _line(self, text: Any) -> str:
