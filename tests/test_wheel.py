@@ -37,8 +37,10 @@ def test_an_installed_wheel_simulates_evaluates_trains_and_plays_from_an_empty_d
     (wheel,) = wheels.glob("hmarl-*.whl")
     names = set(zipfile.ZipFile(wheel).namelist())
     for shipped in ("configs/experiments/quiz_joint_tabular.yaml", "configs/sim/questions.yaml",
-                    "configs/domains/quiz.yaml", "checkpoints/quiz_joint/qtables.json"):  # fmt: skip
+                    "configs/domains/quiz.yaml", "checkpoints/quiz_joint/qtables.json",
+                    "configs/studies/quiz_pilot.yaml"):  # fmt: skip
         assert f"hmarl/_shipped/{shipped}" in names, shipped
+    assert {"hmarl/serve/assets/app.js", "hmarl/serve/assets/style.css"} <= names  # the study's page
 
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
@@ -76,6 +78,12 @@ def test_an_installed_wheel_simulates_evaluates_trains_and_plays_from_an_empty_d
         cwd=empty, capture_output=True, text=True, check=True,
     ).stdout.split()  # fmt: skip
     assert where == [str(package / "_shipped"), "True"]
+    study = subprocess.run(
+        [str(python), "-c", "from hmarl.paths import CONFIGS; from hmarl.serve.studyfile import read_study; "
+         "print(all(c.run.is_dir() for c in read_study(CONFIGS / 'studies' / 'quiz_pilot.yaml').conditions))"],
+        cwd=empty, capture_output=True, text=True, check=True,
+    ).stdout.split()  # fmt: skip
+    assert study == ["True"]  # the shipped study finds the shipped policy
     assert "robot:" in hmarl("simulate", "--seed", "1")
     assert "the policy that ships" in hmarl("evaluate", "--episodes", "5")
     assert "run written to runs/first" in hmarl(
