@@ -230,3 +230,49 @@ def test_a_withdrawal_removes_every_row_of_the_participant(tmp_path: Path) -> No
     assert all(e["game_id"] in kept for e in conductor.store.rows("exchanges"))
     assert all(m["game_id"] in kept for m in conductor.store.rows("moves"))
     assert conductor.view(stays)["phase"] == "game"
+
+
+def _same(a: Any, b: Any) -> bool:
+    """Two learner states equal to the bit, tensors included."""
+    import torch
+
+    if isinstance(a, dict):
+        return isinstance(b, dict) and a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, list | tuple):
+        return (
+            isinstance(b, list | tuple)
+            and len(a) == len(b)
+            and all(_same(x, y) for x, y in zip(a, b, strict=True))
+        )
+    if isinstance(a, torch.Tensor):
+        return isinstance(b, torch.Tensor) and a.dtype == b.dtype and torch.equal(a, b)
+    return bool(a == b)
+
+
+def test_a_restarted_neural_online_learner_equals_one_never_stopped(tmp_path: Path) -> None:
+    """The same for the neural learner (a network trained for 20 episodes, then online): on one machine and
+    torch build its updates are deterministic, so the restarted learner equals, tensor for tensor, the one never
+    stopped (replay buffers, optimisers and their generators included)."""
+    from hmarl.cli import main
+
+    run = tmp_path / "neural"
+    experiment = ROOT / "configs" / "experiments" / "quiz_joint_neural.yaml"
+    assert main(["train", str(experiment), "--out", str(run), "--set", "train.episodes=20"]) == 0
+    text = ONLINE.replace(str(RUN), str(run))
+    for name in ("a", "b"):
+        (tmp_path / name).mkdir()
+    clock = Clock()
+    stopped, whole = _conductor(tmp_path / "a", clock, text, 5), _conductor(tmp_path / "b", clock, text, 5)
+    tokens = [(stopped.arrive(), whole.arrive()) for _ in range(2)]
+    for rounds in range(2):
+        if rounds:
+            stopped = _conductor(tmp_path / "a", clock, text, 5)  # restarted without a clean stop
+        for a, b in tokens:
+            sent = len(stopped.store.rows("exchanges"))
+            _play(stopped, a, start=sent, limit=6)
+            _play(whole, b, start=sent, limit=6)
+    texts = [[e["text"] for e in c.store.rows("exchanges")] for c in (stopped, whole)]
+    assert texts[0] == texts[1] and len(texts[0]) > 15
+    assert _same(
+        stopped.online["online"].robot.learner.state_dict(), whole.online["online"].robot.learner.state_dict()
+    )

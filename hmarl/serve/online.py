@@ -8,9 +8,10 @@ it, with a checkpoint (`DIR/checkpoints/`, the format of a training run's) every
 server stops; the checkpoint names the last exchange it holds. After a restart the learner loads that
 checkpoint and replays, in the order committed, every exchange of the condition since: each game is rebuilt up to
 that input, the learner learns from the step it completed and decides again, and its decisions must be the ones
-stored (else the store and the checkpoint do not belong together, and it says so). The tabular learner comes out
-bit for bit as one never stopped (tested); the neural one does too on the same machine and torch build, whose
-CPU kernels are deterministic, but not across builds.
+stored (else the store and the checkpoint do not belong together, and it says so). The learner comes out bit for
+bit as one never stopped, the tabular and the neural one (tested, tensor for tensor, replay buffers, optimisers
+and their generators included); for the neural one this holds on one machine and torch build, whose CPU kernels
+are deterministic, not across builds.
 """
 
 from __future__ import annotations
