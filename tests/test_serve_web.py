@@ -211,3 +211,21 @@ def test_a_study_of_another_dialogue_domain_is_played_and_drawn(tmp_path: Path) 
     assert view["lines"][0]["their_gesture"] == "Wave"
     for name in view["gestures"]:
         assert web.get(f"/gestures/{name}.svg").status_code == 200
+
+
+@pytest.mark.parametrize("command", ["serve", "results"])
+def test_without_the_web_extra_the_command_names_what_to_install(tmp_path: Path, command: str) -> None:
+    """The web dependencies are imported only when the command runs; missing, they are named with the install
+    line (simulated by making starlette and scipy unimportable in a fresh interpreter)."""
+    import subprocess
+    import sys
+
+    path = tmp_path / "study.yaml"
+    path.write_text(STUDY, encoding="utf-8")
+    code = ("import sys\nsys.modules['starlette'] = None\nsys.modules['scipy'] = None\n"
+            f"from hmarl.cli import main\nsys.exit(main([{command!r}, {str(path)!r}]))")  # fmt: skip
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=tmp_path
+    )
+    assert done.returncode == 2, done.stderr
+    assert "pip install -e '.[web]'" in done.stderr and "Traceback" not in done.stderr
