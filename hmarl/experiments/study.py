@@ -75,9 +75,10 @@ class StudyPlan(Settings):
     takes it): every reading is run at each value of each, one setting varied at a time (`points`)."""
     grid: bool | None = None
     """With `vary`: every combination of the values instead (a factorial)."""
-    oracle: bool = True
-    """Whether the myopic imitation oracle runs beside the learners (`--no-oracle`: where it is not asked for,
-    as in a study of the learning budget, whose oracle would cost a learner's runs)."""
+    oracle: bool | None = None
+    """False: the myopic imitation oracle is left out (`--no-oracle`: where it is not asked for, as in a study of
+    the learning budget, whose oracle would cost a learner's runs); None (or absent, as in the plan files of
+    studies made before the option): it runs beside the learners."""
 
     def check(self) -> None:
         for kind, names, known in (
@@ -97,7 +98,7 @@ class StudyPlan(Settings):
 
     def every(self) -> tuple[str, ...]:
         """The planned learners and, unless left out, the myopic imitation oracle."""
-        return (*self.learners, CEILING[0]) if self.oracle else self.learners
+        return self.learners if self.oracle is False else (*self.learners, CEILING[0])
 
 
 @dataclass(frozen=True)
@@ -293,7 +294,7 @@ def plan(
         experiments,
         tuple(vary) if vary else None,
         grid or None,
-        oracle,
+        None if oracle else False,
     )
     if vary:
         _check_points(chosen)
@@ -380,7 +381,7 @@ def _shown(key: str, value: Any) -> bool:
     that a study that does not use them writes the file the earlier ones wrote."""
     if key in ("vary", "grid"):
         return bool(value)
-    return key != "oracle" or not value
+    return key != "oracle" or value is False
 
 
 def label(reading: str, learner: str) -> str:
