@@ -470,6 +470,23 @@ def test_what_the_sweep_shows_is_its_json() -> None:
             assert gain(point, learner)["interval"][1] < 0.0, (point, learner)
     crossing = re.search(r"tabular_factored: ([0-9.]+);", SWEEP_DOC)
     assert crossing is not None and f"crosses at c = {crossing.group(1)}" in text
+    network = [gain(f"conformity{i}", "neural_joint") for i in (0, 1, 2)]  # c = 0, 0.4, 1
+    assert [readings[f"default~conformity{i}"]["varied"]["value"] for i in (0, 1, 2)] == [
+        [0, 0],
+        [0.4, 0.4],
+        [1, 1],
+    ]
+    for found in network:  # each as the prose gives it, "+x % (lo to hi)" or "(+x %, lo to hi)"
+        low, high = found["interval"]
+        value = f"{found['value']:+.1f}"
+        assert (
+            f"{value} % ({low:+.1f} to {high:+.1f})" in text
+            or f"{value} %, {low:+.1f} to {high:+.1f}" in text
+        )
+    assert network[0]["interval"][0] > 0.0 > network[2]["interval"][1]  # wins at 0, loses at 1
+    assert network[1]["interval"][0] < 0.0 < network[1]["interval"][1]  # "ties at c = 0.4"
+    neural = re.search(r"neural_joint \(on its 3 points\): ([0-9.]+);", SWEEP_DOC)
+    assert neural is not None and f"its mean gain crosses zero at c = {neural.group(1)}" in text
     assert "tabular_joint: does not cross zero in this range" in SWEEP_DOC
 
 
@@ -545,6 +562,15 @@ def test_the_readmes_sweep_sentence_is_the_sweeps_and_sensitivitys_json() -> Non
         for name, point in sweep.items()
         if "conformity" in name
     )  # "never crosses zero"
+    network = [
+        sweep[f"default~conformity{i}"]["gains"]["neural_joint"]["vs_handcoded"]["value"] for i in (0, 2)
+    ]
+    crossing = re.search(r"neural_joint \(on its 3 points\): ([0-9.]+);", SWEEP_DOC)
+    assert crossing is not None
+    assert (
+        f"the network's crosses it at c = {crossing.group(1)} ({network[0]:+.1f} % at c = 0, {network[1]:+.1f} % at c = 1,"
+        in text
+    )
     gains = [p["gains"]["tabular_joint"]["vs_handcoded"]["value"] for p in SENSITIVITY["readings"].values()]
     assert f"closes the gap ({max(gains):+.1f} % to {min(gains):+.1f} %)" in text
 

@@ -210,12 +210,13 @@ def _sweep_lines(results: dict[str, Any]) -> list[str]:
             points_ = [(abscissa(v), results["readings"][n]["gains"].get(mark, {}).get("vs_handcoded"))
                        for n, v in found]  # fmt: skip
             shown = [(x, g["value"]) for x, g in points_ if x is not None and g is not None]
-            if len(shown) < 2 or len(shown) < len(points_):
+            if len(shown) < 2:
                 continue
             shown.sort()
             at = crossings([x for x, _ in shown], [y for _, y in shown])
+            some = "" if len(shown) == len(points_) else f" (on its {len(shown)} points)"
             where.append(
-                f"{_MARKS.get(mark, mark)}: "
+                f"{_MARKS.get(mark, mark)}{some}: "
                 + (", ".join(f"{x:.2f}" for x in at) if at else "does not cross zero in this range")
             )
         if where:

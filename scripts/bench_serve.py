@@ -1,0 +1,77 @@
+"""The user study's server under load: reply times of simulated participants at once (not a test; machines are
+noisy, so compare only rows of one run).
+
+    python scripts/bench_serve.py [--participants 50] [--replies 8] [--pauses 0.5,1.5 0,0]
+
+For each pause range, `hmarl serve` is started on a fresh study (the shipped policy, learnt gestures) and every
+participant arrives, then sends `--replies` replies, waiting a random time in the range before each (0,0: back
+to back, which measures the server's throughput more than what a participant waits). It prints, per row, the
+replies sent, their median, 95th percentile and worst time, and the replies per second the server sustained.
+"""
+
+from __future__ import annotations
+
+import argparse
+import random
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+from tests.serving import RUN, Participant, Server, study_text
+
+
+def measure(participants: int, replies: int, pauses: tuple[float, float]) -> dict[str, float]:
+    with tempfile.TemporaryDirectory() as home:
+        (Path(home) / "study.yaml").write_text(study_text(f"  learnt: {{run: {RUN}}}\n"), encoding="utf-8")
+        server = Server(Path(home)).start()
+        people = [Participant(server.url) for _ in range(participants)]
+        times: list[float] = []
+        lock = threading.Lock()
+
+        def play(i: int, person: Participant) -> None:
+            wait = random.Random(i)
+            person.arrive()
+            for k in range(replies):
+                time.sleep(wait.uniform(*pauses))
+                began = time.perf_counter()
+                person.reply(f"participant {i} reply {k}")
+                with lock:
+                    times.append(time.perf_counter() - began)
+
+        began = time.perf_counter()
+        threads = [threading.Thread(target=play, args=(i, p)) for i, p in enumerate(people)]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join()
+        wall = time.perf_counter() - began
+        server.stop()
+    found = np.array(times)
+    return {"replies": len(found), "median": float(np.median(found)), "p95": float(np.percentile(found, 95)),
+            "worst": float(found.max()), "per_second": len(found) / wall}  # fmt: skip
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--participants", type=int, default=50)
+    parser.add_argument("--replies", type=int, default=8)
+    parser.add_argument(
+        "--pauses", nargs="+", default=["0.5,1.5", "0,0"], help="pause ranges LOW,HIGH (seconds)"
+    )
+    args = parser.parse_args()
+    print("| participants at once | pause before a reply (s) | replies | median (ms) | 95th percentile (ms) | "
+          "worst (ms) | replies/s |\n|---|---|---|---|---|---|---|")  # fmt: skip
+    for text in args.pauses:
+        low, high = (float(x) for x in text.split(","))
+        row = measure(args.participants, args.replies, (low, high))
+        print(f"| {args.participants} | {low:g} to {high:g} | {row['replies']} | {row['median'] * 1e3:.0f} | "
+              f"{row['p95'] * 1e3:.0f} | {row['worst'] * 1e3:.0f} | {row['per_second']:.1f} |", flush=True)  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
