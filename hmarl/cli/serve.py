@@ -7,9 +7,13 @@ import os
 import secrets
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from hmarl.cli.common import Commands, at_least, command
 from hmarl.errors import ConfigError
+
+if TYPE_CHECKING:
+    from hmarl.serve.conduct import Conductor
 
 WEB = "pip install -e '.[web]'"
 
@@ -84,9 +88,8 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _pictograms(conductor: object) -> Path | None:
+def _pictograms(conductor: Conductor) -> Path | None:
     """The domain's own drawings of its gestures: `{domain file}.gestures/` beside its domain file."""
-    robots = getattr(conductor, "robots", {})
-    robot = next(iter(robots.values()))
+    robot = next(iter(conductor.robots.values()))
     found = Path(robot.config.env.domain).with_suffix(".gestures")
     return found if found.is_dir() else None

@@ -127,7 +127,7 @@ def play(
     if learn:
         assert save is not None and lock is not None
         with lock:
-            _save(save, config, train_seed, learner, source, dialogues)
+            save_run(save, config, train_seed, learner, {"from": str(source), "dialogues": dialogues})
         saved = save
     robot.note(
         f"{record.turns} exchanges, reward {record.reward:+g}; transcript: {transcript}"
@@ -234,17 +234,12 @@ def _open_new(path: Path, option: str) -> IO[str]:
         raise ConfigError(str(path), option, f"cannot be written ({error.strerror or error})") from None
 
 
-def _save(
-    out: Path, config: ExperimentConfig, seed: int, learner: Learner, source: Path, dialogues: int
+def save_run(
+    out: Path, config: ExperimentConfig, seed: int, learner: Learner, learnt_online: dict[str, Any]
 ) -> None:
-    """A run directory that `hmarl play`, `evaluate` and `simulate --policy` read like a trained one."""
+    """A run directory that `hmarl play`, `evaluate` and `simulate --policy` read like a trained one, with
+    `learnt_online` (where it came from, what it learnt from) in its run.json."""
     plain: dict[str, Any] = config.as_dict(relative_to=out)
     write_config(out, plain)
-    write_run_info(
-        out,
-        plain,
-        seed=seed,
-        episodes=plain["train"]["episodes"],
-        learnt_online={"from": str(source), "dialogues": dialogues},
-    )
+    write_run_info(out, plain, seed=seed, episodes=plain["train"]["episodes"], learnt_online=learnt_online)
     learner.save(out, stamp=stamp(config))

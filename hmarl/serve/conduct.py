@@ -18,7 +18,6 @@ from __future__ import annotations
 import secrets
 import threading
 import time
-import unicodedata
 from collections.abc import Callable
 from contextlib import nullcontext
 from dataclasses import asdict, dataclass
@@ -26,14 +25,15 @@ from pathlib import Path
 from typing import Any
 
 from hmarl.errors import ConfigError
+from hmarl.play.io import MAX_LINE, clean
 from hmarl.serve.game import Input, Robot, Shown
 from hmarl.serve.online import Online
 from hmarl.serve.order import game_seed, games_of
 from hmarl.serve.store import Game, Move, Participant, PlannedGame, Store
 from hmarl.serve.studyfile import StudyFile
 
-MAX_TEXT = 300
-"""Characters of a line a participant may send (as `hmarl play` reads)."""
+MAX_TEXT = MAX_LINE
+"""Characters of a line a participant may send: as many as `hmarl play` reads."""
 
 
 TOUCH_EVERY = 15.0
@@ -284,10 +284,9 @@ class Conductor:
     def _line(self, text: Any) -> str:
         if not isinstance(text, str):
             raise Refused(400, "text: expected a line of text")
-        kept = "".join(ch for ch in text if not unicodedata.category(ch).startswith("C")).strip()
         if len(text) > MAX_TEXT:
             raise Refused(400, f"text: at most {MAX_TEXT} characters, got {len(text)}")
-        return kept
+        return clean(text)
 
     def _gesture(self, gesture: Any) -> str:
         if gesture in ("", None):

@@ -23,9 +23,8 @@ from typing import Any
 import numpy as np
 
 from hmarl.errors import ConfigError
+from hmarl.play.session import save_run
 from hmarl.runs import checkpoints
-from hmarl.runs.directory import write_config, write_run_info
-from hmarl.runs.factory import stamp
 from hmarl.serve.game import Input, Robot
 from hmarl.serve.store import Store
 
@@ -57,10 +56,16 @@ class Online:
             self.rng.bit_generator.state = payload["executor_rng"]
             self.last, self.learnt = int(payload["last_exchange"]), int(payload["episode"])
         replayed = 0
+        records: dict[int, tuple[Any, list[Any], list[Any]]] = {}  # each game's, read once
         for exchange in store.exchanges_under(self.condition, after=self.last):
-            game = store.game(exchange.game_id)
-            inputs = [Input(e.text, e.gesture) for e in store.exchanges(game.id) if e.seq <= exchange.seq]
-            moves = store.moves(game.id)
+            if exchange.game_id not in records:
+                records[exchange.game_id] = (
+                    store.game(exchange.game_id),
+                    store.exchanges(exchange.game_id),
+                    store.moves(exchange.game_id),
+                )
+            game, exchanges, moves = records[exchange.game_id]
+            inputs = [Input(e.text, e.gesture) for e in exchanges if e.seq <= exchange.seq]
             before = [tuple(d) for m in moves if m.seq < exchange.seq for d in m.decisions]
             played = self.robot.play(game.seed, before, inputs, learn=True, rng=self.rng)
             stored = [tuple(d) for m in moves if m.seq == exchange.seq for d in m.decisions]
@@ -84,16 +89,11 @@ class Online:
     def checkpoint(self) -> Path:
         """The run directory as it is now (config, run info, learner) and a checkpoint of every state."""
         config, learner = self.robot.config, self.robot.learner
-        plain: dict[str, Any] = config.as_dict(relative_to=self.run)
         self.run.mkdir(parents=True, exist_ok=True)
-        write_config(self.run, plain)
-        write_run_info(
-            self.run, plain, seed=0, episodes=plain["train"]["episodes"],
-            learnt_online={"from": str(self.source), "inputs": self.learnt, "condition": self.condition},
-        )  # fmt: skip
-        learner.save(self.run, stamp=stamp(config))
+        learnt = {"from": str(self.source), "inputs": self.learnt, "condition": self.condition}
+        save_run(self.run, config, 0, learner, learnt)
         payload = {
-            "experiment": plain,
+            "experiment": config.as_dict(relative_to=self.run),
             "seed": 0,
             "episode": self.learnt,
             "learner_kind": learner.kind,

@@ -18,6 +18,7 @@ from __future__ import annotations
 import hmac
 import html
 import json
+import re
 import secrets
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
@@ -54,7 +55,8 @@ def create_app(conductor: Conductor, *, secret: str, pictograms: Path | None = N
     study = conductor.study
     descriptions = {g.name: g.description for g in next(iter(conductor.robots.values())).domain.nonverbal}
 
-    def page(body: str, *, token: str = "", csrf: str, secure: bool = False) -> HTMLResponse:
+    def page(request: Request, body: str, *, token: str = "") -> HTMLResponse:
+        csrf = csrf_of(request)
         title = html.escape(study.title)
         meta = (
             f'<meta name="hmarl-csrf" content="{csrf}"><meta name="hmarl-token" content="{html.escape(token)}">'
@@ -67,16 +69,14 @@ def create_app(conductor: Conductor, *, secret: str, pictograms: Path | None = N
             f'<main id="main">{body}</main><script src="/assets/app.js"></script></body></html>'
         )
         response = HTMLResponse(text, headers=HEADERS)
+        secure = request.url.scheme == "https"  # behind a TLS proxy that says so (docs/user-study.md)
         response.set_cookie(CSRF, csrf, httponly=True, samesite="strict", path="/", secure=secure)
         return response
 
     def csrf_of(request: Request) -> str:
+        """The page's anti-forgery token: the cookie's, if it is one this server made, else a new one."""
         found = request.cookies.get(CSRF, "")
-        return (
-            found
-            if len(found) == 43 and found.replace("-", "").replace("_", "").isalnum()
-            else secrets.token_urlsafe(32)
-        )
+        return found if re.fullmatch(r"[A-Za-z0-9_-]{43}", found) else secrets.token_urlsafe(32)
 
     async def consent(request: Request) -> Response:
         external = ""
@@ -94,7 +94,7 @@ def create_app(conductor: Conductor, *, secret: str, pictograms: Path | None = N
             f'<button id="agree" class="primary" data-external="{html.escape(external)}">I agree, start</button>'
             "</section>"
         )
-        return page(body, csrf=csrf_of(request), secure=request.url.scheme == "https")
+        return page(request, body)
 
     async def participant_page(request: Request) -> Response:
         token = request.path_params["token"]
@@ -102,12 +102,7 @@ def create_app(conductor: Conductor, *, secret: str, pictograms: Path | None = N
             await run_in_threadpool(conductor.view, token)
         except Refused as refused:
             return _error_page(refused.status, _why(refused))
-        return page(
-            '<p class="loading">Loading...</p>',
-            token=token,
-            csrf=csrf_of(request),
-            secure=request.url.scheme == "https",
-        )
+        return page(request, '<p class="loading">Loading...</p>', token=token)
 
     async def arrive(request: Request) -> Response:
         body = await _json_body(request)

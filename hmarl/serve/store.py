@@ -23,10 +23,12 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from hmarl.errors import ConfigError
 from hmarl.serve.studyfile import StudyFile
+
+Row = TypeVar("Row", "Participant", "Game")
 
 SCHEMA = 1
 """The version of the tables below; a store of another version is refused."""
@@ -277,13 +279,13 @@ class Store:
             row = db.execute(self._sa.select(table).where(where)).mappings().first()
         if row is None:
             return None
-        return Participant(**{k: row[k] for k in Participant.__dataclass_fields__})
+        return _record(Participant, row)
 
     def participants(self) -> list[Participant]:
         table = self.tables.tables["participants"]
         with self.engine.connect() as db:
             rows = db.execute(self._sa.select(table).order_by(table.c.number)).mappings().all()
-        return [Participant(**{k: row[k] for k in Participant.__dataclass_fields__}) for row in rows]
+        return [_record(Participant, row) for row in rows]
 
     def touch(self, participant_id: int, now: float, *, finished: bool = False) -> None:
         table = self.tables.tables["participants"]
@@ -321,13 +323,13 @@ class Store:
                 .where(table.c.participant_id == participant_id)
                 .order_by(table.c.position)
             ).mappings()
-            return [Game(**{k: row[k] for k in Game.__dataclass_fields__}) for row in rows]
+            return [_record(Game, row) for row in rows]
 
     def game(self, game_id: int) -> Game:
         table = self.tables.tables["games"]
         with self.engine.connect() as db:
             row = db.execute(self._sa.select(table).where(table.c.id == game_id)).mappings().one()
-        return Game(**{k: row[k] for k in Game.__dataclass_fields__})
+        return _record(Game, row)
 
     def moves(self, game_id: int) -> list[Move]:
         table = self.tables.tables["moves"]
@@ -413,6 +415,11 @@ class Store:
         with self.engine.connect() as db:
             found = db.execute(self._sa.select(table).order_by(*table.primary_key.columns)).mappings().all()
         return [dict(row) for row in found]
+
+
+def _record(kind: type[Row], row: Any) -> Row:
+    """A table's row as its dataclass (the columns it names; a table may have more)."""
+    return kind(**{name: row[name] for name in kind.__dataclass_fields__})
 
 
 def _move_row(game_id: int, move: Move) -> dict[str, Any]:
