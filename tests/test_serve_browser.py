@@ -57,8 +57,9 @@ def _play_game(page: Page, typed: list[tuple[str, str]], *, reload_at: int | Non
             page.click("form.reply button.primary")
         assert response.value.status == 200
         typed.append((text, gesture))
-        page.wait_for_function("document.querySelector('form.reply button.primary') === null || "
-                               "!document.querySelector('form.reply button.primary').disabled")  # fmt: skip
+        # the next reply form, its button enabled again, or the questionnaire; a selector, not a JavaScript
+        # predicate, which the page's Content-Security-Policy (no 'unsafe-eval') may refuse to evaluate
+        page.wait_for_selector("form.reply button.primary:enabled, form.questionnaire")
         assert len(typed) < 150, "the game did not end"
 
 
