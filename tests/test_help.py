@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import re
 import shlex
 import subprocess
 import sys
@@ -29,18 +28,30 @@ def _commands() -> list[tuple[str, ...]]:
     return found
 
 
-def _defaults(path: tuple[str, ...]) -> list[str]:
-    """The defaults that the help of `path` must show: every option's that is not None, False or empty."""
+def _parser(path: tuple[str, ...]) -> argparse.ArgumentParser:
     parser = build_parser()
     for name in path:
         sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
         parser = sub.choices[name]
+    return parser
+
+
+def _defaults(path: tuple[str, ...]) -> list[str]:
+    """The defaults that the help of `path` must show: every option's that takes a value and has one that is not
+    None, False or empty (a flag's True or False says nothing: `--no-oracle (default: True)` read as its opposite)."""
+    parser = _parser(path)
     shown = []
     for action in parser._actions:
-        quiet = isinstance(action, argparse._HelpAction | argparse._VersionAction)
+        quiet = isinstance(action, argparse._HelpAction | argparse._VersionAction) or action.nargs == 0
         if action.option_strings and not quiet and action.default not in (None, False, [], argparse.SUPPRESS):
             shown.append(str(action.default))
     return shown
+
+
+def _flags(path: tuple[str, ...]) -> set[str]:
+    """The options of `path` that take no value, each as `flat.split(" -")` begins it ("-no-oracle")."""
+    parser = _parser(path)
+    return {o[1:] for a in parser._actions if a.nargs == 0 for o in a.option_strings if o.startswith("--")}
 
 
 @pytest.mark.parametrize("path", _commands(), ids=lambda p: " ".join(p) or "hmarl")
@@ -55,9 +66,10 @@ def test_help_of_every_command_works_and_shows_each_default(path: tuple[str, ...
     flat = " ".join(text.split())
     for default in _defaults(path):
         assert f"(default: {default})" in flat, (default, text)
-    assert flat.count("(default:") == len(re.findall(r"\(default: ", flat))
     for line in flat.split(" -"):
         assert line.count("(default:") <= 1, line
+        if line.split(" ")[0] in _flags(path):  # --no-oracle's "(default: True)" would read as its opposite
+            assert "(default:" not in line, line
 
 
 def test_the_top_level_help_names_every_command() -> None:

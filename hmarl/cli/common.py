@@ -44,7 +44,12 @@ class Help(argparse.HelpFormatter):
 
     def _get_help_string(self, action: argparse.Action) -> str | None:
         text = action.help or ""
-        if action.default not in (None, False, [], argparse.SUPPRESS) and "%(default)" not in text:
+        flag = action.nargs == 0  # --no-oracle's default True says nothing a reader can use
+        if (
+            not flag
+            and action.default not in (None, False, [], argparse.SUPPRESS)
+            and "%(default)" not in text
+        ):
             text += " (default: %(default)s)"
         return text
 
