@@ -11,6 +11,7 @@ from typing import Any
 import pytest
 
 from hmarl.paths import ROOT
+from hmarl.serve import store as store_module
 from hmarl.serve.conduct import MAX_TEXT, Conductor, Refused
 from hmarl.serve.store import Store
 from hmarl.serve.studyfile import read_study
@@ -230,6 +231,44 @@ def test_a_withdrawal_removes_every_row_of_the_participant(tmp_path: Path) -> No
     assert all(e["game_id"] in kept for e in conductor.store.rows("exchanges"))
     assert all(m["game_id"] in kept for m in conductor.store.rows("moves"))
     assert conductor.view(stays)["phase"] == "game"
+
+
+@pytest.mark.parametrize("keep", [100, 2])
+def test_what_the_store_keeps_in_memory_is_what_a_fresh_store_reads(
+    tmp_path: Path, monkeypatch: Any, keep: int
+) -> None:
+    """Four participants through games, questionnaires, a return by link and a withdrawal, with room in memory
+    for all or for two (so that some are forgotten and read again): every read of the serving store, types
+    included, equals a new store's of the same file."""
+    monkeypatch.setattr(store_module, "KEEP", keep)
+    clock = Clock()
+    conductor = _conductor(
+        tmp_path, clock, STUDY.replace("order: fixed", "order: fixed\narrival: link\nlink_parameter: pid")
+    )
+    tokens = [conductor.arrive(f"person-{i}") for i in range(4)]
+    for round_ in range(3):
+        for i, token in enumerate(tokens):
+            view, _ = _play(conductor, token, start=5 * i + round_, limit=3 + i)
+            if view["phase"] == "questionnaire":
+                conductor.answer(token, {"performance": 1 + i, "check": 4})
+    tokens[1] = conductor.arrive("person-1")  # back with their link: a new token
+    _play(conductor, tokens[1], limit=2)
+    conductor.withdraw(tokens[3])
+    fresh = Store(conductor.store.url, conductor.study)
+    for token in tokens:
+        participant = conductor.store.participant(token)
+        assert repr(participant) == repr(fresh.participant(token))
+        if participant is None:
+            continue
+        games = conductor.store.games(participant.id)
+        assert repr(games) == repr(fresh.games(participant.id))
+        for game in games:
+            for read in ("game", "moves", "exchanges", "answers"):
+                ours, theirs = getattr(conductor.store, read)(game.id), getattr(fresh, read)(game.id)
+                assert repr(ours) == repr(theirs), (read, game.id)
+    assert sum(
+        len(conductor.store.exchanges(g.id)) for p in fresh.participants() for g in fresh.games(p.id)
+    ) == len(fresh.rows("exchanges"))
 
 
 def _same(a: Any, b: Any) -> bool:

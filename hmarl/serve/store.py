@@ -1,12 +1,17 @@
 """A user study's database: participants, their games, every move of the robot and exchange with the person, and
 the questionnaire's answers, through SQLAlchemy Core (`--db URL`; SQLite by default, the one that is tested).
 
-What the server shows is derived from what is stored: a game is rebuilt by replaying its moves and exchanges
-(`hmarl.serve.game`), so nothing a participant saw as accepted lives only in memory. Each request's writes are
+What the server shows is derived from what is stored: a game can always be rebuilt by replaying its moves and
+exchanges (`hmarl.serve.game`), so nothing a participant saw as accepted lives only in memory. Each request's writes are
 one transaction, committed before the reply is sent. On SQLite the file is in WAL mode with `synchronous=FULL`:
 a committed transaction is on disk (the WAL fsynced at every commit) when the commit returns, so it survives the
 server being killed at any moment and, on a disk that honours fsync, the machine losing power; `NORMAL` would
 survive a killed process but could lose the last commits to a power cut.
+
+Reading is most of a request's work, so the store keeps in memory what it has read and written of its `KEEP`
+most recent participants (their record, games, moves, exchanges and answers), each write updating it after its
+transaction commits: a request reads the database only for what it has not seen since the server started. So
+one server process serves a database; `hmarl results` and the export read the tables themselves.
 
 The study file's hash is kept in `meta`, and a store made under another file is refused. Participants are known
 by the sha256 of their token (the token itself is only in their link), and appear in exports by a pseudonym of
@@ -19,9 +24,10 @@ import hashlib
 import json
 import secrets
 import threading
+from collections import OrderedDict
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -32,6 +38,9 @@ Row = TypeVar("Row", "Participant", "Game")
 
 SCHEMA = 1
 """The version of the tables below; a store of another version is refused."""
+
+KEEP = 1000
+"""Participants whose records the store keeps in memory, the most recently seen (see the module docstring)."""
 
 
 def _tables() -> Any:
@@ -172,6 +181,19 @@ class PlannedGame:
     seed: int
 
 
+@dataclass
+class _Kept:
+    """What the store keeps of one participant: their record, and (once read) their games and each game's moves,
+    exchanges and answers."""
+
+    participant: Participant
+    token_hash: str
+    games: list[Game] | None = None
+    moves: dict[int, list[Move]] = field(default_factory=dict)
+    exchanges: dict[int, list[Exchange]] = field(default_factory=dict)
+    answers: dict[int, dict[str, int]] = field(default_factory=dict)
+
+
 def token_hash(token: str) -> str:
     return hashlib.sha256(token.encode("utf-8")).hexdigest()
 
@@ -204,6 +226,10 @@ class Store:
             sa.event.listen(self.engine, "connect", _sqlite_pragmas)
         self.tables = _tables()
         self._write = threading.Lock()
+        self._keeping = threading.Lock()  # the order of the kept, which requests of any participant change
+        self._kept: OrderedDict[int, _Kept] = OrderedDict()
+        self._by_token: dict[str, int] = {}
+        self._by_game: dict[int, int] = {}
         try:
             self._claim()
         except sa.exc.SQLAlchemyError as error:
@@ -239,6 +265,37 @@ class Store:
     def close(self) -> None:
         self.engine.dispose()
 
+    # What is kept in memory
+
+    def _keep(self, participant: Participant, hashed: str) -> None:
+        with self._keeping:
+            if participant.id not in self._kept:
+                self._kept[participant.id] = _Kept(participant, hashed)
+                self._by_token[hashed] = participant.id
+                while len(self._kept) > KEEP:
+                    self._drop(next(iter(self._kept)))
+            self._kept.move_to_end(participant.id)
+
+    def _forget(self, participant_id: int) -> None:
+        with self._keeping:
+            self._drop(participant_id)
+
+    def _drop(self, participant_id: int) -> None:
+        kept = self._kept.pop(participant_id, None)
+        if kept is not None:
+            self._by_token.pop(kept.token_hash, None)
+            for game in kept.games or ():
+                self._by_game.pop(game.id, None)
+
+    def _of_game(self, game_id: int) -> _Kept | None:
+        participant_id = self._by_game.get(game_id)
+        return None if participant_id is None else self._kept.get(participant_id)
+
+    def _kept_game(self, game_id: int, **changes: Any) -> None:
+        kept = self._of_game(game_id)
+        if kept is not None and kept.games is not None:
+            kept.games = [replace(g, **changes) if g.id == game_id else g for g in kept.games]
+
     # Participants
 
     def add_participant(
@@ -268,7 +325,16 @@ class Store:
         return participant, self.games(participant.id)
 
     def participant(self, token: str) -> Participant | None:
-        return self._participant(self.tables.tables["participants"].c.token_hash == token_hash(token))
+        hashed = token_hash(token)
+        with self._keeping:
+            kept = self._kept.get(self._by_token.get(hashed, -1))
+            if kept is not None:
+                self._kept.move_to_end(kept.participant.id)
+                return kept.participant
+        found = self._participant(self.tables.tables["participants"].c.token_hash == hashed)
+        if found is not None:
+            self._keep(found, hashed)
+        return found
 
     def participant_by_external(self, external_id: str) -> Participant | None:
         return self._participant(self.tables.tables["participants"].c.external_id == external_id)
@@ -292,6 +358,9 @@ class Store:
         values: dict[str, Any] = {"last_seen": now, **({"finished_at": now} if finished else {})}
         with self._writing() as db:
             db.execute(table.update().where(table.c.id == participant_id).values(**values))
+        kept = self._kept.get(participant_id)
+        if kept is not None:
+            kept.participant = replace(kept.participant, **values)
 
     def retoken(self, participant_id: int, token: str, now: float) -> None:
         """A new token for a participant who came back with their link (the old one no longer opens it)."""
@@ -302,6 +371,7 @@ class Store:
                 .where(table.c.id == participant_id)
                 .values(token_hash=token_hash(token), last_seen=now)
             )
+        self._forget(participant_id)
 
     def withdraw(self, participant_id: int) -> None:
         """Delete every row of the participant: answers, exchanges, moves, games and the participant."""
@@ -312,10 +382,14 @@ class Store:
                 db.execute(t[name].delete().where(t[name].c.game_id.in_(games)))
             db.execute(t["games"].delete().where(t["games"].c.participant_id == participant_id))
             db.execute(t["participants"].delete().where(t["participants"].c.id == participant_id))
+        self._forget(participant_id)
 
     # Games
 
     def games(self, participant_id: int) -> list[Game]:
+        kept = self._kept.get(participant_id)
+        if kept is not None and kept.games is not None:
+            return list(kept.games)
         table = self.tables.tables["games"]
         with self.engine.connect() as db:
             rows = db.execute(
@@ -323,28 +397,44 @@ class Store:
                 .where(table.c.participant_id == participant_id)
                 .order_by(table.c.position)
             ).mappings()
-            return [_record(Game, row) for row in rows]
+            games = [_record(Game, row) for row in rows]
+        if kept is not None:
+            kept.games = games
+            self._by_game.update((g.id, participant_id) for g in games)
+        return list(games)
 
     def game(self, game_id: int) -> Game:
+        kept = self._of_game(game_id)
+        if kept is not None and kept.games is not None:
+            return next(g for g in kept.games if g.id == game_id)
         table = self.tables.tables["games"]
         with self.engine.connect() as db:
             row = db.execute(self._sa.select(table).where(table.c.id == game_id)).mappings().one()
         return _record(Game, row)
 
     def moves(self, game_id: int) -> list[Move]:
+        kept = self._of_game(game_id)
+        if kept is not None and game_id in kept.moves:
+            return list(kept.moves[game_id])
         table = self.tables.tables["moves"]
         with self.engine.connect() as db:
             rows = db.execute(
                 self._sa.select(table).where(table.c.game_id == game_id).order_by(table.c.seq)
             ).mappings()
-            return [
-                Move(r["seq"], json.loads(r["decisions"]), json.loads(r["shown"]), r["chosen_at"])
-                for r in rows
-            ]
+            moves = [_move(r) for r in rows]
+        if kept is not None:
+            kept.moves[game_id] = moves
+        return list(moves)
 
     def exchanges(self, game_id: int) -> list[Exchange]:
+        kept = self._of_game(game_id)
+        if kept is not None and game_id in kept.exchanges:
+            return list(kept.exchanges[game_id])
         table = self.tables.tables["exchanges"]
-        return self._exchanges(table.c.game_id == game_id, table.c.seq)
+        exchanges = self._exchanges(table.c.game_id == game_id, table.c.seq)
+        if kept is not None:
+            kept.exchanges[game_id] = exchanges
+        return list(exchanges)
 
     def exchanges_under(self, condition: str, *, after: int = 0) -> list[Exchange]:
         """Every exchange of the condition's games with an id above `after`, in the order committed."""
@@ -356,7 +446,7 @@ class Store:
         table = self.tables.tables["exchanges"]
         with self.engine.connect() as db:
             rows = db.execute(self._sa.select(table).where(where).order_by(order)).mappings()
-            return [Exchange(**{**r, "outcome": json.loads(r["outcome"])}) for r in rows]
+            return [_exchange(r) for r in rows]
 
     def start_game(self, game_id: int, move: Move) -> None:
         """The game's first move, and its start, in one transaction."""
@@ -365,7 +455,12 @@ class Store:
             db.execute(
                 t["games"].update().where(t["games"].c.id == game_id).values(started_at=move.chosen_at)
             )
-            db.execute(t["moves"].insert().values(**_move_row(game_id, move)))
+            row = _move_row(game_id, move)
+            db.execute(t["moves"].insert(), row)
+        self._kept_game(game_id, started_at=move.chosen_at)
+        kept = self._of_game(game_id)
+        if kept is not None:
+            kept.moves[game_id] = [_move(row)]
 
     def commit_exchange(
         self,
@@ -383,13 +478,21 @@ class Store:
         t = self.tables.tables
         with self._writing() as db:
             row = {**exchange, "game_id": game_id, "outcome": json.dumps(exchange["outcome"])}
-            exchange_id = int(db.execute(t["exchanges"].insert().values(**row)).inserted_primary_key[0])
-            if following is not None:
-                db.execute(t["moves"].insert().values(**_move_row(game_id, following)))
+            exchange_id = int(db.execute(t["exchanges"].insert(), row).inserted_primary_key[0])
+            moved = None if following is None else _move_row(game_id, following)
+            if moved is not None:
+                db.execute(t["moves"].insert(), moved)
             values: dict[str, Any] = {"turns": turns, "reward": reward, "imitations": imitations}
             if ended is not None:
                 values |= {"ended": ended, "ended_at": exchange["replied_at"]}
             db.execute(t["games"].update().where(t["games"].c.id == game_id).values(**values))
+        self._kept_game(game_id, **values)
+        kept = self._of_game(game_id)
+        if kept is not None:
+            if game_id in kept.exchanges:
+                kept.exchanges[game_id].append(_exchange({**row, "id": exchange_id}))
+            if game_id in kept.moves and moved is not None:
+                kept.moves[game_id].append(_move(moved))
         return exchange_id
 
     # Answers
@@ -402,12 +505,25 @@ class Store:
                 [{"game_id": game_id, "item": item, "value": value, "shown_at": shown_at, "answered_at": now}
                  for item, value in answers.items()],
             )  # fmt: skip
+        kept = self._of_game(game_id)
+        if kept is not None:
+            kept.answers[game_id] = dict(sorted(answers.items()))
 
     def answers(self, game_id: int) -> dict[str, int]:
+        kept = self._of_game(game_id)
+        if kept is not None and game_id in kept.answers:
+            return dict(kept.answers[game_id])
         table = self.tables.tables["answers"]
         with self.engine.connect() as db:
-            rows = db.execute(self._sa.select(table.c.item, table.c.value).where(table.c.game_id == game_id))
-            return {item: value for item, value in rows}
+            rows = db.execute(
+                self._sa.select(table.c.item, table.c.value)
+                .where(table.c.game_id == game_id)
+                .order_by(table.c.item)
+            )
+            found = {item: value for item, value in rows}
+        if kept is not None:
+            kept.answers[game_id] = found
+        return dict(found)
 
     def rows(self, name: str) -> list[dict[str, Any]]:
         """Every row of a table, in its key's order (the exports read these)."""
@@ -420,6 +536,18 @@ class Store:
 def _record(kind: type[Row], row: Any) -> Row:
     """A table's row as its dataclass (the columns it names; a table may have more)."""
     return kind(**{name: row[name] for name in kind.__dataclass_fields__})
+
+
+def _move(row: Any) -> Move:
+    return Move(row["seq"], json.loads(row["decisions"]), json.loads(row["shown"]), row["chosen_at"])
+
+
+def _exchange(row: Any) -> Exchange:
+    """An exchange as read back: from its row as the table holds it (the outcome as JSON text)."""
+    return Exchange(
+        **{name: row[name] for name in Exchange.__dataclass_fields__}
+        | {"outcome": json.loads(row["outcome"])}
+    )
 
 
 def _move_row(game_id: int, move: Move) -> dict[str, Any]:
