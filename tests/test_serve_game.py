@@ -1,6 +1,7 @@
 """A study's game driven one input at a time and rebuilt from its record at every request: the same game as one
 played live by `hmarl play`'s loop, an online learner that learns each step once (equal to one that learnt
-live), baselines' gestures, and a record that is not the game's refused."""
+live), baselines' gestures, a record that is not the game's refused, and the server's live game (kept running
+between requests) equal to the replays, rebuilt mid-game or not."""
 
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ from hmarl.executor import Executor
 from hmarl.paths import CONFIGS, ROOT
 from hmarl.play.io import PersonLeft
 from hmarl.play.person import PersonUser
-from hmarl.serve.game import Input, Played, Robot
+from hmarl.serve.game import Input, Live, Played, Robot
 
 RUN = ROOT / "checkpoints" / "quiz_joint"
 REPLIES = [
@@ -121,6 +122,41 @@ def test_an_online_learner_learns_each_step_once_as_it_would_live() -> None:
     assert online.learner.state_dict() == reference.learner.state_dict()
     untouched = _robot()
     assert untouched.learner.state_dict() != online.learner.state_dict()  # it did learn
+
+
+@pytest.mark.parametrize(("gestures", "learn", "seed", "untrained"), [
+    (None, False, 3, False), ("verbal_only", False, 8, False), ("handcoded", False, 2, False),
+    (None, True, 5, False), (None, True, 6, True), (None, False, 4, True),
+])  # fmt: skip
+def test_a_live_game_is_its_replay_at_every_input(
+    gestures: str | None, learn: bool, seed: int, untrained: bool
+) -> None:
+    """The server's live game, given one input at a time, equals the game replayed from its record at every
+    request: decisions, page, outcomes, end, and (learning online) the learner after each step. Rebuilt from
+    its record mid-game, it goes on the same. `untrained`: a learner with empty tables, whose every choice is a
+    tie broken by the generator, which each input's decisions draw afresh in both."""
+    live_robot, replay_robot = _robot(gestures), _robot(gestures)
+    if untrained:
+        for robot in (live_robot, replay_robot):
+            robot.learner.tables = [{} for _ in robot.domain.subtasks]  # type: ignore[attr-defined]
+    inputs = _inputs(live_robot, 400)
+    replayed = replay_robot.play(seed, (), ())
+    live = Live(live_robot, seed, (), ())
+    assert live.played == replayed
+    k = 0
+    while replayed.ended is None:
+        if k == 9:  # as after a restart: the game rebuilt from what the store holds, the old one closed
+            live.close()
+            live = Live(live_robot, seed, live.played.decisions, inputs[:k])
+        k += 1
+        replayed = replay_robot.play(seed, replayed.decisions, inputs[:k], learn=learn)
+        assert live.send(inputs[k - 1], learn=learn) == replayed, k
+        assert live_robot.learner.state_dict() == replay_robot.learner.state_dict(), k
+    assert replayed.ended is not None and k < len(inputs)
+    with pytest.raises(ValueError, match="over"):
+        live.send(inputs[0])
+    if learn:
+        assert live_robot.learner.state_dict() != _robot().learner.state_dict()  # it did learn
 
 
 def test_baselines_keep_the_verbal_policy_and_replace_the_gestures() -> None:

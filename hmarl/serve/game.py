@@ -10,13 +10,21 @@ said, did and noted since the last input. Given a new input, the game goes on pa
 decisions are the learner's own and, with `learn` (the online condition), the learner learns from the SMDP
 transitions that the new input completed, before its next choice, as in training.
 
+Replaying costs in proportion to the game's length, so the server keeps a game being played as a `Live` one: its
+rollout runs on in a thread of its own, parked where it needs the next input, and a reply plays only the step it
+completes. A live game is the replay of its inputs, decision for decision and page for page (tested): each input's
+new decisions are chosen with a generator as fresh as a replay's would be. It is rebuilt by one replay when it is
+not in memory (after a restart, or when it was set aside).
+
 A `Robot` is a condition's policy: a run's learner under the run's own gestures, or under a baseline's
 (verbal-only, hand-coded), loaded once.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import queue
+import threading
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -153,39 +161,145 @@ class Robot:
         that the last input completed (give `learn` only when that input is new: its step is learnt once).
         `rng`: the exploration generator of an online learner (it plays greedily, as `hmarl play --learn`
         does, so the generator is only passed along)."""
-        person = _Replayed(inputs)
-        shown = _Shown(person)
-        user = PersonUser(self.sim, shown, person)
-        env = DialogueEnv(user, imitation=self.config.env.reading.imitation)
-        policy = _Forced(self.learner, decisions)
-        executor = Executor(env, policy, max_steps=self.config.env.max_steps, restriction=self.restriction)
-        rng = np.random.default_rng(0) if rng is None else rng
-        outcomes: list[Outcome] = []
-        ended: str | None = None
+        game = _Game(self, decisions, inputs, rng, _waiting)
+        learns = len(inputs) if learn else None  # the step the new input completes
+        game.run(seed, lambda read: read == learns)
+        return game.played(len(inputs))
+
+
+class _Game:
+    """A game's rollout, as `Robot.play` and `Live` run it: `person` reads `inputs` in turn, then calls `wait`
+    (which raises `_Waiting` in a replay, and parks a live game's thread until it has the next input)."""
+
+    def __init__(
+        self,
+        robot: Robot,
+        decisions: Sequence[JointAction],
+        inputs: Sequence[Input],
+        rng: np.random.Generator | None,
+        wait: Callable[[], None],
+    ) -> None:
+        self.robot = robot
+        self.person = _Replayed(list(inputs), wait)
+        self.shown = _Shown(self.person)
+        self.user = PersonUser(robot.sim, self.shown, self.person)
+        self.policy = _Forced(robot.learner, decisions, np.random.default_rng(0) if rng is None else rng)
+        self.outcomes: list[Outcome] = []
+        self.ended: str | None = None
+
+    def run(self, seed: int, learns: Callable[[int], bool]) -> None:
+        """Play until the game ends or `wait` raises `_Waiting`; learn from the steps completed by the inputs
+        for whose count read `learns` says so."""
+        robot, person, user = self.robot, self.person, self.user
+        env = DialogueEnv(user, imitation=robot.config.env.reading.imitation)
+        executor = Executor(
+            env, self.policy, max_steps=robot.config.env.max_steps, restriction=robot.restriction
+        )
         last = None
         try:
-            for step in executor.rollout(rng, explore=False, seed=seed):
+            for step in executor.rollout(self.policy.rng, explore=False, seed=seed):
                 exchange = user.last
                 assert exchange is not None
                 parts = step.info["reward_components"]._asdict()
-                outcomes.append(
+                self.outcomes.append(
                     Outcome(
-                        step.number, person.read - 1, self.domain.verbal[step.verbal].name,
-                        self.gestures[step.nonverbal], exchange.understood.act, exchange.understood.confidence,
+                        step.number, person.read - 1, robot.domain.verbal[step.verbal].name,
+                        robot.gestures[step.nonverbal], exchange.understood.act, exchange.understood.confidence,
                         step.reward, parts,
                     )
                 )  # fmt: skip
-                if learn and person.read == len(inputs):  # the step the new input completed
-                    learn_from(self.learner, step.transitions)
-                shown.note(_reward_note(step.reward, parts))
+                if learns(person.read):
+                    learn_from(robot.learner, step.transitions)
+                self.shown.note(_reward_note(step.reward, parts))
                 last = step
             assert last is not None
-            ended = "cut" if last.truncated and not last.terminated else "finished"
+            self.ended = "cut" if last.truncated and not last.terminated else "finished"
         except _Waiting:
             pass
-        if person.read < len(inputs):
-            raise ValueError(f"the game read {person.read} of {len(inputs)} inputs: they are not this game's")
-        return Played(tuple(policy.made), shown.since(person.read), tuple(outcomes), person.read, ended)
+
+    def played(self, inputs: int) -> Played:
+        """Where the game is, having been given `inputs` inputs (all of which it must have read)."""
+        person = self.person
+        if person.read < inputs:
+            raise ValueError(f"the game read {person.read} of {inputs} inputs: they are not this game's")
+        return Played(
+            tuple(self.policy.made),
+            self.shown.since(person.read),
+            tuple(self.outcomes),
+            person.read,
+            self.ended,
+        )
+
+
+PATIENCE = 60.0
+"""Seconds a request waits for a live game's step before it gives up on it (a step takes milliseconds)."""
+
+
+class Live:
+    """A game kept being played between requests (see the module docstring): built as `Robot.play(seed,
+    decisions, inputs, rng=rng)` would replay it, its rollout then parked in a thread of its own. `played` is
+    where it is; `send` gives it the next input; `close` ends its thread (a game that ended has none)."""
+
+    def __init__(
+        self,
+        robot: Robot,
+        seed: int,
+        decisions: Sequence[JointAction],
+        inputs: Sequence[Input],
+        *,
+        rng: np.random.Generator | None = None,
+    ) -> None:
+        self._inbox: queue.SimpleQueue[Input | None] = queue.SimpleQueue()
+        self._outbox: queue.SimpleQueue[tuple[str, Any]] = queue.SimpleQueue()
+        self._game = _Game(robot, decisions, inputs, rng, self._park)
+        self._learn = False
+        self._thread = threading.Thread(target=self._run, args=(seed,), name=f"game {seed}", daemon=True)
+        self._thread.start()
+        self.played = self._reply()
+
+    def send(self, new: Input, *, learn: bool = False, rng: np.random.Generator | None = None) -> Played:
+        """`Robot.play` of every input so far and `new`: the game after it. With `learn`, the learner learns
+        from the step `new` completes. `rng`: as `Robot.play`'s, for the decisions after `new`."""
+        if self.played.ended is not None or not self._thread.is_alive():
+            raise ValueError("the game is over: it takes no input")
+        self._learn = learn
+        self._game.policy.rng = np.random.default_rng(0) if rng is None else rng
+        self._inbox.put(new)
+        self.played = self._reply()
+        return self.played
+
+    def close(self) -> None:
+        if self._thread.is_alive():
+            self._inbox.put(None)
+
+    def _run(self, seed: int) -> None:
+        try:
+            # every step before the first park is a replayed input's, done while _learn is still False
+            self._game.run(seed, lambda read: self._learn)
+            self._outbox.put(("played", self._game.played(self._game.person.read)))
+        except _Closed:
+            pass
+        except BaseException as error:  # handed to the request, which raises it
+            self._outbox.put(("error", error))
+
+    def _park(self) -> None:
+        """The person's next input: tell the request where the game is, then wait for the next one's."""
+        self._outbox.put(("played", self._game.played(self._game.person.read)))
+        new = self._inbox.get()
+        if new is None:
+            raise _Closed
+        self._game.person.inputs.append(new)
+
+    def _reply(self) -> Played:
+        try:
+            kind, value = self._outbox.get(timeout=PATIENCE)
+        except queue.Empty:
+            self.close()
+            raise TimeoutError(f"the game's step took over {PATIENCE:g} s") from None
+        if kind == "error":
+            raise value
+        played: Played = value
+        return played
 
 
 @dataclass(frozen=True)
@@ -226,16 +340,25 @@ class _Waiting(Exception):
     """The game needs the person's next input."""
 
 
-class _Replayed:
-    """The person, as the inputs stored: each line in turn, then `_Waiting`."""
+class _Closed(Exception):
+    """A live game is closed while it waits: its thread ends."""
 
-    def __init__(self, inputs: Sequence[Input]) -> None:
-        self.inputs = inputs
+
+def _waiting() -> None:
+    raise _Waiting
+
+
+class _Replayed:
+    """The person, as the inputs given: each line in turn, then `wait()` (which raises `_Waiting`, or appends
+    the next input)."""
+
+    def __init__(self, inputs: list[Input], wait: Callable[[], None]) -> None:
+        self.inputs, self.wait = inputs, wait
         self.read = 0
 
     def speech(self, prompt: str) -> str:
         if self.read >= len(self.inputs):
-            raise _Waiting
+            self.wait()
         self.read += 1
         return self.inputs[self.read - 1].text
 
@@ -282,12 +405,15 @@ class _Shown:
 
 class _Forced:
     """A learner whose first decisions are given (checked against what is allowed), and whose later ones are its
-    own; `made` is every decision in order. Anything else is the learner's."""
+    own, chosen with `rng` (not the executor's); `made` is every decision in order. Anything else is the
+    learner's."""
 
-    def __init__(self, learner: Learner, decisions: Sequence[JointAction]) -> None:
+    def __init__(self, learner: Learner, decisions: Sequence[JointAction], rng: np.random.Generator) -> None:
         self.learner = learner
         self.forced = list(decisions)
         self.made: list[JointAction] = []
+        self.rng = rng
+        """The generator of its own decisions (a live game gives each input's a fresh one, as a replay has)."""
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self.learner, name)
@@ -309,6 +435,6 @@ class _Forced:
                     f"decision {index} {action} is not allowed in {subtask.label}: not this game's"
                 )
         else:
-            action = self.learner.act(subtask, state, allowed, rng, explore=explore)
+            action = self.learner.act(subtask, state, allowed, self.rng, explore=explore)
         self.made.append(action)
         return action
