@@ -5,7 +5,9 @@ are (`view`), sends a line and a gesture (`reply`), answers the questionnaire af
 withdraws. Where they are is worked out from the store at every request: their games in order, the first that
 is not over being played, a game over whose questionnaire is not answered being asked about, and the completion
 code when every game is answered. So a participant who reloads, or comes back with their link, continues where
-they were, and so does everyone after a restart.
+they were, and so does everyone after a restart. A game being played is kept running in memory between
+requests (`hmarl.serve.game.Live`, at most `LIVE` of them, the most recently played), so that a reply plays one
+step; one that is not is rebuilt from the store by replaying it.
 
 Every input is checked before anything is stored (`Refused`, which the server turns into a 4xx): a line of at
 most `MAX_TEXT` characters, a gesture of the domain's, answers to exactly the questionnaire's items within its
@@ -18,6 +20,7 @@ from __future__ import annotations
 import secrets
 import threading
 import time
+from collections import OrderedDict
 from collections.abc import Callable
 from contextlib import nullcontext
 from dataclasses import asdict, dataclass
@@ -26,7 +29,7 @@ from typing import Any
 
 from hmarl.errors import ConfigError
 from hmarl.play.io import MAX_LINE, clean
-from hmarl.serve.game import Input, Robot, Shown
+from hmarl.serve.game import Input, Live, Played, Robot, Shown
 from hmarl.serve.online import Online
 from hmarl.serve.order import game_seed, games_of
 from hmarl.serve.store import Game, Move, Participant, PlannedGame, Store
@@ -39,6 +42,10 @@ MAX_TEXT = MAX_LINE
 TOUCH_EVERY = 15.0
 """Seconds between two records of a participant's last request: idleness is measured to this, and a request
 inside it writes nothing but what it changes."""
+
+
+LIVE = 500
+"""Games kept running in memory at most (each a parked thread); the least recently played is set aside first."""
 
 
 class Refused(Exception):
@@ -86,6 +93,8 @@ class Conductor:
         self.none_gesture = first.domain.nonverbal[first.domain.none_gesture].name
         self._locks: dict[int, threading.Lock] = {}
         self._guard = threading.Lock()
+        self._live: OrderedDict[int, Live] = OrderedDict()
+        """The games being played, by id (see the module docstring); changed under `_guard`."""
         for online in self.online.values():
             online.resume(store)
 
@@ -123,14 +132,21 @@ class Conductor:
         their exchanges, which are gone, into a learner that differs from the one that ran."""
         participant = self._participant(token)
         with self._lock(participant.id):
-            played = {g.condition for g in self.store.games(participant.id) if g.started_at is not None}
+            games = self.store.games(participant.id)
+            for game in games:
+                self._set_aside(game.id)
+            played = {g.condition for g in games if g.started_at is not None}
             for name in sorted(played & set(self.online)):
                 with self.online[name].lock:
                     self.online[name].checkpoint()
             self.store.withdraw(participant.id)
 
     def stop(self) -> None:
-        """Checkpoint every online learner (the server is stopping)."""
+        """Checkpoint every online learner and end the live games' threads (the server is stopping)."""
+        with self._guard:
+            live, self._live = list(self._live.values()), OrderedDict()
+        for game in live:
+            game.close()
         for online in self.online.values():
             with online.lock:
                 online.checkpoint()
@@ -170,11 +186,17 @@ class Conductor:
         robot = self.robots[game.condition]
         online = self.online.get(game.condition)
         with online.lock if online is not None else nullcontext():
-            played = robot.play(game.seed, (), (), rng=online.rng if online else None)
+            live = Live(robot, game.seed, (), (), rng=online.rng if online else None)
+            played = live.played
             shown = _carried(played.shown, None)
-            self.store.start_game(
-                game.id, Move(0, [list(d) for d in played.decisions], asdict(shown), self.clock())
-            )
+            try:
+                self.store.start_game(
+                    game.id, Move(0, [list(d) for d in played.decisions], asdict(shown), self.clock())
+                )
+            except BaseException:
+                live.close()
+                raise
+            self._keep_live(game.id, live)
 
     def _game_view(self, game: Game) -> dict[str, Any]:
         moves = self.store.moves(game.id)
@@ -211,24 +233,67 @@ class Conductor:
             return self._view(participant)
 
     def _play(self, game: Game, new: Input, online: Online | None) -> None:
-        robot = self.robots[game.condition]
-        moves, exchanges = self.store.moves(game.id), self.store.exchanges(game.id)
+        moves = self.store.moves(game.id)
+        live = self._live_game(game, moves, online)
+        decisions = live.played.decisions
+        try:
+            played = live.send(new, learn=online is not None, rng=online.rng if online else None)
+            self._commit(game, new, played, decisions, moves[-1], online)
+        except BaseException:
+            self._set_aside(game.id)  # what it played past the store is not kept: the store is rebuilt from
+            raise
+        if played.ended is not None:
+            self._set_aside(game.id)
+
+    def _live_game(self, game: Game, moves: list[Move], online: Online | None) -> Live:
+        """The game being played, kept or rebuilt from what the store holds of it."""
+        with self._guard:
+            live = self._live.get(game.id)
+            if live is not None:
+                self._live.move_to_end(game.id)
+                return live
         decisions = [tuple(d) for m in moves for d in m.decisions]
-        inputs = [Input(e.text, e.gesture) for e in exchanges] + [new]
-        played = robot.play(
-            game.seed, decisions, inputs, learn=online is not None, rng=online.rng if online else None
+        inputs = [Input(e.text, e.gesture) for e in self.store.exchanges(game.id)]
+        live = Live(
+            self.robots[game.condition], game.seed, decisions, inputs, rng=online.rng if online else None
         )
+        self._keep_live(game.id, live)
+        return live
+
+    def _keep_live(self, game_id: int, live: Live) -> None:
+        with self._guard:
+            self._live[game_id] = live
+            while len(self._live) > LIVE:
+                self._live.popitem(last=False)[1].close()
+
+    def _set_aside(self, game_id: int) -> None:
+        with self._guard:
+            live = self._live.pop(game_id, None)
+        if live is not None:
+            live.close()
+
+    def _commit(
+        self,
+        game: Game,
+        new: Input,
+        played: Played,
+        decisions: tuple[Any, ...],
+        last: Move,
+        online: Online | None,
+    ) -> None:
+        """Store the input `new` and what the game did after it (`played`; `decisions` were made before it,
+        `last` the move it answered)."""
         now = self.clock()
-        seq = len(inputs)
+        seq = played.consumed
         completed = [o for o in played.outcomes if o.input == seq - 1]
         outcome = asdict(completed[0]) if completed else {}
         turn = completed[0].turn if completed else len(played.outcomes) + 1
         following = None
         if played.ended is None:
-            shown = _carried(played.shown, moves[-1].shown)
+            shown = _carried(played.shown, last.shown)
             following = Move(seq, [list(d) for d in played.decisions[len(decisions) :]], asdict(shown), now)
         exchange = {"seq": seq, "turn": turn, "text": new.text, "gesture": new.gesture, "outcome": outcome,
-                    "shown_at": moves[-1].chosen_at, "replied_at": now}  # fmt: skip
+                    "shown_at": last.chosen_at, "replied_at": now}  # fmt: skip
         exchange_id = self.store.commit_exchange(
             game.id, exchange, following, ended=played.ended, turns=len(played.outcomes),
             reward=played.reward, imitations=played.imitations,
