@@ -233,6 +233,42 @@ def test_a_withdrawal_removes_every_row_of_the_participant(tmp_path: Path) -> No
     assert conductor.view(stays)["phase"] == "game"
 
 
+def test_a_reply_whose_commit_fails_leaves_nothing_played_past_the_store(
+    tmp_path: Path, monkeypatch: Any
+) -> None:
+    """The database refuses one commit mid-game: the reply fails, and the game (kept live in memory) is set
+    aside, so that the same reply sent again plays as if the failed one had never come."""
+    clock = Clock()
+    conductor = _conductor(tmp_path, clock)
+    token = conductor.arrive()
+    _play(conductor, token, limit=5)
+    commit = conductor.store.commit_exchange
+
+    def refused(*args: Any, **kwargs: Any) -> int:
+        raise OSError("disk full")
+
+    monkeypatch.setattr(conductor.store, "commit_exchange", refused)
+    gestures = conductor.view(token)["gestures"]
+    with pytest.raises(OSError, match="disk full"):
+        conductor.reply(token, REPLIES[5], gestures[15])
+    monkeypatch.setattr(conductor.store, "commit_exchange", commit)
+    _, sent = _play(conductor, token, start=5)
+    (tmp_path / "ref").mkdir()
+    reference = _conductor(tmp_path / "ref", clock)
+    other = reference.arrive()
+    _, whole = _play(reference, other)
+    assert 5 + sent == whole
+
+    def played(store: Store) -> list[tuple[Any, ...]]:
+        moves = [(m["seq"], m["decisions"], m["shown"]) for m in store.rows("moves")]
+        exchanges = [
+            (e["seq"], e["turn"], e["text"], e["gesture"], e["outcome"]) for e in store.rows("exchanges")
+        ]
+        return moves + exchanges
+
+    assert played(conductor.store) == played(reference.store)
+
+
 @pytest.mark.parametrize("keep", [100, 2])
 def test_what_the_store_keeps_in_memory_is_what_a_fresh_store_reads(
     tmp_path: Path, monkeypatch: Any, keep: int
