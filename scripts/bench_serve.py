@@ -1,12 +1,15 @@
 """The user study's server under load: reply times of simulated participants at once (not a test; machines are
 noisy, so compare only rows of one run).
 
-    python scripts/bench_serve.py [--participants 50] [--replies 8] [--pauses 0.5,1.5 0,0]
+    python scripts/bench_serve.py [--participants 50] [--replies 40] [--pauses 0.5,1.5 0,0]
 
-For each pause range, `hmarl serve` is started on a fresh study (the shipped policy, learnt gestures) and every
-participant arrives, then sends `--replies` replies, waiting a random time in the range before each (0,0: back
-to back, which measures the server's throughput more than what a participant waits). It prints, per row, the
-replies sent, their median, 95th percentile and worst time, and the replies per second the server sustained.
+For each pause range, `hmarl serve` is started on a fresh study (the shipped policy, learnt gestures, two games
+each) and every participant arrives, then sends `--replies` replies, waiting a random time in the range before
+each (0,0: back to back, which measures the server's throughput more than what a participant waits). The replies
+are a game's (the lines of the tests, which the robot understands, each with a gesture), so that the games go on
+as a person's would: 40 is about both games. A participant whose game ends answers its questionnaire (not
+timed) and plays the next. It prints, per row, the replies sent, their median, 95th percentile and worst time,
+and the replies per second the server sustained.
 """
 
 from __future__ import annotations
@@ -22,12 +25,17 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from tests.serving import RUN, Participant, Server, study_text
+from tests.serving import REPLIES, RUN, Participant, Server, study_text
+
+ANSWERS = {"performance": 4, "check": 3}
 
 
 def measure(participants: int, replies: int, pauses: tuple[float, float]) -> dict[str, float]:
     with tempfile.TemporaryDirectory() as home:
-        (Path(home) / "study.yaml").write_text(study_text(f"  learnt: {{run: {RUN}}}\n"), encoding="utf-8")
+        (Path(home) / "study.yaml").write_text(
+            study_text(f"  learnt: {{run: {RUN}}}\n  silent: {{run: {RUN}, gestures: verbal_only}}\n"),
+            encoding="utf-8",
+        )
         server = Server(Path(home)).start()
         people = [Participant(server.url) for _ in range(participants)]
         times: list[float] = []
@@ -35,11 +43,17 @@ def measure(participants: int, replies: int, pauses: tuple[float, float]) -> dic
 
         def play(i: int, person: Participant) -> None:
             wait = random.Random(i)
-            person.arrive()
+            view = person.arrive()
             for k in range(replies):
+                if view["phase"] == "questionnaire":
+                    status, view = person.call(f"/api/s/{person.token}/answer", {"answers": ANSWERS})
+                    assert status == 200, view
+                if view["phase"] != "game":
+                    break
+                gestures = view["gestures"]
                 time.sleep(wait.uniform(*pauses))
                 began = time.perf_counter()
-                person.reply(f"participant {i} reply {k}")
+                view = person.reply(REPLIES[(i + k) % len(REPLIES)], gestures[(3 * k) % len(gestures)])
                 with lock:
                     times.append(time.perf_counter() - began)
 
@@ -59,7 +73,7 @@ def measure(participants: int, replies: int, pauses: tuple[float, float]) -> dic
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--participants", type=int, default=50)
-    parser.add_argument("--replies", type=int, default=8)
+    parser.add_argument("--replies", type=int, default=40)
     parser.add_argument(
         "--pauses", nargs="+", default=["0.5,1.5", "0,0"], help="pause ranges LOW,HIGH (seconds)"
     )
