@@ -14,6 +14,7 @@ import numpy as np
 from hmarl.experiments.report import gain_text, pyplot, save_figure
 from hmarl.experiments.reproduce import PAPER
 from hmarl.experiments.roster import CEILING, JOINT, POPULATION
+from hmarl.experiments.stats import ci95
 from hmarl.files import write_json_atomic, write_text_atomic
 
 _COLORS = {"tabular_joint": "tab:red", "tabular_factored": "tab:orange", "neural_joint": "tab:purple",
@@ -439,9 +440,13 @@ def sweep_figure(results: dict[str, Any], path: Path) -> None:
 
 def learning_figure(results: dict[str, Any], path: Path) -> None:
     """`learning.png`: per reading (or point), each gain over hand-coded along training, over the window of
-    episodes before each point, with its 95 % band: whether a gap closes with more episodes or stays."""
+    episodes before each point, with its 95 % band: whether a gap closes with more episodes or stays. A study of
+    one reading (a learning budget) also draws each learner's mean reward along training, with its 95 % t-band
+    over seeds, beside it."""
     plt = pyplot()
     parts = [(name, part["trajectory"]) for name, part in results["readings"].items() if "trajectory" in part]
+    if len(parts) == 1 and parts[0][1]["gain_vs_handcoded"]:
+        parts.append((f"{parts[0][0]}: mean reward", {**parts[0][1], "gain_vs_handcoded": {}}))
     columns = min(3, len(parts))
     rows = -(-len(parts) // columns)
     figure_, axes = plt.subplots(rows, columns, figsize=(4.6 * columns, 3.4 * rows), dpi=110, squeeze=False)
@@ -458,12 +463,23 @@ def learning_figure(results: dict[str, Any], path: Path) -> None:
         if track["gain_vs_handcoded"]:
             axis.axhline(0.0, color="grey", linewidth=0.8)
             axis.set_ylabel("gain over hand-coded (%)", fontsize=8)
-        else:  # no hand-coded learner to measure against: the learners' rewards
+        else:  # the learners' rewards (no hand-coded learner to measure against, or beside the gains)
+            spare = iter(("tab:green", "tab:brown", "tab:olive", "tab:cyan", "tab:pink", "grey"))
             for mark, means in track["mean_reward"].items():
+                color = colors.get(mark) or next(spare, "grey")
                 axis.plot(
-                    track["episodes"], means, color=colors.get(mark, "grey"), label=_MARKS.get(mark, mark)
+                    track["episodes"], means, color=color, label=_MARKS.get(mark, mark.replace("_", " "))
+                )
+                bands = [ci95(row) or 0.0 for row in track["seeds"][mark]]
+                axis.fill_between(
+                    track["episodes"],
+                    np.subtract(means, bands),
+                    np.add(means, bands),
+                    color=color,
+                    alpha=0.15,
                 )
             axis.set_ylabel("mean reward", fontsize=8)
+            axis.legend(fontsize=7, loc="best")
         axis.set_title(name, fontsize=9)
         axis.set_xlabel("episodes", fontsize=8)
         axis.grid(alpha=0.3)
