@@ -445,7 +445,7 @@ def learning_figure(results: dict[str, Any], path: Path) -> None:
     over seeds, beside it."""
     plt = pyplot()
     parts = [(name, part["trajectory"]) for name, part in results["readings"].items() if "trajectory" in part]
-    if len(parts) == 1 and parts[0][1]["gain_vs_handcoded"]:
+    if len(results["readings"]) == 1 and len(parts) == 1 and parts[0][1]["gain_vs_handcoded"]:
         parts.append((f"{parts[0][0]}: mean reward", {**parts[0][1], "gain_vs_handcoded": {}}))
     columns = min(3, len(parts))
     rows = -(-len(parts) // columns)
@@ -470,14 +470,15 @@ def learning_figure(results: dict[str, Any], path: Path) -> None:
                 axis.plot(
                     track["episodes"], means, color=color, label=_MARKS.get(mark, mark.replace("_", " "))
                 )
-                bands = [ci95(row) or 0.0 for row in track["seeds"][mark]]
-                axis.fill_between(
-                    track["episodes"],
-                    np.subtract(means, bands),
-                    np.add(means, bands),
-                    color=color,
-                    alpha=0.15,
-                )
+                if "seeds" in track:  # a trajectory written before the per-seed values were kept has none
+                    bands = [ci95(row) or 0.0 for row in track["seeds"][mark]]
+                    axis.fill_between(
+                        track["episodes"],
+                        np.subtract(means, bands),
+                        np.add(means, bands),
+                        color=color,
+                        alpha=0.15,
+                    )
             axis.set_ylabel("mean reward", fontsize=8)
             axis.legend(fontsize=7, loc="best")
         axis.set_title(name, fontsize=9)
