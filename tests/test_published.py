@@ -19,6 +19,7 @@ from hmarl.sim.readings import Reading
 
 STUDY = json.loads((ROOT / "docs" / "study" / "study.json").read_text(encoding="utf-8"))
 SWEEP = json.loads((ROOT / "docs" / "study" / "sweep" / "study.json").read_text(encoding="utf-8"))
+BUDGET = json.loads((ROOT / "docs" / "study" / "budget" / "study.json").read_text(encoding="utf-8"))
 SWEEP_DOC = (ROOT / "docs" / "study" / "sweep" / "study.md").read_text(encoding="utf-8")
 README = (ROOT / "README.md").read_text(encoding="utf-8")
 ROWS = {
@@ -544,6 +545,42 @@ def test_the_study_docs_sensitivity_check_is_its_json() -> None:
         f"table is {over_handcoded:+.1f} % below hand-coded and {over_verbal:+.1f} % above verbal-only"
         in text
     )
+
+
+def test_the_study_docs_learning_budget_is_its_json() -> None:
+    """The learning budget's table (every other point of its trajectory, and the last), what the text draws from
+    it, and the README's clause."""
+    reading = BUDGET["readings"]["default"]
+    track, gains = reading["trajectory"], reading["gains"]["tabular_joint"]
+    means, joint = track["mean_reward"], track["gain_vs_handcoded"]["tabular_joint"]
+    shown = [*range(0, len(track["episodes"]), 2), len(track["episodes"]) - 1]
+    expected = {
+        f"{track['episodes'][i]:,}": [
+            *(f"{means[k][i]:.2f}" for k in ("tabular_joint", "tabular_verbal_only", "tabular_handcoded")),
+            _interval({"value": joint["value"][i], "interval": joint["interval"][i]}),
+        ]
+        for i in shown
+    }
+    assert _rows("| episodes (10 seeds) |", begins="| ") == expected
+    assert joint["value"][-1] == gains["vs_handcoded"]["value"]  # the last point is the study's own gain
+    text = _prose("**Mostly where it ends.**", "## The same on the network")
+    later = joint["value"][2:]
+    first = f"{track['episodes'][2]:,}"
+    assert f"From {first} episodes on" in text
+    assert f"between {min(later):+.1f} % and {max(later):+.1f} %" in text
+    assert all(interval[1] < 0.0 for interval in joint["interval"][2:])  # "every interval below zero"
+    assert f"at 100,000 episodes it is {_interval(gains['vs_handcoded'])}" in text
+    for name, label in (("tabular_joint", "the joint table"), ("tabular_handcoded", "hand-coded"),
+                        ("tabular_verbal_only", "verbal-only")):  # fmt: skip
+        assert f"{label} goes from" in text or f"{label} from" in text
+        assert f"from {means[name][2]:.2f} to {means[name][-1]:.2f}" in text
+    assert f"over verbal-only: {_interval(gains['vs_verbal_only'])} at the end" in text
+    low, high = gains["vs_handcoded"]["interval"]
+    clause = (
+        f"nor do ten times the episodes ({gains['vs_handcoded']['value']:+.1f} %, {low:+.1f} % to {high:+.1f} %, "
+        "after 100,000)"
+    )
+    assert clause in " ".join(README.split())
 
 
 def test_the_readmes_sweep_sentence_is_the_sweeps_and_sensitivitys_json() -> None:

@@ -260,6 +260,7 @@ PUBLISHED_SIZE = {
     "study/sweep": (10, 10_000),
     "study/sensitivity": (5, 10_000),
     "study/factorial": (10, 10_000),
+    "study/budget": (10, 100_000),
 }
 """Each published study's seeds and episodes, as issue 26 fixed them before it ran."""
 
