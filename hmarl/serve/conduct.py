@@ -240,7 +240,7 @@ class Conductor:
             played = live.send(new, learn=online is not None, rng=online.rng if online else None)
             self._commit(game, new, played, decisions, moves[-1], online)
         except BaseException:
-            self._set_aside(game.id)  # what it played past the store is not kept: the store is rebuilt from
+            self._set_aside(game.id)  # memory never runs ahead of the store: the next reply rebuilds the game
             raise
         if played.ended is not None:
             self._set_aside(game.id)
