@@ -813,3 +813,110 @@ def test_the_individual_by_previous_grid_is_its_runs_and_its_json() -> None:
     assert f"alone ({reply[1]['value']:+.1f} %), the intervals overlapping" in text and not apart(
         copy[1], reply[1]
     )
+
+
+REPRODUCE_DOC = (ROOT / "docs" / "reproduce.md").read_text(encoding="utf-8")
+REPRODUCE_ROWS = ("joint", "verbal_only", "handcoded")
+"""The order of docs/reproduce.md's rows: the joint learner, then the two baselines."""
+
+
+def _doc_table(text: str, header: str) -> list[list[str]]:
+    """The cells of the rows of a markdown table whose header line begins with `header`."""
+    lines = text.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith(header))
+    rows = []
+    for line in lines[start + 2 :]:
+        if not line.startswith("|"):
+            break
+        rows.append([cell.strip() for cell in line.strip("|").split("|")])
+    return rows
+
+
+@pytest.mark.parametrize(("kind", "prefix"), [("tabular", "| learner |"), ("neural", "| neural learner |")])
+def test_the_reproduction_docs_tables_are_their_results_json(kind: str, prefix: str) -> None:
+    """docs/reproduce.md's tables of Figure 2's learners and gains are the results.json that made them, to the
+    digit shown: reward with its interval, the per-episode counts, the two gains with their intervals."""
+    results = REPRODUCED[kind]
+    rows = _doc_table(REPRODUCE_DOC, f"{prefix} mean reward |")
+    assert len(rows) == len(REPRODUCE_ROWS)
+    for cells, name in zip(rows, REPRODUCE_ROWS, strict=True):
+        learner, each = results["learners"][name], results["learners"][name]["per_episode"]
+        assert cells[1:] == [
+            f"{learner['mean_last_1000']:.2f}",
+            f"+- {learner['ci95']:.2f}",
+            *(f"{each[key]:.2f}" for key in ("correct_answers", "rounds_completed", "imitations")),
+            f"{each['repeated_states']:.2f}",
+            f"{each['length']:.1f}",
+        ], (kind, name)
+    gains = _doc_table(REPRODUCE_DOC, "| joint learner's gain |" if kind == "tabular" else "| neural joint")
+    for cells, baseline in zip(gains, ("verbal_only", "handcoded"), strict=True):
+        gain = results[f"gain_vs_{baseline}"]
+        low, high = gain["interval"]
+        assert cells[1:] == [
+            f"{gain['value']:+.1f} %",
+            f"{low:+.1f} % to {high:+.1f} %",
+            f"+{gain['paper']:.0f} %",
+        ], (kind, baseline)
+
+
+def test_the_reproduction_docs_components_are_the_tabular_results_json() -> None:
+    rows = _doc_table(REPRODUCE_DOC, "| learner | correct answer |")
+    learners = REPRODUCED["tabular"]["learners"]
+    for cells, name in zip(rows, REPRODUCE_ROWS, strict=True):
+        components = learners[name]["components"]
+        expected = [
+            "0" if components[key]["mean"] == 0 else
+            f"{components[key]['mean']:+.2f} ({100 * components[key]['share']:.0f} %)"
+            for key in ("correct_answer", "terminal", "repeated_state", "imitation")
+        ]  # fmt: skip
+        assert cells[1:] == expected, name
+
+
+def test_the_reproduction_docs_prose_is_its_results_json() -> None:
+    text = " ".join(REPRODUCE_DOC.split())
+    tabular, neural = (REPRODUCED[kind]["learners"] for kind in ("tabular", "neural"))
+    imitations = {
+        kind: {name: learners[name]["per_episode"]["imitations"] for name in REPRODUCE_ROWS}
+        for kind, learners in (("tabular", tabular), ("neural", neural))
+    }
+    assert (
+        f"({imitations['neural']['joint']:.1f} imitations per dialogue against the table's "
+        f"{imitations['tabular']['joint']:.1f}; the hand-coded baseline makes {imitations['neural']['handcoded']:.1f})"
+        in text
+    )
+    handcoded = REPRODUCED["neural"]["gain_vs_handcoded"]["value"]
+    table = REPRODUCED["tabular"]["gain_vs_handcoded"]["value"]
+    assert f"({handcoded:+.1f} %, where the table stays {-table:.0f} % below)" in text
+
+
+def test_the_neural_docs_results_are_the_studys_default_reading() -> None:
+    """docs/neural.md's results paragraph: both joint learners' rewards, per seed, their differences and
+    imitations, from study.json's `default` reading."""
+    text = " ".join((ROOT / "docs" / "neural.md").read_text(encoding="utf-8").split())
+    learners = STUDY["readings"]["default"]["learners"]
+    neural, table = learners["neural_joint"], learners["tabular_joint"]
+    for name, learner in (
+        ("the factored neural joint learner", neural),
+        ("the tabular joint learner", table),
+    ):
+        seeds = ", ".join(f"{seed:.1f}" for seed in learner["seeds"])
+        assert (
+            f"{name} {_mean(learner)} (per seed {seeds}" in text
+            or f"{name} {_mean(learner)} ({seeds})" in text
+        )
+    differences = ", ".join(f"{a - b:+.1f}" for a, b in zip(neural["seeds"], table["seeds"], strict=True))
+    assert f"neural minus tabular {differences}: ahead on every seed" in text
+    assert all(a > b for a, b in zip(neural["seeds"], table["seeds"], strict=True))
+    imitations = [learner["per_episode"]["imitations"] for learner in (neural, table)]
+    assert f"({imitations[0]:.1f} per dialogue against {imitations[1]:.1f})" in text
+
+
+def test_the_learning_docs_alpha_schedule_figures_are_the_reproduction() -> None:
+    """docs/learning.md's per-(s, a) counting figures are the tabular reproduction's (its default schedule)."""
+    text = " ".join((ROOT / "docs" / "learning.md").read_text(encoding="utf-8").split())
+    tabular = REPRODUCED["tabular"]
+    means = ", ".join(_mean({"mean": tabular["learners"][name]["mean_last_1000"],
+                             "ci95": tabular["learners"][name]["ci95"]}) for name in REPRODUCE_ROWS)  # fmt: skip
+    assert f"per (s, a), {means}" in text
+    gains = [tabular[f"gain_vs_{baseline}"]["value"] for baseline in ("verbal_only", "handcoded")]
+    assert f"({gains[0]:+.0f} % / {gains[1]:+.0f} % per (s, a)" in text
