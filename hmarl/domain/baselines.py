@@ -8,7 +8,8 @@ A restriction narrows the joint actions the constraints allow to one gesture per
 if the constraints allow it with that verbal action in that state, else no gesture if allowed, else the first
 allowed gesture. Children (always paired with no gesture) pass unchanged.
 
-Beyond the paper, a reading's ceiling (`hmarl study`):
+Beyond the paper, a reading's myopic imitation oracle (`hmarl study`; `ceiling` in its files, the name it
+first had):
 
 - oracle: with each verbal action, the allowed gesture most likely to earn the +1 for imitating at that moment,
   as an oracle that knows the simulated user, the simulator and the reading would choose
@@ -113,7 +114,7 @@ class GestureRestriction:
 
 
 class OracleGestures:
-    """The ceiling's gestures (module docstring). The learner chooses as the verbal-only one does (its joint
+    """The myopic imitation oracle's gestures (module docstring). The learner chooses as the verbal-only one does (its joint
     action is the verbal act with no gesture, so its table is the verbal-only table); the executor then makes,
     with the chosen verbal act, the gesture `perform` names: the one the constraints allow there with the
     highest chance of the +1 for imitating now (`env.imitation_chances`), no gesture where none has a chance.
