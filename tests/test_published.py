@@ -920,3 +920,19 @@ def test_the_learning_docs_alpha_schedule_figures_are_the_reproduction() -> None
     assert f"per (s, a), {means}" in text
     gains = [tabular[f"gain_vs_{baseline}"]["value"] for baseline in ("verbal_only", "handcoded")]
     assert f"({gains[0]:+.0f} % / {gains[1]:+.0f} % per (s, a)" in text
+
+
+def test_the_study_docs_say_which_ratios_hold_the_papers() -> None:
+    """ "Only `previous` and `aware` hold 1.18, on both learners; their intervals overlap": the readings whose
+    hand-coded / verbal-only interval holds 1.27 / 1.08, on the table and on the network, and the overlap."""
+    assert "Only `previous` and `aware` hold 1.18, on both learners; their intervals overlap" in _prose(
+        "**Consistency: hand-coded / verbal-only.**", "## A fair baseline"
+    )
+    paper = 1.27 / 1.08
+    assert f"{paper:.2f}" == "1.18"
+    for kind in ("tabular", "neural"):
+        intervals = {name: r["ratio_interval"][kind]["interval"] for name, r in STUDY["readings"].items()}
+        holding = {name for name, (low, high) in intervals.items() if low <= paper <= high}
+        assert holding == {"previous", "aware"}, kind
+        (a_low, a_high), (b_low, b_high) = intervals["previous"], intervals["aware"]
+        assert a_low <= b_high and b_low <= a_high, kind
