@@ -20,6 +20,7 @@ from hmarl.sim.readings import Reading
 STUDY = json.loads((ROOT / "docs" / "study" / "study.json").read_text(encoding="utf-8"))
 SWEEP = json.loads((ROOT / "docs" / "study" / "sweep" / "study.json").read_text(encoding="utf-8"))
 BUDGET = json.loads((ROOT / "docs" / "study" / "budget" / "study.json").read_text(encoding="utf-8"))
+SEEDS30 = json.loads((ROOT / "docs" / "study" / "seeds30" / "study.json").read_text(encoding="utf-8"))
 SWEEP_DOC = (ROOT / "docs" / "study" / "sweep" / "study.md").read_text(encoding="utf-8")
 README = (ROOT / "README.md").read_text(encoding="utf-8")
 ROWS = {
@@ -936,3 +937,14 @@ def test_the_study_docs_say_which_ratios_hold_the_papers() -> None:
         assert holding == {"previous", "aware"}, kind
         (a_low, a_high), (b_low, b_high) = intervals["previous"], intervals["aware"]
         assert a_low <= b_high and b_low <= a_high, kind
+
+
+def test_thirty_seeds_begin_with_the_published_ten() -> None:
+    """The 30-seed studies' seeds 0-9 are the published study's runs again: every learner's per-seed means are
+    study.json's, to the digit, whether its runs were made anew or copied from the factorial."""
+    for name, reading in SEEDS30["readings"].items():
+        assert SEEDS30["plan"]["seeds"] == list(range(30))
+        published = STUDY["readings"][name]["learners"]
+        for learner, measured in reading["learners"].items():
+            assert len(measured["seeds"]) == 30, (name, learner)
+            assert measured["seeds"][:10] == published[learner]["seeds"], (name, learner)

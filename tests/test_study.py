@@ -261,6 +261,7 @@ PUBLISHED_SIZE = {
     "study/sensitivity": (5, 10_000),
     "study/factorial": (10, 10_000),
     "study/budget": (10, 100_000),
+    "study/seeds30": (30, 10_000),
 }
 """Each published study's seeds and episodes, as issue 26 fixed them before it ran."""
 
