@@ -948,3 +948,34 @@ def test_thirty_seeds_begin_with_the_published_ten() -> None:
         for learner, measured in reading["learners"].items():
             assert len(measured["seeds"]) == 30, (name, learner)
             assert measured["seeds"][:10] == published[learner]["seeds"], (name, learner)
+
+
+def test_the_study_docs_do_not_rank_per_episode_against_default() -> None:
+    """ "by means below `default`'s but with intervals that overlap them": so on both kinds of learner."""
+    assert "by means below `default`'s but with intervals that overlap them" in " ".join(STUDY_DOC.split())
+    for learner in ("tabular_joint", "neural_joint"):
+        gains = [
+            STUDY["readings"][name]["gains"][learner]["vs_handcoded"] for name in ("per_episode", "default")
+        ]
+        assert gains[0]["value"] < gains[1]["value"], learner
+        (a_low, a_high), (b_low, b_high) = (gain["interval"] for gain in gains)
+        assert a_low <= b_high and b_low <= a_high, learner
+
+
+def test_the_study_docs_do_not_rank_the_two_tables() -> None:
+    """ "in every reading its gain over hand-coded and the joint table's have overlapping intervals", and the
+    means on the sides the sentence puts them."""
+    assert (
+        "in every reading its gain over hand-coded and the joint table's have overlapping intervals"
+        in " ".join(STUDY_DOC.split())
+    )
+    for name, reading in STUDY["readings"].items():
+        joint, factored = (
+            reading["gains"][learner]["vs_handcoded"] for learner in ("tabular_joint", "tabular_factored")
+        )
+        (a_low, a_high), (b_low, b_high) = joint["interval"], factored["interval"]
+        assert a_low <= b_high and b_low <= a_high, name
+        if name in ("previous", "aware"):
+            assert factored["value"] > joint["value"], name
+        if name == "individual":
+            assert factored["value"] < joint["value"]
