@@ -312,9 +312,9 @@ def _support_figures() -> list[str]:
         value, low, high = gain(reading, name, vs)
         return f"{value:+.1f} % ({low:+.1f} to {high:+.1f})"
 
-    def comma(reading: str, name: str) -> str:  # +1.6 %, -7.9 to +10.3
-        value, low, high = gain(reading, name)
-        return f"{value:+.1f} %, {low:+.1f} to {high:+.1f}"
+    def comma(reading: str, name: str, study: dict[str, Any] = STUDY) -> str:  # +1.6 %, -7.9 to +10.3
+        found = study["readings"][reading]["gains"][name]["vs_handcoded"]
+        return f"{found['value']:+.1f} %, {found['interval'][0]:+.1f} to {found['interval'][1]:+.1f}"
 
     def whole(reading: str, name: str) -> str:  # +19 % (+14 % to +26 %)
         value, low, high = gain(reading, name)
@@ -326,8 +326,8 @@ def _support_figures() -> list[str]:
     def component(reading: str, name: str, part: str) -> float:
         return float(learner(reading, name)["components"][part]["mean"])
 
-    def ratio(reading: str, kind: str) -> str:
-        found = readings[reading]["ratio_interval"][kind]
+    def ratio(reading: str, kind: str, study: dict[str, Any] = STUDY) -> str:
+        found = study["readings"][reading]["ratio_interval"][kind]
         return f"{found['value']:.2f}, {found['interval'][0]:.2f} to {found['interval'][1]:.2f}"
 
     default_net = gain("default", "neural_joint")
@@ -342,9 +342,11 @@ def _support_figures() -> list[str]:
         f"the factored table {bracket('aware', 'tabular_factored')}",
         f"the network {bracket('aware', 'neural_joint')}",
         f"ties with the file ({comma('previous', 'tabular_joint')}; the factored table "
-        f"{comma('previous', 'tabular_factored')})",
+        f"{comma('previous', 'tabular_factored')}; over 30 seeds {comma('previous', 'tabular_joint', SEEDS30)}, "
+        "still a tie)",
         f"the network wins, {bracket('previous', 'neural_joint')}",
-        f"(the table {ratio('previous', 'tabular')}; the network {ratio('previous', 'neural')})",
+        f"(the table {ratio('previous', 'tabular')}, and {ratio('previous', 'tabular', SEEDS30)}, over 30 seeds; "
+        f"the network {ratio('previous', 'neural')})",
         f"{gain('previous', 'neural_joint', 'vs_verbal_only')[0]:+.1f} % over verbal-only and "
         f"{gain('previous', 'neural_joint')[0]:+.1f} % over hand-coded",
         f"only {gain('default', 'ceiling')[0]:+.1f} % above it",
@@ -361,7 +363,8 @@ def _support_figures() -> list[str]:
         f"{per_episode('per_episode', 'neural_handcoded'):.2f} and the oracle's "
         f"{per_episode('per_episode', 'ceiling'):.2f}",
         f"({short['per_episode']:.1f} imitations short of the file, against {short['default']:.1f} under `default`)",
-        f"the joint table ties with the file ({comma('response', 'tabular_joint')})",
+        f"the joint table ties with the file ({comma('response', 'tabular_joint')}; over 30 seeds "
+        f"{comma('response', 'tabular_joint', SEEDS30)})",
         f"the network ({comma('response', 'neural_joint')})",
         f"({per_episode('response', 'neural_joint'):.2f} times per episode against "
         f"{per_episode('response', 'neural_handcoded'):.2f}; the oracle {per_episode('response', 'ceiling'):.2f})",
@@ -979,3 +982,120 @@ def test_the_study_docs_do_not_rank_the_two_tables() -> None:
             assert factored["value"] > joint["value"], name
         if name == "individual":
             assert factored["value"] < joint["value"]
+
+
+def test_the_study_docs_thirty_seeds_are_their_json() -> None:
+    """The 30-seed table (each reading at 10 seeds from study.json, at 30 from study/seeds30), what the text
+    draws from it, and the README's two clauses."""
+    lines = _table_lines(
+        STUDY_DOC, next(line for line in STUDY_DOC.splitlines() if line.startswith("| reading | seeds |"))
+    )
+    rows = [[cell.strip() for cell in line.strip("|").split("|")] for line in lines[2:]]
+    expected = []
+    for name in ("response", "previous"):
+        for seeds, study in ((10, STUDY), (30, SEEDS30)):
+            reading = study["readings"][name]
+            learners, gains = reading["learners"], reading["gains"]
+            population = "tabular_population" in learners
+            ratio = reading["ratio_interval"]["tabular"]
+            expected.append([
+                f"`{name}`", str(seeds),
+                *(_mean(learners[f"tabular_{kind}"]) for kind in ("handcoded", "verbal_only", "joint", "factored")),
+                _mean(learners["tabular_population"]) if population else "",
+                _mean(learners["ceiling"]),
+                _interval(gains["tabular_joint"]["vs_handcoded"], bold=True),
+                _interval(gains["tabular_factored"]["vs_handcoded"]),
+                _interval(gains["tabular_joint"]["vs_population"]) if population else "",
+                f"{ratio['value']:.2f} ({ratio['interval'][0]:.2f} to {ratio['interval'][1]:.2f})",
+            ])  # fmt: skip
+    assert rows == expected
+    text = _prose("What 30 seeds show:", "## Two meanings")
+    thirty = SEEDS30["readings"]
+
+    def said(name: str, learner: str, vs: str = "vs_handcoded", study: dict[str, Any] = SEEDS30) -> str:
+        gain = study["readings"][name]["gains"][learner][vs]
+        return f"{gain['value']:+.1f} % ({gain['interval'][0]:+.1f} to {gain['interval'][1]:+.1f})"
+
+    for name in ("response", "previous"):
+        low, high = thirty[name]["gains"]["tabular_joint"]["vs_handcoded"]["interval"]
+        assert low < 0.0 < high, name  # "each interval still holds zero"
+        (ten_low, ten_high), (all_low, all_high) = (
+            study["readings"][name]["gains"]["tabular_joint"]["vs_handcoded"]["interval"]
+            for study in (STUDY, SEEDS30)
+        )
+        assert all_high - all_low < ten_high - ten_low, name  # "and is narrower"
+    assert (
+        f"Under `response` the joint table's gain over hand-coded is {said('response', 'tabular_joint')}"
+        in text
+    )
+    assert f"under `previous` {said('previous', 'tabular_joint')}" in text
+    widths = {
+        seeds: [
+            study["readings"][name]["gains"]["tabular_joint"]["vs_handcoded"]["interval"]
+            for name in ("response", "previous")
+        ]
+        for seeds, study in ((10, STUDY), (30, SEEDS30))
+    }
+    assert (
+        f"({widths[10][0][1] - widths[10][0][0]:.1f} and {widths[10][1][1] - widths[10][1][0]:.1f} points wide at 10 "
+        f"seeds, {widths[30][0][1] - widths[30][0][0]:.1f} and {widths[30][1][1] - widths[30][1][0]:.1f} at 30)"
+        in text
+    )
+    assert (
+        f"The factored table: {said('response', 'tabular_factored')} and {said('previous', 'tabular_factored')}"
+        in text
+    )
+    assert (
+        f"{said('response', 'tabular_joint', 'vs_population')} against the population-fixed gestures" in text
+    )
+    population, oracle = (
+        thirty["response"]["gains"][k]["vs_handcoded"]["value"] for k in ("tabular_population", "ceiling")
+    )
+    assert f"which are {population:+.1f} % above the file (the oracle {oracle:+.1f} %)" in text
+    ratios = {name: thirty[name]["ratio_interval"]["tabular"] for name in ("previous", "response")}
+    aware = STUDY["readings"]["aware"]["ratio_interval"]["tabular"]
+    for name, found in ratios.items():
+        assert (
+            f"{found['value']:.2f} ({found['interval'][0]:.2f} to {found['interval'][1]:.2f}) under `{name}`"
+            in text
+        )
+    paper = 1.27 / 1.08
+    assert ratios["previous"]["interval"][0] <= paper <= ratios["previous"]["interval"][1]
+    assert not ratios["response"]["interval"][0] <= paper <= ratios["response"]["interval"][1]
+    assert ratios["previous"]["interval"][1] < ratios["response"]["interval"][0]  # "do not overlap"
+    assert aware["interval"][0] <= ratios["previous"]["interval"][1]  # "overlaps aware's"
+    assert (
+        f"overlaps `aware`'s at 10 seeds ({aware['value']:.2f}, {aware['interval'][0]:.2f} to {aware['interval'][1]:.2f})"
+        in text
+    )
+    for name in ("response", "previous"):
+        for learner, measured in thirty[name]["learners"].items():
+            assert measured["mean"] > STUDY["readings"][name]["learners"][learner]["mean"], (name, learner)
+    handcoded = [
+        study["readings"][name]["learners"]["tabular_handcoded"]["mean"]
+        for name in ("response", "previous")
+        for study in (STUDY, SEEDS30)
+    ]
+    assert (
+        f"(hand-coded {handcoded[0]:.2f} -> {handcoded[1]:.2f} under `response`, {handcoded[2]:.2f} -> {handcoded[3]:.2f} "
+        "under `previous`)" in text
+    )
+    readme = " ".join(README.split())
+    for name, before in (("response", "+1.6 %; "), ("previous", "+10.3 %; ")):
+        gain = thirty[name]["gains"]["tabular_joint"]["vs_handcoded"]
+        low, high = gain["interval"]
+        table = "the table " if name == "response" else ""
+        assert (
+            f"{before}over 30 seeds {table}{gain['value']:+.1f} %, {low:+.1f} % to {high:+.1f} %)" in readme
+        ), name
+
+
+def test_the_factored_tables_thirty_seed_gains_are_as_said() -> None:
+    """ "a tie under `response` and under `previous` a small gain whose interval just clears zero, as at 10 seeds"."""
+    for study in (STUDY, SEEDS30):
+        response, previous = (
+            study["readings"][name]["gains"]["tabular_factored"]["vs_handcoded"]["interval"]
+            for name in ("response", "previous")
+        )
+        assert response[0] < 0.0 < response[1]
+        assert 0.0 < previous[0] < 1.0
