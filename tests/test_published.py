@@ -155,6 +155,11 @@ def _mean(learner: dict[str, Any]) -> str:
     return f"{learner['mean']:.2f} +- {learner['ci95']:.2f}"
 
 
+def _apart(a: dict[str, Any], b: dict[str, Any]) -> bool:
+    """Whether two gains' (or ratios') 95 % intervals do not overlap."""
+    return bool(a["interval"][1] < b["interval"][0] or b["interval"][1] < a["interval"][0])
+
+
 def _interval(gain: dict[str, Any], *, bold: bool = False) -> str:
     low, high = gain["interval"]
     value = f"{gain['value']:+.1f} %"
@@ -665,9 +670,6 @@ def test_the_study_docs_factorial_is_its_json() -> None:
     def mean(domain: str, imitation: str, users: str, learner: str) -> float:
         return float(cells[(domain, imitation, users)]["learners"][learner]["mean"])
 
-    def apart(a: dict[str, Any], b: dict[str, Any]) -> bool:
-        return bool(a["interval"][1] < b["interval"][0] or b["interval"][1] < a["interval"][0])
-
     text = _prose(
         "**The +1 for copying the previous gesture carries the gain.**", "## Is any learner favoured"
     )
@@ -696,17 +698,17 @@ def test_the_study_docs_factorial_is_its_json() -> None:
     for users, said in (("fixed", "the intervals apart"), ("per_episode", "the intervals overlapping")):
         with_it, without = gain(aware, "reply", users), gain(quiz, "reply", users)
         assert f"{with_it['value']:+.1f} %" in text and f"{without['value']:+.1f} % without" in text
-        assert apart(with_it, without) == (said == "the intervals apart"), users
+        assert _apart(with_it, without) == (said == "the intervals apart"), users
         assert with_it["value"] < without["value"]  # "costs the table against the file"
     for users in ("fixed", "per_episode"):  # with the +1 for a copy: the gain rises, the intervals apart
         low, high = gain(quiz, "previous", users), gain(aware, "previous", users)
         assert f"from {low['value']:+.1f} % to {high['value']:+.1f} %" in text
-        assert high["value"] > low["value"] and apart(low, high), users
+        assert high["value"] > low["value"] and _apart(low, high), users
     # A new user every episode: every pair of cells overlaps, and one is reversed.
     pairs = [
         (gain(d, i, "fixed"), gain(d, i, "per_episode")) for d in (quiz, aware) for i in ("reply", "previous")
     ]
-    assert not any(apart(a, b) for a, b in pairs)
+    assert not any(_apart(a, b) for a, b in pairs)
     assert sum(b["value"] > a["value"] for a, b in pairs) == 1
     assert (
         f"main effect is {effect['users'][0]:+.1f} % with fixed users and {effect['users'][1]:+.1f} %" in text
@@ -798,23 +800,20 @@ def test_the_individual_by_previous_grid_is_its_runs_and_its_json() -> None:
         found: dict[str, Any] = cells[(preferences, imitation)]["gains"]["tabular_joint"]["vs_handcoded"]
         return found
 
-    def apart(a: dict[str, Any], b: dict[str, Any]) -> bool:
-        return bool(a["interval"][1] < b["interval"][0] or b["interval"][1] < a["interval"][0])
-
     text = _prose("**With the +1 for the reply, the users' own", "## Is any learner favoured")
     reply = gain("conventional", "reply"), gain("individual", "reply")
     copy = gain("conventional", "previous"), gain("individual", "previous")
     assert f"({reply[0]['value']:+.1f} % to {reply[1]['value']:+.1f} %, the intervals apart)" in text
-    assert apart(*reply) and reply[0]["value"] < 0.0 < reply[1]["value"]
+    assert _apart(*reply) and reply[0]["value"] < 0.0 < reply[1]["value"]
     assert f"{copy[0]['value']:+.1f} % with conventional preferences, {copy[1]['value']:+.1f} % with" in text
-    assert not apart(*copy)
+    assert not _apart(*copy)
     handcoded = [
         cells[(p, "previous")]["learners"]["tabular_handcoded"]["mean"]
         for p in ("conventional", "individual")
     ]
     assert "({:.2f} and {:.2f})".format(*handcoded) in text
     assert f"with a copy ({copy[1]['value']:+.1f} %) gain no more than" in text
-    assert f"alone ({reply[1]['value']:+.1f} %), the intervals overlapping" in text and not apart(
+    assert f"alone ({reply[1]['value']:+.1f} %), the intervals overlapping" in text and not _apart(
         copy[1], reply[1]
     )
 
@@ -826,14 +825,8 @@ REPRODUCE_ROWS = ("joint", "verbal_only", "handcoded")
 
 def _doc_table(text: str, header: str) -> list[list[str]]:
     """The cells of the rows of a markdown table whose header line begins with `header`."""
-    lines = text.splitlines()
-    start = next(i for i, line in enumerate(lines) if line.startswith(header))
-    rows = []
-    for line in lines[start + 2 :]:
-        if not line.startswith("|"):
-            break
-        rows.append([cell.strip() for cell in line.strip("|").split("|")])
-    return rows
+    first = next(line for line in text.splitlines() if line.startswith(header))
+    return [[cell.strip() for cell in line.strip("|").split("|")] for line in _table_lines(text, first)[2:]]
 
 
 @pytest.mark.parametrize(("kind", "prefix"), [("tabular", "| learner |"), ("neural", "| neural learner |")])
@@ -935,11 +928,12 @@ def test_the_study_docs_say_which_ratios_hold_the_papers() -> None:
     paper = 1.27 / 1.08
     assert f"{paper:.2f}" == "1.18"
     for kind in ("tabular", "neural"):
-        intervals = {name: r["ratio_interval"][kind]["interval"] for name, r in STUDY["readings"].items()}
-        holding = {name for name, (low, high) in intervals.items() if low <= paper <= high}
+        ratios = {name: r["ratio_interval"][kind] for name, r in STUDY["readings"].items()}
+        holding = {
+            name for name, ratio in ratios.items() if ratio["interval"][0] <= paper <= ratio["interval"][1]
+        }
         assert holding == {"previous", "aware"}, kind
-        (a_low, a_high), (b_low, b_high) = intervals["previous"], intervals["aware"]
-        assert a_low <= b_high and b_low <= a_high, kind
+        assert not _apart(ratios["previous"], ratios["aware"]), kind
 
 
 def test_thirty_seeds_begin_with_the_published_ten() -> None:
@@ -961,8 +955,7 @@ def test_the_study_docs_do_not_rank_per_episode_against_default() -> None:
             STUDY["readings"][name]["gains"][learner]["vs_handcoded"] for name in ("per_episode", "default")
         ]
         assert gains[0]["value"] < gains[1]["value"], learner
-        (a_low, a_high), (b_low, b_high) = (gain["interval"] for gain in gains)
-        assert a_low <= b_high and b_low <= a_high, learner
+        assert not _apart(*gains), learner
 
 
 def test_the_study_docs_do_not_rank_the_two_tables() -> None:
@@ -976,8 +969,7 @@ def test_the_study_docs_do_not_rank_the_two_tables() -> None:
         joint, factored = (
             reading["gains"][learner]["vs_handcoded"] for learner in ("tabular_joint", "tabular_factored")
         )
-        (a_low, a_high), (b_low, b_high) = joint["interval"], factored["interval"]
-        assert a_low <= b_high and b_low <= a_high, name
+        assert not _apart(joint, factored), name
         if name in ("previous", "aware"):
             assert factored["value"] > joint["value"], name
         if name == "individual":
@@ -987,10 +979,7 @@ def test_the_study_docs_do_not_rank_the_two_tables() -> None:
 def test_the_study_docs_thirty_seeds_are_their_json() -> None:
     """The 30-seed table (each reading at 10 seeds from study.json, at 30 from study/seeds30), what the text
     draws from it, and the README's two clauses."""
-    lines = _table_lines(
-        STUDY_DOC, next(line for line in STUDY_DOC.splitlines() if line.startswith("| reading | seeds |"))
-    )
-    rows = [[cell.strip() for cell in line.strip("|").split("|")] for line in lines[2:]]
+    rows = _doc_table(STUDY_DOC, "| reading | seeds |")
     expected = []
     for name in ("response", "previous"):
         for seeds, study in ((10, STUDY), (30, SEEDS30)):
@@ -1016,30 +1005,26 @@ def test_the_study_docs_thirty_seeds_are_their_json() -> None:
         gain = study["readings"][name]["gains"][learner][vs]
         return f"{gain['value']:+.1f} % ({gain['interval'][0]:+.1f} to {gain['interval'][1]:+.1f})"
 
-    for name in ("response", "previous"):
-        low, high = thirty[name]["gains"]["tabular_joint"]["vs_handcoded"]["interval"]
-        assert low < 0.0 < high, name  # "each interval still holds zero"
-        (ten_low, ten_high), (all_low, all_high) = (
-            study["readings"][name]["gains"]["tabular_joint"]["vs_handcoded"]["interval"]
-            for study in (STUDY, SEEDS30)
-        )
-        assert all_high - all_low < ten_high - ten_low, name  # "and is narrower"
-    assert (
-        f"Under `response` the joint table's gain over hand-coded is {said('response', 'tabular_joint')}"
-        in text
-    )
-    assert f"under `previous` {said('previous', 'tabular_joint')}" in text
-    widths = {
+    intervals = {
         seeds: [
             study["readings"][name]["gains"]["tabular_joint"]["vs_handcoded"]["interval"]
             for name in ("response", "previous")
         ]
         for seeds, study in ((10, STUDY), (30, SEEDS30))
     }
+    widths = {seeds: [high - low for low, high in found] for seeds, found in intervals.items()}
+    for i, name in enumerate(("response", "previous")):
+        low, high = intervals[30][i]
+        assert low < 0.0 < high, name  # "each interval still holds zero"
+        assert widths[30][i] < widths[10][i], name  # "and is narrower"
     assert (
-        f"({widths[10][0][1] - widths[10][0][0]:.1f} and {widths[10][1][1] - widths[10][1][0]:.1f} points wide at 10 "
-        f"seeds, {widths[30][0][1] - widths[30][0][0]:.1f} and {widths[30][1][1] - widths[30][1][0]:.1f} at 30)"
+        f"Under `response` the joint table's gain over hand-coded is {said('response', 'tabular_joint')}"
         in text
+    )
+    assert f"under `previous` {said('previous', 'tabular_joint')}" in text
+    assert (
+        f"({widths[10][0]:.1f} and {widths[10][1]:.1f} points wide at 10 seeds, "
+        f"{widths[30][0]:.1f} and {widths[30][1]:.1f} at 30)" in text
     )
     assert (
         f"The factored table: {said('response', 'tabular_factored')} and {said('previous', 'tabular_factored')}"
@@ -1062,8 +1047,8 @@ def test_the_study_docs_thirty_seeds_are_their_json() -> None:
     paper = 1.27 / 1.08
     assert ratios["previous"]["interval"][0] <= paper <= ratios["previous"]["interval"][1]
     assert not ratios["response"]["interval"][0] <= paper <= ratios["response"]["interval"][1]
-    assert ratios["previous"]["interval"][1] < ratios["response"]["interval"][0]  # "do not overlap"
-    assert aware["interval"][0] <= ratios["previous"]["interval"][1]  # "overlaps aware's"
+    assert _apart(ratios["previous"], ratios["response"])  # "do not overlap"
+    assert not _apart(aware, ratios["previous"])  # "overlaps aware's"
     assert (
         f"overlaps `aware`'s at 10 seeds ({aware['value']:.2f}, {aware['interval'][0]:.2f} to {aware['interval'][1]:.2f})"
         in text

@@ -245,7 +245,8 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def imitation_chances(self, verbal: int) -> tuple[float, ...]:
         """For each gesture the robot could make with `verbal` now, the probability that it earns the +1 for
-        imitating: what an oracle that knows the user and the simulator would choose by (a reading's myopic imitation oracle)."""
+        imitating: what an oracle that knows the user and the simulator would choose by (a reading's myopic
+        imitation oracle)."""
         none = self.domain.none_gesture
         if self.imitation == "previous":
             seen = None if self.last_turn is None else self.last_turn.recognised_gesture
