@@ -117,9 +117,9 @@ class OracleGestures:
     """The myopic imitation oracle's gestures (module docstring). The learner chooses as the verbal-only one
     does (its joint action is the verbal act with no gesture, so its table is the verbal-only table); the
     executor then makes, with the chosen verbal act, the gesture `perform` names: the one the constraints
-    allow there with the highest chance of the +1 for imitating now (`env.imitation_chances`), no gesture where
-    none has a chance. The reward, imitation included, is the learner's, so it can learn which verbal acts give
-    gestures a chance."""
+    allow there with the highest chance of the +1 for imitating now (`env.imitation_chances`), no gesture
+    where none has a chance. The reward, imitation included, is the learner's, so it can learn which verbal
+    acts give gestures a chance."""
 
     name = "oracle"
 
