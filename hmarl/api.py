@@ -23,16 +23,15 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
+from hmarl.domain.baselines import allowed_under
 from hmarl.domain.conditions import State
 from hmarl.domain.spec import AllowedActions, Domain, JointAction, Subtask
 from hmarl.envs.base import PrimitiveEnv
-from hmarl.executor import Executor
 from hmarl.learners import Learner
 from hmarl.runs.config import ExperimentConfig
-from hmarl.runs.evaluation import load_run
-from hmarl.runs.factory import make_env, make_executor
+from hmarl.runs.evaluation import TrainedRun, load_run
+from hmarl.runs.factory import make_env
+from hmarl.seeding import fixed
 
 
 @dataclass(frozen=True)
@@ -56,14 +55,13 @@ class Decision:
 class Policy:
     """A trained run's greedy policy (see the module docstring). Build it with `hmarl.load`."""
 
-    def __init__(self, config: ExperimentConfig, seed: int, learner: Learner) -> None:
-        self.config = config
+    def __init__(self, run: TrainedRun) -> None:
+        self.config: ExperimentConfig = run.config
         """The run's experiment, as it was trained."""
-        self.seed = seed
-        self.learner = learner
-        self._env = make_env(config, seed=seed)
-        self._executor: Executor = make_executor(config, learner, self._env)
-        self.domain: Domain = self._env.domain
+        self.seed = run.seed
+        self.learner: Learner = run.learner
+        self.domain: Domain = run.domain
+        self._run = run
 
     @property
     def kind(self) -> str:
@@ -77,7 +75,7 @@ class Policy:
 
     def make_env(self, *, seed: int | None = None) -> PrimitiveEnv:
         """A new environment of the run's (its domain, simulator and users; by default the run's seed)."""
-        return make_env(self.config, seed=self.seed if seed is None else seed)
+        return make_env(self.config, seed=self.seed if seed is None else seed, domain=self.domain)
 
     def state(self, values: Mapping[str, str]) -> State:
         """The full state that `values` names (variable -> value); a variable left out has its initial value."""
@@ -100,7 +98,7 @@ class Policy:
         current = self.domain.subtasks[self.domain.root] if subtask is None else self._subtask(subtask)
         path = [current.name]
         while True:
-            allowed = self._executor.allowed(current, full)
+            allowed = self._allowed_here(current, full)
             if subtask is None and not allowed:
                 current = self._running(current, full)  # it waits on a child: that child decides
             else:
@@ -152,7 +150,7 @@ class Policy:
         )
 
     def _acts(self, subtask: Subtask, full: State) -> bool:
-        if self._executor.allowed(subtask, full):
+        if self._allowed_here(subtask, full):
             return True
         children = (self.domain.subtasks[child] for child in subtask.children)
         return any(not child.terminal.holds(full) and self._acts(child, full) for child in children)
@@ -164,12 +162,16 @@ class Policy:
         names = ", ".join(s.name for s in self.domain.subtasks)
         raise ValueError(f"{name!r} is not a subtask of {self.domain.name} (it has: {names})")
 
+    def _allowed_here(self, subtask: Subtask, full: State) -> AllowedActions:
+        """What the subtask may do in the state, under the run's gestures' restriction."""
+        return allowed_under(subtask, full, self._run.restriction)
+
     def _allowed(self, subtask: Subtask, full: State) -> AllowedActions:
-        return _some(subtask, self._executor.allowed(subtask, full))
+        return _some(subtask, self._allowed_here(subtask, full))
 
     def _greedy(self, subtask: Subtask, full: State, allowed: AllowedActions) -> JointAction:
-        # Ties among equal values are broken by a generator of its own, so one state gets one answer.
-        rng = np.random.default_rng(0)
+        # Ties among equal values are broken by the fixed `ties` stream, so one state gets one answer.
+        rng = fixed("ties")
         return self.learner.act(subtask, subtask.project(full), _some(subtask, allowed), rng, explore=False)
 
     def _names(self, subtask: Subtask, pair: JointAction) -> tuple[str, str]:
@@ -191,5 +193,4 @@ def _some(subtask: Subtask, allowed: AllowedActions) -> AllowedActions:
 
 def load(path: str | Path) -> Policy:
     """The greedy policy of a run directory or of one of its checkpoint files (a learner of any kind)."""
-    config, seed, learner = load_run(Path(path))
-    return Policy(config, seed, learner)
+    return Policy(load_run(Path(path)))

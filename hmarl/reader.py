@@ -99,18 +99,15 @@ def _finite_or_bounded(value: float, bound: Bound) -> bool:
     return not math.isnan(value) and bound.holds(value)
 
 
-_DECLARED: dict[type, tuple[tuple[str, Any, Bound | None], ...]] = {}
-
-
 def _declared(cls: type) -> tuple[tuple[str, Any, Bound | None], ...]:
-    """A group's fields: name, type, range (worked out once per class)."""
-    found = _DECLARED.get(cls)
+    """A group's fields: name, type, range (worked out once per class, and kept on it)."""
+    found: tuple[tuple[str, Any, Bound | None], ...] | None = cls.__dict__.get("_declared")
     if found is None:
         hints = typing.get_type_hints(cls)
-        fields = dataclasses.fields(cls)
-        found = _DECLARED[cls] = tuple(
-            (f.name, hints[f.name], f.metadata.get("bound")) for f in fields if f.init
+        found = tuple(
+            (f.name, hints[f.name], f.metadata.get("bound")) for f in dataclasses.fields(cls) if f.init
         )
+        type.__setattr__(cls, "_declared", found)
     return found
 
 

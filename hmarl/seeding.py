@@ -1,4 +1,7 @@
-"""A run's randomness: one root `SeedSequence` from the run's seed, spawned into named, independent streams.
+"""Every random generator of hmarl, from a named stream: a run's streams, and the streams that are the same in
+every run.
+
+A run's randomness is one root `SeedSequence` from the run's seed, spawned into named, independent streams:
 
     stream        what it draws                                                   used by
     user          the simulated user (its profile: preferences, ability, ...)     the dialogue environment
@@ -12,15 +15,33 @@ of a run, nor two runs' streams, start alike (a plain `default_rng(seed)` beside
 PCG64 stream twice: the numbers that made the user would make its first dialogue). Evaluation, `hmarl simulate`
 and `hmarl play` take their dialogues and choices from the streams of their own seed, and the user from the
 run's. The streams' order is fixed: a new stream is appended, so that seeded results stay as they were.
+
+The fixed streams (`fixed`) draw what must not depend on any run's seed:
+
+    stream        what it draws                                                   used by
+    bootstrap     the resamples of every paired bootstrap                         `hmarl.stats`
+    population    the users that estimate the population-fixed gestures           `hmarl.runs.restrictions`
+    ties          the choice among equal values where no run's stream is given    the API, a served game
+    order         a user study's orders of conditions (keys: its seed, and a      `hmarl.serve.order`
+                  participant's number)
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 STREAMS = ("user", "dialogues", "exploration", "weights", "replay")
+FIXED: dict[str, Callable[..., np.random.SeedSequence]] = {
+    "bootstrap": lambda: np.random.SeedSequence(0),
+    "population": lambda: np.random.SeedSequence(0, spawn_key=(1000,)),
+    "ties": lambda: np.random.SeedSequence(0),
+    "order": lambda *key: np.random.SeedSequence([*key, 0x0ADE]),
+}
+"""How each fixed stream's `SeedSequence` is made from its keys. The bootstrap's is `SeedSequence(0)`, what
+`default_rng(0)` draws from; the population's a child of it that no run's stream is."""
 
 
 @dataclass(frozen=True)
@@ -47,3 +68,16 @@ class RunSeeds:
         """A 63-bit whole number from the stream, for what takes an integer seed (gymnasium's `reset(seed=)`,
         `torch.Generator.manual_seed`)."""
         return int(self.sequence(stream, *key).generate_state(1, np.uint64)[0] >> np.uint64(1))
+
+
+def fixed_sequence(stream: str, *key: int) -> np.random.SeedSequence:
+    """A fixed stream's `SeedSequence` (see the module docstring); `key` what it is drawn for (the study's seed,
+    a participant's number), where the stream takes keys."""
+    if stream not in FIXED:
+        raise KeyError(f"no fixed stream {stream!r} (streams: {', '.join(FIXED)})")
+    return FIXED[stream](*key)
+
+
+def fixed(stream: str, *key: int) -> np.random.Generator:
+    """A new generator on a fixed stream, at its start."""
+    return np.random.default_rng(fixed_sequence(stream, *key))

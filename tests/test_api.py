@@ -14,6 +14,7 @@ import pytest
 import hmarl
 from hmarl.cli import main
 from hmarl.paths import CONFIGS, ROOT, SHIPPED_POLICY
+from hmarl.runs.evaluation import load_run
 
 
 def test_import_hmarl_loads_nothing_until_the_api_is_used() -> None:
@@ -53,7 +54,9 @@ def test_a_decision_is_the_hierarchys_greedy_choice_in_that_state(kind: str, neu
     says that the state does not tell which child is running, naming the one that is among those it could be."""
     policy = hmarl.load(SHIPPED_POLICY if kind == "tabular" else neural_run)
     assert policy.kind == kind
-    domain, executor = policy.domain, policy._executor
+    domain = policy.domain
+    trained = load_run(SHIPPED_POLICY if kind == "tabular" else neural_run)
+    executor = trained.executor(trained.env())
     agreed = descended = ambiguous = 0
     for seed in range(8):
         for step in executor.rollout(np.random.default_rng(seed), explore=False, seed=seed):

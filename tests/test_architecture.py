@@ -13,7 +13,21 @@ from hmarl.cli import COMMANDS
 from hmarl.paths import CONFIGS, ROOT
 
 LAYERS = (
-    ("base", ("errors", "files", "seeding", "random_state", "yamlio", "reader", "paths", "version")),
+    (
+        "base",
+        (
+            "errors",
+            "files",
+            "seeding",
+            "random_state",
+            "yamlio",
+            "reader",
+            "paths",
+            "version",
+            "stats",
+            "figures",
+        ),
+    ),
     ("domain", ("domain",)),
     ("simulation", ("sim",)),
     ("worlds", ("envs", "envs.base", "envs.dialogue", "envs.simulated", "envs.quiz", "envs.bound")),

@@ -10,13 +10,14 @@ import numpy as np
 import pytest
 
 from hmarl.domain.analysis import analyse, full_state
-from hmarl.domain.baselines import gesture_file, handcoded, make_restriction, population_gestures, verbal_only
+from hmarl.domain.baselines import gesture_file, handcoded, verbal_only
 from hmarl.domain.spec import Domain, JointAction, Subtask
 from hmarl.envs.quiz import QuizEnv
 from hmarl.errors import ConfigError, DomainError
 from hmarl.paths import CONFIGS
 from hmarl.runs.config import load_experiment
-from hmarl.runs.factory import make_env
+from hmarl.runs.factory import make_env, world_restriction
+from hmarl.runs.restrictions import population_gestures
 from hmarl.sim.readings import Reading
 
 MAPPING = CONFIGS / "baselines" / "quiz_handcoded_gestures.yaml"
@@ -111,8 +112,8 @@ def test_population_gestures_are_the_best_fixed_gesture_over_the_users(preferenc
     """The fair baseline's gesture per verbal act is, on users it never saw, within sampling noise of the best
     one fixed gesture; with users who share the file's convention it is the file."""
     env = QuizEnv(reading=Reading(preferences=preferences))  # type: ignore[arg-type]
-    chosen = population_gestures(env)
-    assert chosen == population_gestures(env), "a fixed stream: the same gestures every time"
+    chosen = population_gestures(env.simulator)
+    assert chosen == population_gestures(env.simulator), "a fixed stream: the same gestures every time"
     fresh = _chances(env, 1000, seed=7)
     none = env.domain.none_gesture
     for verbal, (gesture, allowed) in enumerate(zip(chosen, env.domain.gestures_with, strict=True)):
@@ -138,5 +139,4 @@ def test_population_gestures_refuse_a_copy_of_the_previous_gesture() -> None:
 
 
 def make_env_and_restriction(config: Any) -> Any:
-    env = make_env(config, seed=0)
-    return make_restriction(config, env)
+    return world_restriction(config, make_env(config, seed=0))

@@ -16,12 +16,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hmarl.domain.baselines import make_restriction
 from hmarl.domain.spec import Domain
-from hmarl.envs.quiz import QuizEnv
+from hmarl.envs.dialogue import DialogueEnv
 from hmarl.executor.turns import Turn, play_dialogue
 from hmarl.paths import CONFIGS
 from hmarl.runs.config import load_experiment
+from hmarl.runs.restrictions import make_restriction
 from hmarl.runs.training import train
 from hmarl.sim.config import Question
 from hmarl.sim.quiz import UserProfile, UserTurn
@@ -95,7 +95,7 @@ def test_the_learnt_policy_plays_table_2_with_a_user_it_understands(quiz: Domain
     config = load_experiment(CONFIGS / "experiments" / "quiz_joint_tabular.yaml")
     result = train(config, out=tmp_path / "run", episodes=10_000, seed=0)
     user = PerfectUser(quiz)
-    env = QuizEnv(simulator=user)
+    env = DialogueEnv(user)
     turns = play_dialogue(env, result.learner, seed=0, restriction=make_restriction(config, quiz))
     position = 0
     for turn in turns:

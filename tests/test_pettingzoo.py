@@ -17,7 +17,6 @@ from tensordict import TensorDictBase
 from torchrl.collectors import Collector
 from torchrl.envs.libs.pettingzoo import PettingZooWrapper
 
-from hmarl.domain.baselines import make_restriction
 from hmarl.domain.loader import load_domain
 from hmarl.envs.bound import BoundEnv
 from hmarl.envs.pettingzoo import HierarchyAEC, make_pettingzoo_env
@@ -26,6 +25,7 @@ from hmarl.envs.torchrl import HierarchyEnv
 from hmarl.paths import CONFIGS, QUIZ_GESTURE_AWARE
 from hmarl.runs.config import load_experiment
 from hmarl.runs.factory import make_env
+from hmarl.runs.restrictions import make_restriction
 
 
 @pytest.mark.parametrize("domain", ["quiz", "quiz_gesture_aware", "taxi"])

@@ -149,8 +149,8 @@ def test_learn_updates_the_table_into_a_new_run_and_leaves_the_loaded_one_alone(
     )
     assert code == 0, screen
     assert digest(small_run) == before
-    _, _, loaded = load_run(small_run)
-    _, _, learnt = load_run(saved)
+    loaded = load_run(small_run).learner
+    learnt = load_run(saved).learner
     old, new = loaded.state_dict()["subtasks"], learnt.state_dict()["subtasks"]
     assert [old[name]["q"] != new[name]["q"] for name in old].count(True) >= 3  # root and its games
     assert json.loads((saved / "run.json").read_text())["learnt_online"]["dialogues"] == 1

@@ -12,9 +12,11 @@ from typing import Any
 import numpy as np
 import pytest
 
-from hmarl.domain.baselines import POPULATION_STREAM, POPULATION_USERS, gesture_file, population_gestures
+from hmarl.domain.baselines import gesture_file
 from hmarl.envs.quiz import QuizEnv
 from hmarl.paths import ROOT
+from hmarl.runs.restrictions import POPULATION_USERS, population_gestures
+from hmarl.seeding import fixed
 from hmarl.sim.readings import Reading
 
 STUDY = json.loads((ROOT / "docs" / "study" / "study.json").read_text(encoding="utf-8"))
@@ -219,7 +221,7 @@ def test_the_study_docs_population_table_is_study_json_to_the_digit() -> None:
 def _allowed_share(env: Any) -> float:
     """The share of users' preferences that the robot may make with their verbal act, over the population
     baseline's 2,000 users."""
-    rng = np.random.default_rng(POPULATION_STREAM)
+    rng = fixed("population")
     names = [action.name for action in env.domain.verbal]
     allowed = total = 0
     for _ in range(POPULATION_USERS):
@@ -509,7 +511,7 @@ def test_the_population_gestures_are_the_file_from_conformity_0_4() -> None:
     cases += [("expressiveness", e, 80) for e in (0.6, 0.775, 0.95)]  # at the default conformity
     for key, value, agree in cases:
         env = QuizEnv(sim_settings={"users": {key: [value, value]}})
-        found = sum(a == b for a, b in zip(population_gestures(env), file, strict=True))
+        found = sum(a == b for a, b in zip(population_gestures(env.simulator), file, strict=True))
         assert found == agree, (key, value)
     assert "They agree with it on 58 acts at c = 0.2 and 32 at c = 0" in text
 

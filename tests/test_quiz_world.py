@@ -16,6 +16,7 @@ import pytest
 from hmarl.domain import dynamics
 from hmarl.domain.hierarchy import settle
 from hmarl.domain.spec import Domain
+from hmarl.envs.dialogue import DialogueEnv
 from hmarl.envs.quiz import QuizEnv
 from hmarl.executor import Executor, Step
 from hmarl.executor.turns import RandomPolicy
@@ -119,7 +120,7 @@ class Saying:
 def test_a_common_answer_moves_the_dialogue_on(
     quiz: Domain, action: str, reply: str, where: dict[str, str], variable: str, value: str
 ) -> None:
-    env = QuizEnv(simulator=Saying(quiz, [reply]))
+    env = DialogueEnv(Saying(quiz, [reply]))
     env.reset(seed=0)
     env.state = state_with(quiz, **where)
     env._history = [env._seen(env.state)]
@@ -144,7 +145,7 @@ def test_a_role_switch_continues_the_rounds_count(quiz: Domain) -> None:
 def test_the_terminal_reward_is_paid_where_the_user_is_asked_to_play_again(quiz: Domain) -> None:
     """+10 on entering the end of a round (semiplayed: the root then asks "Do you want to keep playing?"), and
     nothing more at the closing."""
-    env = QuizEnv(simulator=Saying(quiz, ["ack", "ack"]))
+    env = DialogueEnv(Saying(quiz, ["ack", "ack"]))
     env.reset(seed=0)
     env.state = state_with(quiz, QuizGame="playing", ExpressedScore="yes", Rounds="r0", MaxQuestions="yes")
     env._history = [env._seen(env.state)]
@@ -163,7 +164,7 @@ def test_a_switch_happy_user_cannot_make_a_game_endless(quiz: Domain, quiz_sim: 
     config = SimConfig(
         **{**quiz_sim.__dict__, "initiatives": {"switch_role": (0.6, 0.6), "stop": (0.0, 0.0)}}
     )
-    env = QuizEnv(simulator=QuizUserSimulator(config))
+    env = DialogueEnv(QuizUserSimulator(config))
     executor = Executor(env, RandomPolicy(), max_steps=400)
     rng = np.random.default_rng(3)
     asked = quiz.variable("Asked")

@@ -9,7 +9,6 @@ from typing import Any
 import numpy as np
 import pytest
 
-from hmarl.domain.baselines import OracleGestures, make_restriction
 from hmarl.domain.spec import Domain
 from hmarl.envs.quiz import QuizEnv
 from hmarl.envs.simulated import SimulatedEnv
@@ -20,6 +19,7 @@ from hmarl.learners import TabularConfig, TabularLearner
 from hmarl.paths import CONFIGS, ROOT
 from hmarl.runs.config import load_experiment
 from hmarl.runs.factory import make_env, make_executor
+from hmarl.runs.restrictions import OracleGestures, make_restriction
 from hmarl.sim.config import SimConfig
 from hmarl.sim.quiz import QuizUserSimulator
 from hmarl.sim.readings import READINGS, Reading
@@ -199,7 +199,7 @@ def test_the_oracle_takes_the_likeliest_allowed_gesture(imitation: str) -> None:
         env2,
         TabularLearner(env2.domain, TabularConfig(epsilon=0.3)),
         max_steps=200,
-        restriction=make_restriction(handcoded, env2),
+        restriction=make_restriction(handcoded, env2.domain, env2),
     )
     rng = np.random.default_rng(5)
     others = []

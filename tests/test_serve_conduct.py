@@ -214,7 +214,7 @@ def test_a_restarted_online_learner_equals_one_never_stopped(tmp_path: Path, eve
     assert (run / "config.yaml").is_file() and (run / "run.json").is_file()
     from hmarl.runs.evaluation import load_run
 
-    _, _, loaded = load_run(run)  # hmarl evaluate and play read it as a run: the learner as it ended
+    loaded = load_run(run).learner  # hmarl evaluate and play read it as a run: the learner as it ended
     assert loaded.state_dict() == stopped.online["online"].robot.learner.state_dict()
 
 

@@ -55,7 +55,9 @@ def test_the_analysis_holds_to_hand_computed_numbers_and_leaves_out_whom_it_says
     b = np.array([ratings[p]["b"] for p in kept], dtype=float)
     c = np.array([ratings[p]["c"] for p in kept], dtype=float)
     shown = found["conditions"]["a"]["ratings"]["performance"]
-    half = stats.t.ppf(0.975, 3) * a.std(ddof=1) / 2.0
+    half = (
+        3.182 * a.std(ddof=1) / 2.0
+    )  # Student's t at 3 degrees of freedom, as tables print it (hmarl.stats)
     assert shown["mean"] == pytest.approx(4.5) and shown["interval"] == pytest.approx(
         [4.5 - half, 4.5 + half]
     )

@@ -87,6 +87,6 @@ def test_a_run_keeps_its_sim_settings_for_evaluation_and_resume(tmp_path: Path) 
         ]
     )
     assert code == 0
-    config, _, _ = load_run(out)
+    config = load_run(out).config
     assert config.env.sim_settings == {"users": {"conformity": [1, 1]}}
     assert main(["evaluate", str(out), "--episodes", "3"]) == 0

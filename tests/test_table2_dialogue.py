@@ -12,7 +12,7 @@ import numpy as np
 
 from hmarl.domain.conditions import State
 from hmarl.domain.spec import AllowedActions, Domain, JointAction, Subtask
-from hmarl.envs.quiz import QuizEnv
+from hmarl.envs.dialogue import DialogueEnv
 from hmarl.executor import Executor, Step
 from hmarl.executor.contract import SubtaskTransition
 from hmarl.sim.config import Question
@@ -105,7 +105,7 @@ def test_table_2_dialogue_end_to_end(quiz: Domain) -> None:
     replies = [
         (act, gesture) for _, _, _, act, gesture, _ in TABLE_2 if act is not None and gesture is not None
     ]
-    env = QuizEnv(simulator=ScriptedUser(quiz, replies))
+    env = DialogueEnv(ScriptedUser(quiz, replies))
     robot = ScriptedRobot(quiz, [(subtask, choice, gesture) for subtask, choice, gesture, *_ in TABLE_2])
     steps: list[Step] = []
     stats = Executor(env, robot).run_episode(
@@ -129,7 +129,7 @@ def test_table_2_dialogue_end_to_end(quiz: Domain) -> None:
 
 
 def test_repeating_a_state_costs_ten(quiz: Domain) -> None:
-    env = QuizEnv(simulator=ScriptedUser(quiz, [("ack", "None")] * 4))
+    env = DialogueEnv(ScriptedUser(quiz, [("ack", "None")] * 4))
     env.reset(seed=0)
     greeting, again = (
         quiz.verbal_index("Salutation(Greeting)"),

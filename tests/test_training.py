@@ -69,7 +69,8 @@ def test_episodes_csv_has_a_row_per_episode_with_the_reward_parts(runs: dict[str
 
 
 def test_saved_tables_load_back_and_act_the_same(runs: dict[str, Path]) -> None:
-    config, seed, loaded = load_run(runs["a"])
+    trained = load_run(runs["a"])
+    config, seed, loaded = trained.config, trained.seed, trained.learner
     assert seed == 3 and config.name == "quiz_joint_tabular"
     saved = json.loads((runs["a"] / "qtables.json").read_text())
     assert saved.pop("run") == {"domain": "quiz", "kind": "tabular", "nonverbal": "joint", "handcoded": None}

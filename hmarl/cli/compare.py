@@ -38,7 +38,7 @@ def add(commands: Commands) -> None:
         "--episodes", type=int, metavar="N", help="episodes per run (default: the first file's)"
     )
     compare.add_argument(
-        "--window", type=int, metavar="N", default=1000, help="final episodes averaged per run"
+        "--window", type=int, metavar="N", help="final episodes averaged per run (default: section 4's 1000)"
     )
     compare.add_argument(
         "--workers", type=int, metavar="W", default=min(2, os.cpu_count() or 1), help="processes"
@@ -57,10 +57,10 @@ def add(commands: Commands) -> None:
 def run(args: argparse.Namespace) -> int:
     from hmarl.errors import ConfigError, Stopped
     from hmarl.experiments import compare
-    from hmarl.experiments.stats import gain
     from hmarl.paths import experiment
     from hmarl.runs import directory
     from hmarl.runs.config import load_experiment
+    from hmarl.stats import WINDOW, gain
 
     at_least(args.seeds, 1, "--seeds")
     at_least(args.episodes, 1, "--episodes")
@@ -83,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
         seeds, episodes, window = (
             list(range(args.seeds)),
             args.episodes or configs[0].train.episodes,
-            args.window,
+            args.window or WINDOW,
         )
         # Checked before a default directory is made for it, so that a refused comparison leaves none.
         compare.plan(configs, seeds=seeds, episodes=episodes, window=window, workers=args.workers)

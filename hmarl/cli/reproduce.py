@@ -55,9 +55,9 @@ def add(commands: Commands) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from hmarl.errors import Stopped
-    from hmarl.experiments.plan import plain
     from hmarl.experiments.reproduce import ReproducePlan, read_plan, reproduce, runs_of
     from hmarl.runs import directory
+    from hmarl.runs.plan_file import plain
 
     at_least(args.workers, 1, "--workers")
     ray = ray_engine(args)

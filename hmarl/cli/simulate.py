@@ -52,6 +52,7 @@ def run(args: argparse.Namespace) -> int:
     from hmarl.executor.contract import Policy
     from hmarl.executor.turns import RandomPolicy, play_dialogue, render
     from hmarl.seeding import RunSeeds
+    from hmarl.sim.config import load_sim_config
 
     at_least(args.seed, 0, "--seed")
     at_least(args.max_steps, 1, "--max-steps")
@@ -59,16 +60,13 @@ def run(args: argparse.Namespace) -> int:
     policy: Policy
     restriction: Restriction | None = None
     if args.policy:
-        from hmarl.domain.baselines import make_restriction
         from hmarl.runs.evaluation import load_run
-        from hmarl.runs.factory import make_env
 
-        config, seed, policy = load_run(Path(args.policy))
-        made = make_env(config, seed=seed)
+        trained = load_run(Path(args.policy))
+        made = trained.env()
         if not isinstance(made, DialogueEnv):
             raise ConfigError(args.policy, "env.domain", not_a_dialogue(made.domain))
-        env = made
-        restriction = make_restriction(config, env)
+        env, policy, restriction = made, trained.learner, trained.restriction
         heading = f"the greedy policy of {args.policy}, with that run's user"
     else:
         domain_file = QUIZ_DOMAIN if args.domain is None else Path(args.domain)
@@ -77,9 +75,8 @@ def run(args: argparse.Namespace) -> int:
             raise ConfigError(str(domain_file), "environment", not_a_dialogue(domain))
         if args.domain is not None and args.sim is None:
             raise ConfigError("command line", "--sim", f"missing: name the simulator file of {args.domain}")
-        env = SimulatedEnv(
-            domain=domain_file, sim=args.sim or QUIZ_USERS, user_seed=RunSeeds(args.seed).sequence("user")
-        )
+        sim = load_sim_config(args.sim or QUIZ_USERS, domain=domain)
+        env = SimulatedEnv(domain, sim, user_seed=RunSeeds(args.seed).sequence("user"))
         policy = RandomPolicy()
         heading = "the robot picks allowed joint actions at random"
     print(f"A simulated dialogue (seed {args.seed}); {heading}.")

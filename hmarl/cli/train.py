@@ -70,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
     from hmarl.paths import experiment
     from hmarl.runs.config import load_experiment, parse_override
     from hmarl.runs.directory import default_directory, read_run_info, stamped
-    from hmarl.runs.training import is_group, resume, resume_seeds, train, train_seeds
+    from hmarl.runs.training import Hooks, Run, is_group, resume_seeds, train, train_runs, train_seeds
 
     at_least(
         args.episodes, 1, "--episodes"
@@ -85,12 +85,19 @@ def run(args: argparse.Namespace) -> int:
             )
         out = Path(args.resume)
         if is_group(out):
-            return _report_group(out, resume_seeds, out=out, episodes=args.episodes, started=started)
+            return _report_group(
+                out, lambda hooks: resume_seeds(out, episodes=args.episodes, hooks=hooks), started
+            )
         with Progress(f"train --resume {out.name}", total=args.episodes or 0) as progress:
-            result = resume(
-                out, episodes=args.episodes, last_intact=args.last_intact, on_start=progress.start,
-                on_episode=progress.episode,
-            )  # fmt: skip
+            hooks = Hooks(on_start=progress.start, on_episode=progress.episode)
+            (result,) = train_runs(
+                None,
+                [Run(out)],
+                start="resume",
+                episodes=args.episodes,
+                last_intact=args.last_intact,
+                hooks=hooks,
+            )
         name = read_run_info(out)[0].name  # the experiment's, as a new run's summary says
     else:
         if args.last_intact:
@@ -109,7 +116,9 @@ def run(args: argparse.Namespace) -> int:
             seeds = parse_seeds(args.seeds)
             out = Path(args.out or stamped(f"{config.name}__{config.agent.kind}__seeds-{args.seeds}"))
             return _report_group(
-                out, train_seeds, config, seeds=seeds, out=out, replace=args.force, started=started
+                out,
+                lambda hooks: train_seeds(config, seeds=seeds, out=out, replace=args.force, hooks=hooks),
+                started,
             )
         out = (
             Path(args.out)
@@ -117,22 +126,9 @@ def run(args: argparse.Namespace) -> int:
             else default_directory(config.name, config.agent.kind, config.train.seed)
         )
         with Progress(f"train {config.name}", total=config.train.episodes) as progress:
-            result = train(config, out=out, replace=args.force, on_episode=progress.episode)
+            result = train(config, out=out, replace=args.force, hooks=Hooks(on_episode=progress.episode))
         name = config.name
-    seconds = time.perf_counter() - started
-    window = min(1000, result.episodes)
-    if result.stopped:
-        print(
-            f"{name}: stopped after {result.episodes} episodes ({seconds:.1f} s); a checkpoint is in {out}/checkpoints"
-        )
-        print(f"resume with: hmarl train --resume {out}")
-        return 130
-    print(
-        f"{name}: {result.episodes} episodes in {seconds:.1f} s, mean reward over the last {window}: "
-        f"{result.mean_last(window):.2f}"
-    )
-    print(f"run written to {out} (tensorboard --logdir {out})")
-    return 0
+    return _report(name, out, [result], time.perf_counter() - started)
 
 
 def parse_seeds(spec: str) -> list[int]:
@@ -149,10 +145,10 @@ def parse_seeds(spec: str) -> list[int]:
     return seeds
 
 
-def _report_group(
-    directory: Path, run: Callable[..., Any], *given: Any, started: float, **settings: Any
-) -> int:
+def _report_group(directory: Path, train: Callable[[Any], list[Any]], started: float) -> int:
     """Train or resume a group of seeds with one progress display, and report each seed's run."""
+    from hmarl.runs.training import Hooks
+
     with Progress(f"train {directory.name}", total=0) as progress:
         totals: list[int] = []
 
@@ -160,20 +156,34 @@ def _report_group(
             totals.append(total - done)
             progress.start(0, sum(totals))
 
-        results = run(
-            *given, on_start=on_start, on_episode=lambda done, stats: progress.advance(1), **settings
-        )
-    seconds = time.perf_counter() - started
+        results = train(Hooks(on_start=on_start, on_episode=lambda done, stats: progress.advance(1)))
+    return _report(directory.name, directory, results, time.perf_counter() - started)
+
+
+def _report(name: str, out: Path, results: list[Any], seconds: float) -> int:
+    """What a run, or each seed of a group, came to: its mean reward over the paper's last episodes, or where it
+    stopped and how to go on."""
+    from hmarl.runs.training import is_group
+    from hmarl.stats import WINDOW
+
+    group = len(results) > 1 or is_group(out)
     if any(result.stopped for result in results):
-        print(f"{directory.name}: stopped after {seconds:.1f} s; every seed has a checkpoint")
-        print(f"resume with: hmarl train --resume {directory}")
+        where = "every seed has a checkpoint" if group else f"a checkpoint is in {out}/checkpoints"
+        done = "" if group else f"{results[0].episodes} episodes ("
+        print(f"{name}: stopped after {done}{seconds:.1f} s{'' if group else ')'}; {where}")
+        print(f"resume with: hmarl train --resume {out}")
         return 130
     for result in results:
-        window = min(1000, result.episodes)
+        window = min(WINDOW, result.episodes)
+        mean = f"mean reward over the last {window}: {result.mean_last(window):.2f}"
+        if group:
+            print(f"  {result.out.name}: {result.episodes} episodes, {mean}")
+        else:
+            print(f"{name}: {result.episodes} episodes in {seconds:.1f} s, {mean}")
+    if group:
         print(
-            f"  {result.out.name}: {result.episodes} episodes, mean reward over the last {window}: {result.mean_last(window):.2f}"
+            f"{len(results)} seeds in {seconds:.1f} s, in one process; runs written to {out} (tensorboard --logdir {out})"
         )
-    print(
-        f"{len(results)} seeds in {seconds:.1f} s, in one process; runs written to {directory} (tensorboard --logdir {directory})"
-    )
+    else:
+        print(f"run written to {out} (tensorboard --logdir {out})")
     return 0

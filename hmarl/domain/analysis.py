@@ -20,54 +20,13 @@ import itertools
 import math
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass, field
 
 from hmarl.domain import dynamics
 from hmarl.domain.binding import BoundModel
 from hmarl.domain.conditions import Condition, State
 from hmarl.domain.hierarchy import Stack, settle
-from hmarl.domain.spec import Domain, Effect
+from hmarl.domain.spec import Domain, DomainStats, Effect
 from hmarl.errors import DomainError
-
-
-@dataclass(frozen=True)
-class DomainStats:
-    variables: int
-    verbal_actions: int
-    nonverbal_actions: int
-    subtasks: int
-    propositional_states: int
-    propositional_state_actions: int
-    reachable_states: int
-    constrained_states: int
-    constrained_state_actions: int
-    per_subtask: dict[str, tuple[int, int]]
-    """Subtask label -> (reachable projected states, allowed state-action pairs in them)."""
-    states: dict[str, frozenset[State]] = field(default_factory=dict, compare=False)
-    """Subtask name -> the projected states in which it is in control (one per group of equivalent confidences)."""
-    stacked: dict[str, frozenset[State]] = field(default_factory=dict, compare=False)
-    """Subtask name -> the projected states in which it is on the call stack, in control or running a child."""
-
-    def as_json(self) -> dict[str, object]:
-        return {
-            "variables": self.variables,
-            "verbal_actions": self.verbal_actions,
-            "nonverbal_actions": self.nonverbal_actions,
-            "subtasks": self.subtasks,
-            "propositional_state_actions": self.propositional_state_actions,
-            "constrained_state_actions": self.constrained_state_actions,
-            "propositional_states": self.propositional_states,
-            "reachable_states": self.reachable_states,
-            "constrained_states": self.constrained_states,
-            "per_subtask": {
-                name: {"states": states, "state_actions": pairs}
-                for name, (states, pairs) in self.per_subtask.items()
-            },
-        }
-
-
-_CACHE: dict[int, tuple[Domain, DomainStats]] = {}
-"""Results by domain object; the object is kept beside them, so that a reused id cannot hit."""
 
 
 def exchange_outcomes(
@@ -147,11 +106,6 @@ def _conditions(domain: Domain) -> Iterator[Condition]:
     yield from (event.entering for event in domain.reward.events)
 
 
-def remember(domain: Domain, stats: DomainStats) -> None:
-    """Take `stats` as the search's result for `domain` (from the on-disk cache of a search of the same file)."""
-    _CACHE[id(domain)] = (domain, stats)
-
-
 PRODUCT_LIMIT = 10**6
 """The most projected states `indexed_states` enumerates per subtask for a domain the search cannot explore."""
 
@@ -171,9 +125,8 @@ PROGRESS_EVERY = 10_000
 def analyse(domain: Domain, *, progress: Callable[[int, int], None] | None = None) -> DomainStats:
     """Search the reachable states, raise `DomainError` on what the constraints get wrong, and count;
     `progress(visited, waiting)` is told how far the search is every `PROGRESS_EVERY` states."""
-    cached = _CACHE.get(id(domain))
-    if cached is not None and cached[0] is domain:
-        return cached[1]
+    if domain.searched is not None:
+        return domain.searched
     if not explorable(domain):
         raise DomainError(
             domain.file,
@@ -283,7 +236,7 @@ def analyse(domain: Domain, *, progress: Callable[[int, int], None] | None = Non
         states={s.name: frozenset(projected[s.index]) for s in domain.subtasks},
         stacked={s.name: frozenset(projected[s.index] | stacked[s.index]) for s in domain.subtasks},
     )
-    _CACHE[id(domain)] = (domain, stats)
+    domain.keep_search(stats)
     return stats
 
 

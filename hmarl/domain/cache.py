@@ -13,10 +13,9 @@ import contextlib
 import hashlib
 import json
 import os
-from functools import cache
 from pathlib import Path
 
-from hmarl.domain.analysis import DomainStats
+from hmarl.domain.spec import DomainStats
 from hmarl.files import write_text_atomic
 
 _FORMAT = 1
@@ -30,7 +29,6 @@ def directory() -> Path:
     return Path(base) / "hmarl"
 
 
-@cache
 def _code_digest() -> str:
     """A digest of the domain package's sources: the search's results change only with them."""
     digest = hashlib.sha256()

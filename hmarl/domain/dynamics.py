@@ -15,7 +15,6 @@ these functions, so what can happen and what does happen cannot disagree.
 from __future__ import annotations
 
 from bisect import bisect_left
-from itertools import pairwise
 
 from hmarl.domain.conditions import State
 from hmarl.domain.spec import Domain, Effect
@@ -29,24 +28,9 @@ def after_action(domain: Domain, state: State, verbal: int) -> State:
     return domain.verbal[verbal].effect.apply(state)
 
 
-_MIDPOINTS: dict[int, tuple[Domain, tuple[float, ...]]] = {}
-"""By domain object, the midpoints between its confidence values (the domain is kept, so an id cannot be reused)."""
-
-
-def _midpoints(domain: Domain) -> tuple[float, ...]:
-    cached = _MIDPOINTS.get(id(domain))
-    if cached is not None and cached[0] is domain:
-        return cached[1]
-    index = domain.confidence_variable
-    levels = [] if index is None else [float(v) for v in domain.variables[index].values[1:]]
-    midpoints = tuple((a + b) / 2 for a, b in pairwise(levels))
-    _MIDPOINTS[id(domain)] = (domain, midpoints)
-    return midpoints
-
-
 def confidence_level(domain: Domain, score: float) -> int:
     """The confidence variable's value index nearest to a recognition score (its lowest for anything below)."""
-    return bisect_left(_midpoints(domain), score) + 1
+    return bisect_left(domain.confidence_midpoints, score) + 1
 
 
 def understood(domain: Domain, state: State, verbal: int, act: str | None, level: int | None) -> State:

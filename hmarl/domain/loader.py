@@ -142,12 +142,11 @@ def load_domain(path: str | Path, *, analyse: bool = True) -> Domain:
     if analyse and _explorable(domain):  # a domain whose dynamics are code has nothing to check it against
         from hmarl.domain import cache
         from hmarl.domain.analysis import analyse as run_analysis
-        from hmarl.domain.analysis import remember
 
         content = b"\0".join(Path(source).read_bytes() for source in sources)
         stats = cache.load(content)
         if stats is not None:
-            remember(domain, stats)
+            domain.keep_search(stats)
         else:
             cache.store(content, run_analysis(domain))
     if key is not None:

@@ -14,6 +14,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from functools import cached_property
+from itertools import pairwise
 from operator import itemgetter
 
 import numpy as np
@@ -277,6 +278,44 @@ class EnvironmentBinding:
 
 
 @dataclass(frozen=True)
+class DomainStats:
+    """What the reachability search of a domain found and counted (`hmarl.domain.analysis.analyse`)."""
+
+    variables: int
+    verbal_actions: int
+    nonverbal_actions: int
+    subtasks: int
+    propositional_states: int
+    propositional_state_actions: int
+    reachable_states: int
+    constrained_states: int
+    constrained_state_actions: int
+    per_subtask: dict[str, tuple[int, int]]
+    """Subtask label -> (reachable projected states, allowed state-action pairs in them)."""
+    states: dict[str, frozenset[State]] = field(default_factory=dict, compare=False)
+    """Subtask name -> the projected states in which it is in control (one per group of equivalent confidences)."""
+    stacked: dict[str, frozenset[State]] = field(default_factory=dict, compare=False)
+    """Subtask name -> the projected states in which it is on the call stack, in control or running a child."""
+
+    def as_json(self) -> dict[str, object]:
+        return {
+            "variables": self.variables,
+            "verbal_actions": self.verbal_actions,
+            "nonverbal_actions": self.nonverbal_actions,
+            "subtasks": self.subtasks,
+            "propositional_state_actions": self.propositional_state_actions,
+            "constrained_state_actions": self.constrained_state_actions,
+            "propositional_states": self.propositional_states,
+            "reachable_states": self.reachable_states,
+            "constrained_states": self.constrained_states,
+            "per_subtask": {
+                name: {"states": states, "state_actions": pairs}
+                for name, (states, pairs) in self.per_subtask.items()
+            },
+        }
+
+
+@dataclass(frozen=True)
 class Domain:
     name: str
     file: str
@@ -296,9 +335,16 @@ class Domain:
     environment: EnvironmentBinding | None = None
     gesture_variable: int | None = None
     """The variable that holds the user's last recognised gesture (`seen_gesture`), if the domain has one."""
+    searched: DomainStats | None = field(default=None, compare=False, repr=False)
+    """What the reachability search found, once it has searched (`hmarl.domain.analysis.analyse`)."""
     _on_stack: dict[tuple[int, ...], tuple[tuple[int, Transition], ...]] = field(
         default_factory=dict, compare=False, repr=False
     )
+
+    def keep_search(self, stats: DomainStats) -> None:
+        """Keep what the reachability search found with the domain it describes, so that it is not searched
+        again (the search, or the on-disk cache of a search of the same file, `hmarl.domain.cache`)."""
+        object.__setattr__(self, "searched", stats)
 
     def transitions_on(self, stack: tuple[int, ...]) -> tuple[tuple[int, Transition], ...]:
         """The model transitions (numbered in the file's order) that a subtask on `stack` can trigger."""
@@ -339,6 +385,14 @@ class Domain:
             if action.name == name:
                 return index
         raise KeyError(name)
+
+    @cached_property
+    def confidence_midpoints(self) -> tuple[float, ...]:
+        """The midpoints between the confidence variable's values, past its first (`null`): a recognition score
+        is recorded as the value nearest to it (`hmarl.domain.dynamics.confidence_level`)."""
+        index = self.confidence_variable
+        levels = [] if index is None else [float(v) for v in self.variables[index].values[1:]]
+        return tuple((a + b) / 2 for a, b in pairwise(levels))
 
     @cached_property
     def gestures_with(self) -> tuple[tuple[int, ...], ...]:

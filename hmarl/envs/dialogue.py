@@ -20,7 +20,6 @@ draws a new question from its bank when one is started) and say what it is about
 from __future__ import annotations
 
 from collections import namedtuple
-from functools import cache
 from typing import Any, NamedTuple, Protocol
 
 import gymnasium as gym
@@ -49,7 +48,6 @@ class RewardComponents(NamedTuple):
         return self.correct_answer + self.terminal + self.repeated_state + self.imitation
 
 
-@cache
 def components_type(names: tuple[str, ...]) -> type[Any]:
     """The named tuple of a domain's reward parts (`RewardSpec.components`), with their `total`: the Quiz's is
     `RewardComponents`."""

@@ -9,12 +9,13 @@ terminations move control through the executor's own stepper (`hmarl.domain.hier
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 
-from hmarl.domain.baselines import Restriction
+from hmarl.domain.baselines import Restriction, allowed_under
 from hmarl.domain.conditions import State
 from hmarl.domain.hierarchy import Stack, executable, settle
-from hmarl.domain.spec import AllowedActions, Subtask
 from hmarl.envs.base import PrimitiveEnv
 
 
@@ -66,17 +67,15 @@ class FlatHierarchy:
         key = (stack, state)
         entry = self._entries.get(key)
         if entry is None:
-            pairs = executable(self.domain, stack, state, self._allowed)
+            pairs = executable(
+                self.domain, stack, state, partial(allowed_under, restriction=self.restriction)
+            )
             reach = {verbal * self.gestures + gesture: taker for (verbal, gesture), taker in pairs.items()}
             mask = np.zeros(self.actions, dtype=bool)
             mask[list(reach)] = True
             mask.flags.writeable = False
             entry = self._entries[key] = (reach, mask)
         return entry
-
-    def _allowed(self, subtask: Subtask, state: State) -> AllowedActions:
-        allowed = subtask.allowed_actions(state)
-        return allowed if self.restriction is None else self.restriction.restrict_actions(subtask, allowed)
 
     def step(self, action: int) -> tuple[float, bool, bool]:
         """Take the joint action `action` now: its reward, and whether the episode terminated or was

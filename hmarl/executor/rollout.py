@@ -31,7 +31,7 @@ from typing import Any, NamedTuple, cast
 
 import numpy as np
 
-from hmarl.domain.baselines import Restriction
+from hmarl.domain.baselines import Restriction, allowed_under
 from hmarl.domain.conditions import State
 from hmarl.domain.hierarchy import Completion, ControlChange, Frame, Stack, accumulate, advance, descend
 from hmarl.domain.spec import AllowedActions, JointAction, Subtask
@@ -157,8 +157,7 @@ class Executor:
 
     def allowed(self, subtask: Subtask, state: State) -> AllowedActions:
         """What the subtask may do in the full state `state` (under the baseline's restriction, if any)."""
-        allowed = subtask.allowed_actions(state)
-        return allowed if self.restriction is None else self.restriction.restrict_actions(subtask, allowed)
+        return allowed_under(subtask, state, self.restriction)
 
     def _view(self, subtask: Subtask, full: State) -> tuple[State, AllowedActions]:
         """A subtask's projected state and allowed joint actions, remembered for the last (subtask, state):

@@ -1,7 +1,7 @@
 """Ray as the engine: an experiment's jobs as Ray tasks, on a laptop or a cluster.
 
 Each job (one configuration, a group of its seeds, their run directories) is one Ray task of one CPU, trained by
-`hmarl.runs.training.continue_together`: a first attempt starts its runs, and an attempt that Ray retries after a worker
+`hmarl.runs.training.train_runs` as they stand: a first attempt starts its runs, and an attempt that Ray retries after a worker
 or a node was lost continues each run from its last checkpoint with the exact resume, so the runs end byte for
 byte as they would have uninterrupted.
 
@@ -306,7 +306,7 @@ def _task(job: Job, number: int, hub: Any, where: dict[str, Any]) -> list[bool]:
     """One attempt at one job, on whichever node Ray chose."""
     import ray
 
-    from hmarl.runs.training import continue_together
+    from hmarl.runs.training import Hooks, Run, train_runs
 
     out, homes = Path(where["out"]), [Path(run) for run in job.runs]
     token = out / _TOKEN
@@ -329,13 +329,17 @@ def _task(job: Job, number: int, hub: Any, where: dict[str, Any]) -> list[bool]:
     try:
         done = sum(checkpoints.latest_episode(run) or 0 for run in runs_here if run.is_dir())
         reporter = _Reporter(ray, hub, number, done)
-        stopped = continue_together(
-            job.config, seeds=job.seeds, runs=runs_here, episodes=job.episodes, on_episode=reporter.episode,
-            should_stop=reporter.asked, on_checkpoint=None if mirror is None else mirror.sync, homes=homes,
-            lock_wait=_LOCK_WAIT,
-        )  # fmt: skip
+        hooks = Hooks(
+            on_episode=reporter.episode,
+            should_stop=reporter.asked,
+            on_checkpoint=None if mirror is None else mirror.sync,
+        )
+        runs = [Run(here, seed, home) for here, seed, home in zip(runs_here, job.seeds, homes, strict=True)]
+        trained = train_runs(
+            job.config, runs, start="as_it_stands", episodes=job.episodes, hooks=hooks, lock_wait=_LOCK_WAIT
+        )
         reporter.close()
-        return stopped
+        return [result.stopped for result in trained]
     finally:
         if mirror is not None:
             mirror.close()

@@ -18,12 +18,14 @@ from hmarl.errors import ConfigError
 from hmarl.experiments import engine
 from hmarl.experiments.cluster import RayEngine
 from hmarl.experiments.engine import Advance
-from hmarl.experiments.plan import Plan, PlanFile
-from hmarl.experiments.stats import ci95, final_means
+from hmarl.experiments.plan import Plan
+from hmarl.experiments.summary import final_means
 from hmarl.files import write_json_atomic
 from hmarl.reader import Settings, setting
 from hmarl.runs.config import ExperimentConfig
 from hmarl.runs.directory import run_label
+from hmarl.runs.plan_file import PlanFile
+from hmarl.stats import WINDOW, ci95
 
 
 @dataclass(frozen=True)
@@ -33,7 +35,7 @@ class ComparePlan(Settings):
     seeds: tuple[int, ...] = setting((0, 1, 2, 3, 4), low=0)
     """The seeds of every experiment."""
     episodes: int = setting(10_000, low=1)
-    window: int = setting(1000, low=1)
+    window: int = setting(WINDOW, low=1)
     """The final episodes averaged per run."""
 
 
@@ -65,7 +67,7 @@ def compare(
     seeds: Sequence[int],
     episodes: int,
     out: Path,
-    window: int = 1000,
+    window: int = WINDOW,
     workers: int = 2,
     progress: Advance | None = None,
     ray: RayEngine | None = None,

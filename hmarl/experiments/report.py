@@ -1,27 +1,8 @@
-"""What the experiments' reports share: a figure saved whole or not at all, and a gain as the tables write it."""
+"""What the experiments' reports share: a gain as the tables write it."""
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
-
-
-def pyplot() -> Any:
-    """matplotlib's pyplot on the Agg backend (files only: no screen is needed), imported when a figure is made."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def save_figure(figure: Any, path: Path) -> None:
-    """Write a matplotlib figure to `path` through a temporary file, then close it."""
-    temporary = path.with_name(f".{path.name}.tmp.png")
-    figure.savefig(temporary)
-    pyplot().close(figure)
-    temporary.replace(path)
 
 
 def gain_text(gain: dict[str, Any] | None) -> str:

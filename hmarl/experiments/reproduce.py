@@ -21,7 +21,6 @@ six curves.
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -34,14 +33,16 @@ from hmarl.errors import ConfigError
 from hmarl.experiments import engine
 from hmarl.experiments.cluster import RayEngine
 from hmarl.experiments.engine import Advance
-from hmarl.experiments.plan import Plan, PlanFile
-from hmarl.experiments.report import pyplot, save_figure
-from hmarl.experiments.stats import WINDOW, Curves, final_means, learner_summary, paired_gain
+from hmarl.experiments.plan import Plan
+from hmarl.experiments.summary import Curves, final_means, learner_summary
+from hmarl.figures import pyplot, save_figure
 from hmarl.files import write_json_atomic, write_text_atomic
 from hmarl.paths import CONFIGS
 from hmarl.reader import Settings, setting
 from hmarl.runs.config import ExperimentConfig, load_experiment
 from hmarl.runs.directory import run_label
+from hmarl.runs.plan_file import PlanFile
+from hmarl.stats import WINDOW, ci95_columns, paired_gain
 
 Kind = Literal["tabular", "neural", "both"]
 FAMILIES = {
@@ -257,7 +258,7 @@ def _figure(
             style = {**_STYLE[name], **(_NEURAL_STYLE if both and kind == "neural" else {})}
             label = f"{kind}: {style['label']}" if both else style["label"]
             if len(runs) > 1:
-                spread = 1.96 * smoothed.std(axis=0, ddof=1) / math.sqrt(len(runs))
+                spread = ci95_columns(smoothed)
                 axes.fill_between(
                     x, mean - spread, mean + spread, color=style["color"], alpha=0.18, linewidth=0
                 )

@@ -3,7 +3,7 @@
 Every named reading of `hmarl.sim.readings.READINGS` is run with every learner of `LEARNERS`, K seeds each, the same
 seeds (so the same users) across learners and readings. Each run is an ordinary run directory,
 `DIR/runs/{reading}__{learner}__{seed}`, and a study killed at any point continues with `--resume DIR`: finished
-runs are kept, the others continue from their last checkpoint (`hmarl.runs.training.continue_together`), and the
+runs are kept, the others continue from their last checkpoint (`hmarl.runs.training.train_runs`), and the
 result equals the uninterrupted study's. From the runs' episodes.csv files it writes:
 
 - `study.json` and `study.md`: per reading and learner the mean reward over the last 1000 episodes with a 95 %
@@ -40,17 +40,19 @@ from hmarl.errors import ConfigError, DomainError, combine
 from hmarl.experiments import engine
 from hmarl.experiments.cluster import RayEngine
 from hmarl.experiments.engine import Advance
-from hmarl.experiments.plan import Plan, PlanFile, plain
+from hmarl.experiments.plan import Plan
 from hmarl.experiments.reproduce import PAPER
 from hmarl.experiments.roster import CEILING, LEARNERS, PAPER_RATIO
-from hmarl.experiments.stats import WINDOW, Curves, imitation_rate, learner_summary
 from hmarl.experiments.study_report import write
 from hmarl.experiments.study_results import compared, trajectory
+from hmarl.experiments.summary import Curves, imitation_rate, learner_summary
 from hmarl.files import write_json_atomic
 from hmarl.paths import CONFIGS
 from hmarl.reader import Settings, setting
 from hmarl.runs.config import ExperimentConfig, load_experiment, parse_override
+from hmarl.runs.plan_file import PlanFile, plain
 from hmarl.sim.readings import READINGS
+from hmarl.stats import WINDOW
 
 
 @dataclass(frozen=True)

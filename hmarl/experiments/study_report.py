@@ -11,11 +11,12 @@ from typing import Any
 
 import numpy as np
 
-from hmarl.experiments.report import gain_text, pyplot, save_figure
+from hmarl.experiments.report import gain_text
 from hmarl.experiments.reproduce import PAPER
 from hmarl.experiments.roster import CEILING, JOINT, POPULATION
-from hmarl.experiments.stats import ci95
+from hmarl.figures import pyplot, save_figure
 from hmarl.files import write_json_atomic, write_text_atomic
+from hmarl.stats import ci95
 
 _COLORS = {"tabular_joint": "tab:red", "tabular_factored": "tab:orange", "neural_joint": "tab:purple",
            CEILING[0]: "black", POPULATION: "tab:blue"}  # fmt: skip

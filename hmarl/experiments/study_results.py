@@ -16,8 +16,9 @@ import numpy as np
 
 from hmarl.errors import ConfigError
 from hmarl.experiments.roster import CEILING, JOINT, LEARNERS, POPULATION
-from hmarl.experiments.stats import Curves, paired_gain, paired_ratio
+from hmarl.experiments.summary import Curves
 from hmarl.sim.readings import READINGS
+from hmarl.stats import paired_gain, paired_ratio
 
 TRAJECTORY_POINTS = 20
 """Where along training a study measures its comparisons again (`trajectory`)."""

@@ -17,7 +17,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
-from hmarl.domain.baselines import make_restriction
 from hmarl.domain.spec import Domain
 from hmarl.envs.dialogue import DialogueEnv
 from hmarl.errors import ConfigError
@@ -31,6 +30,7 @@ from hmarl.runs.config import ExperimentConfig
 from hmarl.runs.directory import prepare, write_config, write_run_info
 from hmarl.runs.evaluation import load_run
 from hmarl.runs.factory import stamp
+from hmarl.runs.restrictions import make_restriction
 from hmarl.seeding import RunSeeds
 from hmarl.sim.config import load_sim_config
 
@@ -72,8 +72,9 @@ def play(
     # (the neural learner's replay buffers and optimisers, the table's visit counts), the learner file only
     # what acting needs.
     latest = checkpoints.latest(source) if learn and source.is_dir() else None
-    config, train_seed, learner = load_run(source if latest is None else latest)
-    domain = _dialogue_domain(config, source)
+    trained = load_run(source if latest is None else latest)
+    config, train_seed, learner, domain = trained.config, trained.seed, trained.learner, trained.domain
+    _check_dialogue(config, domain, source)
     assert config.env.sim is not None
     sim = load_sim_config(config.env.sim, domain=domain, settings=config.env.sim_settings, given=str(source))
     transcript = _new_transcript(source) if transcript is None else transcript
@@ -92,7 +93,7 @@ def play(
     user = PersonUser(sim, robot, person)
     env = DialogueEnv(user)
     executor = Executor(
-        env, learner, max_steps=config.env.max_steps, restriction=make_restriction(config, env)
+        env, learner, max_steps=config.env.max_steps, restriction=make_restriction(config, domain, env)
     )
     record = _Transcript(stream, user, robot)
     streams = RunSeeds(seed)
@@ -127,7 +128,7 @@ def play(
     if learn:
         assert save is not None and lock is not None
         with lock:
-            save_run(save, config, train_seed, learner, {"from": str(source), "dialogues": dialogues})
+            save_run(save, config, domain, train_seed, learner, {"from": str(source), "dialogues": dialogues})
         saved = save
     robot.note(
         f"{record.turns} exchanges, reward {record.reward:+g}; transcript: {transcript}"
@@ -186,15 +187,11 @@ def _again(person: Person, robot: Robot) -> bool:
     return False
 
 
-def _dialogue_domain(config: ExperimentConfig, source: Path) -> Domain:
-    from hmarl.domain.loader import load_domain
-
-    domain = load_domain(config.env.domain)
+def _check_dialogue(config: ExperimentConfig, domain: Domain, source: Path) -> None:
     if domain.environment is not None or config.env.sim is None:
         raise ConfigError(
             str(source), "env.domain", f"play needs a dialogue domain; {domain.name!r} is not one"
         )
-    return domain
 
 
 def _run_of(source: Path) -> Path:
@@ -235,11 +232,16 @@ def _open_new(path: Path, option: str) -> IO[str]:
 
 
 def save_run(
-    out: Path, config: ExperimentConfig, seed: int, learner: Learner, learnt_online: dict[str, Any]
+    out: Path,
+    config: ExperimentConfig,
+    domain: Domain,
+    seed: int,
+    learner: Learner,
+    learnt_online: dict[str, Any],
 ) -> None:
     """A run directory that `hmarl play`, `evaluate` and `simulate --policy` read like a trained one, with
     `learnt_online` (where it came from, what it learnt from) in its run.json."""
     plain: dict[str, Any] = config.as_dict(relative_to=out)
     write_config(out, plain)
     write_run_info(out, plain, seed=seed, episodes=plain["train"]["episodes"], learnt_online=learnt_online)
-    learner.save(out, stamp=stamp(config))
+    learner.save(out, stamp=stamp(config, domain))

@@ -9,8 +9,8 @@
       events.out.tfevents.*   TensorBoard's (`tensorboard --logdir DIR`)
       qtables.json or weights.pt   the learner, written when training ends
 
-`hmarl train CONFIG --seeds 0-9` writes a group directory: `group.json` (the seeds and their run directories'
-names) and one ordinary run directory per seed, `{experiment}__{kind}__{seed}`.
+`hmarl train CONFIG --seeds 0-9` writes a group directory: `train_plan.json` (the configuration, the seeds and the
+episodes) and one ordinary run directory per seed, `{experiment}__{kind}__{seed}`.
 
 An existing run directory is never written over: `prepare` refuses it unless told to resume or to replace it.
 """
@@ -40,8 +40,9 @@ from hmarl.runs.config import ExperimentConfig, parse_saved
 from hmarl.version import __version__
 
 RUN_INFO = "run.json"
-GROUP = "group.json"
-"""What a directory of K seeds trained in one process holds beside their run directories: the seeds and runs."""
+GROUP = "train_plan.json"
+"""What a directory of K seeds trained in one process holds beside their run directories: their plan
+(`hmarl.runs.training.SEEDS_PLAN`)."""
 RUN_FILES = ("config.yaml", RUN_INFO, GROUP, "episodes.csv", "checkpoints", *LEARNER_FILES)
 """What a run directory holds (with TensorBoard's event files)."""
 

@@ -23,7 +23,6 @@ that the points logged after it by the killed run are hidden rather than shown t
 
 from __future__ import annotations
 
-import functools
 import math
 import os
 import socket
@@ -81,14 +80,18 @@ def write_record(stream: BinaryIO, data: bytes) -> None:
     )
 
 
-@functools.cache
-def _value_head(tag: str) -> bytes:
-    """A `Summary.Value{tag, simple_value}`'s bytes up to its float: the value's field key and length, the tag."""
+def _value_head(tag: str, known: dict[str, bytes]) -> bytes:
+    """A `Summary.Value{tag, simple_value}`'s bytes up to its float: the value's field key and length, the tag;
+    kept in `known`, by tag."""
+    found = known.get(tag)
+    if found is not None:
+        return found
     name = tag.encode("utf-8")
     inner = (
         b"\x0a" + _varint(len(name)) + name + b"\x15"
     )  # tag (field 1, bytes), simple_value (field 2, float)
-    return b"\x0a" + _varint(len(inner) + 4) + inner  # Summary.value (field 1, message)
+    found = known[tag] = b"\x0a" + _varint(len(inner) + 4) + inner  # Summary.value (field 1, message)
+    return found
 
 
 def _varint(number: int) -> bytes:
@@ -107,10 +110,14 @@ def _float32(value: float) -> bytes:
         return struct.pack("<f", math.copysign(math.inf, value))
 
 
-def scalar_event(wall_time: float, step: int, values: Mapping[str, float]) -> bytes:
+def scalar_event(
+    wall_time: float, step: int, values: Mapping[str, float], heads: dict[str, bytes] | None = None
+) -> bytes:
     """`Event(wall_time, step, summary=Summary(value=[Summary.Value(tag, simple_value), ...]))` serialised, the
-    same bytes as protobuf's (a test checks), in a quarter of the time: each tag's bytes are built once."""
-    summary = b"".join(_value_head(tag) + _float32(float(value)) for tag, value in values.items())
+    same bytes as protobuf's (a test checks), in a quarter of the time: each tag's bytes are built once, and kept
+    in the caller's `heads`."""
+    known = {} if heads is None else heads
+    summary = b"".join(_value_head(tag, known) + _float32(float(value)) for tag, value in values.items())
     event = b"\x09" + struct.pack("<d", wall_time)  # wall_time (field 1, double)
     if step:
         event += b"\x10" + _varint(step)  # step (field 2, varint; protobuf leaves out a 0)
@@ -131,6 +138,8 @@ class Monitor:
         self, directory: Path, *, log_every: int, episodes: int | None = None, purge_from: int | None = None
     ) -> None:
         self.schedule = PointSchedule.of(log_every=log_every, episodes=episodes)
+        self._heads: dict[str, bytes] = {}
+        """Each tag's bytes in an event, built once (`scalar_event`)."""
         directory.mkdir(parents=True, exist_ok=True)
         name = f"events.out.tfevents.{time.time():010.0f}.{socket.gethostname()}.{os.getpid()}.{id(self)}"
         self._file = (directory / name).open("wb")
@@ -223,7 +232,7 @@ class Monitor:
         self._start()
 
     def scalars(self, values: Mapping[str, float], step: int) -> None:
-        write_record(self._file, scalar_event(time.time(), step, values))
+        write_record(self._file, scalar_event(time.time(), step, values, self._heads))
 
     def flush(self) -> None:
         self._file.flush()

@@ -1,26 +1,36 @@
-"""Training one learner on one domain: the loop behind `hmarl train`, with checkpoints and exact resume.
+"""Training learners on a domain: the one door (`train_runs`) behind `hmarl train`, `compare`, `reproduce`,
+`study` and their engines, with checkpoints and exact resume.
 
-The pieces are built by the factories beside what they make (`make_env`, `make_learner`, `make_executor`).
-`train` runs a new run into a run directory
-(`hmarl.runs.directory`): episodes.csv grows as it goes, TensorBoard points (`hmarl.runs.monitor`), a checkpoint
-every `train.checkpoint_every` (`hmarl.runs.checkpoints`), the learner's files at the end. `resume` continues a run
-from its last checkpoint exactly as if it had never stopped: the rows the stopped run wrote after that checkpoint
-are dropped and made again, the same. Ctrl-C (SIGINT) stops at the end of the episode under way, with a
-checkpoint. Nothing here depends on which learner it is.
+`train_runs` trains runs of one configuration, each into its own run directory (`hmarl.runs.directory`), in
+lock-step when there are several (a primitive step of each in turn; a neural learner's updates of them batched,
+`hmarl.learners.group_learners`), each exactly as it would alone. Each run starts in one of three ways:
+
+    new            a new run (a directory that holds one is refused, unless `replace`)
+    resume         from its last checkpoint, exactly as if it had never stopped (refused without one): the rows the
+                   stopped run wrote after that checkpoint are dropped and made again, the same
+    as_it_stands   a finished run (its last checkpoint at the episodes planned, its learner saved) kept, a run
+                   with a checkpoint resumed, any other (new, or killed before its first checkpoint) new: how every
+                   plan of runs is continued (a group of seeds, a comparison, a study)
+
+As runs go, episodes.csv grows, TensorBoard points are written (`hmarl.runs.monitor`), a checkpoint every
+`train.checkpoint_every` (`hmarl.runs.checkpoints`), the learner's files at the end. Ctrl-C (SIGINT) stops at the
+end of the episode under way, with a checkpoint. `train` (one new run) and `train_seeds` / `resume_seeds` (a group
+of seeds in one directory, its plan a `PlanFile`) are thin names over the door. Nothing here depends on which
+learner it is.
 """
 
 from __future__ import annotations
 
 import contextlib
 import dataclasses
-import json
 import signal
 import threading
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from types import FrameType
-from typing import Any
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 
@@ -29,9 +39,9 @@ from hmarl.envs.base import PrimitiveEnv
 from hmarl.errors import ConfigError
 from hmarl.executor import EpisodeStats, Executor, Rollout, Step
 from hmarl.executor.contract import learn_from
-from hmarl.files import write_json_atomic
 from hmarl.learners import Learner, UpdateStats, group_learners, make_learner
 from hmarl.random_state import generator_from, generator_state
+from hmarl.reader import Settings, setting
 from hmarl.runs import checkpoints
 from hmarl.runs.config import ExperimentConfig, parse_saved
 from hmarl.runs.directory import (
@@ -52,8 +62,11 @@ from hmarl.runs.directory import (
 )
 from hmarl.runs.factory import make_env, make_executor, stamp
 from hmarl.runs.monitor import Monitor
+from hmarl.runs.plan_file import PlanFile
 from hmarl.seeding import RunSeeds
+from hmarl.stats import WINDOW
 
+Start = Literal["new", "resume", "as_it_stands"]
 OnEpisode = Callable[[int, EpisodeStats], None]
 """Called after each episode with the number of episodes done and the episode's statistics."""
 OnStart = Callable[[int, int], None]
@@ -63,19 +76,55 @@ OnCheckpoint = Callable[[Path], None]
 
 
 @dataclass(frozen=True)
-class TrainResult:
+class Hooks:
+    """What the caller of `train_runs` is told as the runs go, and asked."""
+
+    on_start: OnStart | None = None
+    on_episode: OnEpisode | None = None
+    should_stop: Callable[[], bool] | None = None
+    """Asked after each episode: stop the runs as Ctrl-C does."""
+    on_checkpoint: OnCheckpoint | None = None
+
+
+class Run(NamedTuple):
+    """One run of `train_runs`: its directory, its seed (None to resume: the checkpoint's), and where its files
+    belong (its configuration's paths are written relative to it) when `out` is a scratch copy that will be
+    returned there (a Ray task on a node without the disk)."""
+
     out: Path
-    rewards: np.ndarray
-    """Every episode's reward, from the first (a resumed run's earlier ones included)."""
-    learner: Learner
+    seed: int | None = None
+    home: Path | None = None
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    """What one run of `train_runs` came to. A finished run kept as it stood (`as_it_stands`) is read back from its
+    directory when its learner or rewards are asked for."""
+
+    out: Path
     stopped: bool = False
     """Whether a stop request (Ctrl-C) ended the run before its last episode."""
+    trained: Learner | None = field(default=None, repr=False)
+    given: np.ndarray | None = field(default=None, repr=False)
+
+    @cached_property
+    def learner(self) -> Learner:
+        if self.trained is not None:
+            return self.trained
+        from hmarl.runs.evaluation import load_run  # a kept run's: its learner's file
+
+        return load_run(self.out).learner
+
+    @cached_property
+    def rewards(self) -> np.ndarray:
+        """Every episode's reward, from the first (a resumed run's earlier ones included)."""
+        return read_episodes(self.out)["reward"] if self.given is None else self.given
 
     @property
     def episodes(self) -> int:
         return len(self.rewards)
 
-    def mean_last(self, count: int = 1000) -> float:
+    def mean_last(self, count: int = WINDOW) -> float:
         return float(np.mean(self.rewards[-count:]))
 
 
@@ -123,6 +172,8 @@ class _Session:
     """Where the run's files belong (its configuration's paths are written relative to it): `out`, unless the
     run is trained in a scratch copy that will be returned there (a Ray task on a node without the disk)."""
 
+    new: bool = False
+    """Whether the run began here (what a failure to start must remove)."""
     rollout: Rollout | None = None
     _steps: Iterator[Step] | None = None
     _measured: list[tuple[str, UpdateStats]] = field(default_factory=list)
@@ -158,6 +209,10 @@ class _Session:
         self.monitor.episode(self.done, stats, self.learner.epsilon)
         return stats
 
+    def close(self) -> None:
+        self.log.close()
+        self.monitor.close()
+
     def checkpoint(self) -> Path:
         self.log.flush()  # the rows up to this checkpoint are on disk before the checkpoint is
         self.monitor.point(self.done)
@@ -178,6 +233,91 @@ class _Session:
         )
 
 
+def train_runs(
+    config: ExperimentConfig | None,
+    runs: Sequence[Run],
+    *,
+    start: Start = "new",
+    episodes: int | None = None,
+    replace: bool = False,
+    hooks: Hooks = Hooks(),
+    last_intact: bool = False,
+    lock_wait: float = 0.0,
+) -> list[TrainResult]:
+    """Train `runs` of `config` in this process, in lock-step, each starting as `start` says (module docstring),
+    to `episodes` (default: the configuration's, or a resumed run's own plan); per run, its result. Every run
+    directory is held while it trains: one held by another process is refused, or waited for `lock_wait`
+    seconds. A resumed run continues its own configuration, from its checkpoint (`config` may then be None);
+    `last_intact` continues from the latest checkpoint that reads whole where the last does not. New runs that
+    fail to start leave nothing behind that would refuse the same call again."""
+    if start != "resume":
+        if config is None:
+            raise ValueError(f"start={start!r} trains a configuration: give one")
+        _check_seeds(config, [run.seed for run in runs], episodes)
+    made = [run.out for run in runs if not run.out.exists()]
+    with contextlib.ExitStack() as held:
+        sessions: list[_Session | None] = []
+        try:
+            for run in runs:
+                sessions.append(_open(held, config, run, start, episodes, replace, last_intact, lock_wait))
+        except BaseException:
+            for session in sessions:
+                if session is not None:
+                    session.close()
+                    if session.new:
+                        clear_run(session.out)
+            held.close()
+            _unmake(made)
+            raise
+        running = [session for session in sessions if session is not None]
+        try:
+            trained = iter(_run(running, hooks) if running else [])
+        except BaseException:
+            held.close()
+            _unmake(made)
+            raise
+        return [
+            TrainResult(run.out) if s is None else next(trained)
+            for run, s in zip(runs, sessions, strict=True)
+        ]
+
+
+def _open(
+    held: contextlib.ExitStack,
+    config: ExperimentConfig | None,
+    run: Run,
+    start: Start,
+    episodes: int | None,
+    replace: bool,
+    last_intact: bool,
+    lock_wait: float,
+) -> _Session | None:
+    """One run's session, its directory held (None: a finished run kept as it stood)."""
+    if start == "as_it_stands":
+        assert config is not None
+        planned = config.train.episodes if episodes is None else episodes
+        done = checkpoints.latest_episode(run.out) if run.out.is_dir() else None
+        if done is not None and done >= planned and holds_learner(run.out):
+            return None
+        start = "new" if done is None else "resume"
+        replace = True
+    if start == "resume":
+        if not run.out.is_dir():
+            raise ConfigError(str(run.out), "--resume", "is not a run directory (no such directory)")
+        held.enter_context(RunLock.acquire(run.out, option="--resume", wait=lock_wait))
+        remove_stale_temporaries(run.out)
+        return _continue(run.out, episodes, run.home, last_intact=last_intact)
+    assert config is not None and run.seed is not None
+    held.enter_context(prepare(run.out, replace=replace, wait=lock_wait))
+    try:
+        return _start(
+            config, run.out, config.train.episodes if episodes is None else episodes, run.seed, run.home
+        )
+    except BaseException:  # a simulator file that does not load, say: the run never began
+        clear_run(run.out)
+        raise
+
+
 def train(
     config: ExperimentConfig,
     *,
@@ -185,45 +325,90 @@ def train(
     episodes: int | None = None,
     seed: int | None = None,
     replace: bool = False,
-    on_start: OnStart | None = None,
-    on_episode: OnEpisode | None = None,
-    should_stop: Callable[[], bool] | None = None,
+    hooks: Hooks = Hooks(),
 ) -> TrainResult:
-    """A new run into `out` (refused if it holds one, unless `replace`); the same configuration and seed give
-    the same run, bit for bit. `should_stop`, asked after each episode, stops the run as Ctrl-C does."""
-    episodes = config.train.episodes if episodes is None else episodes
-    seed = config.train.seed if seed is None else seed
-    try:  # checked as the file's train group is
-        dataclasses.replace(config.train, episodes=episodes, seed=seed)
-    except ValueError as error:
-        raise ConfigError(config.file, "train", str(error)) from None
+    """A new run into `out` (`train_runs`, refused if it holds one unless `replace`); the same configuration and
+    seed give the same run, bit for bit."""
+    chosen = config.train.seed if seed is None else seed
+    return train_runs(config, [Run(out, chosen)], episodes=episodes, replace=replace, hooks=hooks)[0]
+
+
+@dataclass(frozen=True)
+class SeedsPlan(Settings):
+    """What a group of seeds was asked to train (`SEEDS_PLAN`), so that `--resume` continues it as planned."""
+
+    experiment: dict[str, Any] = field(default_factory=dict)
+    """The resolved configuration, its paths relative to the group's directory."""
+    seeds: tuple[int, ...] = setting((0,), low=0)
+    episodes: int = setting(1, low=1)
+
+
+SEEDS_PLAN = PlanFile(GROUP, "a group of seeds", SeedsPlan, ())
+"""A group directory's plan; its run directories are `{experiment}__{kind}__{seed}` beside it."""
+
+
+def train_seeds(
+    config: ExperimentConfig,
+    *,
+    seeds: Sequence[int],
+    out: Path,
+    episodes: int | None = None,
+    replace: bool = False,
+    hooks: Hooks = Hooks(),
+) -> list[TrainResult]:
+    """K seeds of one configuration in one process (`train_runs`), each into an ordinary run directory
+    `seed_run(out, run_label(config), seed)` that `evaluate`, `play` and `simulate --policy` read as any run;
+    `out` holds their plan (`SEEDS_PLAN`), and `resume_seeds(out)` continues them all."""
+    _check_seeds(config, seeds, episodes)
     made = [] if out.exists() else [out]
-    lock = prepare(out, replace=replace)
-    try:
-        session = _start_or_clear(config, out, episodes, seed)
-        return _run([session], on_start, on_episode, should_stop)[0]
-    except BaseException:
-        lock.release()
-        _unmake(made)
-        raise
-    finally:
-        lock.release()
+    planned = config.train.episodes if episodes is None else episodes
+    with prepare(
+        out, replace=replace, existing="continue it with --resume, or replace it with --force"
+    ) as lock:
+        plain = config.as_dict(relative_to=out)
+        SEEDS_PLAN.write(out, SeedsPlan(plain, tuple(seeds), planned))
+        runs = [Run(seed_run(out, run_label(config), seed), seed) for seed in seeds]
+        try:
+            return train_runs(config, runs, episodes=planned, replace=replace, hooks=hooks)
+        except BaseException:
+            if not any(holds_a_run(run.out) for run in runs):  # no seed began: the group neither
+                clear_run(out)
+                lock.release()
+                _unmake(made)
+            raise
 
 
-def _start_or_clear(
-    config: ExperimentConfig, out: Path, episodes: int, seed: int, home: Path | None = None
-) -> _Session:
-    """`_start`, or, if it fails (a simulator file that does not load, say), the run's files removed again: a run
-    that never began leaves nothing that would refuse the same command next time."""
-    try:
-        return _start(config, out, episodes, seed, home)
-    except BaseException:
-        clear_run(out)
-        raise
+def resume_seeds(out: Path, *, episodes: int | None = None, hooks: Hooks = Hooks()) -> list[TrainResult]:
+    """Continue the group of seeds in `out` as planned (`as_it_stands`: every seed from its own last checkpoint,
+    to `episodes` if given)."""
+    with RunLock.acquire(out, option="--resume"):
+        plan = SEEDS_PLAN.read(out)
+        config = parse_saved(plan.experiment, file=str(out / SEEDS_PLAN.name), base=out)
+        runs = [Run(seed_run(out, run_label(config), seed), seed) for seed in plan.seeds]
+        return train_runs(config, runs, start="as_it_stands", episodes=episodes or plan.episodes, hooks=hooks)
+
+
+def is_group(out: Path) -> bool:
+    """Whether `out` is a group of seeds' directory (it holds their plan)."""
+    return (out / SEEDS_PLAN.name).is_file()
+
+
+def _check_seeds(config: ExperimentConfig, seeds: Sequence[int | None], episodes: int | None) -> None:
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise ConfigError("command line", "--seeds", f"expected distinct seeds, got {list(seeds)}")
+    for seed in seeds:
+        try:  # checked as the file's train group is
+            dataclasses.replace(
+                config.train,
+                episodes=config.train.episodes if episodes is None else episodes,
+                seed=config.train.seed if seed is None else seed,
+            )
+        except ValueError as error:
+            raise ConfigError(config.file, "train", str(error)) from None
 
 
 def _unmake(directories: Sequence[Path]) -> None:
-    """The directories made for a run that never began, removed again where they hold nothing but their lock
+    """The directories made for runs that never began, removed again where they hold nothing but their lock
     (inner ones first)."""
     for directory in reversed(directories):
         if directory.is_dir() and [path.name for path in directory.iterdir()] == [".lock"]:
@@ -231,9 +416,7 @@ def _unmake(directories: Sequence[Path]) -> None:
             directory.rmdir()
 
 
-def _start(
-    config: ExperimentConfig, out: Path, episodes: int, seed: int, home: Path | None = None
-) -> _Session:
+def _start(config: ExperimentConfig, out: Path, episodes: int, seed: int, home: Path | None) -> _Session:
     plain = config.as_dict(relative_to=home or out)
     plain["train"] = {**plain["train"], "episodes": episodes, "seed": seed}
     write_config(out, plain)
@@ -246,180 +429,8 @@ def _start(
     monitor.text("config", _settings_table(plain))
     return _Session(
         config, out, seed, episodes, 0, env, learner, make_executor(config, learner, env),
-        RunSeeds(seed).generator("exploration"), log, monitor, [], home or out,
+        RunSeeds(seed).generator("exploration"), log, monitor, [], home or out, new=True,
     )  # fmt: skip
-
-
-def resume(
-    out: Path,
-    *,
-    episodes: int | None = None,
-    last_intact: bool = False,
-    on_start: OnStart | None = None,
-    on_episode: OnEpisode | None = None,
-    should_stop: Callable[[], bool] | None = None,
-) -> TrainResult:
-    """Continue the run in `out` from its last checkpoint, to its planned episodes or to `episodes`; refused
-    while another process holds the run. A last checkpoint that does not read is refused, naming the latest one
-    that does, from which `last_intact` continues."""
-    if not out.is_dir():
-        raise ConfigError(str(out), "--resume", "is not a run directory (no such directory)")
-    with RunLock.acquire(out, option="--resume"):
-        remove_stale_temporaries(out)
-        return _run([_continue(out, episodes, last_intact=last_intact)], on_start, on_episode, should_stop)[0]
-
-
-def train_seeds(
-    config: ExperimentConfig,
-    *,
-    seeds: Sequence[int],
-    out: Path,
-    episodes: int | None = None,
-    replace: bool = False,
-    on_start: OnStart | None = None,
-    on_episode: OnEpisode | None = None,
-    should_stop: Callable[[], bool] | None = None,
-) -> list[TrainResult]:
-    """K seeds of one configuration in one process, in lock-step, each into an ordinary run directory
-    `seed_run(out, run_label(config), seed)` that `resume`, `evaluate`, `play` and `simulate --policy` read as any run; `out`
-    holds `group.json`, and `resume_seeds(out)` continues them all (see `train_together`)."""
-    _check_seeds(config, seeds, episodes)
-    runs = [seed_run(out, run_label(config), seed) for seed in seeds]
-    made = [path for path in (out, *runs) if not path.exists()]
-    with prepare(
-        out, replace=replace, existing="continue it with --resume, or replace it with --force"
-    ) as lock:
-        write_json_atomic(out / GROUP, {"seeds": list(seeds), "runs": [run.name for run in runs]})
-        try:
-            return train_together(
-                config, seeds=seeds, runs=runs, episodes=episodes, replace=replace, on_start=on_start,
-                on_episode=on_episode, should_stop=should_stop,
-            )  # fmt: skip
-        except BaseException:
-            if not any(holds_a_run(run) for run in runs):  # no seed began: the group neither
-                clear_run(out)
-                lock.release()
-                _unmake(made)
-            raise
-
-
-def _check_seeds(config: ExperimentConfig, seeds: Sequence[int], episodes: int | None) -> None:
-    if not seeds or len(set(seeds)) != len(seeds):
-        raise ConfigError("command line", "--seeds", f"expected distinct seeds, got {list(seeds)}")
-    for seed in seeds:
-        try:
-            dataclasses.replace(
-                config.train, episodes=config.train.episodes if episodes is None else episodes, seed=seed
-            )
-        except ValueError as error:
-            raise ConfigError(config.file, "train", str(error)) from None
-
-
-def train_together(
-    config: ExperimentConfig,
-    *,
-    seeds: Sequence[int],
-    runs: Sequence[Path],
-    episodes: int | None = None,
-    replace: bool = False,
-    existing: str | None = None,
-    on_start: OnStart | None = None,
-    on_episode: OnEpisode | None = None,
-    should_stop: Callable[[], bool] | None = None,
-) -> list[TrainResult]:
-    """K seeds of one configuration trained in this process in lock-step, a primitive step of each in turn,
-    seed k into the new run directory `runs[k]` (refused if it holds a run, unless `replace`; `existing` says
-    what to do then). Every seed learns exactly as it would alone (its own user, streams, learner and
-    checkpoints); a neural learner's updates of the K seeds are batched (`hmarl.learners.group_learners`)."""
-    _check_seeds(config, seeds, episodes)
-    episodes = config.train.episodes if episodes is None else episodes
-    with contextlib.ExitStack() as held:
-        for run in runs:
-            held.enter_context(prepare(run, replace=replace, existing=existing))
-        sessions = []
-        try:
-            for run, seed in zip(runs, seeds, strict=True):
-                sessions.append(_start_or_clear(config, run, episodes, seed))
-        except BaseException:
-            for session in sessions:
-                session.log.close()
-                session.monitor.close()
-                clear_run(session.out)
-            raise
-        return _run(sessions, on_start, on_episode, should_stop)
-
-
-def continue_together(
-    config: ExperimentConfig,
-    *,
-    seeds: Sequence[int],
-    runs: Sequence[Path],
-    episodes: int,
-    on_episode: OnEpisode | None = None,
-    should_stop: Callable[[], bool] | None = None,
-    on_checkpoint: OnCheckpoint | None = None,
-    homes: Sequence[Path] | None = None,
-    lock_wait: float = 0.0,
-) -> list[bool]:
-    """`train_together`, each run directory taken where it stands (a study resumed after a kill): a finished
-    run (its last checkpoint at `episodes`, its learner saved) is left untouched, a run with a checkpoint
-    continues from it, and any other (new, or killed before its first checkpoint) starts afresh. The runs not
-    finished go on in lock-step as before, so every run ends as it would have uninterrupted. Per run, whether
-    it was stopped before its end. `homes` (default: `runs`) are where the runs' files belong when `runs` are
-    scratch copies; `lock_wait` is how long to wait for a run held by another process to be released."""
-    _check_seeds(config, seeds, episodes)
-    sessions: list[_Session | None] = []
-    homes = runs if homes is None else homes
-    with contextlib.ExitStack() as held:
-        for run, seed, home in zip(runs, seeds, homes, strict=True):
-            done = checkpoints.latest_episode(run) if run.is_dir() else None
-            if done is not None and done >= episodes and holds_learner(run):
-                sessions.append(None)
-                continue
-            if done is not None:
-                held.enter_context(RunLock.acquire(run, option="--resume", wait=lock_wait))
-                remove_stale_temporaries(run)
-                sessions.append(_continue(run, episodes, home))
-            else:
-                held.enter_context(prepare(run, replace=True, wait=lock_wait))
-                sessions.append(_start(config, run, episodes, seed, home))
-        running = [s for s in sessions if s is not None]
-        results = iter(_run(running, None, on_episode, should_stop, on_checkpoint) if running else [])
-        return [False if s is None else next(results).stopped for s in sessions]
-
-
-def resume_seeds(
-    out: Path,
-    *,
-    episodes: int | None = None,
-    on_start: OnStart | None = None,
-    on_episode: OnEpisode | None = None,
-    should_stop: Callable[[], bool] | None = None,
-) -> list[TrainResult]:
-    """Continue every seed of the group directory `out` from its own last checkpoint, in lock-step again."""
-    with contextlib.ExitStack() as held:
-        held.enter_context(RunLock.acquire(out, option="--resume"))
-        runs = [out / name for name in read_group(out)]
-        for run in runs:
-            held.enter_context(RunLock.acquire(run, option="--resume"))
-            remove_stale_temporaries(run)
-        return _run([_continue(run, episodes) for run in runs], on_start, on_episode, should_stop)
-
-
-def read_group(out: Path) -> list[str]:
-    """The run directories' names listed in a group directory's `group.json`."""
-    file = out / GROUP
-    try:
-        names = json.loads(file.read_text(encoding="utf-8"))["runs"]
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError, TypeError, KeyError) as error:
-        raise ConfigError(str(file), "<file>", f"not a group of seeds ({error})") from None
-    if not isinstance(names, list) or not all(isinstance(n, str) and n and "/" not in n for n in names):
-        raise ConfigError(str(file), "runs", f"expected the names of its run directories, got {names!r}")
-    return names
-
-
-def is_group(out: Path) -> bool:
-    return (out / GROUP).is_file()
 
 
 def _continue(
@@ -488,20 +499,15 @@ def _readable(out: Path, latest: Path, *, last_intact: bool) -> tuple[Path, dict
         ) from None
 
 
-def _run(
-    sessions: Sequence[_Session],
-    on_start: OnStart | None,
-    on_episode: OnEpisode | None,
-    should_stop: Callable[[], bool] | None,
-    on_checkpoint: OnCheckpoint | None = None,
-) -> list[TrainResult]:
+def _run(sessions: Sequence[_Session], hooks: Hooks) -> list[TrainResult]:
     """Train the sessions in lock-step, a primitive step of each in turn (one session: a plain run), each
     starting its next episode as soon as one ends. Learners that update in batches (`group_learners`) make the
     updates every session's step owes once all have stepped. A stop request lets each session end the episode
     under way, then checkpoints every session."""
-    if on_start is not None:
+    on_episode, on_checkpoint, should_stop = hooks.on_episode, hooks.on_checkpoint, hooks.should_stop
+    if hooks.on_start is not None:
         for session in sessions:
-            on_start(session.done, session.episodes)
+            hooks.on_start(session.done, session.episodes)
     group = group_learners([s.learner for s in sessions]) if len(sessions) > 1 else None
     stopping = False
     try:
@@ -532,18 +538,14 @@ def _run(
         for session in sessions:
             session.checkpoint()
             if not stopped:
-                session.learner.save(session.out, stamp=stamp(session.config))
+                session.learner.save(session.out, stamp=stamp(session.config, session.env.domain))
     finally:
         for session in sessions:
-            session.log.close()
-            session.monitor.close()
+            session.close()
     if on_checkpoint is not None:  # the runs' last files, closed
         for session in sessions:
             on_checkpoint(session.out)
-    return [
-        TrainResult(out=s.out, rewards=np.array(s.rewards), learner=s.learner, stopped=stopped)
-        for s in sessions
-    ]
+    return [TrainResult(s.out, stopped, s.learner, np.array(s.rewards)) for s in sessions]
 
 
 def _settings_table(plain: dict[str, Any]) -> str:

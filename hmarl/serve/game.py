@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from hmarl.domain.baselines import GestureRestriction, Restriction, handcoded, make_restriction, verbal_only
+from hmarl.domain.baselines import GestureRestriction, Restriction
 from hmarl.domain.conditions import State
 from hmarl.domain.spec import AllowedActions, Domain, JointAction, Subtask
 from hmarl.envs.dialogue import DialogueEnv
@@ -41,6 +41,7 @@ from hmarl.executor.contract import Learner, learn_from
 from hmarl.play.person import PersonUser
 from hmarl.runs.config import ExperimentConfig
 from hmarl.runs.evaluation import load_run
+from hmarl.runs.restrictions import gesture_restriction
 from hmarl.sim.config import SimConfig, load_sim_config
 
 
@@ -117,34 +118,31 @@ class Robot:
     def load(cls, run: Path, *, gestures: str | None, mapping: Path | None, file: str, key: str) -> Robot:
         """The policy of `run` (a run directory or checkpoint), with `gestures` a baseline's (None: its own);
         a run that cannot be played with a person is named by `file` and `key`, the study file's."""
-        from hmarl.domain.loader import load_domain
-
         try:
-            config, _, learner = load_run(run)
-            domain = load_domain(config.env.domain)
+            trained = load_run(run)
         except ConfigError as error:
             raise ConfigError(
                 file, key, f"{run}: {error.every()[0].key}: {error.every()[0].message}"
             ) from None
+        config, learner, domain = trained.config, trained.learner, trained.domain
         if domain.environment is not None or config.env.sim is None:
             raise ConfigError(
                 file, key, f"{run}: {domain.name!r} is not a dialogue domain: a person cannot play it"
             )
         sim = load_sim_config(config.env.sim, domain=domain, settings=config.env.sim_settings, given=str(run))
-        if gestures == "verbal_only":
-            restriction: Restriction | None = _Replaced(verbal_only(domain))
-        elif gestures == "handcoded":
-            source = mapping or config.agent.handcoded or _shipped_mapping(domain)
-            if source is None:
-                raise ConfigError(
-                    file, key, f"gestures: handcoded needs a mapping: {run} has none, give handcoded: FILE"
-                )
-            restriction = _Replaced(handcoded(domain, source))
-        elif config.agent.nonverbal in ("oracle", "population"):
-            raise ConfigError(file, key, f"{run}: its gestures ({config.agent.nonverbal}) are computed from a "
-                              "simulated user's, and a person is none")  # fmt: skip
-        else:
-            restriction = make_restriction(config, domain)
+        nonverbal = gestures or config.agent.nonverbal
+        source = mapping or config.agent.handcoded or _shipped_mapping(domain)
+        if nonverbal == "handcoded" and source is None:
+            raise ConfigError(
+                file, key, f"gestures: handcoded needs a mapping: {run} has none, give handcoded: FILE"
+            )
+        try:  # a person in the world: the oracle and the population-fixed gestures have none to ask
+            restriction = gesture_restriction(nonverbal, domain, handcoded_file=source, world=None, file=file)
+        except ConfigError as error:
+            raise ConfigError(file, key, f"{run}: {error.message}") from None
+        if gestures is not None:
+            assert isinstance(restriction, GestureRestriction)
+            restriction = _Replaced(restriction)
         return cls(config, learner, domain, sim, restriction)
 
     def play(

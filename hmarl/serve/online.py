@@ -91,7 +91,7 @@ class Online:
         config, learner = self.robot.config, self.robot.learner
         self.run.mkdir(parents=True, exist_ok=True)
         learnt = {"from": str(self.source), "inputs": self.learnt, "condition": self.condition}
-        save_run(self.run, config, 0, learner, learnt)
+        save_run(self.run, config, self.robot.domain, 0, learner, learnt)
         payload = {
             "experiment": config.as_dict(relative_to=self.run),
             "seed": 0,

@@ -26,10 +26,12 @@ from typing import Any
 
 import numpy as np
 
-from hmarl.files import write_atomic, write_json_atomic, write_text_atomic
+from hmarl.figures import pyplot, save_figure
+from hmarl.files import write_json_atomic, write_text_atomic
 from hmarl.serve.export import records
 from hmarl.serve.store import Store
 from hmarl.serve.studyfile import StudyFile
+from hmarl.stats import ci95
 
 MEASURES = ("reward", "imitations", "turns")
 
@@ -111,17 +113,12 @@ def analyse(study: StudyFile, rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
 
 
 def _mean(values: list[float]) -> dict[str, Any]:
-    """Mean and 95 % t-interval (None where fewer than two values)."""
-    from scipy import stats
-
-    n = len(values)
-    if n == 0:
+    """Mean and 95 % t-interval (`hmarl.stats.ci95`; None where fewer than two values)."""
+    if not values:
         return {"n": 0, "mean": None, "interval": None}
     mean = float(np.mean(values))
-    if n < 2:
-        return {"n": n, "mean": mean, "interval": None}
-    half = float(stats.t.ppf(0.975, n - 1) * np.std(values, ddof=1) / np.sqrt(n))
-    return {"n": n, "mean": mean, "interval": [mean - half, mean + half]}
+    half = ci95(values)
+    return {"n": len(values), "mean": mean, "interval": None if half is None else [mean - half, mean + half]}
 
 
 def report(results: dict[str, Any]) -> str:
@@ -201,11 +198,7 @@ def _csv(path: Path, rows: list[dict[str, Any]]) -> None:
 
 
 def _figure(results: dict[str, Any], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     conditions = list(results["conditions"])
     items = list(results["conditions"][conditions[0]]["ratings"])
     figure, axes = plt.subplots(figsize=(1.6 + 1.4 * len(items), 3.4))
@@ -221,5 +214,4 @@ def _figure(results: dict[str, Any], path: Path) -> None:
     axes.set_ylabel("mean rating (95 % interval)")
     axes.legend(fontsize=8)
     figure.tight_layout()
-    write_atomic(path, lambda f: figure.savefig(f, format="png", dpi=120))
-    plt.close(figure)
+    save_figure(figure, path, dpi=120)

@@ -1,0 +1,166 @@
+"""The gesture restriction an experiment's `agent.nonverbal` names, built from what it needs: the domain for the
+paper's baselines (verbal-only, hand-coded: `hmarl.domain.baselines`), the simulated users for the two that ask a
+user what it would do.
+
+- oracle, a reading's myopic imitation oracle (`hmarl study`): with each verbal action, the allowed gesture most
+  likely to earn the +1 for imitating at that moment, as an oracle that knows the simulated user, the simulator
+  and the reading would choose (`DialogueEnv.imitation_chances`): the user's own preference where it is allowed
+  and likely, under the `previous` reading a copy of the gesture just seen. The verbal act is learnt as by the
+  verbal-only learner (whose table does not hold gestures), the gesture is the oracle's (`perform`). It is myopic
+  (it does not plan which gesture the user will make next), so it bounds what gestures can earn per exchange, not
+  what a policy could ever earn.
+- population, a fair baseline that does not adapt: with each verbal action, the one gesture most likely to earn
+  the +1 over the simulator's whole population of users, the same for every user (`population_gestures`). It
+  knows the convention users share, as the hand-coded file claims to, and nothing of the user in front of it, so
+  a learner's gain over it is what adapting to a user is worth.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from hmarl.domain.baselines import GestureRestriction, Restriction, handcoded, verbal_only
+from hmarl.domain.conditions import State
+from hmarl.domain.spec import AllowedActions, Domain, Subtask
+from hmarl.errors import ConfigError
+from hmarl.seeding import fixed
+
+
+@runtime_checkable
+class Population(Protocol):
+    """A simulator whose users can be drawn and asked how likely each gesture is to be imitated."""
+
+    domain: Domain
+
+    def new_user(self, rng: np.random.Generator) -> Any: ...
+
+    def imitation_chances(self, user: Any, verbal: int) -> Sequence[float]: ...
+
+
+class World(Protocol):
+    """A world with a user in it: its domain, what earns the +1 for imitating, and its simulator (a person, in
+    `hmarl play`, is no `Population`)."""
+
+    @property
+    def domain(self) -> Domain: ...
+
+    @property
+    def imitation(self) -> str: ...
+
+    @property
+    def simulator(self) -> Any: ...
+
+    def imitation_chances(self, verbal: int) -> tuple[float, ...]: ...
+
+
+class Chosen(Protocol):
+    """An experiment, as far as its gestures go: its file (for errors) and its `agent` group."""
+
+    @property
+    def file(self) -> str: ...
+
+    @property
+    def agent(self) -> Any: ...
+
+
+NEEDS_A_WORLD = ("oracle", "population")
+"""The kinds of `agent.nonverbal` whose gestures come from the simulated users of a world."""
+
+
+class OracleGestures:
+    """The myopic imitation oracle's gestures (module docstring). The learner chooses as the verbal-only one does
+    (its joint action is the verbal act with no gesture, so its table is the verbal-only table); the executor then
+    makes, with the chosen verbal act, the gesture `perform` names: the one the constraints allow there with the
+    highest chance of the +1 for imitating now (`world.imitation_chances`), no gesture where none has a chance.
+    The reward, imitation included, is the learner's, so it can learn which verbal acts give gestures a chance."""
+
+    name = "oracle"
+
+    def __init__(self, world: World) -> None:
+        self.world = world
+        self.none_gesture: int = world.domain.none_gesture
+        self._verbal_only = verbal_only(world.domain)
+
+    def restrict_actions(self, subtask: Subtask, allowed: AllowedActions) -> AllowedActions:
+        return self._verbal_only.restrict_actions(subtask, allowed)
+
+    def perform(self, subtask: Subtask, verbal_slot: int, state: State) -> int:
+        """The gesture made with the primitive verbal slot `verbal_slot` of `subtask` in the full `state`."""
+        allowed = subtask.allowed_actions(state).pairs
+        gestures = [subtask.nonverbal[nv] for v, nv in allowed if v == verbal_slot]
+        chances = self.world.imitation_chances(subtask.verbal[verbal_slot])
+        best = max(gestures, key=chances.__getitem__)
+        if chances[best] > 0.0:
+            return int(best)
+        return self.none_gesture if self.none_gesture in gestures else gestures[0]
+
+
+POPULATION_USERS = 2000
+"""Users drawn to estimate the population's chances (`population_gestures`)."""
+
+
+def population_gestures(simulator: Population, *, users: int = POPULATION_USERS) -> tuple[int, ...]:
+    """For each verbal action, the gesture the domain allows with it whose chance of the +1 for imitating, averaged
+    over `users` users the simulator draws from the fixed `population` stream (`imitation_chances`, the user's
+    reply), is highest; no gesture where none has a chance. A Monte Carlo estimate: every call gives the same
+    gestures."""
+    domain = simulator.domain
+    rng = fixed("population")
+    total = np.zeros((len(domain.verbal), len(domain.nonverbal)))
+    for _ in range(users):
+        user = simulator.new_user(rng)
+        for verbal in range(len(domain.verbal)):
+            total[verbal] += simulator.imitation_chances(user, verbal)
+    none = domain.none_gesture
+    chosen = []
+    for verbal, allowed in enumerate(domain.gestures_with):
+        made = [g for g in allowed if g != none]
+        best = max(made, key=lambda g: total[verbal, g], default=none)
+        chosen.append(best if best != none and total[verbal, best] > 0.0 else none)
+    return tuple(chosen)
+
+
+def gesture_restriction(
+    nonverbal: str, domain: Domain, *, handcoded_file: Path | None, world: World | None, file: str
+) -> Restriction | None:
+    """The restriction of the gestures `nonverbal` names (`AgentConfig.nonverbal`) in `domain`; None for `joint`,
+    whose learner chooses its gestures. The oracle and the population-fixed gestures ask `world`'s simulated users
+    (a `ConfigError` naming `file` without one, or with a person in it)."""
+    if nonverbal == "verbal_only":
+        return verbal_only(domain)
+    if nonverbal == "handcoded":
+        if handcoded_file is None:
+            raise ConfigError(file, "agent.handcoded", "missing: the hand-coded gestures' mapping file")
+        return handcoded(domain, handcoded_file)
+    if nonverbal not in NEEDS_A_WORLD:
+        return None
+    simulator = None if world is None else world.simulator
+    if world is None or not isinstance(simulator, Population):
+        needs = (
+            "a simulated user that says what it would do (a person cannot be an oracle)"
+            if nonverbal == "oracle"
+            else "a simulator whose users it can draw (a person is no population)"
+        )
+        raise ConfigError(file, "agent.nonverbal", f"{nonverbal!r} needs {needs}")
+    if nonverbal == "oracle":
+        return OracleGestures(world)
+    if world.imitation != "reply":
+        raise ConfigError(
+            file, "agent.nonverbal", "'population' is computed for the +1 of the user's reply "
+            f"(env.reading.imitation: reply), not {world.imitation!r}: a copy of the previous gesture depends on "
+            "the dialogue, not on the verbal act alone",
+        )  # fmt: skip
+    return GestureRestriction("population", population_gestures(simulator), domain.none_gesture)
+
+
+def make_restriction(config: Chosen, domain: Domain, world: World | None = None) -> Restriction | None:
+    """The gesture restriction of the experiment's `agent.nonverbal` (`gesture_restriction`), over `world` where it
+    asks the users."""
+    agent = config.agent
+    return gesture_restriction(
+        agent.nonverbal, domain, handcoded_file=agent.handcoded, world=world, file=config.file
+    )
