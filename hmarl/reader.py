@@ -43,10 +43,13 @@ class Bound:
             return False
         return self.high is None or (value < self.high if self.open_high else value <= self.high)
 
-    def text(self) -> str:
+    def text(self, *, whole: bool = False) -> str:
+        """The range in words; `whole`, of a whole number."""
         low, high = self.low, self.high
         if low == -math.inf and high == math.inf:
             return "finite"
+        if whole and low is not None and high is not None and not (self.open_low or self.open_high):
+            return f"a whole number from {low:g} to {high:g}"
         if low is not None and high is not None:
             return f"in {'(' if self.open_low else '['}{low:g}, {high:g}{')' if self.open_high else ']'}"
         if low is not None:
@@ -87,7 +90,8 @@ class Settings:
                 if not all(
                     isinstance(item, int | float) and _finite_or_bounded(item, bound) for item in items
                 ):
-                    what = f"a list of values {bound.text()}" if isinstance(value, tuple) else bound.text()
+                    whole = hint is int or hint == int | None
+                    what = f"a list of values {bound.text()}" if isinstance(value, tuple) else bound.text(whole=whole)
                     raise ValueError(f"{name} must be {what}, got {value!r}")
         self.check()
 

@@ -81,6 +81,51 @@ def test_a_decision_is_the_hierarchys_greedy_choice_in_that_state(kind: str, neu
     assert agreed > 20 and descended > 0, (agreed, descended, ambiguous)
 
 
+_COUNTING = """
+import collections, json, pathlib, sys
+reads = collections.Counter()
+read_text = pathlib.Path.read_text
+def counting(self, *args, **kwargs):
+    reads[str(self.resolve())] += 1
+    return read_text(self, *args, **kwargs)
+pathlib.Path.read_text = counting
+import hmarl
+policy = hmarl.load(sys.argv[1])
+policy.decide({})
+loaded = dict(reads)
+policy.make_env()
+print(json.dumps([loaded, {path: count - loaded.get(path, 0) for path, count in reads.items()}]))
+"""
+
+
+@pytest.mark.parametrize("nonverbal", ["joint", "handcoded", "population"])
+def test_a_run_is_loaded_reading_each_of_its_files_once(nonverbal: str, tmp_path: Path) -> None:
+    """`hmarl.load` reads the run's files, the domain file and what its gestures need, each once (a policy with
+    learnt gestures needs no simulator file; the population-fixed gestures draw its users); a new environment
+    then reads the simulator's files once (its questions and its users' intuitive gestures), the domain not
+    again."""
+    run = SHIPPED_POLICY
+    if nonverbal != "joint":
+        run = tmp_path / "run"
+        sets = ["--set", f"agent.nonverbal={nonverbal}"]
+        assert main(["train", "quiz_handcoded", *sets, "--episodes", "5", "--out", str(run)]) == 0
+    done = subprocess.run(
+        [sys.executable, "-c", _COUNTING, str(run)], capture_output=True, text=True, timeout=300, cwd=ROOT
+    )
+    assert done.returncode == 0, done.stderr
+    loaded, made = __import__("json").loads(done.stdout)
+    ours = {path: count for path, count in loaded.items() if "/.cache/" not in path}
+    assert all(count == 1 for count in ours.values()), ours
+    files = {Path(path).name for path in ours}
+    assert {"run.json", "quiz.yaml"} <= files
+    assert ("quiz_users.yaml" in files) == (nonverbal == "population")
+    # the hand-coded mapping, which is also the simulated users' intuitive gestures
+    assert ("quiz_handcoded_gestures.yaml" in files) == (nonverbal != "joint")
+    assert {Path(path).name: count for path, count in made.items() if count} == {
+        "quiz_users.yaml": 1, "questions.yaml": 1, "quiz_handcoded_gestures.yaml": 1
+    }  # fmt: skip
+
+
 def test_a_state_or_subtask_the_domain_does_not_have_is_named() -> None:
     policy = hmarl.load(SHIPPED_POLICY)
     with pytest.raises(ValueError, match=r"'Mood' is not a variable of quiz .*Salutation"):

@@ -19,7 +19,8 @@ import yaml
 from hmarl.cli import main
 from hmarl.learners import NeuralConfig
 from hmarl.learners.networks import NetworkShape, OneHotLinear, SubtaskQNetwork
-from hmarl.learners.stacked import Pending, SubtaskStack, learning_rate
+from hmarl.learners.replay import Pending
+from hmarl.learners.stacked import SubtaskStack, learning_rate
 from hmarl.runs.directory import read_run_info
 
 UPDATES = 1_000
@@ -102,7 +103,7 @@ def test_the_fused_update_is_the_autograd_update_in_float64(
     shape = _shape(config, sizes, hidden)
     fused = _run(shape, config)
     reference = _run(shape, dataclasses.replace(config, backend="autograd"))
-    assert fused.fused is not None and reference.fused is None
+    assert fused.backend.name == "fused" and reference.backend.name == "autograd"
     for name in ("flat", "target", "exp_avg", "exp_avg_sq"):
         mine, theirs = getattr(fused, name), getattr(reference, name)
         if theirs is None or theirs.numel() == 0:  # no target network; SGD keeps no moments
@@ -130,7 +131,7 @@ def test_sparse_sgd_stays_on_the_reference() -> None:
     )
     shape = dataclasses.replace(_shape(config, (500,), ()), sparse=True)
     stack = _stack(shape, config)
-    assert stack.fused is None
+    assert stack.backend.name == "autograd"
 
 
 def test_a_run_saved_before_the_backend_setting_goes_on_on_the_reference(tmp_path: Path) -> None:
@@ -200,6 +201,6 @@ def test_without_replay_the_fused_update_learns_each_transition_as_the_reference
             stack.update([True, False], [config.lr / (1 + number / 100), config.lr])
         stacks.append(stack)
     fused, reference = stacks
-    assert fused.fused is not None and reference.fused is None
+    assert fused.backend.name == "fused" and reference.backend.name == "autograd"
     assert float((fused.flat.detach() - reference.flat.detach()).abs().max()) < 1e-10
     assert float((fused.flat.detach() - _stack(shape, config).flat.detach()).abs().max()) > 1e-3  # it learnt

@@ -62,7 +62,7 @@ def test_the_readmes_study_table_is_study_json_to_the_digit() -> None:
             f"{learners['tabular_handcoded']['mean']:.2f}",
             f"{learners['tabular_joint']['mean']:.2f}",
             _gain(reading, "tabular_joint"),
-            _gain(reading, "ceiling"),
+            _gain(reading, "oracle"),
             _gain(reading, "neural_joint"),
         ]
         assert cells == expected, name
@@ -72,10 +72,10 @@ def test_the_readmes_study_table_is_study_json_to_the_digit() -> None:
     ("shown", "reading", "path"),
     [
         ("32.82 under `default`", "default", ("learners", "neural_handcoded", "mean")),
-        ("is above its 31.28", "default", ("learners", "ceiling", "mean")),
+        ("is above its 31.28", "default", ("learners", "oracle", "mean")),
         ("-0.9 %, 95 % CI -5.8 % to +4.0 %", "response", ("gains", "tabular_joint", "vs_handcoded")),
         ("+1.6 %, -7.9 % to +10.3 %", "previous", ("gains", "tabular_joint", "vs_handcoded")),
-        ("is +5.4 % above the baseline in reward", "default", ("gains", "ceiling", "vs_handcoded", "value")),
+        ("is +5.4 % above the baseline in reward", "default", ("gains", "oracle", "vs_handcoded", "value")),
         ("+15.3 %, +6.2 % to +24.8 %", "individual", ("gains", "tabular_joint", "vs_population")),
         ("-14.2 %, -17.2 % to -11.8 %", "response", ("gains", "tabular_joint", "vs_population")),
     ],
@@ -179,19 +179,19 @@ def test_the_study_docs_tables_are_study_json_to_the_digit() -> None:
                 _mean(learners[f"tabular_{kind}"])
                 for kind in ("handcoded", "verbal_only", "joint", "factored")
             ),
-            _mean(learners["ceiling"]),
+            _mean(learners["oracle"]),
             _interval(gains["tabular_joint"]["vs_handcoded"], bold=True),
             _interval(gains["tabular_factored"]["vs_handcoded"]),
-            _interval(gains["ceiling"]["vs_handcoded"]),
+            _interval(gains["oracle"]["vs_handcoded"]),
             _interval(gains["tabular_joint"]["vs_verbal_only"]),
         ], name
         imitations = " / ".join(
             f"{learners[learner]['per_episode']['imitations']:.2f}"
-            for learner in ("neural_joint", "neural_handcoded", "ceiling")
+            for learner in ("neural_joint", "neural_handcoded", "oracle")
         )
         answers = " / ".join(
             f"{learners[learner]['per_episode']['correct_answers']:.2f}"
-            for learner in ("neural_joint", "ceiling")
+            for learner in ("neural_joint", "oracle")
         )
         assert network[name] == [
             *(_mean(learners[f"neural_{kind}"]) for kind in ("handcoded", "verbal_only", "joint")),
@@ -245,14 +245,14 @@ def test_the_study_docs_two_meanings_of_unrelated_are_their_json_and_simulator()
     for name, (reading, env) in sources.items():
         learners, gains = reading["learners"], reading["gains"]
         oracle, handcoded = (
-            learners["ceiling"]["imitation_rate"],
+            learners["oracle"]["imitation_rate"],
             learners["tabular_handcoded"]["imitation_rate"],
         )
         assert rows[name] == [
             f"{100 * _allowed_share(env):.1f} %".replace("100.0 %", "100 %"),
             *(
                 _interval(gains[learner]["vs_handcoded"])
-                for learner in ("tabular_joint", "tabular_factored", "ceiling", "tabular_population")
+                for learner in ("tabular_joint", "tabular_factored", "oracle", "tabular_population")
             ),
             _interval(gains["tabular_joint"]["vs_population"]),
             f"{oracle:.2f} - {handcoded:.2f} = {oracle - handcoded:.2f}",
@@ -276,7 +276,7 @@ def test_the_study_docs_imitations_and_ratios_are_study_json() -> None:
         learners = reading["learners"]
         rates = " / ".join(
             f"{learners[learner]['imitation_rate']:.2f}"
-            for learner in ("tabular_joint", "tabular_factored", "tabular_handcoded", "ceiling")
+            for learner in ("tabular_joint", "tabular_factored", "tabular_handcoded", "oracle")
         )
         assert f"{name} {rates}" in imitations, name
         for kind, text in (("tabular", table), ("neural", network)):
@@ -356,42 +356,42 @@ def _support_figures() -> list[str]:
         f"the network {ratio('previous', 'neural')})",
         f"{gain('previous', 'neural_joint', 'vs_verbal_only')[0]:+.1f} % over verbal-only and "
         f"{gain('previous', 'neural_joint')[0]:+.1f} % over hand-coded",
-        f"only {gain('default', 'ceiling')[0]:+.1f} % above it",
+        f"only {gain('default', 'oracle')[0]:+.1f} % above it",
         f"the neural hand-coded learner ({learner('default', 'neural_handcoded')['mean']:.2f}) is above it "
-        f"({learner('default', 'ceiling')['mean']:.2f})",
+        f"({learner('default', 'oracle')['mean']:.2f})",
         f"({per_episode('default', 'tabular_joint'):.1f} imitations per episode against "
         f"{per_episode('default', 'tabular_handcoded'):.1f})",
         f"({per_episode('default', 'neural_joint'):.1f} against {per_episode('default', 'neural_handcoded'):.1f})",
         f"{default_net[0]:+.1f} % ({default_net[1]:+.1f} % to {default_net[2]:+.1f} %)",
-        f"the oracle is {bracket('per_episode', 'ceiling')}",
+        f"the oracle is {bracket('per_episode', 'oracle')}",
         f"the joint table loses by {bracket('per_episode', 'tabular_joint')}",
         f"the network by {bracket('per_episode', 'neural_joint')}",
         f"imitating {per_episode('per_episode', 'neural_joint'):.2f} times per episode against the file's "
         f"{per_episode('per_episode', 'neural_handcoded'):.2f} and the oracle's "
-        f"{per_episode('per_episode', 'ceiling'):.2f}",
+        f"{per_episode('per_episode', 'oracle'):.2f}",
         f"({short['per_episode']:.1f} imitations short of the file, against {short['default']:.1f} under `default`)",
         f"the joint table ties with the file ({comma('response', 'tabular_joint')}; over 30 seeds "
         f"{comma('response', 'tabular_joint', SEEDS30)})",
         f"the network ({comma('response', 'neural_joint')})",
         f"({per_episode('response', 'neural_joint'):.2f} times per episode against "
-        f"{per_episode('response', 'neural_handcoded'):.2f}; the oracle {per_episode('response', 'ceiling'):.2f})",
+        f"{per_episode('response', 'neural_handcoded'):.2f}; the oracle {per_episode('response', 'oracle'):.2f})",
         f"({component('response', 'neural_joint', 'repeated_state'):.2f} against "
         f"{component('response', 'neural_handcoded', 'repeated_state'):.2f})",
         f"copies {per_episode('aware', 'neural_joint'):.2f} times per episode, against "
         f"{per_episode('aware', 'neural_handcoded'):.2f} for the hand-coded file and "
-        f"{per_episode('aware', 'ceiling'):.2f} for the oracle",
+        f"{per_episode('aware', 'oracle'):.2f} for the oracle",
         f"(correct answers {component('aware', 'neural_joint', 'correct_answer'):+.1f} per episode against "
-        f"{component('aware', 'ceiling', 'correct_answer'):+.1f}",
+        f"{component('aware', 'oracle', 'correct_answer'):+.1f}",
         f"its reward, {learner('aware', 'neural_joint')['mean']:.2f}, is above the oracle's "
-        f"{learner('aware', 'ceiling')['mean']:.2f}",
+        f"{learner('aware', 'oracle')['mean']:.2f}",
         f"(`individual`: {gain('individual', 'tabular_factored')[0]:+.0f} % against the joint table's "
         f"{gain('individual', 'tabular_joint')[0]:+.0f} %)",
         "("
-        + ", ".join(f"{gain(r, 'ceiling')[0]:+.0f} %" for r in ("individual", "previous", "aware"))
+        + ", ".join(f"{gain(r, 'oracle')[0]:+.0f} %" for r in ("individual", "previous", "aware"))
         + " over hand-coded)",
         f"({per_episode('individual', 'neural_joint'):.2f} imitations per episode against the oracle's "
-        f"{per_episode('individual', 'ceiling'):.2f})",
-        f"({per_episode('previous', 'neural_joint'):.2f} against {per_episode('previous', 'ceiling'):.2f})",
+        f"{per_episode('individual', 'oracle'):.2f})",
+        f"({per_episode('previous', 'neural_joint'):.2f} against {per_episode('previous', 'oracle'):.2f})",
         f"({default_net[0]:+.1f} % against {gain('default', 'tabular_joint')[0]:+.1f} %)",
         f"(hand-coded {learner('default', 'neural_handcoded')['mean']:.2f} against the table's "
         f"{learner('default', 'tabular_handcoded')['mean']:.2f} under `default`)",
@@ -409,7 +409,7 @@ def test_what_the_study_tables_support_says_only_what_study_json_shows(figure: s
     ("shown", "reading", "learner"),
     [
         ("(the joint table {}, the network {};", "default", ("tabular_joint", "neural_joint")),
-        ("the oracle is {} above the file", "default", ("ceiling",)),
+        ("the oracle is {} above the file", "default", ("oracle",)),
         ("(`individual`: the table {}, {} to {}; the network {})", "individual",
          ("tabular_joint", "tabular_joint.interval", "neural_joint")),
         ("(`aware`: {}, the network {})", "aware", ("tabular_joint", "neural_joint")),
@@ -465,7 +465,7 @@ def test_what_the_sweep_shows_is_its_json() -> None:
         f"falls from {gain('conformity0', 'tabular_joint')['value']:+.1f} % at c = 0",
         f"to {gain('conformity2', 'tabular_joint')['value']:+.1f} % at c = 1",
         f"from {gain('conformity0', 'tabular_factored')['value']:+.1f} % at c = 0",
-        f"The oracle is {gain('conformity0', 'ceiling')['value']:+.1f} % above the file at c = 0",
+        f"The oracle is {gain('conformity0', 'oracle')['value']:+.1f} % above the file at c = 0",
         f"is {gain('expressiveness2', 'tabular_joint')['value']:+.1f} % to "
         f"{gain('expressiveness1', 'tabular_joint')['value']:+.1f} %",
         f"(+{gain('conformity0', 'tabular_population')['value']:.1f} % over the file)",
@@ -476,7 +476,7 @@ def test_what_the_sweep_shows_is_its_json() -> None:
     ]
     for figure in figures:
         assert figure in text, figure
-    assert gain("conformity2", "ceiling")["value"] == 0.0  # "exactly the file at c = 1"
+    assert gain("conformity2", "oracle")["value"] == 0.0  # "exactly the file at c = 1"
     for point in ("conformity3", "conformity1", "conformity4", "conformity5", "conformity2"):  # c >= 0.2
         for learner in ("tabular_joint", "tabular_factored"):
             assert gain(point, learner)["interval"][1] < 0.0, (point, learner)
@@ -530,7 +530,7 @@ def test_the_study_docs_sensitivity_check_is_its_json() -> None:
         expected[name] = [
             *(
                 _mean(learners[k])
-                for k in ("tabular_joint", "tabular_verbal_only", "tabular_handcoded", "ceiling")
+                for k in ("tabular_joint", "tabular_verbal_only", "tabular_handcoded", "oracle")
             ),
             _interval(gains["vs_handcoded"]),
             _interval(gains["vs_verbal_only"]),
@@ -657,7 +657,7 @@ def test_the_study_docs_factorial_is_its_json() -> None:
     expected = ["| env.domain | env.reading.imitation | env.users | hand-coded | joint (table) | oracle |"]
     expected.append("|---|---|---|---|---|---|")
     for (domain, imitation, users), part in cells.items():
-        shown = [_mean(part["learners"][k]) for k in ("tabular_handcoded", "tabular_joint", "ceiling")]
+        shown = [_mean(part["learners"][k]) for k in ("tabular_handcoded", "tabular_joint", "oracle")]
         expected.append(
             f"| `{domain.rsplit('/', 1)[-1]}` | {imitation} | {users} | " + " | ".join(shown) + " |"
         )
@@ -743,7 +743,7 @@ def test_the_study_docs_factorial_is_its_json() -> None:
         in text
     )
     for _, imitation, users in cells:  # "every learner's reward is lower with the gesture in the state"
-        for learner in ("tabular_handcoded", "tabular_joint", "ceiling"):
+        for learner in ("tabular_handcoded", "tabular_joint", "oracle"):
             assert mean(aware, imitation, users, learner) < mean(quiz, imitation, users, learner)
 
 
@@ -794,7 +794,7 @@ def test_the_individual_by_previous_grid_is_its_runs_and_its_json() -> None:
     expected = ["| env.reading.preferences | env.reading.imitation | hand-coded | joint (table) | oracle |"]
     expected.append("|---|---|---|---|---|")
     for (preferences, imitation), part in cells.items():
-        shown = [_mean(part["learners"][k]) for k in ("tabular_handcoded", "tabular_joint", "ceiling")]
+        shown = [_mean(part["learners"][k]) for k in ("tabular_handcoded", "tabular_joint", "oracle")]
         expected.append(f"| {preferences} | {imitation} | " + " | ".join(shown) + " |")
     assert _table_lines(STUDY_DOC, expected[0]) == expected
 
@@ -993,7 +993,7 @@ def test_the_study_docs_thirty_seeds_are_their_json() -> None:
                 f"`{name}`", str(seeds),
                 *(_mean(learners[f"tabular_{kind}"]) for kind in ("handcoded", "verbal_only", "joint", "factored")),
                 _mean(learners["tabular_population"]) if population else "",
-                _mean(learners["ceiling"]),
+                _mean(learners["oracle"]),
                 _interval(gains["tabular_joint"]["vs_handcoded"], bold=True),
                 _interval(gains["tabular_factored"]["vs_handcoded"]),
                 _interval(gains["tabular_joint"]["vs_population"]) if population else "",
@@ -1036,7 +1036,7 @@ def test_the_study_docs_thirty_seeds_are_their_json() -> None:
         f"{said('response', 'tabular_joint', 'vs_population')} against the population-fixed gestures" in text
     )
     population, oracle = (
-        thirty["response"]["gains"][k]["vs_handcoded"]["value"] for k in ("tabular_population", "ceiling")
+        thirty["response"]["gains"][k]["vs_handcoded"]["value"] for k in ("tabular_population", "oracle")
     )
     assert f"which are {population:+.1f} % above the file (the oracle {oracle:+.1f} %)" in text
     ratios = {name: thirty[name]["ratio_interval"]["tabular"] for name in ("previous", "response")}

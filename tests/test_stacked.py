@@ -15,7 +15,8 @@ from hmarl.executor import Executor
 from hmarl.learners import NeuralConfig, NeuralLearner, group_learners
 from hmarl.learners.loss import SMDPQLoss
 from hmarl.learners.networks import NetworkShape, SubtaskQNetwork
-from hmarl.learners.stacked import Pending, SubtaskStack, updates_owed
+from hmarl.learners.replay import Pending
+from hmarl.learners.stacked import SubtaskStack, updates_owed
 from tests.test_neural import same_state
 
 SHAPE = NetworkShape(

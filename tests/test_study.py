@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from hmarl.cli import main
-from hmarl.experiments.roster import CEILING, JOINT, POPULATION
+from hmarl.experiments.roster import JOINT, ORACLE, POPULATION
 from hmarl.experiments.study import PLAN, PLAN_FILE, experiment
 from hmarl.experiments.study_report import _tick, abscissa, crossings, main_effects, sweeps
 from hmarl.files import write_json_atomic
@@ -28,7 +28,7 @@ TINY = [
     "--learners", "tabular_joint,tabular_factored,tabular_verbal_only,tabular_handcoded",
     "--seeds", "2", "--episodes", "400", "--checkpoint-every", "50", "--workers", "2",
 ]  # fmt: skip
-LEARNERS = ["tabular_joint", "tabular_factored", "tabular_verbal_only", "tabular_handcoded", CEILING[0]]
+LEARNERS = ["tabular_joint", "tabular_factored", "tabular_verbal_only", "tabular_handcoded", ORACLE[0]]
 
 
 def _without_time(text: str) -> str:
@@ -51,9 +51,9 @@ def test_a_tiny_study_writes_every_file_and_a_killed_one_resumes_to_it(
             assert {"mean", "ci95", "seeds", "imitation_rate", "components", "per_episode"} <= set(row)
             assert len(row["seeds"]) == 2 and row["ci95"] is not None
             assert set(row["components"]) == {"correct_answer", "terminal", "repeated_state", "imitation"}
-        assert set(part["gains"]) == {"tabular_joint", "tabular_factored", "ceiling"}
+        assert set(part["gains"]) == {"tabular_joint", "tabular_factored", ORACLE[0]}
         for name, gain in part["gains"].items():
-            expected = {"vs_handcoded"} if name == "ceiling" else {"vs_verbal_only", "vs_handcoded"}
+            expected = {"vs_handcoded"} if name == ORACLE[0] else {"vs_verbal_only", "vs_handcoded"}
             assert set(gain) == expected
             for value in gain.values():
                 assert value["interval"][0] <= value["value"] <= value["interval"][1]
@@ -224,11 +224,11 @@ def test_a_plans_settings_valid_only_together_are_read_together(
 
 def test_every_reading_and_learner_makes_a_configuration() -> None:
     for reading, named in READINGS.items():
-        for learner in [*JOINT, "tabular_verbal_only", "neural_handcoded", CEILING[0]]:
+        for learner in [*JOINT, "tabular_verbal_only", "neural_handcoded", ORACLE[0]]:
             config = experiment(reading, learner)
             assert config.name == f"{reading}.{learner}"
             assert config.env.reading == named.reading and config.env.users == named.users
-        assert experiment(reading, CEILING[0]).agent.nonverbal == "oracle"
+        assert experiment(reading, ORACLE[0]).agent.nonverbal == "oracle"
 
 
 PUBLISHED = sorted(
@@ -253,6 +253,58 @@ def test_a_published_study_is_the_merge_of_its_parts(tmp_path: Path, published: 
     ).read_text(encoding="utf-8")
     seeds, episodes = PUBLISHED_SIZE[published]  # fixed before the study ran
     assert found["plan"]["seeds"] == list(range(seeds)) and found["plan"]["episodes"] == episodes
+
+
+def _with_old_names(data: object) -> object:
+    """A study's results as files written before the oracle was renamed have them: its key `ceiling`."""
+    if isinstance(data, dict):
+        return {
+            ("ceiling" if key == ORACLE[0] else key): _with_old_names(value) for key, value in data.items()
+        }
+    if isinstance(data, list):
+        return [_with_old_names(value) for value in data]
+    return data
+
+
+@pytest.mark.parametrize("published", PUBLISHED)
+def test_a_study_file_that_names_the_oracle_ceiling_merges_as_one_that_names_it_oracle(
+    tmp_path: Path, published: str
+) -> None:
+    """The published files name the oracle `oracle`, and hold no `ceiling`; their parts written the old way merge
+    to the published study, value for value."""
+    parts = sorted((ROOT / "docs" / published / "parts").glob("*.json"))
+    old = []
+    for number, part in enumerate(parts):
+        text = part.read_text(encoding="utf-8")
+        assert '"ceiling"' not in text
+        old.append(tmp_path / f"{number}.json")
+        write_json_atomic(old[-1], _with_old_names(json.loads(text)))
+    assert main(["study", "--merge", *map(str, old), "--out", str(tmp_path / "merged")]) == 0
+    merged = json.loads((tmp_path / "merged" / "study.json").read_text(encoding="utf-8"))
+    assert merged == json.loads((ROOT / "docs" / published / "study.json").read_text(encoding="utf-8"))
+
+
+def test_a_study_killed_while_the_oracle_was_ceiling_resumes_its_runs(tmp_path: Path) -> None:
+    """A study directory whose oracle runs are named `{reading}__ceiling__{seed}` continues them as the
+    oracle's: renamed, not run again."""
+    out = tmp_path / "study"
+    args = [
+        "study",
+        "--readings",
+        "default",
+        "--learners",
+        "tabular_handcoded",
+        "--seeds",
+        "1",
+        "--episodes",
+        "20",
+    ]
+    assert main([*args, "--workers", "1", "--out", str(out)]) == 0
+    (out / "runs" / "default__oracle__0").rename(out / "runs" / "default__ceiling__0")
+    written = (out / "runs" / "default__ceiling__0" / "episodes.csv").stat().st_mtime_ns
+    assert main(["study", "--resume", str(out), "--workers", "1"]) == 0
+    assert not (out / "runs" / "default__ceiling__0").exists()
+    assert (out / "runs" / "default__oracle__0" / "episodes.csv").stat().st_mtime_ns == written
 
 
 PUBLISHED_SIZE = {
@@ -300,7 +352,7 @@ def test_a_study_varies_a_setting_over_a_list_of_values(tmp_path: Path) -> None:
         key = SWEEP.split("=")[0]
         assert part["varied"] == {"reading": "default", "settings": {key: value}, "key": key, "value": value}
         assert part["settings"]["env.sim_settings.users.conformity"] == value
-        assert set(part["gains"]) == {"tabular_joint", CEILING[0]}
+        assert set(part["gains"]) == {"tabular_joint", ORACLE[0]}
     runs = out / "runs"
     none, every = (read_episodes(runs / f"default~conformity{i}__tabular_joint__1") for i in (0, 1))
     assert not np.array_equal(none["reward"], every["reward"])  # the setting was applied
@@ -387,7 +439,7 @@ def test_the_population_baseline_and_a_merge_of_learners_of_one_reading(tmp_path
         "tabular_joint",
         "tabular_handcoded",
         POPULATION,
-        CEILING[0],
+        ORACLE[0],
     }
     assert set(together["default"]["gains"]["tabular_joint"]) == {"vs_handcoded", "vs_population"}
     assert set(together["default"]["gains"][POPULATION]) == {"vs_handcoded"}
@@ -434,7 +486,7 @@ def test_a_study_without_the_oracle_runs_its_learners_alone_and_resumes_so(tmp_p
         "tabular_joint"
     }
     beside = found["with"]["readings"]["default"]
-    assert CEILING[0] in beside["learners"]
+    assert ORACLE[0] in beside["learners"]
     for learner in ("tabular_joint", "tabular_handcoded"):
         assert alone["learners"][learner] == beside["learners"][learner]
     assert alone["gains"]["tabular_joint"] == beside["gains"]["tabular_joint"]
@@ -451,7 +503,7 @@ def test_a_study_without_the_oracle_runs_its_learners_alone_and_resumes_so(tmp_p
     assert json.loads((tmp_path / "without" / "study.json").read_text(encoding="utf-8"))["readings"] == {
         "default": alone
     }
-    assert not any(CEILING[0] in path.name for path in (tmp_path / "without" / "runs").iterdir())
+    assert not any(ORACLE[0] in path.name for path in (tmp_path / "without" / "runs").iterdir())
 
 
 def test_a_grid_crosses_the_varied_settings_and_reports_main_effects(tmp_path: Path) -> None:
@@ -510,7 +562,7 @@ def test_the_gains_along_training_end_at_the_studys_gains(tmp_path: Path) -> Non
     part = json.loads((out / "study.json").read_text(encoding="utf-8"))["readings"]["default"]
     track = part["trajectory"]
     assert track["episodes"][0] == 1000 and track["episodes"][-1] == 1100 and len(track["episodes"]) == 20
-    assert set(track["gain_vs_handcoded"]) == {"tabular_joint", CEILING[0]}
+    assert set(track["gain_vs_handcoded"]) == {"tabular_joint", ORACLE[0]}
     for mark, gain in track["gain_vs_handcoded"].items():
         assert gain["value"][-1] == part["gains"][mark]["vs_handcoded"]["value"]
     runs = [read_episodes(out / "runs" / f"default__tabular_joint__{seed}") for seed in (0, 1)]

@@ -9,6 +9,7 @@ import textwrap
 import threading
 import time
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any, NoReturn
 
 from hmarl.errors import ConfigError
@@ -114,6 +115,40 @@ def ray_engine(args: argparse.Namespace) -> Any:
 
     import_ray()
     return RayEngine(address=args.ray or None, storage=args.ray_storage)
+
+
+def run_plan(
+    args: argparse.Namespace,
+    *,
+    name: str,
+    plan_file: Any,
+    new: Callable[[], Any],
+    runs_of: Callable[[Any, Path], Any],
+    execute: Callable[[Any, Path, Callable[[int], None], Any], Any],
+) -> tuple[Path, Any] | None:
+    """What `compare`, `reproduce` and `study` share: the plan read from `--resume DIR` (`plan_file`, a
+    `PlanFile`) or made anew (`new`), its output directory (`--out`, or `runs/{name}__{time}`), its runs
+    (`runs_of`) trained by `execute(plan, out, advance, ray)` over `--workers` processes or `--ray` with one
+    progress display; the directory and what `execute` returned, or None where Ctrl-C stopped them (with the line
+    that says how to go on)."""
+    from hmarl.errors import Stopped
+    from hmarl.runs.directory import stamped
+
+    at_least(args.workers, 1, "--workers")
+    ray = ray_engine(args)
+    if args.resume:
+        out = Path(args.resume)
+        plan = plan_file.read(out)
+    else:
+        plan = new()  # checked before a default directory is made for it: a refused plan leaves none
+        out = Path(args.out or stamped(name))
+    runs = runs_of(plan, out)
+    try:
+        with Progress(name, total=runs.total(), initial=runs.done() if args.resume else 0) as progress:
+            return out, execute(plan, out, progress.advance, ray)
+    except Stopped:
+        print(f"hmarl {name}: stopped; continue it with: hmarl {name} --resume {out}", file=sys.stderr)
+        return None
 
 
 def at_least(value: int | None, minimum: int, flag: str) -> None:

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 import time
 from pathlib import Path
+from typing import Any
 
-from hmarl.cli.common import Commands, Progress, add_ray, at_least, command, ray_engine
+from hmarl.cli.common import Commands, add_ray, at_least, command, run_plan
 
 
 def add(commands: Commands) -> None:
@@ -55,52 +55,45 @@ def add(commands: Commands) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from hmarl.errors import ConfigError, Stopped
+    from hmarl.errors import ConfigError
     from hmarl.experiments import compare
     from hmarl.paths import experiment
-    from hmarl.runs import directory
     from hmarl.runs.config import load_experiment
     from hmarl.stats import WINDOW, gain
 
     at_least(args.seeds, 1, "--seeds")
     at_least(args.episodes, 1, "--episodes")
     at_least(args.window, 1, "--window")
-    at_least(args.workers, 1, "--workers")
-    ray = ray_engine(args)
-    if args.resume:
-        if args.configs:
-            raise ConfigError(
-                "command line", "--resume", "continues the comparison as planned: give only DIR"
-            )
-        out = Path(args.resume)
-        plan = compare.planned(out)
-        configs = [load_experiment(file) for file in plan.experiments]
-        seeds, episodes, window = list(plan.seeds), plan.episodes, plan.window
-    else:
+    if args.resume and args.configs:
+        raise ConfigError("command line", "--resume", "continues the comparison as planned: give only DIR")
+
+    def new() -> compare.ComparePlan:
         if not args.configs:
             raise ConfigError("command line", "CONFIG", "missing: give experiment files, or --resume DIR")
         configs = [load_experiment(experiment(path)) for path in args.configs]
-        seeds, episodes, window = (
-            list(range(args.seeds)),
-            args.episodes or configs[0].train.episodes,
-            args.window or WINDOW,
-        )
-        # Checked before a default directory is made for it, so that a refused comparison leaves none.
-        compare.plan(configs, seeds=seeds, episodes=episodes, window=window, workers=args.workers)
-        out = Path(args.out or directory.stamped("compare"))
+        return compare.plan(
+            configs, seeds=list(range(args.seeds)), episodes=args.episodes or configs[0].train.episodes,
+            window=args.window or WINDOW, workers=args.workers,
+        )  # fmt: skip
+
+    def execute(plan: compare.ComparePlan, out: Path, advance: Any, ray: Any) -> list[compare.LearnerResult]:
+        configs = [load_experiment(file) for file in plan.experiments]
+        return compare.compare(
+            configs, seeds=plan.seeds, episodes=plan.episodes, out=out, window=plan.window, workers=args.workers,
+            progress=advance, ray=ray, resume=bool(args.resume),
+        )  # fmt: skip
+
     started = time.perf_counter()
-    try:
-        with Progress("compare", total=len(configs) * len(seeds) * episodes) as progress:
-            results = compare.compare(
-                configs, seeds=seeds, episodes=episodes, out=out, window=window, workers=args.workers,
-                progress=progress.advance, ray=ray, resume=bool(args.resume),
-            )  # fmt: skip
-    except Stopped as stopped:
-        print(f"hmarl compare: {stopped}; continue it with: hmarl compare --resume {out}", file=sys.stderr)
+    ran = run_plan(
+        args, name="compare", plan_file=compare.PLAN_FILE, new=new, runs_of=compare.runs_of, execute=execute
+    )
+    if ran is None:
         return 130
-    window = min(window, episodes)
+    out, results = ran
+    plan = compare.PLAN_FILE.read(out)
+    window, seeds, episodes = min(plan.window, plan.episodes), plan.seeds, plan.episodes
     count = "1 seed" if len(seeds) == 1 else f"{len(seeds)} seeds"
-    learners = "1 learner" if len(configs) == 1 else f"{len(configs)} learners"
+    learners = "1 learner" if len(results) == 1 else f"{len(results)} learners"
     interval = "95 % CI over seeds" if len(seeds) > 1 else "one seed: no interval"
     print(
         f"{learners} x {count} x {episodes} episodes in {time.perf_counter() - started:.0f} s; "

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 from pathlib import Path
+from typing import Any
 
-from hmarl.cli.common import Commands, Progress, add_ray, at_least, command, ray_engine
+from hmarl.cli.common import Commands, add_ray, at_least, command, run_plan
 
 
 def add(commands: Commands) -> None:
@@ -54,32 +54,25 @@ def add(commands: Commands) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from hmarl.errors import Stopped
-    from hmarl.experiments.reproduce import ReproducePlan, read_plan, reproduce, runs_of
-    from hmarl.runs import directory
+    from hmarl.experiments.reproduce import PLAN_FILE, ReproducePlan, reproduce, runs_of
     from hmarl.runs.plan_file import plain
 
-    at_least(args.workers, 1, "--workers")
-    ray = ray_engine(args)
-    if args.resume:
-        out = Path(args.resume)
-        plan = read_plan(out)
-    else:
+    def new() -> ReproducePlan:
         at_least(args.episodes, 1, "--episodes")
         at_least(args.seeds, 1, "--seeds")
         at_least(args.checkpoint_every, 1, "--checkpoint-every")
-        out = Path(args.out or directory.stamped("reproduce"))
-        plan = ReproducePlan(args.learner, args.episodes, args.seeds, args.checkpoint_every)
-    runs = runs_of(plan, out)
-    try:
-        with Progress("reproduce", total=runs.total(), initial=runs.done() if args.resume else 0) as progress:
-            done = reproduce(
-                **plain(plan), workers=args.workers, out=out, progress=progress.advance,
-                resume=bool(args.resume), force=args.force, ray=ray,
-            )  # fmt: skip
-    except Stopped:
-        print(f"hmarl reproduce: stopped; continue it with: hmarl reproduce --resume {out}", file=sys.stderr)
+        return ReproducePlan(args.learner, args.episodes, args.seeds, args.checkpoint_every)
+
+    def execute(plan: ReproducePlan, out: Path, advance: Any, ray: Any) -> Any:
+        return reproduce(
+            **plain(plan), workers=args.workers, out=out, progress=advance, resume=bool(args.resume),
+            force=args.force, ray=ray,
+        )  # fmt: skip
+
+    ran = run_plan(args, name="reproduce", plan_file=PLAN_FILE, new=new, runs_of=runs_of, execute=execute)
+    if ran is None:
         return 130
+    out, done = ran
     print((out / "results.md").read_text(encoding="utf-8"))
     print(
         f"figure2.png, results.md and results.json written to {out} in {done.results['wall_seconds']:.0f} s"

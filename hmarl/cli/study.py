@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 from pathlib import Path
 from typing import Any
 
-from hmarl.cli.common import Commands, Progress, add_ray, at_least, command, ray_engine
+from hmarl.cli.common import Commands, add_ray, at_least, command, run_plan
 
 
 def _names(text: str) -> list[str]:
@@ -97,46 +96,29 @@ def add(commands: Commands) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from hmarl.errors import Stopped
-    from hmarl.experiments.study import plan, read_plan, runs_of, study
-    from hmarl.runs import directory
+    from hmarl.experiments.study import PLAN_FILE, StudyPlan, plan, runs_of, study
 
     at_least(args.workers, 1, "--workers")
     if args.merge:
         return _merge(args)
-    ray = ray_engine(args)
-    if args.resume:
-        out = Path(args.resume)
-        chosen = read_plan(out)
-    else:
+
+    def new() -> StudyPlan:
         at_least(args.seeds, 1, "--seeds")
         at_least(args.episodes, 1, "--episodes")
-        chosen = plan(
-            readings=args.readings,
-            learners=args.learners,
-            seeds=args.seeds,
-            episodes=args.episodes,
-            domain=args.domain,
-            experiments=args.experiments,
-            vary=args.vary,
-            grid=args.grid,
-            oracle=args.oracle,
+        return plan(
+            readings=args.readings, learners=args.learners, seeds=args.seeds, episodes=args.episodes,
+            domain=args.domain, experiments=args.experiments, vary=args.vary, grid=args.grid, oracle=args.oracle,
+        )  # fmt: skip
+
+    def execute(chosen: StudyPlan, out: Path, advance: Any, ray: Any) -> dict[str, Any]:
+        return study(
+            chosen, out=out, workers=args.workers, resume=bool(args.resume), progress=advance, ray=ray
         )
-        out = Path(args.out or directory.stamped("study"))
-    runs = runs_of(chosen, out)
-    try:
-        with Progress("study", total=runs.total(), initial=runs.done() if args.resume else 0) as progress:
-            results = study(
-                chosen,
-                out=out,
-                workers=args.workers,
-                resume=bool(args.resume),
-                progress=progress.advance,
-                ray=ray,
-            )
-    except Stopped:
-        print(f"hmarl study: stopped; continue it with: hmarl study --resume {out}", file=sys.stderr)
+
+    ran = run_plan(args, name="study", plan_file=PLAN_FILE, new=new, runs_of=runs_of, execute=execute)
+    if ran is None:
         return 130
+    out, results = ran
     print((out / "study.md").read_text(encoding="utf-8"))
     print(f"study.md, study.json and {_figures(results)} written to {out} in {results['wall_seconds']:.0f} s")
     return 0

@@ -1,6 +1,6 @@
 """The reachability search's results kept on disk, keyed by the domain file's content and the search's code.
 
-The search takes about 6 s for the Quiz; every command that loads the domain would pay it. Its result depends
+The search takes seconds for the Quiz, which every command that loads the domain would pay. Its result depends
 only on the file's bytes and on the code of `hmarl.domain`, so both are hashed into the key, and a hit is
 exactly what a new search would find (including that it found nothing wrong: only successful searches are
 kept). The cache lives in `$HMARL_CACHE_DIR`, else `$XDG_CACHE_HOME/hmarl`, else `~/.cache/hmarl`; where it cannot
@@ -10,6 +10,7 @@ be written, nothing is kept and nothing fails. `hmarl domain stats` always searc
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import hashlib
 import json
 import os
@@ -42,21 +43,17 @@ def key(content: bytes) -> str:
     return hashlib.sha256(b"%d\0%s\0%s" % (_FORMAT, _code_digest().encode(), content)).hexdigest()
 
 
+_COUNTS = tuple(f.name for f in dataclasses.fields(DomainStats) if f.type == "int")
+"""The search's counts, kept as they are; its states are kept as sorted lists."""
+
+
 def load(content: bytes) -> DomainStats | None:
     """The stored search result for a domain file with these bytes, if there is a readable one."""
     path = directory() / f"analysis-{key(content)}.json"
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
         return DomainStats(
-            variables=data["variables"],
-            verbal_actions=data["verbal_actions"],
-            nonverbal_actions=data["nonverbal_actions"],
-            subtasks=data["subtasks"],
-            propositional_states=data["propositional_states"],
-            propositional_state_actions=data["propositional_state_actions"],
-            reachable_states=data["reachable_states"],
-            constrained_states=data["constrained_states"],
-            constrained_state_actions=data["constrained_state_actions"],
+            **{name: data[name] for name in _COUNTS},
             per_subtask={label: (int(a), int(b)) for label, (a, b) in data["per_subtask"].items()},
             states={name: frozenset(map(tuple, states)) for name, states in data["states"].items()},
             stacked={name: frozenset(map(tuple, states)) for name, states in data["stacked"].items()},
@@ -68,15 +65,7 @@ def load(content: bytes) -> DomainStats | None:
 def store(content: bytes, stats: DomainStats) -> None:
     """Keep a successful search's result (silently not, where the cache cannot be written)."""
     data = {
-        "variables": stats.variables,
-        "verbal_actions": stats.verbal_actions,
-        "nonverbal_actions": stats.nonverbal_actions,
-        "subtasks": stats.subtasks,
-        "propositional_states": stats.propositional_states,
-        "propositional_state_actions": stats.propositional_state_actions,
-        "reachable_states": stats.reachable_states,
-        "constrained_states": stats.constrained_states,
-        "constrained_state_actions": stats.constrained_state_actions,
+        **{name: getattr(stats, name) for name in _COUNTS},
         "per_subtask": {label: list(counts) for label, counts in stats.per_subtask.items()},
         "states": {name: sorted(map(list, states)) for name, states in stats.states.items()},
         "stacked": {name: sorted(map(list, states)) for name, states in stats.stacked.items()},

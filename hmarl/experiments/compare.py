@@ -22,7 +22,7 @@ from hmarl.experiments.plan import Plan
 from hmarl.experiments.summary import final_means
 from hmarl.files import write_json_atomic
 from hmarl.reader import Settings, setting
-from hmarl.runs.config import ExperimentConfig
+from hmarl.runs.config import ExperimentConfig, load_experiment
 from hmarl.runs.directory import run_label
 from hmarl.runs.plan_file import PlanFile
 from hmarl.stats import WINDOW, ci95
@@ -106,9 +106,10 @@ def compare(
     return results
 
 
-def planned(out: Path) -> ComparePlan:
-    """The plan of the comparison in `out`."""
-    return PLAN_FILE.read(out)
+def runs_of(chosen: ComparePlan, out: Path) -> Plan:
+    """The comparison's runs, `out/{experiment}__{kind}__{seed}`, in the order its experiments were given."""
+    configs = [load_experiment(file) for file in chosen.experiments]
+    return Plan(out, tuple((run_label(config), config) for config in configs), chosen.seeds, chosen.episodes)
 
 
 def plan(

@@ -34,6 +34,7 @@ from hmarl.experiments import engine
 from hmarl.experiments.cluster import RayEngine
 from hmarl.experiments.engine import Advance
 from hmarl.experiments.plan import Plan
+from hmarl.experiments.report import component_cells, component_names, spread_text, table
 from hmarl.experiments.summary import Curves, final_means, learner_summary
 from hmarl.figures import pyplot, save_figure
 from hmarl.files import write_json_atomic, write_text_atomic
@@ -105,11 +106,6 @@ PLAN_FILE = PlanFile(
     PLAN, "a reproduction", ReproducePlan, ("runs", "figure2.png", "results.json", "results.md"),
     forced=True,
 )  # fmt: skip
-
-
-def read_plan(out: Path) -> ReproducePlan:
-    """The plan of the reproduction in `out`, checked, or one line naming what is wrong."""
-    return PLAN_FILE.read(out)
 
 
 def learners(plan: ReproducePlan) -> dict[str, dict[str, ExperimentConfig]]:
@@ -298,47 +294,38 @@ def _markdown(results: dict[str, Any], parts: dict[str, dict[str, Any]]) -> str:
 
 def _family_markdown(kind: str | None, part: dict[str, Any], window: int) -> list[str]:
     lines = [f"## The {kind} learners", ""] if kind is not None else []
-    lines += [
-        f"Mean reward over the last {window} episodes (95 % interval over seeds):",
-        "",
-        "| learner | mean reward | 95 % CI | correct answers | rounds finished | imitations | repeated states | exchanges |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
-    for name, learner in part["learners"].items():
-        each = learner["per_episode"]
-        spread = f"+- {learner['ci95']:.2f}" if learner["ci95"] is not None else "(one seed)"
-        lines.append(
-            f"| {name} | {learner['mean_last_1000']:.2f} | {spread} | {each['correct_answers']:.2f} | "
-            f"{each['rounds_completed']:.2f} | {each['imitations']:.2f} | {each['repeated_states']:.2f} | "
-            f"{each['length']:.1f} |"
-        )
-    lines += [
-        "",
-        "| joint learner's gain | measured | 95 % CI (paired bootstrap) | paper |",
-        "|---|---|---|---|",
-    ]
+    lines += [f"Mean reward over the last {window} episodes (95 % interval over seeds):", ""]
+    header = ["learner", "mean reward", "95 % CI", "correct answers", "rounds finished", "imitations"]
+    lines += table(
+        [*header, "repeated states", "exchanges"],
+        (
+            [
+                name, f"{learner['mean_last_1000']:.2f}", spread_text(learner["ci95"]),
+                *(f"{learner['per_episode'][key]:.2f}" for key in _PER_EPISODE),
+                f"{learner['per_episode']['length']:.1f}",
+            ]
+            for name, learner in part["learners"].items()
+        ),
+    )  # fmt: skip
+    gains = []
     for baseline in ("verbal_only", "handcoded"):
         gain = part[f"gain_vs_{baseline}"]
-        interval = (
-            ""
-            if gain["interval"] is None
-            else f"{gain['interval'][0]:+.1f} % to {gain['interval'][1]:+.1f} %"
-        )
-        lines.append(f"| over {baseline} | {gain['value']:+.1f} % | {interval} | +{gain['paper']:.0f} % |")
-    names = list(next(iter(part["learners"].values()))["components"])
-    lines += [
-        "",
-        "Reward per episode by component (mean; share of the parts' absolute sum):",
-        "",
-        "| learner | " + " | ".join(names) + " |",
-        "|---|" + "---|" * len(names),
-    ]
-    for name, learner in part["learners"].items():
-        components = learner["components"]
-        lines.append(
-            f"| {name} | "
-            + " | ".join(f"{components[c]['mean']:+.2f} ({components[c]['share']:.0%})" for c in names)
-            + " |"
-        )
+        low_high = gain["interval"]
+        interval = "" if low_high is None else f"{low_high[0]:+.1f} % to {low_high[1]:+.1f} %"
+        gains.append([f"over {baseline}", f"{gain['value']:+.1f} %", interval, f"+{gain['paper']:.0f} %"])
+    lines += ["", *table(["joint learner's gain", "measured", "95 % CI (paired bootstrap)", "paper"], gains)]
+    names = component_names(part["learners"])
+    lines += ["", "Reward per episode by component (mean; share of the parts' absolute sum):", ""]
+    lines += table(
+        ["learner", *names],
+        (
+            [name, *component_cells(learner["components"], names, shares=True)]
+            for name, learner in part["learners"].items()
+        ),
+    )
     lines += ["", f"Settings: {part['settings']['text']}.", ""]
     return lines
+
+
+_PER_EPISODE = ("correct_answers", "rounds_completed", "imitations", "repeated_states")
+"""results.md's columns of how the dialogues went, per episode."""

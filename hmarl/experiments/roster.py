@@ -21,10 +21,11 @@ LEARNERS: dict[str, tuple[str, dict[str, Any]]] = {
 """The study's learners by name: an experiment file `{domain}_{file}` of the study's experiment directory (the
 shipped `configs/experiments/` by default, where the Quiz has all seven: `quiz_joint_tabular.yaml`, ...; `hmarl
 init` writes four), and settings over it."""
-CEILING = ("ceiling", "handcoded.yaml", {"agent.nonverbal": "oracle"})
+ORACLE = ("oracle", "handcoded.yaml", {"agent.nonverbal": "oracle"})
 """The reading's myopic imitation oracle, run with every reading: the tabular verbal learner with the gesture the
-user is likeliest to imitate at each exchange. Its key, `ceiling`, is the name it had when the first studies were
-written; it bounds imitation, not reward."""
+user is likeliest to imitate at each exchange. It bounds imitation, not reward."""
+OLD_NAMES = {"ceiling": "oracle"}
+"""Learners' keys as studies' files once had them, and their names now (`hmarl.experiments.study_results`)."""
 POPULATION = "tabular_population"
 """The fair fixed baseline: the table's verbal learner with, for each verbal act, the one gesture most likely to
 be imitated over the simulator's population (`agent.nonverbal: population`); it knows the users' shared

@@ -11,7 +11,7 @@ result equals the uninterrupted study's. From the runs' episodes.csv files it wr
   each joint learner's relative gain over verbal-only and over hand-coded gestures of its own kind, with 95 %
   paired-bootstrap intervals, the ratio hand-coded / verbal-only (beside the 1.27 / 1.08 = 1.18 that the paper's
   two numbers imply, a consistency check, never a target, with its interval), and the reading's myopic imitation
-  oracle (key `ceiling`): the learnt verbal policy with, at each exchange, the gesture the user is likeliest to
+  oracle (key `oracle`): the learnt verbal policy with, at each exchange, the gesture the user is likeliest to
   imitate (`agent.nonverbal: oracle`, tabular). It bounds imitation, not reward;
 - `study.png`: per reading, each joint learner's gain over hand-coded with its interval, the oracle's, and the
   paper's +8 % as a line.
@@ -42,7 +42,7 @@ from hmarl.experiments.cluster import RayEngine
 from hmarl.experiments.engine import Advance
 from hmarl.experiments.plan import Plan
 from hmarl.experiments.reproduce import PAPER
-from hmarl.experiments.roster import CEILING, LEARNERS, PAPER_RATIO
+from hmarl.experiments.roster import LEARNERS, OLD_NAMES, ORACLE, PAPER_RATIO
 from hmarl.experiments.study_report import write
 from hmarl.experiments.study_results import compared, trajectory
 from hmarl.experiments.summary import Curves, imitation_rate, learner_summary
@@ -100,7 +100,7 @@ class StudyPlan(Settings):
 
     def every(self) -> tuple[str, ...]:
         """The planned learners and, unless left out, the myopic imitation oracle."""
-        return self.learners if self.oracle is False else (*self.learners, CEILING[0])
+        return self.learners if self.oracle is False else (*self.learners, ORACLE[0])
 
 
 @dataclass(frozen=True)
@@ -218,8 +218,8 @@ def cannot_run(point: Point, learner: str) -> str | None:
 
 
 def experiment_file(learner: str, *, domain: str = "quiz", experiments: str | None = None) -> Path:
-    """The experiment file of one of `LEARNERS` (or the oracle, `ceiling`) for `domain`."""
-    file = CEILING[1] if learner == CEILING[0] else LEARNERS[learner][0]
+    """The experiment file of one of `LEARNERS` (or the oracle, `oracle`) for `domain`."""
+    file = ORACLE[1] if learner == ORACLE[0] else LEARNERS[learner][0]
     return (CONFIGS / "experiments" if experiments is None else Path(experiments)) / f"{domain}_{file}"
 
 
@@ -258,9 +258,9 @@ def plan(
     experiment files in `experiments`), seeds 0..K-1, and the settings varied (each value checked as the
     experiment files would check it, with every learner, before anything runs)."""
     cannot = skipped(domain, experiments)
-    ceiling = experiment_file(CEILING[0], domain=domain, experiments=experiments)
-    if not ceiling.is_file():
-        raise ConfigError(str(ceiling), "<file>", "missing: the study's imitation oracle and hand-coded baseline run from "
+    oracle_file = experiment_file(ORACLE[0], domain=domain, experiments=experiments)
+    if not oracle_file.is_file():
+        raise ConfigError(str(oracle_file), "<file>", "missing: the study's imitation oracle and hand-coded baseline run from "
                           f"it (hmarl init writes {domain}_handcoded.yaml)")  # fmt: skip
     for flag, asked, kind in (("--readings", readings, "readings"), ("--learners", learners, "learners")):
         for name in asked or ():
@@ -326,10 +326,6 @@ def _check_points(study_plan: StudyPlan) -> None:
                 ) from None
 
 
-def read_plan(out: Path) -> StudyPlan:
-    return PLAN_FILE.read(out)
-
-
 def experiment(
     reading: str,
     learner: str,
@@ -339,9 +335,9 @@ def experiment(
     experiments: str | None = None,
     point: Point | None = None,
 ) -> ExperimentConfig:
-    """The configuration of one learner (or the oracle, "ceiling") under one reading, named `{reading}.{learner}`, or at
+    """The configuration of one learner (or the oracle, "oracle") under one reading, named `{reading}.{learner}`, or at
     one `point` of it (its setting over the reading's), named `{point}.{learner}`."""
-    settings = CEILING[2] if learner == CEILING[0] else LEARNERS[learner][1]
+    settings = ORACLE[2] if learner == ORACLE[0] else LEARNERS[learner][1]
     given = f"hmarl study (reading {reading})"
     chosen = {**READINGS[reading].overrides(), **settings}
     if checkpoint_every is not None:
@@ -405,6 +401,8 @@ def study(
     if workers < 1:
         raise ConfigError("command line", "--workers", "must be at least 1")
     PLAN_FILE.claim(out, study_plan, resume=resume)
+    if resume:
+        _rename_old_runs(out / "runs")
     clock = StudyClock(out, resume=resume)
     clock.beat(now=True)
 
@@ -423,6 +421,14 @@ def study(
     clock.beat(now=True)
     write(results, out)
     return results
+
+
+def _rename_old_runs(root: Path) -> None:
+    """The runs of a study written when a learner had another key (`OLD_NAMES`: the oracle's was `ceiling`) take
+    the name they have now, so that `--resume` continues them."""
+    for old, new in OLD_NAMES.items():
+        for run in sorted(root.glob(f"*__{old}__*")) if root.is_dir() else ():
+            run.rename(run.with_name(run.name.replace(f"__{old}__", f"__{new}__")))
 
 
 def summarise(runs: Plan, study_plan: StudyPlan, *, bootstrap: int = 10_000) -> dict[str, Any]:

@@ -11,15 +11,15 @@ from typing import Any
 
 import numpy as np
 
-from hmarl.experiments.report import gain_text
+from hmarl.experiments.report import component_cells, component_names, gain_text, spread_text, table
 from hmarl.experiments.reproduce import PAPER
-from hmarl.experiments.roster import CEILING, JOINT, POPULATION
+from hmarl.experiments.roster import JOINT, ORACLE, POPULATION
 from hmarl.figures import pyplot, save_figure
 from hmarl.files import write_json_atomic, write_text_atomic
 from hmarl.stats import ci95
 
 _COLORS = {"tabular_joint": "tab:red", "tabular_factored": "tab:orange", "neural_joint": "tab:purple",
-           CEILING[0]: "black", POPULATION: "tab:blue"}  # fmt: skip
+           ORACLE[0]: "black", POPULATION: "tab:blue"}  # fmt: skip
 """Each learner's colour in the figures."""
 
 
@@ -59,7 +59,7 @@ def markdown(results: dict[str, Any]) -> str:
     shown = len(results["readings"])
     varied = any("varied" in part for part in results["readings"].values())
     kind = ("point" if varied else "reading") + ("" if shown == 1 else "s")
-    oracle = any(CEILING[0] in part["learners"] for part in results["readings"].values())
+    oracle = any(ORACLE[0] in part["learners"] for part in results["readings"].values())
     lines = [
         f"# The study{'' if quiz else ' of ' + study_plan['domain']}: "
         f"{shown} {kind} x {len(study_plan['learners'])} learners{' (and the myopic imitation oracle)' * oracle} "
@@ -104,22 +104,17 @@ def markdown(results: dict[str, Any]) -> str:
     lines += _sweep_lines(results)
     lines += _factorial_lines(results)
     lines += _trajectory_lines(results)
-    first = next(iter(results["readings"].values()))["learners"]
-    names = list(next(iter(first.values()))["components"])
-    lines += [
-        "",
-        "## Every learner",
-        "",
-        "| reading | learner | mean reward | 95 % CI | imitations per exchange | " + " | ".join(names) + " |",
-        "|---|---|---|---|---|" + "---|" * len(names),
-    ]
-    for reading, part in results["readings"].items():
-        for learner, row in part["learners"].items():
-            spread = "(one seed)" if row["ci95"] is None else f"+- {row['ci95']:.2f}"
-            parts = " | ".join(f"{row['components'][c]['mean']:+.2f}" for c in names)
-            lines.append(
-                f"| {reading} | {_MARKS.get(learner, learner)} | {row['mean']:.2f} | {spread} | {row['imitation_rate']:.3f} | {parts} |"
-            )
+    names = component_names(next(iter(results["readings"].values()))["learners"])
+    header = ["reading", "learner", "mean reward", "95 % CI", "imitations per exchange", *names]
+    rows = [
+        [
+            reading, _MARKS.get(learner, learner), f"{row['mean']:.2f}", spread_text(row["ci95"]),
+            f"{row['imitation_rate']:.3f}", *component_cells(row["components"], names, shares=False),
+        ]
+        for reading, part in results["readings"].items()
+        for learner, row in part["learners"].items()
+    ]  # fmt: skip
+    lines += ["", "## Every learner", "", *table(header, rows)]
     lines += ["", "## The readings", ""]
     for reading, part in results["readings"].items():
         settings = ", ".join(f"{k.removeprefix('env.')}={v}" for k, v in part["settings"].items())
@@ -193,7 +188,7 @@ def _sweep_lines(results: dict[str, Any]) -> list[str]:
     for (reading, key), found in sweeps(results).items():
         marks = [
             m
-            for m in (*JOINT, CEILING[0], POPULATION)
+            for m in (*JOINT, ORACLE[0], POPULATION)
             if any(m in results["readings"][n]["gains"] for n, _ in found)
         ]
         lines += [
@@ -264,7 +259,7 @@ def _factorial_lines(results: dict[str, Any]) -> list[str]:
     lines: list[str] = []
     for (reading, keys), cells in factorials(results).items():
         gains_of = {name: results["readings"][name]["gains"] for name, _ in cells}
-        marks = [m for m in (*JOINT, CEILING[0], POPULATION) if any(m in g for g in gains_of.values())]
+        marks = [m for m in (*JOINT, ORACLE[0], POPULATION) if any(m in g for g in gains_of.values())]
         lines += [
             "",
             f"## {reading}, a factorial of {' x '.join(keys)}: gain over hand-coded",
@@ -318,9 +313,9 @@ def _trajectory_lines(results: dict[str, Any]) -> list[str]:
     return lines
 
 
-_MARKS = {CEILING[0]: "myopic imitation oracle", POPULATION: "population-fixed gestures"}
-"""How the report names a learner where its key is not its name: the oracle's key, `ceiling`, is the name it had
-when the first studies were written (it bounds imitation, not reward: docs/study.md)."""
+_MARKS = {ORACLE[0]: "myopic imitation oracle", POPULATION: "population-fixed gestures"}
+"""How the report names a learner where its key does not say what it is (the oracle bounds imitation, not
+reward: docs/study.md)."""
 
 
 def _shown(value: Any) -> str:
@@ -347,12 +342,12 @@ def figure(results: dict[str, Any], path: Path, *, title: str | None = None) -> 
     oracle's; `title` replaces the one the plan gives."""
     plt = pyplot()
     readings = list(results["readings"])
-    marks = [*JOINT, "ceiling", POPULATION]
+    marks = [*JOINT, ORACLE[0], POPULATION]
     styles = {
         "tabular_joint": ("tab:red", "x"),
         "tabular_factored": ("tab:orange", "s"),
         "neural_joint": ("tab:purple", "o"),
-        "ceiling": ("black", "_"),
+        ORACLE[0]: ("black", "_"),
         POPULATION: ("tab:blue", "D"),
     }
     figure_, axes = plt.subplots(figsize=(max(6.0, 1.6 * len(readings) + 2), 4.5), dpi=120)

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from hmarl.errors import ConfigError
-from hmarl.experiments.roster import CEILING, JOINT, LEARNERS, POPULATION
+from hmarl.experiments.roster import JOINT, LEARNERS, OLD_NAMES, ORACLE, POPULATION
 from hmarl.experiments.summary import Curves
 from hmarl.sim.readings import READINGS
 from hmarl.stats import paired_gain, paired_ratio
@@ -27,7 +27,7 @@ TRAJECTORY_POINTS = 20
 def _against_handcoded() -> list[tuple[str, str]]:
     """Each learner measured against hand-coded gestures, and the hand-coded learner of its kind."""
     return [*((joint, f"{kind}_handcoded") for joint, kind in JOINT.items()),
-            (CEILING[0], "tabular_handcoded"), (POPULATION, "tabular_handcoded")]  # fmt: skip
+            (ORACLE[0], "tabular_handcoded"), (POPULATION, "tabular_handcoded")]  # fmt: skip
 
 
 def trajectory(curves: dict[str, Curves], episodes: int, window: int, bootstrap: int) -> dict[str, Any]:
@@ -80,7 +80,7 @@ def compared(learners: dict[str, Any], bootstrap: int = 10_000) -> dict[str, Any
                 gains.setdefault(joint, {})[f"vs_{baseline}"] = paired_gain(
                     finals[joint], finals[other], bootstrap
                 )
-    for other in (CEILING[0], POPULATION):
+    for other in (ORACLE[0], POPULATION):
         if other in finals and "tabular_handcoded" in finals:
             gains[other] = {
                 "vs_handcoded": paired_gain(finals[other], finals["tabular_handcoded"], bootstrap)
@@ -122,6 +122,7 @@ def _read_results(source: Path) -> tuple[Path, dict[str, Any]]:
         raise ConfigError(str(file), "<file>", f"not a study's results ({error})") from None
     if not isinstance(results, dict):
         raise ConfigError(str(file), "<file>", "not a study's results (not an object)")
+    results = renamed(results)
     for key, kind in (("plan", dict), ("readings", dict), ("window", int)):
         if not isinstance(results.get(key), kind):
             raise ConfigError(str(file), key, f"missing or not a {kind.__name__}: not a study's results")
@@ -129,6 +130,16 @@ def _read_results(source: Path) -> tuple[Path, dict[str, Any]]:
         if key not in results["plan"]:
             raise ConfigError(str(file), f"plan.{key}", "missing: not a study's results")
     return file, results
+
+
+def renamed(data: Any) -> Any:
+    """A study's results with every learner's key as it is named now (`OLD_NAMES`: the oracle's was `ceiling`),
+    wherever a learner's key stands in them; every value as it was."""
+    if isinstance(data, dict):
+        return {OLD_NAMES.get(key, key): renamed(value) for key, value in data.items()}
+    if isinstance(data, list):
+        return [renamed(value) for value in data]
+    return data
 
 
 def _joined(earlier: tuple[Path, Any], later: tuple[Path, Any]) -> Any:
@@ -141,13 +152,13 @@ def _joined(earlier: tuple[Path, Any], later: tuple[Path, Any]) -> Any:
             raise ConfigError(str(file), f"readings.{key}", f"{part.get(key)!r} differs from {first.get(key)!r} "
                               f"in {first_file}: not the same reading")  # fmt: skip
     for name in sorted(set(first["learners"]) & set(part["learners"])):  # the oracle runs with every study
-        if name != CEILING[0]:
+        if name != ORACLE[0]:
             raise ConfigError(str(file), "readings", f"{name} under {part['text']!r} also ran in {first_file}: "
                               "merge each learner's runs once")  # fmt: skip
         if first["learners"][name] != part["learners"][name]:
             raise ConfigError(str(file), f"readings.learners.{name}", f"differs from its runs in {first_file}: "
                               "a learner run twice must give the same numbers (the same seeds)")  # fmt: skip
-    every = [*LEARNERS, CEILING[0]]
+    every = [*LEARNERS, ORACLE[0]]
     learners = {**first["learners"], **part["learners"]}
     learners = {
         name: learners[name]

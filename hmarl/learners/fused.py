@@ -1,21 +1,22 @@
 """The stack's update written out: forward, SMDP target, the loss's gradient, clipping, the optimiser and the
-target's average, in numpy, with no autograd graph (issue 25).
+target's average, in numpy, with no autograd graph: the `fused` backend of `hmarl.learners.stacked`, the default.
 
-A subtask's network is small (the Quiz root's is 46-64-63): its update at batch 64 is a few MFLOP, microseconds of
-arithmetic, and the autograd path (`SMDPQLoss`, `backward`, the stack's Adam) pays instead for dispatching about a
-hundred small torch operations (~10 us each here). The same maths written out needs about thirty array
-operations, and numpy's cost per operation is a few microseconds: `scripts/bench.py` measures both backends side by
-side (`update_fused` against `update_autograd` and a plain PyTorch loop).
+A subtask's network is small (the Quiz root's is 46-64-63): its update at batch 64 is a few MFLOP, and the autograd
+path (`SMDPQLoss`, `backward`, the stack's Adam) pays instead for dispatching about a hundred small torch operations.
+The same maths written out needs about thirty array operations, each far cheaper in numpy: `scripts/bench.py`
+measures both backends side by side (`update fused` against `update autograd` and a plain PyTorch loop).
 
-For the stacked rows [K, P] of `hmarl.learners.stacked.SubtaskStack` and a batch [K, B] of each seed's replay:
+For the stacked rows [K, P] of `hmarl.learners.stacked.SubtaskStack` and a batch [K, B] of each seed's replay, in
+five steps (`FusedUpdate.update`):
 
-    forward     h_0 = code(s) W_0 + b_0,  h_l = relu(h_{l-1}) W_l^T + b_l   (the heads: the last h)
     target      y = R + gamma**tau (1 - terminal) max_{a' allowed in s'} Q_target(s', a'), the max taken over each
                 next state's allowed joint actions only (a few dozen of the Quiz root's 860), not over the
                 masked grid: the same values, so the same max, exactly
-    loss        mean over the batch of l(Q(s, a) - y), l2 (d**2 / 2) or Huber (delta 1), summed over seeds
-    gradient    dL/dQ(s, a) = l'(d) / B, into the heads Q(s, a) reads (Q_v and Q_nv; U[v] and W[nv] for the
-                low-rank interaction; the pair's output for the joint head), then back through each layer:
+    forward     h_0 = code(s) W_0 + b_0,  h_l = relu(h_{l-1}) W_l^T + b_l   (the heads: the last h)
+    loss        mean over the batch of l(Q(s, a) - y), l2 (d**2 / 2) or Huber (delta 1), summed over seeds, where
+                Q(s, a) sums the head outputs a reads (each stream's action in its head, Q_v and Q_nv; the pair's
+                output for the joint head) and the low-rank interaction U[v] . W[nv]
+    gradient    dL/dQ(s, a) = l'(d) / B, into the head outputs Q(s, a) read, then back through each layer:
                 dW_l = dh_l^T relu(h_{l-1}), db_l = sum over the batch, dh_{l-1} = (dh_l W_l) [h_{l-1} > 0]
     step        the gradient's norm clipped per seed, Adam's (or SGD's) step, the soft target's Polyak average
 
@@ -31,8 +32,10 @@ from typing import Protocol
 
 import numpy as np
 
+from hmarl.learners.backend import Rows
 from hmarl.learners.networks import OneHotLinear, SubtaskQNetwork
 from hmarl.learners.neural_config import NeuralConfig
+from hmarl.learners.replay import FUSED_KEYS, StackedReplay
 
 ADAM_BETAS = (0.9, 0.999)
 ADAM_EPS = 1e-8
@@ -53,18 +56,25 @@ class Layer(Protocol):
 
 
 class FusedUpdate:
-    """One subtask stack's update in numpy (see the module docstring), on views of the stack's tensors.
+    """One subtask stack's update in numpy (see the module docstring), on views of the stack's tensors: the
+    `hmarl.learners.stacked.UpdateBackend` named `fused`.
 
     Args:
         config: the learners' settings.
         network: one seed's network (its shape, code offsets and inputs).
         layers: where each layer lies in a row of the stack, in order.
+        replay: the stack's replay, whose draws it reads and whose table of masks the batches name.
     """
 
-    def __init__(self, config: NeuralConfig, network: SubtaskQNetwork, layers: Sequence[Layer]) -> None:
+    name = "fused"
+
+    def __init__(
+        self, config: NeuralConfig, network: SubtaskQNetwork, layers: Sequence[Layer], replay: StackedReplay
+    ) -> None:
         shape = network.shape
         self.config = config
         self.layers = layers
+        self.replay = replay
         self.verbal, self.nonverbal, self.rank, self.head = (
             shape.verbal,
             shape.nonverbal,
@@ -82,8 +92,42 @@ class FusedUpdate:
         self._bases: dict[tuple[int, int, int], np.ndarray] = {}
         """By (seeds, batch, width), each row's first position in a flat [K, B, width] array."""
         self._table: tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
-        """For the masks seen so far (their number): each mask's allowed joint actions, padded to the longest
-        (as verbal and non-verbal positions of the heads for the factored heads), and where the padding is."""
+        """For the masks seen so far (their number): each mask's allowed joint actions, padded to the longest (as
+        the head outputs each reads, `_reads`), and where the padding is."""
+        self._batch: dict[str, np.ndarray] | None = None
+        """The replay's drawn rows as the update reads them, [K, B] numpy views made once."""
+        self._own: list[np.ndarray | None] = []
+        """The stack's own tensors (flat, target, Adam's moments) as numpy views, made once."""
+
+    def draw(self, due: Sequence[bool]) -> dict[str, np.ndarray]:
+        """A draw of the replay (`StackedReplay.draw`) as this update reads it: its rows as [K, B] numpy views,
+        made once (every draw overwrites the same rows)."""
+        drawn = self.replay.draw(due)
+        if self._batch is None:
+            seeds, batch = self.replay.count, self.replay.batch_size
+            self._batch = {
+                name: drawn[key].numpy().reshape(seeds, batch, *drawn[key].shape[1:])
+                for name, key in FUSED_KEYS
+            }
+        return self._batch
+
+    def gather(self, batch: dict[str, np.ndarray], seeds: Sequence[int]) -> dict[str, np.ndarray]:
+        return {name: array[list(seeds)] for name, array in batch.items()}
+
+    def learn(self, rows: Rows, batch: dict[str, np.ndarray]) -> list[list[float]]:
+        """The update of `rows` in place, on numpy views of their tensors (`update`)."""
+        tensors = (rows.flat, rows.target, rows.exp_avg, rows.exp_avg_sq)
+        if rows.whole and not self._own:
+            self._own = [None if t is None else t.detach().numpy() for t in tensors]
+        views = self._own if rows.whole else [None if t is None else t.detach().numpy() for t in tensors]
+        flat, target, exp_avg, exp_avg_sq = views
+        assert flat is not None and exp_avg is not None and exp_avg_sq is not None
+        measured = self.update(
+            self.replay.masks, flat, target, exp_avg, exp_avg_sq, rows.step_sizes, rows.corrections, rows.rates,
+            batch,
+        )  # fmt: skip
+        result: list[list[float]] = measured.tolist()
+        return result
 
     def _weights(self, rows_KP: np.ndarray) -> list[tuple[np.ndarray, np.ndarray | None]]:
         """Each layer's weight and bias as views of the rows (kept for arrays that persist: the stack's own)."""
@@ -103,7 +147,7 @@ class FusedUpdate:
         self._views[id(rows_KP)] = (rows_KP, views)
         return views
 
-    def _gradient(self, shape: tuple[int, ...]) -> np.ndarray:
+    def _gradient_array(self, shape: tuple[int, ...]) -> np.ndarray:
         """The gradient's array [K, P], one per stack size, reused (every entry is written by each update)."""
         gradient = self._gradients.get(shape)
         if gradient is None:
@@ -128,6 +172,14 @@ class FusedUpdate:
             self._bases[(seeds, batch, width)] = base
         return base
 
+    def _reads(self, action: np.ndarray) -> np.ndarray:
+        """The head outputs that each joint action (its position in the flattened grid) reads, one per head along
+        a new last axis: the joint head's own output, or each stream's action in its head (Q_v's, Q_nv's)."""
+        if self.head == "joint":
+            return action[..., None]
+        verbal, nonverbal = np.divmod(action, self.nonverbal)
+        return np.stack([verbal, self.verbal + nonverbal], axis=-1)
+
     def _pairs(self, masks: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The table of `_table` for the masks [M, A] (made again when masks were added), and each mask's count."""
         if self._table is None or self._table[0] != len(masks):
@@ -139,12 +191,7 @@ class FusedUpdate:
                 found = np.flatnonzero(mask)
                 allowed[number, : len(found)] = found
                 padding[number, : len(found)] = False
-            if self.head == "joint":
-                first, second = allowed, allowed
-            else:
-                verbal, nonverbal = np.divmod(allowed, self.nonverbal)
-                first, second = verbal, self.verbal + nonverbal
-            self._table = (len(masks), np.stack([first, second]), allowed, padding, counts)
+            self._table = (len(masks), np.moveaxis(self._reads(allowed), -1, 0), allowed, padding, counts)
         return self._table[1], self._table[2], self._table[3], self._table[4]
 
     def _next_max(self, heads_KBO: np.ndarray, masks: np.ndarray, numbers_KB: np.ndarray) -> np.ndarray:
@@ -157,17 +204,16 @@ class FusedUpdate:
         positions, allowed, padding = positions[:, :, :width], allowed[:, :width], padding[:, :width]
         flat = heads_KBO.reshape(-1)
         base = self._base(seeds, batch, outputs)
-        if self.head == "joint":
-            q_KBW = flat[positions[0][numbers_KB] + base]
-        else:
-            q_KBW = flat[positions[0][numbers_KB] + base] + flat[positions[1][numbers_KB] + base]
-            if self.head == "factored_lowrank":
-                v, n, rank = self.verbal, self.nonverbal, self.rank
-                verbal, nonverbal = np.divmod(allowed[numbers_KB], n)
-                ranks = np.arange(rank)
-                u = flat[(v + n + verbal[..., None] * rank + ranks) + base[..., None]]
-                w = flat[(v + n + v * rank + nonverbal[..., None] * rank + ranks) + base[..., None]]
-                q_KBW = q_KBW + (u * w).sum(axis=3)
+        q_KBW = flat[positions[0][numbers_KB] + base]
+        for head in positions[1:]:
+            q_KBW = q_KBW + flat[head[numbers_KB] + base]
+        if self.head == "factored_lowrank":
+            v, n, rank = self.verbal, self.nonverbal, self.rank
+            verbal, nonverbal = np.divmod(allowed[numbers_KB], n)
+            ranks = np.arange(rank)
+            u = flat[(v + n + verbal[..., None] * rank + ranks) + base[..., None]]
+            w = flat[(v + n + v * rank + nonverbal[..., None] * rank + ranks) + base[..., None]]
+            q_KBW = q_KBW + (u * w).sum(axis=3)
         np.copyto(q_KBW, -np.inf, where=padding[numbers_KB])
         best: np.ndarray = q_KBW.max(axis=2)
         return best
@@ -194,7 +240,7 @@ class FusedUpdate:
                 out += bias
         return out, inputs, columns_KBI, code_KBD
 
-    def learn(
+    def update(
         self,
         masks: np.ndarray,
         flat_KP: np.ndarray,
@@ -206,42 +252,67 @@ class FusedUpdate:
         rates: Sequence[float],
         batch: dict[str, np.ndarray],
     ) -> np.ndarray:
-        """One update of every row, in place; per row, the mean loss over its batch, its mean absolute TD error and
-        its mean Q(s, a) ([3, K]). `masks` is the replay's table of masks, which the batch's `mask_number` names. `step_sizes` and `corrections` are Adam's (lr / (1 - beta1**t), sqrt(1 -
-        beta2**t)), `rates` the learning rates (SGD's step, and nothing else)."""
-        config = self.config
-        seeds, batch_size = batch["action"].shape
-        # The target, from the target network's rows (the network's own without one).
-        bootstrap = self._weights(flat_KP if target_KP is None else target_KP)
-        next_heads = self._forward(bootstrap, batch["next_observation"])[0]
+        """One update of every row, in place, in the five steps of the module docstring; per row, the mean loss
+        over its batch, its mean absolute TD error and its mean Q(s, a) ([3, K]). `masks` is the replay's table of
+        masks, which the batch's `mask_number` names. `step_sizes` and `corrections` are Adam's (lr / (1 -
+        beta1**t), sqrt(1 - beta2**t)), `rates` the learning rates (SGD's step, and nothing else)."""
+        target_KB = self._target(masks, flat_KP if target_KP is None else target_KP, batch)
+        weights = self._weights(flat_KP)
+        heads_KBO, inputs, columns_KBI, code_KBD = self._forward(weights, batch["observation"])
+        slope_KB, measured, interaction = self._loss(heads_KBO, batch["action"], target_KB)
+        gradient_KP = self._gradient(
+            flat_KP.shape,
+            weights,
+            heads_KBO,
+            inputs,
+            columns_KBI,
+            code_KBD,
+            batch["action"],
+            slope_KB,
+            interaction,
+        )
+        self._step(flat_KP, target_KP, exp_avg_KP, exp_avg_sq_KP, gradient_KP, step_sizes, corrections, rates)
+        return measured
+
+    def _target(
+        self, masks: np.ndarray, bootstrap_KP: np.ndarray, batch: dict[str, np.ndarray]
+    ) -> np.ndarray:
+        """y = R + gamma**tau (1 - terminal) max_{a' allowed in s'} Q(s', a'), from the rows `bootstrap_KP` (the
+        target network's, or the network's own without one) [K, B]."""
+        next_heads = self._forward(self._weights(bootstrap_KP), batch["next_observation"])[0]
         next_q = self._next_max(next_heads, masks, batch["mask_number"])
         terminal = batch["terminated"]
         next_q[terminal] = 0.0
-        target_KB = (
-            batch["reward"] + config.gamma ** batch["steps"].astype(self.dtype) * (1 - terminal) * next_q
+        target_KB: np.ndarray = (
+            batch["reward"] + self.config.gamma ** batch["steps"].astype(self.dtype) * (1 - terminal) * next_q
         )
-        # The online network's Q(s, a) and the loss.
-        weights = self._weights(flat_KP)
-        heads_KBO, inputs, columns_KBI, code_KBD = self._forward(weights, batch["observation"])
-        action = batch["action"]
-        k_idx = np.arange(seeds)[:, None]
-        b_idx = np.arange(batch_size)[None, :]
-        v, n, rank = self.verbal, self.nonverbal, self.rank
-        if self.head == "joint":
-            q_KB = heads_KBO[k_idx, b_idx, action]
-        else:
-            verbal, nonverbal = np.divmod(action, n)
-            q_KB = heads_KBO[k_idx, b_idx, verbal] + heads_KBO[k_idx, b_idx, v + nonverbal]
-            if self.head == "factored_lowrank":
-                u_start, w_start = v + n, v + n + v * rank
-                u_positions = u_start + verbal[:, :, None] * rank + np.arange(rank)
-                w_positions = w_start + nonverbal[:, :, None] * rank + np.arange(rank)
-                u_KBR = np.take_along_axis(heads_KBO, u_positions, axis=2)
-                w_KBR = np.take_along_axis(heads_KBO, w_positions, axis=2)
-                q_KB = q_KB + (u_KBR * w_KBR).sum(axis=2)
+        return target_KB
+
+    def _loss(
+        self, heads_KBO: np.ndarray, action_KB: np.ndarray, target_KB: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...] | None]:
+        """Q(s, a) from the heads each action reads (`_reads`, and the low-rank interaction U[v] . W[nv]), the
+        loss and its slope dL/dQ(s, a) = l'(d) / B [K, B]; what is measured per row [3, K]; the interaction's
+        positions and factors, which its gradient needs."""
+        seeds, batch_size = action_KB.shape
+        k_idx, b_idx = np.arange(seeds)[:, None], np.arange(batch_size)[None, :]
+        reads = self._reads(action_KB)
+        q_KB = heads_KBO[k_idx, b_idx, reads[..., 0]]
+        for head in range(1, reads.shape[-1]):
+            q_KB = q_KB + heads_KBO[k_idx, b_idx, reads[..., head]]
+        interaction = None
+        if self.head == "factored_lowrank":
+            v, n, rank = self.verbal, self.nonverbal, self.rank
+            verbal, nonverbal = np.divmod(action_KB, n)
+            u_positions = v + n + verbal[:, :, None] * rank + np.arange(rank)
+            w_positions = v + n + v * rank + nonverbal[:, :, None] * rank + np.arange(rank)
+            u_KBR = np.take_along_axis(heads_KBO, u_positions, axis=2)
+            w_KBR = np.take_along_axis(heads_KBO, w_positions, axis=2)
+            q_KB = q_KB + (u_KBR * w_KBR).sum(axis=2)
+            interaction = (u_positions, w_positions, u_KBR, w_KBR)
         error_KB = q_KB - target_KB
         absolute = np.abs(error_KB)
-        if config.loss == "l2":
+        if self.config.loss == "l2":
             per_sample = 0.5 * error_KB * error_KB
             slope_KB = error_KB / batch_size
         else:
@@ -252,17 +323,33 @@ class FusedUpdate:
         np.add.reduce(absolute, axis=1, out=measured[1])
         np.add.reduce(q_KB, axis=1, out=measured[2])
         measured /= batch_size
-        # The gradient of the heads Q(s, a) read, then back through the layers.
+        return slope_KB, measured, interaction
+
+    def _gradient(
+        self,
+        shape: tuple[int, ...],
+        weights: list[tuple[np.ndarray, np.ndarray | None]],
+        heads_KBO: np.ndarray,
+        inputs: list[np.ndarray],
+        columns_KBI: np.ndarray,
+        code_KBD: np.ndarray,
+        action_KB: np.ndarray,
+        slope_KB: np.ndarray,
+        interaction: tuple[np.ndarray, ...] | None,
+    ) -> np.ndarray:
+        """The loss's gradient [K, P]: the slope into the head outputs Q(s, a) read, then back through the
+        layers."""
+        seeds, batch_size = action_KB.shape
+        k_idx, b_idx = np.arange(seeds)[:, None], np.arange(batch_size)[None, :]
         out_KBO = np.zeros_like(heads_KBO)
-        if self.head == "joint":
-            out_KBO[k_idx, b_idx, action] = slope_KB
-        else:
-            out_KBO[k_idx, b_idx, verbal] = slope_KB
-            out_KBO[k_idx, b_idx, v + nonverbal] = slope_KB
-            if self.head == "factored_lowrank":
-                np.put_along_axis(out_KBO, u_positions, slope_KB[:, :, None] * w_KBR, axis=2)
-                np.put_along_axis(out_KBO, w_positions, slope_KB[:, :, None] * u_KBR, axis=2)
-        gradient_KP = self._gradient(flat_KP.shape)
+        reads = self._reads(action_KB)
+        for head in range(reads.shape[-1]):
+            out_KBO[k_idx, b_idx, reads[..., head]] = slope_KB
+        if interaction is not None:
+            u_positions, w_positions, u_KBR, w_KBR = interaction
+            np.put_along_axis(out_KBO, u_positions, slope_KB[:, :, None] * w_KBR, axis=2)
+            np.put_along_axis(out_KBO, w_positions, slope_KB[:, :, None] * u_KBR, axis=2)
+        gradient_KP = self._gradient_array(shape)
         gradients = self._weights(gradient_KP)
         for number in range(len(weights) - 1, 0, -1):
             (weight, _), (weight_gradient, bias_gradient) = weights[number], gradients[number]
@@ -281,7 +368,21 @@ class FusedUpdate:
             np.add.at(weight_gradient, (rows, columns_KBI), out_KBO[:, :, None, :])
         if bias_gradient is not None:
             out_KBO.sum(axis=1, keepdims=True, out=bias_gradient)
-        # Clipping, the optimiser, the target.
+        return gradient_KP
+
+    def _step(
+        self,
+        flat_KP: np.ndarray,
+        target_KP: np.ndarray | None,
+        exp_avg_KP: np.ndarray,
+        exp_avg_sq_KP: np.ndarray,
+        gradient_KP: np.ndarray,
+        step_sizes: Sequence[float],
+        corrections: Sequence[float],
+        rates: Sequence[float],
+    ) -> None:
+        """The gradient's norm clipped per row, Adam's (or SGD's) step, the soft target's Polyak average."""
+        config = self.config
         if config.grad_clip is not None:
             norm_K1 = np.sqrt(np.einsum("kp,kp->k", gradient_KP, gradient_KP))[:, None]
             gradient_KP *= np.minimum(config.grad_clip / (norm_K1 + 1e-6), 1.0)
@@ -298,7 +399,6 @@ class FusedUpdate:
             flat_KP -= gradient_KP * np.array(rates, dtype=self.dtype)[:, None]
         if target_KP is not None and config.target == "soft":
             _lerp(target_KP, flat_KP, config.target_rate)
-        return measured
 
 
 def _lerp(start: np.ndarray, end: np.ndarray, weight: float) -> None:

@@ -47,7 +47,8 @@ from hmarl.learners.base import check_stamp, epsilon_greedy
 from hmarl.learners.keys import ACTION_VALUE, OBSERVATION
 from hmarl.learners.networks import NetworkShape, NumpyQ, SubtaskQNetwork
 from hmarl.learners.neural_config import NeuralConfig
-from hmarl.learners.stacked import Pending, SubtaskStack, learning_rate, updates_owed
+from hmarl.learners.replay import Pending
+from hmarl.learners.stacked import SubtaskStack, learning_rate, updates_owed
 from hmarl.learners.tabular import TabularConfig
 from hmarl.seeding import RunSeeds
 

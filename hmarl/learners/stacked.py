@@ -1,32 +1,26 @@
-"""K seeds' networks of one subtask as one stacked tensor, updated in one batched call (issue 14).
+"""K seeds' networks of one subtask as one stacked tensor, updated in one batched call.
 
-A researcher runs many seeds of one configuration; a small network's update costs as much for its number of
-torch operations (~10 us each on a laptop CPU) as for its arithmetic. So the K networks of a subtask, one per
-seed, live side by side: all parameters of a seed's network are one row of `flat` [K, P] (its target network
-one row of `target` [K, P], Adam's moments rows of `exp_avg`/`exp_avg_sq`), and one update of all K is a
-handful of batched operations: `bmm` over the seed dimension, one gradient-norm per row, one Adam step over
-[K, P], one Polyak average. Each seed's `SubtaskQNetwork` (what acting, `values`, TorchRL's modules and
-checkpoints see) holds views of its row, so every update shows there at once.
+A researcher runs many seeds of one configuration, and a small network's update costs as much for its number of
+torch operations as for its arithmetic. So the K networks of a subtask, one per seed, live side by side: all
+parameters of a seed's network are one row of `flat` [K, P] (its target network one row of `target` [K, P], Adam's
+moments rows of `exp_avg`/`exp_avg_sq`), and one update of all K is a handful of batched operations: `bmm` over the
+seed dimension, one gradient-norm per row, one Adam step over [K, P], one Polyak average. Each seed's
+`SubtaskQNetwork` (what acting, `values`, TorchRL's modules and checkpoints see) holds views of its row, so every
+update shows there at once.
 
-Each seed keeps its own everything: weights, target, optimiser moments and step count, replay buffer and
-sampling generator, counters. An update is made for the seeds that are due (`due`): when only some are, their
-rows are gathered, updated as a stack of their own and written back, so that the others keep every number and
-draw nothing, and a call costs what its due rows cost. Every due row goes through the same operations as in a
-stack of one, and a seed alone is a stack of one: a seed learns the same way alone or in a batch. A learner without replay is a stack of one
-too, whose storage holds the one transition it is learning from, a batch of one (`StackedReplay.latest`).
+Each seed keeps its own everything: weights, target, optimiser moments and step count, replay (`hmarl.learners.
+replay.StackedReplay`) and sampling generator, counters. An update is made for the seeds that are due (`due`):
+when only some are, their rows are gathered, updated as a stack of their own and written back, so that the others
+keep every number and draw nothing, and a call costs what its due rows cost. Every due row goes through the same
+operations as in a stack of one, and a seed alone is a stack of one: a seed learns the same way alone or in a
+batch. A learner without replay is a stack of one too, whose storage holds the one transition it is learning from.
 
-Plain SGD on a large one-hot code (`NetworkShape.sparse`: a `state_index` code over thousands of states, the
-table-equivalent network) is sparse: the layer's hot rows are gathered as a tensor of their own, which the loss
-differentiates, and the step adds their gradient back into those rows only, so an update costs what its batch
-touches, not the thousands of rows of the code.
-
-Replay: each seed's transitions of the subtask go to its rows of one stacked storage [K * size] (oldest
-overwritten, as TorchRL's `LazyTensorStorage` with its round-robin writer); the rows that waited since the
-last update of any seed are written in one indexed copy per key, and a batch of every seed is one indexed read
-per key. TorchRL's `TensorDictReplayBuffer` writes one buffer per call (an `extend` costs ~300 us here, as much
-for one row as for forty), so K buffers cannot be written or sampled in one call; the storage's layout and its
-keys are TorchRL's (`hmarl.learners.keys`). Allowed-action masks of next states are stored as numbers into a
-table of the distinct masks seen (a subtask sees a few hundred), not as one boolean grid per transition.
+The update itself is the stack's backend (`UpdateBackend`), chosen once by `backend`: `AutogradUpdate`, the
+reference (TorchRL's `SMDPQLoss`, `backward`, the stack's Adam), or `hmarl.learners.fused.FusedUpdate`, the same
+maths written out. Plain SGD on a large one-hot code (`NetworkShape.sparse`: a `state_index` code over thousands
+of states, the table-equivalent network) stays on the reference, sparse: the layer's hot rows are gathered as a
+tensor of their own, which the loss differentiates, and the step adds their gradient back into those rows only,
+so an update costs what its batch touches, not the thousands of rows of the code.
 """
 
 from __future__ import annotations
@@ -34,46 +28,22 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
 import torch
 from torch import nn
 
-from hmarl.domain.spec import AllowedActions
 from hmarl.executor.contract import UpdateStats
+from hmarl.learners.backend import Rows, UpdateBackend
 from hmarl.learners.fused import ADAM_BETAS, ADAM_EPS, FusedUpdate
-from hmarl.learners.keys import (
-    ACTION,
-    MASK_NUMBER,
-    NEXT_MASK,
-    NEXT_OBSERVATION,
-    OBSERVATION,
-    REWARD,
-    STEPS,
-    TERMINATED,
-)
 from hmarl.learners.networks import OneHotLinear, SubtaskQNetwork
 from hmarl.learners.neural_config import NeuralConfig
-from hmarl.random_state import generator_from, generator_state
+from hmarl.learners.replay import StackedReplay
 
 if TYPE_CHECKING:
     from tensordict import TensorDict
 
     from hmarl.learners.loss import SMDPQLoss
-
-
-class Pending(NamedTuple):
-    """One SMDP transition of a seed's subtask, encoded, waiting to be written into the replay storage."""
-
-    observation: tuple[int, ...]
-    action: int
-    reward: float
-    tau: int
-    next_observation: tuple[int, ...]
-    mask: int
-    """The next state's allowed mask, as its number in the stack's table of masks."""
-    terminal: bool
 
 
 @dataclass(frozen=True)
@@ -178,44 +148,22 @@ class SubtaskStack:
         self.exp_avg = torch.zeros(self.seeds, width, dtype=self.dtype)
         self.exp_avg_sq = torch.zeros(self.seeds, width, dtype=self.dtype)
         self.sparse = shape.sparse
-        self._hot: tuple[torch.Tensor, torch.Tensor] | None = None
+        self.hot: tuple[torch.Tensor, torch.Tensor] | None = None
         """Sparse: the hot positions [K, B, I] and gathered rows [K, B, I, O] of the last differentiated pass."""
         self.steps = [0] * self.seeds
         """Adam's step count of each seed."""
         self.online = StackedQ(self, self.flat)
-        self.fused = (
-            FusedUpdate(config, self.network, self.layers)
-            if config.backend == "fused" and not self.sparse
-            else None
-        )
-        """The update written out (`hmarl.learners.fused`), or None for the autograd reference."""
-        # The same loss on networks rebuilt from the due seeds' gathered rows, when only some are due.
-        self._partial = (
-            StackedQ(self, self.flat),
-            StackedQ(self, self.flat if self.target is None else self.target),
-        )
-        self.loss: SMDPQLoss | None = None
-        """The reference's TorchRL loss (None on the fused backend, which imports neither torchrl nor
-        tensordict)."""
-        self._partial_loss: SMDPQLoss | None = None
-        if self.fused is None:
-            from hmarl.learners.loss import SMDPQLoss
-
-            bootstrap = None if self.target is None else StackedQ(self, self.target)
-            self.loss = SMDPQLoss(self.online, bootstrap, gamma=config.gamma, loss_function=config.loss)
-            self._partial_loss = SMDPQLoss(
-                self._partial[0], None if self.target is None else self._partial[1], gamma=config.gamma,
-                loss_function=config.loss,
-            )  # fmt: skip
+        self.inputs = self.network.inputs
         self.replay = StackedReplay(
             self.seeds, size=config.buffer_size if config.replay else 1,
             batch_size=config.batch_size if config.replay else 1, seeds=seeds, dtype=self.dtype,
             inputs=len(shape.sizes), actions=shape.verbal * shape.nonverbal, latest=not config.replay,
         )  # fmt: skip
-        self.inputs = self.network.inputs
-        self._fused_batch: dict[str, np.ndarray] | None = None
-        """The replay's drawn rows as the fused update reads them, [K, B] numpy views made once."""
-        self._fused_arrays: list[np.ndarray | None] = []
+        self.backend: UpdateBackend = (
+            FusedUpdate(config, self.network, self.layers, self.replay)
+            if config.backend == "fused" and not self.sparse
+            else AutogradUpdate(self)
+        )
 
     @staticmethod
     def _layout(network: SubtaskQNetwork) -> list[_Layer]:
@@ -248,7 +196,7 @@ class SubtaskStack:
             rows_K11 = torch.arange(seeds).view(seeds, 1, 1)
             if self.sparse and torch.is_grad_enabled():
                 hot_KBIO = weight_KDO.detach()[rows_K11, columns_KBI].requires_grad_(True)
-                self._hot = (columns_KBI, hot_KBIO)
+                self.hot = (columns_KBI, hot_KBIO)
                 out_KBO = hot_KBIO.sum(dim=2)
             else:
                 out_KBO = weight_KDO[rows_K11, columns_KBI].sum(dim=2)
@@ -266,193 +214,56 @@ class SubtaskStack:
         draw nothing): loss, gradient-norm clipping per seed, the optimiser's step, the target's. When only some
         seeds are due, their rows are gathered and updated alone, so that a call costs what its due seeds' rows
         do, and then written back. Per seed, what it measured."""
-        rows = [seed for seed, wanted in enumerate(due) if wanted]
-        batch = self._fused_draw(due) if self.fused is not None else self.replay.sample(due)
-        if len(rows) == self.seeds:
-            out = self._learn(
-                self.flat, self.target, self.exp_avg, self.exp_avg_sq, rows, learning_rates, batch
-            )
+        seeds = tuple(seed for seed, wanted in enumerate(due) if wanted)
+        batch = self.backend.draw(due)
+        rates = tuple(learning_rates[seed] for seed in seeds)
+        step_sizes, corrections = (
+            self._adam_numbers(seeds, rates) if self.config.optimizer == "adam" else ((), ())
+        )
+        if len(seeds) == self.seeds:
+            rows = Rows(self.flat, self.target, self.exp_avg, self.exp_avg_sq, seeds, rates, step_sizes,
+                        corrections, whole=True)  # fmt: skip
+            measured = self.backend.learn(rows, batch)
         else:
-            index = torch.tensor(rows)
+            index = torch.tensor(seeds)
             with torch.no_grad():
-                flat = self.flat.index_select(0, index).requires_grad_(True)
-                target = None if self.target is None else self.target.index_select(0, index)
-                exp_avg, exp_avg_sq = (
-                    self.exp_avg.index_select(0, index),
-                    self.exp_avg_sq.index_select(0, index),
-                )
-            self._partial[0].use(flat)
-            if target is not None:
-                self._partial[1].use(target)
-            gathered = (
-                {name: array[rows] for name, array in batch.items()}
-                if isinstance(batch, dict)
-                else batch[index]
-            )
-            out = self._learn(flat, target, exp_avg, exp_avg_sq, rows, learning_rates, gathered, partial=True)
+                rows = Rows(
+                    self.flat.index_select(0, index).requires_grad_(True),
+                    None if self.target is None else self.target.index_select(0, index),
+                    self.exp_avg.index_select(0, index), self.exp_avg_sq.index_select(0, index),
+                    seeds, rates, step_sizes, corrections, whole=False,
+                )  # fmt: skip
+            measured = self.backend.learn(rows, self.backend.gather(batch, seeds))
             with torch.no_grad():
-                self.flat.index_copy_(0, index, flat)
-                self.exp_avg.index_copy_(0, index, exp_avg)
-                self.exp_avg_sq.index_copy_(0, index, exp_avg_sq)
-                if self.target is not None and target is not None:
-                    self.target.index_copy_(0, index, target)
-        measured = out
-        samples = self.replay.batch_size
+                self.flat.index_copy_(0, index, rows.flat)
+                self.exp_avg.index_copy_(0, index, rows.exp_avg)
+                self.exp_avg_sq.index_copy_(0, index, rows.exp_avg_sq)
+                if self.target is not None and rows.target is not None:
+                    self.target.index_copy_(0, index, rows.target)
+        loss, td_error, q = measured
         stats: list[UpdateStats | None] = [None] * self.seeds
-        for position, seed in enumerate(rows):
+        for position, seed in enumerate(seeds):
             stats[seed] = UpdateStats(
-                td_error=measured[1][position],
-                q=measured[2][position],
-                loss=measured[0][position],
-                samples=samples,
+                td_error=td_error[position],
+                q=q[position],
+                loss=loss[position],
+                samples=self.replay.batch_size,
             )
         return stats
 
-    def _learn(
-        self,
-        flat: torch.Tensor,
-        target: torch.Tensor | None,
-        exp_avg: torch.Tensor,
-        exp_avg_sq: torch.Tensor,
-        rows: Sequence[int],
-        learning_rates: Sequence[float],
-        batch: TensorDict | dict[str, np.ndarray],
-        *,
-        partial: bool = False,
-    ) -> list[list[float]]:
-        """The update of the networks in `flat` (the stack's rows `rows`, every one due), in place, from their
-        batch (a tensordict; on the fused backend its numpy arrays); per row its mean loss, mean absolute TD
-        error and mean Q(s, a)."""
-        config = self.config
-        if isinstance(batch, dict):
-            return self._learn_fused(flat, target, exp_avg, exp_avg_sq, rows, learning_rates, batch)
-        loss = self._partial_loss if partial else self.loss
-        assert loss is not None  # the reference backend's
-        out: TensorDict = loss(batch)
-        flat.grad = None
-        out["loss"].backward()
-        gradient_KP = flat.grad
-        with torch.no_grad():
-            measured: list[list[float]] = torch.stack([out["seed_loss"], out["td_error"], out["q"]]).tolist()
-            if self.sparse:  # plain SGD, no clipping (`NetworkShape.sparse`)
-                self._sparse_step(flat, gradient_KP, [learning_rates[seed] for seed in rows])
-                return measured
-            assert gradient_KP is not None
-            if config.grad_clip is not None:
-                norm_K1 = torch.linalg.vector_norm(gradient_KP, dim=1, keepdim=True)
-                gradient_KP.mul_(torch.clamp(config.grad_clip / (norm_K1 + 1e-6), max=1.0))
-            rates = [learning_rates[seed] for seed in rows]
-            if config.optimizer == "adam":
-                self._adam(flat, gradient_KP, exp_avg, exp_avg_sq, rows, rates)
-            else:
-                flat.sub_(gradient_KP * torch.tensor(rates, dtype=self.dtype).unsqueeze(1))
-            if target is not None and config.target == "soft":
-                target.lerp_(flat, config.target_rate)
-        return measured
-
-    def _learn_fused(
-        self,
-        flat: torch.Tensor,
-        target: torch.Tensor | None,
-        exp_avg: torch.Tensor,
-        exp_avg_sq: torch.Tensor,
-        rows: Sequence[int],
-        learning_rates: Sequence[float],
-        arrays: dict[str, np.ndarray],
-    ) -> list[list[float]]:
-        """`_learn` on the fused backend: the same update on numpy views of the same tensors."""
-        assert self.fused is not None
-        rates = [learning_rates[seed] for seed in rows]
-        step_sizes, corrections = (
-            self._adam_numbers(rows, rates) if self.config.optimizer == "adam" else ((), ())
-        )
-        own = flat is self.flat
-        if own and not self._fused_arrays:  # the stack's own tensors: their numpy views made once
-            self._fused_arrays = [
-                tensor.detach().numpy() if tensor is not None else None
-                for tensor in (self.flat, self.target, self.exp_avg, self.exp_avg_sq)
-            ]
-        numpy_flat, numpy_target, numpy_avg, numpy_avg_sq = (
-            self._fused_arrays
-            if own
-            else [t.detach().numpy() if t is not None else None for t in (flat, target, exp_avg, exp_avg_sq)]
-        )
-        assert numpy_flat is not None and numpy_avg is not None and numpy_avg_sq is not None
-        measured = self.fused.learn(
-            self.replay.masks,
-            numpy_flat,
-            numpy_target,
-            numpy_avg,
-            numpy_avg_sq,
-            step_sizes,
-            corrections,
-            rates,
-            arrays,
-        )
-        result: list[list[float]] = measured.tolist()
-        return result
-
-    def _fused_draw(self, due: Sequence[bool]) -> dict[str, np.ndarray]:
-        """A draw of the replay (`StackedReplay.draw`) as the fused update reads it: its rows as [K, B] numpy
-        views, made once (every draw overwrites the same rows), named as `FusedUpdate.learn` names them."""
-        drawn = self.replay.draw(due)
-        if self._fused_batch is None:
-            seeds, batch = self.seeds, self.replay.batch_size
-            self._fused_batch = {
-                name: drawn[key].numpy().reshape(seeds, batch, *drawn[key].shape[1:])
-                for name, key in _FUSED_KEYS
-            }
-        return self._fused_batch
-
-    def _adam_numbers(self, rows: Sequence[int], rates: Sequence[float]) -> tuple[list[float], list[float]]:
+    def _adam_numbers(
+        self, seeds: Sequence[int], rates: Sequence[float]
+    ) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """Each row's Adam step size lr / (1 - beta1**t) and correction sqrt(1 - beta2**t), its step count t moved
         on by one (in double precision, as torch.optim.Adam)."""
         beta1, beta2 = ADAM_BETAS
         step_sizes, corrections = [], []
-        for seed, rate in zip(rows, rates, strict=True):
+        for seed, rate in zip(seeds, rates, strict=True):
             self.steps[seed] += 1
             step = self.steps[seed]
             step_sizes.append(rate / (1 - beta1**step))
             corrections.append(math.sqrt(1 - beta2**step))
-        return step_sizes, corrections
-
-    def _sparse_step(
-        self, flat: torch.Tensor, gradient_KP: torch.Tensor | None, rates: Sequence[float]
-    ) -> None:
-        """Plain SGD when the layer on the code was differentiated through its gathered rows: their gradient goes
-        back into those rows, and the rest of the parameters (biases, later layers, if any) step densely."""
-        assert self._hot is not None
-        columns_KBI, hot_KBIO = self._hot
-        self._hot = None
-        rates_K = torch.tensor(rates, dtype=self.dtype)
-        if gradient_KP is not None:
-            flat.sub_(gradient_KP * rates_K.unsqueeze(1))
-        if hot_KBIO.grad is not None:
-            layer = self.layers[0]
-            seeds = flat.shape[0]
-            weight_KDO = flat.detach()[:, layer.weight].view(seeds, *layer.weight_shape)
-            rows_K11 = torch.arange(seeds).view(seeds, 1, 1)
-            step_KBIO = hot_KBIO.grad * rates_K.view(seeds, 1, 1, 1).neg()
-            weight_KDO.index_put_((rows_K11, columns_KBI), step_KBIO, accumulate=True)
-
-    def _adam(
-        self,
-        flat: torch.Tensor,
-        gradient_KP: torch.Tensor,
-        exp_avg: torch.Tensor,
-        exp_avg_sq: torch.Tensor,
-        rows: Sequence[int],
-        rates: Sequence[float],
-    ) -> None:
-        """torch.optim.Adam's step (its formulas, bias corrections in double precision) with a step count per
-        seed."""
-        beta1, beta2 = ADAM_BETAS
-        step_sizes, corrections = self._adam_numbers(rows, rates)
-        exp_avg.lerp_(gradient_KP, 1 - beta1)
-        exp_avg_sq.mul_(beta2).add_(gradient_KP.square().mul_(1 - beta2))
-        numbers = torch.tensor([step_sizes, corrections], dtype=self.dtype).unsqueeze(2)
-        denominator_KP = (exp_avg_sq.sqrt() / numbers[1]).add_(ADAM_EPS)
-        flat.sub_(exp_avg * numbers[0] / denominator_KP)
+        return tuple(step_sizes), tuple(corrections)
 
     def copy_target(self, seed: int) -> None:
         """A hard target update of one seed: its target row becomes its network's row."""
@@ -471,7 +282,7 @@ class SubtaskStack:
         }
 
     def optimizer_load(self, seed: int, state: dict[str, Any]) -> None:
-        if "param_groups" in state:  # a torch.optim state, as learners without replay saved it before 2026-12
+        if "param_groups" in state:  # a torch.optim state, as learners without replay saved it in hmarl 0.1
             state = _from_torch_optim(state, self.exp_avg.shape[1], self.dtype)
         if self.config.optimizer != "adam":
             self.steps[seed] = int(state["step"])
@@ -508,239 +319,94 @@ def _bind(network: SubtaskQNetwork, row: torch.Tensor, layers: Sequence[_Layer])
             module.bias = nn.Parameter(row[layer.bias], requires_grad=False)
 
 
-class StackedReplay:
-    """The replay storage of one subtask's K seeds: seed k's transition number n is row k * size + n % size.
+class AutogradUpdate:
+    """The reference backend: TorchRL's `SMDPQLoss` on the stacked networks, `backward`, then gradient-norm
+    clipping, torch.optim.Adam's step (its formulas, with a step count per seed) or plain SGD, sparse on a large
+    one-hot code (see the module docstring), and the soft target's Polyak average."""
 
-    Args:
-        count: seeds.
-        size: transitions kept per seed (its oldest are overwritten).
-        batch_size: transitions per drawn batch.
-        seeds: per seed, the seed of its own sampling generator (a numpy one: a draw costs ~2 us, a torch
-            generator's ~10 us, and K of them are drawn per update).
-        dtype: the rewards' number type.
-        inputs: numbers per encoded state.
-        actions: joint actions of the subtask (the width of a mask).
-        latest: a batch is each seed's latest transition, drawn from nothing (a learner without replay).
-    """
+    name = "autograd"
 
-    def __init__(
-        self,
-        count: int,
-        *,
-        size: int,
-        batch_size: int,
-        seeds: Sequence[int],
-        dtype: torch.dtype,
-        inputs: int,
-        actions: int,
-        latest: bool = False,
+    def __init__(self, stack: SubtaskStack) -> None:
+        from hmarl.learners.loss import SMDPQLoss  # the reference alone imports torchrl and tensordict
+
+        config = stack.config
+        self.stack = stack
+        bootstrap = None if stack.target is None else StackedQ(stack, stack.target)
+        self.loss = SMDPQLoss(stack.online, bootstrap, gamma=config.gamma, loss_function=config.loss)
+        # The same loss on networks rebuilt from the due seeds' gathered rows, when only some are due.
+        self.partial = (
+            StackedQ(stack, stack.flat),
+            StackedQ(stack, stack.flat if stack.target is None else stack.target),
+        )
+        self.partial_loss: SMDPQLoss = SMDPQLoss(
+            self.partial[0], None if stack.target is None else self.partial[1], gamma=config.gamma,
+            loss_function=config.loss,
+        )  # fmt: skip
+
+    def draw(self, due: Sequence[bool]) -> TensorDict:
+        return self.stack.replay.sample(due)
+
+    def gather(self, batch: TensorDict, seeds: Sequence[int]) -> TensorDict:
+        return batch[torch.tensor(seeds)]
+
+    def learn(self, rows: Rows, batch: TensorDict) -> list[list[float]]:
+        stack, config = self.stack, self.stack.config
+        loss = self.loss
+        if not rows.whole:
+            loss = self.partial_loss
+            self.partial[0].use(rows.flat)
+            if rows.target is not None:
+                self.partial[1].use(rows.target)
+        out = loss(batch)
+        flat = rows.flat
+        flat.grad = None
+        out["loss"].backward()
+        gradient_KP = flat.grad
+        with torch.no_grad():
+            measured: list[list[float]] = torch.stack([out["seed_loss"], out["td_error"], out["q"]]).tolist()
+            if stack.sparse:  # plain SGD, no clipping (`NetworkShape.sparse`)
+                self._sparse_step(flat, gradient_KP, rows.rates)
+                return measured
+            assert gradient_KP is not None
+            if config.grad_clip is not None:
+                norm_K1 = torch.linalg.vector_norm(gradient_KP, dim=1, keepdim=True)
+                gradient_KP.mul_(torch.clamp(config.grad_clip / (norm_K1 + 1e-6), max=1.0))
+            if config.optimizer == "adam":
+                self._adam(rows, gradient_KP)
+            else:
+                flat.sub_(gradient_KP * torch.tensor(rows.rates, dtype=stack.dtype).unsqueeze(1))
+            if rows.target is not None and config.target == "soft":
+                rows.target.lerp_(flat, config.target_rate)
+        return measured
+
+    def _adam(self, rows: Rows, gradient_KP: torch.Tensor) -> None:
+        """torch.optim.Adam's step, its bias corrections in double precision (`Rows`)."""
+        beta1, beta2 = ADAM_BETAS
+        rows.exp_avg.lerp_(gradient_KP, 1 - beta1)
+        rows.exp_avg_sq.mul_(beta2).add_(gradient_KP.square().mul_(1 - beta2))
+        numbers = torch.tensor([rows.step_sizes, rows.corrections], dtype=self.stack.dtype).unsqueeze(2)
+        denominator_KP = (rows.exp_avg_sq.sqrt() / numbers[1]).add_(ADAM_EPS)
+        rows.flat.sub_(rows.exp_avg * numbers[0] / denominator_KP)
+
+    def _sparse_step(
+        self, flat: torch.Tensor, gradient_KP: torch.Tensor | None, rates: Sequence[float]
     ) -> None:
-        self.count, self.size, self.batch_size, self.dtype = count, size, batch_size, dtype
-        self.latest = latest
-        self.inputs, self.actions = inputs, actions
-        self.generators = [np.random.default_rng(seed) for seed in seeds]
-        self.written = [0] * count
-        """Per seed, the transitions written so far (the next one goes to row written % size)."""
-        self.pending: list[list[Pending]] = [[] for _ in range(count)]
-        self._storage: dict[str, torch.Tensor] | None = None
-        self._masks = torch.ones(1, actions, dtype=torch.bool)
-        self._mask_array = self._masks.numpy()
-        """The distinct masks seen, by number; number 0 (every action) is what a row never written holds."""
-        self._numbers: dict[int, int] = {}
-        self._by_bytes: dict[bytes, int] = {self._masks[0].numpy().tobytes(): 0}
-        self._held: list[AllowedActions] = []
-        self._batch: TensorDict | None = None
-        self._rows: dict[str, torch.Tensor] = {}
-        """The last draw's rows [K * B] of each storage tensor, overwritten by every draw."""
-        self._index: np.ndarray = np.zeros(count * batch_size, dtype=np.int64)
-        self._arrays: dict[str, np.ndarray] | None = None
-        """The storage's tensors as numpy views."""
-        self._views: list[tuple[np.ndarray, np.ndarray]] | None = None
-        """Each storage tensor and the batch's rows drawn from it, as numpy views."""
-
-    @property
-    def masks(self) -> np.ndarray:
-        """The table of distinct masks [M, A], by number."""
-        return self._mask_array
-
-    def mask_number(self, allowed: AllowedActions) -> int:
-        """The number of the allowed set's mask in the table (added when first seen)."""
-        number = self._numbers.get(id(allowed))
-        if number is None:
-            number = self._intern(allowed.mask.reshape(-1))
-            self._numbers[id(allowed)] = number
-            self._held.append(allowed)  # keeps the id from being reused
-        return number
-
-    def _intern(self, mask: np.ndarray) -> int:
-        key = np.ascontiguousarray(mask, dtype=bool).tobytes()
-        number = self._by_bytes.get(key)
-        if number is None:
-            number = self._by_bytes[key] = len(self._masks)
-            self._masks = torch.cat([self._masks, torch.from_numpy(mask.astype(bool)).unsqueeze(0)])
-            self._mask_array = self._masks.numpy()
-        return number
-
-    def _tensors(self) -> dict[str, torch.Tensor]:
-        if self._storage is None:
-            rows, inputs = self.count * self.size, self.inputs
-            self._storage = {
-                OBSERVATION: torch.zeros(rows, inputs, dtype=torch.long),
-                ACTION: torch.zeros(rows, dtype=torch.long),
-                STEPS: torch.ones(rows, dtype=torch.long),
-                "reward": torch.zeros(rows, dtype=self.dtype),
-                "next_observation": torch.zeros(rows, inputs, dtype=torch.long),
-                "mask": torch.zeros(rows, dtype=torch.long),
-                # A row never written is terminal: it bootstraps on nothing, whatever it holds.
-                "terminated": torch.ones(rows, dtype=torch.bool),
-            }
-        return self._storage
-
-    def flush(self) -> None:
-        """Write every seed's waiting transitions into its rows, in order, in one indexed copy per key."""
-        rows: list[Pending] = []
-        positions: list[int] = []
-        for seed, waiting in enumerate(self.pending):
-            if waiting:
-                base, written = seed * self.size, self.written[seed]
-                positions += [base + (written + i) % self.size for i in range(len(waiting))]
-                rows += waiting
-                self.written[seed] = written + len(waiting)
-                self.pending[seed] = []
-        if not rows:
-            return
-        storage = self._tensors()
-        if self._arrays is None:  # numpy views of the storage: an indexed write costs a few microseconds
-            self._arrays = {key: tensor.numpy() for key, tensor in storage.items()}
-        arrays = self._arrays
-        columns = list(zip(*rows, strict=True))
-        observation, action, reward, tau, next_observation, mask, terminal = columns
-        for key, values in (
-            (OBSERVATION, observation),
-            (ACTION, action),
-            (STEPS, tau),
-            ("reward", reward),
-            ("next_observation", next_observation),
-            ("mask", mask),
-            ("terminated", terminal),
-        ):
-            arrays[key][positions] = values
-
-    def draw(self, due: Sequence[bool]) -> dict[str, torch.Tensor]:
-        """Rows [K * B] of each storage tensor, a batch drawn uniformly with replacement from each due seed's
-        rows by its own generator; a seed not due draws nothing (its part holds whatever it held). The same
-        tensors each time, overwritten."""
-        self.flush()
-        storage = self._tensors()
-        batch = self.batch_size
-        for seed, wanted in enumerate(due):
-            if wanted:
-                held = min(self.written[seed], self.size)
-                if held == 0:
-                    raise ValueError("the replay buffer is empty")
-                drawn = (
-                    (self.written[seed] - 1) % self.size
-                    if self.latest
-                    else self.generators[seed].integers(held, size=batch)
-                )
-                self._index[seed * batch : (seed + 1) * batch] = drawn + seed * self.size
-        if self._views is None:
-            index = torch.from_numpy(self._index)
-            self._rows = {key: storage[key][index] for key in storage}
-            # numpy's take costs a few microseconds, torch's index_select ten
-            self._views = [(storage[key].numpy(), self._rows[key].numpy()) for key in storage]
-            return self._rows
-        index_np = self._index
-        for source, rows in self._views:
-            source.take(index_np, axis=0, out=rows)
-        return self._rows
-
-    def sample(self, due: Sequence[bool]) -> TensorDict:
-        """A draw (`draw`) as a tensordict [K, B] in TorchRL's keys, with each next state's mask written out
-        (what `SMDPQLoss` reads). The same tensordict object each time, overwritten."""
-        self.draw(due)
-        return self.batch
-
-    @property
-    def batch(self) -> TensorDict:
-        """The last draw as a tensordict [K, B] (see `sample`)."""
-        if self._batch is None:
-            from tensordict import TensorDict  # only the reference backend and the tests read a tensordict
-
-            self._rows["next_mask"] = self._masks[self._rows["mask"]]
-            shaped = {
-                key: tensor.view(self.count, self.batch_size, *tensor.shape[1:])
-                for key, tensor in self._rows.items()
-            }
-            self._batch = TensorDict(
-                {name: shaped[key] for name, key in _BATCH_KEYS}, batch_size=[self.count, self.batch_size]
-            )
-            return self._batch
-        self._mask_array.take(self._rows["mask"].numpy(), axis=0, out=self._rows["next_mask"].numpy())
-        return self._batch
-
-    def state(self, seed: int) -> dict[str, Any]:
-        """One seed's rows in storage order (masks written out), named as TorchRL's keys, with the number of
-        transitions written (the writer's position) and its generator."""
-        self.flush()
-        held = min(self.written[seed], self.size)
-        state: dict[str, Any] = {
-            "stored": self.written[seed],
-            "generator": generator_state(self.generators[seed]),
-        }
-        if held:
-            storage = self._tensors()
-            rows = slice(seed * self.size, seed * self.size + held)
-            state["data"] = {name: storage[key][rows].clone() for name, key in _SAVED_KEYS}
-            state["data"]["next.action_mask"] = self._masks[storage["mask"][rows]]
-        return state
-
-    def load_state(self, seed: int, state: dict[str, Any]) -> None:
-        self.pending[seed] = []
-        written = int(state["stored"])
-        held = min(written, self.size)
-        if held:
-            data = state["data"]
-            storage = self._tensors()
-            rows = slice(seed * self.size, seed * self.size + held)
-            for name, key in _SAVED_KEYS:
-                storage[key][rows] = data[name]
-            masks = data["next.action_mask"].numpy()
-            storage["mask"][rows] = torch.tensor([self._intern(mask) for mask in masks], dtype=torch.long)
-        self.written[seed] = written
-        self.generators[seed] = generator_from(state["generator"])
-
-
-_BATCH_KEYS = (
-    (OBSERVATION, OBSERVATION),
-    (ACTION, ACTION),
-    (STEPS, STEPS),
-    (REWARD, "reward"),
-    (NEXT_OBSERVATION, "next_observation"),
-    (NEXT_MASK, "next_mask"),
-    (TERMINATED, "terminated"),
-    (MASK_NUMBER, "mask"),
-)
-"""The loss's keys (TorchRL's) and the storage's tensors they are read from (the mask's number in the table
-beside the mask, for the fused update)."""
-_FUSED_KEYS = (
-    ("observation", OBSERVATION),
-    ("action", ACTION),
-    ("steps", STEPS),
-    ("reward", "reward"),
-    ("next_observation", "next_observation"),
-    ("mask_number", "mask"),
-    ("terminated", "terminated"),
-)
-"""The fused update's names of the storage's tensors."""
-_SAVED_KEYS = (
-    ("observation", OBSERVATION),
-    ("action", ACTION),
-    ("steps_to_next_obs", STEPS),
-    ("next.reward", "reward"),
-    ("next.observation", "next_observation"),
-    ("next.terminated", "terminated"),
-)
+        """Plain SGD when the layer on the code was differentiated through its gathered rows: their gradient goes
+        back into those rows, and the rest of the parameters (biases, later layers, if any) step densely."""
+        stack = self.stack
+        assert stack.hot is not None
+        columns_KBI, hot_KBIO = stack.hot
+        stack.hot = None
+        rates_K = torch.tensor(rates, dtype=stack.dtype)
+        if gradient_KP is not None:
+            flat.sub_(gradient_KP * rates_K.unsqueeze(1))
+        if hot_KBIO.grad is not None:
+            layer = stack.layers[0]
+            seeds = flat.shape[0]
+            weight_KDO = flat.detach()[:, layer.weight].view(seeds, *layer.weight_shape)
+            rows_K11 = torch.arange(seeds).view(seeds, 1, 1)
+            step_KBIO = hot_KBIO.grad * rates_K.view(seeds, 1, 1, 1).neg()
+            weight_KDO.index_put_((rows_K11, columns_KBI), step_KBIO, accumulate=True)
 
 
 def learning_rate(config: NeuralConfig, updates: int) -> float:

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from hmarl.experiments.report import table
 from hmarl.figures import pyplot, save_figure
 from hmarl.files import write_json_atomic, write_text_atomic
 from hmarl.serve.export import records
@@ -136,30 +137,27 @@ def report(results: dict[str, Any]) -> str:
     ]
     conditions = results["conditions"]
     items = list(next(iter(conditions.values()))["ratings"])
-    lines.append("| condition | participants | " + " | ".join([*items, *MEASURES]) + " |")
-    lines.append("|---|---|" + "---|" * (len(items) + len(MEASURES)))
-    for name, found in conditions.items():
-        cells = [_shown(found["ratings"][i]) for i in items] + [
-            _shown(found["measures"][m]) for m in MEASURES
-        ]
-        lines.append(f"| {name} | {found['participants']} | " + " | ".join(cells) + " |")
-    lines += ["", "## Paired comparisons (participants who rated both)", "",
-              "| first | second | item | n | mean difference | Wilcoxon p |", "|---|---|---|---|---|---|"]  # fmt: skip
-    for test in results["paired"]:
-        p = test.get("wilcoxon", {}).get("p")
-        lines.append(f"| {test['first']} | {test['second']} | {test['item']} | {test['n']} | "
-                     f"{_shown(test['difference'])} | {'' if p is None else f'{p:.3g}'} |")  # fmt: skip
+    lines += table(
+        ["condition", "participants", *items, *MEASURES],
+        (
+            [name, str(found["participants"]), *(_shown(found["ratings"][i]) for i in items),
+             *(_shown(found["measures"][m]) for m in MEASURES)]
+            for name, found in conditions.items()
+        ),
+    )  # fmt: skip
+    paired = [
+        [test["first"], test["second"], test["item"], str(test["n"]), _shown(test["difference"]),
+         "" if (p := test.get("wilcoxon", {}).get("p")) is None else f"{p:.3g}"]
+        for test in results["paired"]
+    ]  # fmt: skip
+    lines += ["", "## Paired comparisons (participants who rated both)", ""]
+    lines += table(["first", "second", "item", "n", "mean difference", "Wilcoxon p"], paired)
     if results["friedman"]:
-        lines += [
-            "",
-            "## Friedman's test over every condition",
-            "",
-            "| item | n | chi-square | p |",
-            "|---|---|---|---|",
-        ]
-        lines += [
-            f"| {f['item']} | {f['n']} | {f['statistic']:.2f} | {f['p']:.3g} |" for f in results["friedman"]
-        ]
+        lines += ["", "## Friedman's test over every condition", ""]
+        lines += table(
+            ["item", "n", "chi-square", "p"],
+            ([f["item"], str(f["n"]), f"{f['statistic']:.2f}", f"{f['p']:.3g}"] for f in results["friedman"]),
+        )
     return "\n".join(lines) + "\n"
 
 

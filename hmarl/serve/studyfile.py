@@ -14,6 +14,7 @@ server's, which names this file's key when one cannot be used.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import re
 from dataclasses import dataclass
@@ -21,7 +22,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from hmarl.errors import ConfigError
-from hmarl.reader import Mistakes, Reader, shown
+from hmarl.reader import Mistakes, Reader, Settings, setting, shown
 from hmarl.yamlio import load_yaml
 
 Order = Literal["counterbalanced", "fixed"]
@@ -104,6 +105,31 @@ class StudyFile:
         return next(c for c in self.conditions if c.name == name)
 
 
+@dataclass(frozen=True)
+class StudySettings(Settings):
+    """The study file's keys that are single values (`hmarl.reader.Settings`: each declared once, with its type,
+    default and range)."""
+
+    games: int | None = setting(None, low=1, high=100)
+    """Games per participant, the practice game aside (None: one per condition)."""
+    order: Order = "counterbalanced"
+    arrival: Arrival = "token"
+    link_parameter: str = "participant"
+    """With `arrival: link`, the link's query parameter that names the participant."""
+    idle_minutes: float = setting(60.0, low=1.0, high=7 * 24 * 60)
+    """Minutes before an idle session expires (at most a week)."""
+    seed: int = setting(0, low=0, high=2**31 - 1)
+    speech: bool = True
+
+    def check(self) -> None:
+        if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]{0,39}", self.link_parameter):
+            raise ValueError(
+                f"link_parameter must be a query parameter's name (letters, digits, '_'), got {self.link_parameter!r}"
+            )
+
+
+SCALARS = tuple(field.name for field in dataclasses.fields(StudySettings))
+"""The keys `StudySettings` reads."""
 _KEYS = {
     "title": "a line shown at the top of every page",
     "consent": "the text a participant agrees to before anything is stored",
@@ -147,17 +173,12 @@ def read_study(path: str | Path) -> StudyFile:
         ("completion_code", lambda v, k: _code(reader, v, k)),
         ("conditions", lambda v, k: _conditions(reader, v, k, base)),
         ("questionnaire", lambda v, k: _questionnaire(reader, v, k)),
-        ("games", lambda v, k: _whole(reader, v, k, low=1, high=100)),
-        ("order", lambda v, k: _choice(reader, v, k, ("counterbalanced", "fixed"))),
-        ("arrival", lambda v, k: _choice(reader, v, k, ("token", "link"))),
-        ("link_parameter", lambda v, k: _parameter(reader, v, k)),
-        ("idle_minutes", lambda v, k: _minutes(reader, v, k)),
-        ("seed", lambda v, k: _whole(reader, v, k, low=0, high=2**31 - 1)),
-        ("speech", lambda v, k: _flag(reader, v, k)),
     ):
         if key in given:
             with mistakes.part():
                 found[key] = read(given[key], key)
+    with mistakes.part():
+        found["settings"] = reader.settings(StudySettings, {k: v for k, v in given.items() if k in SCALARS}, "")
     if "practice" in given:
         with mistakes.part():
             practice = reader.text(given["practice"], "practice")
@@ -166,26 +187,25 @@ def read_study(path: str | Path) -> StudyFile:
                 raise reader.fail("practice", f"{practice!r} is not a condition (one of: {', '.join(names)})")
             found["practice"] = practice
     mistakes.check()
-    conditions = found["conditions"]
-    arrival = found.get("arrival", "token")
-    if arrival == "link" and "link_parameter" not in found:
+    settings: StudySettings = found["settings"]
+    if settings.arrival == "link" and "link_parameter" not in given:
         raise reader.fail("link_parameter", "missing: arrival: link names the link's query parameter")
     return StudyFile(
         file=file,
         digest=hashlib.sha256(data).hexdigest(),
         title=found["title"],
         consent=found["consent"],
-        conditions=conditions,
-        games=found.get("games", len(conditions)),
-        order=found.get("order", "counterbalanced"),
+        conditions=found["conditions"],
+        games=settings.games or len(found["conditions"]),
+        order=settings.order,
         practice=found.get("practice"),
         questionnaire=found["questionnaire"],
         completion_code=found["completion_code"],
-        arrival=arrival,
-        link_parameter=found.get("link_parameter", "participant"),
-        idle_minutes=found.get("idle_minutes", 60.0),
-        seed=found.get("seed", 0),
-        speech=found.get("speech", True),
+        arrival=settings.arrival,
+        link_parameter=settings.link_parameter,
+        idle_minutes=settings.idle_minutes,
+        seed=settings.seed,
+        speech=settings.speech,
     )
 
 
@@ -219,13 +239,6 @@ def _whole(reader: Reader, raw: Any, key: str, *, low: int, high: int) -> int:
     return raw
 
 
-def _minutes(reader: Reader, raw: Any, key: str) -> float:
-    value = reader.number(raw, key)
-    if not 1.0 <= value <= 7 * 24 * 60:
-        raise reader.fail(key, f"expected minutes from 1 to a week (10080), got {shown(raw)}")
-    return value
-
-
 def _flag(reader: Reader, raw: Any, key: str) -> bool:
     if not isinstance(raw, bool):
         raise reader.fail(key, f"expected true or false, got {shown(raw)}")
@@ -235,12 +248,6 @@ def _flag(reader: Reader, raw: Any, key: str) -> bool:
 def _choice(reader: Reader, raw: Any, key: str, choices: tuple[str, ...]) -> Any:
     if raw not in choices:
         raise reader.fail(key, f"expected one of {', '.join(choices)}, got {shown(raw)}")
-    return raw
-
-
-def _parameter(reader: Reader, raw: Any, key: str) -> str:
-    if not isinstance(raw, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]{0,39}", raw):
-        raise reader.fail(key, f"expected a query parameter's name (letters, digits, '_'), got {shown(raw)}")
     return raw
 
 
