@@ -6,12 +6,12 @@
     decision.verbal, decision.gesture, decision.value  # by name, and the learnt Q of the pair
 
 It works the same whatever the learner (a table, networks, a baseline's restricted gestures). A state is the
-domain's variables by name, a dict of variable to value; a variable left out has its initial value. The subtask
-deciding is the one the hierarchy would be in: from the root, each subtask takes its greedy joint action, and a
-child it calls decides in its place, down to a primitive joint action (section 2's call stack built afresh in
-that state); a subtask whose constraints allow nothing in the state is waiting on a child, and that child decides
-if only one of its children may act there (else the state does not say which is running, and `subtask` must name
-it). `subtask` names one to ask instead.
+domain's variables by name, a dict of variable to value; a variable left out has its initial value. The
+subtask deciding is the one the hierarchy would be in: from the root, each subtask takes its greedy joint
+action, and a child it calls decides in its place, down to a primitive joint action (section 2's call stack
+built afresh in that state); a subtask whose constraints allow nothing in the state is waiting on a child, and
+that child decides if only one of its children may act there (else the state does not say which is running,
+and `subtask` must name it). `subtask` names one to ask instead.
 
 `hmarl.load`, `Policy` and `Decision` are what `import hmarl` offers, loaded when first used, so that `import
 hmarl` stays light.
@@ -78,7 +78,8 @@ class Policy:
         return make_env(self.config, seed=self.seed if seed is None else seed, domain=self.domain)
 
     def state(self, values: Mapping[str, str]) -> State:
-        """The full state that `values` names (variable -> value); a variable left out has its initial value."""
+        """The full state that `values` names (variable -> value); a variable left out has its initial
+        value."""
         state = [variable.initial for variable in self.domain.variables]
         known = self.variables
         for name, value in values.items():
@@ -121,8 +122,8 @@ class Policy:
     def values(
         self, values: Mapping[str, str], *, subtask: str | None = None
     ) -> dict[tuple[str, str], float]:
-        """Q(s, a) of every joint action the subtask (by default the root) may take in the state `values` names:
-        (verbal action or child subtask, gesture) by name."""
+        """Q(s, a) of every joint action the subtask (by default the root) may take in the state `values`
+        names: (verbal action or child subtask, gesture) by name."""
         full = self.state(values)
         chosen = self.domain.subtasks[self.domain.root] if subtask is None else self._subtask(subtask)
         allowed = self._allowed(chosen, full)
@@ -132,9 +133,9 @@ class Policy:
         }
 
     def _running(self, parent: Subtask, full: State) -> Subtask:
-        """The child a subtask that may do nothing now is waiting on: the one of its children that has not ended
-        and may act in this state, itself or through a child of its own. Where several may, the state does not
-        say which is running (the call stack is the dialogue's history): the caller must name it."""
+        """The child a subtask that may do nothing now is waiting on: the one of its children that has not
+        ended and may act in this state, itself or through a child of its own. Where several may, the state
+        does not say which is running (the call stack is the dialogue's history): the caller must name it."""
         children = (self.domain.subtasks[child] for child in parent.children)
         running = [child for child in children if not child.terminal.holds(full) and self._acts(child, full)]
         if len(running) == 1:
@@ -145,7 +146,8 @@ class Policy:
             )
         names = " or ".join(repr(child.name) for child in running)
         raise ValueError(
-            f"{parent.name} waits on a child here, and {names} could be running: the state does not tell which "
+            f"{parent.name} waits on a child here, and {names} could be running: the state does not tell "
+            f"which "
             "(the call stack is the dialogue's history); name it: decide(state, subtask=...)"
         )
 

@@ -24,7 +24,8 @@ class DomainError(ValueError):
 
 
 def combine(mistakes: list[DomainError]) -> DomainError:
-    """Every mistake found in one reading of a file, as one error (of the first one's kind) that lists them all."""
+    """Every mistake found in one reading of a file, as one error (of the first one's kind) that lists them
+    all."""
     every = [one for mistake in mistakes for one in mistake.every()]
     first = every[0]
     others = tuple(type(one)(one.file, one.key, one.message) for one in every[1:])

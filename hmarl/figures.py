@@ -1,5 +1,5 @@
-"""Every figure of hmarl is drawn with matplotlib on its Agg backend (files only: no screen is needed) and written
-whole or not at all (`hmarl.files.write_atomic`)."""
+"""Every figure of hmarl is drawn with matplotlib on its Agg backend (files only: no screen is needed) and
+written whole or not at all (`hmarl.files.write_atomic`)."""
 
 from __future__ import annotations
 

@@ -1,7 +1,9 @@
-"""Where the shipped files live: the repository's `configs/` and `checkpoints/`, next to the package in a clone;
-in an installed wheel, their copies in the package (`hmarl/_shipped`, put there at build time: pyproject.toml).
+"""Where the shipped files live: the repository's `configs/` and `checkpoints/`, next to the package in a
+clone; in an installed wheel, their copies in the package (`hmarl/_shipped`, put there at build time:
+pyproject.toml).
 
-`experiment(name)` is how a command names a shipped experiment without a path (`hmarl train quiz_joint_tabular`).
+`experiment(name)` is how a command names a shipped experiment without a path (`hmarl train
+quiz_joint_tabular`).
 """
 
 from __future__ import annotations
@@ -27,8 +29,8 @@ SHIPPED_POLICY = CHECKPOINTS / "quiz_joint"
 
 def experiment(given: str | Path) -> Path:
     """An experiment file as a command names it: a path that exists wins; a bare name that is no file (with or
-    without `.yaml`) names a shipped experiment, `configs/experiments/NAME.yaml`, or is a `ConfigError` that lists
-    them; a path of several parts is taken as given (its reader says if it does not exist)."""
+    without `.yaml`) names a shipped experiment, `configs/experiments/NAME.yaml`, or is a `ConfigError` that
+    lists them; a path of several parts is taken as given (its reader says if it does not exist)."""
     path = Path(given)
     if path.exists() or len(path.parts) != 1:
         return path

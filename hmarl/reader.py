@@ -1,15 +1,15 @@
 """The one reader of hmarl's YAML files: domains, user simulators, gesture mappings and experiments.
 
-A `Reader` carries a file's name and the kind of error it raises (`DomainError`, or `ConfigError` for experiments),
-so that every check names the file, the key path and the bad value in one line: `file: key: message`. Its checks
-are the only ones: a mapping, a list, text, a number, a probability, a range, known and required keys, a file path,
-and a group of settings.
+A `Reader` carries a file's name and the kind of error it raises (`DomainError`, or `ConfigError` for
+experiments), so that every check names the file, the key path and the bad value in one line: `file: key:
+message`. Its checks are the only ones: a mapping, a list, text, a number, a probability, a range, known and
+required keys, a file path, and a group of settings.
 
-A group of settings is a frozen dataclass deriving from `Settings`, each field declared once with its type (the
-annotation: a number, a whole number, true/false, one of a `Literal`'s values, a list of whole numbers, or null
-where it allows None), its default and its range (`setting(default, low=..., high=...)`). Constructing one checks
-every range and choice, however it is made; `Reader.settings` reads a YAML mapping into one and names the key
-whose value is wrong. Rules between settings are a group's `check`.
+A group of settings is a frozen dataclass deriving from `Settings`, each field declared once with its type
+(the annotation: a number, a whole number, true/false, one of a `Literal`'s values, a list of whole numbers,
+or null where it allows None), its default and its range (`setting(default, low=..., high=...)`). Constructing
+one checks every range and choice, however it is made; `Reader.settings` reads a YAML mapping into one and
+names the key whose value is wrong. Rules between settings are a group's `check`.
 """
 
 from __future__ import annotations
@@ -91,7 +91,11 @@ class Settings:
                     isinstance(item, int | float) and _finite_or_bounded(item, bound) for item in items
                 ):
                     whole = hint is int or hint == int | None
-                    what = f"a list of values {bound.text()}" if isinstance(value, tuple) else bound.text(whole=whole)
+                    what = (
+                        f"a list of values {bound.text()}"
+                        if isinstance(value, tuple)
+                        else bound.text(whole=whole)
+                    )
                     raise ValueError(f"{name} must be {what}, got {value!r}")
         self.check()
 
@@ -143,10 +147,10 @@ def shown(raw: Any) -> str:
 
 
 class Mistakes:
-    """The mistakes found in one reading of a file, so that a run reports them all, not the first: each part of
-    the file is read inside `with mistakes.part():`, which keeps the part's `DomainError` and goes on; `check`
-    raises every one kept as one error. A part that depends on one that failed is not read (it would only repeat
-    the mistake)."""
+    """The mistakes found in one reading of a file, so that a run reports them all, not the first: each part
+    of the file is read inside `with mistakes.part():`, which keeps the part's `DomainError` and goes on;
+    `check` raises every one kept as one error. A part that depends on one that failed is not read (it would
+    only repeat the mistake)."""
 
     def __init__(self) -> None:
         self.found: list[DomainError] = []
@@ -268,10 +272,10 @@ class Reader:
     def _out_of_range(
         self, cls: type[Group], needed: dict[str, Any], values: dict[str, Any], key: str
     ) -> list[DomainError]:
-        """The given settings that a group refuses, each named by its key: a setting is tried alone (beside the
-        required ones), so that the error names the key that is out of range; one refused alone is tried again
-        beside every setting accepted alone, so that a setting valid only together with another (a grid with
-        the settings it crosses) is not blamed for the other's absence."""
+        """The given settings that a group refuses, each named by its key: a setting is tried alone (beside
+        the required ones), so that the error names the key that is out of range; one refused alone is tried
+        again beside every setting accepted alone, so that a setting valid only together with another (a grid
+        with the settings it crosses) is not blamed for the other's absence."""
         refused: dict[str, ValueError] = {}
         for name, value in values.items():
             try:

@@ -10,11 +10,12 @@ A run's randomness is one root `SeedSequence` from the run's seed, spawned into 
     weights       a network's initial weights                                     the neural learner
     replay        replay sampling, one child per subtask                          the neural learner
 
-Stream i is `SeedSequence(seed, spawn_key=(i,))`, what `SeedSequence(seed).spawn(5)[i]` gives, so no two streams
-of a run, nor two runs' streams, start alike (a plain `default_rng(seed)` beside `reset(seed=seed)` is the same
-PCG64 stream twice: the numbers that made the user would make its first dialogue). Evaluation, `hmarl simulate`
-and `hmarl play` take their dialogues and choices from the streams of their own seed, and the user from the
-run's. The streams' order is fixed: a new stream is appended, so that seeded results stay as they were.
+Stream i is `SeedSequence(seed, spawn_key=(i,))`, what `SeedSequence(seed).spawn(5)[i]` gives, so no two
+streams of a run, nor two runs' streams, start alike (a plain `default_rng(seed)` beside `reset(seed=seed)` is
+the same PCG64 stream twice: the numbers that made the user would make its first dialogue). Evaluation, `hmarl
+simulate` and `hmarl play` take their dialogues and choices from the streams of their own seed, and the user
+from the run's. The streams' order is fixed: a new stream is appended, so that seeded results stay as they
+were.
 
 The fixed streams (`fixed`) draw what must not depend on any run's seed:
 
@@ -55,7 +56,8 @@ class RunSeeds:
             raise ValueError(f"a seed is a whole number of at least 0, got {self.seed!r}")
 
     def sequence(self, stream: str, *key: int) -> np.random.SeedSequence:
-        """The stream's `SeedSequence`; `key` names a child of it (the replay of subtask k: `("replay", k)`)."""
+        """The stream's `SeedSequence`; `key` names a child of it (the replay of subtask k: `("replay",
+        k)`)."""
         if stream not in STREAMS:
             raise KeyError(f"no seed stream {stream!r} (streams: {', '.join(STREAMS)})")
         return np.random.SeedSequence(int(self.seed), spawn_key=(STREAMS.index(stream), *key))
@@ -71,8 +73,8 @@ class RunSeeds:
 
 
 def fixed_sequence(stream: str, *key: int) -> np.random.SeedSequence:
-    """A fixed stream's `SeedSequence` (see the module docstring); `key` what it is drawn for (the study's seed,
-    a participant's number), where the stream takes keys."""
+    """A fixed stream's `SeedSequence` (see the module docstring); `key` what it is drawn for (the study's
+    seed, a participant's number), where the stream takes keys."""
     if stream not in FIXED:
         raise KeyError(f"no fixed stream {stream!r} (streams: {', '.join(FIXED)})")
     return FIXED[stream](*key)

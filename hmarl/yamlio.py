@@ -2,8 +2,8 @@
 
 PyYAML's safe loader silently keeps the last of two equal keys and reads `yes`, `no`, `on` and `off` as
 booleans. In a dialogue domain `yes` and `no` are values (`Confirmed: yes`), and a duplicated action is a
-mistake to report, so this loader keeps them as strings and refuses duplicate keys. It reads numbers as a person
-writes them: `3e-4` and `1e3` too, which YAML 1.1 takes for text.
+mistake to report, so this loader keeps them as strings and refuses duplicate keys. It reads numbers as a
+person writes them: `3e-4` and `1e3` too, which YAML 1.1 takes for text.
 """
 
 from __future__ import annotations
@@ -28,7 +28,8 @@ StrictLoader.yaml_implicit_resolvers = {
 StrictLoader.add_implicit_resolver(
     "tag:yaml.org,2002:bool", re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF")
 )
-# YAML 1.1 (PyYAML's) reads `3e-4` and `1e3` as text: its floats need a dot. A person writes them so, and YAML 1.2
+# YAML 1.1 (PyYAML's) reads `3e-4` and `1e3` as text: its floats need a dot. A person writes them so, and YAML
+# 1.2
 # reads them as numbers; so does this loader.
 StrictLoader.add_implicit_resolver(
     "tag:yaml.org,2002:float", re.compile(r"^[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+$"), list("-+0123456789")
@@ -57,7 +58,8 @@ StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _co
 
 
 def load_yaml(path: str | Path) -> Any:
-    """Parse a YAML file; any failure is a `DomainError` naming the file (and the line where YAML knows it)."""
+    """Parse a YAML file; any failure is a `DomainError` naming the file (and the line where YAML knows
+    it)."""
     file = str(path)
     try:
         text = Path(path).read_text(encoding="utf-8")

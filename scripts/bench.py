@@ -9,8 +9,8 @@ Pairs, each a measurement of hmarl and an anchor taken in the same run, with the
 - learning: primitive steps/s of hierarchical tabular HSMQ training on the Quiz (executor, simulator and
   learning together), against plain-Python flat tabular Q-learning on Taxi (the simplest thing a user could
   write: a numpy Q-table, epsilon-greedy, one update per step);
-- logging: the same tabular training with TensorBoard points as `hmarl train` writes them (for a long run and for
-  a 200-episode one, which gets a point every 2 episodes), against none; a point's checksum, ours against
+- logging: the same tabular training with TensorBoard points as `hmarl train` writes them (for a long run and
+  for a 200-episode one, which gets a point every 2 episodes), against none; a point's checksum, ours against
   TensorBoard's;
 - neural updates/s on the Quiz root's network (the largest: 40 verbal slots x 20 gestures) at batch 64 and
   256, on the default (fused) backend and on the autograd reference, each against a plain PyTorch loop doing
@@ -22,20 +22,20 @@ Pairs, each a measurement of hmarl and an anchor taken in the same run, with the
 - `neural_run`: episodes/s of one whole neural Quiz run (`hmarl train` of quiz_joint_neural, `--run-episodes`
   episodes, 10,000 by default), against a tabular run (quiz_joint_tabular) of as many episodes, each run once
   (a run is minutes long; `--run-episodes 0` leaves the row out);
-- `neural_seeds_batched`: episodes/s of K = 10 neural Quiz seeds trained in one process in lock-step
-  (`hmarl train --seeds 0-9`, a subtask's updates of the 10 seeds batched), against the same 10 seeds as
-  single runs one after the other on the reference (autograd) backend, and on the fused one, `--seeds-episodes`
-  episodes each (500 by default; 0 leaves the rows out);
+- `neural_seeds_batched`: episodes/s of K = 10 neural Quiz seeds trained in one process in lock-step (`hmarl
+  train --seeds 0-9`, a subtask's updates of the 10 seeds batched), against the same 10 seeds as single runs
+  one after the other on the reference (autograd) backend, and on the fused one, `--seeds-episodes` episodes
+  each (500 by default; 0 leaves the rows out);
 - `sb3_dqn_taxi`, `cleanrl_dqn_taxi`: steps/s of hmarl's neural Taxi (its seven subtasks' networks) against
   Stable-Baselines3's DQN and a CleanRL-style single-file DQN (`scripts/dqn_taxi.py`) on Taxi-v4, with the
   same network, batch and update ratio (`scripts/peers.py` says what is matched and what cannot be), each the
   best of R runs of `--taxi-steps` steps; and the steps each needs before its greedy return over the 300 start
-  states is the optimum 7.93 (`--taxi-budget`, `--taxi-seeds`, `--taxi-eval-every`). Without
-  Stable-Baselines3 (the `bench` extra; `make bench` installs it) its rows are skipped, with a line that says so.
+  states is the optimum 7.93 (`--taxi-budget`, `--taxi-seeds`, `--taxi-eval-every`). Without Stable-Baselines3
+  (the `bench` extra; `make bench` installs it) its rows are skipped, with a line that says so.
 
-Each rate is the best of R interleaved repeats, so that a burst of load on a shared machine does not decide it.
-`--json` prints the rows as a JSON list of objects with keys name, rate, anchor, anchor_rate, ratio (the Taxi
-rows add the gradient steps per step, or, with unit "steps", the steps to the optimum per seed).
+Each rate is the best of R interleaved repeats, so that a burst of load on a shared machine does not decide
+it. `--json` prints the rows as a JSON list of objects with keys name, rate, anchor, anchor_rate, ratio (the
+Taxi rows add the gradient steps per step, or, with unit "steps", the steps to the optimum per seed).
 """
 
 from __future__ import annotations
@@ -128,8 +128,8 @@ def quiz_training(
 
 
 def event_checksums(count: int, *, ours: bool) -> Callable[[], float]:
-    """Checksums/s of one TensorBoard point's record (a Quiz point: 40 values, 1.3 kB): the `crc32c` package's,
-    which hmarl's event writer uses, or TensorBoard's pure-Python one."""
+    """Checksums/s of one TensorBoard point's record (a Quiz point: 40 values, 1.3 kB): the `crc32c`
+    package's, which hmarl's event writer uses, or TensorBoard's pure-Python one."""
     from tensorboard.compat.proto.event_pb2 import Event
     from tensorboard.compat.proto.summary_pb2 import Summary
     from tensorboard.compat.tensorflow_stub.pywrap_tensorflow import masked_crc32c
@@ -192,9 +192,12 @@ class NeuralBench:
         domain = env.domain
         self.root: Subtask = domain.subtask("root")
         config = NeuralConfig(
-            batch_size=batch, learning_starts=batch, update_every=4, buffer_size=20_000,
+            batch_size=batch,
+            learning_starts=batch,
+            update_every=4,
+            buffer_size=20_000,
             backend=backend,  # type: ignore[arg-type]
-        )  # fmt: skip
+        )
         self.learner = NeuralLearner(domain, config, seed=0)
         rng = np.random.default_rng(0)
         states = sorted(analyse(domain).states["root"])
@@ -267,8 +270,8 @@ class NeuralBench:
 
 class PlainUpdate:
     """NeuralLearner's update written as a plain PyTorch loop over preallocated tensors, on copies of the same
-    network and target network: the anchor the library's bookkeeping (TensorDict, the TorchRL loss) is measured
-    against."""
+    network and target network: the anchor the library's bookkeeping (TensorDict, the TorchRL loss) is
+    measured against."""
 
     def __init__(
         self, learner: NeuralLearner, subtask: Subtask, batch: int, transitions: list[SubtaskTransition]
@@ -337,9 +340,9 @@ class PlainUpdate:
 
 class HandDerivedUpdate(PlainUpdate):
     """The plain loop's update with its gradients written out in torch (the fused maths in torch operations,
-    for a factored head on one hidden layer): about 30 tensor operations, no autograd graph, one flat Adam over
-    a parameter vector, one norm, one `lerp`. The measurement that decides between torch and numpy for the
-    fused backend; its gradient is checked against autograd's on a batch when it is built."""
+    for a factored head on one hidden layer): about 30 tensor operations, no autograd graph, one flat Adam
+    over a parameter vector, one norm, one `lerp`. The measurement that decides between torch and numpy for
+    the fused backend; its gradient is checked against autograd's on a batch when it is built."""
 
     def __init__(
         self, learner: NeuralLearner, subtask: Subtask, batch: int, transitions: list[SubtaskTransition]
@@ -658,10 +661,10 @@ def _ratio(value: float | None) -> str:
 
 
 def taxi_rows(args: argparse.Namespace) -> list[dict[str, Any]]:
-    """hmarl's neural Taxi against Stable-Baselines3's DQN and the CleanRL-style loop (`scripts/peers.py`): steps/s
-    at the same update ratio, each the best of `--repeats` runs of `--taxi-steps` steps, interleaved; and, over
-    `--taxi-seeds` seeds, the steps each needs before its greedy return over the 300 start states is the optimum
-    7.93 (evaluated every `--taxi-eval-every` steps, within `--taxi-budget` steps)."""
+    """hmarl's neural Taxi against Stable-Baselines3's DQN and the CleanRL-style loop (`scripts/peers.py`):
+    steps/s at the same update ratio, each the best of `--repeats` runs of `--taxi-steps` steps, interleaved;
+    and, over `--taxi-seeds` seeds, the steps each needs before its greedy return over the 300 start states is
+    the optimum 7.93 (evaluated every `--taxi-eval-every` steps, within `--taxi-budget` steps)."""
     import peers
 
     learners: dict[str, Callable[..., dict[str, Any]]] = {"cleanrl": peers.cleanrl_taxi}
@@ -669,7 +672,8 @@ def taxi_rows(args: argparse.Namespace) -> list[dict[str, Any]]:
         import stable_baselines3  # noqa: F401
     except ImportError:
         print(
-            "sb3_dqn_taxi: skipped, stable-baselines3 is not installed (make bench, or pip install -e '.[bench]')",
+            "sb3_dqn_taxi: skipped, stable-baselines3 is not installed (make bench, or pip install -e "
+            "'.[bench]')",
             file=sys.stderr,
         )
     else:
@@ -698,7 +702,8 @@ def taxi_rows(args: argparse.Namespace) -> list[dict[str, Any]]:
                     "ratio": ours["steps_per_s"] / theirs["steps_per_s"],
                     "updates_per_step": ours["updates"] / ours["steps"],
                     "anchor_updates_per_step": theirs["updates"] / args.taxi_steps,
-                    "note": f"hmarl neural Taxi steps/s; gradient steps per step {ours['updates'] / ours['steps']:.3f}"
+                    "note": f"hmarl neural Taxi steps/s; gradient steps per step "
+                    f"{ours['updates'] / ours['steps']:.3f}"
                     f" against {theirs['updates'] / args.taxi_steps:.3f}",
                 }
             )
@@ -725,8 +730,10 @@ def taxi_rows(args: argparse.Namespace) -> list[dict[str, Any]]:
                     "ratio": None if mine is None or other is None else other / mine,
                     "per_seed": ours_steps,
                     "anchor_per_seed": theirs_steps,
-                    "note": f"median of {args.taxi_seeds} seeds, per seed {ours_steps} against {theirs_steps};"
-                    f" evaluated every {args.taxi_eval_every:,} steps, within {args.taxi_budget:,}; ratio: how"
+                    "note": f"median of {args.taxi_seeds} seeds, per seed {ours_steps} against "
+                    f"{theirs_steps};"
+                    f" evaluated every {args.taxi_eval_every:,} steps, within {args.taxi_budget:,}; ratio: "
+                    f"how"
                     " many times fewer",
                 }
             )

@@ -3,13 +3,13 @@ noisy, so compare only rows of one run).
 
     python scripts/bench_serve.py [--participants 50] [--replies 40] [--pauses 0.5,1.5 0,0]
 
-For each pause range, `hmarl serve` is started on a fresh study (the shipped policy, learnt gestures, two games
-each) and every participant arrives, then sends `--replies` replies, waiting a random time in the range before
-each (0,0: back to back, which measures the server's throughput more than what a participant waits). The replies
-are a game's (the lines of the tests, which the robot understands, each with a gesture), so that the games go on
-as a person's would: 40 is about both games. A participant whose game ends answers its questionnaire (not
-timed) and plays the next. It prints, per row, the replies sent, their median, 95th percentile and worst time,
-and the replies per second the server sustained.
+For each pause range, `hmarl serve` is started on a fresh study (the shipped policy, learnt gestures, two
+games each) and every participant arrives, then sends `--replies` replies, waiting a random time in the range
+before each (0,0: back to back, which measures the server's throughput more than what a participant waits).
+The replies are a game's (the lines of the tests, which the robot understands, each with a gesture), so that
+the games go on as a person's would: 40 is about both games. A participant whose game ends answers its
+questionnaire (not timed) and plays the next. It prints, per row, the replies sent, their median, 95th
+percentile and worst time, and the replies per second the server sustained.
 """
 
 from __future__ import annotations
@@ -66,8 +66,13 @@ def measure(participants: int, replies: int, pauses: tuple[float, float]) -> dic
         wall = time.perf_counter() - began
         server.stop()
     found = np.array(times)
-    return {"replies": len(found), "median": float(np.median(found)), "p95": float(np.percentile(found, 95)),
-            "worst": float(found.max()), "per_second": len(found) / wall}  # fmt: skip
+    return {
+        "replies": len(found),
+        "median": float(np.median(found)),
+        "p95": float(np.percentile(found, 95)),
+        "worst": float(found.max()),
+        "per_second": len(found) / wall,
+    }
 
 
 def main() -> None:
@@ -78,13 +83,19 @@ def main() -> None:
         "--pauses", nargs="+", default=["0.5,1.5", "0,0"], help="pause ranges LOW,HIGH (seconds)"
     )
     args = parser.parse_args()
-    print("| participants at once | pause before a reply (s) | replies | median (ms) | 95th percentile (ms) | "
-          "worst (ms) | replies/s |\n|---|---|---|---|---|---|---|")  # fmt: skip
+    print(
+        "| participants at once | pause before a reply (s) | replies | median (ms) | 95th percentile (ms) "
+        "| "
+        "worst (ms) | replies/s |\n|---|---|---|---|---|---|---|"
+    )
     for text in args.pauses:
         low, high = (float(x) for x in text.split(","))
         row = measure(args.participants, args.replies, (low, high))
-        print(f"| {args.participants} | {low:g} to {high:g} | {row['replies']} | {row['median'] * 1e3:.0f} | "
-              f"{row['p95'] * 1e3:.0f} | {row['worst'] * 1e3:.0f} | {row['per_second']:.1f} |", flush=True)  # fmt: skip
+        print(
+            f"| {args.participants} | {low:g} to {high:g} | {row['replies']} | {row['median'] * 1e3:.0f} | "
+            f"{row['p95'] * 1e3:.0f} | {row['worst'] * 1e3:.0f} | {row['per_second']:.1f} |",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

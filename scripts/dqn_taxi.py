@@ -3,11 +3,12 @@ measures hmarl's neural Taxi against (rows `cleanrl_dqn_taxi`).
 
     python scripts/dqn_taxi.py [--total-timesteps N] [--hidden 120 84] [--eval-every N] ...
 
-The defaults are CleanRL's published `dqn.py` settings (an MLP of [120, 84], Adam at 2.5e-4, a buffer of 10,000,
-batch 128, gamma 0.99, a hard copy of the target every 500 steps, epsilon from 1 to 0.05 over half the run, 10,000
-steps before learning, an update every 10 steps, the squared TD error). The observation, Taxi's state number, is
-fed one-hot (500 inputs). The replay buffer is numpy arrays (CleanRL borrows Stable-Baselines3's). It prints
-steps/s and, every `--eval-every` steps, the greedy policy's mean return over Taxi's 300 start states.
+The defaults are CleanRL's published `dqn.py` settings (an MLP of [120, 84], Adam at 2.5e-4, a buffer of
+10,000, batch 128, gamma 0.99, a hard copy of the target every 500 steps, epsilon from 1 to 0.05 over half the
+run, 10,000 steps before learning, an update every 10 steps, the squared TD error). The observation, Taxi's
+state number, is fed one-hot (500 inputs). The replay buffer is numpy arrays (CleanRL borrows
+Stable-Baselines3's). It prints steps/s and, every `--eval-every` steps, the greedy policy's mean return over
+Taxi's 300 start states.
 """
 
 from __future__ import annotations
@@ -41,7 +42,8 @@ def taxi_tables(env: Any) -> TaxiTables:
 
 def greedy_return(values: Any, tables: TaxiTables, limit: int = 200) -> float:
     """The mean undiscounted return of the greedy policy of `values` (state numbers [N] to Q [N, 6]) from each
-    of Taxi's start states once, at most `limit` steps (Taxi's time limit): all 300 episodes stepped together."""
+    of Taxi's start states once, at most `limit` steps (Taxi's time limit): all 300 episodes stepped together.
+    """
     starts, follow, reward, done = tables
     state, total, running = starts.copy(), np.zeros(len(starts)), np.ones(len(starts), dtype=bool)
     for _ in range(limit):
@@ -71,8 +73,13 @@ def train(args: argparse.Namespace) -> dict[str, Any]:
     optimizer = torch.optim.Adam(q_network.parameters(), lr=args.learning_rate)
     eye = torch.eye(width)
     size = args.buffer_size
-    stored = {"s": np.zeros(size, np.int64), "a": np.zeros(size, np.int64), "r": np.zeros(size, np.float32),
-              "next": np.zeros(size, np.int64), "done": np.zeros(size, np.float32)}  # fmt: skip
+    stored = {
+        "s": np.zeros(size, np.int64),
+        "a": np.zeros(size, np.int64),
+        "r": np.zeros(size, np.float32),
+        "next": np.zeros(size, np.int64),
+        "done": np.zeros(size, np.float32),
+    }
     history, updates = [], 0
     state, _ = env.reset(seed=args.seed)
     start = time.perf_counter()
@@ -118,11 +125,21 @@ def arguments(given: list[str] | None = None) -> argparse.Namespace:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     for name, default in (
-        ("seed", 1), ("total-timesteps", 500_000), ("learning-rate", 2.5e-4), ("buffer-size", 10_000),
-        ("gamma", 0.99), ("tau", 1.0), ("target-network-frequency", 500), ("batch-size", 128), ("start-e", 1.0),
-        ("end-e", 0.05), ("exploration-fraction", 0.5), ("learning-starts", 10_000), ("train-frequency", 10),
+        ("seed", 1),
+        ("total-timesteps", 500_000),
+        ("learning-rate", 2.5e-4),
+        ("buffer-size", 10_000),
+        ("gamma", 0.99),
+        ("tau", 1.0),
+        ("target-network-frequency", 500),
+        ("batch-size", 128),
+        ("start-e", 1.0),
+        ("end-e", 0.05),
+        ("exploration-fraction", 0.5),
+        ("learning-starts", 10_000),
+        ("train-frequency", 10),
         ("eval-every", 0),
-    ):  # fmt: skip
+    ):
         parser.add_argument(f"--{name}", type=type(default), default=default)
     parser.add_argument("--hidden", type=int, nargs="*", default=[120, 84])
     return parser.parse_args(given)

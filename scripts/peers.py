@@ -1,11 +1,10 @@
 """hmarl's neural Taxi against two flat DQNs on the same machine: Stable-Baselines3's and a CleanRL-style loop
 (`scripts/dqn_taxi.py`), with the settings matched where they can be (`scripts/bench.py`'s Taxi rows).
 
-Matched: an MLP of one hidden layer of 64 (ReLU) per network, one-hot inputs; Adam at 1e-3; a buffer of 50,000;
-batch 64; 500 transitions before learning; one gradient step per 4 transitions; gradient norm clipped at 10
-(the CleanRL-style loop does not clip); epsilon from 1 to 0.05 over 50,000 (SB3 and CleanRL: environment
-steps; hmarl: its subtasks' exploring choices, which outnumber the steps); gamma 0.99.
-Not matched, by design:
+Matched: an MLP of one hidden layer of 64 (ReLU) per network, one-hot inputs; Adam at 1e-3; a buffer of
+50,000; batch 64; 500 transitions before learning; one gradient step per 4 transitions; gradient norm clipped
+at 10 (the CleanRL-style loop does not clip); epsilon from 1 to 0.05 over 50,000 (SB3 and CleanRL: environment
+steps; hmarl: its subtasks' exploring choices, which outnumber the steps); gamma 0.99. Not matched, by design:
 - the inputs: a flat DQN sees Taxi's state number one-hot (500 inputs); each of hmarl's seven subtasks sees
   the variables it has (2 to 4) one-hot (10 to 18 inputs);
 - the networks: a flat DQN has one; hmarl one per subtask, each updated on its own transitions (a step
@@ -55,13 +54,25 @@ def sb3_taxi(steps: int, *, eval_every: int = 0, seed: int = 0) -> dict[str, Any
     env = gym.make("Taxi-v4")
     tables = dqn_taxi.taxi_tables(env.unwrapped)
     model = DQN(
-        "MlpPolicy", env, learning_rate=MATCHED.lr, buffer_size=MATCHED.buffer,
-        learning_starts=MATCHED.starts, batch_size=MATCHED.batch, tau=0.01, gamma=MATCHED.gamma,
-        train_freq=MATCHED.every, gradient_steps=1, target_update_interval=MATCHED.every,
-        exploration_fraction=min(1.0, MATCHED.decay / steps), exploration_initial_eps=1.0,
-        exploration_final_eps=0.05, max_grad_norm=10.0, policy_kwargs={"net_arch": [64]}, seed=seed,
+        "MlpPolicy",
+        env,
+        learning_rate=MATCHED.lr,
+        buffer_size=MATCHED.buffer,
+        learning_starts=MATCHED.starts,
+        batch_size=MATCHED.batch,
+        tau=0.01,
+        gamma=MATCHED.gamma,
+        train_freq=MATCHED.every,
+        gradient_steps=1,
+        target_update_interval=MATCHED.every,
+        exploration_fraction=min(1.0, MATCHED.decay / steps),
+        exploration_initial_eps=1.0,
+        exploration_final_eps=0.05,
+        max_grad_norm=10.0,
+        policy_kwargs={"net_arch": [64]},
+        seed=seed,
         device="cpu",
-    )  # fmt: skip
+    )
     history: list[tuple[int, float]] = []
     spent = [0.0]
 
@@ -84,19 +95,25 @@ def sb3_taxi(steps: int, *, eval_every: int = 0, seed: int = 0) -> dict[str, Any
 def cleanrl_taxi(steps: int, *, eval_every: int = 0, seed: int = 0) -> dict[str, Any]:
     """The CleanRL-style loop with the matched settings (its own target and loss)."""
     given = {
-        "seed": seed, "total-timesteps": steps, "learning-rate": MATCHED.lr, "buffer-size": MATCHED.buffer,
-        "batch-size": MATCHED.batch, "learning-starts": MATCHED.starts, "train-frequency": MATCHED.every,
-        "exploration-fraction": min(1.0, MATCHED.decay / steps), "gamma": MATCHED.gamma,
+        "seed": seed,
+        "total-timesteps": steps,
+        "learning-rate": MATCHED.lr,
+        "buffer-size": MATCHED.buffer,
+        "batch-size": MATCHED.batch,
+        "learning-starts": MATCHED.starts,
+        "train-frequency": MATCHED.every,
+        "exploration-fraction": min(1.0, MATCHED.decay / steps),
+        "gamma": MATCHED.gamma,
         "eval-every": eval_every,
-    }  # fmt: skip
+    }
     arguments = [part for key, value in given.items() for part in (f"--{key}", str(value))]
     return dqn_taxi.train(dqn_taxi.arguments([*arguments, "--hidden", "64"]))
 
 
 def hmarl_taxi(steps: int, *, eval_every: int = 0, seed: int = 0) -> dict[str, Any]:
     """hmarl's neural Taxi (`taxi_neural.yaml` with the matched settings) for at least `steps` primitive steps
-    (whole episodes): steps/s (evaluations excluded), gradient steps over all subtasks' networks, and the greedy
-    return over the 300 start states at the first episode end after every `eval_every` steps."""
+    (whole episodes): steps/s (evaluations excluded), gradient steps over all subtasks' networks, and the
+    greedy return over the 300 start states at the first episode end after every `eval_every` steps."""
     from hmarl.envs.bound import BoundEnv
     from hmarl.learners.factory import make_learner
     from hmarl.paths import CONFIGS
@@ -104,11 +121,20 @@ def hmarl_taxi(steps: int, *, eval_every: int = 0, seed: int = 0) -> dict[str, A
     from hmarl.runs.factory import make_env, make_executor
 
     neural = {
-        "lr": MATCHED.lr, "buffer_size": MATCHED.buffer, "batch_size": MATCHED.batch,
-        "learning_starts": MATCHED.starts, "update_every": MATCHED.every, "epsilon": 0.05,
-        "epsilon_decay": MATCHED.decay, "gamma": MATCHED.gamma, "loss": "smooth_l1", "hidden": [64],
-        "grad_clip": 10.0, "target": "soft", "target_rate": 0.01,
-    }  # fmt: skip
+        "lr": MATCHED.lr,
+        "buffer_size": MATCHED.buffer,
+        "batch_size": MATCHED.batch,
+        "learning_starts": MATCHED.starts,
+        "update_every": MATCHED.every,
+        "epsilon": 0.05,
+        "epsilon_decay": MATCHED.decay,
+        "gamma": MATCHED.gamma,
+        "loss": "smooth_l1",
+        "hidden": [64],
+        "grad_clip": 10.0,
+        "target": "soft",
+        "target_rate": 0.01,
+    }
     overrides = [(f"agent.neural.{key}", value, "scripts/peers.py") for key, value in neural.items()]
     config = load_experiment(CONFIGS / "experiments" / "taxi_neural.yaml", overrides=overrides)
     env = make_env(config, seed=seed)

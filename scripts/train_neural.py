@@ -1,19 +1,19 @@
 """Neural HSMQ-learning on the Quiz, the whole algorithm in one page, in the manner of CleanRL.
 
-The hierarchy is walked by the library's rollout (`Executor.rollout`), and each primitive step is learnt from as
-every library loop learns (`learn_from`: the step's SMDP transitions in order, then `end_step`); everything else
-is here. Per subtask: a Q-network with a shared layer and two heads, Q(s, v, g) = Q_v(s, v) + Q_nv(s, g) (the
-paper's two cooperating agents: one chooses what the robot says, the other how it moves), a replay buffer of its
-SMDP transitions (TorchRL's, over tensordicts), a Polyak-averaged target network and Adam. Acting is
+The hierarchy is walked by the library's rollout (`Executor.rollout`), and each primitive step is learnt from
+as every library loop learns (`learn_from`: the step's SMDP transitions in order, then `end_step`); everything
+else is here. Per subtask: a Q-network with a shared layer and two heads, Q(s, v, g) = Q_v(s, v) + Q_nv(s, g)
+(the paper's two cooperating agents: one chooses what the robot says, the other how it moves), a replay buffer
+of its SMDP transitions (TorchRL's, over tensordicts), a Polyak-averaged target network and Adam. Acting is
 epsilon-greedy with the masked joint argmax over the allowed pairs; the update regresses Q(s, a) on
 
     y = R + gamma**tau * (1 - terminal) * max_{a' allowed in s'} Q_target(s', a')
 
-Updates run on the library's clock: at the end of every `update_every`-th primitive step, each subtask makes the
-updates it owes, one for every `update_every` transitions it stored from its `learning_starts`-th on. It learns
-what `hmarl train configs/experiments/quiz_joint_neural.yaml` learns with the same seed (a test holds the two
-together in float64: the same episodes, every weight to 1e-9), without the checkpoints, resume and K seeds per
-process (`hmarl.learners.neural`). Copy it to try an idea.
+Updates run on the library's clock: at the end of every `update_every`-th primitive step, each subtask makes
+the updates it owes, one for every `update_every` transitions it stored from its `learning_starts`-th on. It
+learns what `hmarl train configs/experiments/quiz_joint_neural.yaml` learns with the same seed (a test holds
+the two together in float64: the same episodes, every weight to 1e-9), without the checkpoints, resume and K
+seeds per process (`hmarl.learners.neural`). Copy it to try an idea.
 
     python scripts/train_neural.py --episodes 3000 --seed 1
     tensorboard --logdir runs
@@ -57,7 +57,8 @@ class Args:
     episodes: int = 3000
     """Episodes to train for."""
     seed: int = 0
-    """The run's root seed: the user, the dialogues, exploration, the weights and replay draw from its streams."""
+    """The run's root seed: the user, the dialogues, exploration, the weights and replay draw from its
+    streams."""
     gamma: float = 0.99
     """Discount (Figure 2's)."""
     epsilon: float = 0.01
@@ -100,8 +101,10 @@ class FactoredQ(nn.Module):
         self.verbal = verbal
         self.body = nn.Linear(inputs, args.hidden, dtype=dtype)
         self.heads = nn.Linear(args.hidden, verbal + nonverbal, dtype=dtype)
-        # nn.Linear's initialisation, U(+-1/sqrt(fan_in)), drawn from the run's `weights` stream in the library's
-        # order and layout (the code's layer keeps a row per input), so that one seed gives the library's weights.
+        # nn.Linear's initialisation, U(+-1/sqrt(fan_in)), drawn from the run's `weights` stream in the
+        # library's
+        # order and layout (the code's layer keeps a row per input), so that one seed gives the library's
+        # weights.
         with torch.no_grad():
             for layer, drawn in ((self.body, (inputs, args.hidden)), (self.heads, None)):
                 bound = 1 / math.sqrt(layer.in_features)

@@ -6,9 +6,9 @@ allowed joint actions (verbal, non-verbal), epsilon-greedy choice, and the SMDP 
 
     Q(s, a) += alpha * (R + gamma**tau * max_{a' allowed in s'} Q(s', a') - Q(s, a)),  alpha = 100 / (100 + n)
 
-with n the earlier updates of (s, a) and no bootstrap where the subtask ended. It learns exactly what
-`hmarl train configs/experiments/quiz_joint_tabular.yaml` learns (a test checks it, Q-value for Q-value), without
-the checkpoints, resume and run directory. Copy it to try an idea.
+with n the earlier updates of (s, a) and no bootstrap where the subtask ended. It learns exactly what `hmarl
+train configs/experiments/quiz_joint_tabular.yaml` learns (a test checks it, Q-value for Q-value), without the
+checkpoints, resume and run directory. Copy it to try an idea.
 
     python scripts/train_tabular.py --episodes 3000 --seed 1 --epsilon 0.05
     tensorboard --logdir runs
@@ -58,7 +58,8 @@ class Args:
 
 
 class Tables:
-    """Per subtask, Q(s, a) and the number of updates of (s, a); a joint action never updated is `initial_q`."""
+    """Per subtask, Q(s, a) and the number of updates of (s, a); a joint action never updated is
+    `initial_q`."""
 
     def __init__(self, args: Args) -> None:
         self.args = args

@@ -1,5 +1,5 @@
-"""What the tests of `hmarl serve` share: a study file, a server started as a user starts it, and a participant
-who talks to it over HTTP as the page does (a cookie jar, the anti-forgery header, JSON)."""
+"""What the tests of `hmarl serve` share: a study file, a server started as a user starts it, and a
+participant who talks to it over HTTP as the page does (a cookie jar, the anti-forgery header, JSON)."""
 
 from __future__ import annotations
 
@@ -22,9 +22,24 @@ from hmarl.paths import ROOT
 RUN = ROOT / "checkpoints" / "quiz_joint"
 SECRET = "serve-test-secret"
 REPLIES = [
-    "My name is Ana", "yes", "you ask me", "ok", "2", "I don't know", "blorp", "yes", "1", "ok",
-    "I want to ask you", "What is the capital of Italy: Rome, Milan or Turin?", "correct", "ok", "stop", "yes", "bye",
-]  # fmt: skip
+    "My name is Ana",
+    "yes",
+    "you ask me",
+    "ok",
+    "2",
+    "I don't know",
+    "blorp",
+    "yes",
+    "1",
+    "ok",
+    "I want to ask you",
+    "What is the capital of Italy: Rome, Milan or Turin?",
+    "correct",
+    "ok",
+    "stop",
+    "yes",
+    "bye",
+]
 QUESTIONNAIRE = """\
 questionnaire:
   points: 5
@@ -32,7 +47,8 @@ questionnaire:
   items:
     - {name: performance, text: "How well did the robot play this game?", low: very badly, high: very well}
   attention:
-    - {name: check, text: "To show that you read this, choose the middle point.", low: first, high: last, expect: 3}
+    - {name: check, text: "To show that you read this, choose the middle point.", low: first, high: last,
+       expect: 3}
 """
 
 
@@ -66,8 +82,11 @@ class Server:
         env = {**os.environ, "HMARL_SECRET": SECRET}
         self.process = subprocess.Popen(
             [sys.executable, "-m", "hmarl", "serve", "study.yaml", "--port", str(self.port)],
-            cwd=self.home, env=env, stderr=subprocess.PIPE, text=True,
-        )  # fmt: skip
+            cwd=self.home,
+            env=env,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         for _ in range(600):
             try:
                 urllib.request.urlopen(self.url, timeout=1).close()

@@ -51,7 +51,8 @@ def random_smdp(
     def ending(count: int) -> set[int]:
         return {int(s) for s in rng.choice(states, size=count, replace=False)}
 
-    # Every subtask has a primitive action of its own, so that it can act in every state where it has not ended.
+    # Every subtask has a primitive action of its own, so that it can act in every state where it has not
+    # ended.
     terminal = {"root": ending(1), "left": ending(1), "right": ending(1)}
     children = {"root": ["left", "right"], "left": [], "right": []}
     own = {"root": primitive[:1], "left": primitive[:2], "right": primitive[1:]}

@@ -50,8 +50,9 @@ def neural_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.mark.parametrize("kind", ["tabular", "neural"])
 def test_a_decision_is_the_hierarchys_greedy_choice_in_that_state(kind: str, neural_run: Path) -> None:
     """Along greedy dialogues of the run's own executor: asked of the subtask in control, the policy makes the
-    executor's choice (but where equal values tie); asked of no subtask, it finds the executor's call stack, or
-    says that the state does not tell which child is running, naming the one that is among those it could be."""
+    executor's choice (but where equal values tie); asked of no subtask, it finds the executor's call stack,
+    or says that the state does not tell which child is running, naming the one that is among those it could
+    be."""
     policy = hmarl.load(SHIPPED_POLICY if kind == "tabular" else neural_run)
     assert policy.kind == kind
     domain = policy.domain
@@ -100,10 +101,10 @@ print(json.dumps([loaded, {path: count - loaded.get(path, 0) for path, count in 
 
 @pytest.mark.parametrize("nonverbal", ["joint", "handcoded", "population"])
 def test_a_run_is_loaded_reading_each_of_its_files_once(nonverbal: str, tmp_path: Path) -> None:
-    """`hmarl.load` reads the run's files, the domain file and what its gestures need, each once (a policy with
-    learnt gestures needs no simulator file; the population-fixed gestures draw its users); a new environment
-    then reads the simulator's files once (its questions and its users' intuitive gestures), the domain not
-    again."""
+    """`hmarl.load` reads the run's files, the domain file and what its gestures need, each once (a policy
+    with learnt gestures needs no simulator file; the population-fixed gestures draw its users); a new
+    environment then reads the simulator's files once (its questions and its users' intuitive gestures), the
+    domain not again."""
     run = SHIPPED_POLICY
     if nonverbal != "joint":
         run = tmp_path / "run"
@@ -122,8 +123,10 @@ def test_a_run_is_loaded_reading_each_of_its_files_once(nonverbal: str, tmp_path
     # the hand-coded mapping, which is also the simulated users' intuitive gestures
     assert ("quiz_handcoded_gestures.yaml" in files) == (nonverbal != "joint")
     assert {Path(path).name: count for path, count in made.items() if count} == {
-        "quiz_users.yaml": 1, "questions.yaml": 1, "quiz_handcoded_gestures.yaml": 1
-    }  # fmt: skip
+        "quiz_users.yaml": 1,
+        "questions.yaml": 1,
+        "quiz_handcoded_gestures.yaml": 1,
+    }
 
 
 def test_a_state_or_subtask_the_domain_does_not_have_is_named() -> None:

@@ -1,6 +1,6 @@
 """The layers of docs/architecture.md, held against the code: every import of hmarl/ (at the top of a module,
-under TYPE_CHECKING or inside a function) goes to its own layer or one below, no modules import each other in a
-circle, the command line's help loads a handful of modules, and tabular work never loads torch."""
+under TYPE_CHECKING or inside a function) goes to its own layer or one below, no modules import each other in
+a circle, the command line's help loads a handful of modules, and tabular work never loads torch."""
 
 from __future__ import annotations
 
@@ -149,6 +149,7 @@ def test_tabular_training_never_loads_torch(tmp_path: Path) -> None:
     for args in (["--episodes", "30"], ["--episodes", "20", "--seeds", "0-1"]):
         out = tmp_path / str(len(args))
         found = loaded(
-            f"from hmarl.cli import main\nassert main(['train', {str(experiment)!r}, *{args!r}, '--out', {str(out)!r}]) == 0"
+            f"from hmarl.cli import main\nassert main(['train', {str(experiment)!r}, *{args!r}, '--out', "
+            f"{str(out)!r}]) == 0"
         )
         assert "torch" not in found, args

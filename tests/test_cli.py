@@ -1,4 +1,5 @@
-"""The command line as a user meets it: overrides, TensorBoard, progress, help, and every bad input a one-line error.
+"""The command line as a user meets it: overrides, TensorBoard, progress, help, and every bad input a one-line
+error.
 
 Each bad input must end with exit code 2, one line on stderr naming what is wrong, no traceback, and nothing
 overwritten.

@@ -49,8 +49,8 @@ def test_an_unreadable_or_unwritable_cache_changes_nothing(
 
 
 def test_a_domain_loaded_again_is_the_same_object_until_one_of_its_files_changes(tmp_path: Path) -> None:
-    """A second load of an unchanged file (and of the files it extends) is not parsed again; a change to either
-    is read."""
+    """A second load of an unchanged file (and of the files it extends) is not parsed again; a change to
+    either is read."""
     base = write(tmp_path, tiny(), "base.yaml")
     child = tmp_path / "child.yaml"
     child.write_text("extends: base.yaml\ndomain: child\n")

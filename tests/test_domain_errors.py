@@ -1,4 +1,5 @@
-"""Every kind of mistake in a domain file is one clear `DomainError` naming the file, the key and the value."""
+"""Every kind of mistake in a domain file is one clear `DomainError` naming the file, the key and the
+value."""
 
 from __future__ import annotations
 
@@ -33,7 +34,8 @@ def test_the_tiny_domain_is_valid_and_counted_by_hand(tmp_path: Path) -> None:
     stats = analyse(load_domain(write(tmp_path, tiny())))
     # Step x Flag = 6 states, times 2 verbal x 2 non-verbal actions.
     assert stats.propositional_state_actions == 6 * 2 * 2
-    # root: (start) -> the leaf child, (middle) -> Finish with no gesture; leaf: (start, off) -> Go x {Wave, None}.
+    # root: (start) -> the leaf child, (middle) -> Finish with no gesture; leaf: (start, off) -> Go x {Wave,
+    # None}.
     assert stats.per_subtask == {"M(0,0) root": (2, 2), "M(1,0) leaf": (1, 2)}
     assert stats.constrained_state_actions == 4
 
@@ -178,8 +180,9 @@ def test_command_line_prints_one_line_and_exits_2(tmp_path: Path, capsys: pytest
 
 
 def test_a_domain_file_reports_all_its_mistakes_in_one_run(tmp_path: Path) -> None:
-    """Mistakes in six places, two of them constraints of one subtask: each section is read on its own, and one
-    that names what another section declares is read once that section is right (its errors would repeat)."""
+    """Mistakes in six places, two of them constraints of one subtask: each section is read on its own, and
+    one that names what another section declares is read once that section is right (its errors would repeat).
+    """
     document = tiny()
     document["variables"]["Mood"] = {"values": ["calm"], "initial": "angry"}
     document["verbal_actions"]["Go"]["effects"] = {"Step": "sideways"}
@@ -240,8 +243,8 @@ def test_domain_check_says_what_it_checked_and_reports_every_mistake(
 
 
 def test_domain_stats_says_how_far_a_long_search_is() -> None:
-    """The Quiz's search is told how far it is every 10,000 states; the command shows it (here at once, not after
-    a second)."""
+    """The Quiz's search is told how far it is every 10,000 states; the command shows it (here at once, not
+    after a second)."""
     calls: list[tuple[int, int]] = []
     fresh = parse_domain(read_document(QUIZ_DOMAIN)[0], file=str(QUIZ_DOMAIN))  # searched by no one yet
     analyse(fresh, progress=lambda *now: calls.append(now))
@@ -250,8 +253,11 @@ def test_domain_stats_says_how_far_a_long_search_is() -> None:
     # In a process of its own (this one has searched the Quiz already), with status lines at once.
     done = subprocess.run(
         [sys.executable, "-m", "hmarl", "domain", "stats", str(QUIZ_DOMAIN)],
-        capture_output=True, text=True, env={**os.environ, "HMARL_STATUS_SECONDS": "0"}, timeout=300,
-    )  # fmt: skip
+        capture_output=True,
+        text=True,
+        env={**os.environ, "HMARL_STATUS_SECONDS": "0"},
+        timeout=300,
+    )
     assert done.returncode == 0, done.stderr
     shown = done.stderr.splitlines()
     assert len(shown) == len(calls)

@@ -1,8 +1,8 @@
 """A domain whose dynamics are not in its file (an environment of its own drives it): the reachability search
 says it cannot explore it, and the neural learner's `state_index` code indexes each subtask's product space.
 
-The hierarchies are random, written as YAML text the way a user would write them: one 5-valued variable, a root
-with two children, joint actions (three verbal actions, three gestures), no user acts.
+The hierarchies are random, written as YAML text the way a user would write them: one 5-valued variable, a
+root with two children, joint actions (three verbal actions, three gestures), no user acts.
 """
 
 from __future__ import annotations
@@ -71,8 +71,8 @@ subtasks:
 
 
 def driven(domain: Domain, seed: int) -> TableEnv:
-    """The domain's dynamics in code: each verbal action moves S at random, paying a random cost (the DP tests'
-    environment)."""
+    """The domain's dynamics in code: each verbal action moves S at random, paying a random cost (the DP
+    tests' environment)."""
     rng = np.random.default_rng(seed)
     ends = {
         s.name: {v for (v,) in indexed_states(domain)[s.name] if s.terminal.holds((v,))}

@@ -1,4 +1,5 @@
-"""QuizEnv: gymnasium's checker, seeded reproducibility, users kept or renewed, the executor's cap, reset_to, the CLI's dialogue."""
+"""QuizEnv: gymnasium's checker, seeded reproducibility, users kept or renewed, the executor's cap, reset_to,
+the CLI's dialogue."""
 
 from __future__ import annotations
 

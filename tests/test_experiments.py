@@ -1,5 +1,5 @@
-"""The experiment engine's one plan-file path: a killed comparison resumes to the uninterrupted one, and a plan
-file that is not one is refused in one line naming the file, the key and the value."""
+"""The experiment engine's one plan-file path: a killed comparison resumes to the uninterrupted one, and a
+plan file that is not one is refused in one line naming the file, the key and the value."""
 
 from __future__ import annotations
 

@@ -1,6 +1,7 @@
-"""The fused update (`hmarl.learners.fused`) against the autograd reference, update for update: in float64 every
-parameter, target and Adam moment within 1e-10 after 1,000 updates, for every head, loss, encoding, target and
-optimiser it covers; in float32 within float32's rounding. Some seeds are due and some not, as in training."""
+"""The fused update (`hmarl.learners.fused`) against the autograd reference, update for update: in float64
+every parameter, target and Adam moment within 1e-10 after 1,000 updates, for every head, loss, encoding,
+target and optimiser it covers; in float32 within float32's rounding. Some seeds are due and some not, as in
+training."""
 
 from __future__ import annotations
 
@@ -48,10 +49,15 @@ def _stack(shape: NetworkShape, config: NeuralConfig) -> SubtaskStack:
             following = tuple(int(draw.integers(n)) for n in shape.sizes)
             replay.pending[seed].append(
                 Pending(
-                    observation, int(draw.integers(actions)), float(draw.normal(scale=3.0)),
-                    int(draw.integers(1, 4)), following, replay._intern(mask), bool(draw.random() < 0.2),
+                    observation,
+                    int(draw.integers(actions)),
+                    float(draw.normal(scale=3.0)),
+                    int(draw.integers(1, 4)),
+                    following,
+                    replay._intern(mask),
+                    bool(draw.random() < 0.2),
                 )
-            )  # fmt: skip
+            )
     return stack
 
 
@@ -72,9 +78,15 @@ def _run(shape: NetworkShape, config: NeuralConfig) -> SubtaskStack:
 
 def _shape(config: NeuralConfig, sizes: tuple[int, ...], hidden: tuple[int, ...]) -> NetworkShape:
     return NetworkShape(
-        sizes=sizes, hidden=hidden, verbal=4, nonverbal=3, head=config.head, rank=config.rank, bias=config.bias,
+        sizes=sizes,
+        hidden=hidden,
+        verbal=4,
+        nonverbal=3,
+        head=config.head,
+        rank=config.rank,
+        bias=config.bias,
         dtype=torch.float64 if config.dtype == "float64" else torch.float32,
-    )  # fmt: skip
+    )
 
 
 CASES = [
@@ -87,19 +99,34 @@ CASES = [
     ("factored", "l2", (OneHotLinear.dense_limit + 40,), (16,), "soft", "adam", "constant"),
     ("joint", "l2", (OneHotLinear.dense_limit + 40,), (), "hard", "sgd", "constant"),
 ]
-"""Head, loss, code sizes (one past the dense limit: a gathered code), hidden layers, target, optimiser, schedule."""
+"""Head, loss, code sizes (one past the dense limit: a gathered code), hidden layers, target, optimiser,
+schedule."""
 
 
 @pytest.mark.parametrize(("head", "loss", "sizes", "hidden", "target", "optimizer", "schedule"), CASES)
 def test_the_fused_update_is_the_autograd_update_in_float64(
-    head: str, loss: str, sizes: tuple[int, ...], hidden: tuple[int, ...], target: str, optimizer: str,
+    head: str,
+    loss: str,
+    sizes: tuple[int, ...],
+    hidden: tuple[int, ...],
+    target: str,
+    optimizer: str,
     schedule: str,
-) -> None:  # fmt: skip
+) -> None:
     config = NeuralConfig(
-        dtype="float64", head=head, loss=loss, hidden=hidden, target=target, optimizer=optimizer,  # type: ignore[arg-type]
-        lr_schedule=schedule, lr=0.01 if optimizer == "adam" else 0.05, batch_size=16, buffer_size=400,  # type: ignore[arg-type]
-        grad_clip=1.0, target_rate=0.05,
-    )  # fmt: skip
+        dtype="float64",
+        head=head,
+        loss=loss,
+        hidden=hidden,
+        target=target,
+        optimizer=optimizer,  # type: ignore[arg-type]
+        lr_schedule=schedule,
+        lr=0.01 if optimizer == "adam" else 0.05,
+        batch_size=16,
+        buffer_size=400,  # type: ignore[arg-type]
+        grad_clip=1.0,
+        target_rate=0.05,
+    )
     shape = _shape(config, sizes, hidden)
     fused = _run(shape, config)
     reference = _run(shape, dataclasses.replace(config, backend="autograd"))
@@ -194,10 +221,15 @@ def test_without_replay_the_fused_update_learns_each_transition_as_the_reference
             following = tuple(int(draw.integers(n)) for n in shape.sizes)
             stack.replay.pending[0].append(
                 Pending(
-                    observation, int(draw.integers(actions)), float(draw.normal()), int(draw.integers(1, 4)),
-                    following, stack.replay._intern(mask), bool(draw.random() < 0.2),
+                    observation,
+                    int(draw.integers(actions)),
+                    float(draw.normal()),
+                    int(draw.integers(1, 4)),
+                    following,
+                    stack.replay._intern(mask),
+                    bool(draw.random() < 0.2),
                 )
-            )  # fmt: skip
+            )
             stack.update([True, False], [config.lr / (1 + number / 100), config.lr])
         stacks.append(stack)
     fused, reference = stacks

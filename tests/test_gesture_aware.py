@@ -1,5 +1,5 @@
-"""The gesture-aware Quiz (beyond the paper): `seen_gesture` puts the user's last recognised gesture in the state
-of the subtasks that see it, the environment records it, and the reachability search follows it."""
+"""The gesture-aware Quiz (beyond the paper): `seen_gesture` puts the user's last recognised gesture in the
+state of the subtasks that see it, the environment records it, and the reachability search follows it."""
 
 from __future__ import annotations
 
@@ -104,9 +104,9 @@ def test_extends_refuses_a_cycle_and_a_missing_file(tmp_path: Path) -> None:
 
 
 def test_the_same_dialogues_earn_the_same_rewards_with_the_gesture_in_the_state() -> None:
-    """Seeing the gesture changes the robot's state and nothing of the world: a robot that does not learn plays
-    the very dialogues of the plain Quiz, reward component for component (the -10 for remaining in the same
-    state is judged on the dialogue, not on the gesture seen)."""
+    """Seeing the gesture changes the robot's state and nothing of the world: a robot that does not learn
+    plays the very dialogues of the plain Quiz, reward component for component (the -10 for remaining in the
+    same state is judged on the dialogue, not on the gesture seen)."""
     played = []
     for domain in (QUIZ_DOMAIN, QUIZ_GESTURE_AWARE):
         env = QuizEnv(domain=domain, reading=Reading(imitation="previous"), user_seed=4)

@@ -1,11 +1,11 @@
-"""`hmarl simulate` prints the very dialogues written in tests/golden/, so that a refactor of the walker is proven
-byte for byte against output written before it.
+"""`hmarl simulate` prints the very dialogues written in tests/golden/, so that a refactor of the walker is
+proven byte for byte against output written before it.
 
 The files were written by `hmarl simulate` once each seed was spawned into named streams (`hmarl.seeding`; the
 files before then came from the executor as the one walker, and before that from simulate's own walk): with a
-random robot for a few seeds and a step cap, and with the greedy policies of short, seeded training runs of the
-joint learner and of the hand-coded baseline (whose gesture restriction the policy must keep). Seeded runs are
-reproducible bit for bit, so they must match byte for byte.
+random robot for a few seeds and a step cap, and with the greedy policies of short, seeded training runs of
+the joint learner and of the hand-coded baseline (whose gesture restriction the policy must keep). Seeded runs
+are reproducible bit for bit, so they must match byte for byte.
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""Every command's --help, as a new user first meets it: in a real process, exit 0, each default shown once."""
+"""Every command's --help, as a new user first meets it: in a real process, exit 0, each default shown
+once."""
 
 from __future__ import annotations
 
@@ -37,8 +38,9 @@ def _parser(path: tuple[str, ...]) -> argparse.ArgumentParser:
 
 
 def _defaults(path: tuple[str, ...]) -> list[str]:
-    """The defaults that the help of `path` must show: every option's that takes a value and has one that is not
-    None, False or empty (a flag's True or False says nothing: `--no-oracle (default: True)` read as its opposite)."""
+    """The defaults that the help of `path` must show: every option's that takes a value and has one that is
+    not None, False or empty (a flag's True or False says nothing: `--no-oracle (default: True)` read as its
+    opposite)."""
     parser = _parser(path)
     shown = []
     for action in parser._actions:

@@ -1,21 +1,21 @@
 """Tabular HSMQ against dynamic programming on small random hierarchical SMDPs (`tests/smdp.py`).
 
-The recursively optimal Q* of every subtask comes from value iteration, bottom up. HSMQ is run for a fixed budget
-of primitive steps, and its Q-values must be within 1e-2 of Q* over every reachable state-action.
+The recursively optimal Q* of every subtask comes from value iteration, bottom up. HSMQ is run for a fixed
+budget of primitive steps, and its Q-values must be within 1e-2 of Q* over every reachable state-action.
 
 Exploration decays bottom up. A child that explores biases its parent's estimate of it (the parent learns the
-return of the exploring child, not of the greedy one), while exploring at a subtask's own level biases nothing of
-its own (its target takes the max). So the budget is split into one phase per level, later phases longer: in the
-first every level explores uniformly; in each later one the deepest level still exploring turns greedy and the
-levels above it explore with epsilon 0.5. A polynomial learning rate (the visit-count schedule to the power 0.9)
-lets each level forget the targets of the phases before it.
+return of the exploring child, not of the greedy one), while exploring at a subtask's own level biases nothing
+of its own (its target takes the max). So the budget is split into one phase per level, later phases longer:
+in the first every level explores uniformly; in each later one the deepest level still exploring turns greedy
+and the levels above it explore with epsilon 0.5. A polynomial learning rate (the visit-count schedule to the
+power 0.9) lets each level forget the targets of the phases before it.
 
-Measured with these settings (3 states, 3 primitive actions, 1.2 million steps, about 15 s each): maximum errors
-0.0053, 0.0035, 0.0022, 0.0042 with two levels and 0.0076, 0.0038, 0.0027, 0.0021 with three (seeds 0 to 3, the
-cases asserted). The settings were chosen on these seeds; on seeds 4 to 7, not asserted, the same budget gives
-0.0025, 0.0043, 0.0112, 0.0156 (two levels) and 0.0150, 0.0110, 0.0051, 0.0111 (three), and twice the budget
-brings all but one under 1e-2 (three levels, seed 4, stays at 0.0154). Plain epsilon-greedy decay leaves 0.05 to
-0.3 at the same budget; four-state SMDPs with equal phases and 600,000 steps left up to 0.064.
+Measured with these settings (3 states, 3 primitive actions, 1.2 million steps, about 15 s each): maximum
+errors 0.0053, 0.0035, 0.0022, 0.0042 with two levels and 0.0076, 0.0038, 0.0027, 0.0021 with three (seeds 0
+to 3, the cases asserted). The settings were chosen on these seeds; on seeds 4 to 7, not asserted, the same
+budget gives 0.0025, 0.0043, 0.0112, 0.0156 (two levels) and 0.0150, 0.0110, 0.0051, 0.0111 (three), and twice
+the budget brings all but one under 1e-2 (three levels, seed 4, stays at 0.0154). Plain epsilon-greedy decay
+leaves 0.05 to 0.3 at the same budget; four-state SMDPs with equal phases and 600,000 steps left up to 0.064.
 """
 
 from __future__ import annotations
@@ -136,7 +136,8 @@ def test_dynamic_programming_matches_rollouts_of_the_greedy_hierarchy() -> None:
                 stack.pop()
         returns.append(total)
     spread = 4 * np.std(returns) / np.sqrt(len(returns))
-    # The child ends only where the root ends too, so the root's value of calling it is the child's return alone.
+    # The child ends only where the root ends too, so the root's value of calling it is the child's return
+    # alone.
     assert smdp.terminal["left"] <= smdp.terminal["root"]
     macro = truth["root"][(0, (domain.subtask("root").child_slot(left.index), 0))]
     assert abs(np.mean(returns) - macro) <= spread

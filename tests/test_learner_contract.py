@@ -68,8 +68,8 @@ def test_make_learner_builds_the_kind_the_settings_name(quiz: Domain) -> None:
 
 
 def test_a_saved_tabular_learner_continues_exactly_with_visit_counts_and_epsilon(tmp_path: Path) -> None:
-    """The visit counts set alpha under `alpha_schedule: visits`, and epsilon may have been annealed: both must
-    survive a save and a load, or the next update differs."""
+    """The visit counts set alpha under `alpha_schedule: visits`, and epsilon may have been annealed: both
+    must survive a save and a load, or the next update differs."""
     env = QuizEnv(user_seed=2)
     config = TabularConfig(alpha_schedule="visits")
     learner = TabularLearner(env.domain, config)

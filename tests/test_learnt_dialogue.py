@@ -1,10 +1,10 @@
 """A learnt policy, talking with a user it understands perfectly, plays the dialogue of the paper's Table 2.
 
 The user replies as the robot's action asks (its name, yes, the choice of who asks, right answers, a question
-with its choices), says "Now I want to ask you" after the robot's first feedback on an answer and "I want to stop
-playing" after the robot's first answer has been confirmed, and liked the game; every reply is recognised with
-confidence 0.95. The greedy policy learnt by the joint tabular learner must then take the dialogue through
-Table 2's phases in order.
+with its choices), says "Now I want to ask you" after the robot's first feedback on an answer and "I want to
+stop playing" after the robot's first answer has been confirmed, and liked the game; every reply is recognised
+with confidence 0.95. The greedy policy learnt by the joint tabular learner must then take the dialogue
+through Table 2's phases in order.
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
-"""The second shipped domain, the museum guide (docs/museum-guide.md): every command runs on it, and nothing it
-shows speaks of the Quiz."""
+"""The second shipped domain, the museum guide (docs/museum-guide.md): every command runs on it, and nothing
+it shows speaks of the Quiz."""
 
 from __future__ import annotations
 
@@ -99,8 +99,23 @@ def test_compare_and_a_small_study(tmp_path: Path, capsys: pytest.CaptureFixture
     assert "museum_guide_joint_tabular" in capsys.readouterr().out
     study = tmp_path / "study"
     arguments = ["--readings", "default,response", "--learners", "tabular_joint,tabular_handcoded"]
-    assert main(["study", "--domain", "museum_guide", *arguments, "--seeds", "2", "--episodes", "150",
-                 "--out", str(study)]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "study",
+                "--domain",
+                "museum_guide",
+                *arguments,
+                "--seeds",
+                "2",
+                "--episodes",
+                "150",
+                "--out",
+                str(study),
+            ]
+        )
+        == 0
+    )
     results = json.loads((study / "study.json").read_text())
     assert results["plan"]["domain"] == "museum_guide" and set(results["readings"]) == {"default", "response"}
     row = results["readings"]["default"]["learners"]["tabular_joint"]

@@ -1,4 +1,5 @@
-"""The neural learner: masked joint choices, the TorchRL module path, stored-state checks, seeding, round trips."""
+"""The neural learner: masked joint choices, the TorchRL module path, stored-state checks, seeding, round
+trips."""
 
 from __future__ import annotations
 
@@ -83,7 +84,8 @@ def test_choices_are_the_masked_joint_argmax_and_never_forbidden(
 
 
 def test_the_choice_is_the_torchrl_q_value_actors() -> None:
-    """The numpy choice equals TorchRL's `QValueActor` over the subtask's module with the joint action mask."""
+    """The numpy choice equals TorchRL's `QValueActor` over the subtask's module with the joint action
+    mask."""
     learner = NeuralLearner(GRID, NeuralConfig(head="factored_lowrank", hidden=(16,)), seed=5)
     actor = QValueActor(
         learner.module(ROOT),
@@ -172,7 +174,8 @@ def test_same_seed_same_parameters_and_another_seed_others() -> None:
 
 @pytest.mark.parametrize("kind", ["tabular", "neural"])
 def test_round_trip_keeps_values_choices_and_further_training(kind: str, tmp_path: Path) -> None:
-    """Stable-Baselines3's check: train, save, load, compare values and greedy choices, train both on, compare."""
+    """Stable-Baselines3's check: train, save, load, compare values and greedy choices, train both on,
+    compare."""
     config = (
         quick(QUIZ)
         if kind == "neural"

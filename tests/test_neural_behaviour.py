@@ -5,8 +5,8 @@ optimum, for seeds 0, 1 and 2 after 1000 episodes; on the Quiz, over the last 10
 same seed, neural minus tabular was +6.3, +7.8, +3.8, +15.7, +5.2, +5.5 for seeds 0 to 5 (`hmarl compare
 quiz_joint_neural.yaml quiz_joint_tabular.yaml --seeds 6 --episodes 3000`; +2.9, +9.2, +3.9, +9.4, +4.7, +7.1
 with the users of the seeding before `hmarl.seeding`): the neural learner is never worse, and single seeds
-spread by 20 between each other, so the comparison is paired by seed and the band is [-4, +20] around the tabular
-learner's mean: what is checked is that the neural learner is not worse.
+spread by 20 between each other, so the comparison is paired by seed and the band is [-4, +20] around the
+tabular learner's mean: what is checked is that the neural learner is not worse.
 """
 
 from __future__ import annotations

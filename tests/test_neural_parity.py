@@ -1,11 +1,11 @@
 """The neural learner held against exact references: the tabular learner, and a hand-written additive table.
 
-- `NeuralLearner.table_equivalent` (a one-hot code over the indexed states, the `joint` head, no hidden layer, no
-  bias, weights at the initial Q, plain SGD at the tabular alpha, one sample per update, float64) must give the
-  tabular learner's Q-values at every step of the tabular learner's own experience, on the Quiz and on the random
-  SMDPs of the DP tests; and, acting itself, the tabular learner's very episodes.
-- With `factored` heads and the same one-sample SGD, every update must equal the additive table update: Q_v[s, v]
-  and Q_nv[s, nv] each moved by lr * (y - Q_v[s, v] - Q_nv[s, nv]).
+- `NeuralLearner.table_equivalent` (a one-hot code over the indexed states, the `joint` head, no hidden layer,
+  no bias, weights at the initial Q, plain SGD at the tabular alpha, one sample per update, float64) must give
+  the tabular learner's Q-values at every step of the tabular learner's own experience, on the Quiz and on the
+  random SMDPs of the DP tests; and, acting itself, the tabular learner's very episodes.
+- With `factored` heads and the same one-sample SGD, every update must equal the additive table update: Q_v[s,
+  v] and Q_nv[s, nv] each moved by lr * (y - Q_v[s, v] - Q_nv[s, nv]).
 """
 
 from __future__ import annotations

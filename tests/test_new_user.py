@@ -1,7 +1,7 @@
-"""What a new user hit (issue 24, section 5), each a test that failed before its fix: numbers as a person writes
-them, a setting of the learner the run does not use, a start that fails, diagnoses that name the real trouble,
-and what `hmarl play` did not understand. Each bad input ends with exit code 2 and one line naming what is
-wrong."""
+"""What a new user hit (issue 24, section 5), each a test that failed before its fix: numbers as a person
+writes them, a setting of the learner the run does not use, a start that fails, diagnoses that name the real
+trouble, and what `hmarl play` did not understand. Each bad input ends with exit code 2 and one line naming
+what is wrong."""
 
 from __future__ import annotations
 
@@ -33,8 +33,8 @@ def one_line_error(capsys: pytest.CaptureFixture[str], *args: str) -> str:
 
 
 def test_numbers_with_an_exponent_read_as_numbers(tmp_path: Path) -> None:
-    """`3e-4` (the example of `hmarl train --help`) and `1e3` read as YAML 1.2 and a person read them, in `--set`
-    and in a file; a whole number written so is a whole number."""
+    """`3e-4` (the example of `hmarl train --help`) and `1e3` read as YAML 1.2 and a person read them, in
+    `--set` and in a file; a whole number written so is a whole number."""
     assert parse_override("agent.neural.lr=3e-4") == ("agent.neural.lr", 3e-4)
     given = [
         (*parse_override(text), f"--set {text}") for text in ("agent.neural.lr=3e-4", "train.episodes=1e3")

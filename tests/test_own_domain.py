@@ -1,5 +1,5 @@
-"""A dialogue domain of one's own (issue 24): its reward's parts are its own, so a domain without answers shows
-no `correct_answer` in what training, evaluation and simulation write and print."""
+"""A dialogue domain of one's own (issue 24): its reward's parts are its own, so a domain without answers
+shows no `correct_answer` in what training, evaluation and simulation write and print."""
 
 from __future__ import annotations
 
@@ -32,9 +32,17 @@ def test_a_domain_without_answers_shows_no_correct_answer(
     )
     header = (out / "episodes.csv").read_text().splitlines()[0].split(",")
     assert header == [
-        "episode", "reward", "length", "terminal", "repeated_state", "imitation", "terminals", "repeated_states",
-        "imitations", "truncated",
-    ]  # fmt: skip
+        "episode",
+        "reward",
+        "length",
+        "terminal",
+        "repeated_state",
+        "imitation",
+        "terminals",
+        "repeated_states",
+        "imitations",
+        "truncated",
+    ]
     tags = EventAccumulator(str(out)).Reload().Tags()["scalars"]
     assert any("imitation" in tag for tag in tags) and not any("correct_answer" in tag for tag in tags)
     capsys.readouterr()

@@ -1,8 +1,8 @@
 """The hierarchy as a PettingZoo AEC environment: `verbal` then `nonverbal` each exchange, one shared reward.
 
-It passes PettingZoo's API test on the Quiz, on the gesture-aware Quiz and on Taxi; an exchange under it is the
-TorchRL environment's step with the same joint action (the one walker); and TorchRL's PettingZoo wrapper collects
-from it with a random masked policy.
+It passes PettingZoo's API test on the Quiz, on the gesture-aware Quiz and on Taxi; an exchange under it is
+the TorchRL environment's step with the same joint action (the one walker); and TorchRL's PettingZoo wrapper
+collects from it with a random masked policy.
 """
 
 from __future__ import annotations

@@ -217,10 +217,12 @@ def test_bad_inputs_are_one_line_errors(
         ([str(small_run), "--transcript", str(existing)], "exists already"),
         ([str(small_run), "--save", str(tmp_path / "s")], "only with --learn"),
         ([str(small_run), "--explore"], "only with --learn"),
-        ([str(small_run), "--learn", "--save", str(small_run), "--transcript", str(tmp_path / "a.jsonl")],
-         "already holds a run"),
+        (
+            [str(small_run), "--learn", "--save", str(small_run), "--transcript", str(tmp_path / "a.jsonl")],
+            "already holds a run",
+        ),
         ([str(small_run), "--seed", "-1"], "at least 0"),
-    ]  # fmt: skip
+    ]
     for arguments, message in cases:
         assert main(["play", *arguments]) == 2, arguments
         err = capsys.readouterr().err
@@ -249,7 +251,8 @@ def test_a_baselines_robot_keeps_its_gestures_in_play(
     experiment: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """The run's gesture restriction holds with a person as with the simulator: each verbal action comes with
-    the hand-coded gesture (where the constraints allow it, else none), or with none at all for verbal-only."""
+    the hand-coded gesture (where the constraints allow it, else none), or with none at all for verbal-only.
+    """
     import yaml
 
     run = tmp_path / "baseline"

@@ -1,6 +1,6 @@
-"""The README's study and reproduction numbers are the files', to the digit shown: its table of readings and the
-oracle's figures against docs/study/study.json (the merge of the studies that made them), its two tables of
-Figure 2's learners and their gains against the results.json of the reproductions that made them
+"""The README's study and reproduction numbers are the files', to the digit shown: its table of readings and
+the oracle's figures against docs/study/study.json (the merge of the studies that made them), its two tables
+of Figure 2's learners and their gains against the results.json of the reproductions that made them
 (docs/reproduce/tabular.json, neural.json)."""
 
 from __future__ import annotations
@@ -238,10 +238,12 @@ def test_the_study_docs_two_meanings_of_unrelated_are_their_json_and_simulator()
     rows = _rows("| preferences (10 seeds x 10,000 episodes) | allowed with their act |", begins="| ")
     assert set(rows) == {"conformity 0 (the audit's)", "individual"}
     sources = {
-        "conformity 0 (the audit's)": (SWEEP["readings"]["default~conformity0"], QuizEnv(
-            sim_settings={"users": {"conformity": [0, 0]}})),
+        "conformity 0 (the audit's)": (
+            SWEEP["readings"]["default~conformity0"],
+            QuizEnv(sim_settings={"users": {"conformity": [0, 0]}}),
+        ),
         "individual": (STUDY["readings"]["individual"], QuizEnv(reading=Reading(preferences="individual"))),
-    }  # fmt: skip
+    }
     for name, (reading, env) in sources.items():
         learners, gains = reading["learners"], reading["gains"]
         oracle, handcoded = (
@@ -349,10 +351,12 @@ def _support_figures() -> list[str]:
         f"the factored table {bracket('aware', 'tabular_factored')}",
         f"the network {bracket('aware', 'neural_joint')}",
         f"ties with the file ({comma('previous', 'tabular_joint')}; the factored table "
-        f"{comma('previous', 'tabular_factored')}; over 30 seeds {comma('previous', 'tabular_joint', SEEDS30)}, "
+        f"{comma('previous', 'tabular_factored')}; over 30 seeds "
+        f"{comma('previous', 'tabular_joint', SEEDS30)}, "
         "still a tie)",
         f"the network wins, {bracket('previous', 'neural_joint')}",
-        f"(the table {ratio('previous', 'tabular')}, and {ratio('previous', 'tabular', SEEDS30)}, over 30 seeds; "
+        f"(the table {ratio('previous', 'tabular')}, and {ratio('previous', 'tabular', SEEDS30)}, over 30 "
+        f"seeds; "
         f"the network {ratio('previous', 'neural')})",
         f"{gain('previous', 'neural_joint', 'vs_verbal_only')[0]:+.1f} % over verbal-only and "
         f"{gain('previous', 'neural_joint')[0]:+.1f} % over hand-coded",
@@ -361,7 +365,8 @@ def _support_figures() -> list[str]:
         f"({learner('default', 'oracle')['mean']:.2f})",
         f"({per_episode('default', 'tabular_joint'):.1f} imitations per episode against "
         f"{per_episode('default', 'tabular_handcoded'):.1f})",
-        f"({per_episode('default', 'neural_joint'):.1f} against {per_episode('default', 'neural_handcoded'):.1f})",
+        f"({per_episode('default', 'neural_joint'):.1f} against "
+        f"{per_episode('default', 'neural_handcoded'):.1f})",
         f"{default_net[0]:+.1f} % ({default_net[1]:+.1f} % to {default_net[2]:+.1f} %)",
         f"the oracle is {bracket('per_episode', 'oracle')}",
         f"the joint table loses by {bracket('per_episode', 'tabular_joint')}",
@@ -369,12 +374,14 @@ def _support_figures() -> list[str]:
         f"imitating {per_episode('per_episode', 'neural_joint'):.2f} times per episode against the file's "
         f"{per_episode('per_episode', 'neural_handcoded'):.2f} and the oracle's "
         f"{per_episode('per_episode', 'oracle'):.2f}",
-        f"({short['per_episode']:.1f} imitations short of the file, against {short['default']:.1f} under `default`)",
+        f"({short['per_episode']:.1f} imitations short of the file, against {short['default']:.1f} under "
+        f"`default`)",
         f"the joint table ties with the file ({comma('response', 'tabular_joint')}; over 30 seeds "
         f"{comma('response', 'tabular_joint', SEEDS30)})",
         f"the network ({comma('response', 'neural_joint')})",
         f"({per_episode('response', 'neural_joint'):.2f} times per episode against "
-        f"{per_episode('response', 'neural_handcoded'):.2f}; the oracle {per_episode('response', 'oracle'):.2f})",
+        f"{per_episode('response', 'neural_handcoded'):.2f}; the oracle "
+        f"{per_episode('response', 'oracle'):.2f})",
         f"({component('response', 'neural_joint', 'repeated_state'):.2f} against "
         f"{component('response', 'neural_handcoded', 'repeated_state'):.2f})",
         f"copies {per_episode('aware', 'neural_joint'):.2f} times per episode, against "
@@ -410,13 +417,16 @@ def test_what_the_study_tables_support_says_only_what_study_json_shows(figure: s
     [
         ("(the joint table {}, the network {};", "default", ("tabular_joint", "neural_joint")),
         ("the oracle is {} above the file", "default", ("oracle",)),
-        ("(`individual`: the table {}, {} to {}; the network {})", "individual",
-         ("tabular_joint", "tabular_joint.interval", "neural_joint")),
+        (
+            "(`individual`: the table {}, {} to {}; the network {})",
+            "individual",
+            ("tabular_joint", "tabular_joint.interval", "neural_joint"),
+        ),
         ("(`aware`: {}, the network {})", "aware", ("tabular_joint", "neural_joint")),
         ("and the network wins ({})", "previous", ("neural_joint",)),
         ("it loses ({}, the network {})", "per_episode", ("tabular_joint", "neural_joint")),
     ],
-)  # fmt: skip
+)
 def test_the_readmes_rounded_study_figures_are_study_json(
     shown: str, reading: str, learner: tuple[str, ...]
 ) -> None:
@@ -503,8 +513,8 @@ def test_what_the_sweep_shows_is_its_json() -> None:
 
 
 def test_the_population_gestures_are_the_file_from_conformity_0_4() -> None:
-    """The sweep's reason for running the population baseline on four values only: its gestures' agreement with
-    the file at c = 0, 0.2 and 0.4 and at the three expressivenesses, as docs/study.md gives it."""
+    """The sweep's reason for running the population baseline on four values only: its gestures' agreement
+    with the file at c = 0, 0.2 and 0.4 and at the three expressivenesses, as docs/study.md gives it."""
     text = _prose("The population-fixed gestures are the file's, for all 80 acts", "The values of c")
     file = gesture_file(QuizEnv().domain, ROOT / "configs" / "baselines" / "quiz_handcoded_gestures.yaml")
     cases = [("conformity", c, agree) for c, agree in ((0, 32), (0.2, 58), (0.4, 80))]
@@ -559,8 +569,8 @@ def test_the_study_docs_sensitivity_check_is_its_json() -> None:
 
 
 def test_the_study_docs_learning_budget_is_its_json() -> None:
-    """The learning budget's table (every other point of its trajectory, and the last), what the text draws from
-    it, and the README's clause."""
+    """The learning budget's table (every other point of its trajectory, and the last), what the text draws
+    from it, and the README's clause."""
     reading = BUDGET["readings"]["default"]
     track, gains = reading["trajectory"], reading["gains"]["tabular_joint"]
     means, joint = track["mean_reward"], track["gain_vs_handcoded"]["tabular_joint"]
@@ -581,14 +591,18 @@ def test_the_study_docs_learning_budget_is_its_json() -> None:
     assert f"between {min(later):+.1f} % and {max(later):+.1f} %" in text
     assert all(interval[1] < 0.0 for interval in joint["interval"][2:])  # "every interval below zero"
     assert f"at 100,000 episodes it is {_interval(gains['vs_handcoded'])}" in text
-    for name, label in (("tabular_joint", "the joint table"), ("tabular_handcoded", "hand-coded"),
-                        ("tabular_verbal_only", "verbal-only")):  # fmt: skip
+    for name, label in (
+        ("tabular_joint", "the joint table"),
+        ("tabular_handcoded", "hand-coded"),
+        ("tabular_verbal_only", "verbal-only"),
+    ):
         assert f"{label} goes from" in text or f"{label} from" in text
         assert f"from {means[name][2]:.2f} to {means[name][-1]:.2f}" in text
     assert f"over verbal-only: {_interval(gains['vs_verbal_only'])} at the end" in text
     low, high = gains["vs_handcoded"]["interval"]
     clause = (
-        f"nor do ten times the episodes ({gains['vs_handcoded']['value']:+.1f} %, {low:+.1f} % to {high:+.1f} %, "
+        f"nor do ten times the episodes ({gains['vs_handcoded']['value']:+.1f} %, {low:+.1f} % to "
+        f"{high:+.1f} %, "
         "after 100,000)"
     )
     assert clause in " ".join(README.split())
@@ -616,8 +630,8 @@ def test_the_readmes_sweep_sentence_is_the_sweeps_and_sensitivitys_json() -> Non
     crossing = re.search(r"neural_joint \(on its 3 points\): ([0-9.]+);", SWEEP_DOC)
     assert crossing is not None
     assert (
-        f"the network's crosses it at c = {crossing.group(1)} ({network[0]:+.1f} % at c = 0, {network[1]:+.1f} % at c = 1,"
-        in text
+        f"the network's crosses it at c = {crossing.group(1)} ({network[0]:+.1f} % at c = 0, "
+        f"{network[1]:+.1f} % at c = 1," in text
     )
     gains = [p["gains"]["tabular_joint"]["vs_handcoded"]["value"] for p in SENSITIVITY["readings"].values()]
     assert f"closes the gap ({max(gains):+.1f} % to {min(gains):+.1f} %)" in text
@@ -644,7 +658,8 @@ def test_the_factorials_cells_that_are_readings_are_the_readings_runs(cell: str)
 
 
 def test_the_study_docs_factorial_is_its_json() -> None:
-    """The gains table and main effects are the factorial's report; the rewards table and the prose its JSON."""
+    """The gains table and main effects are the factorial's report; the rewards table and the prose its
+    JSON."""
     header = next(line for line in FACTORIAL_DOC.splitlines() if line.startswith("| env.domain |"))
     assert _table_lines(STUDY_DOC, header) == _table_lines(FACTORIAL_DOC, header)
     effects = [line for line in FACTORIAL_DOC.splitlines() if line.startswith("- ") and ": domain " in line]
@@ -739,8 +754,8 @@ def test_the_study_docs_factorial_is_its_json() -> None:
         aware, "previous", "fixed", "tabular_handcoded"
     )
     assert (
-        f"the table is {ahead:.2f} above the file in reward, which is the {gain(aware, 'previous', 'fixed')['value']:+.1f} %"
-        in text
+        f"the table is {ahead:.2f} above the file in reward, which is the "
+        f"{gain(aware, 'previous', 'fixed')['value']:+.1f} %" in text
     )
     for _, imitation, users in cells:  # "every learner's reward is lower with the gesture in the state"
         for learner in ("tabular_handcoded", "tabular_joint", "oracle"):
@@ -864,10 +879,11 @@ def test_the_reproduction_docs_components_are_the_tabular_results_json() -> None
     for cells, name in zip(rows, REPRODUCE_ROWS, strict=True):
         components = learners[name]["components"]
         expected = [
-            "0" if components[key]["mean"] == 0 else
-            f"{components[key]['mean']:+.2f} ({100 * components[key]['share']:.0f} %)"
+            "0"
+            if components[key]["mean"] == 0
+            else f"{components[key]['mean']:+.2f} ({100 * components[key]['share']:.0f} %)"
             for key in ("correct_answer", "terminal", "repeated_state", "imitation")
-        ]  # fmt: skip
+        ]
         assert cells[1:] == expected, name
 
 
@@ -880,8 +896,8 @@ def test_the_reproduction_docs_prose_is_its_results_json() -> None:
     }
     assert (
         f"({imitations['neural']['joint']:.1f} imitations per dialogue against the table's "
-        f"{imitations['tabular']['joint']:.1f}; the hand-coded baseline makes {imitations['neural']['handcoded']:.1f})"
-        in text
+        f"{imitations['tabular']['joint']:.1f}; the hand-coded baseline makes "
+        f"{imitations['neural']['handcoded']:.1f})" in text
     )
     handcoded = REPRODUCED["neural"]["gain_vs_handcoded"]["value"]
     table = REPRODUCED["tabular"]["gain_vs_handcoded"]["value"]
@@ -911,11 +927,12 @@ def test_the_neural_docs_results_are_the_studys_default_reading() -> None:
 
 
 def test_the_learning_docs_alpha_schedule_figures_are_the_reproduction() -> None:
-    """docs/learning.md's per-(s, a) counting figures are the tabular reproduction's (its default schedule)."""
+    """docs/learning.md's per-(s, a) counting figures are the tabular reproduction's (its default
+    schedule)."""
     text = " ".join((ROOT / "docs" / "learning.md").read_text(encoding="utf-8").split())
     tabular = REPRODUCED["tabular"]
-    means = ", ".join(_mean({"mean": tabular["learners"][name]["mean_last_1000"],
-                             "ci95": tabular["learners"][name]["ci95"]}) for name in REPRODUCE_ROWS)  # fmt: skip
+    rows = [tabular["learners"][name] for name in REPRODUCE_ROWS]
+    means = ", ".join(_mean({"mean": row["mean_last_1000"], "ci95": row["ci95"]}) for row in rows)
     assert f"per (s, a), {means}" in text
     gains = [tabular[f"gain_vs_{baseline}"]["value"] for baseline in ("verbal_only", "handcoded")]
     assert f"({gains[0]:+.0f} % / {gains[1]:+.0f} % per (s, a)" in text
@@ -989,16 +1006,22 @@ def test_the_study_docs_thirty_seeds_are_their_json() -> None:
             learners, gains = reading["learners"], reading["gains"]
             population = "tabular_population" in learners
             ratio = reading["ratio_interval"]["tabular"]
-            expected.append([
-                f"`{name}`", str(seeds),
-                *(_mean(learners[f"tabular_{kind}"]) for kind in ("handcoded", "verbal_only", "joint", "factored")),
-                _mean(learners["tabular_population"]) if population else "",
-                _mean(learners["oracle"]),
-                _interval(gains["tabular_joint"]["vs_handcoded"], bold=True),
-                _interval(gains["tabular_factored"]["vs_handcoded"]),
-                _interval(gains["tabular_joint"]["vs_population"]) if population else "",
-                f"{ratio['value']:.2f} ({ratio['interval'][0]:.2f} to {ratio['interval'][1]:.2f})",
-            ])  # fmt: skip
+            expected.append(
+                [
+                    f"`{name}`",
+                    str(seeds),
+                    *(
+                        _mean(learners[f"tabular_{kind}"])
+                        for kind in ("handcoded", "verbal_only", "joint", "factored")
+                    ),
+                    _mean(learners["tabular_population"]) if population else "",
+                    _mean(learners["oracle"]),
+                    _interval(gains["tabular_joint"]["vs_handcoded"], bold=True),
+                    _interval(gains["tabular_factored"]["vs_handcoded"]),
+                    _interval(gains["tabular_joint"]["vs_population"]) if population else "",
+                    f"{ratio['value']:.2f} ({ratio['interval'][0]:.2f} to {ratio['interval'][1]:.2f})",
+                ]
+            )
     assert rows == expected
     text = _prose("What 30 seeds show:", "## Two meanings")
     thirty = SEEDS30["readings"]
@@ -1029,8 +1052,8 @@ def test_the_study_docs_thirty_seeds_are_their_json() -> None:
         f"{widths[30][0]:.1f} and {widths[30][1]:.1f} at 30)" in text
     )
     assert (
-        f"The factored table: {said('response', 'tabular_factored')} and {said('previous', 'tabular_factored')}"
-        in text
+        f"The factored table: {said('response', 'tabular_factored')} and "
+        f"{said('previous', 'tabular_factored')}" in text
     )
     assert (
         f"{said('response', 'tabular_joint', 'vs_population')} against the population-fixed gestures" in text
@@ -1052,8 +1075,8 @@ def test_the_study_docs_thirty_seeds_are_their_json() -> None:
     assert _apart(ratios["previous"], ratios["response"])  # "do not overlap"
     assert not _apart(aware, ratios["previous"])  # "overlaps aware's"
     assert (
-        f"overlaps `aware`'s at 10 seeds ({aware['value']:.2f}, {aware['interval'][0]:.2f} to {aware['interval'][1]:.2f})"
-        in text
+        f"overlaps `aware`'s at 10 seeds ({aware['value']:.2f}, {aware['interval'][0]:.2f} to "
+        f"{aware['interval'][1]:.2f})" in text
     )
     for name in ("response", "previous"):
         for learner, measured in thirty[name]["learners"].items():
@@ -1064,7 +1087,8 @@ def test_the_study_docs_thirty_seeds_are_their_json() -> None:
         for study in (STUDY, SEEDS30)
     ]
     assert (
-        f"(hand-coded {handcoded[0]:.2f} -> {handcoded[1]:.2f} under `response`, {handcoded[2]:.2f} -> {handcoded[3]:.2f} "
+        f"(hand-coded {handcoded[0]:.2f} -> {handcoded[1]:.2f} under `response`, {handcoded[2]:.2f} -> "
+        f"{handcoded[3]:.2f} "
         "under `previous`)" in text
     )
     readme = " ".join(README.split())
@@ -1078,7 +1102,8 @@ def test_the_study_docs_thirty_seeds_are_their_json() -> None:
 
 
 def test_the_factored_tables_thirty_seed_gains_are_as_said() -> None:
-    """ "a tie under `response` and under `previous` a small gain whose interval just clears zero, as at 10 seeds"."""
+    """ "a tie under `response` and under `previous` a small gain whose interval just clears zero, as at 10
+    seeds"."""
     for study in (STUDY, SEEDS30):
         response, previous = (
             study["readings"][name]["gains"]["tabular_factored"]["vs_handcoded"]["interval"]

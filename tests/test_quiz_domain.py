@@ -1,4 +1,5 @@
-"""The Quiz domain file matches the paper: Table 1's variables, footnote 4's and 5's actions, five subtasks."""
+"""The Quiz domain file matches the paper: Table 1's variables, footnote 4's and 5's actions, five
+subtasks."""
 
 from __future__ import annotations
 
@@ -37,16 +38,20 @@ TABLE_1 = {
 }
 
 FOOTNOTE_4_TYPES = {
-    "Salutation", "Request", "Apology", "Confirm", "Accept", "SwitchRole", "Acknowledgement", "Provide", "Stop",
+    "Salutation", "Request", "Apology", "Confirm", "Accept", "SwitchRole", "Acknowledgement", "Provide",
+    "Stop",
     "Feedback", "Express", "Classify", "Retrieve",
 }  # fmt: skip
 FOOTNOTE_4_PARAMETERS = {
-    "Greeting", "Closing", "Name", "PlayGame", "Asker", "KeepPlaying", "GameFun", "StopPlaying", "Play", "NoPlay",
-    "Fun", "NoFun", "GameInstructions", "StartGame", "Question", "Answers", "CorrectAnswer", "IncorrectAnswer",
+    "Greeting", "Closing", "Name", "PlayGame", "Asker", "KeepPlaying", "GameFun", "StopPlaying", "Play",
+    "NoPlay",
+    "Fun", "NoFun", "GameInstructions", "StartGame", "Question", "Answers", "CorrectAnswer",
+    "IncorrectAnswer",
     "GamePerformance", "Answer", "Success", "Failure", "GlobalGameScore", "ContinuePlaying",
 }  # fmt: skip
 FOOTNOTE_5 = [
-    "Hello", "Bye", "HandShake", "NodYes", "NodNo", "Success", "Failure", "OpenRightArm", "OpenLeftArm", "SitDown",
+    "Hello", "Bye", "HandShake", "NodYes", "NodNo", "Success", "Failure", "OpenRightArm", "OpenLeftArm",
+    "SitDown",
     "StandUp", "SeatedWithExtendedLegs", "SeatedWithCrossedLegs", "Thinking", "ScratchingHead",
     "StandingWithCrossedArms", "StandingWithArmsBack", "StandingWithArmsHeadBack", "Wait", "None",
 ]  # fmt: skip

@@ -1,7 +1,9 @@
-"""The Quiz world's fixes, each shown by the behaviour it fixes (docs/quiz-domain.md quotes the paper for each).
+"""The Quiz world's fixes, each shown by the behaviour it fixes (docs/quiz-domain.md quotes the paper for
+each).
 
 - Only the user moves control across sub-dialogues (section 2: F "allows the user to navigate").
-- The replies users give most are understood ("no" to "shall we stop?", "yes" to "so you want to keep playing?").
+- The replies users give most are understood ("no" to "shall we stop?", "yes" to "so you want to keep
+  playing?").
 - A role switch continues the round's count of questions, so switching cannot make a game endless.
 - The terminal reward is paid where "the user will be prompted to play again": at the end of a game round.
 """

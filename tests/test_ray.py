@@ -1,6 +1,6 @@
-"""`--ray`: a study on a local two-node Ray cluster that loses a node mid-study ends with the files of the same
-study run without Ray, whether the runs are written where every node sees them or sent back to the driver; Ray
-is imported only when asked for, and its absence is one line naming the extra."""
+"""`--ray`: a study on a local two-node Ray cluster that loses a node mid-study ends with the files of the
+same study run without Ray, whether the runs are written where every node sees them or sent back to the
+driver; Ray is imported only when asked for, and its absence is one line naming the extra."""
 
 from __future__ import annotations
 
@@ -36,7 +36,8 @@ def reference(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def cluster(monkeypatch: pytest.MonkeyPatch) -> Iterator[Any]:
     from ray.cluster_utils import Cluster  # make test installs the extra: the test runs wherever CI does
 
-    # Ray's workers run at niceness 15 unless told otherwise: beside the other tests they would get ~1/20 of a core
+    # Ray's workers run at niceness 15 unless told otherwise: beside the other tests they would get ~1/20 of a
+    # core
     monkeypatch.setenv("RAY_worker_niceness", "0")
     made = Cluster(initialize_head=True, head_node_args={"num_cpus": 1})
     made.add_node(num_cpus=1)
@@ -121,7 +122,8 @@ def test_ray_is_imported_only_with_the_flag(tmp_path: Path) -> None:
     out = tmp_path / "compare"
     script = (
         "import sys\nfrom hmarl.cli import main\n"
-        f"code = main(['compare', {str(_experiment('quiz_verbal_only'))!r}, '--seeds', '1', '--episodes', '5', "
+        f"code = main(['compare', {str(_experiment('quiz_verbal_only'))!r}, '--seeds', '1', '--episodes', "
+        f"'5', "
         f"'--workers', '1', '--out', {str(out)!r}])\n"
         "print(code, 'ray' in sys.modules)\n"
     )

@@ -249,9 +249,9 @@ def test_a_study_reports_a_reading_without_the_machine_s_paths() -> None:
 
 @pytest.mark.parametrize("reading", ["default", "response", "previous", "aware"])
 def test_the_oracles_imitation_reward_is_what_its_chances_say(reading: str) -> None:
-    """The oracle's imitation reward, by Monte Carlo over its own episodes, against `imitation_chances` at each
-    of its choices: exactly, where the +1 is for copying the gesture seen before (`previous`, `aware`); within
-    four standard errors where it is the user's reply (`default`, `response`)."""
+    """The oracle's imitation reward, by Monte Carlo over its own episodes, against `imitation_chances` at
+    each of its choices: exactly, where the +1 is for copying the gesture seen before (`previous`, `aware`);
+    within four standard errors where it is the user's reply (`default`, `response`)."""
 
     config = experiment(reading, "oracle")
     env = make_env(config, seed=3)

@@ -1,4 +1,5 @@
-"""`hmarl reproduce` at tiny settings writes a real PNG and results files with every field; `simulate --policy`."""
+"""`hmarl reproduce` at tiny settings writes a real PNG and results files with every field; `simulate
+--policy`."""
 
 from __future__ import annotations
 

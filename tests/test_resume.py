@@ -1,8 +1,8 @@
 """Runs killed at any moment (SIGKILL, also inside a checkpoint write) and resumed equal runs never stopped.
 
 Each case trains once uninterrupted, then again with kills at random points and inside checkpoint writes, each
-followed by `hmarl train --resume`; the episodes.csv files must be byte for byte the same. Ctrl-C (SIGINT) stops
-at the end of an episode with a checkpoint and a resume hint, without a traceback.
+followed by `hmarl train --resume`; the episodes.csv files must be byte for byte the same. Ctrl-C (SIGINT)
+stops at the end of an episode with a checkpoint and a resume hint, without a traceback.
 """
 
 from __future__ import annotations
@@ -176,8 +176,9 @@ def test_ctrl_c_stops_at_an_episode_end_with_a_checkpoint_and_resumes(tmp_path: 
 
 def _interruptible() -> None:
     """In the child before it runs: SIGINT back to its default. A test suite started in the background by a
-    non-interactive shell inherits SIGINT ignored, and Python then installs no KeyboardInterrupt handler, so the
-    Ctrl-C this test sends would never arrive; a terminal's Ctrl-C reaches a foreground command with it default."""
+    non-interactive shell inherits SIGINT ignored, and Python then installs no KeyboardInterrupt handler, so
+    the Ctrl-C this test sends would never arrive; a terminal's Ctrl-C reaches a foreground command with it
+    default."""
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
@@ -208,7 +209,8 @@ def test_ctrl_c_stops_a_comparisons_workers_promptly(group: bool, tmp_path: Path
     assert time.monotonic() - stopping < 20
     assert process.returncode == 130 and b"Traceback" not in stderr
     stopped = sorted(run.name for run in tmp_path.iterdir() if (run / "checkpoints").is_dir())
-    # Each worker trains a group of seeds of one learner: 3 learners x seeds (0, 1) and (2) on 2 workers are six
+    # Each worker trains a group of seeds of one learner: 3 learners x seeds (0, 1) and (2) on 2 workers are
+    # six
     # tasks; the first two ran (the joint learner's three seeds), the other four never started.
     assert groups([0, 1, 2], workers=2) == [(0, 1), (2,)]
     assert stopped == [f"quiz_joint_tabular__tabular__{seed}" for seed in range(3)]

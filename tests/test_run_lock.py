@@ -1,5 +1,6 @@
-"""One process per run directory: a second resume, a `train --out` onto a run in use and a `play --learn --save`
-into one are refused in one line that names the holder, and the run ends equal to one never disturbed."""
+"""One process per run directory: a second resume, a `train --out` onto a run in use and a `play --learn
+--save` into one are refused in one line that names the holder, and the run ends equal to one never disturbed.
+"""
 
 from __future__ import annotations
 

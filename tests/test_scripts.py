@@ -48,8 +48,9 @@ def test_the_tabular_script_learns_what_hmarl_train_learns(seed: int, tmp_path: 
 
 @pytest.mark.parametrize("seed", [0, 3])
 def test_the_neural_script_learns_what_hmarl_train_learns(seed: int, tmp_path: Path) -> None:
-    """In float64, so that torch.optim's Adam and clipping (the script's) and the library's own formulas, which
-    round differently, stay within 1e-9: the same episodes, and every weight of every subtask's network."""
+    """In float64, so that torch.optim's Adam and clipping (the script's) and the library's own formulas,
+    which round differently, stay within 1e-9: the same episodes, and every weight of every subtask's network.
+    """
     page = script("train_neural")
     episodes, starts = 60, 100
     args = page.Args(episodes=episodes, seed=seed, dtype="float64", learning_starts=starts)

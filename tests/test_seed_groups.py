@@ -1,5 +1,5 @@
-"""K seeds of one configuration in one process (`hmarl train CONFIG --seeds ...`): each seed's run directory is
-the single run's, byte for byte, and a killed group resumes to the uninterrupted one."""
+"""K seeds of one configuration in one process (`hmarl train CONFIG --seeds ...`): each seed's run directory
+is the single run's, byte for byte, and a killed group resumes to the uninterrupted one."""
 
 from __future__ import annotations
 

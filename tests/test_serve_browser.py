@@ -29,8 +29,16 @@ from playwright.sync_api import Page, sync_playwright  # noqa: E402
 
 GESTURES = ["", "NodYes", "Hello", "Thinking", "OpenLeftArm"]
 STUDY = study_text(f"  learnt: {{run: {RUN}}}\n  silent: {{run: {RUN}, gestures: verbal_only}}\n")
-FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-         "--disable-background-networking", "--disable-component-update", "--disable-sync"]  # fmt: skip
+FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
 
 
 @pytest.fixture
@@ -112,8 +120,9 @@ def test_two_participants_play_to_the_end_in_chromium_and_the_data_hold_exactly_
     answers = sorted(
         (r["number"], r["game"], r["item"], r["value"]) for r in records if r["kind"] == "answer"
     )
-    assert answers == sorted((n, g, item, v) for n in (0, 1) for g in (0, 1)
-                             for item, v in (("performance", 4 - g), ("check", 3)))  # fmt: skip
+    assert answers == sorted(
+        (n, g, item, v) for n in (0, 1) for g in (0, 1) for item, v in (("performance", 4 - g), ("check", 3))
+    )
     games = [r for r in records if r["kind"] == "game"]
     assert len(games) == 4 and all(g["ended"] == "finished" for g in games)
     assert {(g["number"], g["condition"]) for g in games} == {

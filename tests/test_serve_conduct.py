@@ -1,6 +1,7 @@
 """A study as participants go through it, every step derived from the store: arrive, play each game, answer
-after it, finish with the code; a reload or a restarted server continues where they were; bad input refused with
-nothing stored; an online learner that, restarted from its checkpoint, equals one never stopped; a withdrawal."""
+after it, finish with the code; a reload or a restarted server continues where they were; bad input refused
+with nothing stored; an online learner that, restarted from its checkpoint, equals one never stopped; a
+withdrawal."""
 
 from __future__ import annotations
 
@@ -18,9 +19,24 @@ from hmarl.serve.studyfile import read_study
 
 RUN = ROOT / "checkpoints" / "quiz_joint"
 REPLIES = [
-    "My name is Ana", "yes", "you ask me", "ok", "2", "I don't know", "blorp", "yes", "1", "ok",
-    "I want to ask you", "What is the capital of Italy: Rome, Milan or Turin?", "correct", "ok", "stop", "yes", "bye",
-]  # fmt: skip
+    "My name is Ana",
+    "yes",
+    "you ask me",
+    "ok",
+    "2",
+    "I don't know",
+    "blorp",
+    "yes",
+    "1",
+    "ok",
+    "I want to ask you",
+    "What is the capital of Italy: Rome, Milan or Turin?",
+    "correct",
+    "ok",
+    "stop",
+    "yes",
+    "bye",
+]
 STUDY = f"""\
 title: A test study
 consent: You agree.
@@ -55,8 +71,12 @@ def _conductor(tmp_path: Path, clock: Clock, text: str = STUDY, every: int = 20)
     path = tmp_path / "study.yaml"
     path.write_text(text, encoding="utf-8")
     study = read_study(path)
-    conductor = Conductor(study, Store(f"sqlite:///{tmp_path / 'study.db'}", study),
-                          online_root=tmp_path / "online", clock=clock)  # fmt: skip
+    conductor = Conductor(
+        study,
+        Store(f"sqlite:///{tmp_path / 'study.db'}", study),
+        online_root=tmp_path / "online",
+        clock=clock,
+    )
     for online in conductor.online.values():
         online.every = every
     return conductor
@@ -326,8 +346,8 @@ def _same(a: Any, b: Any) -> bool:
 
 def test_a_restarted_neural_online_learner_equals_one_never_stopped(tmp_path: Path) -> None:
     """The same for the neural learner (a network trained for 20 episodes, then online): on one machine and
-    torch build its updates are deterministic, so the restarted learner equals, tensor for tensor, the one never
-    stopped (replay buffers, optimisers and their generators included)."""
+    torch build its updates are deterministic, so the restarted learner equals, tensor for tensor, the one
+    never stopped (replay buffers, optimisers and their generators included)."""
     from hmarl.cli import main
 
     run = tmp_path / "neural"

@@ -1,5 +1,5 @@
-"""A study's game driven one input at a time and rebuilt from its record at every request: the same game as one
-played live by `hmarl play`'s loop, an online learner that learns each step once (equal to one that learnt
+"""A study's game driven one input at a time and rebuilt from its record at every request: the same game as
+one played live by `hmarl play`'s loop, an online learner that learns each step once (equal to one that learnt
 live), baselines' gestures, a record that is not the game's refused, and the server's live game (kept running
 between requests) equal to the replays, rebuilt mid-game or not."""
 
@@ -23,9 +23,24 @@ from hmarl.serve.game import Input, Live, Played, Robot
 
 RUN = ROOT / "checkpoints" / "quiz_joint"
 REPLIES = [
-    "My name is Ana", "yes", "you ask me", "ok", "2", "I don't know", "blorp", "yes", "1", "ok",
-    "I want to ask you", "What is the capital of Italy: Rome, Milan or Turin?", "correct", "ok", "stop", "yes", "bye",
-]  # fmt: skip
+    "My name is Ana",
+    "yes",
+    "you ask me",
+    "ok",
+    "2",
+    "I don't know",
+    "blorp",
+    "yes",
+    "1",
+    "ok",
+    "I want to ask you",
+    "What is the capital of Italy: Rome, Milan or Turin?",
+    "correct",
+    "ok",
+    "stop",
+    "yes",
+    "bye",
+]
 
 
 def _robot(gestures: str | None = None) -> Robot:
@@ -72,7 +87,8 @@ class _Quiet:
 
 
 def _live(robot: Robot, seed: int, inputs: Sequence[Input], *, learn: bool) -> list[tuple[str, str, float]]:
-    """The game as `hmarl play` runs it: one live loop over the executor, learning from every step if `learn`."""
+    """The game as `hmarl play` runs it: one live loop over the executor, learning from every step if
+    `learn`."""
     env = DialogueEnv(
         PersonUser(robot.sim, _Quiet(), _Scripted(inputs)), imitation=robot.config.env.reading.imitation
     )
@@ -124,17 +140,24 @@ def test_an_online_learner_learns_each_step_once_as_it_would_live() -> None:
     assert untouched.learner.state_dict() != online.learner.state_dict()  # it did learn
 
 
-@pytest.mark.parametrize(("gestures", "learn", "seed", "untrained"), [
-    (None, False, 3, False), ("verbal_only", False, 8, False), ("handcoded", False, 2, False),
-    (None, True, 5, False), (None, True, 6, True), (None, False, 4, True),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    ("gestures", "learn", "seed", "untrained"),
+    [
+        (None, False, 3, False),
+        ("verbal_only", False, 8, False),
+        ("handcoded", False, 2, False),
+        (None, True, 5, False),
+        (None, True, 6, True),
+        (None, False, 4, True),
+    ],
+)
 def test_a_live_game_is_its_replay_at_every_input(
     gestures: str | None, learn: bool, seed: int, untrained: bool
 ) -> None:
     """The server's live game, given one input at a time, equals the game replayed from its record at every
     request: decisions, page, outcomes, end, and (learning online) the learner after each step. Rebuilt from
-    its record mid-game, it goes on the same. `untrained`: a learner with empty tables, whose every choice is a
-    tie broken by the generator, which each input's decisions draw afresh in both."""
+    its record mid-game, it goes on the same. `untrained`: a learner with empty tables, whose every choice is
+    a tie broken by the generator, which each input's decisions draw afresh in both."""
     live_robot, replay_robot = _robot(gestures), _robot(gestures)
     if untrained:
         for robot in (live_robot, replay_robot):

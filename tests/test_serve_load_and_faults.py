@@ -1,11 +1,11 @@
 """`hmarl serve` under load and under faults, as a user runs it.
 
-- Load: 50 participants at once (a thread each), each arriving and sending 8 replies of their own, 0.5 to 1.5 s
-  apart (a person takes longer to read and type); no exchange is lost, none lands in another's session. The
+- Load: 50 participants at once (a thread each), each arriving and sending 8 replies of their own, 0.5 to 1.5
+  s apart (a person takes longer to read and type); no exchange is lost, none lands in another's session. The
   reply times are printed, never asserted (the machines are shared).
-- Faults: the server is SIGKILLed mid-game, twice, and restarted; the participants continue where they were, and
-  the online learner, after a clean stop, equals that of a server never killed that was sent the same replies in
-  the same order, entry for entry.
+- Faults: the server is SIGKILLed mid-game, twice, and restarted; the participants continue where they were,
+  and the online learner, after a clean stop, equals that of a server never killed that was sent the same
+  replies in the same order, entry for entry.
 """
 
 from __future__ import annotations
@@ -58,8 +58,11 @@ def test_fifty_participants_at_once_lose_nothing_and_see_only_their_own(tmp_path
         i: [f"participant {i} reply {k}" for k in range(REPLIES_EACH)] for i in range(PARTICIPANTS)
     }
     times = np.array([t for p in people for t in p.times[2:]])  # the replies, not the arrival and first view
-    print(f"\n{len(times)} requests of {PARTICIPANTS} participants at once: median {np.median(times) * 1e3:.0f} ms, "
-          f"95th percentile {np.percentile(times, 95) * 1e3:.0f} ms")  # fmt: skip
+    print(
+        f"\n{len(times)} requests of {PARTICIPANTS} participants at once: median "
+        f"{np.median(times) * 1e3:.0f} ms, "
+        f"95th percentile {np.percentile(times, 95) * 1e3:.0f} ms"
+    )
 
 
 def _online_study(home: Path) -> None:

@@ -31,11 +31,24 @@ def _records(
     rows: list[dict[str, Any]] = []
     for number, by_condition in ratings.items():
         for position, (condition, value) in enumerate(by_condition.items()):
-            base = {"participant": f"p{number}", "number": number, "game": position, "condition": condition,
-                    "practice": False}  # fmt: skip
+            base = {
+                "participant": f"p{number}",
+                "number": number,
+                "game": position,
+                "condition": condition,
+                "practice": False,
+            }
             ended = None if number in unfinished and position == len(by_condition) - 1 else "finished"
-            rows.append({"kind": "game", **base, "ended": ended, "reward": 10.0 * value, "imitations": value,
-                         "turns": 20 + value})  # fmt: skip
+            rows.append(
+                {
+                    "kind": "game",
+                    **base,
+                    "ended": ended,
+                    "reward": 10.0 * value,
+                    "imitations": value,
+                    "turns": 20 + value,
+                }
+            )
             if ended:
                 rows.append({"kind": "answer", **base, "item": "performance", "value": value})
                 rows.append({"kind": "answer", **base, "item": "check", "value": check.get(number, 3)})
@@ -45,9 +58,13 @@ def _records(
 def test_the_analysis_holds_to_hand_computed_numbers_and_leaves_out_whom_it_says(tmp_path: Path) -> None:
     study = _study(tmp_path, f"  a: {{run: {RUN}}}\n  b: {{run: {RUN}}}\n  c: {{run: {RUN}}}\n")
     ratings = {
-        0: {"a": 5, "b": 3, "c": 1}, 1: {"a": 4, "b": 4, "c": 2}, 2: {"a": 5, "b": 2, "c": 2},
-        3: {"a": 4, "b": 3, "c": 1}, 4: {"a": 1, "b": 5, "c": 5}, 5: {"a": 2, "b": 2, "c": 2},
-    }  # fmt: skip
+        0: {"a": 5, "b": 3, "c": 1},
+        1: {"a": 4, "b": 4, "c": 2},
+        2: {"a": 5, "b": 2, "c": 2},
+        3: {"a": 4, "b": 3, "c": 1},
+        4: {"a": 1, "b": 5, "c": 5},
+        5: {"a": 2, "b": 2, "c": 2},
+    }
     found = analyse(study, _records(ratings, check={4: 1}, unfinished={5}))
     assert found["participants"] == {"in_data": 6, "analysed": 4, "failed_attention": [4], "unfinished": [5]}
     kept = [0, 1, 2, 3]

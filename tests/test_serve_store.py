@@ -1,6 +1,6 @@
-"""A user study's store on SQLite: WAL with synchronous=FULL, the study file's hash kept and held, participants
-numbered in arrival order, each request's writes one transaction that a SIGKILL does not undo, a withdrawal
-that leaves no row behind."""
+"""A user study's store on SQLite: WAL with synchronous=FULL, the study file's hash kept and held,
+participants numbered in arrival order, each request's writes one transaction that a SIGKILL does not undo, a
+withdrawal that leaves no row behind."""
 
 from __future__ import annotations
 
@@ -88,18 +88,31 @@ def test_participants_games_exchanges_and_a_withdrawal(tmp_path: Path) -> None:
     assert store.participant("tok-a") == first and store.participant("nope") is None
     assert store.participant_by_external("P-2") == second
     assert [(g.position, g.condition, g.practice, g.seed) for g in games] == [
-        (0, "learnt", True, 0), (1, "handcoded", False, 1), (2, "learnt", False, 2)
-    ]  # fmt: skip
+        (0, "learnt", True, 0),
+        (1, "handcoded", False, 1),
+        (2, "learnt", False, 2),
+    ]
     game = games[0]
     store.start_game(game.id, Move(0, [[0, 1]], {"utterance": "Hello!"}, 5.0))
     other = store.games(second.id)[0]
     store.start_game(other.id, Move(0, [[0, 2]], {"utterance": "Hi!"}, 5.5))
     ids = [
-        store.commit_exchange(game.id, _exchange(1), Move(1, [[3, 4]], {"utterance": "Ready?"}, 6.0),
-                              ended=None, turns=1, reward=1.0, imitations=1),
-        store.commit_exchange(other.id, _exchange(1, "no"), None, ended="finished", turns=1, reward=-10.0, imitations=0),
-        store.commit_exchange(game.id, _exchange(2), None, ended="finished", turns=2, reward=11.0, imitations=1),
-    ]  # fmt: skip
+        store.commit_exchange(
+            game.id,
+            _exchange(1),
+            Move(1, [[3, 4]], {"utterance": "Ready?"}, 6.0),
+            ended=None,
+            turns=1,
+            reward=1.0,
+            imitations=1,
+        ),
+        store.commit_exchange(
+            other.id, _exchange(1, "no"), None, ended="finished", turns=1, reward=-10.0, imitations=0
+        ),
+        store.commit_exchange(
+            game.id, _exchange(2), None, ended="finished", turns=2, reward=11.0, imitations=1
+        ),
+    ]
     assert ids == sorted(ids)
     assert [m.seq for m in store.moves(game.id)] == [0, 1] and store.moves(game.id)[1].decisions == [[3, 4]]
     assert [e.text for e in store.exchanges(game.id)] == ["yes", "yes"]
@@ -127,7 +140,8 @@ _, games = store.add_participant(token="t", external_id=None, now=0.0,
                                  plan=lambda n: [PlannedGame(0, "learnt", False, 1)])
 store.start_game(games[0].id, Move(0, [], {}, 0.0))
 for turn in range(1, 10_000):
-    store.commit_exchange(games[0].id, {"seq": turn, "turn": turn, "text": "x" * 200, "gesture": "Nod", "outcome": {},
+    store.commit_exchange(games[0].id, {"seq": turn, "turn": turn, "text": "x" * 200, "gesture": "Nod",
+    "outcome": {},
                           "shown_at": 0.0, "replied_at": 0.0}, Move(turn, [], {}, 0.0),
                           ended=None, turns=turn, reward=0.0, imitations=0)
     print(turn, flush=True)
@@ -135,8 +149,8 @@ for turn in range(1, 10_000):
 
 
 def test_what_was_committed_survives_a_sigkill(tmp_path: Path) -> None:
-    """A writer that says "committed" after each commit is SIGKILLed mid-stream: every exchange it announced is
-    in the database afterwards, and the database is whole."""
+    """A writer that says "committed" after each commit is SIGKILLed mid-stream: every exchange it announced
+    is in the database afterwards, and the database is whole."""
     study = _study(tmp_path)
     url = f"sqlite:///{tmp_path / 'study.db'}"
     script = tmp_path / "writer.py"

@@ -1,5 +1,5 @@
-"""A user study's file and the order of its games: the shipped study reads, every mistake is one line naming the
-file, the key and the value, and the orders are balanced as docs/user-study.md says."""
+"""A user study's file and the order of its games: the shipped study reads, every mistake is one line naming
+the file, the key and the value, and the orders are balanced as docs/user-study.md says."""
 
 from __future__ import annotations
 
@@ -67,26 +67,45 @@ def test_a_minimal_study_takes_every_default(tmp_path: Path) -> None:
         (("joint: {run: RUN}", "joint: {run: nowhere}"), "conditions.joint.run", "no such run"),
         (("joint: {run: RUN}", "Joint: {run: RUN}"), "conditions.Joint", "lower-case"),
         (("joint: {run: RUN}", "joint: {run: RUN, gestures: wave}"), "conditions.joint.gestures", "'wave'"),
-        (("joint: {run: RUN}", "joint: {run: RUN, online: true, gestures: verbal_only}"), "conditions.joint.online",
-         "drop gestures"),
+        (
+            ("joint: {run: RUN}", "joint: {run: RUN, online: true, gestures: verbal_only}"),
+            "conditions.joint.online",
+            "drop gestures",
+        ),
         (("joint: {run: RUN}", "joint: {run: RUN, speed: 3}"), "conditions.joint.speed", "unknown key"),
         (("points: 7", "points: 1"), "questionnaire.points", "from 2 to 11"),
         (("source: own items", "source: ''"), "questionnaire.source", "non-empty"),
-        (("completion_code: DONE-1", "completion_code: DONE-1\npractice: other"), "practice", "'other' is not"),
+        (
+            ("completion_code: DONE-1", "completion_code: DONE-1\npractice: other"),
+            "practice",
+            "'other' is not",
+        ),
         (("completion_code: DONE-1", "completion_code: DONE-1\ngames: 0"), "games", "from 1 to 100"),
         (("completion_code: DONE-1", "completion_code: DONE-1\norder: latin"), "order", "'latin'"),
         (("completion_code: DONE-1", "completion_code: DONE-1\narrival: link"), "link_parameter", "missing"),
-        (("completion_code: DONE-1", "completion_code: DONE-1\nlink_parameter: 'a b'"), "link_parameter",
-         "query parameter"),
+        (
+            ("completion_code: DONE-1", "completion_code: DONE-1\nlink_parameter: 'a b'"),
+            "link_parameter",
+            "query parameter",
+        ),
         (("completion_code: DONE-1", "completion_code: DONE-1\nidle_minutes: 0"), "idle_minutes", "minutes"),
         (("completion_code: DONE-1", "completion_code: DONE-1\ncolour: red"), "colour", "unknown key"),
-        (("high: well}", "high: well}\n    - {name: performance, text: again, low: a, high: b}"),
-         "questionnaire", "performance twice"),
-        (("source: own items", "source: own items\n  attention: [{name: check, text: t, low: a, high: b, "
-          "expect: 9}]"), "questionnaire.attention[0].expect", "from 1 to 7"),
+        (
+            ("high: well}", "high: well}\n    - {name: performance, text: again, low: a, high: b}"),
+            "questionnaire",
+            "performance twice",
+        ),
+        (
+            (
+                "source: own items",
+                "source: own items\n  attention: [{name: check, text: t, low: a, high: b, expect: 9}]",
+            ),
+            "questionnaire.attention[0].expect",
+            "from 1 to 7",
+        ),
         (("high: well}", "high: well, expect: 3}"), "questionnaire.items[0].expect", "unknown key"),
     ],
-)  # fmt: skip
+)
 def test_a_mistake_names_the_file_the_key_and_the_value(
     tmp_path: Path, change: tuple[str, str], key: str, words: str
 ) -> None:

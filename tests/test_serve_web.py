@@ -89,8 +89,9 @@ def test_a_participant_arrives_plays_and_answers_through_the_api(client: TestCli
     assert client.get(f"/s/{token}").status_code == 200
     view = client.get(f"/api/s/{token}/view").json()
     assert view["phase"] == "game" and view["shown"]["said"].startswith("Hi")
-    view = _post(client, f"/api/s/{token}/reply", {"text": "My name is <script>x</script>", "gesture": "NodYes"},
-                 csrf).json()  # fmt: skip
+    view = _post(
+        client, f"/api/s/{token}/reply", {"text": "My name is <script>x</script>", "gesture": "NodYes"}, csrf
+    ).json()
     assert view["lines"][0]["text"] == "My name is <script>x</script>"  # data, set as text by the page
     assert view["lines"][0]["their_gesture"] == "NodYes"
     assert _stored(client)["exchange"] == 1
@@ -193,8 +194,19 @@ def test_a_study_of_another_dialogue_domain_is_played_and_drawn(tmp_path: Path) 
     from hmarl.cli import main
 
     run = tmp_path / "museum"
-    assert main(["train", str(ROOT / "configs" / "experiments" / "museum_guide_joint_tabular.yaml"), "--out", str(run),
-                 "--set", "train.episodes=30"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "train",
+                str(ROOT / "configs" / "experiments" / "museum_guide_joint_tabular.yaml"),
+                "--out",
+                str(run),
+                "--set",
+                "train.episodes=30",
+            ]
+        )
+        == 0
+    )
     path = tmp_path / "study.yaml"
     path.write_text(STUDY.replace(str(RUN), str(run)), encoding="utf-8")
     study = read_study(path)
@@ -222,8 +234,10 @@ def test_without_the_web_extra_the_command_names_what_to_install(tmp_path: Path,
 
     path = tmp_path / "study.yaml"
     path.write_text(STUDY, encoding="utf-8")
-    code = ("import sys\nsys.modules['starlette'] = None\nsys.modules['scipy'] = None\n"
-            f"from hmarl.cli import main\nsys.exit(main([{command!r}, {str(path)!r}]))")  # fmt: skip
+    code = (
+        "import sys\nsys.modules['starlette'] = None\nsys.modules['scipy'] = None\n"
+        f"from hmarl.cli import main\nsys.exit(main([{command!r}, {str(path)!r}]))"
+    )
     done = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=tmp_path
     )

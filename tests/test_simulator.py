@@ -69,9 +69,9 @@ def test_user_acts_follow_the_response_table(turns: list, quiz_sim: SimConfig) -
 def test_users_mostly_share_the_intuitive_gestures_and_differ_individually(
     quiz: Domain, quiz_sim: SimConfig
 ) -> None:
-    """Section 4: the hand-coded policy "relies on intuitive combinations", while "users differ with respect to
-    their individually preferred combinations". A user keeps the intuitive gesture of a verbal action with its
-    conformity c (uniform over the configured range), else draws one of its own from the situation's
+    """Section 4: the hand-coded policy "relies on intuitive combinations", while "users differ with respect
+    to their individually preferred combinations". A user keeps the intuitive gesture of a verbal action with
+    its conformity c (uniform over the configured range), else draws one of its own from the situation's
     distribution, which may be the intuitive one again: E[share] = E[c] + (1 - E[c]) * P(own = intuitive)."""
     simulator = QuizUserSimulator(quiz_sim)
     rng = np.random.default_rng(7)

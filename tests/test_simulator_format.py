@@ -1,5 +1,6 @@
-"""The simulator file of any dialogue domain (issue 24): a core with documented defaults, the Quiz's parts as its
-optional `quiz:` extension, and `hmarl init`, which writes a domain's simulator, gesture and experiment files."""
+"""The simulator file of any dialogue domain (issue 24): a core with documented defaults, the Quiz's parts as
+its optional `quiz:` extension, and `hmarl init`, which writes a domain's simulator, gesture and experiment
+files."""
 
 from __future__ import annotations
 
@@ -68,7 +69,8 @@ def test_a_one_line_simulator_file_is_a_neutral_simulator(tmp_path: Path, orders
     assert config.quiz is None and config.intuitive_gestures is None
     assert (config.speech_error, config.good_confidence) == (0.2, (6.0, 2.0))
     assert (config.conformity, config.expressiveness) == (DEFAULTS["users.conformity"], (0.6, 0.95))
-    # An act is answered uniformly with the replies it expects; one that expects none is acknowledged (the act no
+    # An act is answered uniformly with the replies it expects; one that expects none is acknowledged (the act
+    # no
     # action expects and that is no initiative); no gesture in reaction; own preferences uniform.
     assert config.verbal_responses["Request(Order)"] == (("coffee", 0.5), ("tea", 0.5))
     assert config.verbal_responses["default"] == (("ack", 1.0),)
@@ -87,7 +89,8 @@ def test_a_one_line_simulator_file_is_a_neutral_simulator(tmp_path: Path, orders
 
 def test_the_quiz_extension_is_a_section_of_its_own(tmp_path: Path, orders: Path) -> None:
     sim = tmp_path / "users.yaml"
-    # `answer` is the Quiz extension's pseudo-act: outside it, an unknown outcome; the Quiz's keys at the top name
+    # `answer` is the Quiz extension's pseudo-act: outside it, an unknown outcome; the Quiz's keys at the top
+    # name
     # the section they belong to.
     sim.write_text(
         "domain: orders.yaml\nquestions: q.yaml\nverbal_responses:\n  Request(Order): {answer: 1.0}\n"

@@ -1,6 +1,7 @@
 """The batched update of K seeds' networks (`hmarl.learners.stacked`) against exact references: per seed it is
 torch's own Adam and gradient clipping on that seed's network; a seed that is not due keeps every number; a
-seed's update is the same in a stack of three as in a stack of one; a group of learners is each learner alone."""
+seed's update is the same in a stack of three as in a stack of one; a group of learners is each learner alone.
+"""
 
 from __future__ import annotations
 
@@ -98,17 +99,23 @@ def test_a_seed_not_due_keeps_every_number_and_draws_nothing() -> None:
     filled(stack)
     stack.update([True, True, True], [CONFIG.lr] * 3)
     before = (
-        stack.flat.detach()[1].clone(), stack.target[1].clone(),  # type: ignore[index]
-        stack.exp_avg[1].clone(), stack.exp_avg_sq[1].clone(), float(stack.steps[1]),
+        stack.flat.detach()[1].clone(),
+        stack.target[1].clone(),  # type: ignore[index]
+        stack.exp_avg[1].clone(),
+        stack.exp_avg_sq[1].clone(),
+        float(stack.steps[1]),
         stack.replay.generators[1].bit_generator.state,
-    )  # fmt: skip
+    )
     moved = stack.flat.detach()[0].clone()
     stats = stack.update([True, False, True], [CONFIG.lr] * 3)
     after = (
-        stack.flat.detach()[1], stack.target[1],  # type: ignore[index]
-        stack.exp_avg[1], stack.exp_avg_sq[1], float(stack.steps[1]),
+        stack.flat.detach()[1],
+        stack.target[1],  # type: ignore[index]
+        stack.exp_avg[1],
+        stack.exp_avg_sq[1],
+        float(stack.steps[1]),
         stack.replay.generators[1].bit_generator.state,
-    )  # fmt: skip
+    )
     assert stats[1] is None and stats[0] is not None and stats[2] is not None
     for a, b in zip(before[:4], after[:4], strict=True):
         assert torch.equal(a, b)
@@ -151,9 +158,13 @@ def test_updates_owed_follow_every_update_every_th_transition_from_learning_star
 @pytest.mark.parametrize("clock", ["transitions", "steps"])
 def test_a_group_of_learners_learns_as_each_alone(clock: str) -> None:
     config = NeuralConfig(
-        hidden=(8,), learning_starts=40, batch_size=16, buffer_size=500, update_every=3,
+        hidden=(8,),
+        learning_starts=40,
+        batch_size=16,
+        buffer_size=500,
+        update_every=3,
         update_clock=clock,  # type: ignore[arg-type]
-    )  # fmt: skip
+    )
     alone: list[tuple[NeuralLearner, QuizEnv]] = []
     grouped: list[tuple[NeuralLearner, QuizEnv]] = []
     for seed in (0, 1):
@@ -196,7 +207,8 @@ def test_a_group_of_learners_learns_as_each_alone(clock: str) -> None:
 
 
 def test_a_torch_adam_state_of_an_earlier_checkpoint_loads_and_steps_on_as_torch_adam() -> None:
-    """Learners without replay saved torch.optim.Adam's own state; a row of a stack goes on from it exactly."""
+    """Learners without replay saved torch.optim.Adam's own state; a row of a stack goes on from it
+    exactly."""
     config = NeuralConfig(
         dtype="float64", batch_size=8, buffer_size=50, grad_clip=None, target="none", lr=0.05
     )

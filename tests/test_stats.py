@@ -1,5 +1,5 @@
-"""hmarl.stats, the one statistics module: its 95 % interval held to SciPy's Student's t, and its bootstrap to the
-fixed stream every published interval was drawn from."""
+"""hmarl.stats, the one statistics module: its 95 % interval held to SciPy's Student's t, and its bootstrap to
+the fixed stream every published interval was drawn from."""
 
 from __future__ import annotations
 

@@ -24,10 +24,19 @@ from hmarl.sim.readings import READINGS
 from tests.test_resume import command
 
 TINY = [
-    "--readings", "default,previous",
-    "--learners", "tabular_joint,tabular_factored,tabular_verbal_only,tabular_handcoded",
-    "--seeds", "2", "--episodes", "400", "--checkpoint-every", "50", "--workers", "2",
-]  # fmt: skip
+    "--readings",
+    "default,previous",
+    "--learners",
+    "tabular_joint,tabular_factored,tabular_verbal_only,tabular_handcoded",
+    "--seeds",
+    "2",
+    "--episodes",
+    "400",
+    "--checkpoint-every",
+    "50",
+    "--workers",
+    "2",
+]
 LEARNERS = ["tabular_joint", "tabular_factored", "tabular_verbal_only", "tabular_handcoded", ORACLE[0]]
 
 
@@ -75,7 +84,8 @@ def test_a_tiny_study_writes_every_file_and_a_killed_one_resumes_to_it(
     kill_after_checkpoints(["study", *TINY, "--out", str(killed_dir)], killed_dir, 12)
     killed_after = time.perf_counter() - began
     assert not (killed_dir / "study.json").exists(), "killed before the end"
-    # the killed study's time, recorded up to its last beat (every 5 s; the process's start, its imports, is not in it)
+    # the killed study's time, recorded up to its last beat (every 5 s; the process's start, its imports, is
+    # not in it)
     before = json.loads((killed_dir / "study_time.json").read_text(encoding="utf-8"))["wall_seconds"]
     assert killed_after - 15.0 < before <= killed_after
     runs = killed_dir / "runs"
@@ -155,8 +165,8 @@ def merges_into_the_study_of_both(
 
 
 def kill_after_checkpoints(args: list[str], out: Path, count: int) -> None:
-    """Run `hmarl ARGS` and SIGKILL it once its runs under `out/runs` hold `count` checkpoints; return when its
-    workers are gone too."""
+    """Run `hmarl ARGS` and SIGKILL it once its runs under `out/runs` hold `count` checkpoints; return when
+    its workers are gone too."""
     process = subprocess.Popen(command(*args), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     runs = out / "runs"
     while process.poll() is None and len(list(runs.glob("*/checkpoints/episode-*"))) < count:
@@ -201,14 +211,21 @@ def test_bad_input_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str
 def test_a_plans_settings_valid_only_together_are_read_together(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """A grid is valid only beside the settings it crosses: a plan file with both reads back; one without them, or
-    with a bad learner beside them, is refused in one line naming the key at fault and no other."""
+    """A grid is valid only beside the settings it crosses: a plan file with both reads back; one without
+    them, or with a bad learner beside them, is refused in one line naming the key at fault and no other."""
     out = tmp_path / "study"
     out.mkdir()
     grid = {
-        "readings": ["default"], "learners": ["tabular_joint"], "seeds": [0], "episodes": 10,
-        "checkpoint_every": None, "domain": "quiz", "experiments": None, "vary": None, "grid": True,
-    }  # fmt: skip
+        "readings": ["default"],
+        "learners": ["tabular_joint"],
+        "seeds": [0],
+        "episodes": 10,
+        "checkpoint_every": None,
+        "domain": "quiz",
+        "experiments": None,
+        "vary": None,
+        "grid": True,
+    }
     crossed = {**grid, "vary": ["env.users=[fixed, per_episode]"]}
     write_json_atomic(out / PLAN, crossed)
     assert PLAN_FILE.read(out).grid is True
@@ -241,8 +258,8 @@ PUBLISHED = sorted(
 
 @pytest.mark.parametrize("published", PUBLISHED)
 def test_a_published_study_is_the_merge_of_its_parts(tmp_path: Path, published: str) -> None:
-    """A study published in docs is the merge of the studies kept in its `parts`, leaf for leaf, and so are its
-    report and figures' inputs."""
+    """A study published in docs is the merge of the studies kept in its `parts`, leaf for leaf, and so are
+    its report and figures' inputs."""
     parts = sorted((ROOT / "docs" / published / "parts").glob("*.json"))
     assert main(["study", "--merge", *map(str, parts), "--out", str(tmp_path / "merged")]) == 0
     merged = json.loads((tmp_path / "merged" / "study.json").read_text(encoding="utf-8"))
@@ -270,8 +287,8 @@ def _with_old_names(data: object) -> object:
 def test_a_study_file_that_names_the_oracle_ceiling_merges_as_one_that_names_it_oracle(
     tmp_path: Path, published: str
 ) -> None:
-    """The published files name the oracle `oracle`, and hold no `ceiling`; their parts written the old way merge
-    to the published study, value for value."""
+    """The published files name the oracle `oracle`, and hold no `ceiling`; their parts written the old way
+    merge to the published study, value for value."""
     parts = sorted((ROOT / "docs" / published / "parts").glob("*.json"))
     old = []
     for number, part in enumerate(parts):
@@ -328,8 +345,8 @@ SWEEP = "env.sim_settings.users.conformity=[[0, 0], [1, 1]]"
 
 
 def test_a_study_varies_a_setting_over_a_list_of_values(tmp_path: Path) -> None:
-    """`--vary`: every reading at each value, each point's runs exactly the runs `--set` would give, a table and a
-    figure of the gains against the value, and a plan that resumes as it was."""
+    """`--vary`: every reading at each value, each point's runs exactly the runs `--set` would give, a table
+    and a figure of the gains against the value, and a plan that resumes as it was."""
     out = tmp_path / "sweep"
     learners = "tabular_joint,tabular_handcoded"
     args = [
@@ -384,8 +401,23 @@ def test_a_wrong_vary_is_one_line_naming_the_value(
         ("agent.tabular.epsilon=0.1", "a YAML list"),
         ("agent.tabular.epsilon=[0.1, 7]", "epsilon"),
     ):
-        code = main(["study", "--readings", "default", "--learners", "tabular_joint", "--vary", vary,
-                     "--seeds", "1", "--episodes", "5", "--out", str(tmp_path / "x")])  # fmt: skip
+        code = main(
+            [
+                "study",
+                "--readings",
+                "default",
+                "--learners",
+                "tabular_joint",
+                "--vary",
+                vary,
+                "--seeds",
+                "1",
+                "--episodes",
+                "5",
+                "--out",
+                str(tmp_path / "x"),
+            ]
+        )
         error = capsys.readouterr().err
         assert code == 2 and "--vary" in error and words in error, error
         assert len(error.strip().splitlines()) == 1, error
@@ -423,8 +455,8 @@ def test_a_sweep_lists_its_values_on_their_axis_whatever_order_they_were_given_i
 
 
 def test_the_population_baseline_and_a_merge_of_learners_of_one_reading(tmp_path: Path) -> None:
-    """Population-fixed gestures run where the +1 is for the reply and are skipped, saying why, where it is for a
-    copy; studies of different learners under the same readings merge into the study of all of them."""
+    """Population-fixed gestures run where the +1 is for the reply and are skipped, saying why, where it is
+    for a copy; studies of different learners under the same readings merge into the study of all of them."""
     common = ["--readings", "default,previous", "--seeds", "2", "--episodes", "80", "--workers", "1"]
     studies = {}
     for name, learners in (
@@ -515,9 +547,11 @@ def test_a_grid_crosses_the_varied_settings_and_reports_main_effects(tmp_path: P
     )
     results = json.loads((out / "study.json").read_text(encoding="utf-8"))
     assert list(results["readings"]) == [
-        "default~imitation0~users0", "default~imitation0~users1", "default~imitation1~users0",
+        "default~imitation0~users0",
+        "default~imitation0~users1",
+        "default~imitation1~users0",
         "default~imitation1~users1",
-    ]  # fmt: skip
+    ]
     cell = results["readings"]["default~imitation1~users0"]
     assert cell["varied"] == {
         "reading": "default",
@@ -529,7 +563,8 @@ def test_a_grid_crosses_the_varied_settings_and_reports_main_effects(tmp_path: P
     text = (out / "study.md").read_text(encoding="utf-8")
     assert "a factorial of env.reading.imitation x env.users" in text and "Main effects" in text
     assert results["plan"]["grid"] is True
-    # A grid's plan reads back (its grid is valid only beside the settings it crosses), so a killed grid resumes.
+    # A grid's plan reads back (its grid is valid only beside the settings it crosses), so a killed grid
+    # resumes.
     (out / "study.json").unlink()
     assert main(["study", "--resume", str(out), "--workers", "1"]) == 0
     assert json.loads((out / "study.json").read_text(encoding="utf-8"))["readings"] == results["readings"]

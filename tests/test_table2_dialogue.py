@@ -21,7 +21,8 @@ from hmarl.sim.quiz import UserProfile, UserTurn
 
 @dataclass
 class ScriptedUser:
-    """A simulator that replies with a fixed list of (act, gesture), recognised perfectly with confidence 0.9."""
+    """A simulator that replies with a fixed list of (act, gesture), recognised perfectly with confidence
+    0.9."""
 
     domain: Domain
     replies: list[tuple[str, str]]
@@ -56,16 +57,19 @@ TABLE_2 = [
     ("root", "robot_asks", None, None, None, None),
     ("robot_asks", "Provide(StartGame)", "None", "ack", "None", 0),
     ("robot_asks", "ask_question", None, None, None, None),
-    ("ask_question", "Provide(Answers)", "OpenRightArm", "answer_incorrect", "Thinking", 0),  # magic instrument?
+    ("ask_question", "Provide(Answers)", "OpenRightArm", "answer_incorrect", "Thinking", 0),
+     # magic instrument?
     ("ask_question", "Classify(Answer)", "Thinking", "ack", "Thinking", 1),
-    ("ask_question", "Feedback(IncorrectAnswer)", "NodNo", "answer_correct", "None", 0),  # not quite right ...
+    ("ask_question", "Feedback(IncorrectAnswer)", "NodNo", "answer_correct", "None", 0),
+     # not quite right ...
     ("ask_question", "Classify(Answer)", "Thinking", "ack", "Wait", 10),
     ("ask_question", "Feedback(CorrectAnswer)", "NodYes", "switch_role", "NodYes", 1),  # Good / Now I ask you
     ("user_asks", "Provide(StartGame)", "OpenRightArm", "ack", "None", 0),   # Let's do it like that.
     ("user_asks", "answer_question", None, None, None, None),
     ("answer_question", "Request(Question)", "OpenLeftArm", "question_with_answers", "None", 0),  # water ...?
     ("answer_question", "Retrieve(Answer)", "Thinking", "ack", "Thinking", 1),
-    ("answer_question", "Provide(Answer)", "OpenRightArm", "feedback_correct", "None", 10),  # That is correct.
+    ("answer_question", "Provide(Answer)", "OpenRightArm", "feedback_correct", "None", 10),
+     # That is correct.
     ("answer_question", "Acknowledgement(CorrectAnswer)", "Success", "ack", "Success", 1),
     ("user_asks", "Request(ContinuePlaying)", "OpenLeftArm", "stop", "None", 0),  # I want to stop playing.
     ("root", "Request(GameFun)", "OpenRightArm", "yes", "None", 0),          # Did you like playing ...?

@@ -1,5 +1,5 @@
-"""The factored tabular learner: Q(s, (v, nv)) = Q_v(s, v) + Q_nv(s, nv), held against a hand-computed update and
-against its neural twin, the factored heads on a one-hot code of the state, update for update."""
+"""The factored tabular learner: Q(s, (v, nv)) = Q_v(s, v) + Q_nv(s, nv), held against a hand-computed update
+and against its neural twin, the factored heads on a one-hot code of the state, update for update."""
 
 from __future__ import annotations
 

@@ -1,9 +1,9 @@
 """What each subtask learns when the step cap cuts an episode, computed by hand.
 
 At a truncation the world has not ended, so no subtask may learn a termination it did not reach, and none may
-take a max over actions it was not going to choose: a subtask that ended on the last step learns a termination;
-the deepest subtask still running bootstraps on the max over what it may do next; each subtask above it, whose
-child is still running, bootstraps on that child, R + gamma**tau * Q(s', child).
+take a max over actions it was not going to choose: a subtask that ended on the last step learns a
+termination; the deepest subtask still running bootstraps on the max over what it may do next; each subtask
+above it, whose child is still running, bootstraps on that child, R + gamma**tau * Q(s', child).
 """
 
 from __future__ import annotations
@@ -58,8 +58,9 @@ def constant(initial: float) -> TabularConfig:
 
 @pytest.mark.parametrize("max_steps", [1, 2])
 def test_a_subtask_that_ends_on_the_last_step_learns_a_termination(max_steps: int) -> None:
-    """Go costs 1 and ends the leaf, so Q(a, Go) = -1 whether or not the episode is cut right there (bootstrapping
-    from the ended leaf's b would give -1 + 0.9 * 5 = 3.5). The root, which stays, bootstraps on Stop at b: 3.5."""
+    """Go costs 1 and ends the leaf, so Q(a, Go) = -1 whether or not the episode is cut right there
+    (bootstrapping from the ended leaf's b would give -1 + 0.9 * 5 = 3.5). The root, which stays, bootstraps
+    on Stop at b: 3.5."""
     domain = parse_domain(ONE_LEVEL, file="<go>")
     learner = TabularLearner(domain, constant(5.0))
     stats = Executor(EffectsEnv(domain, {"Go": -1.0, "Stop": 0.0}), learner, max_steps=max_steps).run_episode(
@@ -71,8 +72,8 @@ def test_a_subtask_that_ends_on_the_last_step_learns_a_termination(max_steps: in
 
 
 def test_ancestors_of_a_running_child_bootstrap_on_that_child() -> None:
-    """The toy's root -> mid -> leaf, cut after the leaf's first step (a -> b, cost 1). With Q(b, ring) = 1 (the
-    initial value), Q_mid(b, leaf) = 3 and Q_root((b, off), mid) = 2 set beforehand:
+    """The toy's root -> mid -> leaf, cut after the leaf's first step (a -> b, cost 1). With Q(b, ring) = 1
+    (the initial value), Q_mid(b, leaf) = 3 and Q_root((b, off), mid) = 2 set beforehand:
 
         leaf (a, step):  -1 + .9 * max_b Q_leaf  = -1 + .9 * 1 = -0.1   (deepest running: the max)
         mid (a, leaf):   -1 + .9 * Q_mid(b, leaf) = -1 + .9 * 3 = 1.7   (its leaf is still running)

@@ -1,5 +1,5 @@
-"""docs/your-own-domain.md, run as written: its files written and edited, its commands run in an empty directory,
-their output compared with the document's (times aside).
+"""docs/your-own-domain.md, run as written: its files written and edited, its commands run in an empty
+directory, their output compared with the document's (times aside).
 
 `python -m tests.test_tutorial` writes the outputs into the document (after a change that moves them)."""
 
@@ -124,8 +124,12 @@ def fill() -> None:
         return block.group(0)
 
     text = _BLOCK.sub(console, text)
-    text = re.sub(r"(<!-- python -->\n```python\n.*?```\n\nprints\n\n```text\n).*?```",
-                  lambda m: m.group(1) + outputs["python"] + "```", text, flags=re.S)  # fmt: skip
+    text = re.sub(
+        r"(<!-- python -->\n```python\n.*?```\n\nprints\n\n```text\n).*?```",
+        lambda m: m.group(1) + outputs["python"] + "```",
+        text,
+        flags=re.S,
+    )
     DOCUMENT.write_text(text, encoding="utf-8")
 
 

@@ -51,15 +51,23 @@ FEEDBACK = Expecting(frozenset({"feedback_correct", "feedback_incorrect"}))
         ("I don't know", ANSWER, "dont_know", None),
         ("flute", OPEN, "answer_correct", "flute"),
         ("a piano", OPEN, "answer_incorrect", "a piano"),
-        ("What is the capital of Italy: Rome, Milan or Turin?", QUESTION_WANTED, "question_with_answers",
-         "What is the capital of Italy"),
-        ("How many legs does a spider have?", QUESTION_WANTED, "question_without_answers",
-         "How many legs does a spider have?"),
+        (
+            "What is the capital of Italy: Rome, Milan or Turin?",
+            QUESTION_WANTED,
+            "question_with_answers",
+            "What is the capital of Italy",
+        ),
+        (
+            "How many legs does a spider have?",
+            QUESTION_WANTED,
+            "question_without_answers",
+            "How many legs does a spider have?",
+        ),
         ("That is correct", FEEDBACK, "feedback_correct", None),
         ("wrong!", FEEDBACK, "feedback_incorrect", None),
         ("No, the answer was Rome", FEEDBACK, "answer_given", "Rome"),
     ],
-)  # fmt: skip
+)
 def test_what_is_understood(text: str, expecting: Expecting, act: str, value: str | None) -> None:
     understood = understand(text, expecting)
     assert understood is not None, text

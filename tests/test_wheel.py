@@ -1,6 +1,6 @@
-"""The wheel works outside the checkout: built from this tree, installed into a fresh environment, and run from
-an empty directory, it finds the domains, simulators, experiments and the policy that ship with it, names a
-shipped experiment without a path, and writes nothing into the installed package."""
+"""The wheel works outside the checkout: built from this tree, installed into a fresh environment, and run
+from an empty directory, it finds the domains, simulators, experiments and the policy that ship with it, names
+a shipped experiment without a path, and writes nothing into the installed package."""
 
 from __future__ import annotations
 
@@ -31,14 +31,20 @@ def test_an_installed_wheel_simulates_evaluates_trains_and_plays_from_an_empty_d
     wheels = tmp_path / "wheels"
     built = subprocess.run(
         [sys.executable, "-m", "pip", "wheel", "-qq", "--no-deps", "-w", str(wheels), str(ROOT)],
-        capture_output=True, text=True, timeout=900,
-    )  # fmt: skip
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert built.returncode == 0, built.stderr
     (wheel,) = wheels.glob("hmarl-*.whl")
     names = set(zipfile.ZipFile(wheel).namelist())
-    for shipped in ("configs/experiments/quiz_joint_tabular.yaml", "configs/sim/questions.yaml",
-                    "configs/domains/quiz.yaml", "checkpoints/quiz_joint/qtables.json",
-                    "configs/studies/quiz_pilot.yaml"):  # fmt: skip
+    for shipped in (
+        "configs/experiments/quiz_joint_tabular.yaml",
+        "configs/sim/questions.yaml",
+        "configs/domains/quiz.yaml",
+        "checkpoints/quiz_joint/qtables.json",
+        "configs/studies/quiz_pilot.yaml",
+    ):
         assert f"hmarl/_shipped/{shipped}" in names, shipped
     assert {"hmarl/serve/assets/app.js", "hmarl/serve/assets/style.css"} <= names  # the study's page
 
@@ -48,16 +54,20 @@ def test_an_installed_wheel_simulates_evaluates_trains_and_plays_from_an_empty_d
     site = Path(
         subprocess.run(
             [str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
-            capture_output=True, text=True, check=True,
+            capture_output=True,
+            text=True,
+            check=True,
         ).stdout.strip()
-    )  # fmt: skip
+    )
     # The dependencies (torch among them) from this environment, as a path: no new download of a CUDA build.
     # Only the directory goes on sys.path, not its .pth files, so this checkout's editable hmarl stays out.
     (site / "dependencies.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
     installed = subprocess.run(
         [str(python), "-m", "pip", "install", "-qq", "--no-deps", "--no-index", str(wheel)],
-        capture_output=True, text=True, timeout=300,
-    )  # fmt: skip
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert installed.returncode == 0, installed.stderr
     package = site / "hmarl"
     before = _digest(package)
@@ -67,22 +77,37 @@ def test_an_installed_wheel_simulates_evaluates_trains_and_plays_from_an_empty_d
 
     def hmarl(*args: str, typed: str | None = None) -> str:
         done = subprocess.run(
-            [str(venv / "bin" / "hmarl"), *args], cwd=empty, input=typed, capture_output=True, text=True,
+            [str(venv / "bin" / "hmarl"), *args],
+            cwd=empty,
+            input=typed,
+            capture_output=True,
+            text=True,
             timeout=600,
-        )  # fmt: skip
+        )
         assert done.returncode == 0, (args, done.stdout[-2000:], done.stderr[-2000:])
         return done.stdout
 
     where = subprocess.run(
         [str(python), "-c", "import hmarl.paths as p; print(p.ROOT); print(p.SHIPPED_POLICY.is_dir())"],
-        cwd=empty, capture_output=True, text=True, check=True,
-    ).stdout.split()  # fmt: skip
+        cwd=empty,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.split()
     assert where == [str(package / "_shipped"), "True"]
     study = subprocess.run(
-        [str(python), "-c", "from hmarl.paths import CONFIGS; from hmarl.serve.studyfile import read_study; "
-         "print(all(c.run.is_dir() for c in read_study(CONFIGS / 'studies' / 'quiz_pilot.yaml').conditions))"],
-        cwd=empty, capture_output=True, text=True, check=True,
-    ).stdout.split()  # fmt: skip
+        [
+            str(python),
+            "-c",
+            "from hmarl.paths import CONFIGS; from hmarl.serve.studyfile import read_study; "
+            "study = read_study(CONFIGS / 'studies' / 'quiz_pilot.yaml'); "
+            "print(all(c.run.is_dir() for c in study.conditions))",
+        ],
+        cwd=empty,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.split()
     assert study == ["True"]  # the shipped study finds the shipped policy
     assert "robot:" in hmarl("simulate", "--seed", "1")
     assert "the policy that ships" in hmarl("evaluate", "--episodes", "5")

@@ -80,12 +80,16 @@ def command(
     description: str | Callable[[], str],
     examples: Sequence[str] = (),
 ) -> argparse.ArgumentParser:
-    """A command's parser, with the shared help layout and its `examples` (command lines, each shown as written,
-    `tests/test_help.py` parses them); a `description` that is a function is called when the help is shown."""
+    """A command's parser, with the shared help layout and its `examples` (command lines, each shown as
+    written, `tests/test_help.py` parses them); a `description` that is a function is called when the help is
+    shown."""
     parser: argparse.ArgumentParser = commands.add_parser(
-        name, help=help, description=None if callable(description) else description, formatter_class=Help,
+        name,
+        help=help,
+        description=None if callable(description) else description,
+        formatter_class=Help,
         epilog=examples_text(examples),
-    )  # fmt: skip
+    )
     if callable(description) and isinstance(parser, Parser):
         parser.describe = description
     return parser
@@ -99,10 +103,13 @@ def add_ray(parser: argparse.ArgumentParser) -> None:
         "none is given (needs Ray: pip install -e '.[ray]' in a clone; see docs/cluster.md)",
     )  # fmt: skip
     parser.add_argument(
-        "--ray-storage", choices=("auto", "shared", "driver"), default="auto", help="with --ray, where the "
+        "--ray-storage",
+        choices=("auto", "shared", "driver"),
+        default="auto",
+        help="with --ray, where the "
         "runs are written: shared (every node sees the output directory), driver (the nodes share no disk: "
         "files go back to this machine after each checkpoint), or auto (shared if the nodes see it)",
-    )  # fmt: skip
+    )
 
 
 def ray_engine(args: argparse.Namespace) -> Any:
@@ -129,8 +136,8 @@ def run_plan(
     """What `compare`, `reproduce` and `study` share: the plan read from `--resume DIR` (`plan_file`, a
     `PlanFile`) or made anew (`new`), its output directory (`--out`, or `runs/{name}__{time}`), its runs
     (`runs_of`) trained by `execute(plan, out, advance, ray)` over `--workers` processes or `--ray` with one
-    progress display; the directory and what `execute` returned, or None where Ctrl-C stopped them (with the line
-    that says how to go on)."""
+    progress display; the directory and what `execute` returned, or None where Ctrl-C stopped them (with the
+    line that says how to go on)."""
     from hmarl.errors import Stopped
     from hmarl.runs.directory import stamped
 
@@ -159,9 +166,9 @@ def at_least(value: int | None, minimum: int, flag: str) -> None:
 class Progress:
     """Progress of a long command on stderr.
 
-    On a terminal, a tqdm bar (episodes, rate, recent mean reward). Elsewhere (`make run | tee log`, CI, nohup)
-    one plain line every `STATUS_SECONDS` from a timer thread, so that a log shows what runs even while episodes
-    are slow: what, how far, the rate and the time left.
+    On a terminal, a tqdm bar (episodes, rate, recent mean reward). Elsewhere (`make run | tee log`, CI,
+    nohup) one plain line every `STATUS_SECONDS` from a timer thread, so that a log shows what runs even while
+    episodes are slow: what, how far, the rate and the time left.
     """
 
     def __init__(self, what: str, *, total: int, initial: int = 0) -> None:
@@ -220,7 +227,8 @@ class Progress:
             self._bar.update(episodes)
 
     def line(self) -> str:
-        """The status line: `train quiz_joint_tabular: 1234/10000 episodes (12 %), 410 episodes/s, 21 s left`."""
+        """The status line: `train quiz_joint_tabular: 1234/10000 episodes (12 %), 410 episodes/s, 21 s
+        left`."""
         with self._lock:
             done, total, recent = self.done, self.total, list(self._rewards)
             seconds = time.perf_counter() - self._started

@@ -16,12 +16,14 @@ def add(commands: Commands) -> None:
         commands,
         "compare",
         help="train several learners over seeds and compare them",
-        description="Train each experiment with seeds 0 .. K-1 in parallel and print the mean reward over the "
+        description="Train each experiment with seeds 0 .. K-1 in parallel and print the mean reward over "
+        "the "
         "last episodes with a 95 % interval over seeds, and the first experiment's relative gain over each "
         "other one (the paper's +27 % and +8 %). Each run goes to DIR/{experiment}__{kind}__{seed}, with "
         "DIR/results.json and DIR/compare_plan.json; --resume DIR continues a killed comparison.",
         examples=(
-            "hmarl compare configs/experiments/quiz_joint_tabular.yaml configs/experiments/quiz_verbal_only.yaml --seeds 3 --episodes 2000 "
+            "hmarl compare configs/experiments/quiz_joint_tabular.yaml "
+            "configs/experiments/quiz_verbal_only.yaml --seeds 3 --episodes 2000 "
             "--out runs/versus",
             "hmarl compare --resume runs/versus",
         ),
@@ -47,9 +49,12 @@ def add(commands: Commands) -> None:
         "--out", metavar="DIR", help="directory for the runs (default: runs/compare__{time})"
     )
     compare.add_argument(
-        "--resume", metavar="DIR", help="continue the killed comparison in DIR as it was planned: finished runs "
+        "--resume",
+        metavar="DIR",
+        help="continue the killed comparison in DIR as it was planned: finished "
+        "runs "
         "kept, the others from their last checkpoints (other flags but --workers and --ray are ignored)",
-    )  # fmt: skip
+    )
     add_ray(compare)
     compare.set_defaults(run=run)
 
@@ -72,14 +77,18 @@ def run(args: argparse.Namespace) -> int:
             raise ConfigError("command line", "CONFIG", "missing: give experiment files, or --resume DIR")
         configs = [load_experiment(experiment(path)) for path in args.configs]
         return compare.plan(
-            configs, seeds=list(range(args.seeds)), episodes=args.episodes or configs[0].train.episodes,
-            window=args.window or WINDOW, workers=args.workers,
-        )  # fmt: skip
+            configs,
+            seeds=list(range(args.seeds)),
+            episodes=args.episodes or configs[0].train.episodes,
+            window=args.window or WINDOW,
+            workers=args.workers,
+        )
 
     def execute(plan: compare.ComparePlan, out: Path, advance: Any, ray: Any) -> list[compare.LearnerResult]:
         configs = [load_experiment(file) for file in plan.experiments]
         return compare.compare(
-            configs, seeds=plan.seeds, episodes=plan.episodes, out=out, window=plan.window, workers=args.workers,
+            configs, seeds=plan.seeds, episodes=plan.episodes, out=out, window=plan.window,
+            workers=args.workers,
             progress=advance, ray=ray, resume=bool(args.resume),
         )  # fmt: skip
 

@@ -1,5 +1,5 @@
-"""`hmarl domain stats`: a domain's variables, actions, subtasks and state-action spaces, counted; `hmarl domain
-check`: a domain validated, with its simulator file if one is given, saying what was checked."""
+"""`hmarl domain stats`: a domain's variables, actions, subtasks and state-action spaces, counted; `hmarl
+domain check`: a domain validated, with its simulator file if one is given, saying what was checked."""
 
 from __future__ import annotations
 
@@ -19,8 +19,10 @@ def add(commands: Commands) -> None:
         domain_commands,
         "stats",
         help="count variables, actions and state-action spaces",
-        description="Count a domain's variables, actions and subtasks, and its state-action spaces: all values "
-        "of all variables x all joint actions (the paper's ~10^12), and what the constraints allow in the states "
+        description="Count a domain's variables, actions and subtasks, and its state-action spaces: all "
+        "values "
+        "of all variables x all joint actions (the paper's ~10^12), and what the constraints allow in the "
+        "states "
         "the dialogue can reach (the paper's ~10^4). Also validates the domain.",
         examples=(
             "hmarl domain stats configs/domains/quiz.yaml",
@@ -35,7 +37,8 @@ def add(commands: Commands) -> None:
         "check",
         help="validate a domain file, and a simulator file against it",
         description="Validate a domain file (every name, reference, condition and effect, then the search of "
-        "the states its dialogue can reach: every constraint matches one, every reachable state allows a joint "
+        "the states its dialogue can reach: every constraint matches one, every reachable state allows a "
+        "joint "
         "action), and with --sim a simulator file against it, and say what was checked. Every mistake is one "
         "line naming the file, the key and the value; exit code 2.",
         examples=(
@@ -100,10 +103,12 @@ def run(args: argparse.Namespace) -> int:
     print(f"  subtasks               {stats.subtasks}")
     print(f"  propositional states   {stats.propositional_states:.3e}")
     print(
-        f"  propositional state-actions (all values x all joint actions)  {stats.propositional_state_actions:.3e}"
+        f"  propositional state-actions (all values x all joint actions)  "
+        f"{stats.propositional_state_actions:.3e}"
     )
     print(
-        f"  constrained state-actions (reachable, allowed by L(i,j))      {stats.constrained_state_actions:.3e}"
+        f"  constrained state-actions (reachable, allowed by L(i,j))      "
+        f"{stats.constrained_state_actions:.3e}"
     )
     for label, (states, pairs) in stats.per_subtask.items():
         print(f"    {label:<26} {states:>7} states {pairs:>8} state-actions")
@@ -117,9 +122,11 @@ def run_check(args: argparse.Namespace) -> int:
     domain = load_domain(args.path, analyse=False)
     levels = len({subtask.level for subtask in domain.subtasks})
     print(
-        f"{args.path}: domain {domain.name!r} is valid: {len(domain.variables)} variables, {len(domain.verbal)} "
+        f"{args.path}: domain {domain.name!r} is valid: {len(domain.variables)} variables, "
+        f"{len(domain.verbal)} "
         f"verbal and {len(domain.nonverbal)} non-verbal actions, {len(domain.subtasks)} subtasks on {levels} "
-        f"levels, {len(domain.transitions)} model transitions, {len(domain.user_acts)} user acts; every name, "
+        f"levels, {len(domain.transitions)} model transitions, {len(domain.user_acts)} user acts; every "
+        f"name, "
         "reference, condition and effect checked"
     )
     if explorable(domain):
@@ -129,12 +136,14 @@ def run_check(args: argparse.Namespace) -> int:
         finally:
             searching.done()
         print(
-            f"  searched: {stats.reachable_states:,} reachable states; every constraint matches one of them, and "
+            f"  searched: {stats.reachable_states:,} reachable states; every constraint matches one of them, "
+            f"and "
             "each allows a joint action to the subtask in control"
         )
     else:
         print(
-            "  not searched: no action or reply of the file changes the state, so there is no dialogue to follow"
+            "  not searched: no action or reply of the file changes the state, so there is no dialogue to "
+            "follow"
         )
     if args.sim:
         from hmarl.sim.config import load_sim_config
@@ -143,7 +152,8 @@ def run_check(args: argparse.Namespace) -> int:
         listed = len(sim.verbal_responses) - 1
         intuitive = "no intuitive gestures" if sim.intuitive_gestures is None else "intuitive gestures"
         print(
-            f"{args.sim}: simulator is valid for {domain.name!r}: replies to {listed} of {len(domain.verbal)} "
+            f"{args.sim}: simulator is valid for {domain.name!r}: replies to {listed} of "
+            f"{len(domain.verbal)} "
             f"verbal actions by their own row (the others by the default row), reactions to gestures "
             f"({len(sim.gesture_responses) - 1} by their own row), recognition, users with {intuitive} and "
             f"{len(sim.names)} name{'s' if len(sim.names) != 1 else ''}"

@@ -56,7 +56,8 @@ def run(args: argparse.Namespace) -> int:
     episodes = "episode" if evaluation.episodes == 1 else "episodes"
     of = f"the policy that ships ({path}; give RUN for another)" if not args.run_dir else str(path)
     print(
-        f"greedy policy of {of}: mean reward {evaluation.mean_reward:.3f}{interval} over {evaluation.episodes} "
+        f"greedy policy of {of}: mean reward {evaluation.mean_reward:.3f}{interval} over "
+        f"{evaluation.episodes} "
         f"{episodes}"
     )
     for name, value in evaluation.components.items():

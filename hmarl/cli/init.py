@@ -1,4 +1,5 @@
-"""`hmarl init`: a simulator file, a gesture file and experiment files for a domain (`hmarl.runs.scaffold`)."""
+"""`hmarl init`: a simulator file, a gesture file and experiment files for a domain
+(`hmarl.runs.scaffold`)."""
 
 from __future__ import annotations
 
@@ -14,7 +15,8 @@ def add(commands: Commands) -> None:
         help="write a simulator, a gesture file and experiments for a domain",
         description="Write, for a dialogue domain, everything training needs: a simulator file with neutral "
         "tables, the hand-coded gesture file of the baseline, and one experiment file per learner (joint, "
-        "verbal-only, hand-coded, neural joint), every value commented. Then `hmarl train DIR/<experiment>.yaml` "
+        "verbal-only, hand-coded, neural joint), every value commented. Then `hmarl train "
+        "DIR/<experiment>.yaml` "
         "works as written. Replace the neutral tables with what your users do (docs/simulator-format.md).",
         examples=(
             "hmarl init my_robot.yaml --out my_robot",

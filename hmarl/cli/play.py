@@ -1,4 +1,5 @@
-"""`hmarl play`: a person plays a dialogue with a trained robot in the terminal (the Quiz, or any dialogue domain)."""
+"""`hmarl play`: a person plays a dialogue with a trained robot in the terminal (the Quiz, or any dialogue
+domain)."""
 
 from __future__ import annotations
 
@@ -17,9 +18,12 @@ def add(commands: Commands) -> None:
         "play",
         help="play dialogues with a trained robot in the terminal (the Quiz, or any dialogue domain)",
         description="Play dialogues with a trained robot: it speaks and gestures, you type what you say "
-        "(free text: in the Quiz a name, yes or no, a choice by number or word, 'I want to ask you', 'stop', ...; "
-        "in another domain its own lines, or an act's name) and pick a gesture, or give it in brackets on the "
-        "same line ('yes [nod yes]'). It shows what it understood. Ctrl-D or Ctrl-C ends the session. Each exchange is written to "
+        "(free text: in the Quiz a name, yes or no, a choice by number or word, 'I want to ask you', 'stop', "
+        "...; "
+        "in another domain its own lines, or an act's name) and pick a gesture, or give it in brackets on "
+        "the "
+        "same line ('yes [nod yes]'). It shows what it understood. Ctrl-D or Ctrl-C ends the session. Each "
+        "exchange is written to "
         "a JSONL transcript.",
         examples=("hmarl play", "hmarl play runs/first --learn --save runs/first-played"),
     )
@@ -32,18 +36,21 @@ def add(commands: Commands) -> None:
     play.add_argument(
         "--learn",
         action="store_true",
-        help="go on learning (HSMQ, the training reward) from this interaction; what was learnt is saved to a "
+        help="go on learning (HSMQ, the training reward) from this interaction; what was learnt is saved to "
+        "a "
         "new run directory when the session ends",
     )
     play.add_argument(
         "--explore",
         action="store_true",
-        help="with --learn: explore with the learner's epsilon, as in training (else the robot acts greedily)",
+        help="with --learn: explore with the learner's epsilon, as in training (else the robot acts "
+        "greedily)",
     )
     play.add_argument(
         "--save",
         metavar="DIR",
-        help="with --learn: the new run directory (default: runs/RUN-online-{time} under the current directory)",
+        help="with --learn: the new run directory (default: runs/RUN-online-{time} under the current "
+        "directory)",
     )
     play.add_argument(
         "--transcript",

@@ -15,11 +15,14 @@ def add(commands: Commands) -> None:
         commands,
         "reproduce",
         help="the paper's experiment: Figure 2 and its +27 %% / +8 %%",
-        description="Train the paper's three learners (joint verbal and non-verbal, verbal only, learnt verbal "
+        description="Train the paper's three learners (joint verbal and non-verbal, verbal only, learnt "
+        "verbal "
         "with hand-coded gestures; Figure 2's settings) with K seeds each in parallel (tabular, or the deep "
         "variant's factored networks with --learner neural, or both), and write DIR/figure2.png, "
-        "DIR/results.md and DIR/results.json: the mean reward over the last 1000 episodes with 95 % intervals, "
-        "each reward component, and the joint learner's relative gains beside the paper's +27 % and +8 %. Every "
+        "DIR/results.md and DIR/results.json: the mean reward over the last 1000 episodes with 95 % "
+        "intervals, "
+        "each reward component, and the joint learner's relative gains beside the paper's +27 % and +8 %. "
+        "Every "
         "run keeps its TensorBoard events and checkpoints under DIR/runs.",
         examples=("hmarl reproduce", "hmarl reproduce --learner neural --seeds 2 --out runs/neural-figure2"),
     )
@@ -34,18 +37,23 @@ def add(commands: Commands) -> None:
         "--learner",
         choices=("tabular", "neural", "both"),
         default="tabular",
-        help="the tabular learners, the neural ones (per subtask a network with verbal and non-verbal heads), "
+        help="the tabular learners, the neural ones (per subtask a network with verbal and non-verbal "
+        "heads), "
         "or both (six curves in one figure)",
     )
     reproduce.add_argument("--out", metavar="DIR", help="output directory (default: runs/reproduce__{time})")
     reproduce.add_argument(
-        "--resume", metavar="DIR", help="continue the killed reproduction in DIR as it was planned: finished "
+        "--resume",
+        metavar="DIR",
+        help="continue the killed reproduction in DIR as it was planned: finished "
         "runs kept, the others from their last checkpoints (other flags but --workers and --ray are ignored)",
-    )  # fmt: skip
+    )
     reproduce.add_argument(
-        "--checkpoint-every", type=int, metavar="N", help="episodes between checkpoints of each run (default: "
-        "the experiment files', 1000)",
-    )  # fmt: skip
+        "--checkpoint-every",
+        type=int,
+        metavar="N",
+        help="episodes between checkpoints of each run (default: the experiment files', 1000)",
+    )
     reproduce.add_argument(
         "--force", action="store_true", help="replace the reproduction already in --out (its files only)"
     )

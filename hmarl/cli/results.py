@@ -1,4 +1,5 @@
-"""`hmarl results STUDY.yaml`: a user study's data exported, and its report per condition (docs/user-study.md)."""
+"""`hmarl results STUDY.yaml`: a user study's data exported, and its report per condition
+(docs/user-study.md)."""
 
 from __future__ import annotations
 
@@ -13,12 +14,14 @@ def add(commands: Commands) -> None:
     results = command(
         commands,
         "results",
-        help="a user study's data, pseudonymous, and its report: ratings per condition, paired tests, a figure",
+        help="a user study's data, pseudonymous, and its report: ratings per condition, paired tests, a "
+        "figure",
         description="Export the data of the study of STUDY.yaml (records.jsonl, games.csv, exchanges.csv, "
         "answers.csv: pseudonymous, withdrawn participants absent) and write report.md, report.json and "
         "ratings.png: per condition each item's mean rating with its 95 % interval and the in-game measures "
         "(reward, imitations and exchanges per dialogue), per pair of conditions Wilcoxon's paired test, and "
-        "Friedman's over all of them. Practice games and participants who failed an attention check or did not "
+        "Friedman's over all of them. Practice games and participants who failed an attention check or did "
+        "not "
         "finish are left out of the analysis (and counted). Needs the web extra (pip install -e '.[web]').",
         examples=(
             "hmarl results configs/studies/quiz_pilot.yaml",
@@ -40,8 +43,11 @@ def run(args: argparse.Namespace) -> int:
         import scipy  # noqa: F401
         import sqlalchemy  # noqa: F401
     except ImportError as error:
-        raise ConfigError("command line", "results", f"needs the web extra ({error.name} is missing): "
-                          "pip install -e '.[web]'") from None  # fmt: skip
+        raise ConfigError(
+            "command line",
+            "results",
+            f"needs the web extra ({error.name} is missing): pip install -e '.[web]'",
+        ) from None
     from hmarl.serve import results
     from hmarl.serve.store import Store, default_home, default_url, sqlite_file
     from hmarl.serve.studyfile import read_study
@@ -57,6 +63,7 @@ def run(args: argparse.Namespace) -> int:
     store.close()
     print((out / "report.md").read_text(encoding="utf-8"))
     print(
-        f"{found['participants']['in_data']} participants; report.md, report.json, ratings.png and the data in {out}"
+        f"{found['participants']['in_data']} participants; report.md, report.json, ratings.png and the data "
+        f"in {out}"
     )
     return 0

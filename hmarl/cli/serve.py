@@ -23,8 +23,10 @@ def add(commands: Commands) -> None:
         commands,
         "serve",
         help="run a user study in the browser: participants play the robot under each condition",
-        description="Serve the study of STUDY.yaml (docs/user-study.md): a consent page, then each participant's "
-        "games under the study's conditions in a counterbalanced order, the questionnaire after each, and the "
+        description="Serve the study of STUDY.yaml (docs/user-study.md): a consent page, then each "
+        "participant's "
+        "games under the study's conditions in a counterbalanced order, the questionnaire after each, and "
+        "the "
         "completion code. Everything lands in a database (SQLite in runs/STUDY-serve/ by default), committed "
         "before the page gets its reply, so a restarted server continues every game. Needs the web extra "
         f"({WEB}). The data's export needs the secret: HMARL_SECRET, or one printed at start-up.",
@@ -44,9 +46,11 @@ def add(commands: Commands) -> None:
         help="the database, a SQLAlchemy URL (default: sqlite:///STUDY.db beside the study file)",
     )
     serve.add_argument(
-        "--online", metavar="DIR", help="where the online conditions' learners are kept as run directories "
+        "--online",
+        metavar="DIR",
+        help="where the online conditions' learners are kept as run directories "
         "(default: runs/STUDY-serve/online/)",
-    )  # fmt: skip
+    )
     serve.set_defaults(run=run)
 
 
@@ -80,8 +84,11 @@ def run(args: argparse.Namespace) -> int:
     )
     print(f"hmarl serve: participants open http://{args.host}:{args.port}/", file=sys.stderr)
     if "HMARL_SECRET" not in os.environ:
-        print(f"hmarl serve: the data: curl -H 'Authorization: Bearer {secret}' "
-              f"http://{args.host}:{args.port}/admin/export.jsonl", file=sys.stderr)  # fmt: skip
+        print(
+            f"hmarl serve: the data: curl -H 'Authorization: Bearer {secret}' "
+            f"http://{args.host}:{args.port}/admin/export.jsonl",
+            file=sys.stderr,
+        )
     server = uvicorn.Server(uvicorn.Config(app, host=args.host, port=args.port, log_level="warning"))
     server.run()  # a clean stop (SIGTERM, Ctrl-C) checkpoints the online learners first (the app's lifespan)
     store.close()

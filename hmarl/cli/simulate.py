@@ -17,7 +17,8 @@ def add(commands: Commands) -> None:
         "simulate",
         help="print one simulated dialogue, turn by turn",
         description="Play one dialogue between the robot, choosing allowed joint actions at random, and the "
-        "simulated user, and print it turn by turn. Needs a dialogue domain and its simulator file (by default "
+        "simulated user, and print it turn by turn. Needs a dialogue domain and its simulator file (by "
+        "default "
         "the Quiz's).",
         examples=(
             "hmarl simulate --seed 3",
@@ -38,7 +39,8 @@ def add(commands: Commands) -> None:
     simulate.add_argument(
         "--policy",
         metavar="RUN",
-        help="play the greedy policy of a trained run (a run directory or a checkpoint) with that run's user, "
+        help="play the greedy policy of a trained run (a run directory or a checkpoint) with that run's "
+        "user, "
         "instead of random joint actions",
     )
     simulate.set_defaults(run=run)

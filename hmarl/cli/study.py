@@ -19,8 +19,10 @@ def _description() -> str:
     from hmarl.sim.readings import READINGS
 
     return (
-        "Run every named reading of the paper's open choices (docs/simulator.md) with every learner, K seeds each "
-        "(the same seeds, so the same users, across learners), plus each reading's myopic imitation oracle (the "
+        "Run every named reading of the paper's open choices (docs/simulator.md) with every learner, K seeds "
+        "each "
+        "(the same seeds, so the same users, across learners), plus each reading's myopic imitation oracle "
+        "(the "
         "learnt verbal policy with, at each exchange, the gesture the user is likeliest to imitate; not with "
         "--no-oracle), as resumable runs under DIR/runs; write DIR/study.md, DIR/study.json "
         "and DIR/study.png: per reading and learner the mean reward over the last 1000 episodes with 95 % "
@@ -48,29 +50,46 @@ def add(commands: Commands) -> None:
     study.add_argument("--readings", type=_names, metavar="A,B", help="readings to run (default: all)")
     study.add_argument("--learners", type=_names, metavar="A,B", help="learners to run (default: all)")
     study.add_argument(
-        "--domain", metavar="NAME", default="quiz", help="the domain whose learners are studied: their "
-        "experiment files are NAME_joint_tabular.yaml, NAME_handcoded.yaml, ...; readings and learners it cannot "
+        "--domain",
+        metavar="NAME",
+        default="quiz",
+        help="the domain whose learners are studied: their "
+        "experiment files are NAME_joint_tabular.yaml, NAME_handcoded.yaml, ...; readings and learners it "
+        "cannot "
         "run are skipped, and the report says why",
-    )  # fmt: skip
+    )
     study.add_argument(
-        "--experiments", metavar="DIR", help="the directory of those files, e.g. one hmarl init wrote "
+        "--experiments",
+        metavar="DIR",
+        help="the directory of those files, e.g. one hmarl init wrote "
         "(default: the shipped configs/experiments)",
-    )  # fmt: skip
+    )
     study.add_argument(
-        "--vary", action="append", metavar="KEY=LIST", help="run every reading at each value of a setting, the "
+        "--vary",
+        action="append",
+        metavar="KEY=LIST",
+        help="run every reading at each value of a setting, "
+        "the "
         "others as the reading has them (repeatable: one setting varied at a time, not a grid); KEY is an "
         "experiment's dotted key, the simulator file's under env.sim_settings, LIST a YAML list, e.g. "
-        "'env.sim_settings.users.conformity=[[0, 0], [0.5, 0.5], [1, 1]]'; writes DIR/sweep.png and says where "
+        "'env.sim_settings.users.conformity=[[0, 0], [0.5, 0.5], [1, 1]]'; writes DIR/sweep.png and says "
+        "where "
         "each gain crosses zero",
-    )  # fmt: skip
+    )
     study.add_argument(
-        "--grid", action="store_true", help="with --vary: run every combination of the values (a factorial), "
+        "--grid",
+        action="store_true",
+        help="with --vary: run every combination of the values (a factorial), "
         "and report each factor's main effect on the gains",
-    )  # fmt: skip
+    )
     study.add_argument(
-        "--no-oracle", dest="oracle", action="store_false", help="leave out the myopic imitation oracle, which "
+        "--no-oracle",
+        dest="oracle",
+        action="store_false",
+        help="leave out the myopic imitation oracle, "
+        "which "
         "otherwise runs with every reading (its gains then go from the report)",
-    )  # fmt: skip
+    )
     study.add_argument("--seeds", type=int, metavar="K", default=10, help="seeds per reading and learner")
     study.add_argument("--episodes", type=int, metavar="N", default=10_000, help="episodes per run")
     study.add_argument(
@@ -84,13 +103,18 @@ def add(commands: Commands) -> None:
     )
     study.add_argument("--out", metavar="DIR", help="output directory (default: runs/study__{time})")
     study.add_argument(
-        "--resume", metavar="DIR", help="continue the killed study in DIR as it was planned: finished runs "
+        "--resume",
+        metavar="DIR",
+        help="continue the killed study in DIR as it was planned: finished runs "
         "kept, the others from their last checkpoints (other flags but --workers and --ray are ignored)",
-    )  # fmt: skip
+    )
     study.add_argument(
-        "--merge", nargs="+", metavar="DIR", help="run nothing: merge finished studies of different readings "
+        "--merge",
+        nargs="+",
+        metavar="DIR",
+        help="run nothing: merge finished studies of different readings "
         "(their directories or study.json files) into one study.json, study.md and study.png in --out",
-    )  # fmt: skip
+    )
     add_ray(study)
     study.set_defaults(run=run)
 
@@ -107,7 +131,8 @@ def run(args: argparse.Namespace) -> int:
         at_least(args.episodes, 1, "--episodes")
         return plan(
             readings=args.readings, learners=args.learners, seeds=args.seeds, episodes=args.episodes,
-            domain=args.domain, experiments=args.experiments, vary=args.vary, grid=args.grid, oracle=args.oracle,
+            domain=args.domain, experiments=args.experiments, vary=args.vary, grid=args.grid,
+            oracle=args.oracle,
         )  # fmt: skip
 
     def execute(chosen: StudyPlan, out: Path, advance: Any, ray: Any) -> dict[str, Any]:
@@ -141,7 +166,8 @@ def _merge(args: argparse.Namespace) -> int:
     print((out / "study.md").read_text(encoding="utf-8"))
     count = len(args.merge)
     print(
-        f"study.md, study.json and {_figures(results)} of {count} {'study' if count == 1 else 'studies'} written to {out}"
+        f"study.md, study.json and {_figures(results)} of {count} {'study' if count == 1 else 'studies'} "
+        f"written to {out}"
     )
     return 0
 

@@ -19,8 +19,10 @@ def add(commands: Commands) -> None:
         "train",
         help="train one learner from an experiment file, or resume a run",
         description="Train one learner (tabular or neural) from an experiment file into a run directory: "
-        "episodes.csv grows as it goes, TensorBoard logs (tensorboard --logdir DIR) and checkpoints are written "
-        "along the way. Ctrl-C stops at the end of the episode under way, with a checkpoint; --resume continues "
+        "episodes.csv grows as it goes, TensorBoard logs (tensorboard --logdir DIR) and checkpoints are "
+        "written "
+        "along the way. Ctrl-C stops at the end of the episode under way, with a checkpoint; --resume "
+        "continues "
         "exactly where the last checkpoint left off. A run directory is used by one process at a time.",
         examples=(
             "hmarl train configs/experiments/quiz_joint_tabular.yaml --episodes 2000 --out runs/first",
@@ -33,7 +35,8 @@ def add(commands: Commands) -> None:
         "config",
         metavar="CONFIG",
         nargs="?",
-        help="an experiment file, e.g. configs/experiments/quiz_joint_tabular.yaml, or the name of a shipped one "
+        help="an experiment file, e.g. configs/experiments/quiz_joint_tabular.yaml, or the name of a shipped "
+        "one "
         "(quiz_joint_tabular)",
     )
     train.add_argument(
@@ -41,7 +44,8 @@ def add(commands: Commands) -> None:
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="override a setting by its dotted key, checked like the file (repeatable), e.g. --set agent.neural.lr=3e-4",
+        help="override a setting by its dotted key, checked like the file (repeatable), e.g. --set "
+        "agent.neural.lr=3e-4",
     )
     train.add_argument(
         "--episodes", type=int, metavar="N", help="episodes in all (default: the file's train.episodes)"
@@ -50,8 +54,10 @@ def add(commands: Commands) -> None:
     train.add_argument(
         "--seeds",
         metavar="SPEC",
-        help="K seeds of the configuration in one process, in lock-step, e.g. 0-9 or 0,3,7: each into its own "
-        "run directory under --out (default: runs/{experiment}__{kind}__seeds-SPEC__{time}); --resume on that "
+        help="K seeds of the configuration in one process, in lock-step, e.g. 0-9 or 0,3,7: each into its "
+        "own "
+        "run directory under --out (default: runs/{experiment}__{kind}__seeds-SPEC__{time}); --resume on "
+        "that "
         "directory continues them all",
     )
     train.add_argument(
@@ -60,9 +66,11 @@ def add(commands: Commands) -> None:
     train.add_argument("--force", action="store_true", help="replace a run already in --out")
     train.add_argument("--resume", metavar="DIR", help="continue the run in DIR from its last checkpoint")
     train.add_argument(
-        "--last-intact", action="store_true", help="with --resume: if the last checkpoint is truncated or "
+        "--last-intact",
+        action="store_true",
+        help="with --resume: if the last checkpoint is truncated or "
         "corrupt, continue from the latest one that reads whole (the run then redoes the episodes since)",
-    )  # fmt: skip
+    )
     train.set_defaults(run=run)
 
 
@@ -161,8 +169,8 @@ def _report_group(directory: Path, train: Callable[[Any], list[Any]], started: f
 
 
 def _report(name: str, out: Path, results: list[Any], seconds: float) -> int:
-    """What a run, or each seed of a group, came to: its mean reward over the paper's last episodes, or where it
-    stopped and how to go on."""
+    """What a run, or each seed of a group, came to: its mean reward over the paper's last episodes, or where
+    it stopped and how to go on."""
     from hmarl.runs.training import is_group
     from hmarl.stats import WINDOW
 
@@ -182,7 +190,8 @@ def _report(name: str, out: Path, results: list[Any], seconds: float) -> int:
             print(f"{name}: {result.episodes} episodes in {seconds:.1f} s, {mean}")
     if group:
         print(
-            f"{len(results)} seeds in {seconds:.1f} s, in one process; runs written to {out} (tensorboard --logdir {out})"
+            f"{len(results)} seeds in {seconds:.1f} s, in one process; runs written to {out} (tensorboard "
+            f"--logdir {out})"
         )
     else:
         print(f"run written to {out} (tensorboard --logdir {out})")

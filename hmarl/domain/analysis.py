@@ -5,9 +5,10 @@ verbal action or child (gestures do not change the dialogue state), then every u
 each response the action expects, any other act (understood as nothing), and each user initiative that may
 come. A response records its recognition confidence, so every confidence value is a possible outcome.
 
-The search follows the dynamics written in the file. A domain whose every action, reply and initiative leaves the
-state as it is (its dynamics live in code, as in the test hierarchies driven by an environment of their own) cannot
-be explored: `analyse` says so, and `indexed_states` falls back on each subtask's projected product space.
+The search follows the dynamics written in the file. A domain whose every action, reply and initiative leaves
+the state as it is (its dynamics live in code, as in the test hierarchies driven by an environment of their
+own) cannot be explored: `analyse` says so, and `indexed_states` falls back on each subtask's projected
+product space.
 
 This yields the figures of section 3 (the propositional state-action space, ~10^12 for the Quiz, against the
 constrained one, ~10^4) and the checks that need reachability: a reachable state of a subtask where nothing
@@ -52,8 +53,8 @@ def exchange_outcomes(
 def confidence_classes(domain: Domain) -> list[list[int]]:
     """The recordable confidence values, grouped so that no condition of the domain tells a group apart.
 
-    A value that is the initial one or that some effect assigns stays alone. Every member of a group leads to the
-    same dialogue as the others, so the search follows one member and counts the group's size.
+    A value that is the initial one or that some effect assigns stays alone. Every member of a group leads to
+    the same dialogue as the others, so the search follows one member and counts the group's size.
     """
     index = domain.confidence_variable
     if index is None:
@@ -62,8 +63,9 @@ def confidence_classes(domain: Domain) -> list[list[int]]:
 
 
 def gesture_classes(domain: Domain) -> list[list[int]]:
-    """The gestures the `seen_gesture` variable can record (every one: a recognition error can make any), grouped
-    as `confidence_classes` groups confidences: the search follows one of a group and counts the group's size."""
+    """The gestures the `seen_gesture` variable can record (every one: a recognition error can make any),
+    grouped as `confidence_classes` groups confidences: the search follows one of a group and counts the
+    group's size."""
     index = domain.gesture_variable
     if index is None:
         return []
@@ -107,7 +109,8 @@ def _conditions(domain: Domain) -> Iterator[Condition]:
 
 
 PRODUCT_LIMIT = 10**6
-"""The most projected states `indexed_states` enumerates per subtask for a domain the search cannot explore."""
+"""The most projected states `indexed_states` enumerates per subtask for a domain the search cannot explore.
+"""
 
 
 def explorable(domain: Domain) -> bool:
@@ -131,7 +134,8 @@ def analyse(domain: Domain, *, progress: Callable[[int, int], None] | None = Non
         raise DomainError(
             domain.file,
             "verbal_actions",
-            "no action, reply or user initiative changes the state, so the reachability search cannot explore "
+            "no action, reply or user initiative changes the state, so the reachability search cannot "
+            "explore "
             "this domain (its dynamics are not in the file)",
         )
     grouped = _grouped(domain)
@@ -177,7 +181,8 @@ def analyse(domain: Domain, *, progress: Callable[[int, int], None] | None = Non
             raise DomainError(
                 domain.file,
                 f"subtasks.{subtask.name}.constraints",
-                f"no joint action is allowed in a reachable state: {_shown(domain, subtask.variables, state)}",
+                "no joint action is allowed in a reachable state: "
+                + _shown(domain, subtask.variables, state),
             )
         for rule in subtask.rules:
             if rule.when.holds(state):
@@ -294,7 +299,8 @@ def indexed_states(domain: Domain) -> dict[str, tuple[State, ...]]:
                 domain.file,
                 f"subtasks.{subtask.name}.variables",
                 f"{count} projected states, too many to index without the reachability search (which cannot "
-                f"explore this domain, its dynamics not being in the file): give the states to index, states=",
+                "explore this domain, its dynamics not being in the file): give the states to index, "
+                "states=",
             )
         out[subtask.name] = tuple(itertools.product(*(range(size) for size in sizes)))
     return out

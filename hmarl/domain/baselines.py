@@ -8,8 +8,8 @@ A restriction narrows the joint actions the constraints allow to one gesture per
 if the constraints allow it with that verbal action in that state, else no gesture if allowed, else the first
 allowed gesture. Children (always paired with no gesture) pass unchanged.
 
-The myopic imitation oracle and the population-fixed gestures, which ask a simulated user what it would do, are
-built above the environments, with the restriction an experiment names (`hmarl.runs.restrictions`).
+The myopic imitation oracle and the population-fixed gestures, which ask a simulated user what it would do,
+are built above the environments, with the restriction an experiment names (`hmarl.runs.restrictions`).
 """
 
 from __future__ import annotations
@@ -36,8 +36,8 @@ class Restriction(Protocol):
 def allowed_under(
     subtask: Subtask, state: tuple[int, ...], restriction: Restriction | None
 ) -> AllowedActions:
-    """What `subtask` may do in the full `state`: what its constraints allow, narrowed by `restriction` (None: a
-    learner that chooses its gestures)."""
+    """What `subtask` may do in the full `state`: what its constraints allow, narrowed by `restriction` (None:
+    a learner that chooses its gestures)."""
     allowed = subtask.allowed_actions(state)
     return allowed if restriction is None else restriction.restrict_actions(subtask, allowed)
 
@@ -68,7 +68,8 @@ def _kept(
 
 @dataclass(frozen=True)
 class GestureRestriction:
-    """The non-verbal slot fixed per verbal action: `gestures[v]` is verbal action v's gesture (global indices)."""
+    """The non-verbal slot fixed per verbal action: `gestures[v]` is verbal action v's gesture (global
+    indices)."""
 
     name: str
     gestures: tuple[int, ...]

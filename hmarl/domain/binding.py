@@ -1,10 +1,10 @@
 """The model of a domain bound to a gymnasium environment (Taxi, for one): its states, starts and outcomes.
 
 The domain file's `environment` section names the gymnasium id, the state variables that the environment's
-integer observation encodes (in mixed radix, most significant first, as gymnasium's toy-text environments encode
-theirs) and the environment's action for each verbal action. The toy-text environment's own transition model `P`
-gives every state an action can lead to; the reachability search asks it here, in the domain layer, and
-`hmarl.envs.bound.BoundEnv` runs the same environment.
+integer observation encodes (in mixed radix, most significant first, as gymnasium's toy-text environments
+encode theirs) and the environment's action for each verbal action. The toy-text environment's own transition
+model `P` gives every state an action can lead to; the reachability search asks it here, in the domain layer,
+and `hmarl.envs.bound.BoundEnv` runs the same environment.
 """
 
 from __future__ import annotations

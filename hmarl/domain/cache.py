@@ -3,8 +3,8 @@
 The search takes seconds for the Quiz, which every command that loads the domain would pay. Its result depends
 only on the file's bytes and on the code of `hmarl.domain`, so both are hashed into the key, and a hit is
 exactly what a new search would find (including that it found nothing wrong: only successful searches are
-kept). The cache lives in `$HMARL_CACHE_DIR`, else `$XDG_CACHE_HOME/hmarl`, else `~/.cache/hmarl`; where it cannot
-be written, nothing is kept and nothing fails. `hmarl domain stats` always searches afresh.
+kept). The cache lives in `$HMARL_CACHE_DIR`, else `$XDG_CACHE_HOME/hmarl`, else `~/.cache/hmarl`; where it
+cannot be written, nothing is kept and nothing fails. `hmarl domain stats` always searches afresh.
 """
 
 from __future__ import annotations

@@ -23,7 +23,8 @@ State = tuple[int, ...]
 
 @dataclass(frozen=True, slots=True)
 class Condition:
-    """A conjunction of `state[variable] in allowed` tests, on variable indices, and of one of `alternatives`."""
+    """A conjunction of `state[variable] in allowed` tests, on variable indices, and of one of
+    `alternatives`."""
 
     tests: tuple[tuple[int, frozenset[int]], ...] = ()
     text: str = "always"

@@ -29,7 +29,8 @@ def after_action(domain: Domain, state: State, verbal: int) -> State:
 
 
 def confidence_level(domain: Domain, score: float) -> int:
-    """The confidence variable's value index nearest to a recognition score (its lowest for anything below)."""
+    """The confidence variable's value index nearest to a recognition score (its lowest for anything
+    below)."""
     return bisect_left(domain.confidence_midpoints, score) + 1
 
 

@@ -2,25 +2,26 @@
 
 After each primitive step the executor applies the model transitions F = P(m' | m, s) of section 2 (here
 deterministic rules over the state, the user's stochastic acts making them stochastic): a rule whose source
-subtask is on the stack either unwinds to an ancestor or moves to a sibling through the common parent. Then every
-subtask on top of the stack whose terminal condition holds returns to its parent. The stack is a tuple of subtask
-indices, root first; the empty stack means the episode has ended.
+subtask is on the stack either unwinds to an ancestor or moves to a sibling through the common parent. Then
+every subtask on top of the stack whose terminal condition holds returns to its parent. The stack is a tuple
+of subtask indices, root first; the empty stack means the episode has ended.
 
 It is also the pure stepper of HSMQ-learning's control loop (section 2; Dietterich 2000), as plain data: every
 subtask on the stack has an action in progress, a `Frame`, that accumulates the primitive rewards with its own
 discount, R = sum_k gamma^k r[t+k+1], and counts its duration tau. `descend` records a choice (and pushes a
-child); `advance`, after a primitive step, settles the stack and says which frames completed and how each one's
-SMDP transition bootstraps (`Completion`):
+child); `advance`, after a primitive step, settles the stack and says which frames completed and how each
+one's SMDP transition bootstraps (`Completion`):
 
 - every subtask that is left (it ended, or a transition took control away): a termination, no bootstrap;
-- the deepest subtask that stays: a bootstrap over what it may do next; when a transition has pushed a sibling for
-  it, what it does next is that sibling, so it bootstraps on calling it alone;
+- the deepest subtask that stays: a bootstrap over what it may do next; when a transition has pushed a sibling
+  for it, what it does next is that sibling, so it bootstraps on calling it alone;
 - at a truncation (the step cap, or the environment's), every subtask above that one, whose child is still
-  running, bootstraps on calling that child, R + gamma**tau * Q(s', child), since that child is what it would go
-  on doing.
+  running, bootstraps on calling that child, R + gamma**tau * Q(s', child), since that child is what it would
+  go on doing.
 
-The frames that go on are those of the subtasks that stay, less the deepest one's, which has just finished, and
-the new frames of the siblings a transition pushed. The executor (`hmarl.executor`) is the rollout built on this.
+The frames that go on are those of the subtasks that stay, less the deepest one's, which has just finished,
+and the new frames of the siblings a transition pushed. The executor (`hmarl.executor`) is the rollout built
+on this.
 """
 
 from __future__ import annotations
@@ -110,8 +111,8 @@ def _common(before: Stack, after: Stack) -> int:
 
 @dataclass(slots=True)
 class Frame:
-    """A subtask's action in progress: chosen in its projected `state`, running for `tau` primitive steps so far,
-    with the discounted reward `reward` accumulated."""
+    """A subtask's action in progress: chosen in its projected `state`, running for `tau` primitive steps so
+    far, with the discounted reward `reward` accumulated."""
 
     subtask: Subtask
     state: State
@@ -122,7 +123,8 @@ class Frame:
 
 class Completion(NamedTuple):
     """A frame whose SMDP transition a step completed. `terminal`: the subtask was left (no bootstrap);
-    otherwise it bootstraps over what it may do in the new state, or, with `calls`, on calling that child alone."""
+    otherwise it bootstraps over what it may do in the new state, or, with `calls`, on calling that child
+    alone."""
 
     frame: Frame
     terminal: bool
@@ -140,8 +142,8 @@ class Advance(NamedTuple):
 
 
 def descend(frames: list[Frame], subtask: Subtask, state: State, action: JointAction) -> int | None:
-    """Record `subtask`'s choice of `action` in its projected `state` as a new frame; the child it calls, if any
-    (to push on the stack), else None (a primitive joint action to execute)."""
+    """Record `subtask`'s choice of `action` in its projected `state` as a new frame; the child it calls, if
+    any (to push on the stack), else None (a primitive joint action to execute)."""
     frames.append(Frame(subtask, state, action))
     return subtask.slot_child(action[0])
 
@@ -157,8 +159,8 @@ def advance(
     domain: Domain, stack: Stack, frames: list[Frame], state: State, *, terminated: bool, truncating: bool
 ) -> Advance:
     """After a primitive step into the full `state`: settle the stack (model transitions, terminations; an
-    environment's termination ends every subtask), then the completions (see the module docstring). `truncating`
-    says the step cap or the environment cut the episode here, if it has not ended."""
+    environment's termination ends every subtask), then the completions (see the module docstring).
+    `truncating` says the step cap or the environment cut the episode here, if it has not ended."""
     change = settle(domain, stack, state)
     if terminated and change.stack:
         change = ended(stack)
@@ -186,9 +188,10 @@ def executable(
     domain: Domain, stack: Stack, state: State, allowed: Callable[[Subtask, State], AllowedActions]
 ) -> dict[tuple[int, int], Stack]:
     """Each primitive joint action (the domain's verbal and non-verbal indices) that the hierarchy allows now,
-    under `allowed` (a subtask's allowed set, the executor's: a baseline's restriction included), with the stack
-    that takes it: the subtask in control's own first, then those of the children it may call, recursively, in
-    slot order; where several stacks reach the same action, the first one takes it (the shallowest)."""
+    under `allowed` (a subtask's allowed set, the executor's: a baseline's restriction included), with the
+    stack that takes it: the subtask in control's own first, then those of the children it may call,
+    recursively, in slot order; where several stacks reach the same action, the first one takes it (the
+    shallowest)."""
     reach: dict[tuple[int, int], Stack] = {}
 
     def collect(current: Stack) -> None:

@@ -1,9 +1,9 @@
 """Loading and validating a domain file (the format of docs/domain-format.md) into a `Domain`.
 
-Every mistake is one `DomainError` that names the file, the key path and the bad value (`hmarl.reader`, the one
-reader of hmarl's YAML files, with the domain's own conditions and effects on top). The structural checks
-(names, references, cycles, shapes) run here; the checks that need the dialogue's reachable states (a rule that
-never matches, a reachable state with no allowed action) run in `hmarl.domain.analysis`.
+Every mistake is one `DomainError` that names the file, the key path and the bad value (`hmarl.reader`, the
+one reader of hmarl's YAML files, with the domain's own conditions and effects on top). The structural checks
+(names, references, cycles, shapes) run here; the checks that need the dialogue's reachable states (a rule
+that never matches, a reachable state with no allowed action) run in `hmarl.domain.analysis`.
 """
 
 from __future__ import annotations
@@ -57,8 +57,8 @@ _ACTION_NAME = re.compile(r"^(?P<act>[A-Za-z][A-Za-z0-9_]*)(?:\((?P<param>[A-Za-
 
 
 class _Reader(Reader):
-    """The file's checks (`hmarl.reader.Reader`), with the names seen so far, so that conditions and effects can
-    be read against the variables declared above them."""
+    """The file's checks (`hmarl.reader.Reader`), with the names seen so far, so that conditions and effects
+    can be read against the variables declared above them."""
 
     def __init__(self, file: str) -> None:
         super().__init__(file)
@@ -160,8 +160,8 @@ _SOURCES: dict[tuple[str, bool], tuple[Any, ...]] = {}
 
 
 def _known(path: str | Path, analyse: bool) -> Domain | None:
-    """The domain loaded before from `path`, if none of its files changed since: found without parsing them again
-    (a YAML parse of the Quiz costs about as much as a hundred of its episodes)."""
+    """The domain loaded before from `path`, if none of its files changed since: found without parsing them
+    again (a YAML parse of the Quiz costs about as much as a hundred of its episodes)."""
     try:
         key = _SOURCES.get((str(Path(path).resolve()), analyse))
         if key is None:
@@ -520,7 +520,8 @@ class _Names:
     subtasks: tuple[str, ...] = ()
     verbal_index: dict[str, int] = field(init=False)
     subtask_index: dict[str, int] = field(init=False)
-    """Each verbal action's and subtask's number by name, made once (every subtask and constraint reads them)."""
+    """Each verbal action's and subtask's number by name, made once (every subtask and constraint reads them).
+    """
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "verbal_index", {a.name: n for n, a in enumerate(self.verbal)})
@@ -716,7 +717,8 @@ def _transitions(
                 if target not in above and not any(target in subtasks[a].children for a in above):
                     raise reader.fail(
                         f"{key}.to",
-                        f"{target_name!r} is neither an ancestor of {subtasks[source].name!r} nor a child of one",
+                        f"{target_name!r} is neither an ancestor of {subtasks[source].name!r} nor a child of "
+                        f"one",
                     )
             when = reader.condition(spec["when"], f"{key}.when")
             transitions.append(Transition(name=name, sources=frozenset(sources), when=when, target=target))

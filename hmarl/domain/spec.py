@@ -4,9 +4,9 @@ A `Domain` holds the state variables, the verbal and non-verbal actions, the sub
 L(i,j) (which joint actions are allowed in which state), the model transitions F, the effects that update the
 dialogue state, and the reward of section 3. States are tuples of value indices over all variables.
 
-Inside a subtask a joint action is a pair of *slots* `(v, nv)`: `v` indexes the subtask's verbal actions followed
-by its children (the multi-step actions), `nv` indexes its non-verbal actions. A child is always paired with the
-domain's "no gesture" action, as a sub-dialogue is chosen by the verbal learner alone.
+Inside a subtask a joint action is a pair of *slots* `(v, nv)`: `v` indexes the subtask's verbal actions
+followed by its children (the multi-step actions), `nv` indexes its non-verbal actions. A child is always
+paired with the domain's "no gesture" action, as a sub-dialogue is chosen by the verbal learner alone.
 """
 
 from __future__ import annotations
@@ -23,7 +23,8 @@ from hmarl.domain.conditions import Condition, State
 
 Assignment = tuple[tuple[int, int], ...]
 JointAction = tuple[int, int]
-"""A subtask's joint action: (verbal slot, non-verbal slot); a verbal slot past the verbal actions is a child."""
+"""A subtask's joint action: (verbal slot, non-verbal slot); a verbal slot past the verbal actions is a child.
+"""
 
 
 def projector(indices: tuple[int, ...]) -> Callable[[State], State]:
@@ -103,7 +104,8 @@ class UserInitiative:
 
 @dataclass(frozen=True, slots=True)
 class Rule:
-    """One constraint of L(i,j): where `when` holds, these verbal x non-verbal pairs and children are allowed."""
+    """One constraint of L(i,j): where `when` holds, these verbal x non-verbal pairs and children are
+    allowed."""
 
     when: Condition
     verbal: tuple[int, ...]
@@ -118,8 +120,8 @@ class AllowedActions:
 
     `pairs` lists them in a fixed order (what a table learner iterates); `mask` is the same set as a read-only
     boolean grid over all of the subtask's verbal slots x non-verbal slots (what a network's joint output is
-    masked with), and `flat` holds each pair's position in that grid flattened row-major. The constraints are a
-    union of products of verbal and non-verbal actions, so the mask does not factor into a verbal mask and a
+    masked with), and `flat` holds each pair's position in that grid flattened row-major. The constraints are
+    a union of products of verbal and non-verbal actions, so the mask does not factor into a verbal mask and a
     non-verbal one. Objects are compared by identity: each is built once per (subtask, state) and cached.
     """
 
@@ -197,7 +199,8 @@ class Subtask:
         return (len(self.verbal) + len(self.children), len(self.nonverbal))
 
     def allowed(self, state: State) -> tuple[JointAction, ...]:
-        """The joint actions `(verbal_slot, nonverbal_slot)` that L(i,j) allows in `state`, in a fixed order."""
+        """The joint actions `(verbal_slot, nonverbal_slot)` that L(i,j) allows in `state`, in a fixed
+        order."""
         return self.allowed_actions(state).pairs
 
     def allowed_actions(self, state: State) -> AllowedActions:
@@ -236,7 +239,8 @@ class RewardEvent:
 
 @dataclass(frozen=True, slots=True)
 class RewardSpec:
-    """Section 3's reward: events (+10 for a correct answer), terminal (+10), repeated state (-10), imitation (+1).
+    """Section 3's reward: events (+10 for a correct answer), terminal (+10), repeated state (-10), imitation
+    (+1).
 
     With `from_environment`, the reward is the bound environment's own (Taxi's, say) and the rest is unused.
     """
@@ -293,9 +297,11 @@ class DomainStats:
     per_subtask: dict[str, tuple[int, int]]
     """Subtask label -> (reachable projected states, allowed state-action pairs in them)."""
     states: dict[str, frozenset[State]] = field(default_factory=dict, compare=False)
-    """Subtask name -> the projected states in which it is in control (one per group of equivalent confidences)."""
+    """Subtask name -> the projected states in which it is in control (one per group of equivalent
+    confidences)."""
     stacked: dict[str, frozenset[State]] = field(default_factory=dict, compare=False)
-    """Subtask name -> the projected states in which it is on the call stack, in control or running a child."""
+    """Subtask name -> the projected states in which it is on the call stack, in control or running a child.
+    """
 
     def as_json(self) -> dict[str, object]:
         return {
@@ -388,8 +394,8 @@ class Domain:
 
     @cached_property
     def confidence_midpoints(self) -> tuple[float, ...]:
-        """The midpoints between the confidence variable's values, past its first (`null`): a recognition score
-        is recorded as the value nearest to it (`hmarl.domain.dynamics.confidence_level`)."""
+        """The midpoints between the confidence variable's values, past its first (`null`): a recognition
+        score is recorded as the value nearest to it (`hmarl.domain.dynamics.confidence_level`)."""
         index = self.confidence_variable
         levels = [] if index is None else [float(v) for v in self.variables[index].values[1:]]
         return tuple((a + b) / 2 for a, b in pairwise(levels))

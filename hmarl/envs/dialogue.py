@@ -7,14 +7,14 @@ component by component, as the domain file sets it:
 
     the domain's events (the Quiz: +10 on entering a correct answer), its terminal reward (+10), -10 when
     s[t+1] = s[t] or s[t+1] = s[t-1] (the observed state), +1 when the robot's gesture imitates the user's:
-    the user's recognised gesture in reply to it (`imitation="reply"`), or the user's recognised gesture of the
-    exchange before (`imitation="previous"`); no gesture imitates nothing (`hmarl.sim.readings`).
+    the user's recognised gesture in reply to it (`imitation="reply"`), or the user's recognised gesture of
+    the exchange before (`imitation="previous"`); no gesture imitates nothing (`hmarl.sim.readings`).
 
 The environment is generic over the domain and the simulator, and flat: which subtask is in control, and which
 joint actions its constraints allow, is the executor's business (`hmarl.domain.hierarchy`). The observation is
-the domain's observed variables as value indices. A simulator needs `new_user`, `respond` and, for checkpoints,
-`state_dict`/`load_state_dict`; it may watch the robot's actions (`observe_action`, where the Quiz simulator
-draws a new question from its bank when one is started) and say what it is about (`question`).
+the domain's observed variables as value indices. A simulator needs `new_user`, `respond` and, for
+checkpoints, `state_dict`/`load_state_dict`; it may watch the robot's actions (`observe_action`, where the
+Quiz simulator draws a new question from its bank when one is started) and say what it is about (`question`).
 """
 
 from __future__ import annotations
@@ -79,8 +79,8 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
         simulator: the user simulator; its `domain` is the environment's.
         users: `fixed` keeps one user so that a learner can adapt to it, as in the paper; `per_episode` meets
             a new user every episode.
-        imitation: what earns the +1 for imitating, `reply` or `previous` (`hmarl.sim.readings`).
-        user_seed: with `fixed`, the seed (or seed sequence: a run's `user` stream, `hmarl.seeding`) that draws
+        imitation: what earns the +1 for imitating, `reply` or `previous` (`hmarl.sim.readings`). user_seed:
+        with `fixed`, the seed (or seed sequence: a run's `user` stream, `hmarl.seeding`) that draws
             the user, apart from the dialogues' randomness (so that a
             policy trained with one user can be evaluated on other dialogues with the same user). Without it,
             the user is drawn on the first reset and again on every seeded reset.
@@ -163,7 +163,8 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
         return np.array(seen, dtype=np.int64), {"user": self.user.name}
 
     def _user_stream(self) -> np.random.Generator:
-        """Where a `per_episode` user comes from: the user seed's own stream, or without one the dialogues'."""
+        """Where a `per_episode` user comes from: the user seed's own stream, or without one the
+        dialogues'."""
         if self.user_seed is None:
             return self.np_random
         if self._users_rng is None:
@@ -185,8 +186,8 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def state_dict(self) -> dict[str, Any]:
         """What the environment needs to go on between episodes exactly as it would have: its generator, the
-        simulator's numbers drawn ahead, the user and where the next `per_episode` user comes from (a dialogue in
-        progress is not saved)."""
+        simulator's numbers drawn ahead, the user and where the next `per_episode` user comes from (a dialogue
+        in progress is not saved)."""
         return {
             "np_random": generator_state(self.np_random),
             "simulator": self.simulator.state_dict(),

@@ -1,10 +1,11 @@
-"""A domain's hierarchy flattened for agents that do not walk it: what the TorchRL and PettingZoo environments share.
+"""A domain's hierarchy flattened for agents that do not walk it: what the TorchRL and PettingZoo environments
+share.
 
 In each state, the primitive joint actions a = verbal * G + gesture that the hierarchy allows now: those the
 subtask in control may take, and those that a child it may call could take first (recursively;
-`hmarl.domain.hierarchy.executable`), under a baseline's gesture restriction as the executor applies it. Taking
-one of the latter enters that child, as the executor would; after each step the model transitions F and the
-terminations move control through the executor's own stepper (`hmarl.domain.hierarchy.settle`).
+`hmarl.domain.hierarchy.executable`), under a baseline's gesture restriction as the executor applies it.
+Taking one of the latter enters that child, as the executor would; after each step the model transitions F and
+the terminations move control through the executor's own stepper (`hmarl.domain.hierarchy.settle`).
 """
 
 from __future__ import annotations
@@ -24,8 +25,8 @@ class FlatHierarchy:
 
     Args:
         env: the primitive environment (`QuizEnv`, `BoundEnv`, ...); its `domain` gives the hierarchy.
-        max_steps: cap on an episode's primitive steps (a truncation), as `Executor`'s.
-        restriction: a baseline's gesture restriction (`hmarl.domain.baselines`), applied to every subtask's allowed
+        max_steps: cap on an episode's primitive steps (a truncation), as `Executor`'s. restriction: a
+        baseline's gesture restriction (`hmarl.domain.baselines`), applied to every subtask's allowed
             joint actions as the executor applies it.
     """
 

@@ -1,8 +1,9 @@
 """A domain's hierarchy as a PettingZoo AEC environment: the paper's two learners as two agents taking turns.
 
 The paper's two learners per subtask ("one agent optimizes verbal behaviour, while another (simultaneously)
-optimizes non-verbal behaviour") share one reward. Their pair constraint is a union of products, so it does not
-split into one mask per agent acting at once; it does fit PettingZoo's turn-based form, within each exchange:
+optimizes non-verbal behaviour") share one reward. Their pair constraint is a union of products, so it does
+not split into one mask per agent acting at once; it does fit PettingZoo's turn-based form, within each
+exchange:
 
 1. `verbal` acts, under the verbal acts allowed now (those of some allowed joint action);
 2. `nonverbal` acts, under the gestures allowed with the verbal act just chosen, which its observation holds;
@@ -10,7 +11,8 @@ split into one mask per agent acting at once; it does fit PettingZoo's turn-base
 
 It is flat over the hierarchy as the TorchRL environment is, through the same walker
 (`hmarl.envs.flat.FlatHierarchy`: a child subtask is entered when a joint action of its is chosen, and the
-terminations settle after each step), for any dialogue domain, under a baseline's gesture restriction if given.
+terminations settle after each step), for any dialogue domain, under a baseline's gesture restriction if
+given.
 
 Each agent observes a dict: `observation`, int64 [observed variables + 2] (the domain's observed variables as
 value indices, the subtask in control, the verbal act chosen in this exchange or V while none is) and
@@ -32,7 +34,8 @@ try:
     from pettingzoo import AECEnv
 except ImportError as error:  # pragma: no cover - the extra is installed wherever the tests run
     raise ImportError(
-        f"hmarl.envs.pettingzoo needs PettingZoo: pip install 'hmarl[pettingzoo]', in a clone pip install -e '.[pettingzoo]' ({error})"
+        f"hmarl.envs.pettingzoo needs PettingZoo: pip install 'hmarl[pettingzoo]', in a clone pip install -e "
+        f"'.[pettingzoo]' ({error})"
     ) from None
 
 from hmarl.envs.flat import FlatHierarchy
@@ -151,8 +154,8 @@ class HierarchyAEC(AECEnv):  # type: ignore[misc]  # pettingzoo has no type hint
 def make_pettingzoo_env(
     env: PrimitiveEnv, *, max_steps: int = 200, restriction: Restriction | None = None
 ) -> AECEnv:
-    """`HierarchyAEC(env)` in PettingZoo's order-enforcing wrapper (as PettingZoo's own environments come), which
-    refuses a step before `reset` and other misuse with a clear error."""
+    """`HierarchyAEC(env)` in PettingZoo's order-enforcing wrapper (as PettingZoo's own environments come),
+    which refuses a step before `reset` and other misuse with a clear error."""
     from pettingzoo.utils.wrappers import OrderEnforcingWrapper
 
     return OrderEnforcingWrapper(HierarchyAEC(env, max_steps=max_steps, restriction=restriction))

@@ -1,8 +1,9 @@
-"""`QuizEnv`: the Quiz dialogue of the paper as a gymnasium environment (`SimulatedEnv` with the Quiz's files).
+"""`QuizEnv`: the Quiz dialogue of the paper as a gymnasium environment (`SimulatedEnv` with the Quiz's
+files).
 
 The domain (`configs/domains/quiz.yaml`) and its user simulator (`configs/sim/quiz_users.yaml`, whose `quiz:`
-extension makes it a `QuizUserSimulator`) are read from their files, each once; everything the environment does
-is `hmarl.envs.dialogue.DialogueEnv`'s.
+extension makes it a `QuizUserSimulator`) are read from their files, each once; everything the environment
+does is `hmarl.envs.dialogue.DialogueEnv`'s.
 """
 
 from __future__ import annotations
@@ -21,9 +22,9 @@ __all__ = ["QuizEnv", "RewardComponents"]
 
 
 class QuizEnv(SimulatedEnv):
-    """The Quiz domain with its user simulator: `SimulatedEnv`, whose options it takes, from the files `domain`
-    and `sim` (by default the shipped Quiz domain and Quiz users), with `sim_settings` laid over the simulator
-    file's keys (`hmarl.sim.config.load_sim_config`)."""
+    """The Quiz domain with its user simulator: `SimulatedEnv`, whose options it takes, from the files
+    `domain` and `sim` (by default the shipped Quiz domain and Quiz users), with `sim_settings` laid over the
+    simulator file's keys (`hmarl.sim.config.load_sim_config`)."""
 
     def __init__(
         self,

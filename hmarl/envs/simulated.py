@@ -1,8 +1,10 @@
-"""`SimulatedEnv`: any dialogue domain with the user simulator of its simulator file, as a gymnasium environment.
+"""`SimulatedEnv`: any dialogue domain with the user simulator of its simulator file, as a gymnasium
+environment.
 
 It takes the domain and the simulator file as read (`hmarl.domain.loader.load_domain`,
 `hmarl.sim.config.load_sim_config`); the file's `quiz:` extension, where it has one, makes the simulator the
-Quiz's (`hmarl.sim.make.make_simulator`). Everything the environment does is `hmarl.envs.dialogue.DialogueEnv`'s.
+Quiz's (`hmarl.sim.make.make_simulator`). Everything the environment does is
+`hmarl.envs.dialogue.DialogueEnv`'s.
 """
 
 from __future__ import annotations
@@ -26,9 +28,11 @@ class SimulatedEnv(DialogueEnv):
             a new user every episode.
         reading: the simulator's and the reward's open choices (`hmarl.sim.readings`; default: the default
             reading).
-        user_seed: the seed of the stream that draws the user (`fixed`) or each episode's user (`per_episode`),
+        user_seed: the seed of the stream that draws the user (`fixed`) or each episode's user
+        (`per_episode`),
             apart from the dialogues' randomness, so two learners of one seed meet the same users in the same
-            order however differently their dialogues go. Without it the user comes from the dialogues' stream.
+            order however differently their dialogues go. Without it the user comes from the dialogues'
+            stream.
     """
 
     def __init__(

@@ -1,13 +1,13 @@
 """A domain's hierarchy as a flat TorchRL environment, with the joint action mask, for flat TorchRL agents.
 
-The agent chooses one primitive joint action a = verbal * G + gesture (80 x 20 = 1600 for the Quiz) per step, as
-one `Categorical`: the joint mask does not factor into a verbal and a gesture mask, and TorchRL's
+The agent chooses one primitive joint action a = verbal * G + gesture (80 x 20 = 1600 for the Quiz) per step,
+as one `Categorical`: the joint mask does not factor into a verbal and a gesture mask, and TorchRL's
 `MultiCategorical` would mask each part on its own. What is allowed, and how a step moves control through the
 hierarchy, is `hmarl.envs.flat.FlatHierarchy`'s (the PettingZoo environment's too).
 
-Observation keys: `observation` (the domain's observed variables as value indices), `subtask` (the index of the
-subtask in control) and `action_mask` (bool [V * G]). `make_torchrl_env` wraps it in TorchRL's `ActionMask`, so
-that `rand_action` and rollouts respect the mask; `check_env_specs` passes on it.
+Observation keys: `observation` (the domain's observed variables as value indices), `subtask` (the index of
+the subtask in control) and `action_mask` (bool [V * G]). `make_torchrl_env` wraps it in TorchRL's
+`ActionMask`, so that `rand_action` and rollouts respect the mask; `check_env_specs` passes on it.
 """
 
 from __future__ import annotations
@@ -35,7 +35,8 @@ class HierarchyEnv(EnvBase):  # type: ignore[misc]  # torchrl has no type hints
         env: the primitive environment (`QuizEnv`, `BoundEnv`, ...); its `domain` gives the hierarchy.
         max_steps: cap on an episode's primitive steps (a truncation), as `Executor`'s: a TorchRL collector
             walks the hierarchy through this environment instead of through an executor.
-        restriction: a baseline's gesture restriction (`hmarl.domain.baselines`), applied to every subtask's allowed
+        restriction: a baseline's gesture restriction (`hmarl.domain.baselines`), applied to every subtask's
+        allowed
             joint actions as the executor applies it.
     """
 

@@ -17,9 +17,9 @@ from hmarl.domain.spec import AllowedActions, JointAction, Subtask
 
 
 class SubtaskTransition(NamedTuple):
-    """One SMDP experience of a subtask: from `state`, `action` ran `tau` primitive steps and earned
-    `reward` = sum_k gamma^k r[t+k+1]; then came `next_state`, where `next_allowed` is allowed. With `terminal`
-    the subtask's episode ended there (no bootstrap); otherwise the target bootstraps from `next_state` over
+    """One SMDP experience of a subtask: from `state`, `action` ran `tau` primitive steps and earned `reward`
+    = sum_k gamma^k r[t+k+1]; then came `next_state`, where `next_allowed` is allowed. With `terminal` the
+    subtask's episode ended there (no bootstrap); otherwise the target bootstraps from `next_state` over
     `next_allowed`, which then is never empty."""
 
     state: State
@@ -32,8 +32,8 @@ class SubtaskTransition(NamedTuple):
 
 
 class UpdateStats(NamedTuple):
-    """What one learning step measured, for logging: the mean absolute TD error and mean Q(s, a) of the samples
-    it learnt from, and the loss that was minimised (None for a table, which minimises none)."""
+    """What one learning step measured, for logging: the mean absolute TD error and mean Q(s, a) of the
+    samples it learnt from, and the loss that was minimised (None for a table, which minimises none)."""
 
     td_error: float
     q: float
@@ -75,7 +75,8 @@ class Learner(Policy, Learns, Protocol):
     """What training, evaluation and checkpoints ask of a learner."""
 
     gamma: float
-    """The discount of its SMDP targets, gamma**tau; a rollout accumulates the subtasks' returns with the same."""
+    """The discount of its SMDP targets, gamma**tau; a rollout accumulates the subtasks' returns with the
+    same."""
 
     kind: str
     """The `agent.kind` of the experiment file that builds this learner."""
@@ -114,8 +115,8 @@ def learn_from(
     learner: Learns, transitions: Sequence[tuple[Subtask, SubtaskTransition]]
 ) -> list[tuple[str, UpdateStats]]:
     """Learn from the SMDP transitions one primitive step completed, in order, then end the step: the one way
-    every loop that learns (training, `play --learn`, the benchmarks, the scripts) consumes a rollout. What each
-    update measured, by subtask name; the rollout itself is never written to."""
+    every loop that learns (training, `play --learn`, the benchmarks, the scripts) consumes a rollout. What
+    each update measured, by subtask name; the rollout itself is never written to."""
     measured = []
     for subtask, transition in transitions:
         stats = learner.learn(subtask, transition)

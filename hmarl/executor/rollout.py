@@ -1,14 +1,15 @@
-"""The hierarchy executor: HSMQ-learning's control loop (section 2; Dietterich 2000), for any learner, as a rollout.
+"""The hierarchy executor: HSMQ-learning's control loop (section 2; Dietterich 2000), for any learner, as a
+rollout.
 
 A call stack of subtasks runs over a primitive environment. The subtask on top chooses a joint action among
-those its constraints allow in its own state (under a baseline's gesture restriction, if any); a child subtask is
-pushed, a primitive joint action is executed. What the hierarchy does after each step (model transitions F,
-terminations, which actions in progress completed and how each bootstraps, the step cap's truncation) is the pure
-stepper of `hmarl.domain.hierarchy` (`descend`, `accumulate`, `advance`).
+those its constraints allow in its own state (under a baseline's gesture restriction, if any); a child subtask
+is pushed, a primitive joint action is executed. What the hierarchy does after each step (model transitions F,
+terminations, which actions in progress completed and how each bootstraps, the step cap's truncation) is the
+pure stepper of `hmarl.domain.hierarchy` (`descend`, `accumulate`, `advance`).
 
 `Executor.rollout` yields each primitive step (`Step`) with the SMDP transitions it completed, and nothing is
-written back into it; a learner learns from them before the next choice is made, through the one function every
-learning loop calls (`hmarl.executor.contract.learn_from`):
+written back into it; a learner learns from them before the next choice is made, through the one function
+every learning loop calls (`hmarl.executor.contract.learn_from`):
 
     episode = executor.rollout(rng, seed=seed)
     for step in episode:
@@ -43,11 +44,11 @@ class Step(NamedTuple):
     """One primitive step as an observer sees it, after the environment has answered.
 
     A named tuple (made at every primitive step, it costs a third of a frozen dataclass). `stack` is the call
-    stack and `state` the full state when the action was chosen (the stack's top is
-    `subtask`; the state after the step is the environment's), `action` the joint action as
-    the subtask's (verbal slot, non-verbal slot), `verbal`/`nonverbal` the same as the domain's action indices;
-    `info` is what the environment's `step` returned, and `change` what the hierarchy did after the step (its
-    `stack` is the stack the next choice is made on; empty when the episode has ended).
+    stack and `state` the full state when the action was chosen (the stack's top is `subtask`; the state after
+    the step is the environment's), `action` the joint action as the subtask's (verbal slot, non-verbal slot),
+    `verbal`/`nonverbal` the same as the domain's action indices; `info` is what the environment's `step`
+    returned, and `change` what the hierarchy did after the step (its `stack` is the stack the next choice is
+    made on; empty when the episode has ended).
     """
 
     number: int
@@ -92,7 +93,8 @@ class EpisodeStats:
     truncated: bool
     components: dict[str, float] = field(default_factory=dict)
     counts: dict[str, int] = field(default_factory=dict)
-    """By reward component, the steps on which it was paid (correct answers, imitations, repeated states...)."""
+    """By reward component, the steps on which it was paid (correct answers, imitations, repeated states...).
+    """
     measured: tuple[tuple[str, UpdateStats], ...] = field(default=(), compare=False, repr=False)
     """Each update's statistics with its subtask's name, in order."""
 
@@ -170,8 +172,8 @@ class Executor:
         return projected, allowed
 
     def _calling(self, parent: Subtask, child: int) -> AllowedActions:
-        """The one joint action of `parent` that calls `child`: what it bootstraps on when the child is what it
-        does next (a transition pushed it, or it is still running at a truncation)."""
+        """The one joint action of `parent` that calls `child`: what it bootstraps on when the child is what
+        it does next (a transition pushed it, or it is still running at a truncation)."""
         key = (parent.index, child)
         calling = self._calls.get(key)
         if calling is None:
@@ -312,9 +314,11 @@ class Rollout:
             )
             truncated = moved.cut
             completed = [(c.frame.subtask, transition(c, full)) for c in moved.completed]
-            # By position, in Step's order: at every primitive step, keywords cost a tenth of the rollout's time.
+            # By position, in Step's order: at every primitive step, keywords cost a tenth of the rollout's
+            # time.
             yield Step(
-                steps, subtask, stack, before, action, verbal, nonverbal, reward, info, moved.change, terminated,
+                steps, subtask, stack, before, action, verbal, nonverbal, reward, info, moved.change,
+                terminated,
                 truncated, completed,
             )  # fmt: skip
             if truncated:

@@ -134,7 +134,8 @@ def render(turns: Sequence[Turn]) -> Iterator[str]:
             heard += f" [seen as <{turn.recognised_gesture}>]"
         yield f"{number:3d} {turn.subtask}"
         yield f"    robot: {turn.robot_says}  <{turn.gesture}>"
-        yield f"    user:  {turn.user_says}  <{turn.user_gesture}>{heard} (confidence {turn.act_confidence:.2f})"
+        confidence = f"(confidence {turn.act_confidence:.2f})"
+        yield f"    user:  {turn.user_says}  <{turn.user_gesture}>{heard} {confidence}"
         parts = turn.reward
         named = ", ".join(f"{_LABELS.get(n, n)} {v:+g}" for n, v in zip(parts._fields, parts, strict=True))
         yield (

@@ -1,18 +1,19 @@
 """Ray as the engine: an experiment's jobs as Ray tasks, on a laptop or a cluster.
 
-Each job (one configuration, a group of its seeds, their run directories) is one Ray task of one CPU, trained by
-`hmarl.runs.training.train_runs` as they stand: a first attempt starts its runs, and an attempt that Ray retries after a worker
-or a node was lost continues each run from its last checkpoint with the exact resume, so the runs end byte for
-byte as they would have uninterrupted.
+Each job (one configuration, a group of its seeds, their run directories) is one Ray task of one CPU, trained
+by `hmarl.runs.training.train_runs` as they stand: a first attempt starts its runs, and an attempt that Ray
+retries after a worker or a node was lost continues each run from its last checkpoint with the exact resume,
+so the runs end byte for byte as they would have uninterrupted.
 
 Storage (docs/cluster.md):
 - `shared`: every node sees the driver's output directory at the same path (NFS, a cluster's shared home, or
   one machine); tasks write their runs there directly.
-- `driver`: nodes share no disk. A task trains in a scratch directory of its node and, after each checkpoint and
-  at its end, sends the files that changed to the hub, an actor pinned to the driver's node, which writes them
-  under the driver's output directory (each file to a temporary name, then renamed). A retried attempt, on
-  whichever node, first fetches its runs' files from the hub, so checkpoints live where every node can read them.
-  The runs' files name their configuration's paths relative to where they belong on the driver, as any run's.
+- `driver`: nodes share no disk. A task trains in a scratch directory of its node and, after each checkpoint
+  and at its end, sends the files that changed to the hub, an actor pinned to the driver's node, which writes
+  them under the driver's output directory (each file to a temporary name, then renamed). A retried attempt,
+  on whichever node, first fetches its runs' files from the hub, so checkpoints live where every node can read
+  them. The runs' files name their configuration's paths relative to where they belong on the driver, as any
+  run's.
 - `auto` (the default): `shared` if the task sees a token the driver wrote into the output directory, else
   `driver`.
 
@@ -46,7 +47,8 @@ INSTALL = "pip install 'hmarl[ray]' (in a clone: pip install -e '.[ray]')"
 _TOKEN = ".hmarl-ray-token"
 _REPORT_SECONDS = 1.0
 _LOCK_WAIT = 120.0
-"""How long a retried attempt waits for its lost predecessor's process to let go of a run (on a shared disk)."""
+"""How long a retried attempt waits for its lost predecessor's process to let go of a run (on a shared disk).
+"""
 
 
 @dataclass(frozen=True)
@@ -71,8 +73,8 @@ def import_ray() -> Any:
 
 
 def run(jobs: Sequence[Job], engine: RayEngine, progress: Any, out: Path) -> list[list[bool]]:
-    """Run the jobs as Ray tasks; per job, whether each of its
-    runs was stopped (Ctrl-C) before its end. Raises as the process pool does: `Stopped`, or the task's error."""
+    """Run the jobs as Ray tasks; per job, whether each of its runs was stopped (Ctrl-C) before its end.
+    Raises as the process pool does: `Stopped`, or the task's error."""
     ray = import_ray()
     if engine.storage not in STORAGES:
         raise ConfigError(
@@ -84,9 +86,12 @@ def run(jobs: Sequence[Job], engine: RayEngine, progress: Any, out: Path) -> lis
             os.environ.setdefault("RAY_worker_niceness", "0")
         try:
             ray.init(
-                address=engine.address, include_dashboard=False, log_to_driver=False,
-                logging_level="warning", configure_logging=False,
-            )  # fmt: skip
+                address=engine.address,
+                include_dashboard=False,
+                log_to_driver=False,
+                logging_level="warning",
+                configure_logging=False,
+            )
         except (ConnectionError, ValueError, RuntimeError) as error:
             raise ConfigError(
                 "command line", "--ray", f"cannot reach Ray at {engine.address!r} ({error})"
@@ -121,7 +126,8 @@ def _run(
     shown = 0
     try:
         while waiting or running:
-            # no more tasks in flight than the cluster has CPUs: Ray lends a task's CPU to the next one while it
+            # no more tasks in flight than the cluster has CPUs: Ray lends a task's CPU to the next one while
+            # it
             # waits in ray.get, and would run more tasks on a node than it has CPUs
             while waiting and len(running) < _cpus(ray):
                 number = waiting.pop()
@@ -149,7 +155,8 @@ def _cpus(ray: Any) -> int:
 
 
 def _show(ray: Any, hub: Any, progress: Any, shown: int) -> int:
-    """Advance the display to the hub's count (which a retried attempt may set back: shown again once passed)."""
+    """Advance the display to the hub's count (which a retried attempt may set back: shown again once
+    passed)."""
     total = int(ray.get(hub.total.remote()))
     if progress is not None and total > shown:
         progress(total - shown)
@@ -171,7 +178,8 @@ class _Hub:
         self.stop = False
 
     def begin(self, job: int, done: int) -> bool:
-        """An attempt at `job` starts with its runs at `done` episodes (a retry: back to their checkpoints)."""
+        """An attempt at `job` starts with its runs at `done` episodes (a retry: back to their
+        checkpoints)."""
         self.sum += done - self.counted[job]
         self.counted[job] = done
         return self.stop
@@ -199,8 +207,9 @@ class _Hub:
         }
 
     def store(self, run: str, changed: dict[str, bytes], present: list[str]) -> None:
-        """Write a task's changed files of `run` (every file to a temporary name, then renamed; the rows before
-        the checkpoint that covers them), then remove the files the task no longer has (pruned checkpoints)."""
+        """Write a task's changed files of `run` (every file to a temporary name, then renamed; the rows
+        before the checkpoint that covers them), then remove the files the task no longer has (pruned
+        checkpoints)."""
         from hmarl.files import write_atomic
 
         root = self.out / run
@@ -257,7 +266,8 @@ class _Reporter:
 
 
 class _Mirror:
-    """A `driver`-storage task's runs: scratch copies on this node, sent back to the hub after each checkpoint."""
+    """A `driver`-storage task's runs: scratch copies on this node, sent back to the hub after each
+    checkpoint."""
 
     def __init__(self, ray: Any, hub: Any, out: Path, homes: Sequence[Path], scratch: Path) -> None:
         self.ray, self.hub = ray, hub
@@ -294,7 +304,8 @@ class _Mirror:
         self.seen[local] = now
 
     def close(self) -> None:
-        """Every file sent is written on the driver (the hub writes them in the order sent); the scratch gone."""
+        """Every file sent is written on the driver (the hub writes them in the order sent); the scratch
+        gone."""
         try:
             for sent in self.sent:
                 self.ray.get(sent)
@@ -316,9 +327,10 @@ def _task(job: Job, number: int, hub: Any, where: dict[str, Any]) -> list[bool]:
         storage = "shared" if sees else "driver"
     elif storage == "shared" and not sees:
         raise ConfigError(
-            "command line", "--ray-storage", f"shared, but node {socket.gethostname()} does not see "
-            f"{out}: give driver (or auto)",
-        )  # fmt: skip
+            "command line",
+            "--ray-storage",
+            f"shared, but node {socket.gethostname()} does not see {out}: give driver (or auto)",
+        )
     mirror = None
     if storage == "driver":
         root = Path(where["scratch"] or tempfile.gettempdir())

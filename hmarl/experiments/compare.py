@@ -1,9 +1,9 @@
 """`hmarl compare`: several experiments over the same seeds, their mean rewards and relative gains.
 
-It plans every experiment (labelled `{experiment}__{kind}`, so its runs are `DIR/{experiment}__{kind}__{seed}`)
-with seeds 0..N-1, runs the plan, and reports per experiment the mean reward over the last `window` episodes
-with its 95 % interval over seeds (`results.json`), in the order given. `compare_plan.json` holds what was asked,
-so that a killed comparison continues with `--resume DIR`.
+It plans every experiment (labelled `{experiment}__{kind}`, so its runs are
+`DIR/{experiment}__{kind}__{seed}`) with seeds 0..N-1, runs the plan, and reports per experiment the mean
+reward over the last `window` episodes with its 95 % interval over seeds (`results.json`), in the order given.
+`compare_plan.json` holds what was asked, so that a killed comparison continues with `--resume DIR`.
 """
 
 from __future__ import annotations

@@ -2,14 +2,14 @@
 
 A job (`hmarl.experiments.plan.Job`) is K seeds of one configuration, trained together through the one door
 (`hmarl.runs.training.train_runs`, each run as it stands: a new one started, a killed one resumed from its
-checkpoint, a finished one kept; in lock-step, a neural learner's updates batched), each seed exactly as it would
-alone. So a plan is resumed by running it again. The engine is this process (one worker), worker processes on this
-machine, or Ray (`hmarl.experiments.cluster`: the same jobs as tasks on a cluster, retried from their checkpoints
-when a node is lost). Ctrl-C stops every running job at the end of its episode, with a checkpoint (each run can
-then be resumed), starts no other, and raises `Stopped`.
+checkpoint, a finished one kept; in lock-step, a neural learner's updates batched), each seed exactly as it
+would alone. So a plan is resumed by running it again. The engine is this process (one worker), worker
+processes on this machine, or Ray (`hmarl.experiments.cluster`: the same jobs as tasks on a cluster, retried
+from their checkpoints when a node is lost). Ctrl-C stops every running job at the end of its episode, with a
+checkpoint (each run can then be resumed), starts no other, and raises `Stopped`.
 
-Each worker process is given what it shares with this one when it starts (the queue of jobs, the queue of their
-outcomes, the queue of progress, the stop event), and holds them only in its own loop (`_work`).
+Each worker process is given what it shares with this one when it starts (the queue of jobs, the queue of
+their outcomes, the queue of progress, the stop event), and holds them only in its own loop (`_work`).
 """
 
 from __future__ import annotations
@@ -86,8 +86,8 @@ def run(
 
 
 def _run_in_workers(jobs: list[Job], workers: int, progress: Advance | None, out: Path) -> list[list[bool]]:
-    """The jobs over worker processes, in the order queued; a job's error is raised here once every running job
-    has stopped at the end of its episode, with a checkpoint."""
+    """The jobs over worker processes, in the order queued; a job's error is raised here once every running
+    job has stopped at the end of its episode, with a checkpoint."""
     context = multiprocessing.get_context()
     waiting, outcomes, reports, stop = context.Queue(), context.Queue(), context.Queue(), context.Event()
     for number, job in enumerate(jobs):
@@ -139,9 +139,9 @@ def _run_in_workers(jobs: list[Job], workers: int, progress: Advance | None, out
 
 
 def _work(waiting: Any, outcomes: Any, reports: Any, stop: Any, parent: int) -> None:
-    """A worker process: Ctrl-C is the parent's to handle, and it dies with its parent (a SIGKILLed study leaves
-    no worker training on, holding its runs). It takes jobs until none is left; once the parent asks it to stop, a
-    running job ends at the end of its episode and a job not yet begun is reported stopped."""
+    """A worker process: Ctrl-C is the parent's to handle, and it dies with its parent (a SIGKILLed study
+    leaves no worker training on, holding its runs). It takes jobs until none is left; once the parent asks it
+    to stop, a running job ends at the end of its episode and a job not yet begun is reported stopped."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     _die_with(parent)
     advance = None if reports is None else reports.put

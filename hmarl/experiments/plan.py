@@ -1,8 +1,9 @@
 """What an experiment runs: learners, each a configuration under a label, trained with the same seeds.
 
-A `Plan` names every run directory one way, `ROOT/{label}__{seed}` (`hmarl.runs.directory.seed_run`), splits each
-learner's seeds into the jobs an engine runs (`hmarl.experiments.engine`), counts the episodes its runs have
-done, and reads what they wrote (`hmarl.runs.directory.read_episodes`). `compare`, `reproduce` and `study` each build one.
+A `Plan` names every run directory one way, `ROOT/{label}__{seed}` (`hmarl.runs.directory.seed_run`), splits
+each learner's seeds into the jobs an engine runs (`hmarl.experiments.engine`), counts the episodes its runs
+have done, and reads what they wrote (`hmarl.runs.directory.read_episodes`). `compare`, `reproduce` and
+`study` each build one.
 
 A view's plan file (`reproduce_plan.json`, `study_plan.json`, `compare_plan.json`) holds what it was asked to
 do, so that `--resume DIR` continues it as planned, through the one `hmarl.runs.plan_file.PlanFile`.

@@ -1,16 +1,10 @@
-"""What the reports share (results.md, study.md, a user study's report.md): a markdown table, an interval and a
-gain as the tables write them, and the reward's components as cells."""
+"""What the reports share (results.md, study.md, a user study's report.md): a markdown table, an interval and
+a gain as the tables write them, and the reward's components as cells."""
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
-
-
-def table(header: Sequence[str], rows: Iterable[Sequence[str]]) -> list[str]:
-    """A markdown table's lines: the header, its rule, a line per row."""
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    return lines + ["| " + " | ".join(row) + " |" for row in rows]
 
 
 def spread_text(ci95: float | None) -> str:

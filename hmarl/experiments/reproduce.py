@@ -1,18 +1,20 @@
-"""The paper's experiment (section 4, Figure 2): the joint learner against verbal-only and hand-coded gestures.
+"""The paper's experiment (section 4, Figure 2): the joint learner against verbal-only and hand-coded
+gestures.
 
-Each of the three learners of `configs/experiments/` is trained with K seeds (each seed its own simulated user)
-in parallel, each run into its own run directory with TensorBoard events and checkpoints: the tabular ones
-(quiz_joint_tabular, quiz_verbal_only, quiz_handcoded; Figure 2's settings), the neural ones (the factored
-joint network, verbal-only and hand-coded gestures on the same network: quiz_*_neural), or both. From their
-episodes.csv files:
+Each of the three learners of `configs/experiments/` is trained with K seeds (each seed its own simulated
+user) in parallel, each run into its own run directory with TensorBoard events and checkpoints: the tabular
+ones (quiz_joint_tabular, quiz_verbal_only, quiz_handcoded; Figure 2's settings), the neural ones (the
+factored joint network, verbal-only and hand-coded gestures on the same network: quiz_*_neural), or both. From
+their episodes.csv files:
 
-- `figure2.png`: the average reward per episode, smoothed, the mean over seeds with a shaded 95 % band, the three
-  learners in the manner of Figure 2 (joint: red crossed line; verbal-only: solid blue; hand-coded: dashed green);
-- `results.json` and `results.md`: per learner the mean reward over the last 1000 episodes with a 95 % interval
-  over seeds (Student's t), each reward component's mean and share, the rounds, correct answers, imitations and
-  repeated states per episode; the joint learner's relative gains over the two baselines with 95 % intervals from a
-  paired bootstrap over seeds (the seed fixes the user, so the learners meet the same users), beside the paper's
-  +27 % and +8 %.
+- `figure2.png`: the average reward per episode, smoothed, the mean over seeds with a shaded 95 % band, the
+  three learners in the manner of Figure 2 (joint: red crossed line; verbal-only: solid blue; hand-coded:
+  dashed green);
+- `results.json` and `results.md`: per learner the mean reward over the last 1000 episodes with a 95 %
+  interval over seeds (Student's t), each reward component's mean and share, the rounds, correct answers,
+  imitations and repeated states per episode; the joint learner's relative gains over the two baselines with
+  95 % intervals from a paired bootstrap over seeds (the seed fixes the user, so the learners meet the same
+  users), beside the paper's +27 % and +8 %.
 
 With both kinds of learner, results.json holds one such part per kind (`tabular`, `neural`) and the figure the
 six curves.
@@ -34,10 +36,11 @@ from hmarl.experiments import engine
 from hmarl.experiments.cluster import RayEngine
 from hmarl.experiments.engine import Advance
 from hmarl.experiments.plan import Plan
-from hmarl.experiments.report import component_cells, component_names, spread_text, table
+from hmarl.experiments.report import component_cells, component_names, spread_text
 from hmarl.experiments.summary import Curves, final_means, learner_summary
 from hmarl.figures import pyplot, save_figure
 from hmarl.files import write_json_atomic, write_text_atomic
+from hmarl.markdown import table
 from hmarl.paths import CONFIGS
 from hmarl.reader import Settings, setting
 from hmarl.runs.config import ExperimentConfig, load_experiment
@@ -58,7 +61,8 @@ FAMILIES = {
         "handcoded": "quiz_handcoded_neural.yaml",
     },
 }
-"""The three learners of Figure 2 by the names results.json gives them, and their experiment files, per kind."""
+"""The three learners of Figure 2 by the names results.json gives them, and their experiment files, per kind.
+"""
 LEARNERS = FAMILIES["tabular"]
 PAPER = {"gain_vs_verbal_only": 27.0, "gain_vs_handcoded": 8.0}
 """Section 4: "outperforms its counterparts ... by 27% and 8% in terms of average reward"."""
@@ -103,9 +107,12 @@ class ReproducePlan(Settings):
 PLAN = "reproduce_plan.json"
 """What the view was asked to do, so that `--resume` continues it as planned."""
 PLAN_FILE = PlanFile(
-    PLAN, "a reproduction", ReproducePlan, ("runs", "figure2.png", "results.json", "results.md"),
+    PLAN,
+    "a reproduction",
+    ReproducePlan,
+    ("runs", "figure2.png", "results.json", "results.md"),
     forced=True,
-)  # fmt: skip
+)
 
 
 def learners(plan: ReproducePlan) -> dict[str, dict[str, ExperimentConfig]]:
@@ -139,11 +146,11 @@ def reproduce(
     ray: RayEngine | None = None,
     checkpoint_every: int | None = None,
 ) -> Reproduction:
-    """Train the three learners of `learner`'s kind (or of both kinds) over `seeds` seeds for `episodes` episodes
-    each, K seeds of a learner per worker process (or per Ray task), and write the figure and tables. An `out`
-    that holds files is refused unless `resume` (continue the killed reproduction there as it was planned:
-    finished runs kept, the others from their checkpoints) or `force` (replace the reproduction there).
-    `checkpoint_every` replaces the experiment files' episodes between two checkpoints of a run."""
+    """Train the three learners of `learner`'s kind (or of both kinds) over `seeds` seeds for `episodes`
+    episodes each, K seeds of a learner per worker process (or per Ray task), and write the figure and tables.
+    An `out` that holds files is refused unless `resume` (continue the killed reproduction there as it was
+    planned: finished runs kept, the others from their checkpoints) or `force` (replace the reproduction
+    there). `checkpoint_every` replaces the experiment files' episodes between two checkpoints of a run."""
     started = time.perf_counter()
     if checkpoint_every is not None and checkpoint_every < 1:
         raise ConfigError("command line", "--checkpoint-every", f"must be at least 1, got {checkpoint_every}")
@@ -204,7 +211,8 @@ def _settings(config: ExperimentConfig) -> dict[str, Any]:
         neural = config.agent.neural
         clock = "transitions" if neural.update_clock == "transitions" else "primitive steps"
         return {
-            "text": f"per subtask a {neural.head} network, hidden {list(neural.hidden)}, {neural.optimizer} at lr = "
+            "text": f"per subtask a {neural.head} network, hidden {list(neural.hidden)}, {neural.optimizer} "
+            f"at lr = "
             f"{neural.lr:g}, batch {neural.batch_size}, an update every {neural.update_every} {clock}, "
             f"gamma = {neural.gamma}, epsilon = {neural.epsilon}",
             "gamma": neural.gamma,
@@ -276,7 +284,8 @@ def _figure(
     axes.grid(alpha=0.3)
     settings = "; ".join(f"{kind}: {part['settings']['text']}" for kind, part in parts.items())
     caption = (
-        f"Settings: {settings}. The band is the 95 % interval of the mean over {seeds} seeds, each seed its own "
+        f"Settings: {settings}. The band is the 95 % interval of the mean over {seeds} seeds, each seed its "
+        f"own "
         "simulated user."
     )
     figure.text(0.01, 0.01, caption, fontsize=7, wrap=True, va="bottom")
@@ -300,13 +309,15 @@ def _family_markdown(kind: str | None, part: dict[str, Any], window: int) -> lis
         [*header, "repeated states", "exchanges"],
         (
             [
-                name, f"{learner['mean_last_1000']:.2f}", spread_text(learner["ci95"]),
+                name,
+                f"{learner['mean_last_1000']:.2f}",
+                spread_text(learner["ci95"]),
                 *(f"{learner['per_episode'][key]:.2f}" for key in _PER_EPISODE),
                 f"{learner['per_episode']['length']:.1f}",
             ]
             for name, learner in part["learners"].items()
         ),
-    )  # fmt: skip
+    )
     gains = []
     for baseline in ("verbal_only", "handcoded"):
         gain = part[f"gain_vs_{baseline}"]

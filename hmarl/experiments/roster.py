@@ -1,6 +1,6 @@
 """The study's learners by name (`hmarl study`, docs/study.md): the experiment file each is run from and the
-settings over it, the myopic imitation oracle and the population-fixed baseline, which joint learner is measured
-against which baselines, and the ratio the paper's two gains imply."""
+settings over it, the myopic imitation oracle and the population-fixed baseline, which joint learner is
+measured against which baselines, and the ratio the paper's two gains imply."""
 
 from __future__ import annotations
 
@@ -19,16 +19,16 @@ LEARNERS: dict[str, tuple[str, dict[str, Any]]] = {
     "neural_handcoded": ("handcoded_neural.yaml", {}),
 }
 """The study's learners by name: an experiment file `{domain}_{file}` of the study's experiment directory (the
-shipped `configs/experiments/` by default, where the Quiz has all seven: `quiz_joint_tabular.yaml`, ...; `hmarl
-init` writes four), and settings over it."""
+shipped `configs/experiments/` by default, where the Quiz has all seven: `quiz_joint_tabular.yaml`, ...;
+`hmarl init` writes four), and settings over it."""
 ORACLE = ("oracle", "handcoded.yaml", {"agent.nonverbal": "oracle"})
-"""The reading's myopic imitation oracle, run with every reading: the tabular verbal learner with the gesture the
-user is likeliest to imitate at each exchange. It bounds imitation, not reward."""
+"""The reading's myopic imitation oracle, run with every reading: the tabular verbal learner with the gesture
+the user is likeliest to imitate at each exchange. It bounds imitation, not reward."""
 OLD_NAMES = {"ceiling": "oracle"}
 """Learners' keys as studies' files once had them, and their names now (`hmarl.experiments.study_results`)."""
 POPULATION = "tabular_population"
-"""The fair fixed baseline: the table's verbal learner with, for each verbal act, the one gesture most likely to
-be imitated over the simulator's population (`agent.nonverbal: population`); it knows the users' shared
+"""The fair fixed baseline: the table's verbal learner with, for each verbal act, the one gesture most likely
+to be imitated over the simulator's population (`agent.nonverbal: population`); it knows the users' shared
 convention and nothing of the user in front of it."""
 JOINT = {"tabular_joint": "tabular", "tabular_factored": "tabular", "neural_joint": "neural"}
 """The joint learners, and the kind whose baselines each is measured against."""

@@ -1,28 +1,29 @@
 """`hmarl study`: the paper's claim under every reading, with every learner (docs/study.md).
 
-Every named reading of `hmarl.sim.readings.READINGS` is run with every learner of `LEARNERS`, K seeds each, the same
-seeds (so the same users) across learners and readings. Each run is an ordinary run directory,
-`DIR/runs/{reading}__{learner}__{seed}`, and a study killed at any point continues with `--resume DIR`: finished
-runs are kept, the others continue from their last checkpoint (`hmarl.runs.training.train_runs`), and the
-result equals the uninterrupted study's. From the runs' episodes.csv files it writes:
+Every named reading of `hmarl.sim.readings.READINGS` is run with every learner of `LEARNERS`, K seeds each,
+the same seeds (so the same users) across learners and readings. Each run is an ordinary run directory,
+`DIR/runs/{reading}__{learner}__{seed}`, and a study killed at any point continues with `--resume DIR`:
+finished runs are kept, the others continue from their last checkpoint (`hmarl.runs.training.train_runs`), and
+the result equals the uninterrupted study's. From the runs' episodes.csv files it writes:
 
 - `study.json` and `study.md`: per reading and learner the mean reward over the last 1000 episodes with a 95 %
   interval over seeds, the imitation rate (imitations per exchange) and the reward's components; per reading
   each joint learner's relative gain over verbal-only and over hand-coded gestures of its own kind, with 95 %
-  paired-bootstrap intervals, the ratio hand-coded / verbal-only (beside the 1.27 / 1.08 = 1.18 that the paper's
-  two numbers imply, a consistency check, never a target, with its interval), and the reading's myopic imitation
-  oracle (key `oracle`): the learnt verbal policy with, at each exchange, the gesture the user is likeliest to
-  imitate (`agent.nonverbal: oracle`, tabular). It bounds imitation, not reward;
+  paired-bootstrap intervals, the ratio hand-coded / verbal-only (beside the 1.27 / 1.08 = 1.18 that the
+  paper's two numbers imply, a consistency check, never a target, with its interval), and the reading's myopic
+  imitation oracle (key `oracle`): the learnt verbal policy with, at each exchange, the gesture the user is
+  likeliest to imitate (`agent.nonverbal: oracle`, tabular). It bounds imitation, not reward;
 - `study.png`: per reading, each joint learner's gain over hand-coded with its interval, the oracle's, and the
   paper's +8 % as a line.
 
-The learners are `hmarl.experiments.roster`'s; the comparisons and the merge `study_results`; the report and the
-figures `study_report`.
+The learners are `hmarl.experiments.roster`'s; the comparisons and the merge `study_results`; the report and
+the figures `study_report`.
 
 With `vary` (`--vary KEY=[V1, V2, ...]`, repeatable) every reading is run at each value of each setting, one
 setting varied at a time (`points`): the users' conformity to the hand-coded file, an epsilon, any key an
-experiment file or its simulator file (`env.sim_settings`) has. study.md then says, per reading and setting, each
-gain over hand-coded at each value and where its mean crosses zero, and `sweep.png` draws it with its 95 % band.
+experiment file or its simulator file (`env.sim_settings`) has. study.md then says, per reading and setting,
+each gain over hand-coded at each value and where its mean crosses zero, and `sweep.png` draws it with its 95
+% band.
 """
 
 from __future__ import annotations
@@ -78,9 +79,9 @@ class StudyPlan(Settings):
     grid: bool | None = None
     """With `vary`: every combination of the values instead (a factorial)."""
     oracle: bool | None = None
-    """False: the myopic imitation oracle is left out (`--no-oracle`: where it is not asked for, as in a study of
-    the learning budget, whose oracle would cost a learner's runs); None (or absent, as in the plan files of
-    studies made before the option): it runs beside the learners."""
+    """False: the myopic imitation oracle is left out (`--no-oracle`: where it is not asked for, as in a study
+    of the learning budget, whose oracle would cost a learner's runs); None (or absent, as in the plan files
+    of studies made before the option): it runs beside the learners."""
 
     def check(self) -> None:
         for kind, names, known in (
@@ -126,7 +127,8 @@ class Point:
 
 
 def variations(vary: Sequence[str]) -> list[tuple[str, list[Any]]]:
-    """Each `KEY=[V1, V2, ...]` of `StudyPlan.vary` as the key and its values (a ValueError says what is wrong)."""
+    """Each `KEY=[V1, V2, ...]` of `StudyPlan.vary` as the key and its values (a ValueError says what is
+    wrong)."""
     found: list[tuple[str, list[Any]]] = []
     for text in vary:
         try:
@@ -187,8 +189,9 @@ PLAN_FILE = PlanFile(
 
 
 class StudyClock:
-    """A study's wall time over every invocation of it: what the earlier ones recorded in `CLOCK` (a killed one up
-    to its last beat, a few seconds before it died), plus this one's. Beats come with the runs' episodes."""
+    """A study's wall time over every invocation of it: what the earlier ones recorded in `CLOCK` (a killed
+    one up to its last beat, a few seconds before it died), plus this one's. Beats come with the runs'
+    episodes."""
 
     def __init__(self, out: Path, *, resume: bool, every: float = 5.0) -> None:
         self.path, self.every = out / CLOCK, every
@@ -208,12 +211,15 @@ class StudyClock:
 
 
 def cannot_run(point: Point, learner: str) -> str | None:
-    """Why a learner has no runs at a point (None: it has): the population-fixed gestures are computed for the +1
-    of the user's reply, not for a copy of the previous gesture, which depends on the dialogue."""
+    """Why a learner has no runs at a point (None: it has): the population-fixed gestures are computed for the
+    +1 of the user's reply, not for a copy of the previous gesture, which depends on the dialogue."""
     settings = LEARNERS.get(learner, ("", {}))[1]
     imitation = point.settings().get("env.reading.imitation", READINGS[point.reading].reading.imitation)
     if settings.get("agent.nonverbal") == "population" and imitation != "reply":
-        return "population-fixed gestures are computed for the +1 of the user's reply, not of a copy of the previous gesture"
+        return (
+            "population-fixed gestures are computed for the +1 of the user's reply, not of a copy of the "
+            "previous gesture"
+        )
     return None
 
 
@@ -224,17 +230,19 @@ def experiment_file(learner: str, *, domain: str = "quiz", experiments: str | No
 
 
 def skipped(domain: str = "quiz", experiments: str | None = None) -> dict[str, dict[str, str]]:
-    """The readings and learners a study of `domain` cannot run, each with why: a reading that rests on a Quiz-only
-    file (the gesture-aware Quiz), a learner without its experiment file."""
+    """The readings and learners a study of `domain` cannot run, each with why: a reading that rests on a
+    Quiz-only file (the gesture-aware Quiz), a learner without its experiment file."""
     readings = {
-        name: f"rests on {reading.described()['env.domain']}, the Quiz with the user's last gesture in its state "
+        name: f"rests on {reading.described()['env.domain']}, the Quiz with the user's last gesture in its "
+        f"state "
         f"(seen_gesture); {domain!r} has no such variant"
         for name, reading in READINGS.items()
         if reading.domain is not None and domain != "quiz"
     }
     shown = "configs/experiments" if experiments is None else experiments
     learners = {
-        name: f"no experiment file {shown}/{experiment_file(name, domain=domain, experiments=experiments).name}"
+        name: f"no experiment file "
+        f"{shown}/{experiment_file(name, domain=domain, experiments=experiments).name}"
         for name in LEARNERS
         if not experiment_file(name, domain=domain, experiments=experiments).is_file()
     }
@@ -260,7 +268,8 @@ def plan(
     cannot = skipped(domain, experiments)
     oracle_file = experiment_file(ORACLE[0], domain=domain, experiments=experiments)
     if not oracle_file.is_file():
-        raise ConfigError(str(oracle_file), "<file>", "missing: the study's imitation oracle and hand-coded baseline run from "
+        raise ConfigError(str(oracle_file), "<file>", "missing: the study's imitation oracle and hand-coded "
+                                                      "baseline run from "
                           f"it (hmarl init writes {domain}_handcoded.yaml)")  # fmt: skip
     for flag, asked, kind in (("--readings", readings, "readings"), ("--learners", learners, "learners")):
         for name in asked or ():
@@ -335,8 +344,9 @@ def experiment(
     experiments: str | None = None,
     point: Point | None = None,
 ) -> ExperimentConfig:
-    """The configuration of one learner (or the oracle, "oracle") under one reading, named `{reading}.{learner}`, or at
-    one `point` of it (its setting over the reading's), named `{point}.{learner}`."""
+    """The configuration of one learner (or the oracle, "oracle") under one reading, named
+    `{reading}.{learner}`, or at one `point` of it (its setting over the reading's), named
+    `{point}.{learner}`."""
     settings = ORACLE[2] if learner == ORACLE[0] else LEARNERS[learner][1]
     given = f"hmarl study (reading {reading})"
     chosen = {**READINGS[reading].overrides(), **settings}
@@ -424,8 +434,8 @@ def study(
 
 
 def _rename_old_runs(root: Path) -> None:
-    """The runs of a study written when a learner had another key (`OLD_NAMES`: the oracle's was `ceiling`) take
-    the name they have now, so that `--resume` continues them."""
+    """The runs of a study written when a learner had another key (`OLD_NAMES`: the oracle's was `ceiling`)
+    take the name they have now, so that `--resume` continues them."""
     for old, new in OLD_NAMES.items():
         for run in sorted(root.glob(f"*__{old}__*")) if root.is_dir() else ():
             run.rename(run.with_name(run.name.replace(f"__{old}__", f"__{new}__")))

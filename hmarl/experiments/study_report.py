@@ -1,5 +1,6 @@
 """A study's report from its results: study.md (the gains, the ratios, every learner, the sweeps, the
-factorials, the gains along training) and its figures, study.png, sweep.png and learning.png (docs/study.md)."""
+factorials, the gains along training) and its figures, study.png, sweep.png and learning.png (docs/study.md).
+"""
 
 from __future__ import annotations
 
@@ -11,11 +12,12 @@ from typing import Any
 
 import numpy as np
 
-from hmarl.experiments.report import component_cells, component_names, gain_text, spread_text, table
+from hmarl.experiments.report import component_cells, component_names, gain_text, spread_text
 from hmarl.experiments.reproduce import PAPER
 from hmarl.experiments.roster import JOINT, ORACLE, POPULATION
 from hmarl.figures import pyplot, save_figure
 from hmarl.files import write_json_atomic, write_text_atomic
+from hmarl.markdown import table
 from hmarl.stats import ci95
 
 _COLORS = {"tabular_joint": "tab:red", "tabular_factored": "tab:orange", "neural_joint": "tab:purple",
@@ -24,7 +26,8 @@ _COLORS = {"tabular_joint": "tab:red", "tabular_factored": "tab:orange", "neural
 
 
 def write(results: dict[str, Any], out: Path) -> None:
-    """study.json, study.md and the figures of `results` (`figures`) into `out`, each written whole or not at all."""
+    """study.json, study.md and the figures of `results` (`figures`) into `out`, each written whole or not at
+    all."""
     out.mkdir(parents=True, exist_ok=True)
     write_json_atomic(out / "study.json", results)
     write_text_atomic(out / "study.md", markdown(results))
@@ -34,8 +37,8 @@ def write(results: dict[str, Any], out: Path) -> None:
 
 
 def figures(results: dict[str, Any]) -> list[str]:
-    """The figures a study's report draws: study.png where a point is a reading (not a sweep's), sweep.png for a
-    sweep, learning.png where gains were measured along training."""
+    """The figures a study's report draws: study.png where a point is a reading (not a sweep's), sweep.png for
+    a sweep, learning.png where gains were measured along training."""
     parts = results["readings"].values()
     drawn = ["study.png"] if any("key" not in part.get("varied", {}) for part in parts) else []
     drawn += ["sweep.png"] if sweeps(results) else []
@@ -62,11 +65,14 @@ def markdown(results: dict[str, Any]) -> str:
     oracle = any(ORACLE[0] in part["learners"] for part in results["readings"].values())
     lines = [
         f"# The study{'' if quiz else ' of ' + study_plan['domain']}: "
-        f"{shown} {kind} x {len(study_plan['learners'])} learners{' (and the myopic imitation oracle)' * oracle} "
+        f"{shown} {kind} x {len(study_plan['learners'])} "
+        f"learners{' (and the myopic imitation oracle)' * oracle} "
         f"x {len(study_plan['seeds'])} seeds x {study_plan['episodes']} episodes",
         "",
-        f"Mean reward over the last {window} episodes, 95 % interval over seeds; imitations per exchange; gains "
-        "with 95 % paired-bootstrap intervals over seeds (the same seeds, so the same users, for every learner).",
+        f"Mean reward over the last {window} episodes, 95 % interval over seeds; imitations per exchange; "
+        f"gains "
+        "with 95 % paired-bootstrap intervals over seeds (the same seeds, so the same users, for every "
+        "learner).",
         "",
         "## Gains of learnt coordination",
         "",
@@ -94,7 +100,8 @@ def markdown(results: dict[str, Any]) -> str:
         ratio = part["ratio_handcoded_over_verbal_only"]
         spans = part.get("ratio_interval", {})
         cells = [
-            (f"{ratio[kind]:.2f}" + (f" ({spans[kind]['interval'][0]:.2f} to {spans[kind]['interval'][1]:.2f})"
+            (f"{ratio[kind]:.2f}" + (f" ({spans[kind]['interval'][0]:.2f} to "
+                                     f"{spans[kind]['interval'][1]:.2f})"
                                      if spans.get(kind, {}).get("interval") else ""))
             if kind in ratio else ""
             for kind in ("tabular", "neural")
@@ -139,8 +146,9 @@ def markdown(results: dict[str, Any]) -> str:
 
 
 def sweeps(results: dict[str, Any]) -> dict[tuple[str, str], list[tuple[str, Any]]]:
-    """The varied points of a study, by reading and key: each point's name and value, in the order of the values
-    where every value lies on an axis (`abscissa`; a list need not be given in order), else as given."""
+    """The varied points of a study, by reading and key: each point's name and value, in the order of the
+    values where every value lies on an axis (`abscissa`; a list need not be given in order), else as given.
+    """
     found: dict[tuple[str, str], list[tuple[str, Any]]] = {}
     for name, part in results["readings"].items():
         varied = part.get("varied")
@@ -204,8 +212,10 @@ def _sweep_lines(results: dict[str, Any]) -> list[str]:
             lines.append(f"| {json.dumps(value)} | " + " | ".join(cells) + " |")
         where = []
         for mark in marks:
-            points_ = [(abscissa(v), results["readings"][n]["gains"].get(mark, {}).get("vs_handcoded"))
-                       for n, v in found]  # fmt: skip
+            points_ = [
+                (abscissa(v), results["readings"][n]["gains"].get(mark, {}).get("vs_handcoded"))
+                for n, v in found
+            ]
             shown = [(x, g["value"]) for x, g in points_ if x is not None and g is not None]
             if len(shown) < 2:
                 continue
@@ -276,8 +286,11 @@ def _factorial_lines(results: dict[str, Any]) -> list[str]:
             "Main effects (the mean gain over the cells at each value, the other factors averaged over):",
         ]
         for mark in marks:
-            measured = [(settings, gains_of[name][mark]["vs_handcoded"]["value"]) for name, settings in cells
-                        if "vs_handcoded" in gains_of[name].get(mark, {})]  # fmt: skip
+            measured = [
+                (settings, gains_of[name][mark]["vs_handcoded"]["value"])
+                for name, settings in cells
+                if "vs_handcoded" in gains_of[name].get(mark, {})
+            ]
             if len(measured) < len(cells):
                 continue
             effects = main_effects(measured)
@@ -290,7 +303,8 @@ def _factorial_lines(results: dict[str, Any]) -> list[str]:
 
 
 def _trajectory_lines(results: dict[str, Any]) -> list[str]:
-    """study.md's part on the gains along training: each over hand-coded at the first, middle and last point."""
+    """study.md's part on the gains along training: each over hand-coded at the first, middle and last
+    point."""
     tracks = [
         (name, part["trajectory"]) for name, part in results["readings"].items() if "trajectory" in part
     ]
@@ -326,8 +340,8 @@ def _shown(value: Any) -> str:
 
 
 def _tick(name: str, part: dict[str, Any], *, keyed: bool = False) -> str:
-    """A point's label on an axis: a reading's name, or a grid cell's values one to a line; `keyed`: each value
-    after its key's last part (cells of grids over different settings side by side)."""
+    """A point's label on an axis: a reading's name, or a grid cell's values one to a line; `keyed`: each
+    value after its key's last part (cells of grids over different settings side by side)."""
     settings = part.get("varied", {}).get("settings")
     if not settings:
         return name
@@ -384,7 +398,8 @@ def figure(results: dict[str, Any], path: Path, *, title: str | None = None) -> 
     seeds, episodes = len(results["plan"]["seeds"]), results["plan"]["episodes"]
     axes.set_title(
         title
-        or f"Learnt coordination against hand-coded gestures, per {'cell' if grid else 'reading'} ({seeds} seeds x "
+        or f"Learnt coordination against hand-coded gestures, per {'cell' if grid else 'reading'} ({seeds} "
+        f"seeds x "
         f"{episodes} episodes)"
         + ("" if _quiz(results) else f", {results['plan']['domain']}"),
         fontsize=9,
@@ -436,9 +451,9 @@ def sweep_figure(results: dict[str, Any], path: Path) -> None:
 
 def learning_figure(results: dict[str, Any], path: Path) -> None:
     """`learning.png`: per reading (or point), each gain over hand-coded along training, over the window of
-    episodes before each point, with its 95 % band: whether a gap closes with more episodes or stays. A study of
-    one reading (a learning budget) also draws each learner's mean reward along training, with its 95 % t-band
-    over seeds, beside it."""
+    episodes before each point, with its 95 % band: whether a gap closes with more episodes or stays. A study
+    of one reading (a learning budget) also draws each learner's mean reward along training, with its 95 %
+    t-band over seeds, beside it."""
     plt = pyplot()
     parts = [(name, part["trajectory"]) for name, part in results["readings"].items() if "trajectory" in part]
     if len(results["readings"]) == 1 and len(parts) == 1 and parts[0][1]["gain_vs_handcoded"]:

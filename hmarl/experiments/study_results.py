@@ -1,8 +1,8 @@
 """A study's numbers once its runs are summarised: the comparisons between its learners, how they went along
 training, and the merge of finished studies into one (docs/study.md).
 
-Every comparison is computed from the learners' per-seed means (`hmarl.experiments.stats`), so a merge of studies
-that ran different learners under one reading computes what the one study of them all would.
+Every comparison is computed from the learners' per-seed means (`hmarl.experiments.stats`), so a merge of
+studies that ran different learners under one reading computes what the one study of them all would.
 """
 
 from __future__ import annotations
@@ -26,8 +26,11 @@ TRAJECTORY_POINTS = 20
 
 def _against_handcoded() -> list[tuple[str, str]]:
     """Each learner measured against hand-coded gestures, and the hand-coded learner of its kind."""
-    return [*((joint, f"{kind}_handcoded") for joint, kind in JOINT.items()),
-            (ORACLE[0], "tabular_handcoded"), (POPULATION, "tabular_handcoded")]  # fmt: skip
+    return [
+        *((joint, f"{kind}_handcoded") for joint, kind in JOINT.items()),
+        (ORACLE[0], "tabular_handcoded"),
+        (POPULATION, "tabular_handcoded"),
+    ]
 
 
 def trajectory(curves: dict[str, Curves], episodes: int, window: int, bootstrap: int) -> dict[str, Any]:
@@ -43,10 +46,10 @@ def trajectory(curves: dict[str, Curves], episodes: int, window: int, bootstrap:
 
 
 def along(track: dict[str, Any], bootstrap: int = 10_000) -> dict[str, Any]:
-    """A trajectory's means and gains from its per-seed means (`seeds`: by learner, one row per point, one value
-    per seed): each learner's mean over seeds, and each joint learner's, the oracle's and the population-fixed
-    gestures' gain over hand-coded of their kind with 95 % paired-bootstrap intervals (at the end, the study's own
-    gains)."""
+    """A trajectory's means and gains from its per-seed means (`seeds`: by learner, one row per point, one
+    value per seed): each learner's mean over seeds, and each joint learner's, the oracle's and the
+    population-fixed gestures' gain over hand-coded of their kind with 95 % paired-bootstrap intervals (at the
+    end, the study's own gains)."""
     per_seed = {name: np.array(rows) for name, rows in track["seeds"].items()}
     gains: dict[str, Any] = {}
     for mark, baseline in _against_handcoded():
@@ -65,9 +68,9 @@ def along(track: dict[str, Any], bootstrap: int = 10_000) -> dict[str, Any]:
 
 
 def compared(learners: dict[str, Any], bootstrap: int = 10_000) -> dict[str, Any]:
-    """A reading's comparisons from its learners' per-seed means (`learner_summary`'s `seeds`, the same numbers
-    the runs give, so a merge of parts computes what one study would): each joint learner's gains over the
-    baselines of its kind, the oracle's and the population-fixed gestures' over hand-coded, the ratio
+    """A reading's comparisons from its learners' per-seed means (`learner_summary`'s `seeds`, the same
+    numbers the runs give, so a merge of parts computes what one study would): each joint learner's gains over
+    the baselines of its kind, the oracle's and the population-fixed gestures' over hand-coded, the ratio
     hand-coded / verbal-only and its interval."""
     finals = {name: np.array(row["seeds"]) for name, row in learners.items()}
     gains: dict[str, Any] = {}
@@ -133,8 +136,8 @@ def _read_results(source: Path) -> tuple[Path, dict[str, Any]]:
 
 
 def renamed(data: Any) -> Any:
-    """A study's results with every learner's key as it is named now (`OLD_NAMES`: the oracle's was `ceiling`),
-    wherever a learner's key stands in them; every value as it was."""
+    """A study's results with every learner's key as it is named now (`OLD_NAMES`: the oracle's was
+    `ceiling`), wherever a learner's key stands in them; every value as it was."""
     if isinstance(data, dict):
         return {OLD_NAMES.get(key, key): renamed(value) for key, value in data.items()}
     if isinstance(data, list):
@@ -143,20 +146,27 @@ def renamed(data: Any) -> Any:
 
 
 def _joined(earlier: tuple[Path, Any], later: tuple[Path, Any]) -> Any:
-    """One reading of two studies that ran different learners under it (the same reading, the same seeds): their
-    learners together, and every comparison computed anew from the per-seed means, as one study would. A learner
-    both ran (the oracle, which runs with every study) must have the same numbers in both."""
+    """One reading of two studies that ran different learners under it (the same reading, the same seeds):
+    their learners together, and every comparison computed anew from the per-seed means, as one study would. A
+    learner both ran (the oracle, which runs with every study) must have the same numbers in both."""
     (first_file, first), (file, part) = earlier, later
     for key in ("text", "settings", "varied"):
         if first.get(key) != part.get(key):
-            raise ConfigError(str(file), f"readings.{key}", f"{part.get(key)!r} differs from {first.get(key)!r} "
-                              f"in {first_file}: not the same reading")  # fmt: skip
+            raise ConfigError(
+                str(file),
+                f"readings.{key}",
+                f"{part.get(key)!r} differs from {first.get(key)!r} in {first_file}: not the same reading",
+            )
     for name in sorted(set(first["learners"]) & set(part["learners"])):  # the oracle runs with every study
         if name != ORACLE[0]:
-            raise ConfigError(str(file), "readings", f"{name} under {part['text']!r} also ran in {first_file}: "
-                              "merge each learner's runs once")  # fmt: skip
+            raise ConfigError(
+                str(file),
+                "readings",
+                f"{name} under {part['text']!r} also ran in {first_file}: merge each learner's runs once",
+            )
         if first["learners"][name] != part["learners"][name]:
-            raise ConfigError(str(file), f"readings.learners.{name}", f"differs from its runs in {first_file}: "
+            raise ConfigError(str(file), f"readings.learners.{name}", f"differs from its runs in "
+                                                                      f"{first_file}: "
                               "a learner run twice must give the same numbers (the same seeds)")  # fmt: skip
     every = [*LEARNERS, ORACLE[0]]
     learners = {**first["learners"], **part["learners"]}
@@ -183,9 +193,9 @@ def _joined(earlier: tuple[Path, Any], later: tuple[Path, Any]) -> Any:
 
 
 def merge(sources: Sequence[Path]) -> dict[str, Any]:
-    """One study's results from finished studies (each a study directory or its study.json), every reading from
-    one of them, or from several that ran different learners under it (`_joined`): the results a study of all
-    their readings and learners gives (each reading's numbers depend only on its own runs), except
+    """One study's results from finished studies (each a study directory or its study.json), every reading
+    from one of them, or from several that ran different learners under it (`_joined`): the results a study of
+    all their readings and learners gives (each reading's numbers depend only on its own runs), except
     `wall_seconds`, their sum. Their seeds, episodes and window must agree."""
     if not sources:
         raise ConfigError("command line", "--merge", "name at least one study")

@@ -1,6 +1,6 @@
 """What a subtask stack asks of its update (`hmarl.learners.stacked.SubtaskStack`): the rows it changes
-(`Rows`) and the backend that changes them (`UpdateBackend`: the autograd reference or the fused update), chosen
-once when the stack is built."""
+(`Rows`) and the backend that changes them (`UpdateBackend`: the autograd reference or the fused update),
+chosen once when the stack is built."""
 
 from __future__ import annotations
 
@@ -13,10 +13,10 @@ import torch
 
 @dataclass(frozen=True)
 class Rows:
-    """The rows of a stack that one update changes, in place: the networks' parameters [K', P], the targets', Adam's
-    moments, and per row its seed's number in the stack, its learning rate, and Adam's step size lr / (1 - beta1**t)
-    and correction sqrt(1 - beta2**t) (none for plain SGD). `whole`: they are the stack's own tensors, not a
-    gathered copy of the due seeds' rows."""
+    """The rows of a stack that one update changes, in place: the networks' parameters [K', P], the targets',
+    Adam's moments, and per row its seed's number in the stack, its learning rate, and Adam's step size lr /
+    (1 - beta1**t) and correction sqrt(1 - beta2**t) (none for plain SGD). `whole`: they are the stack's own
+    tensors, not a gathered copy of the due seeds' rows."""
 
     flat: torch.Tensor
     target: torch.Tensor | None
@@ -30,9 +30,9 @@ class Rows:
 
 
 class UpdateBackend(Protocol):
-    """How a stack's rows are updated: its replay drawn as the backend reads it, the due seeds' part of a draw, and
-    one update of some rows from their batch, returning per row its mean loss, mean absolute TD error and mean
-    Q(s, a) ([3][K'])."""
+    """How a stack's rows are updated: its replay drawn as the backend reads it, the due seeds' part of a
+    draw, and one update of some rows from their batch, returning per row its mean loss, mean absolute TD
+    error and mean Q(s, a) ([3][K'])."""
 
     name: str
 

@@ -1,8 +1,8 @@
 """What the learners share (tabular or neural); the contract they keep is `hmarl.executor.contract`.
 
-Both learners choose with the same epsilon-greedy draws (`explore_draw`, then `greedy_position`) and learn towards
-the same SMDP target (`smdp_target`), so that a neural learner built as a table makes exactly the tabular
-learner's choices and updates (the parity tests hold them to it).
+Both learners choose with the same epsilon-greedy draws (`explore_draw`, then `greedy_position`) and learn
+towards the same SMDP target (`smdp_target`), so that a neural learner built as a table makes exactly the
+tabular learner's choices and updates (the parity tests hold them to it).
 """
 
 from __future__ import annotations
@@ -30,7 +30,8 @@ def smdp_target(reward: Number, tau: Number, terminal: Number, next_max: Number,
 
 
 def explore_draw(count: int, rng: np.random.Generator, epsilon: float) -> int | None:
-    """Epsilon-greedy's exploring half: with probability epsilon a uniform position in [0, count), else None."""
+    """Epsilon-greedy's exploring half: with probability epsilon a uniform position in [0, count), else
+    None."""
     if epsilon > 0.0 and rng.random() < epsilon:
         return int(rng.integers(count))
     return None
@@ -55,8 +56,9 @@ def epsilon_greedy(
     epsilon: float | None,
     values: Callable[[], list[float] | np.ndarray],
 ) -> JointAction:
-    """Epsilon-greedy over the allowed `pairs`, as both learners choose: with probability `epsilon` (None: never)
-    a uniform pair, else the pair of the largest of `values()` (computed only then), ties broken at random."""
+    """Epsilon-greedy over the allowed `pairs`, as both learners choose: with probability `epsilon` (None:
+    never) a uniform pair, else the pair of the largest of `values()` (computed only then), ties broken at
+    random."""
     if epsilon is not None:
         position = explore_draw(len(pairs), rng, epsilon)
         if position is not None:

@@ -38,8 +38,8 @@ def make_learner(domain: Domain, config: LearnerSettings | Configured, *, seed: 
 
 class LearnerGroup(Protocol):
     """Learners of one configuration, one per seed, run in lock-step, whose updates are made in batches: after
-    every learner has learnt from its primitive step (`learn`, then `end_step`), `update` makes the updates they
-    owe; per learner, what each update measured."""
+    every learner has learnt from its primitive step (`learn`, then `end_step`), `update` makes the updates
+    they owe; per learner, what each update measured."""
 
     def update(self) -> list[list[tuple[Subtask, UpdateStats]]]: ...
 

@@ -1,21 +1,23 @@
 """The stack's update written out: forward, SMDP target, the loss's gradient, clipping, the optimiser and the
-target's average, in numpy, with no autograd graph: the `fused` backend of `hmarl.learners.stacked`, the default.
+target's average, in numpy, with no autograd graph: the `fused` backend of `hmarl.learners.stacked`, the
+default.
 
-A subtask's network is small (the Quiz root's is 46-64-63): its update at batch 64 is a few MFLOP, and the autograd
-path (`SMDPQLoss`, `backward`, the stack's Adam) pays instead for dispatching about a hundred small torch operations.
-The same maths written out needs about thirty array operations, each far cheaper in numpy: `scripts/bench.py`
-measures both backends side by side (`update fused` against `update autograd` and a plain PyTorch loop).
+A subtask's network is small (the Quiz root's is 46-64-63): its update at batch 64 is a few MFLOP, and the
+autograd path (`SMDPQLoss`, `backward`, the stack's Adam) pays instead for dispatching about a hundred small
+torch operations. The same maths written out needs about thirty array operations, each far cheaper in numpy:
+`scripts/bench.py` measures both backends side by side (`update fused` against `update autograd` and a plain
+PyTorch loop).
 
-For the stacked rows [K, P] of `hmarl.learners.stacked.SubtaskStack` and a batch [K, B] of each seed's replay, in
-five steps (`FusedUpdate.update`):
+For the stacked rows [K, P] of `hmarl.learners.stacked.SubtaskStack` and a batch [K, B] of each seed's replay,
+in five steps (`FusedUpdate.update`):
 
-    target      y = R + gamma**tau (1 - terminal) max_{a' allowed in s'} Q_target(s', a'), the max taken over each
-                next state's allowed joint actions only (a few dozen of the Quiz root's 860), not over the
-                masked grid: the same values, so the same max, exactly
+    target      y = R + gamma**tau (1 - terminal) max_{a' allowed in s'} Q_target(s', a'), the max taken over
+                each next state's allowed joint actions only (a few dozen of the Quiz root's 860), not over
+                the masked grid: the same values, so the same max, exactly
     forward     h_0 = code(s) W_0 + b_0,  h_l = relu(h_{l-1}) W_l^T + b_l   (the heads: the last h)
-    loss        mean over the batch of l(Q(s, a) - y), l2 (d**2 / 2) or Huber (delta 1), summed over seeds, where
-                Q(s, a) sums the head outputs a reads (each stream's action in its head, Q_v and Q_nv; the pair's
-                output for the joint head) and the low-rank interaction U[v] . W[nv]
+    loss        mean over the batch of l(Q(s, a) - y), l2 (d**2 / 2) or Huber (delta 1), summed over seeds,
+                where Q(s, a) sums the head outputs a reads (each stream's action in its head, Q_v and Q_nv;
+                the pair's output for the joint head) and the low-rank interaction U[v] . W[nv]
     gradient    dL/dQ(s, a) = l'(d) / B, into the head outputs Q(s, a) read, then back through each layer:
                 dW_l = dh_l^T relu(h_{l-1}), db_l = sum over the batch, dh_{l-1} = (dh_l W_l) [h_{l-1} > 0]
     step        the gradient's norm clipped per seed, Adam's (or SGD's) step, the soft target's Polyak average
@@ -92,16 +94,16 @@ class FusedUpdate:
         self._bases: dict[tuple[int, int, int], np.ndarray] = {}
         """By (seeds, batch, width), each row's first position in a flat [K, B, width] array."""
         self._table: tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
-        """For the masks seen so far (their number): each mask's allowed joint actions, padded to the longest (as
-        the head outputs each reads, `_reads`), and where the padding is."""
+        """For the masks seen so far (their number): each mask's allowed joint actions, padded to the longest
+        (as the head outputs each reads, `_reads`), and where the padding is."""
         self._batch: dict[str, np.ndarray] | None = None
         """The replay's drawn rows as the update reads them, [K, B] numpy views made once."""
         self._own: list[np.ndarray | None] = []
         """The stack's own tensors (flat, target, Adam's moments) as numpy views, made once."""
 
     def draw(self, due: Sequence[bool]) -> dict[str, np.ndarray]:
-        """A draw of the replay (`StackedReplay.draw`) as this update reads it: its rows as [K, B] numpy views,
-        made once (every draw overwrites the same rows)."""
+        """A draw of the replay (`StackedReplay.draw`) as this update reads it: its rows as [K, B] numpy
+        views, made once (every draw overwrites the same rows)."""
         drawn = self.replay.draw(due)
         if self._batch is None:
             seeds, batch = self.replay.count, self.replay.batch_size
@@ -123,14 +125,16 @@ class FusedUpdate:
         flat, target, exp_avg, exp_avg_sq = views
         assert flat is not None and exp_avg is not None and exp_avg_sq is not None
         measured = self.update(
-            self.replay.masks, flat, target, exp_avg, exp_avg_sq, rows.step_sizes, rows.corrections, rows.rates,
+            self.replay.masks, flat, target, exp_avg, exp_avg_sq, rows.step_sizes, rows.corrections,
+            rows.rates,
             batch,
         )  # fmt: skip
         result: list[list[float]] = measured.tolist()
         return result
 
     def _weights(self, rows_KP: np.ndarray) -> list[tuple[np.ndarray, np.ndarray | None]]:
-        """Each layer's weight and bias as views of the rows (kept for arrays that persist: the stack's own)."""
+        """Each layer's weight and bias as views of the rows (kept for arrays that persist: the stack's
+        own)."""
         known = self._views.get(id(rows_KP))
         if known is not None and known[0] is rows_KP:
             return known[1]
@@ -155,7 +159,8 @@ class FusedUpdate:
         return gradient
 
     def _code(self, observation_KBI: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The hot positions [K, B, I] of each state's one-hot code, and the code [K, B, D] where it is dense."""
+        """The hot positions [K, B, I] of each state's one-hot code, and the code [K, B, D] where it is
+        dense."""
         seeds, batch, _ = observation_KBI.shape
         columns_KBI = observation_KBI + self.offsets
         if not self.dense:
@@ -173,15 +178,17 @@ class FusedUpdate:
         return base
 
     def _reads(self, action: np.ndarray) -> np.ndarray:
-        """The head outputs that each joint action (its position in the flattened grid) reads, one per head along
-        a new last axis: the joint head's own output, or each stream's action in its head (Q_v's, Q_nv's)."""
+        """The head outputs that each joint action (its position in the flattened grid) reads, one per head
+        along a new last axis: the joint head's own output, or each stream's action in its head (Q_v's,
+        Q_nv's)."""
         if self.head == "joint":
             return action[..., None]
         verbal, nonverbal = np.divmod(action, self.nonverbal)
         return np.stack([verbal, self.verbal + nonverbal], axis=-1)
 
     def _pairs(self, masks: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """The table of `_table` for the masks [M, A] (made again when masks were added), and each mask's count."""
+        """The table of `_table` for the masks [M, A] (made again when masks were added), and each mask's
+        count."""
         if self._table is None or self._table[0] != len(masks):
             counts = masks.sum(axis=1)
             width = max(1, int(counts.max()))
@@ -195,7 +202,8 @@ class FusedUpdate:
         return self._table[1], self._table[2], self._table[3], self._table[4]
 
     def _next_max(self, heads_KBO: np.ndarray, masks: np.ndarray, numbers_KB: np.ndarray) -> np.ndarray:
-        """max over the allowed joint actions of each row's next state of Q(s', a') [K, B] (-inf where none is)."""
+        """max over the allowed joint actions of each row's next state of Q(s', a') [K, B] (-inf where none
+        is)."""
         seeds, batch, outputs = heads_KBO.shape
         positions, allowed, padding, counts = self._pairs(masks)
         width = max(
@@ -221,7 +229,8 @@ class FusedUpdate:
     def _forward(
         self, weights: list[tuple[np.ndarray, np.ndarray | None]], observation_KBI: np.ndarray
     ) -> tuple[np.ndarray, list[np.ndarray], np.ndarray, np.ndarray]:
-        """The heads [K, B, O], each later layer's input (after its ReLU), the code's positions and the code."""
+        """The heads [K, B, O], each later layer's input (after its ReLU), the code's positions and the
+        code."""
         columns_KBI, code_KBD = self._code(observation_KBI)
         (weight, bias), *rest = weights
         if self.dense:
@@ -252,10 +261,10 @@ class FusedUpdate:
         rates: Sequence[float],
         batch: dict[str, np.ndarray],
     ) -> np.ndarray:
-        """One update of every row, in place, in the five steps of the module docstring; per row, the mean loss
-        over its batch, its mean absolute TD error and its mean Q(s, a) ([3, K]). `masks` is the replay's table of
-        masks, which the batch's `mask_number` names. `step_sizes` and `corrections` are Adam's (lr / (1 -
-        beta1**t), sqrt(1 - beta2**t)), `rates` the learning rates (SGD's step, and nothing else)."""
+        """One update of every row, in place, in the five steps of the module docstring; per row, the mean
+        loss over its batch, its mean absolute TD error and its mean Q(s, a) ([3, K]). `masks` is the replay's
+        table of masks, which the batch's `mask_number` names. `step_sizes` and `corrections` are Adam's (lr /
+        (1 - beta1**t), sqrt(1 - beta2**t)), `rates` the learning rates (SGD's step, and nothing else)."""
         target_KB = self._target(masks, flat_KP if target_KP is None else target_KP, batch)
         weights = self._weights(flat_KP)
         heads_KBO, inputs, columns_KBI, code_KBD = self._forward(weights, batch["observation"])
@@ -277,8 +286,8 @@ class FusedUpdate:
     def _target(
         self, masks: np.ndarray, bootstrap_KP: np.ndarray, batch: dict[str, np.ndarray]
     ) -> np.ndarray:
-        """y = R + gamma**tau (1 - terminal) max_{a' allowed in s'} Q(s', a'), from the rows `bootstrap_KP` (the
-        target network's, or the network's own without one) [K, B]."""
+        """y = R + gamma**tau (1 - terminal) max_{a' allowed in s'} Q(s', a'), from the rows `bootstrap_KP`
+        (the target network's, or the network's own without one) [K, B]."""
         next_heads = self._forward(self._weights(bootstrap_KP), batch["next_observation"])[0]
         next_q = self._next_max(next_heads, masks, batch["mask_number"])
         terminal = batch["terminated"]

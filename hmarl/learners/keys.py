@@ -1,4 +1,5 @@
-"""The names of a batch's entries: TorchRL's keys, which the replay's storage, `SMDPQLoss` and saved buffers use.
+"""The names of a batch's entries: TorchRL's keys, which the replay's storage, `SMDPQLoss` and saved buffers
+use.
 
 Apart from the loss so that a learner on the fused backend, which reads the same storage, imports neither
 torchrl nor tensordict (together ~2 s of a process's start).

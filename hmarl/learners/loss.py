@@ -6,13 +6,13 @@ For a batch of a subtask's SMDP transitions (s, a, R, tau, s', terminal, allowed
     loss = mean over the batch of weight * l(y - Q(s, a)),   l(d) = d**2 / 2 (`l2`) or Huber (`smooth_l1`)
 
 A batch may carry a leading seed dimension, [K, B], for the K networks of one subtask stacked side by side
-(`hmarl.learners.stacked`): the loss is then the sum over seeds of each seed's mean over its batch, so that each
-seed's gradient is its own, and the statistics are per seed.
+(`hmarl.learners.stacked`): the loss is then the sum over seeds of each seed's mean over its batch, so that
+each seed's gradient is its own, and the statistics are per seed.
 
 TorchRL's `DQNLoss` computes the same target on a network that outputs the whole joint grid, but runs at a
 fraction of a plain PyTorch loop's speed, and its multi-agent losses (VDN, QMIX) take the max per agent, which
-ignores the joint mask and overestimates. This loss gathers Q(s, a) from the heads without building the grid, and
-masks the target's grid with `where` over the stored boolean mask. With `l2` the gradient with respect to
+ignores the joint mask and overestimates. This loss gathers Q(s, a) from the heads without building the grid,
+and masks the target's grid with `where` over the stored boolean mask. With `l2` the gradient with respect to
 Q(s, a) is exactly Q(s, a) - y, so plain SGD with learning rate alpha is the tabular update.
 """
 
@@ -79,8 +79,8 @@ class SMDPQLoss(LossModule):  # type: ignore[misc]  # torchrl has no type hints
 
     default_keys = _AcceptedKeys
     out_keys = ["loss", "seed_loss", "td_error", "q"]  # noqa: RUF012 - TorchRL's LossModule declares it so
-    """The loss minimised, and (without gradient, per seed if the batch has a seed dimension) the mean loss over
-    the batch, its mean absolute TD error and mean Q(s, a)."""
+    """The loss minimised, and (without gradient, per seed if the batch has a seed dimension) the mean loss
+    over the batch, its mean absolute TD error and mean Q(s, a)."""
 
     def __init__(
         self,

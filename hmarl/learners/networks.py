@@ -8,12 +8,12 @@ non-verbal actions, become two heads of one network over the subtask's projected
 - `factored_lowrank`: the same plus a rank-k interaction, sum_k U(s)[v, k] W(s)[nv, k];
 - `joint`: one head over every (v, nv) pair, the joint-action learner of the tabular reference.
 
-The encoder is a one-hot code of each variable of the projected state, concatenated (`one_hot`), or one one-hot
-code over an index of the subtask's reachable states (`state_index`), which makes a network without hidden
-layers a table. The heads are rows of one output layer (one matrix product for all of them; each output has its
-own weights and bias, as with separate layers). Tensors carry their shapes in their names: B batch, I encoded
-inputs, F features, V verbal slots, N non-verbal slots, K rank, A = V * N joint actions (row-major:
-a = v * N + nv).
+The encoder is a one-hot code of each variable of the projected state, concatenated (`one_hot`), or one
+one-hot code over an index of the subtask's reachable states (`state_index`), which makes a network without
+hidden layers a table. The heads are rows of one output layer (one matrix product for all of them; each output
+has its own weights and bias, as with separate layers). Tensors carry their shapes in their names: B batch, I
+encoded inputs, F features, V verbal slots, N non-verbal slots, K rank, A = V * N joint actions (row-major: a
+= v * N + nv).
 
 `NumpyQ` evaluates the same network on one state with numpy, on views of the live parameters: acting through
 torch (or TorchRL's actor modules) costs several times more than the choice itself.
@@ -52,7 +52,8 @@ class NetworkShape:
 
     @property
     def outputs(self) -> int:
-        """Width of the output layer: V * N for `joint`; V + N (+ (V + N) * K for the interaction) otherwise."""
+        """Width of the output layer: V * N for `joint`; V + N (+ (V + N) * K for the interaction)
+        otherwise."""
         v, n = self.verbal, self.nonverbal
         if self.head == "joint":
             return v * n
@@ -62,14 +63,16 @@ class NetworkShape:
 class OneHotLinear(nn.Module):
     """A linear layer on a one-hot code, given by the code's hot positions [B, I] (long).
 
-    The weight is stored with a row per position of the code ([inputs, outputs], an embedding's layout), so the
-    layer is the sum of the hot rows plus the bias: nn.Linear on the code, without multiplying by its zeros. Small
-    codes are still multiplied out (one dense product beats a gather there); large ones (a `state_index` code over
-    thousands of states) are gathered, with a sparse gradient when `sparse` (plain SGD takes one).
+    The weight is stored with a row per position of the code ([inputs, outputs], an embedding's layout), so
+    the layer is the sum of the hot rows plus the bias: nn.Linear on the code, without multiplying by its
+    zeros. Small codes are still multiplied out (one dense product beats a gather there); large ones (a
+    `state_index` code over thousands of states) are gathered, with a sparse gradient when `sparse` (plain SGD
+    takes one).
     """
 
     dense_limit = 256
-    """Codes up to this many positions are built and multiplied (measured faster than gathering at batch 64)."""
+    """Codes up to this many positions are built and multiplied (measured faster than gathering at batch 64).
+    """
     weight: nn.Parameter
     bias: nn.Parameter | None
 
@@ -117,9 +120,9 @@ class SubtaskQNetwork(nn.Module):
         return layer
 
     def initialise(self, generator: torch.Generator, *, constant: float | None = None) -> None:
-        """nn.Linear's default initialisation, U(-1/sqrt(fan_in), 1/sqrt(fan_in)) for weights and biases, drawn
-        from `generator` (nn.Linear's own would read the global generator); or every weight `constant` and
-        every bias 0."""
+        """nn.Linear's default initialisation, U(-1/sqrt(fan_in), 1/sqrt(fan_in)) for weights and biases,
+        drawn from `generator` (nn.Linear's own would read the global generator); or every weight `constant`
+        and every bias 0."""
         with torch.no_grad():
             for module in self.modules():
                 if isinstance(module, OneHotLinear):

@@ -3,27 +3,29 @@
 Each subtask M(i,j) has its own network (`hmarl.learners.networks`; `module` gives it as a `TensorDictModule`
 that reads `observation`, the encoded projected state, and writes `action_value`, Q over the flattened joint
 grid, what TorchRL's `QValueActor` reads), a target network, an optimiser, and a replay buffer of its SMDP
-transitions in TorchRL's keys, all of them rows of the subtask's stack (`hmarl.learners.stacked.SubtaskStack`).
-The update is `hmarl.learners.loss.SMDPQLoss` (the `autograd` backend) or the same maths written out
-(`hmarl.learners.fused`, the default, which imports neither torchrl nor tensordict):
+transitions in TorchRL's keys, all of them rows of the subtask's stack
+(`hmarl.learners.stacked.SubtaskStack`). The update is `hmarl.learners.loss.SMDPQLoss` (the `autograd`
+backend) or the same maths written out (`hmarl.learners.fused`, the default, which imports neither torchrl nor
+tensordict):
 
     y = R + gamma**tau * (1 - terminal) * max_{a' allowed in s'} Q_target(s', a')
 
-With replay, updates run on a clock of primitive steps: after every `update_every`-th primitive step the learner
-learnt from (`end_step`), each subtask makes the updates it owes, one for every `update_every` transitions it
-stored from the `learning_starts`-th on (so a subtask updates as often as before, at most `update_every - 1`
-steps later; with `update_clock: steps`, every subtask holding `learning_starts` transitions once). K learners of one configuration share that clock when they run in lock-step, so a
+With replay, updates run on a clock of primitive steps: after every `update_every`-th primitive step the
+learner learnt from (`end_step`), each subtask makes the updates it owes, one for every `update_every`
+transitions it stored from the `learning_starts`-th on (so a subtask updates as often as before, at most
+`update_every - 1` steps later; with `update_clock: steps`, every subtask holding `learning_starts`
+transitions once). K learners of one configuration share that clock when they run in lock-step, so a
 `NeuralGroup` updates a subtask's K networks in one batched call (`hmarl.learners.stacked`), and a learner
 alone is a group of one: it learns the same way alone or in a batch. Without replay each transition is learnt
 from at once, a batch of one, through the same stack (the table-equivalent network of the parity tests).
 
 Acting is epsilon-greedy over the allowed pairs with the same draws as the tabular learner, the greedy choice
-being the masked joint argmax; it runs in numpy on views of the live parameters (`NumpyQ`), as one choice through
-TorchRL's modules costs many times more. `NeuralLearner.table_equivalent` builds the network that equals the
-tabular learner, update for update.
+being the masked joint argmax; it runs in numpy on views of the live parameters (`NumpyQ`), as one choice
+through TorchRL's modules costs many times more. `NeuralLearner.table_equivalent` builds the network that
+equals the tabular learner, update for update.
 
-Randomness: the initial weights come from a torch generator on the `weights` stream of the learner's seed, each
-subtask's replay sampling from a numpy generator on a child of its `replay` stream (`hmarl.seeding`);
+Randomness: the initial weights come from a torch generator on the `weights` stream of the learner's seed,
+each subtask's replay sampling from a numpy generator on a child of its `replay` stream (`hmarl.seeding`);
 exploration uses the executor's numpy generator, as the tabular learner's.
 """
 
@@ -133,9 +135,11 @@ class NeuralLearner:
         self.steps = 0
         """Primitive steps learnt from (`end_step`): the clock of the updates from replay."""
         self.due = False
-        """Whether the last `end_step` ended a window of `update_every` steps (the group's `update` is owed)."""
+        """Whether the last `end_step` ended a window of `update_every` steps (the group's `update` is owed).
+        """
         self.group: NeuralGroup
-        """The group whose stacks hold this learner's networks, optimiser state and replay (one of one alone)."""
+        """The group whose stacks hold this learner's networks, optimiser state and replay (one of one alone).
+        """
         self.member = 0
         """This learner's row in its group's stacks."""
         NeuralGroup([self], moving=False)
@@ -277,8 +281,8 @@ class NeuralLearner:
         return float(self.values(subtask, state)[action])
 
     def learn(self, subtask: Subtask, transition: SubtaskTransition) -> UpdateStats | None:
-        """Store one of the subtask's SMDP transitions for replay (the updates come at `end_step`), or, without
-        replay, learn from it at once."""
+        """Store one of the subtask's SMDP transitions for replay (the updates come at `end_step`), or,
+        without replay, learn from it at once."""
         if not transition.terminal and not transition.next_allowed:
             raise ValueError(
                 f"{subtask.label}: no joint action is allowed in the non-terminal state "
@@ -287,7 +291,8 @@ class NeuralLearner:
         learner = self.parts[subtask.index]
         verbal, nonverbal = transition.action
         observation = self.encode(subtask, transition.state)
-        # A terminal next state is never evaluated (and may be one the index does not hold): any input will do.
+        # A terminal next state is never evaluated (and may be one the index does not hold): any input will
+        # do.
         next_observation = (
             observation
             if transition.terminal and self._index[subtask.index] is not None
@@ -329,8 +334,8 @@ class NeuralLearner:
             raise ValueError(f"{subtask.label}: {error}") from None
 
     def state_dict(self) -> dict[str, Any]:
-        """Everything needed to continue bit for bit: per subtask the network, target, optimiser, replay buffer
-        (with its sampling generator) and counters; the epsilon schedule's position; the settings."""
+        """Everything needed to continue bit for bit: per subtask the network, target, optimiser, replay
+        buffer (with its sampling generator) and counters; the epsilon schedule's position; the settings."""
         subtasks: dict[str, Any] = {}
         for learner in self.parts:
             stack = self.group.stacks[learner.subtask.index]
@@ -406,8 +411,8 @@ class NeuralLearner:
                 learner.target.load_state_dict(part["target"])
 
     def save(self, directory: Path, *, stamp: Mapping[str, Any] | None = None) -> None:
-        """Write the networks (and target networks) to `directory/weights.pt`: what acting and evaluating need.
-        The optimisers and replay buffers, which continuing exactly needs too, are in `state_dict()`."""
+        """Write the networks (and target networks) to `directory/weights.pt`: what acting and evaluating
+        need. The optimisers and replay buffers, which continuing exactly needs too, are in `state_dict()`."""
         state = self._header()
         if stamp is not None:
             state["run"] = dict(stamp)
@@ -426,12 +431,14 @@ class NeuralLearner:
         try:
             state = torch.load(path, weights_only=True)
         except (OSError, RuntimeError, EOFError, ValueError, AttributeError) as error:
-            # torch's own words for a cut file are a zip library's ("central directory"), an errno of a seek past
+            # torch's own words for a cut file are a zip library's ("central directory"), an errno of a seek
+            # past
             # the end ("[Errno 22] Invalid argument"), or nothing at all
             cut = isinstance(error, OSError | EOFError) or not str(error)
             reason = "it ends before its last record" if cut else str(error).split(". ")[0]
             raise ValueError(
-                f"{path}: truncated or corrupt ({path.stat().st_size} bytes, not a whole file that torch.save "
+                f"{path}: truncated or corrupt ({path.stat().st_size} bytes, not a whole file that "
+                f"torch.save "
                 f"wrote: {reason}); train the run again, or evaluate one of its checkpoints"
             ) from None
         if not isinstance(state, dict):
@@ -460,9 +467,9 @@ def _copied(state: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
 
 class NeuralGroup:
     """K neural learners of one configuration (one per seed) whose updates from replay run as one batched call
-    per subtask (`hmarl.learners.stacked.SubtaskStack`). Each keeps its own networks, targets, optimiser state,
-    replay and counters, and learns exactly as it would alone; the caller steps every learner (`learn`, then
-    `end_step`) and then calls `update`.
+    per subtask (`hmarl.learners.stacked.SubtaskStack`). Each keeps its own networks, targets, optimiser
+    state, replay and counters, and learns exactly as it would alone; the caller steps every learner (`learn`,
+    then `end_step`) and then calls `update`.
 
     Args:
         members: the learners, each alone or in another group so far.
@@ -506,7 +513,8 @@ class NeuralGroup:
         action: int,
         next_observation: tuple[int, ...],
     ) -> None:
-        """Keep one encoded SMDP transition of a member's subtask for its replay (written at the next update)."""
+        """Keep one encoded SMDP transition of a member's subtask for its replay (written at the next
+        update)."""
         replay = self.stacks[subtask.index].replay
         mask = replay.mask_number(transition.next_allowed)
         replay.pending[member].append(
@@ -522,8 +530,8 @@ class NeuralGroup:
         )
 
     def update(self) -> list[list[tuple[Subtask, UpdateStats]]]:
-        """The updates owed by every learner whose `end_step` ended a window of `update_every` steps, a batched
-        call per subtask; per learner, what each of its updates measured."""
+        """The updates owed by every learner whose `end_step` ended a window of `update_every` steps, a
+        batched call per subtask; per learner, what each of its updates measured."""
         members = self.members
         ready = [m.due for m in members]
         measured: list[list[tuple[Subtask, UpdateStats]]] = [[] for _ in members]

@@ -1,4 +1,5 @@
-"""The neural learner's settings, apart from the learner so that reading a configuration never imports torch."""
+"""The neural learner's settings, apart from the learner so that reading a configuration never imports
+torch."""
 
 from __future__ import annotations
 
@@ -26,7 +27,8 @@ class NeuralConfig(Settings):
     """Discount factor (raised to each transition's duration tau)."""
     encoding: Encoding = "one_hot"
     """`one_hot`: a one-hot code per variable of the subtask's state; `state_index`: one one-hot code over the
-    subtask's reachable states (found by the domain's reachability search), which makes the network a table."""
+    subtask's reachable states (found by the domain's reachability search), which makes the network a table.
+    """
     hidden: tuple[int, ...] = setting((64,), low=1)
     """Sizes of the shared hidden layers (ReLU); empty for none."""
     head: Head = "factored"
@@ -37,8 +39,9 @@ class NeuralConfig(Settings):
     bias: bool = True
     """Whether the layers have biases."""
     initial_weight: float | None = setting(None, finite=True)
-    """Every weight starts at this value and every bias at 0, instead of nn.Linear's random initialisation (with
-    `state_index`, no hidden layer and the `joint` head, every Q starts at this value: a table's initial Q)."""
+    """Every weight starts at this value and every bias at 0, instead of nn.Linear's random initialisation
+    (with `state_index`, no hidden layer and the `joint` head, every Q starts at this value: a table's initial
+    Q)."""
     dtype: DType = "float32"
 
     optimizer: Optimizer = "adam"
@@ -66,17 +69,19 @@ class NeuralConfig(Settings):
     stores between two of its updates."""
     update_clock: UpdateClock = "transitions"
     """`transitions`: at the end of every `update_every`-th primitive step, each subtask makes the updates it
-    owes, one per `update_every` transitions it stored from its `learning_starts`-th on; `steps`: at the end of
-    every `update_every`-th primitive step, every subtask holding `learning_starts` transitions makes one update,
-    however many it stored since (a clock that seeds trained together share exactly, so their updates of a
-    subtask always fall in one batched call; it changes how often each subtask learns)."""
+    owes, one per `update_every` transitions it stored from its `learning_starts`-th on; `steps`: at the end
+    of every `update_every`-th primitive step, every subtask holding `learning_starts` transitions makes one
+    update, however many it stored since (a clock that seeds trained together share exactly, so their updates
+    of a subtask always fall in one batched call; it changes how often each subtask learns)."""
     backend: Backend = "fused"
     """How an update is computed: `fused`, written out in numpy without an autograd graph
-    (`hmarl.learners.fused`); `autograd`, the reference: `SMDPQLoss`, `backward` and the stack's Adam in torch. The
-    same maths, equal to rounding (the tests hold them to 1e-10 in float64). Plain SGD on a `state_index` code
-    without clipping (the table-equivalent network, which steps sparsely) is always `autograd`'s."""
+    (`hmarl.learners.fused`); `autograd`, the reference: `SMDPQLoss`, `backward` and the stack's Adam in
+    torch. The same maths, equal to rounding (the tests hold them to 1e-10 in float64). Plain SGD on a
+    `state_index` code without clipping (the table-equivalent network, which steps sparsely) is always
+    `autograd`'s."""
     target: Target = "soft"
-    """The bootstrap's network: `soft` (Polyak-averaged copy), `hard` (periodically copied), `none` (itself)."""
+    """The bootstrap's network: `soft` (Polyak-averaged copy), `hard` (periodically copied), `none` (itself).
+    """
     target_rate: float = setting(0.01, low=0.0, high=1.0, open_low=True)
     """`soft`: the copy moves this fraction of the way to the network after every update."""
     target_every: int = setting(250, low=1)
@@ -85,7 +90,8 @@ class NeuralConfig(Settings):
     epsilon: float = setting(0.01, low=0.0, high=1.0)
     """Exploration rate of epsilon-greedy, once decayed."""
     epsilon_start: float = setting(1.0, low=0.0, high=1.0)
-    """Exploration rate at the start, decaying linearly to `epsilon` over `epsilon_decay` exploring choices."""
+    """Exploration rate at the start, decaying linearly to `epsilon` over `epsilon_decay` exploring choices.
+    """
     epsilon_decay: int = setting(0, low=0)
     """Exploring choices over which epsilon decays (0: `epsilon` from the start)."""
 

@@ -1,13 +1,13 @@
 """The replay storage of one subtask's K seeds, side by side in one stacked storage.
 
 Each seed's SMDP transitions of the subtask go to its rows of one storage [K * size] (oldest overwritten, as
-TorchRL's `LazyTensorStorage` with its round-robin writer); the rows that waited since the last update of any seed
-are written in one indexed copy per key, and a batch of every seed is one indexed read per key. TorchRL's
+TorchRL's `LazyTensorStorage` with its round-robin writer); the rows that waited since the last update of any
+seed are written in one indexed copy per key, and a batch of every seed is one indexed read per key. TorchRL's
 `TensorDictReplayBuffer` writes one buffer per call, as much for one row as for forty, so K buffers cannot be
 written or sampled in one call; the storage's layout and its keys are TorchRL's (`hmarl.learners.keys`).
-Allowed-action masks of next states are stored as numbers into a table of the distinct masks seen (a subtask sees a
-few hundred), not as one boolean grid per transition. A learner without replay holds the one transition it is
-learning from, a batch of one (`latest`).
+Allowed-action masks of next states are stored as numbers into a table of the distinct masks seen (a subtask
+sees a few hundred), not as one boolean grid per transition. A learner without replay holds the one transition
+it is learning from, a batch of one (`latest`).
 """
 
 from __future__ import annotations

@@ -1,26 +1,27 @@
 """K seeds' networks of one subtask as one stacked tensor, updated in one batched call.
 
-A researcher runs many seeds of one configuration, and a small network's update costs as much for its number of
-torch operations as for its arithmetic. So the K networks of a subtask, one per seed, live side by side: all
-parameters of a seed's network are one row of `flat` [K, P] (its target network one row of `target` [K, P], Adam's
-moments rows of `exp_avg`/`exp_avg_sq`), and one update of all K is a handful of batched operations: `bmm` over the
-seed dimension, one gradient-norm per row, one Adam step over [K, P], one Polyak average. Each seed's
-`SubtaskQNetwork` (what acting, `values`, TorchRL's modules and checkpoints see) holds views of its row, so every
-update shows there at once.
+A researcher runs many seeds of one configuration, and a small network's update costs as much for its number
+of torch operations as for its arithmetic. So the K networks of a subtask, one per seed, live side by side:
+all parameters of a seed's network are one row of `flat` [K, P] (its target network one row of `target` [K,
+P], Adam's moments rows of `exp_avg`/`exp_avg_sq`), and one update of all K is a handful of batched
+operations: `bmm` over the seed dimension, one gradient-norm per row, one Adam step over [K, P], one Polyak
+average. Each seed's `SubtaskQNetwork` (what acting, `values`, TorchRL's modules and checkpoints see) holds
+views of its row, so every update shows there at once.
 
-Each seed keeps its own everything: weights, target, optimiser moments and step count, replay (`hmarl.learners.
-replay.StackedReplay`) and sampling generator, counters. An update is made for the seeds that are due (`due`):
-when only some are, their rows are gathered, updated as a stack of their own and written back, so that the others
-keep every number and draw nothing, and a call costs what its due rows cost. Every due row goes through the same
-operations as in a stack of one, and a seed alone is a stack of one: a seed learns the same way alone or in a
-batch. A learner without replay is a stack of one too, whose storage holds the one transition it is learning from.
+Each seed keeps its own everything: weights, target, optimiser moments and step count, replay
+(`hmarl.learners. replay.StackedReplay`) and sampling generator, counters. An update is made for the seeds
+that are due (`due`): when only some are, their rows are gathered, updated as a stack of their own and written
+back, so that the others keep every number and draw nothing, and a call costs what its due rows cost. Every
+due row goes through the same operations as in a stack of one, and a seed alone is a stack of one: a seed
+learns the same way alone or in a batch. A learner without replay is a stack of one too, whose storage holds
+the one transition it is learning from.
 
 The update itself is the stack's backend (`UpdateBackend`), chosen once by `backend`: `AutogradUpdate`, the
-reference (TorchRL's `SMDPQLoss`, `backward`, the stack's Adam), or `hmarl.learners.fused.FusedUpdate`, the same
-maths written out. Plain SGD on a large one-hot code (`NetworkShape.sparse`: a `state_index` code over thousands
-of states, the table-equivalent network) stays on the reference, sparse: the layer's hot rows are gathered as a
-tensor of their own, which the loss differentiates, and the step adds their gradient back into those rows only,
-so an update costs what its batch touches, not the thousands of rows of the code.
+reference (TorchRL's `SMDPQLoss`, `backward`, the stack's Adam), or `hmarl.learners.fused.FusedUpdate`, the
+same maths written out. Plain SGD on a large one-hot code (`NetworkShape.sparse`: a `state_index` code over
+thousands of states, the table-equivalent network) stays on the reference, sparse: the layer's hot rows are
+gathered as a tensor of their own, which the loss differentiates, and the step adds their gradient back into
+those rows only, so an update costs what its batch touches, not the thousands of rows of the code.
 """
 
 from __future__ import annotations
@@ -143,13 +144,15 @@ class SubtaskStack:
         for k, target in enumerate(targets or ()):
             assert self.target is not None
             _bind(target, self.target[k], self.layers)
-        # Adam's moments (plain SGD keeps none: a table-equivalent network's rows would be most of the memory).
+        # Adam's moments (plain SGD keeps none: a table-equivalent network's rows would be most of the
+        # memory).
         width = self.flat.shape[1] if config.optimizer == "adam" else 0
         self.exp_avg = torch.zeros(self.seeds, width, dtype=self.dtype)
         self.exp_avg_sq = torch.zeros(self.seeds, width, dtype=self.dtype)
         self.sparse = shape.sparse
         self.hot: tuple[torch.Tensor, torch.Tensor] | None = None
-        """Sparse: the hot positions [K, B, I] and gathered rows [K, B, I, O] of the last differentiated pass."""
+        """Sparse: the hot positions [K, B, I] and gathered rows [K, B, I, O] of the last differentiated pass.
+        """
         self.steps = [0] * self.seeds
         """Adam's step count of each seed."""
         self.online = StackedQ(self, self.flat)
@@ -211,9 +214,9 @@ class SubtaskStack:
 
     def update(self, due: Sequence[bool], learning_rates: Sequence[float]) -> list[UpdateStats | None]:
         """One update of every due seed's network from a batch of its replay (the others keep everything and
-        draw nothing): loss, gradient-norm clipping per seed, the optimiser's step, the target's. When only some
-        seeds are due, their rows are gathered and updated alone, so that a call costs what its due seeds' rows
-        do, and then written back. Per seed, what it measured."""
+        draw nothing): loss, gradient-norm clipping per seed, the optimiser's step, the target's. When only
+        some seeds are due, their rows are gathered and updated alone, so that a call costs what its due
+        seeds' rows do, and then written back. Per seed, what it measured."""
         seeds = tuple(seed for seed, wanted in enumerate(due) if wanted)
         batch = self.backend.draw(due)
         rates = tuple(learning_rates[seed] for seed in seeds)
@@ -254,8 +257,8 @@ class SubtaskStack:
     def _adam_numbers(
         self, seeds: Sequence[int], rates: Sequence[float]
     ) -> tuple[tuple[float, ...], tuple[float, ...]]:
-        """Each row's Adam step size lr / (1 - beta1**t) and correction sqrt(1 - beta2**t), its step count t moved
-        on by one (in double precision, as torch.optim.Adam)."""
+        """Each row's Adam step size lr / (1 - beta1**t) and correction sqrt(1 - beta2**t), its step count t
+        moved on by one (in double precision, as torch.optim.Adam)."""
         beta1, beta2 = ADAM_BETAS
         step_sizes, corrections = [], []
         for seed, rate in zip(seeds, rates, strict=True):
@@ -321,8 +324,8 @@ def _bind(network: SubtaskQNetwork, row: torch.Tensor, layers: Sequence[_Layer])
 
 class AutogradUpdate:
     """The reference backend: TorchRL's `SMDPQLoss` on the stacked networks, `backward`, then gradient-norm
-    clipping, torch.optim.Adam's step (its formulas, with a step count per seed) or plain SGD, sparse on a large
-    one-hot code (see the module docstring), and the soft target's Polyak average."""
+    clipping, torch.optim.Adam's step (its formulas, with a step count per seed) or plain SGD, sparse on a
+    large one-hot code (see the module docstring), and the soft target's Polyak average."""
 
     name = "autograd"
 
@@ -339,9 +342,11 @@ class AutogradUpdate:
             StackedQ(stack, stack.flat if stack.target is None else stack.target),
         )
         self.partial_loss: SMDPQLoss = SMDPQLoss(
-            self.partial[0], None if stack.target is None else self.partial[1], gamma=config.gamma,
+            self.partial[0],
+            None if stack.target is None else self.partial[1],
+            gamma=config.gamma,
             loss_function=config.loss,
-        )  # fmt: skip
+        )
 
     def draw(self, due: Sequence[bool]) -> TensorDict:
         return self.stack.replay.sample(due)
@@ -391,8 +396,9 @@ class AutogradUpdate:
     def _sparse_step(
         self, flat: torch.Tensor, gradient_KP: torch.Tensor | None, rates: Sequence[float]
     ) -> None:
-        """Plain SGD when the layer on the code was differentiated through its gathered rows: their gradient goes
-        back into those rows, and the rest of the parameters (biases, later layers, if any) step densely."""
+        """Plain SGD when the layer on the code was differentiated through its gathered rows: their gradient
+        goes back into those rows, and the rest of the parameters (biases, later layers, if any) step densely.
+        """
         stack = self.stack
         assert stack.hot is not None
         columns_KBI, hot_KBIO = stack.hot
@@ -418,8 +424,8 @@ def learning_rate(config: NeuralConfig, updates: int) -> float:
 
 
 def updates_owed(config: NeuralConfig, stored: int) -> int:
-    """How many updates a subtask owes after storing `stored` transitions: one at every `update_every`-th, from
-    the `learning_starts`-th on."""
+    """How many updates a subtask owes after storing `stored` transitions: one at every `update_every`-th,
+    from the `learning_starts`-th on."""
     if stored < config.learning_starts:
         return 0
     every = config.update_every

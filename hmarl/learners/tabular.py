@@ -9,11 +9,11 @@ tau primitive steps from s with discounted reward R and led to s' (Dietterich's 
 without the bootstrap term when the subtask terminated at s'. Action selection is epsilon-greedy over the
 allowed joint actions, ties broken uniformly at random.
 
-The learning rate follows the paper, alpha = scale / (scale + tau) with scale 100 (optionally raised to a power
-below 1, see `alpha_power`), where the counter tau is, by `alpha_schedule`:
+The learning rate follows the paper, alpha = scale / (scale + tau) with scale 100 (optionally raised to a
+power below 1, see `alpha_power`), where the counter tau is, by `alpha_schedule`:
 
-- `subtask_updates` (the default): the number of updates that subtask's learner has made so far, our reading of
-  the paper's "tau" as the elapsed learning steps of the subtask;
+- `subtask_updates` (the default): the number of updates that subtask's learner has made so far, our reading
+  of the paper's "tau" as the elapsed learning steps of the subtask;
 - `visits`: the number of earlier updates of the same (s, a);
 - `constant`: no counter, alpha = `alpha`.
 """
@@ -61,7 +61,8 @@ class TabularConfig(Settings):
     """The 100 of alpha = 100 / (100 + tau)."""
     alpha_power: float = setting(1.0, low=0.5, high=1.0, open_low=True)
     """alpha = (alpha_scale / (alpha_scale + tau)) ** alpha_power: 1 is the paper's; a power in (0.5, 1) still
-    meets Robbins-Monro and forgets early, poorly bootstrapped targets much faster (Even-Dar & Mansour, 2003)."""
+    meets Robbins-Monro and forgets early, poorly bootstrapped targets much faster (Even-Dar & Mansour, 2003).
+    """
     alpha: float = setting(0.1, low=0.0, high=1.0, open_low=True)
     """The learning rate of the `constant` schedule."""
     head: TabularHead = "joint"
@@ -280,13 +281,13 @@ class FactoredTabularLearner(TabularLearner):
         Q_v(s, v) += alpha / 2 * delta,    Q_nv(s, nv) += alpha / 2 * delta
 
     The target is the joint learner's, R + gamma**tau * max Q(s', a') over the allowed joint actions a' (the
-    masked joint argmax: the constraints are a union of products, so the two agents cannot maximise apart). The
-    two half steps are a gradient step on delta**2 / 2 with rate alpha / 2: they move the sum by alpha * delta,
-    as the joint table moves its entry (with a whole alpha each, a first update at alpha = 1 would overshoot the
-    target by delta). alpha is the joint learner's, counted per (s, (v, nv)) under `visits`. Each table starts
-    at half of `initial_q`, so that an unseen joint action is worth `initial_q`. The child subtasks are verbal
-    slots, paired with no gesture. It is the tabular twin of the neural learner's factored heads on a one-hot
-    code of the state (`tests/test_tabular_factored.py` holds them update for update).
+    masked joint argmax: the constraints are a union of products, so the two agents cannot maximise apart).
+    The two half steps are a gradient step on delta**2 / 2 with rate alpha / 2: they move the sum by alpha *
+    delta, as the joint table moves its entry (with a whole alpha each, a first update at alpha = 1 would
+    overshoot the target by delta). alpha is the joint learner's, counted per (s, (v, nv)) under `visits`.
+    Each table starts at half of `initial_q`, so that an unseen joint action is worth `initial_q`. The child
+    subtasks are verbal slots, paired with no gesture. It is the tabular twin of the neural learner's factored
+    heads on a one-hot code of the state (`tests/test_tabular_factored.py` holds them update for update).
     """
 
     kind = "tabular_factored"

@@ -148,9 +148,9 @@ class PersonUser:
     def _understood(
         self, expecting: Expecting, rng: np.random.Generator
     ) -> tuple[Understood, list[str], int | None]:
-        """What the person said, the lines they typed, and the gesture they gave on the same line (`yes [nod]`),
-        if they did. An empty line is an acknowledgement where one is expected, else asked again without
-        counting as a try."""
+        """What the person said, the lines they typed, and the gesture they gave on the same line (`yes
+        [nod]`), if they did. An empty line is an acknowledgement where one is expected, else asked again
+        without counting as a try."""
         texts: list[str] = []
         attempt = 0
         while attempt < ATTEMPTS:
@@ -172,7 +172,8 @@ class PersonUser:
         return Understood("ack", NOT_UNDERSTOOD), texts, None
 
     def hint(self, expecting: Expecting) -> str:
-        """What the person might say now: the Quiz's examples for its acts, a domain's own lines for its others."""
+        """What the person might say now: the Quiz's examples for its acts, a domain's own lines for its
+        others."""
         hints = [
             hint for act, hint in _HINTS.items() if act in expecting.acts and act in self.domain.user_acts
         ]
@@ -231,7 +232,8 @@ class PersonUser:
         return self.domain.none_gesture
 
     def gesture_index(self, typed: str) -> int | None:
-        """A gesture by its number in the menu (1-based), by name or by the start of a name; Enter for none."""
+        """A gesture by its number in the menu (1-based), by name or by the start of a name; Enter for
+        none."""
         typed = typed.strip().lower()
         if not typed:
             return self.domain.none_gesture
@@ -271,14 +273,15 @@ def _maybe_variable(domain: Domain, name: str) -> int | None:
 
 
 _FUNCTION_WORDS = FUNCTION_WORDS | {
-    "what", "which", "who", "whom", "whose", "where", "when", "why", "how", "do", "does", "did", "can", "could", "name",
+    "what", "which", "who", "whom", "whose", "where", "when", "why", "how", "do", "does", "did", "can",
+    "could", "name",
 }  # fmt: skip
 """Words every question shares: two questions are alike by the words that say what they ask about."""
 
 
 def _lookup(bank: tuple[Question, ...], asked: str, choices: tuple[str, ...] = ()) -> Question | None:
-    """The bank's question most like `asked`: at least half of the words that say what it asks about shared (not
-    "what is the ... of"), and, if the person gave choices, its answer among them."""
+    """The bank's question most like `asked`: at least half of the words that say what it asks about shared
+    (not "what is the ... of"), and, if the person gave choices, its answer among them."""
     words = set(re.findall(r"[a-z0-9]+", asked.lower())) - _FUNCTION_WORDS
     given = {choice.lower() for choice in choices}
     best, best_share = None, 0.5

@@ -1,11 +1,12 @@
 """`hmarl play`: a person plays dialogues with a trained robot, which may go on learning from them.
 
 The trained learner's greedy policy runs on the executor (the one walker of the hierarchy) over a dialogue
-environment whose user is the person (`PersonUser`), under the run's own constraints and gesture
-restriction. With `learn`, every SMDP transition of the live interaction updates the learner with the same
-reward as in training (HSMQ-learning, section 2), and the updated learner is saved to a new run directory when
-the session ends, never over the one that was loaded; it goes on from the run's last checkpoint, where all
-the learner's state is (a neural learner's replay buffers and optimisers too). Each exchange is appended to a JSONL transcript.
+environment whose user is the person (`PersonUser`), under the run's own constraints and gesture restriction.
+With `learn`, every SMDP transition of the live interaction updates the learner with the same reward as in
+training (HSMQ-learning, section 2), and the updated learner is saved to a new run directory when the session
+ends, never over the one that was loaded; it goes on from the run's last checkpoint, where all the learner's
+state is (a neural learner's replay buffers and optimisers too). Each exchange is appended to a JSONL
+transcript.
 """
 
 from __future__ import annotations
@@ -200,7 +201,8 @@ def _run_of(source: Path) -> Path:
 
 
 def _new_transcript(source: Path) -> Path:
-    """runs/RUN-play-{time}.jsonl under the current directory, never inside the run (which may be the package's)."""
+    """runs/RUN-play-{time}.jsonl under the current directory, never inside the run (which may be the
+    package's)."""
     base = Path("runs") / f"{_run_of(source).name}-play-{time.strftime('%Y%m%d-%H%M%S')}"
     candidate, number = base.with_suffix(".jsonl"), 1
     while candidate.exists():
@@ -211,7 +213,8 @@ def _new_transcript(source: Path) -> Path:
 
 
 def _new_run(source: Path) -> Path:
-    """runs/RUN-online-{time} under the current directory (also when `source` is one of the run's checkpoints)."""
+    """runs/RUN-online-{time} under the current directory (also when `source` is one of the run's
+    checkpoints)."""
     base = Path("runs") / f"{_run_of(source).name}-online-{time.strftime('%Y%m%d-%H%M%S')}"
     candidate, number = base, 1
     while candidate.exists():

@@ -5,9 +5,9 @@ knows the robot's situation (`Expecting`): the acts the robot's last action expe
 initiatives the person may take now, and the quiz question being asked. Rules, in this order:
 
 - stop ("stop", "quit", "I want to stop", "enough"); a farewell ("bye", "see you"), an acknowledgement where
-  the robot's words expect one (its own goodbye) and else the wish to stop; a role change ("I want to ask you", "my turn", "you ask
-  me"): `user_asks` / `robot_asks` when the robot asked who asks, else `switch_role` (the Quiz's one act for
-  "now I want to ask you" and its reverse);
+  the robot's words expect one (its own goodbye) and else the wish to stop; a role change ("I want to ask
+  you", "my turn", "you ask me"): `user_asks` / `robot_asks` when the robot asked who asks, else `switch_role`
+  (the Quiz's one act for "now I want to ask you" and its reverse);
 - "I don't know", "no idea", "pass"; feedback on the robot's answer ("correct", "right", "wrong", and yes/no
   when feedback is expected); "the answer was X";
 - yes and no, and their common forms ("yeah", "sure", "nope", "not really", ...);
@@ -25,11 +25,11 @@ with 0.7, and a guess (a bare word taken as a name, free text taken as an answer
 Nothing else is understood: the caller asks again. Contractions typed without their apostrophe ("lets go",
 "dont know") are read as with it.
 
-A domain of one's own (`Vocabulary`) keeps the rules above for the acts it shares with the Quiz (yes, no, a name,
-an acknowledgement, ...), and understands its other acts by what its domain file says a user says
-(`user_acts: act: "words"`): the act's name typed as words ("paintings" for `paintings`), or at least half of the
-words of its line that say something ("I have to go" for "Sorry, I have to go now."); an act the rules give that the
-domain does not have is not understood.
+A domain of one's own (`Vocabulary`) keeps the rules above for the acts it shares with the Quiz (yes, no, a
+name, an acknowledgement, ...), and understands its other acts by what its domain file says a user says
+(`user_acts: act: "words"`): the act's name typed as words ("paintings" for `paintings`), or at least half of
+the words of its line that say something ("I have to go" for "Sorry, I have to go now."); an act the rules
+give that the domain does not have is not understood.
 """
 
 from __future__ import annotations
@@ -77,8 +77,8 @@ class Understood:
 
 @dataclass(frozen=True)
 class Vocabulary:
-    """What the user acts of a domain sound like: each act's name as words, and the words of its line in the domain
-    file that say something (placeholders and function words left out)."""
+    """What the user acts of a domain sound like: each act's name as words, and the words of its line in the
+    domain file that say something (placeholders and function words left out)."""
 
     acts: frozenset[str]
     names: dict[str, str]
@@ -99,8 +99,8 @@ class Vocabulary:
         return self.acts <= QUIZ_ACTS
 
     def match(self, said: str, expecting: Expecting) -> Understood | None:
-        """The act whose name `said` contains, else the one with the largest share (at least half) of its line's
-        words in `said`; an expected act first among equals."""
+        """The act whose name `said` contains, else the one with the largest share (at least half) of its
+        line's words in `said`; an expected act first among equals."""
         words = set(_words(said))
         best: tuple[float, bool, str] | None = None
         for act in self.acts - QUIZ_ACTS:
@@ -119,7 +119,8 @@ FUNCTION_WORDS = frozenset(
 )
 """Words every sentence shares."""
 CONTENTLESS = FUNCTION_WORDS | {
-    "i", "you", "it", "me", "my", "we", "our", "this", "that", "these", "those", "so", "but", "please", "would",
+    "i", "you", "it", "me", "my", "we", "our", "this", "that", "these", "those", "so", "but", "please",
+    "would",
     "like", "want", "do", "does", "did", "can", "could", "will", "shall", "some", "any",
 }  # fmt: skip
 """Words that say nothing about which act a line is."""
@@ -132,13 +133,15 @@ _YES = {"yes", "yeah", "yep", "yup", "sure", "y", "certainly", "definitely", "ab
 _YES_PHRASES = ("of course", "i do", "i did", "sounds good", "why not", "i would like", "i'd like", "let's")
 _NO = {"no", "nope", "nah", "n", "never"}
 _NO_PHRASES = ("not really", "i don't", "i do not", "i didn't", "no thanks", "no thank you", "rather not")
-_ACK = {"ok", "okay", "fine", "alright", "good", "great", "cool", "thanks", "nice", "hm", "hmm", "right", "hi", "hello",
+_ACK = {"ok", "okay", "fine", "alright", "good", "great", "cool", "thanks", "nice", "hm", "hmm", "right",
+"hi", "hello",
         "hey"}  # fmt: skip
 _GREETING = re.compile(r"^(?:hi|hello|hey|good (?:morning|afternoon|evening))\b[,!.]?\s*", re.IGNORECASE)
 _ACK_PHRASES = ("let's go", "go on", "go ahead", "thank you", "all right", "got it")
 _STOP = ("stop", "quit", "i want to stop", "enough", "no more", "i am done", "i'm done", "end the game")
 _BYE = ("bye", "goodbye", "good bye", "bye bye", "see you", "see you later", "farewell", "cheers")
-_I_ASK = ("i want to ask", "i'd like to ask", "i would like to ask", "let me ask", "my turn", "i ask", "i'll ask",
+_I_ASK = ("i want to ask", "i'd like to ask", "i would like to ask", "let me ask", "my turn", "i ask",
+"i'll ask",
           "i will ask", "me first", "can i ask")  # fmt: skip
 _YOU_ASK = ("you ask", "ask me", "your turn", "you first", "you go first", "you start", "quiz me")
 _DONT_KNOW = ("don't know", "dont know", "do not know", "no idea", "not sure", "pass", "no clue", "dunno")
@@ -164,7 +167,8 @@ _QUESTION_START = re.compile(
 
 _APOSTROPHES = {
     "lets": "let's", "dont": "don't", "im": "i'm", "ive": "i've", "thats": "that's", "didnt": "didn't",
-    "doesnt": "doesn't", "isnt": "isn't", "cant": "can't", "wont": "won't", "youre": "you're", "whats": "what's",
+    "doesnt": "doesn't", "isnt": "isn't", "cant": "can't", "wont": "won't", "youre": "you're",
+    "whats": "what's",
     "youll": "you'll", "wasnt": "wasn't", "arent": "aren't",
 }  # fmt: skip
 """Contractions as people type them without the apostrophe ("lets go")."""
@@ -195,8 +199,8 @@ def _act(act: str, expecting: Expecting, *, guess: bool = False) -> float:
 
 
 def understand(text: str, expecting: Expecting, vocabulary: Vocabulary | None = None) -> Understood | None:
-    """The user act `text` says in the situation `expecting`, or None if these rules cannot tell; with a domain's
-    `vocabulary`, among its acts (the module docstring)."""
+    """The user act `text` says in the situation `expecting`, or None if these rules cannot tell; with a
+    domain's `vocabulary`, among its acts (the module docstring)."""
     if vocabulary is None or vocabulary.quiz_only:
         understood = _by_rules(text, expecting)
         if vocabulary is not None and understood is not None and understood.act not in vocabulary.acts:

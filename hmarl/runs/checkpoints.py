@@ -7,8 +7,9 @@ environment's state (its generator, the simulator's numbers drawn ahead, the use
 episodes, so no dialogue is ever in progress in one.
 
 Files are `DIR/checkpoints/episode-00001000.json` for learners whose state is plain data (the table: read back
-without torch) and `.pt` (`torch.save`, read with `weights_only=True`) for those holding tensors. Each is written to
-a temporary file, flushed and renamed; a run killed while writing one leaves the previous checkpoint intact.
+without torch) and `.pt` (`torch.save`, read with `weights_only=True`) for those holding tensors. Each is
+written to a temporary file, flushed and renamed; a run killed while writing one leaves the previous
+checkpoint intact.
 """
 
 from __future__ import annotations

@@ -8,9 +8,9 @@
       neural: {hidden: [64], head: factored, lr: 0.001}
     train: {episodes: 10000, seed: 0}
 
-A bad file gets a `ConfigError` naming the file, the key and the value: an unknown key, a value of the wrong type
-or out of range. Each group is a `hmarl.reader.Settings` whose fields declare their type, default and range once,
-read by `hmarl.reader.Reader` as every YAML file of hmarl is; paths in a file are relative to it.
+A bad file gets a `ConfigError` naming the file, the key and the value: an unknown key, a value of the wrong
+type or out of range. Each group is a `hmarl.reader.Settings` whose fields declare their type, default and
+range once, read by `hmarl.reader.Reader` as every YAML file of hmarl is; paths in a file are relative to it.
 """
 
 from __future__ import annotations
@@ -59,10 +59,11 @@ class AgentConfig(Settings):
     kind: LearnerKind = "tabular"
     """Which learner: the tabular reference or the neural variant, configured by the group of that name."""
     nonverbal: NonverbalMode = "joint"
-    """`joint` learns gestures; `verbal_only` never gestures; `handcoded` takes them from `handcoded`; `oracle`
-    takes the gesture most likely to be imitated from the simulated user (a reading's myopic imitation oracle);
-    `population` the one gesture per verbal act most likely to be imitated over the simulator's users, the same
-    for every user (a fair baseline that does not adapt; `hmarl.domain.baselines`)."""
+    """`joint` learns gestures; `verbal_only` never gestures; `handcoded` takes them from `handcoded`;
+    `oracle` takes the gesture most likely to be imitated from the simulated user (a reading's myopic
+    imitation oracle); `population` the one gesture per verbal act most likely to be imitated over the
+    simulator's users, the same for every user (a fair baseline that does not adapt;
+    `hmarl.domain.baselines`)."""
     handcoded: Path | None = None
     """The verbal-action-to-gesture mapping file of the hand-coded baseline."""
     tabular: TabularConfig = field(default_factory=TabularConfig)
@@ -86,8 +87,9 @@ class TrainConfig(Settings):
     keep_checkpoints: int = setting(3, low=1)
     """How many of the latest checkpoints are kept."""
     log_every: int = setting(50, low=1)
-    """The most episodes aggregated into one TensorBoard point; a shorter run gets a point every episodes / 100
-    so that its curves have 100 points, and early points at episodes 1, 2, 4, ... (`hmarl.runs.monitor`)."""
+    """The most episodes aggregated into one TensorBoard point; a shorter run gets a point every episodes /
+    100 so that its curves have 100 points, and early points at episodes 1, 2, 4, ... (`hmarl.runs.monitor`).
+    """
 
 
 @dataclass(frozen=True)
@@ -183,9 +185,9 @@ def _set(raw: dict[str, Any], key: str, value: Any, given: str) -> None:
 
 
 def parse_saved(raw: Any, *, file: str, base: Path) -> ExperimentConfig:
-    """A run's own configuration, as its run.json or a checkpoint saved it (every setting written out): a neural
-    run saved before `agent.neural.backend` existed was trained on the autograd backend, and goes on on it, so
-    that its resume stays exact."""
+    """A run's own configuration, as its run.json or a checkpoint saved it (every setting written out): a
+    neural run saved before `agent.neural.backend` existed was trained on the autograd backend, and goes on on
+    it, so that its resume stays exact."""
     agent = raw.get("agent") if isinstance(raw, dict) else None
     if isinstance(agent, dict) and agent.get("kind") == "neural":
         neural = agent.get("neural")

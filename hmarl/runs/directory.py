@@ -5,12 +5,13 @@
                       `hmarl train DIR/config.yaml` runs it again
       run.json        the same configuration, the seed, the episodes planned, the hmarl version
       episodes.csv    one row per episode, appended as training goes and flushed at every checkpoint
-      checkpoints/    episode-00001000.ckpt, ...: the last `train.keep_checkpoints` (see `hmarl.runs.checkpoints`)
+      checkpoints/    episode-00001000.ckpt, ...: the last `train.keep_checkpoints`
+                      (`hmarl.runs.checkpoints`)
       events.out.tfevents.*   TensorBoard's (`tensorboard --logdir DIR`)
       qtables.json or weights.pt   the learner, written when training ends
 
-`hmarl train CONFIG --seeds 0-9` writes a group directory: `train_plan.json` (the configuration, the seeds and the
-episodes) and one ordinary run directory per seed, `{experiment}__{kind}__{seed}`.
+`hmarl train CONFIG --seeds 0-9` writes a group directory: `train_plan.json` (the configuration, the seeds and
+the episodes) and one ordinary run directory per seed, `{experiment}__{kind}__{seed}`.
 
 An existing run directory is never written over: `prepare` refuses it unless told to resume or to replace it.
 """
@@ -90,10 +91,10 @@ def prepare(
     directory: Path, *, replace: bool, option: str = "--out", existing: str | None = None, wait: float = 0.0
 ) -> RunLock:
     """Make `directory` ready for a new run before anything is trained, and hold it: refuse a file, a run
-    directory that another process holds, an existing run (unless `replace`, which removes that run's files and
-    nothing else) and a place that cannot be written. `existing` says what to do about an existing run (default:
-    resume it or replace it); `wait` is how long another holder may take to let go. The caller releases the
-    lock when the run is written (or leaves it to the exit)."""
+    directory that another process holds, an existing run (unless `replace`, which removes that run's files
+    and nothing else) and a place that cannot be written. `existing` says what to do about an existing run
+    (default: resume it or replace it); `wait` is how long another holder may take to let go. The caller
+    releases the lock when the run is written (or leaves it to the exit)."""
     where = str(directory)
     if directory.exists() and not directory.is_dir():
         raise ConfigError(where, option, "is a file, not a directory")
@@ -149,7 +150,8 @@ class RunLock:
     """A run directory held by one process: an exclusive `flock` on `DIR/.lock`, which names the holder.
 
     The kernel releases the lock when the process ends, however it ends (a SIGKILL, a crash), so a stale lock
-    never blocks a resume; the file itself stays (deleting it would let two processes lock two different files).
+    never blocks a resume; the file itself stays (deleting it would let two processes lock two different
+    files).
     """
 
     FILE = ".lock"
@@ -297,8 +299,8 @@ def count_column(component: str) -> str:
 
 
 def read_episodes(run: Path) -> dict[str, np.ndarray]:
-    """A run's `episodes.csv`, as one array per column: the one reader of what a run wrote (resuming, and every
-    experiment's results)."""
+    """A run's `episodes.csv`, as one array per column: the one reader of what a run wrote (resuming, and
+    every experiment's results)."""
     with (run / "episodes.csv").open(encoding="utf-8", newline="") as stream:
         reader = csv.reader(stream)
         header = next(reader)

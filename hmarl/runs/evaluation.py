@@ -1,9 +1,9 @@
 """Evaluating a trained policy: greedily, without learning, from a run directory or a checkpoint file.
 
 A run directory gives its configuration (run.json) and its learner (the learner's file, or its latest
-checkpoint if training was stopped before the end); the learner must have been trained under that configuration
-(domain, kind, gestures allowed), else it is an error, not a number. A checkpoint file carries its own
-configuration.
+checkpoint if training was stopped before the end); the learner must have been trained under that
+configuration (domain, kind, gestures allowed), else it is an error, not a number. A checkpoint file carries
+its own configuration.
 """
 
 from __future__ import annotations
@@ -34,7 +34,8 @@ from hmarl.stats import ci95
 EPISODES = 1000
 """Evaluation dialogues where a run has no start states to go through and none are asked for."""
 DEFAULT_SEED = 1_000_003
-"""Evaluation dialogues' seed: apart from any training seed, so that a policy meets dialogues it did not learn on."""
+"""Evaluation dialogues' seed: apart from any training seed, so that a policy meets dialogues it did not learn
+on."""
 
 
 @dataclass(frozen=True)
@@ -56,9 +57,10 @@ class Evaluation:
 
 
 class TrainedRun:
-    """A trained run as read (`load_run`): its experiment, seed, domain and learner, and the restriction of its
-    gestures, made when first asked for. The oracle's and the population-fixed gestures ask a world's simulated
-    users (`hmarl.runs.restrictions`): for those alone a world is built, once, and it is the run's `env()`."""
+    """A trained run as read (`load_run`): its experiment, seed, domain and learner, and the restriction of
+    its gestures, made when first asked for. The oracle's and the population-fixed gestures ask a world's
+    simulated users (`hmarl.runs.restrictions`): for those alone a world is built, once, and it is the run's
+    `env()`."""
 
     def __init__(self, config: ExperimentConfig, seed: int, domain: Domain, learner: Learner) -> None:
         self.config = config
@@ -90,9 +92,12 @@ def load_run(path: Path) -> TrainedRun:
     gestures' restriction made (`TrainedRun`)."""
     if path.is_file() and path.suffix in (".yaml", ".yml"):
         raise ConfigError(
-            str(path), "RUN", f"is an experiment file, not a run: train it first (hmarl train {path} --out DIR), "
+            str(path),
+            "RUN",
+            f"is an experiment file, not a run: train it first (hmarl train {path} --out "
+            f"DIR), "
             "then give DIR or one of its checkpoints",
-        )  # fmt: skip
+        )
     if path.is_file():
         return _from_checkpoint(path)
     config, seed = read_run_info(path)

@@ -1,6 +1,6 @@
-"""The pieces of a run, from its experiment's settings and its domain, read once where the run is built: its world
-(`make_env`), its executor (`make_executor`), and what a saved learner was trained under (`stamp`). Learners come
-from `hmarl.learners.make_learner`, gesture restrictions from `hmarl.runs.restrictions`."""
+"""The pieces of a run, from its experiment's settings and its domain, read once where the run is built: its
+world (`make_env`), its executor (`make_executor`), and what a saved learner was trained under (`stamp`).
+Learners come from `hmarl.learners.make_learner`, gesture restrictions from `hmarl.runs.restrictions`."""
 
 from __future__ import annotations
 
@@ -22,9 +22,9 @@ from hmarl.sim.config import load_sim_config
 
 
 def make_env(config: ExperimentConfig, *, seed: int, domain: Domain | None = None) -> PrimitiveEnv:
-    """The domain's bound gymnasium environment, or its dialogue environment with the configured user simulator,
-    its user drawn from the `user` stream of the run seeded `seed` (`hmarl.seeding`). The domain file (unless
-    `domain` is given, as read) and the simulator file are each read once, here."""
+    """The domain's bound gymnasium environment, or its dialogue environment with the configured user
+    simulator, its user drawn from the `user` stream of the run seeded `seed` (`hmarl.seeding`). The domain
+    file (unless `domain` is given, as read) and the simulator file are each read once, here."""
     domain = load_domain(config.env.domain) if domain is None else domain
     if domain.environment is not None:
         return BoundEnv(domain)

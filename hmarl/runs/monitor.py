@@ -1,7 +1,8 @@
-"""TensorBoard logging of a training run (`tensorboard --logdir DIR`), with tags grouped as CleanRL groups them.
+"""TensorBoard logging of a training run (`tensorboard --logdir DIR`), with tags grouped as CleanRL groups
+them.
 
-Points at steps = episodes done, each the means over the episodes since the one before (`PointSchedule`): every
-`log_every` episodes, more often in a short run so that every curve has at least `MIN_POINTS` points (a
+Points at steps = episodes done, each the means over the episodes since the one before (`PointSchedule`):
+every `log_every` episodes, more often in a short run so that every curve has at least `MIN_POINTS` points (a
 200-episode run: one every 2 episodes), and early ones at episodes 1, 2, 4, 8, ... below the interval.
 
 - `episode/reward`, `episode/length`, `episode/epsilon`, `episode/<component>` for each reward component the
@@ -11,14 +12,15 @@ Points at steps = episodes done, each the means over the episodes since the one 
   `/updates_per_second`;
 - `perf/episodes_per_second`, `perf/steps_per_second`, `perf/updates_per_second`.
 
-The configuration is written once, as text. Events are written in TensorBoard's record format (TFRecord: length,
-masked CRC-32C of it, data, masked CRC-32C of that; no torch needed) in the training thread, with the `crc32c`
-package's C checksum: TensorBoard's own writer computes it in pure Python, 250 us for one point's 1.3 kB against
-0.3 us. A point's event is serialised by `scalar_event` with each tag's bytes built once (12 us against protobuf's
-45 us for 40 values), so that a short run's point every 2 episodes stays cheap. Its `EventFileWriter` also hands each event to a
-background thread, which cost tabular training 3.5 % against 1.4 % for writing in place. `scripts/bench.py`
-measures what logging costs. A resumed run starts its file with TensorBoard's purge marker at the checkpoint's step, so
-that the points logged after it by the killed run are hidden rather than shown twice.
+The configuration is written once, as text. Events are written in TensorBoard's record format (TFRecord:
+length, masked CRC-32C of it, data, masked CRC-32C of that; no torch needed) in the training thread, with the
+`crc32c` package's C checksum: TensorBoard's own writer computes it in pure Python, 250 us for one point's 1.3
+kB against 0.3 us. A point's event is serialised by `scalar_event` with each tag's bytes built once (12 us
+against protobuf's 45 us for 40 values), so that a short run's point every 2 episodes stays cheap. Its
+`EventFileWriter` also hands each event to a background thread, which cost tabular training 3.5 % against 1.4
+% for writing in place. `scripts/bench.py` measures what logging costs. A resumed run starts its file with
+TensorBoard's purge marker at the checkpoint's step, so that the points logged after it by the killed run are
+hidden rather than shown twice.
 """
 
 from __future__ import annotations
@@ -81,8 +83,8 @@ def write_record(stream: BinaryIO, data: bytes) -> None:
 
 
 def _value_head(tag: str, known: dict[str, bytes]) -> bytes:
-    """A `Summary.Value{tag, simple_value}`'s bytes up to its float: the value's field key and length, the tag;
-    kept in `known`, by tag."""
+    """A `Summary.Value{tag, simple_value}`'s bytes up to its float: the value's field key and length, the
+    tag; kept in `known`, by tag."""
     found = known.get(tag)
     if found is not None:
         return found
@@ -113,9 +115,9 @@ def _float32(value: float) -> bytes:
 def scalar_event(
     wall_time: float, step: int, values: Mapping[str, float], heads: dict[str, bytes] | None = None
 ) -> bytes:
-    """`Event(wall_time, step, summary=Summary(value=[Summary.Value(tag, simple_value), ...]))` serialised, the
-    same bytes as protobuf's (a test checks), in a quarter of the time: each tag's bytes are built once, and kept
-    in the caller's `heads`."""
+    """`Event(wall_time, step, summary=Summary(value=[Summary.Value(tag, simple_value), ...]))` serialised,
+    the same bytes as protobuf's (a test checks), in a quarter of the time: each tag's bytes are built once,
+    and kept in the caller's `heads`."""
     known = {} if heads is None else heads
     summary = b"".join(_value_head(tag, known) + _float32(float(value)) for tag, value in values.items())
     event = b"\x09" + struct.pack("<d", wall_time)  # wall_time (field 1, double)
@@ -155,7 +157,8 @@ class Monitor:
         self._episodes = self._steps = 0
         self._totals = [0.0, 0.0, 0.0]  # reward, length, epsilon
         self._parts: dict[str, list[float]] = {}  # component -> [sum, steps paid]
-        # name -> [updates, td sum, q sum, losses, loss sum]; a subtask seen once keeps its curve of updates, 0
+        # name -> [updates, td sum, q sum, losses, loss sum]; a subtask seen once keeps its curve of updates,
+        # 0
         # in a point where it made none
         self._subtasks: dict[str, list[float]] = {name: [0.0] * 5 for name in getattr(self, "_subtasks", ())}
         self._since = time.perf_counter()

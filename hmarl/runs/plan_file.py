@@ -1,9 +1,10 @@
 """A command's plan file in its output directory, and the directory's ownership: what `hmarl train --seeds`,
 `compare`, `reproduce` and `study` were asked to do, so that `--resume DIR` continues it as planned.
 
-Every command writes, reads and checks its file through one `PlanFile`: its fields are a `hmarl.reader.Settings`
-group, declared once and read as every file of hmarl is; `claim` is the one rule of who may write into a
-directory (a new or empty one, the command's own to resume, or its own files replaced with `--force`).
+Every command writes, reads and checks its file through one `PlanFile`: its fields are a
+`hmarl.reader.Settings` group, declared once and read as every file of hmarl is; `claim` is the one rule of
+who may write into a directory (a new or empty one, the command's own to resume, or its own files replaced
+with `--force`).
 """
 
 from __future__ import annotations
@@ -73,9 +74,10 @@ class PlanFile(Generic[Group]):
             saved = self.read(out)
             if saved != plan:
                 raise ConfigError(
-                    str(out / self.name), "<file>", f"planned as {plain(saved)}, not {plain(plan)}: resume "
-                    "it as it is",
-                )  # fmt: skip
+                    str(out / self.name),
+                    "<file>",
+                    f"planned as {plain(saved)}, not {plain(plan)}: resume it as it is",
+                )
             return
         if out.exists() and not out.is_dir():
             raise ConfigError(str(out), "--out", "is a file, not a directory")
@@ -96,9 +98,11 @@ class PlanFile(Generic[Group]):
         others = sorted(path.name for path in out.iterdir() if path.name not in owned)
         if not (out / self.name).is_file() or others:
             raise ConfigError(
-                str(out), "--force", f"is not {self.what}, not replaced"
+                str(out),
+                "--force",
+                f"is not {self.what}, not replaced"
                 + (f" (it holds {', '.join(others[:3])})" if others else f" (no {self.name})"),
-            )  # fmt: skip
+            )
         for name in owned:
             path = out / name
             if path.is_dir():

@@ -1,18 +1,18 @@
-"""The gesture restriction an experiment's `agent.nonverbal` names, built from what it needs: the domain for the
-paper's baselines (verbal-only, hand-coded: `hmarl.domain.baselines`), the simulated users for the two that ask a
-user what it would do.
+"""The gesture restriction an experiment's `agent.nonverbal` names, built from what it needs: the domain for
+the paper's baselines (verbal-only, hand-coded: `hmarl.domain.baselines`), the simulated users for the two
+that ask a user what it would do.
 
-- oracle, a reading's myopic imitation oracle (`hmarl study`): with each verbal action, the allowed gesture most
-  likely to earn the +1 for imitating at that moment, as an oracle that knows the simulated user, the simulator
-  and the reading would choose (`DialogueEnv.imitation_chances`): the user's own preference where it is allowed
-  and likely, under the `previous` reading a copy of the gesture just seen. The verbal act is learnt as by the
-  verbal-only learner (whose table does not hold gestures), the gesture is the oracle's (`perform`). It is myopic
-  (it does not plan which gesture the user will make next), so it bounds what gestures can earn per exchange, not
-  what a policy could ever earn.
-- population, a fair baseline that does not adapt: with each verbal action, the one gesture most likely to earn
-  the +1 over the simulator's whole population of users, the same for every user (`population_gestures`). It
-  knows the convention users share, as the hand-coded file claims to, and nothing of the user in front of it, so
-  a learner's gain over it is what adapting to a user is worth.
+- oracle, a reading's myopic imitation oracle (`hmarl study`): with each verbal action, the allowed gesture
+  most likely to earn the +1 for imitating at that moment, as an oracle that knows the simulated user, the
+  simulator and the reading would choose (`DialogueEnv.imitation_chances`): the user's own preference where it
+  is allowed and likely, under the `previous` reading a copy of the gesture just seen. The verbal act is
+  learnt as by the verbal-only learner (whose table does not hold gestures), the gesture is the oracle's
+  (`perform`). It is myopic (it does not plan which gesture the user will make next), so it bounds what
+  gestures can earn per exchange, not what a policy could ever earn.
+- population, a fair baseline that does not adapt: with each verbal action, the one gesture most likely to
+  earn the +1 over the simulator's whole population of users, the same for every user (`population_gestures`).
+  It knows the convention users share, as the hand-coded file claims to, and nothing of the user in front of
+  it, so a learner's gain over it is what adapting to a user is worth.
 """
 
 from __future__ import annotations
@@ -72,11 +72,12 @@ NEEDS_A_WORLD = ("oracle", "population")
 
 
 class OracleGestures:
-    """The myopic imitation oracle's gestures (module docstring). The learner chooses as the verbal-only one does
-    (its joint action is the verbal act with no gesture, so its table is the verbal-only table); the executor then
-    makes, with the chosen verbal act, the gesture `perform` names: the one the constraints allow there with the
-    highest chance of the +1 for imitating now (`world.imitation_chances`), no gesture where none has a chance.
-    The reward, imitation included, is the learner's, so it can learn which verbal acts give gestures a chance."""
+    """The myopic imitation oracle's gestures (module docstring). The learner chooses as the verbal-only one
+    does (its joint action is the verbal act with no gesture, so its table is the verbal-only table); the
+    executor then makes, with the chosen verbal act, the gesture `perform` names: the one the constraints
+    allow there with the highest chance of the +1 for imitating now (`world.imitation_chances`), no gesture
+    where none has a chance. The reward, imitation included, is the learner's, so it can learn which verbal
+    acts give gestures a chance."""
 
     name = "oracle"
 
@@ -104,10 +105,10 @@ POPULATION_USERS = 2000
 
 
 def population_gestures(simulator: Population, *, users: int = POPULATION_USERS) -> tuple[int, ...]:
-    """For each verbal action, the gesture the domain allows with it whose chance of the +1 for imitating, averaged
-    over `users` users the simulator draws from the fixed `population` stream (`imitation_chances`, the user's
-    reply), is highest; no gesture where none has a chance. A Monte Carlo estimate: every call gives the same
-    gestures."""
+    """For each verbal action, the gesture the domain allows with it whose chance of the +1 for imitating,
+    averaged over `users` users the simulator draws from the fixed `population` stream (`imitation_chances`,
+    the user's reply), is highest; no gesture where none has a chance. A Monte Carlo estimate: every call
+    gives the same gestures."""
     domain = simulator.domain
     rng = fixed("population")
     total = np.zeros((len(domain.verbal), len(domain.nonverbal)))
@@ -127,9 +128,9 @@ def population_gestures(simulator: Population, *, users: int = POPULATION_USERS)
 def gesture_restriction(
     nonverbal: str, domain: Domain, *, handcoded_file: Path | None, world: World | None, file: str
 ) -> Restriction | None:
-    """The restriction of the gestures `nonverbal` names (`AgentConfig.nonverbal`) in `domain`; None for `joint`,
-    whose learner chooses its gestures. The oracle and the population-fixed gestures ask `world`'s simulated users
-    (a `ConfigError` naming `file` without one, or with a person in it)."""
+    """The restriction of the gestures `nonverbal` names (`AgentConfig.nonverbal`) in `domain`; None for
+    `joint`, whose learner chooses its gestures. The oracle and the population-fixed gestures ask `world`'s
+    simulated users (a `ConfigError` naming `file` without one, or with a person in it)."""
     if nonverbal == "verbal_only":
         return verbal_only(domain)
     if nonverbal == "handcoded":
@@ -150,16 +151,19 @@ def gesture_restriction(
         return OracleGestures(world)
     if world.imitation != "reply":
         raise ConfigError(
-            file, "agent.nonverbal", "'population' is computed for the +1 of the user's reply "
-            f"(env.reading.imitation: reply), not {world.imitation!r}: a copy of the previous gesture depends on "
+            file,
+            "agent.nonverbal",
+            "'population' is computed for the +1 of the user's reply "
+            f"(env.reading.imitation: reply), not {world.imitation!r}: a copy of the previous gesture "
+            f"depends on "
             "the dialogue, not on the verbal act alone",
-        )  # fmt: skip
+        )
     return GestureRestriction("population", population_gestures(simulator), domain.none_gesture)
 
 
 def make_restriction(config: Chosen, domain: Domain, world: World | None = None) -> Restriction | None:
-    """The gesture restriction of the experiment's `agent.nonverbal` (`gesture_restriction`), over `world` where it
-    asks the users."""
+    """The gesture restriction of the experiment's `agent.nonverbal` (`gesture_restriction`), over `world`
+    where it asks the users."""
     agent = config.agent
     return gesture_restriction(
         agent.nonverbal, domain, handcoded_file=agent.handcoded, world=world, file=config.file

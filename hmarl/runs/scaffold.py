@@ -1,11 +1,11 @@
 """`hmarl init`: everything a dialogue domain needs to be trained, written next to it.
 
-From a domain file alone: a simulator file with neutral tables (docs/simulator-format.md), the hand-coded gesture
-file of the baseline, and one experiment file per learner of the paper's comparison (the joint learner, the
-verbal-only and hand-coded baselines, and the neural joint learner), every value commented. The neutral tables
-are a start, not a model of anyone: every user replies with one of the replies the robot's act expects, uniformly,
-and the hand-coded gestures are the first each verbal act is allowed. A researcher replaces them with what their
-users do.
+From a domain file alone: a simulator file with neutral tables (docs/simulator-format.md), the hand-coded
+gesture file of the baseline, and one experiment file per learner of the paper's comparison (the joint
+learner, the verbal-only and hand-coded baselines, and the neural joint learner), every value commented. The
+neutral tables are a start, not a model of anyone: every user replies with one of the replies the robot's act
+expects, uniformly, and the hand-coded gestures are the first each verbal act is allowed. A researcher
+replaces them with what their users do.
 """
 
 from __future__ import annotations
@@ -47,12 +47,16 @@ def scaffold(domain_path: str | Path, out: str | Path, *, force: bool = False) -
             str(domain_path),
             "environment",
             f"domain {domain.name!r} is bound to the gymnasium environment "
-            f"{domain.environment.gymnasium_id!r}, which is its own simulator: init writes a simulator file for a "
+            f"{domain.environment.gymnasium_id!r}, which is its own simulator: init writes a simulator file "
+            f"for a "
             "dialogue domain",
         )
     if out.exists() and not force:
-        raise ConfigError(str(out), "--out", "exists already: name a new directory, or give --force to replace "
-                          "the files init writes there")  # fmt: skip
+        raise ConfigError(
+            str(out),
+            "--out",
+            "exists already: name a new directory, or give --force to replace the files init writes there",
+        )
     out.mkdir(parents=True, exist_ok=True)
     domain_from_out = _relative(domain_path, out)
     name = domain.name
@@ -91,8 +95,10 @@ def gesture_text(domain: Domain) -> str:
     constraint allows with it (no gesture where none is)."""
     none = domain.nonverbal[domain.none_gesture].name
     lines = [
-        f"# The hand-coded non-verbal baseline of {domain.name!r} (section 4 of the paper): one gesture for every verbal",
-        "# action. Written by `hmarl init` as a placeholder: the first gesture the constraints allow with each act.",
+        f"# The hand-coded non-verbal baseline of {domain.name!r} (section 4 of the paper): one gesture for "
+        f"every verbal",
+        "# action. Written by `hmarl init` as a placeholder: the first gesture the constraints allow with "
+        "each act.",
         "# Replace each with the gesture people find natural with it; the simulated users' shared convention",
         "# (`users.intuitive_gestures` of the simulator file) is this file too.",
         "gestures:",
@@ -112,18 +118,22 @@ def sim_text(domain: Domain, domain_file: str, gestures_file: str) -> str:
     good, bad = DEFAULTS["recognition.good_confidence"], DEFAULTS["recognition.bad_confidence"]
     conformity, expressiveness = DEFAULTS["users.conformity"], DEFAULTS["users.expressiveness"]
     lines = [
-        f"# The simulated users of {domain.name!r} (docs/simulator-format.md), written by `hmarl init` with neutral",
-        "# tables: replace them with what your users do. Every key below may be left out; its default is the value",
+        f"# The simulated users of {domain.name!r} (docs/simulator-format.md), written by `hmarl init` with "
+        f"neutral",
+        "# tables: replace them with what your users do. Every key below may be left out; its default is the "
+        "value",
         "# written here.",
         f"domain: {domain_file}   # the domain file, relative to this one",
         "",
         "recognition:",
         f"  speech_error: {speech:g}          # P(a user act is recognised as another), the paper's 20 %",
         f"  gesture_error: {gesture:g}         # P(a gesture is recognised as another)",
-        f"  good_confidence: [{good[0]:g}, {good[1]:g}]  # Beta(alpha, beta) of a correct recognition's confidence",
+        f"  good_confidence: [{good[0]:g}, {good[1]:g}]  # Beta(alpha, beta) of a correct recognition's "
+        f"confidence",
         f"  bad_confidence: [{bad[0]:g}, {bad[1]:g}]   # ... and of a wrong one's",
         "",
-        "# P(user act | robot's verbal act): neutral, each act answered uniformly with one of the replies it expects;",
+        "# P(user act | robot's verbal act): neutral, each act answered uniformly with one of the replies it "
+        "expects;",
         "# the `default:` row answers every act not listed (here: those that expect no reply).",
         "verbal_responses:",
     ]
@@ -137,17 +147,21 @@ def sim_text(domain: Domain, domain_file: str, gestures_file: str) -> str:
             lines.append(f"  {_quoted(action.name)}: {_row(replies)}   # its expected replies")
     lines += [
         "",
-        "# P(user gesture | robot's gesture), the reaction when the user does not make its own preferred gesture.",
+        "# P(user gesture | robot's gesture), the reaction when the user does not make its own preferred "
+        "gesture.",
         "# `same` stands for the robot's gesture (the user mirrors it). Neutral: no gesture in reaction.",
         "gesture_responses:",
         f"  default: {{{_quoted(none)}: 1.0}}   # every gesture not listed: no gesture in reaction",
         "",
-        "# Users differ: each draws a value from every range when it is created, and a preferred gesture for every",
+        "# Users differ: each draws a value from every range when it is created, and a preferred gesture for "
+        "every",
         "# verbal act (the intuitive one with its conformity, else its own from `preferred_gestures`).",
         "users:",
         f"  intuitive_gestures: {gestures_file}   # the convention most users share (leave out: none)",
-        f"  conformity: [{conformity[0]:g}, {conformity[1]:g}]   # share of a user's preferences that are the intuitive gesture",
-        f"  expressiveness: [{expressiveness[0]:g}, {expressiveness[1]:g}]   # P(the user makes its preferred gesture, not a reaction)",
+        f"  conformity: [{conformity[0]:g}, {conformity[1]:g}]   # share of a user's preferences that are "
+        f"the intuitive gesture",
+        f"  expressiveness: [{expressiveness[0]:g}, {expressiveness[1]:g}]   # P(the user makes its "
+        f"preferred gesture, not a reaction)",
         "  names: [user]   # the names a user may give",
     ]
     if domain.user_initiatives:
@@ -164,13 +178,16 @@ def sim_text(domain: Domain, domain_file: str, gestures_file: str) -> str:
 
 
 _LEARNER_TEXT = {
-    "joint_tabular": ("The paper's multiagent learner: per subtask, joint (verbal, non-verbal) actions learnt "
+    "joint_tabular": ("The paper's multiagent learner: per subtask, joint (verbal, non-verbal) actions "
+                      "learnt "
                       "together.", "tabular", "joint"),
     "verbal_only": ("Baseline 1 of section 4: learnt verbal actions without non-verbal ones.", "tabular",
                     "verbal_only"),
-    "handcoded": ("Baseline 2 of section 4: learnt verbal actions with hand-coded non-verbal ones.", "tabular",
+    "handcoded": ("Baseline 2 of section 4: learnt verbal actions with hand-coded non-verbal ones.",
+    "tabular",
                   "handcoded"),
-    "joint_neural": ("The multiagent learner with function approximation: per subtask one network whose verbal "
+    "joint_neural": ("The multiagent learner with function approximation: per subtask one network whose "
+                     "verbal "
                      "and non-verbal heads are the two learners.", "neural", "joint"),
 }  # fmt: skip
 
@@ -221,7 +238,8 @@ def experiment_text(domain: Domain, learner: str, domain_file: str, sim_file: st
         "train:",
         "  episodes: 5000   # dialogues to train on",
         "  seed: 0   # the run's seed (hmarl train --seed S)",
-        "  checkpoint_every: 1000   # episodes between checkpoints (hmarl train --resume continues from the last)",
+        "  checkpoint_every: 1000   # episodes between checkpoints (hmarl train --resume continues from the "
+        "last)",
         "  keep_checkpoints: 3   # checkpoints kept",
         "  log_every: 50   # at most this many episodes per TensorBoard point",
     ]

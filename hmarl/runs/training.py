@@ -2,21 +2,22 @@
 `study` and their engines, with checkpoints and exact resume.
 
 `train_runs` trains runs of one configuration, each into its own run directory (`hmarl.runs.directory`), in
-lock-step when there are several (a primitive step of each in turn; a neural learner's updates of them batched,
-`hmarl.learners.group_learners`), each exactly as it would alone. Each run starts in one of three ways:
+lock-step when there are several (a primitive step of each in turn; a neural learner's updates of them
+batched, `hmarl.learners.group_learners`), each exactly as it would alone. Each run starts in one of three
+ways:
 
     new            a new run (a directory that holds one is refused, unless `replace`)
-    resume         from its last checkpoint, exactly as if it had never stopped (refused without one): the rows the
-                   stopped run wrote after that checkpoint are dropped and made again, the same
+    resume         from its last checkpoint, exactly as if it had never stopped (refused without one): the
+                   rows the stopped run wrote after that checkpoint are dropped and made again, the same
     as_it_stands   a finished run (its last checkpoint at the episodes planned, its learner saved) kept, a run
-                   with a checkpoint resumed, any other (new, or killed before its first checkpoint) new: how every
-                   plan of runs is continued (a group of seeds, a comparison, a study)
+                   with a checkpoint resumed, any other (new, or killed before its first checkpoint) new: how
+                   every plan of runs is continued (a group of seeds, a comparison, a study)
 
 As runs go, episodes.csv grows, TensorBoard points are written (`hmarl.runs.monitor`), a checkpoint every
-`train.checkpoint_every` (`hmarl.runs.checkpoints`), the learner's files at the end. Ctrl-C (SIGINT) stops at the
-end of the episode under way, with a checkpoint. `train` (one new run) and `train_seeds` / `resume_seeds` (a group
-of seeds in one directory, its plan a `PlanFile`) are thin names over the door. Nothing here depends on which
-learner it is.
+`train.checkpoint_every` (`hmarl.runs.checkpoints`), the learner's files at the end. Ctrl-C (SIGINT) stops at
+the end of the episode under way, with a checkpoint. `train` (one new run) and `train_seeds` / `resume_seeds`
+(a group of seeds in one directory, its plan a `PlanFile`) are thin names over the door. Nothing here depends
+on which learner it is.
 """
 
 from __future__ import annotations
@@ -87,9 +88,9 @@ class Hooks:
 
 
 class Run(NamedTuple):
-    """One run of `train_runs`: its directory, its seed (None to resume: the checkpoint's), and where its files
-    belong (its configuration's paths are written relative to it) when `out` is a scratch copy that will be
-    returned there (a Ray task on a node without the disk)."""
+    """One run of `train_runs`: its directory, its seed (None to resume: the checkpoint's), and where its
+    files belong (its configuration's paths are written relative to it) when `out` is a scratch copy that will
+    be returned there (a Ray task on a node without the disk)."""
 
     out: Path
     seed: int | None = None
@@ -98,8 +99,8 @@ class Run(NamedTuple):
 
 @dataclass(frozen=True)
 class TrainResult:
-    """What one run of `train_runs` came to. A finished run kept as it stood (`as_it_stands`) is read back from its
-    directory when its learner or rewards are asked for."""
+    """What one run of `train_runs` came to. A finished run kept as it stood (`as_it_stands`) is read back
+    from its directory when its learner or rewards are asked for."""
 
     out: Path
     stopped: bool = False
@@ -244,12 +245,12 @@ def train_runs(
     last_intact: bool = False,
     lock_wait: float = 0.0,
 ) -> list[TrainResult]:
-    """Train `runs` of `config` in this process, in lock-step, each starting as `start` says (module docstring),
-    to `episodes` (default: the configuration's, or a resumed run's own plan); per run, its result. Every run
-    directory is held while it trains: one held by another process is refused, or waited for `lock_wait`
-    seconds. A resumed run continues its own configuration, from its checkpoint (`config` may then be None);
-    `last_intact` continues from the latest checkpoint that reads whole where the last does not. New runs that
-    fail to start leave nothing behind that would refuse the same call again."""
+    """Train `runs` of `config` in this process, in lock-step, each starting as `start` says (module
+    docstring), to `episodes` (default: the configuration's, or a resumed run's own plan); per run, its
+    result. Every run directory is held while it trains: one held by another process is refused, or waited for
+    `lock_wait` seconds. A resumed run continues its own configuration, from its checkpoint (`config` may then
+    be None); `last_intact` continues from the latest checkpoint that reads whole where the last does not. New
+    runs that fail to start leave nothing behind that would refuse the same call again."""
     if start != "resume":
         if config is None:
             raise ValueError(f"start={start!r} trains a configuration: give one")
@@ -327,8 +328,8 @@ def train(
     replace: bool = False,
     hooks: Hooks = Hooks(),
 ) -> TrainResult:
-    """A new run into `out` (`train_runs`, refused if it holds one unless `replace`); the same configuration and
-    seed give the same run, bit for bit."""
+    """A new run into `out` (`train_runs`, refused if it holds one unless `replace`); the same configuration
+    and seed give the same run, bit for bit."""
     chosen = config.train.seed if seed is None else seed
     return train_runs(config, [Run(out, chosen)], episodes=episodes, replace=replace, hooks=hooks)[0]
 
@@ -379,8 +380,8 @@ def train_seeds(
 
 
 def resume_seeds(out: Path, *, episodes: int | None = None, hooks: Hooks = Hooks()) -> list[TrainResult]:
-    """Continue the group of seeds in `out` as planned (`as_it_stands`: every seed from its own last checkpoint,
-    to `episodes` if given)."""
+    """Continue the group of seeds in `out` as planned (`as_it_stands`: every seed from its own last
+    checkpoint, to `episodes` if given)."""
     with RunLock.acquire(out, option="--resume"):
         plan = SEEDS_PLAN.read(out)
         config = parse_saved(plan.experiment, file=str(out / SEEDS_PLAN.name), base=out)
@@ -476,8 +477,8 @@ def _continue(
 
 
 def _readable(out: Path, latest: Path, *, last_intact: bool) -> tuple[Path, dict[str, Any]]:
-    """The latest checkpoint and its payload; if it does not read, the latest earlier one that does, taken with
-    `last_intact` and named in the error without it."""
+    """The latest checkpoint and its payload; if it does not read, the latest earlier one that does, taken
+    with `last_intact` and named in the error without it."""
     try:
         return latest, checkpoints.read(latest)
     except ConfigError as error:
@@ -491,9 +492,12 @@ def _readable(out: Path, latest: Path, *, last_intact: bool) -> tuple[Path, dict
             if last_intact:
                 return earlier, payload
             raise ConfigError(
-                error.file, error.key, f"{error.message}; the checkpoint of episode {payload['episode']} ({earlier}) "
+                error.file,
+                error.key,
+                f"{error.message}; the checkpoint of episode {payload['episode']} "
+                f"({earlier}) "
                 f"is intact: hmarl train --resume {out} --last-intact continues from it",
-            ) from None  # fmt: skip
+            ) from None
         raise ConfigError(
             error.file, error.key, f"{error.message}; no earlier checkpoint is intact"
         ) from None

@@ -1,13 +1,13 @@
 """A study as its participants go through it, one request at a time, everything derived from the store.
 
-`Conductor` is what the web server asks: a participant arrives (and agrees to the consent text), sees where they
-are (`view`), sends a line and a gesture (`reply`), answers the questionnaire after a game (`answer`), or
+`Conductor` is what the web server asks: a participant arrives (and agrees to the consent text), sees where
+they are (`view`), sends a line and a gesture (`reply`), answers the questionnaire after a game (`answer`), or
 withdraws. Where they are is worked out from the store at every request: their games in order, the first that
-is not over being played, a game over whose questionnaire is not answered being asked about, and the completion
-code when every game is answered. So a participant who reloads, or comes back with their link, continues where
-they were, and so does everyone after a restart. A game being played is kept running in memory between
-requests (`hmarl.serve.game.Live`, at most `LIVE` of them, the most recently played), so that a reply plays one
-step; one that is not is rebuilt from the store by replaying it.
+is not over being played, a game over whose questionnaire is not answered being asked about, and the
+completion code when every game is answered. So a participant who reloads, or comes back with their link,
+continues where they were, and so does everyone after a restart. A game being played is kept running in memory
+between requests (`hmarl.serve.game.Live`, at most `LIVE` of them, the most recently played), so that a reply
+plays one step; one that is not is rebuilt from the store by replaying it.
 
 Every input is checked before anything is stored (`Refused`, which the server turns into a 4xx): a line of at
 most `MAX_TEXT` characters, a gesture of the domain's, answers to exactly the questionnaire's items within its
@@ -45,7 +45,8 @@ inside it writes nothing but what it changes."""
 
 
 LIVE = 500
-"""Games kept running in memory at most (each a parked thread); the least recently played is set aside first."""
+"""Games kept running in memory at most (each a parked thread); the least recently played is set aside first.
+"""
 
 
 class Refused(Exception):
@@ -82,7 +83,8 @@ class Conductor:
             key = f"conditions.{c.name}.run"
             robot = Robot.load(c.run, gestures=c.gestures, mapping=c.handcoded, file=str(study.file), key=key)
             if domain is not None and robot.domain.name != domain[1]:
-                raise ConfigError(str(study.file), key, f"its domain {robot.domain.name!r} is not {domain[1]!r}, "
+                raise ConfigError(str(study.file), key, f"its domain {robot.domain.name!r} is not "
+                                                        f"{domain[1]!r}, "
                                   f"condition {domain[0]}'s: a study plays one domain")  # fmt: skip
             domain = domain or (c.name, robot.domain.name)
             self.robots[c.name] = robot
@@ -175,9 +177,12 @@ class Conductor:
                     for i in questionnaire.every()
                 ]
                 return {
-                    "phase": "questionnaire", "game": place, "points": questionnaire.points, "items": items,
+                    "phase": "questionnaire",
+                    "game": place,
+                    "points": questionnaire.points,
+                    "items": items,
                     "summary": {"turns": game.turns, "reward": game.reward, "ended": game.ended},
-                }  # fmt: skip
+                }
         if participant.finished_at is None:
             self.store.touch(participant.id, self.clock(), finished=True)
         return {"phase": "done", "completion_code": self.study.completion_code}
@@ -216,7 +221,8 @@ class Conductor:
     # Playing and answering
 
     def reply(self, token: str, text: Any, gesture: Any) -> dict[str, Any]:
-        """The participant's line and gesture in their current game: checked, played, committed; their view."""
+        """The participant's line and gesture in their current game: checked, played, committed; their
+        view."""
         line, made = self._line(text), self._gesture(gesture)
         participant = self._participant(token)
         with self._lock(participant.id):

@@ -1,20 +1,20 @@
 """A game of the study, driven one request at a time and rebuilt from what is stored.
 
-A live dialogue is a loop blocked on the person's next reply, which a restarted server cannot continue. Here a game
-is a function of what the store holds: its seed, the robot's decisions (every choice of the hierarchy's learners,
-in the order made) and the person's inputs (each line typed, with the gesture picked). `play` replays them
-through the executor, the dialogue environment and the person in the simulator's place that `hmarl play` uses
-(`hmarl.play.person.PersonUser`), the decisions forced, so that a learner that has changed since (the online
-one) replays what it did; it stops where the next input is needed. What the page shows then is what the robot
-said, did and noted since the last input. Given a new input, the game goes on past where it stopped: the new
-decisions are the learner's own and, with `learn` (the online condition), the learner learns from the SMDP
-transitions that the new input completed, before its next choice, as in training.
+A live dialogue is a loop blocked on the person's next reply, which a restarted server cannot continue. Here a
+game is a function of what the store holds: its seed, the robot's decisions (every choice of the hierarchy's
+learners, in the order made) and the person's inputs (each line typed, with the gesture picked). `play`
+replays them through the executor, the dialogue environment and the person in the simulator's place that
+`hmarl play` uses (`hmarl.play.person.PersonUser`), the decisions forced, so that a learner that has changed
+since (the online one) replays what it did; it stops where the next input is needed. What the page shows then
+is what the robot said, did and noted since the last input. Given a new input, the game goes on past where it
+stopped: the new decisions are the learner's own and, with `learn` (the online condition), the learner learns
+from the SMDP transitions that the new input completed, before its next choice, as in training.
 
-Replaying costs in proportion to the game's length, so the server keeps a game being played as a `Live` one: its
-rollout runs on in a thread of its own, parked where it needs the next input, and a reply plays only the step it
-completes. A live game is the replay of its inputs, decision for decision and page for page (tested): each input's
-new decisions are chosen with a generator as fresh as a replay's would be. It is rebuilt by one replay when it is
-not in memory (after a restart, or when it was set aside).
+Replaying costs in proportion to the game's length, so the server keeps a game being played as a `Live` one:
+its rollout runs on in a thread of its own, parked where it needs the next input, and a reply plays only the
+step it completes. A live game is the replay of its inputs, decision for decision and page for page (tested):
+each input's new decisions are chosen with a generator as fresh as a replay's would be. It is rebuilt by one
+replay when it is not in memory (after a restart, or when it was set aside).
 
 A `Robot` is a condition's policy: a run's learner under the run's own gestures, or under a baseline's
 (verbal-only, hand-coded), loaded once.
@@ -101,8 +101,8 @@ class Played:
 
 @dataclass
 class Robot:
-    """A condition's policy, loaded once: the run's learner with its gestures (or a baseline's), its domain and
-    its simulator file (for the question bank and what each act expects)."""
+    """A condition's policy, loaded once: the run's learner with its gestures (or a baseline's), its domain
+    and its simulator file (for the question bank and what each act expects)."""
 
     config: ExperimentConfig
     learner: Learner
@@ -202,7 +202,8 @@ class _Game:
                 self.outcomes.append(
                     Outcome(
                         step.number, person.read - 1, robot.domain.verbal[step.verbal].name,
-                        robot.gestures[step.nonverbal], exchange.understood.act, exchange.understood.confidence,
+                        robot.gestures[step.nonverbal], exchange.understood.act,
+                        exchange.understood.confidence,
                         step.reward, parts,
                     )
                 )  # fmt: skip
@@ -402,8 +403,8 @@ class _Shown:
 
 
 class _Forced:
-    """A learner whose first decisions are given (checked against what is allowed), and whose later ones are its
-    own, chosen with `rng` (not the executor's); `made` is every decision in order. Anything else is the
+    """A learner whose first decisions are given (checked against what is allowed), and whose later ones are
+    its own, chosen with `rng` (not the executor's); `made` is every decision in order. Anything else is the
     learner's."""
 
     def __init__(self, learner: Learner, decisions: Sequence[JointAction], rng: np.random.Generator) -> None:
@@ -411,7 +412,8 @@ class _Forced:
         self.forced = list(decisions)
         self.made: list[JointAction] = []
         self.rng = rng
-        """The generator of its own decisions (a live game gives each input's a fresh one, as a replay has)."""
+        """The generator of its own decisions (a live game gives each input's a fresh one, as a replay has).
+        """
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self.learner, name)

@@ -1,17 +1,17 @@
-"""An online condition's learner: one learner for every participant of the condition, learning from each of their
-inputs in the order they are committed.
+"""An online condition's learner: one learner for every participant of the condition, learning from each of
+their inputs in the order they are committed.
 
 Its updates are serialised (`lock`: a request of the condition rebuilds its game, learns, decides and commits
 while holding it), so the order of commits is the order of learning. It is kept as a run directory,
-`DIR/config.yaml`, `run.json` and the learner's file, so that `hmarl evaluate DIR` and `hmarl play DIR` work on
-it, with a checkpoint (`DIR/checkpoints/`, the format of a training run's) every `every` inputs and when the
-server stops; the checkpoint names the last exchange it holds. After a restart the learner loads that
-checkpoint and replays, in the order committed, every exchange of the condition since: each game is rebuilt up to
-that input, the learner learns from the step it completed and decides again, and its decisions must be the ones
-stored (else the store and the checkpoint do not belong together, and it says so). The learner comes out bit for
-bit as one never stopped, the tabular and the neural one (tested, tensor for tensor, replay buffers, optimisers
-and their generators included); for the neural one this holds on one machine and torch build, whose CPU kernels
-are deterministic, not across builds.
+`DIR/config.yaml`, `run.json` and the learner's file, so that `hmarl evaluate DIR` and `hmarl play DIR` work
+on it, with a checkpoint (`DIR/checkpoints/`, the format of a training run's) every `every` inputs and when
+the server stops; the checkpoint names the last exchange it holds. After a restart the learner loads that
+checkpoint and replays, in the order committed, every exchange of the condition since: each game is rebuilt up
+to that input, the learner learns from the step it completed and decides again, and its decisions must be the
+ones stored (else the store and the checkpoint do not belong together, and it says so). The learner comes out
+bit for bit as one never stopped, the tabular and the neural one (tested, tensor for tensor, replay buffers,
+optimisers and their generators included); for the neural one this holds on one machine and torch build, whose
+CPU kernels are deterministic, not across builds.
 """
 
 from __future__ import annotations
@@ -71,9 +71,12 @@ class Online:
             stored = [tuple(d) for m in moves if m.seq == exchange.seq for d in m.decisions]
             if [tuple(d) for d in played.decisions[len(before) :]] != stored:
                 raise ConfigError(
-                    str(self.run), "checkpoints", f"replaying exchange {exchange.id} of the store decides otherwise "
+                    str(self.run),
+                    "checkpoints",
+                    f"replaying exchange {exchange.id} of the store decides "
+                    f"otherwise "
                     "than the store says it did: this run directory and this database do not belong together",
-                )  # fmt: skip
+                )
             self.done(exchange.id, checkpoint=False)
             replayed += 1
         if replayed:

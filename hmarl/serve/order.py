@@ -1,12 +1,12 @@
 """The order in which a participant meets the conditions, and each game's seed.
 
 Participants are numbered in the order they arrive (0, 1, ...). With `counterbalanced` order and one game per
-condition, participant k plays row k of a balanced Latin square (Williams' design): every condition is in every
-position equally often, and follows every other condition equally often, over each n rows (2n for an odd number
-of conditions n). When the games and the conditions differ in number, the order is a balanced random one: the
-games are blocks of every condition once, each block in a random order of its own, and a last partial block whose
-conditions rotate from participant to participant, so that over participants every condition is played equally
-often (to one game). `fixed` plays the conditions in the file's order, over and over.
+condition, participant k plays row k of a balanced Latin square (Williams' design): every condition is in
+every position equally often, and follows every other condition equally often, over each n rows (2n for an odd
+number of conditions n). When the games and the conditions differ in number, the order is a balanced random
+one: the games are blocks of every condition once, each block in a random order of its own, and a last partial
+block whose conditions rotate from participant to participant, so that over participants every condition is
+played equally often (to one game). `fixed` plays the conditions in the file's order, over and over.
 """
 
 from __future__ import annotations
@@ -55,7 +55,8 @@ def games_of(conditions: Sequence[str], games: int, order: Order, participant: i
 
 
 def game_seed(seed: int, participant: int, game: int) -> int:
-    """The seed of a participant's game (its dialogue's recognition errors and questions): fixed by the study's
-    seed, the participant's number and the game's, so that a game rebuilt from the store replays the same."""
+    """The seed of a participant's game (its dialogue's recognition errors and questions): fixed by the
+    study's seed, the participant's number and the game's, so that a game rebuilt from the store replays the
+    same."""
     state = np.random.SeedSequence([seed, participant, game]).generate_state(1, dtype=np.uint32)
     return int(state[0]) & 0x7FFFFFFF

@@ -1,11 +1,11 @@
 """A drawing of each gesture, as SVG: a small robot in the gesture's pose.
 
 A domain may give its own drawings: `NAME.svg` for a gesture NAME in the directory `{domain file}.gestures/`
-beside its domain file. Every other gesture is drawn here: its pose is read from words of its name (wave, hello,
-bye, nod, yes, no, shake, arm, open, left, right, point, think, scratch, head, cross, back, sit, stand, leg,
-success, failure, bow, shrug, beckon, wait, none), so that another domain's gestures get a fitting pose too; a
-name with none of those words is a neutral pose with a mark of its own (the name's initials). The figure is drawn
-facing the viewer, so the robot's right arm is on the viewer's left.
+beside its domain file. Every other gesture is drawn here: its pose is read from words of its name (wave,
+hello, bye, nod, yes, no, shake, arm, open, left, right, point, think, scratch, head, cross, back, sit, stand,
+leg, success, failure, bow, shrug, beckon, wait, none), so that another domain's gestures get a fitting pose
+too; a name with none of those words is a neutral pose with a mark of its own (the name's initials). The
+figure is drawn facing the viewer, so the robot's right arm is on the viewer's left.
 """
 
 from __future__ import annotations
@@ -117,7 +117,8 @@ def drawing(name: str, description: str = "", *, own: Path | None = None) -> str
     cx, neck, hip = 60.0, 56.0, 96.0
     head_x, head_y = cx + pose.head[0], 34 + pose.head[1]
     parts = [
-        f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 120 150" role="img" aria-label="{html.escape(name)}">',
+        f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 120 150" role="img" '
+        f'aria-label="{html.escape(name)}">',
         f"<title>{html.escape(name + (': ' + description if description else ''))}</title>",
         f'<g fill="none" stroke="{INK}" stroke-width="4.5" stroke-linecap="round" stroke-linejoin="round">',
     ]
@@ -128,7 +129,8 @@ def drawing(name: str, description: str = "", *, own: Path | None = None) -> str
         ex, ey, hx, hy = arm
         dash = ' stroke-dasharray="3 5"' if pose.behind else ""
         parts.append(
-            f'<polyline points="{sx},{neck + 4} {sx + side * ex},{neck + 4 + ey} {sx + side * hx},{neck + 4 + hy}"'
+            f'<polyline points="{sx},{neck + 4} {sx + side * ex},{neck + 4 + ey} '
+            f'{sx + side * hx},{neck + 4 + hy}"'
             f"{dash}/>"
         )
         parts.append(f'<circle cx="{sx + side * hx}" cy="{neck + 4 + hy}" r="3.5" fill="{INK}"/>')
@@ -144,17 +146,28 @@ def drawing(name: str, description: str = "", *, own: Path | None = None) -> str
 def _legs(kind: str, cx: float, hip: float) -> list[str]:
     left, right = cx - 7, cx + 7
     if kind == "stand":
-        return [f'<polyline points="{left},{hip} {left - 4},{hip + 36}"/>',
-                f'<polyline points="{right},{hip} {right + 4},{hip + 36}"/>']  # fmt: skip
+        return [
+            f'<polyline points="{left},{hip} {left - 4},{hip + 36}"/>',
+            f'<polyline points="{right},{hip} {right + 4},{hip + 36}"/>',
+        ]
     seat = f'<line x1="{cx - 26}" y1="{hip + 4}" x2="{cx + 26}" y2="{hip + 4}" stroke="{ACCENT}"/>'
     if kind == "extended":
-        return [seat, f'<polyline points="{left},{hip} {left - 34},{hip + 8}"/>',
-                f'<polyline points="{right},{hip} {right + 34},{hip + 8}"/>']  # fmt: skip
+        return [
+            seat,
+            f'<polyline points="{left},{hip} {left - 34},{hip + 8}"/>',
+            f'<polyline points="{right},{hip} {right + 34},{hip + 8}"/>',
+        ]
     if kind == "crossed":
-        return [seat, f'<polyline points="{left},{hip} {right + 14},{hip + 18}"/>',
-                f'<polyline points="{right},{hip} {left - 14},{hip + 18}"/>']  # fmt: skip
-    return [seat, f'<polyline points="{left},{hip} {left - 6},{hip + 14} {left - 6},{hip + 30}"/>',
-            f'<polyline points="{right},{hip} {right + 6},{hip + 14} {right + 6},{hip + 30}"/>']  # fmt: skip
+        return [
+            seat,
+            f'<polyline points="{left},{hip} {right + 14},{hip + 18}"/>',
+            f'<polyline points="{right},{hip} {left - 14},{hip + 18}"/>',
+        ]
+    return [
+        seat,
+        f'<polyline points="{left},{hip} {left - 6},{hip + 14} {left - 6},{hip + 30}"/>',
+        f'<polyline points="{right},{hip} {right + 6},{hip + 14} {right + 6},{hip + 30}"/>',
+    ]
 
 
 def _mark(pose: Pose, x: float, y: float, hand_x: float) -> list[str]:
@@ -186,8 +199,10 @@ def _mark(pose: Pose, x: float, y: float, hand_x: float) -> list[str]:
     if mark == "none":
         return [f'<line x1="14" y1="136" x2="106" y2="14" stroke="{ACCENT}" stroke-width="3" opacity="0.6"/>']
     if mark:
-        return [f'<text x="{x + 30}" y="{y - 18}" font-family="sans-serif" font-size="13" fill="{ACCENT}" '
-                f'stroke="none" text-anchor="middle">{html.escape(mark)}</text>']  # fmt: skip
+        return [
+            f'<text x="{x + 30}" y="{y - 18}" font-family="sans-serif" font-size="13" fill="{ACCENT}" '
+            f'stroke="none" text-anchor="middle">{html.escape(mark)}</text>'
+        ]
     return []
 
 

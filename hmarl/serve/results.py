@@ -4,14 +4,14 @@ Written into the output directory, each file whole or not at all:
 - `records.jsonl` (every record of `hmarl.serve.export`), `games.csv`, `exchanges.csv` and `answers.csv`:
   pseudonymous, withdrawn participants absent;
 - `report.md` and `report.json`: per condition, the ratings of each item (mean and 95 % t-interval over
-  participants) and the in-game measures (reward, imitations per dialogue, exchanges per dialogue); per pair of
-  conditions a paired test of each item over the participants who rated both (Wilcoxon's signed-rank test, and
-  the mean difference with its 95 % t-interval), and, where every participant rated every condition, Friedman's
-  test over all of them; scipy's implementations;
+  participants) and the in-game measures (reward, imitations per dialogue, exchanges per dialogue); per pair
+  of conditions a paired test of each item over the participants who rated both (Wilcoxon's signed-rank test,
+  and the mean difference with its 95 % t-interval), and, where every participant rated every condition,
+  Friedman's test over all of them; scipy's implementations;
 - `ratings.png`: each item's mean rating per condition with its interval.
 
-Practice games are left out of every analysis, and so is every participant who failed an attention check or did
-not finish (their data stay in the exports); the report counts them.
+Practice games are left out of every analysis, and so is every participant who failed an attention check or
+did not finish (their data stay in the exports); the report counts them.
 """
 
 from __future__ import annotations
@@ -26,9 +26,9 @@ from typing import Any
 
 import numpy as np
 
-from hmarl.experiments.report import table
 from hmarl.figures import pyplot, save_figure
 from hmarl.files import write_json_atomic, write_text_atomic
+from hmarl.markdown import table
 from hmarl.serve.export import records
 from hmarl.serve.store import Store
 from hmarl.serve.studyfile import StudyFile
@@ -128,8 +128,10 @@ def report(results: dict[str, Any]) -> str:
     lines = [
         f"# Results of {results['study']}",
         "",
-        f"{people['in_data']} participants in the data; {people['analysed']} analysed (failed an attention check: "
-        f"{len(people['failed_attention'])}; did not finish: {len(people['unfinished'])}). Practice games are left "
+        f"{people['in_data']} participants in the data; {people['analysed']} analysed (failed an attention "
+        f"check: "
+        f"{len(people['failed_attention'])}; did not finish: {len(people['unfinished'])}). Practice games "
+        f"are left "
         f"out. The items: {results['questionnaire_source']}.",
         "",
         "## Ratings and in-game measures per condition (mean, 95 % t-interval over participants)",
@@ -205,8 +207,10 @@ def _figure(results: dict[str, Any], path: Path) -> None:
         found = [results["conditions"][name]["ratings"][i] for i in items]
         x = np.arange(len(items)) + (k - (len(conditions) - 1) / 2) * width
         means = [f["mean"] if f["mean"] is not None else np.nan for f in found]
-        errors = [[m - f["interval"][0] if f["interval"] else 0 for m, f in zip(means, found, strict=True)],
-                  [f["interval"][1] - m if f["interval"] else 0 for m, f in zip(means, found, strict=True)]]  # fmt: skip
+        errors = [
+            [m - f["interval"][0] if f["interval"] else 0 for m, f in zip(means, found, strict=True)],
+            [f["interval"][1] - m if f["interval"] else 0 for m, f in zip(means, found, strict=True)],
+        ]
         axes.bar(x, means, width, yerr=errors, capsize=3, label=name)
     axes.set_xticks(np.arange(len(items)), items, rotation=20)
     axes.set_ylabel("mean rating (95 % interval)")

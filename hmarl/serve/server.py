@@ -1,10 +1,10 @@
 """`hmarl serve STUDY.yaml`: the study's web server, Starlette on uvicorn (the `web` extra).
 
-Pages: `/` is the consent page (with `arrival: link`, `/?PARAM=ID`); agreeing mints the participant's token and
-opens `/s/TOKEN`, their own page, which plays the games and asks the questionnaires through a small JSON API
-(`/api/s/TOKEN/view`, `reply`, `answer`, `withdraw`). `/gestures/NAME.svg` draws each gesture, `/assets/` holds
-the page's script and style (shipped in the wheel), and `/admin/export.jsonl` the data, for the bearer of the
-secret given at start-up.
+Pages: `/` is the consent page (with `arrival: link`, `/?PARAM=ID`); agreeing mints the participant's token
+and opens `/s/TOKEN`, their own page, which plays the games and asks the questionnaires through a small JSON
+API (`/api/s/TOKEN/view`, `reply`, `answer`, `withdraw`). `/gestures/NAME.svg` draws each gesture, `/assets/`
+holds the page's script and style (shipped in the wheel), and `/admin/export.jsonl` the data, for the bearer
+of the secret given at start-up.
 
 Every answer of the API is the participant's view after the request (`hmarl.serve.conduct`); a request that is
 refused gets a 4xx with `{"error": ...}` and stores nothing. A POST must carry the page's anti-forgery token
@@ -59,12 +59,14 @@ def create_app(conductor: Conductor, *, secret: str, pictograms: Path | None = N
         csrf = csrf_of(request)
         title = html.escape(study.title)
         meta = (
-            f'<meta name="hmarl-csrf" content="{csrf}"><meta name="hmarl-token" content="{html.escape(token)}">'
+            f'<meta name="hmarl-csrf" content="{csrf}"><meta name="hmarl-token" '
+            f'content="{html.escape(token)}">'
             f'<meta name="hmarl-speech" content="{"on" if study.speech else "off"}">'
         )
         text = (
             f'<!doctype html><html lang="en"><head><meta charset="utf-8">'
-            f'<meta name="viewport" content="width=device-width, initial-scale=1">{meta}<title>{title}</title>'
+            f'<meta name="viewport" content="width=device-width, '
+            f'initial-scale=1">{meta}<title>{title}</title>'
             f'<link rel="stylesheet" href="/assets/style.css"></head><body><header><h1>{title}</h1></header>'
             f'<main id="main">{body}</main><script src="/assets/app.js"></script></body></html>'
         )
@@ -91,7 +93,8 @@ def create_app(conductor: Conductor, *, secret: str, pictograms: Path | None = N
         )
         body = (
             f'<section class="card consent"><h2>Before you start</h2>{paragraphs}'
-            f'<button id="agree" class="primary" data-external="{html.escape(external)}">I agree, start</button>'
+            f'<button id="agree" class="primary" data-external="{html.escape(external)}">I agree, '
+            f"start</button>"
             "</section>"
         )
         return page(request, body)
@@ -159,8 +162,9 @@ def create_app(conductor: Conductor, *, secret: str, pictograms: Path | None = N
     async def export(request: Request) -> Response:
         given = request.headers.get("authorization", "")
         if not hmac.compare_digest(given.encode(), f"Bearer {secret}".encode()):
-            return JSONResponse({"error": "the results need the secret given at start-up"}, status_code=401,
-                                headers=HEADERS)  # fmt: skip
+            return JSONResponse(
+                {"error": "the results need the secret given at start-up"}, status_code=401, headers=HEADERS
+            )
         from hmarl.serve.export import records
 
         rows = await run_in_threadpool(records, conductor.store)

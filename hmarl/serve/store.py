@@ -1,21 +1,22 @@
-"""A user study's database: participants, their games, every move of the robot and exchange with the person, and
-the questionnaire's answers, through SQLAlchemy Core (`--db URL`; SQLite by default, the one that is tested).
+"""A user study's database: participants, their games, every move of the robot and exchange with the person,
+and the questionnaire's answers, through SQLAlchemy Core (`--db URL`; SQLite by default, the one that is
+tested).
 
 What the server shows is derived from what is stored: a game can always be rebuilt by replaying its moves and
-exchanges (`hmarl.serve.game`), so nothing a participant saw as accepted lives only in memory. Each request's writes are
-one transaction, committed before the reply is sent. On SQLite the file is in WAL mode with `synchronous=FULL`:
-a committed transaction is on disk (the WAL fsynced at every commit) when the commit returns, so it survives the
-server being killed at any moment and, on a disk that honours fsync, the machine losing power; `NORMAL` would
-survive a killed process but could lose the last commits to a power cut.
+exchanges (`hmarl.serve.game`), so nothing a participant saw as accepted lives only in memory. Each request's
+writes are one transaction, committed before the reply is sent. On SQLite the file is in WAL mode with
+`synchronous=FULL`: a committed transaction is on disk (the WAL fsynced at every commit) when the commit
+returns, so it survives the server being killed at any moment and, on a disk that honours fsync, the machine
+losing power; `NORMAL` would survive a killed process but could lose the last commits to a power cut.
 
 Reading is most of a request's work, so the store keeps in memory what it has read and written of its `KEEP`
 most recent participants (their record, games, moves, exchanges and answers), each write updating it after its
 transaction commits: a request reads the database only for what it has not seen since the server started. So
 one server process serves a database; `hmarl results` and the export read the tables themselves.
 
-The study file's hash is kept in `meta`, and a store made under another file is refused. Participants are known
-by the sha256 of their token (the token itself is only in their link), and appear in exports by a pseudonym of
-their own. A withdrawal deletes every row of the participant.
+The study file's hash is kept in `meta`, and a store made under another file is refused. Participants are
+known by the sha256 of their token (the token itself is only in their link), and appear in exports by a
+pseudonym of their own. A withdrawal deletes every row of the participant.
 """
 
 from __future__ import annotations
@@ -48,12 +49,14 @@ def _tables() -> Any:
 
     meta = sa.MetaData()
     sa.Table(
-        "meta", meta,
+        "meta",
+        meta,
         sa.Column("key", sa.String(64), primary_key=True),
         sa.Column("value", sa.Text, nullable=False),
-    )  # fmt: skip
+    )
     sa.Table(
-        "participants", meta,
+        "participants",
+        meta,
         sa.Column("id", sa.Integer, primary_key=True, autoincrement=True),
         sa.Column("number", sa.Integer, nullable=False, unique=True),
         sa.Column("pseudonym", sa.String(32), nullable=False, unique=True),
@@ -62,7 +65,7 @@ def _tables() -> Any:
         sa.Column("created_at", sa.Float, nullable=False),
         sa.Column("last_seen", sa.Float, nullable=False),
         sa.Column("finished_at", sa.Float, nullable=True),
-    )  # fmt: skip
+    )
     sa.Table(
         "games", meta,
         sa.Column("id", sa.Integer, primary_key=True, autoincrement=True),
@@ -81,18 +84,21 @@ def _tables() -> Any:
         sa.UniqueConstraint("participant_id", "position"),
     )  # fmt: skip
     sa.Table(
-        "moves", meta,
+        "moves",
+        meta,
         sa.Column("game_id", sa.Integer, sa.ForeignKey("games.id", ondelete="CASCADE"), primary_key=True),
         sa.Column("seq", sa.Integer, primary_key=True),
         sa.Column("decisions", sa.Text, nullable=False),
         sa.Column("shown", sa.Text, nullable=False),
         sa.Column("chosen_at", sa.Float, nullable=False),
-    )  # fmt: skip
+    )
     sa.Table(
-        "exchanges", meta,
+        "exchanges",
+        meta,
         sa.Column("id", sa.Integer, primary_key=True, autoincrement=True),
-        sa.Column("game_id", sa.Integer, sa.ForeignKey("games.id", ondelete="CASCADE"), nullable=False,
-                  index=True),
+        sa.Column(
+            "game_id", sa.Integer, sa.ForeignKey("games.id", ondelete="CASCADE"), nullable=False, index=True
+        ),
         sa.Column("seq", sa.Integer, nullable=False),
         sa.Column("turn", sa.Integer, nullable=False),
         sa.Column("text", sa.Text, nullable=False),
@@ -101,15 +107,16 @@ def _tables() -> Any:
         sa.Column("shown_at", sa.Float, nullable=False),
         sa.Column("replied_at", sa.Float, nullable=False),
         sa.UniqueConstraint("game_id", "seq"),
-    )  # fmt: skip
+    )
     sa.Table(
-        "answers", meta,
+        "answers",
+        meta,
         sa.Column("game_id", sa.Integer, sa.ForeignKey("games.id", ondelete="CASCADE"), primary_key=True),
         sa.Column("item", sa.String(40), primary_key=True),
         sa.Column("value", sa.Integer, nullable=False),
         sa.Column("shown_at", sa.Float, nullable=False),
         sa.Column("answered_at", sa.Float, nullable=False),
-    )  # fmt: skip
+    )
     return meta
 
 
@@ -144,8 +151,8 @@ class Game:
 
 @dataclass(frozen=True)
 class Move:
-    """What the robot did after the game's `seq`-th input (0: at its start): its decisions (every choice of the
-    hierarchy's learners, in order, so that a rebuilt game takes the same; none after a line it did not
+    """What the robot did after the game's `seq`-th input (0: at its start): its decisions (every choice of
+    the hierarchy's learners, in order, so that a rebuilt game takes the same; none after a line it did not
     understand) and what the page showed."""
 
     seq: int
@@ -183,8 +190,8 @@ class PlannedGame:
 
 @dataclass
 class _Kept:
-    """What the store keeps of one participant: their record, and (once read) their games and each game's moves,
-    exchanges and answers."""
+    """What the store keeps of one participant: their record, and (once read) their games and each game's
+    moves, exchanges and answers."""
 
     participant: Participant
     token_hash: str
@@ -199,8 +206,8 @@ def token_hash(token: str) -> str:
 
 
 def default_home(study: StudyFile) -> Path:
-    """Where a study's data go unless told: `runs/{study file's stem}-serve/` under the current directory (never
-    beside the study file, which may be the package's)."""
+    """Where a study's data go unless told: `runs/{study file's stem}-serve/` under the current directory
+    (never beside the study file, which may be the package's)."""
     return Path("runs") / f"{study.file.stem}-serve"
 
 
@@ -252,10 +259,12 @@ class Store:
             )
         if found.get("study_digest") != self.study.digest:
             raise ConfigError(
-                self.url, "meta.study_digest", f"the data were made under another study file "
+                self.url,
+                "meta.study_digest",
+                f"the data were made under another study file "
                 f"({found.get('study_file')}, sha256 {str(found.get('study_digest'))[:12]}...), not "
                 f"{self.study.file.name} (sha256 {self.study.digest[:12]}...): give that file, or a new --db",
-            )  # fmt: skip
+            )
 
     @contextmanager
     def _writing(self) -> Iterator[Any]:

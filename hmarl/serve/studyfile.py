@@ -1,12 +1,12 @@
 """A user study's file, `hmarl serve STUDY.yaml` (docs/user-study.md): what the participants play and answer.
 
-It names the conditions (each a trained run or checkpoint, optionally with its gestures replaced by a baseline's,
-or an online learner that goes on learning from every participant of it), the games each participant plays and
-their order, an optional practice game, the consent text, the questionnaire after each game (its items, the
-scale they come from, attention checks), the completion code and how participants arrive (a token the server
-mints, or an id from the link). It is read through the one schema reader, so every mistake names the file, the
-key and the value, all of them in one reading; `digest` is the hash of its bytes, which the store keeps with the
-data so that a server refuses to continue a database made under another file.
+It names the conditions (each a trained run or checkpoint, optionally with its gestures replaced by a
+baseline's, or an online learner that goes on learning from every participant of it), the games each
+participant plays and their order, an optional practice game, the consent text, the questionnaire after each
+game (its items, the scale they come from, attention checks), the completion code and how participants arrive
+(a token the server mints, or an id from the link). It is read through the one schema reader, so every mistake
+names the file, the key and the value, all of them in one reading; `digest` is the hash of its bytes, which
+the store keeps with the data so that a server refuses to continue a database made under another file.
 
 The conditions' runs are only checked to exist here; loading them (their domain, their learners) is the
 server's, which names this file's key when one cannot be used.
@@ -26,11 +26,11 @@ from hmarl.reader import Mistakes, Reader, Settings, setting, shown
 from hmarl.yamlio import load_yaml
 
 Order = Literal["counterbalanced", "fixed"]
-"""`counterbalanced`: a balanced Latin square over the conditions when each participant plays each condition once,
-a balanced random order otherwise (`hmarl.serve.order`); `fixed`: the conditions in the file's order."""
+"""`counterbalanced`: a balanced Latin square over the conditions when each participant plays each condition
+once, a balanced random order otherwise (`hmarl.serve.order`); `fixed`: the conditions in the file's order."""
 Arrival = Literal["token", "link"]
-"""`token`: the server mints an unguessable token at the consent page; `link`: the participant's id comes in the
-link's query parameter `link_parameter`, as recruiting platforms pass one."""
+"""`token`: the server mints an unguessable token at the consent page; `link`: the participant's id comes in
+the link's query parameter `link_parameter`, as recruiting platforms pass one."""
 Gestures = Literal["verbal_only", "handcoded"]
 """A baseline's gestures in place of the run's own: none, or the hand-coded mapping."""
 
@@ -58,7 +58,8 @@ class Item:
     name: str
     text: str
     low: str
-    """What the scale's lowest point means, e.g. `strongly disagree` or, in a semantic differential, `incompetent`."""
+    """What the scale's lowest point means, e.g. `strongly disagree` or, in a semantic differential,
+    `incompetent`."""
     high: str
     expect: int | None = None
     """An attention check's expected answer (None: an item of the questionnaire)."""
@@ -107,8 +108,8 @@ class StudyFile:
 
 @dataclass(frozen=True)
 class StudySettings(Settings):
-    """The study file's keys that are single values (`hmarl.reader.Settings`: each declared once, with its type,
-    default and range)."""
+    """The study file's keys that are single values (`hmarl.reader.Settings`: each declared once, with its
+    type, default and range)."""
 
     games: int | None = setting(None, low=1, high=100)
     """Games per participant, the practice game aside (None: one per condition)."""
@@ -124,7 +125,8 @@ class StudySettings(Settings):
     def check(self) -> None:
         if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]{0,39}", self.link_parameter):
             raise ValueError(
-                f"link_parameter must be a query parameter's name (letters, digits, '_'), got {self.link_parameter!r}"
+                f"link_parameter must be a query parameter's name (letters, digits, '_'), got "
+                f"{self.link_parameter!r}"
             )
 
 
@@ -178,7 +180,9 @@ def read_study(path: str | Path) -> StudyFile:
             with mistakes.part():
                 found[key] = read(given[key], key)
     with mistakes.part():
-        found["settings"] = reader.settings(StudySettings, {k: v for k, v in given.items() if k in SCALARS}, "")
+        found["settings"] = reader.settings(
+            StudySettings, {k: v for k, v in given.items() if k in SCALARS}, ""
+        )
     if "practice" in given:
         with mistakes.part():
             practice = reader.text(given["practice"], "practice")

@@ -1,11 +1,13 @@
-"""The user simulator's file: response tables, recognition errors, the users' variation, and an optional Quiz extension.
+"""The user simulator's file: response tables, recognition errors, the users' variation, and an optional Quiz
+extension.
 
-The core is section 3's simulation for any dialogue domain: P(user act | system verbal act) and P(user gesture |
-system gesture), recognition errors with Beta confidence scores, and users who differ (their preferred gestures,
-their conformity to a shared convention, their expressiveness, their initiatives, their names). Every key of the
-core has a documented default (docs/simulator-format.md), so a file of one line (`domain: my_robot.yaml`) is a
-neutral simulator. What only the Quiz has (a question bank, answers and their correctness, the robot's own
-accuracy, when the choices have been shown) is the optional `quiz:` section, `QuizExtension`.
+The core is section 3's simulation for any dialogue domain: P(user act | system verbal act) and P(user gesture
+| system gesture), recognition errors with Beta confidence scores, and users who differ (their preferred
+gestures, their conformity to a shared convention, their expressiveness, their initiatives, their names).
+Every key of the core has a documented default (docs/simulator-format.md), so a file of one line (`domain:
+my_robot.yaml`) is a neutral simulator. What only the Quiz has (a question bank, answers and their
+correctness, the robot's own accuracy, when the choices have been shown) is the optional `quiz:` section,
+`QuizExtension`.
 
 Validated against its domain on load (`hmarl.reader`): every mistake in the file is found in one reading, each
 naming the file, the key and the value, and all are raised as one `DomainError`.
@@ -63,7 +65,8 @@ class QuizExtension:
     new_question_when: Condition
     """A question is drawn from the bank when the robot's action makes this hold (it did not before)."""
     choices_shown_when: Condition
-    """Where this holds, the question's choices have been given (the user's ability with the choices applies)."""
+    """Where this holds, the question's choices have been given (the user's ability with the choices applies).
+    """
     robot_accuracy_with_answers: float
     robot_accuracy_without_answers: float
     p_correct_with_answers: Range
@@ -124,11 +127,11 @@ def load_sim_config(
     mistake in one of them is named where they were `given` (`{given}: env.sim_settings.{key}`). Every mistake
     is found before any is raised: one `DomainError` lists them all.
 
-    Where the file is silent: section 3's recognition (20 % errors, Beta(6, 2) and Beta(2, 6) confidences); a verbal
-    action without a row (and no `default` row) is answered uniformly with one of the replies it expects (with one
-    of the domain's `acknowledgements` if it expects none); a gesture without a row (and no `default` row) gets no gesture in
-    reaction; a user's own preferences are uniform over the domain's gestures; no initiatives; no intuitive
-    gestures (so no conformity); the spans of `DEFAULTS`."""
+    Where the file is silent: section 3's recognition (20 % errors, Beta(6, 2) and Beta(2, 6) confidences); a
+    verbal action without a row (and no `default` row) is answered uniformly with one of the replies it
+    expects (with one of the domain's `acknowledgements` if it expects none); a gesture without a row (and no
+    `default` row) gets no gesture in reaction; a user's own preferences are uniform over the domain's
+    gestures; no initiatives; no intuitive gestures (so no conformity); the spans of `DEFAULTS`."""
     file = str(path)
     raw = Reader(file).mapping(load_yaml(path), "<document>")
     if not settings:
@@ -141,8 +144,8 @@ def load_sim_config(
 
 
 def _laid_over(raw: Mapping[Any, Any], settings: Mapping[Any, Any]) -> dict[Any, Any]:
-    """The file's mapping with `settings` laid over it: a mapping into a mapping key by key, any other value in
-    place of the file's."""
+    """The file's mapping with `settings` laid over it: a mapping into a mapping key by key, any other value
+    in place of the file's."""
     laid = dict(raw)
     for key, value in settings.items():
         inner = laid.get(key)
@@ -237,8 +240,8 @@ def _read(raw: Mapping[Any, Any], file: str, base: Path, domain: Domain | None) 
 def _known_keys(
     reader: Reader, raw: Mapping[Any, Any], keys: Iterable[str], where: str, *, moved: Iterable[str]
 ) -> None:
-    """Every key of `raw` is one of `keys`; one that belongs to the Quiz extension says so (older files had the
-    Quiz's keys beside the core's)."""
+    """Every key of `raw` is one of `keys`; one that belongs to the Quiz extension says so (older files had
+    the Quiz's keys beside the core's)."""
     moved = set(moved)
     wrong = [
         reader.fail(
@@ -255,8 +258,8 @@ def _known_keys(
 
 
 def acknowledgements(domain: Domain) -> tuple[str, ...]:
-    """The user acts that say nothing but that the user goes along: those no verbal action expects and that are no
-    initiative (the Quiz's `ack`); where there are none, every act that is no initiative."""
+    """The user acts that say nothing but that the user goes along: those no verbal action expects and that
+    are no initiative (the Quiz's `ack`); where there are none, every act that is no initiative."""
     initiatives = {i.act for i in domain.user_initiatives}
     expected = {act for action in domain.verbal for act, _ in action.responses}
     replies = [act for act in domain.user_acts if act not in initiatives]

@@ -1,9 +1,10 @@
-"""The Quiz user simulator: the core simulator (`hmarl.sim.users`) with the simulator file's `quiz:` extension.
+"""The Quiz user simulator: the core simulator (`hmarl.sim.users`) with the simulator file's `quiz:`
+extension.
 
 A question is drawn from the bank when the robot starts one; a user's ability to answer (with and without the
 choices shown) is drawn with the user; the tables' pseudo-acts resolve per user and question: `answer` to a
-correct or incorrect answer by the user's ability, `feedback` to correct or incorrect feedback by the robot's own
-accuracy.
+correct or incorrect answer by the user's ability, `feedback` to correct or incorrect feedback by the robot's
+own accuracy.
 """
 
 from __future__ import annotations

@@ -1,24 +1,25 @@
 """Readings of the paper: the choices its text leaves open that move its result, each a named option.
 
-The paper's Quiz world is fixed where its text is explicit (the reward's values, the 20 % recognition errors, the
-Beta confidence scores) and open where it is not. `Reading` names the open choices of the simulator and the
-reward; `env.reading` in an experiment file sets them, and `hmarl study` runs the named readings of `READINGS`.
-docs/simulator.md quotes the sentence each option rests on, and argues the default.
+The paper's Quiz world is fixed where its text is explicit (the reward's values, the 20 % recognition errors,
+the Beta confidence scores) and open where it is not. `Reading` names the open choices of the simulator and
+the reward; `env.reading` in an experiment file sets them, and `hmarl study` runs the named readings of
+`READINGS`. docs/simulator.md quotes the sentence each option rests on, and argues the default.
 
 - `preferences`: how a user's preferred gesture per verbal act relates to the intuitive combinations that the
   hand-coded baseline encodes. `conventional`: users share that convention and each departs from it somewhere
-  (the intuitive gesture with the user's conformity, else one of its own); `individual`: every preference is the
-  user's own, uniform over the gestures the domain allows with the verbal act, unrelated to the file.
+  (the intuitive gesture with the user's conformity, else one of its own); `individual`: every preference is
+  the user's own, uniform over the gestures the domain allows with the verbal act, unrelated to the file.
 - `user_gesture`: what drives the user's gesture. `preference`: with the user's expressiveness, its preferred
   gesture with the robot's verbal act, else a reaction from P(a^nv,usr | a^nv,sys); `response`: the paper's
   P(a^nv,usr | a^nv,sys) alone.
-- `imitation`: what earns the +1 for imitating. `reply`: the robot's gesture equals the user's recognised gesture
-  in reply to it, in the same exchange; `previous`: the robot's gesture copies the user's recognised gesture of
-  the exchange before.
+- `imitation`: what earns the +1 for imitating. `reply`: the robot's gesture equals the user's recognised
+  gesture in reply to it, in the same exchange; `previous`: the robot's gesture copies the user's recognised
+  gesture of the exchange before.
 
 Whether one user is met for a whole run or a new one each episode is `env.users` (`fixed` or `per_episode`).
-Beyond the paper, `configs/domains/quiz_gesture_aware.yaml` gives every subtask the user's last recognised gesture
-in its state (`seen_gesture`), so that a policy can copy what it saw, and one policy can adapt to any user.
+Beyond the paper, `configs/domains/quiz_gesture_aware.yaml` gives every subtask the user's last recognised
+gesture in its state (`seen_gesture`), so that a policy can copy what it saw, and one policy can adapt to any
+user.
 """
 
 from __future__ import annotations
@@ -46,8 +47,8 @@ class Reading(Settings):
     """`preference`: the user's own gesture with the verbal act, else a reaction; `response`: the reaction
     P(a^nv,usr | a^nv,sys) alone."""
     imitation: Imitation = "reply"
-    """`reply`: +1 when the user's recognised reply gesture equals the robot's; `previous`: +1 when the robot's
-    gesture copies the user's recognised gesture of the exchange before."""
+    """`reply`: +1 when the user's recognised reply gesture equals the robot's; `previous`: +1 when the
+    robot's gesture copies the user's recognised gesture of the exchange before."""
 
 
 @dataclass(frozen=True)
@@ -74,8 +75,8 @@ class NamedReading:
         return settings
 
     def described(self) -> dict[str, Any]:
-        """The settings as a study reports them: a domain file by its path in the repository, never by where the
-        repository lies on the machine that ran the study."""
+        """The settings as a study reports them: a domain file by its path in the repository, never by where
+        the repository lies on the machine that ran the study."""
         shown = self.overrides()
         if self.domain is not None:
             shown["env.domain"] = self.domain.relative_to(ROOT).as_posix()
@@ -111,7 +112,8 @@ READINGS: dict[str, NamedReading] = {
             "aware",
             Reading(imitation="previous"),
             "per_episode",
-            "beyond the paper: the user's last recognised gesture in the state, +1 for copying it, a new user "
+            "beyond the paper: the user's last recognised gesture in the state, +1 for copying it, a new "
+            "user "
             "every episode",
             QUIZ_GESTURE_AWARE,
         ),

@@ -1,4 +1,5 @@
-"""Words for the robot's and the user's acts: the utterance templates of the domain, filled from the dialogue."""
+"""Words for the robot's and the user's acts: the utterance templates of the domain, filled from the
+dialogue."""
 
 from __future__ import annotations
 

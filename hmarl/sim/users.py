@@ -1,14 +1,14 @@
 """The user simulator of any dialogue domain: what a user says and does in reply to the robot, as the robot
 recognises it.
 
-Section 3 of the paper: user acts drawn from P(user verbal act | system verbal act), gestures from
-P(user gesture | system gesture), an equally distributed 20 % recognition error for speech and for gestures,
-and confidence scores from Beta(6, 2) for a good recognition and Beta(2, 6) for a bad one (the simulator file's
-defaults). Users differ (section 4): each has its own preferred gesture per verbal act, its own expressiveness,
-its own inclination to take the domain's initiatives. How preferences relate to the intuitive combinations, and
-whether they drive the user's gesture at all, is the `Reading`'s (`hmarl.sim.readings`). All randomness comes from
-the generator passed in. The Quiz's questions and answers are `hmarl.sim.quiz.QuizUserSimulator`'s;
-`hmarl.sim.make.make_simulator` picks the one a simulator file asks for.
+Section 3 of the paper: user acts drawn from P(user verbal act | system verbal act), gestures from P(user
+gesture | system gesture), an equally distributed 20 % recognition error for speech and for gestures, and
+confidence scores from Beta(6, 2) for a good recognition and Beta(2, 6) for a bad one (the simulator file's
+defaults). Users differ (section 4): each has its own preferred gesture per verbal act, its own
+expressiveness, its own inclination to take the domain's initiatives. How preferences relate to the intuitive
+combinations, and whether they drive the user's gesture at all, is the `Reading`'s (`hmarl.sim.readings`). All
+randomness comes from the generator passed in. The Quiz's questions and answers are
+`hmarl.sim.quiz.QuizUserSimulator`'s; `hmarl.sim.make.make_simulator` picks the one a simulator file asks for.
 """
 
 from __future__ import annotations
@@ -152,8 +152,8 @@ class UserSimulator:
     def new_user(self, rng: np.random.Generator) -> UserProfile:
         """Draw a user: every range's value uniformly; for each verbal action, under `conventional`
         preferences the intuitive gesture with the user's conformity, else one of its own from the situation's
-        distribution; under `individual` ones, a gesture uniformly among those the domain allows with it. Without
-        intuitive gestures every preference is the user's own, and the draws are the same."""
+        distribution; under `individual` ones, a gesture uniformly among those the domain allows with it.
+        Without intuitive gestures every preference is the user's own, and the draws are the same."""
         config = self.config
 
         def uniform(span: tuple[float, float]) -> float:
@@ -200,7 +200,8 @@ class UserSimulator:
         draws.bind(rng)
         act = self._verbal_act(user, state, verbal)
         heard, act_confidence = self._recognise(self._act_index[act], len(self._acts), config.speech_error)
-        # Both readings make the same draws, so that `response` changes the gestures and nothing else: where the
+        # Both readings make the same draws, so that `response` changes the gestures and nothing else: where
+        # the
         # user would have been expressive, its reaction is drawn with that draw, rescaled (uniform again).
         first = draws.uniform()
         if first >= user.expressiveness:
@@ -221,7 +222,8 @@ class UserSimulator:
 
     def imitation_chances(self, user: UserProfile, verbal: int) -> tuple[float, ...]:
         """For each gesture g the robot could make with `verbal`, the probability that the user's gesture in
-        reply is recognised as g: P(user makes g) * (1 - error) + P(user makes another) * error / (gestures - 1)."""
+        reply is recognised as g: P(user makes g) * (1 - error) + P(user makes another) * error / (gestures -
+        1)."""
         size, error = len(self._gesture_names), self.config.gesture_error
         expressiveness = user.expressiveness if self.reading.user_gesture == "preference" else 0.0
         preferred = user.preferred[self._names[verbal]]
