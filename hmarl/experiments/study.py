@@ -80,8 +80,8 @@ class StudyPlan(Settings):
     """With `vary`: every combination of the values instead (a factorial)."""
     oracle: bool | None = None
     """False: the myopic imitation oracle is left out (`--no-oracle`: where it is not asked for, as in a study
-    of the learning budget, whose oracle would cost a learner's runs); None (or absent, as in the plan files
-    of studies made before the option): it runs beside the learners."""
+    of the learning budget, whose oracle would cost a learner's runs); None (or absent from the plan file): it
+    runs beside the learners."""
 
     def check(self) -> None:
         for kind, names, known in (

@@ -481,7 +481,7 @@ def learning_figure(results: dict[str, Any], path: Path) -> None:
                 axis.plot(
                     track["episodes"], means, color=color, label=_MARKS.get(mark, mark.replace("_", " "))
                 )
-                if "seeds" in track:  # a trajectory written before the per-seed values were kept has none
+                if "seeds" in track:  # a trajectory without per-seed values has no band
                     bands = [ci95(row) or 0.0 for row in track["seeds"][mark]]
                     axis.fill_between(
                         track["episodes"],

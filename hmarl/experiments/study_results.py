@@ -102,7 +102,7 @@ def compared(learners: dict[str, Any], bootstrap: int = 10_000) -> dict[str, Any
 
 def ratio_intervals(learners: dict[str, Any], bootstrap: int = 10_000) -> dict[str, Any]:
     """Per kind, hand-coded / verbal-only with its 95 % paired-bootstrap interval, from the learners' per-seed
-    means (so that a study written before the interval existed gets it in a merge, from its own numbers)."""
+    means (a merged study's intervals come from its own numbers, whether its file holds them or not)."""
     return {
         kind: paired_ratio(
             np.array(learners[f"{kind}_handcoded"]["seeds"]),

@@ -2,7 +2,7 @@
 use.
 
 Apart from the loss so that a learner on the fused backend, which reads the same storage, imports neither
-torchrl nor tensordict (together ~2 s of a process's start).
+torchrl nor tensordict, the slowest imports of a process's start.
 """
 
 OBSERVATION = "observation"

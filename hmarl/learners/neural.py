@@ -12,9 +12,9 @@ tensordict):
 
 With replay, updates run on a clock of primitive steps: after every `update_every`-th primitive step the
 learner learnt from (`end_step`), each subtask makes the updates it owes, one for every `update_every`
-transitions it stored from the `learning_starts`-th on (so a subtask updates as often as before, at most
-`update_every - 1` steps later; with `update_clock: steps`, every subtask holding `learning_starts`
-transitions once). K learners of one configuration share that clock when they run in lock-step, so a
+transitions it stored from the `learning_starts`-th on (each update at most `update_every - 1` steps after
+the transition that owes it; with `update_clock: steps`, every subtask holding `learning_starts` transitions
+once). K learners of one configuration share that clock when they run in lock-step, so a
 `NeuralGroup` updates a subtask's K networks in one batched call (`hmarl.learners.stacked`), and a learner
 alone is a group of one: it learns the same way alone or in a batch. Without replay each transition is learnt
 from at once, a batch of one, through the same stack (the table-equivalent network of the parity tests).

@@ -14,11 +14,11 @@ every `log_every` episodes, more often in a short run so that every curve has at
 
 The configuration is written once, as text. Events are written in TensorBoard's record format (TFRecord:
 length, masked CRC-32C of it, data, masked CRC-32C of that; no torch needed) in the training thread, with the
-`crc32c` package's C checksum: TensorBoard's own writer computes it in pure Python, 250 us for one point's 1.3
-kB against 0.3 us. A point's event is serialised by `scalar_event` with each tag's bytes built once (12 us
-against protobuf's 45 us for 40 values), so that a short run's point every 2 episodes stays cheap. Its
-`EventFileWriter` also hands each event to a background thread, which cost tabular training 3.5 % against 1.4
-% for writing in place. `scripts/bench.py` measures what logging costs. A resumed run starts its file with
+`crc32c` package's C checksum (TensorBoard's own writer computes it in pure Python, hundreds of times slower).
+A point's event is serialised by `scalar_event` with each tag's bytes built once, a fraction of protobuf's
+cost, so that a short run's point every 2 episodes stays cheap; TensorBoard's `EventFileWriter`, which hands
+each event to a background thread, costs training more than writing in place. `scripts/bench.py` measures what
+logging costs. A resumed run starts its file with
 TensorBoard's purge marker at the checkpoint's step, so that the points logged after it by the killed run are
 hidden rather than shown twice.
 """
