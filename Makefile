@@ -2,6 +2,7 @@
 #   make run   installs everything into .venv and runs the main job: the Quiz domain's figures, then the
 #              paper's experiment (hmarl reproduce: Figure 2 and the +27 % / +8 %, into runs/reproduce__{time})
 #   make test  installs everything into .venv and runs the test suite (lint, types, tests)
+#   make check the fast lane: lint, types and every test not marked slow (a test is slow past 10 s alone)
 #   make install  only installs (the README's first look starts from it)
 PYTHON ?= python3
 VENV := .venv
@@ -9,7 +10,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 EXTRAS := $(VENV)/.installed-extras
 
-.PHONY: install run test lint bench clean chromium
+.PHONY: install run test check lint bench clean chromium
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -46,6 +47,9 @@ chromium:
 
 test: lint chromium
 	$(BIN)/python -m pytest -n auto
+
+check: lint
+	$(BIN)/python -m pytest -n auto -m "not slow"
 
 # Stable-Baselines3 (the `bench` extra) for the Taxi rows against its DQN; without it they are skipped.
 bench: $(STAMP)

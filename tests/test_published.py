@@ -1,7 +1,7 @@
-"""The README's study and reproduction numbers are the files', to the digit shown: its table of readings and
-the oracle's figures against docs/study/study.json (the merge of the studies that made them), its two tables
-of Figure 2's learners and their gains against the results.json of the reproductions that made them
-(docs/reproduce/tabular.json, neural.json)."""
+"""The README's and the docs' study and reproduction numbers are the files', to the digit shown: the README's
+table against the results.json of the reproductions that made it (docs/reproduce/tabular.json, neural.json),
+its sentence on the readings and docs/study.md's tables, figures and prose against docs/study/**/study.json
+(the merges of the studies that made them)."""
 
 from __future__ import annotations
 
@@ -25,6 +25,8 @@ BUDGET = json.loads((ROOT / "docs" / "study" / "budget" / "study.json").read_tex
 SEEDS30 = json.loads((ROOT / "docs" / "study" / "seeds30" / "study.json").read_text(encoding="utf-8"))
 SWEEP_DOC = (ROOT / "docs" / "study" / "sweep" / "study.md").read_text(encoding="utf-8")
 README = (ROOT / "README.md").read_text(encoding="utf-8")
+STUDY_DOC = (ROOT / "docs" / "study.md").read_text(encoding="utf-8")
+"""docs/study.md, whose first section ('In brief') the README links to."""
 ROWS = {
     "default": "default",
     "response": "response",
@@ -33,13 +35,14 @@ ROWS = {
     "a new user every episode": "per_episode",
     "gesture-aware state": "aware",
 }
-"""The README's label of each reading (how its row begins), and the reading's name in study.json."""
+"""docs/study.md's label of each reading in its brief table (how its row begins), and its name in
+study.json."""
 
 
 def _table() -> dict[str, list[str]]:
-    start = README.index("| reading (10 seeds x 10,000 episodes) |")
+    start = STUDY_DOC.index("| reading (10 seeds x 10,000 episodes) |")
     rows: dict[str, list[str]] = {}
-    for line in README[start:].splitlines()[2:]:
+    for line in STUDY_DOC[start:].splitlines()[2:]:
         if not line.startswith("|"):
             break
         cells = [cell.strip() for cell in re.split(r"(?<!\\)\|", line)[1:-1]]
@@ -75,13 +78,12 @@ def test_the_readmes_study_table_is_study_json_to_the_digit() -> None:
         ("is above its 31.28", "default", ("learners", "oracle", "mean")),
         ("-0.9 %, 95 % CI -5.8 % to +4.0 %", "response", ("gains", "tabular_joint", "vs_handcoded")),
         ("+1.6 %, -7.9 % to +10.3 %", "previous", ("gains", "tabular_joint", "vs_handcoded")),
-        ("is +5.4 % above the baseline in reward", "default", ("gains", "oracle", "vs_handcoded", "value")),
         ("+15.3 %, +6.2 % to +24.8 %", "individual", ("gains", "tabular_joint", "vs_population")),
         ("-14.2 %, -17.2 % to -11.8 %", "response", ("gains", "tabular_joint", "vs_population")),
     ],
 )
 def test_the_readmes_study_prose_is_study_json(shown: str, reading: str, path: tuple[str, ...]) -> None:
-    assert shown in " ".join(README.split()), f"the README no longer says {shown!r}: update this test with it"
+    assert shown in " ".join(STUDY_DOC.split()), f"docs/study.md no longer says {shown!r}: update this test"
     value: Any = STUDY["readings"][reading]
     for key in path:
         value = value[key]
@@ -99,45 +101,53 @@ REPRODUCED = {
 """The results.json of `hmarl reproduce --learner tabular` and `--learner neural` that the README shows."""
 
 
-@pytest.mark.parametrize(("kind", "header"), [("tabular", "| learner |"), ("neural", "| neural learner |")])
-def test_the_readmes_reproduction_tables_are_their_results_json(kind: str, header: str) -> None:
-    start = README.index(f"{header} mean reward, last 1000 episodes")
-    lines = README[start:].splitlines()[2:5]
-    results = REPRODUCED[kind]["learners"]
-    for line, learner in zip(lines, ("joint", "verbal_only", "handcoded"), strict=True):
-        _, reward, imitations = (cell.strip() for cell in line.strip("|").split("|"))
-        measured = results[learner]
-        assert reward == f"{measured['mean_last_1000']:.2f} +- {measured['ci95']:.2f}", (kind, learner)
-        shown = measured["per_episode"]["imitations"]
-        assert imitations == ("0" if shown == 0 else f"{shown:.2f}"), (kind, learner)
+def test_the_readmes_table_is_the_reproductions_results_json() -> None:
+    """The README's one table: the paper's gains beside the tabular and the neural reproduction's, each with
+    its 95 % paired-bootstrap interval, as results.json gives them."""
+    start = README.index("| the joint learner's gain (95 % paired-bootstrap interval) |")
+    rows = [line.strip("|").split("|") for line in README[start:].splitlines()[2:4]]
 
-
-def test_the_readmes_reproduction_gains_are_their_results_json() -> None:
-    prose = " ".join(README.split())
-    tabular, neural = (REPRODUCED[kind] for kind in ("tabular", "neural"))
-
-    def said(gain: dict[str, Any], before: str, after: str, ends: str) -> str:
+    def shown(gain: dict[str, Any]) -> str:
         low, high = gain["interval"]
-        return f"{gain['value']:+.1f} % {before}{ends.format(low, high)}{after}"
+        return f"{gain['value']:+.1f} % ({low:+.1f} % to {high:+.1f} %)"
 
-    expected = [
-        said(
-            tabular["gain_vs_verbal_only"],
-            "over verbal-only (paired bootstrap 95 % CI ",
-            ";",
-            "{:+.0f} % to {:+.0f} %",
-        ),
-        said(tabular["gain_vs_handcoded"], "over hand-coded gestures (", ";", "{:.1f} % to {:.1f} %"),
-        said(neural["gain_vs_verbal_only"], "over verbal-only (", ")", "{:+.0f} % to {:+.0f} %"),
-        said(neural["gain_vs_handcoded"], "over the hand-coded gestures (", ")", "{:.1f} % to {:.1f} %"),
-    ]
-    for text in expected:
-        assert text in prose, text
-    assert tabular["seeds"] == neural["seeds"] == 10
-    assert tabular["episodes"] == neural["episodes"] == 10_000
+    for (label, paper, table, network), baseline in zip(rows, ("verbal_only", "handcoded"), strict=True):
+        assert paper.strip() == f"+{REPRODUCED['tabular'][f'gain_vs_{baseline}']['paper']:.0f} %", label
+        assert table.strip() == shown(REPRODUCED["tabular"][f"gain_vs_{baseline}"]), label
+        assert network.strip() == shown(REPRODUCED["neural"][f"gain_vs_{baseline}"]), label
+    for kind in ("tabular", "neural"):
+        assert REPRODUCED[kind]["seeds"] == 10 and REPRODUCED[kind]["episodes"] == 10_000
+    assert "10 seeds x 10,000 episodes" in README
 
 
-STUDY_DOC = (ROOT / "docs" / "study.md").read_text(encoding="utf-8")
+def test_the_readmes_sentence_on_the_readings_is_the_studys_json() -> None:
+    """No reading gives both of the paper's gains: at 10 seeds and at 30, no reading's intervals of the joint
+    table's two gains hold +27 % and +8 % both, but at 10 seeds `previous`, which the README names and gives
+    at 30 seeds."""
+    paper = STUDY["paper"]
+    holding = []
+    for seeds, study in ((10, STUDY), (30, SEEDS30)):
+        for name, reading in study["readings"].items():
+            gains = reading["gains"]["tabular_joint"]
+            within = all(
+                gains[f"vs_{baseline}"]["interval"][0] <= paper[f"gain_vs_{baseline}"]
+                <= gains[f"vs_{baseline}"]["interval"][1]
+                for baseline in ("verbal_only", "handcoded")
+            )  # fmt: skip
+            if within:
+                holding.append((seeds, name))
+    assert holding == [(10, "previous")]
+    gains = SEEDS30["readings"]["previous"]["gains"]["tabular_joint"]
+    over, low_high = gains["vs_verbal_only"], gains["vs_verbal_only"]["interval"]
+    sentence = (
+        f"the nearest, `previous`, gives the table {over['value']:+.1f} % and "
+        f"{gains['vs_handcoded']['value']:+.1f} % over 30 seeds, its interval over verbal-only "
+        f"({low_high[0]:+.1f} % to {low_high[1]:+.1f} %) short of +{paper['gain_vs_verbal_only']:.0f} %"
+    )
+    assert sentence in " ".join(README.split())
+    assert len(STUDY["readings"]) == 6 and "measures six readings, all of them exploratory" in " ".join(
+        README.split()
+    )
 
 
 def _rows(header: str, *, begins: str = "| `") -> dict[str, list[str]]:
@@ -437,7 +447,7 @@ def test_the_readmes_rounded_study_figures_are_study_json(
         gain = gains[name.removesuffix(".interval")]["vs_handcoded"]
         ends = gain["interval"] if name.endswith(".interval") else [gain["value"]]
         figures += [f"{end:+.0f} %" for end in ends]
-    assert shown.format(*figures) in " ".join(README.split())
+    assert shown.format(*figures) in " ".join(STUDY_DOC.split())
 
 
 def _table_lines(text: str, header: str) -> list[str]:
@@ -605,11 +615,11 @@ def test_the_study_docs_learning_budget_is_its_json() -> None:
         f"{high:+.1f} %, "
         "after 100,000)"
     )
-    assert clause in " ".join(README.split())
+    assert clause in " ".join(STUDY_DOC.split())
 
 
 def test_the_readmes_sweep_sentence_is_the_sweeps_and_sensitivitys_json() -> None:
-    text = " ".join(README.split())
+    text = " ".join(STUDY_DOC.split())
     sweep = SWEEP["readings"]
     tie = sweep["default~conformity0"]["gains"]["tabular_joint"]["vs_handcoded"]
     full = sweep["default~conformity2"]["gains"]["tabular_joint"]["vs_handcoded"]
@@ -778,7 +788,7 @@ def test_the_readmes_factorial_sentence_is_the_factorials_json() -> None:
         )
 
     shown = f"{effect('reply'):+.1f} % with the +1 for the reply, {effect('previous'):+.1f} % for a copy"
-    assert shown in " ".join(README.split())
+    assert shown in " ".join(STUDY_DOC.split())
 
 
 def test_the_individual_by_previous_grid_is_its_runs_and_its_json() -> None:
@@ -1091,7 +1101,7 @@ def test_the_study_docs_thirty_seeds_are_their_json() -> None:
         f"{handcoded[3]:.2f} "
         "under `previous`)" in text
     )
-    readme = " ".join(README.split())
+    readme = " ".join(STUDY_DOC.split())
     for name, before in (("response", "+1.6 %; "), ("previous", "+10.3 %; ")):
         gain = thirty[name]["gains"]["tabular_joint"]["vs_handcoded"]
         low, high = gain["interval"]
@@ -1111,3 +1121,12 @@ def test_the_factored_tables_thirty_seed_gains_are_as_said() -> None:
         )
         assert response[0] < 0.0 < response[1]
         assert 0.0 < previous[0] < 1.0
+
+
+def test_the_readme_is_a_front_page_whose_links_lead_somewhere() -> None:
+    """At most 150 lines, and every file it (or a page of docs/) links to is there."""
+    assert len(README.splitlines()) <= 150
+    for page in [ROOT / "README.md", *(ROOT / "docs").glob("*.md")]:
+        text = page.read_text(encoding="utf-8")
+        for target in re.findall(r"\]\(([^)#:\s]+)(?:#[^)]*)?\)", text):
+            assert (page.parent / target).exists(), f"{page.name} links to {target}, which is not there"
