@@ -29,8 +29,7 @@ StrictLoader.add_implicit_resolver(
     "tag:yaml.org,2002:bool", re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF")
 )
 # YAML 1.1 (PyYAML's) reads `3e-4` and `1e3` as text: its floats need a dot. A person writes them so, and YAML
-# 1.2
-# reads them as numbers; so does this loader.
+# 1.2 reads them as numbers; so does this loader.
 StrictLoader.add_implicit_resolver(
     "tag:yaml.org,2002:float", re.compile(r"^[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+$"), list("-+0123456789")
 )

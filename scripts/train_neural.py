@@ -102,9 +102,8 @@ class FactoredQ(nn.Module):
         self.body = nn.Linear(inputs, args.hidden, dtype=dtype)
         self.heads = nn.Linear(args.hidden, verbal + nonverbal, dtype=dtype)
         # nn.Linear's initialisation, U(+-1/sqrt(fan_in)), drawn from the run's `weights` stream in the
-        # library's
-        # order and layout (the code's layer keeps a row per input), so that one seed gives the library's
-        # weights.
+        # library's order and layout (the code's layer keeps a row per input), so that one seed gives the
+        # library's weights.
         with torch.no_grad():
             for layer, drawn in ((self.body, (inputs, args.hidden)), (self.heads, None)):
                 bound = 1 / math.sqrt(layer.in_features)

@@ -5,8 +5,7 @@ from __future__ import annotations
 import os
 
 # As the command line does: the networks are small, and one thread per process is the fastest (torch reads
-# this
-# when it is first imported, which is after this file).
+# this when it is first imported, which is after this file).
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("RL_LOGGING_LEVEL", "WARNING")
 

@@ -210,8 +210,7 @@ def test_ctrl_c_stops_a_comparisons_workers_promptly(group: bool, tmp_path: Path
     assert process.returncode == 130 and b"Traceback" not in stderr
     stopped = sorted(run.name for run in tmp_path.iterdir() if (run / "checkpoints").is_dir())
     # Each worker trains a group of seeds of one learner: 3 learners x seeds (0, 1) and (2) on 2 workers are
-    # six
-    # tasks; the first two ran (the joint learner's three seeds), the other four never started.
+    # six tasks; the first two ran (the joint learner's three seeds), the other four never started.
     assert groups([0, 1, 2], workers=2) == [(0, 1), (2,)]
     assert stopped == [f"quiz_joint_tabular__tabular__{seed}" for seed in range(3)]
     for run in stopped:

@@ -70,8 +70,7 @@ def test_a_one_line_simulator_file_is_a_neutral_simulator(tmp_path: Path, orders
     assert (config.speech_error, config.good_confidence) == (0.2, (6.0, 2.0))
     assert (config.conformity, config.expressiveness) == (DEFAULTS["users.conformity"], (0.6, 0.95))
     # An act is answered uniformly with the replies it expects; one that expects none is acknowledged (the act
-    # no
-    # action expects and that is no initiative); no gesture in reaction; own preferences uniform.
+    # no action expects and that is no initiative); no gesture in reaction; own preferences uniform.
     assert config.verbal_responses["Request(Order)"] == (("coffee", 0.5), ("tea", 0.5))
     assert config.verbal_responses["default"] == (("ack", 1.0),)
     assert config.gesture_responses == {"default": (("None", 1.0),)}
@@ -90,8 +89,7 @@ def test_a_one_line_simulator_file_is_a_neutral_simulator(tmp_path: Path, orders
 def test_the_quiz_extension_is_a_section_of_its_own(tmp_path: Path, orders: Path) -> None:
     sim = tmp_path / "users.yaml"
     # `answer` is the Quiz extension's pseudo-act: outside it, an unknown outcome; the Quiz's keys at the top
-    # name
-    # the section they belong to.
+    # name the section they belong to.
     sim.write_text(
         "domain: orders.yaml\nquestions: q.yaml\nverbal_responses:\n  Request(Order): {answer: 1.0}\n"
         "users:\n  p_correct_with_answers: [0.5, 0.9]\n"

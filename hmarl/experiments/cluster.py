@@ -127,8 +127,7 @@ def _run(
     try:
         while waiting or running:
             # no more tasks in flight than the cluster has CPUs: Ray lends a task's CPU to the next one while
-            # it
-            # waits in ray.get, and would run more tasks on a node than it has CPUs
+            # it waits in ray.get, and would run more tasks on a node than it has CPUs
             while waiting and len(running) < _cpus(ray):
                 number = waiting.pop()
                 running[task.remote(jobs[number], number, hub, where)] = number

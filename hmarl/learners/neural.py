@@ -432,8 +432,7 @@ class NeuralLearner:
             state = torch.load(path, weights_only=True)
         except (OSError, RuntimeError, EOFError, ValueError, AttributeError) as error:
             # torch's own words for a cut file are a zip library's ("central directory"), an errno of a seek
-            # past
-            # the end ("[Errno 22] Invalid argument"), or nothing at all
+            # past the end ("[Errno 22] Invalid argument"), or nothing at all
             cut = isinstance(error, OSError | EOFError) or not str(error)
             reason = "it ends before its last record" if cut else str(error).split(". ")[0]
             raise ValueError(

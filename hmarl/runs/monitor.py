@@ -158,8 +158,7 @@ class Monitor:
         self._totals = [0.0, 0.0, 0.0]  # reward, length, epsilon
         self._parts: dict[str, list[float]] = {}  # component -> [sum, steps paid]
         # name -> [updates, td sum, q sum, losses, loss sum]; a subtask seen once keeps its curve of updates,
-        # 0
-        # in a point where it made none
+        # 0 in a point where it made none
         self._subtasks: dict[str, list[float]] = {name: [0.0] * 5 for name in getattr(self, "_subtasks", ())}
         self._since = time.perf_counter()
 

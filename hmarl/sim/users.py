@@ -201,8 +201,7 @@ class UserSimulator:
         act = self._verbal_act(user, state, verbal)
         heard, act_confidence = self._recognise(self._act_index[act], len(self._acts), config.speech_error)
         # Both readings make the same draws, so that `response` changes the gestures and nothing else: where
-        # the
-        # user would have been expressive, its reaction is drawn with that draw, rescaled (uniform again).
+        # the user would have been expressive, its reaction is drawn with that draw, rescaled (uniform again).
         first = draws.uniform()
         if first >= user.expressiveness:
             user_gesture = self._react(gesture, draws.uniform())
