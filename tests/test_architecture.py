@@ -1,10 +1,12 @@
-"""The layers of docs/architecture.md, held against the code: every import of hmarl/ (at the top of a module,
-under TYPE_CHECKING or inside a function) goes to its own layer or one below, no modules import each other in
-a circle, the command line's help loads a handful of modules, and tabular work never loads torch."""
+"""The layers of docs/architecture.md, held against the code: the page names every module of hmarl/ in one layer
+and each layer's imports; every import of hmarl/ (at the top of a module, under TYPE_CHECKING or inside a function)
+goes to its own layer or one the page puts below it, no modules import each other in a circle, the command line's
+help loads a handful of modules, and tabular work never loads torch."""
 
 from __future__ import annotations
 
 import ast
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -12,52 +14,45 @@ from pathlib import Path
 from hmarl.cli import COMMANDS
 from hmarl.paths import CONFIGS, ROOT
 
-LAYERS = (
-    (
-        "base",
-        (
-            "errors",
-            "files",
-            "seeding",
-            "random_state",
-            "yamlio",
-            "reader",
-            "paths",
-            "version",
-            "stats",
-            "figures",
-        ),
-    ),
-    ("domain", ("domain",)),
-    ("simulation", ("sim",)),
-    ("worlds", ("envs", "envs.base", "envs.dialogue", "envs.simulated", "envs.quiz", "envs.bound")),
-    ("adapters", ("envs.flat", "envs.torchrl", "envs.pettingzoo")),
-    ("executor", ("executor",)),
-    ("learners", ("learners",)),
-    ("runs", ("runs",)),
-    ("experiments", ("experiments",)),
-    ("play", ("play",)),
-    ("serve", ("serve",)),
-    ("cli", ("cli", "__main__")),
-    ("api", ("api",)),
-)
-"""Bottom to top, each with the modules and packages that belong to it (`hmarl` itself, the Python API's door,
-is the api's)."""
+PAGE = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")
 
 
-def layer(module: str) -> int:
-    """The rank of the layer a module belongs to: that of its longest matching entry in `LAYERS`."""
-    inner = module.removeprefix("hmarl").removeprefix(".")
-    if not inner:
-        return len(LAYERS) - 1
-    found = [
-        (len(part), rank)
-        for rank, (_, parts) in enumerate(LAYERS)
-        for part in parts
-        if inner == part or inner.startswith(f"{part}.")
-    ]
-    assert found, f"{module} belongs to no layer of docs/architecture.md"
-    return max(found)[1]
+def page_layers() -> dict[str, tuple[set[str], list[str]]]:
+    """Each layer of the page (`## name`): the layers its `Imports:` line names, and the files of hmarl/ its
+    table's first column names, in the page's order."""
+    layers: dict[str, tuple[set[str], list[str]]] = {}
+    for section in re.split(r"^## ", PAGE, flags=re.M)[1:]:
+        name, body = section.split("\n", 1)
+        imports = re.search(r"^Imports: (.+)\.$", body, flags=re.M)
+        assert imports is not None, f"the layer {name} says what it imports"
+        below = set() if imports.group(1) == "nothing of hmarl" else set(imports.group(1).split(", "))
+        files = re.findall(r"^\| `([^`]+\.py)` \|", body, flags=re.M)
+        layers[name.strip()] = (below, files)
+    return layers
+
+
+def layer_of() -> dict[str, str]:
+    """Each module of hmarl/ (`hmarl.domain.loader`; a package's `__init__` as the package) by its layer."""
+    found: dict[str, str] = {}
+    for name, (_, files) in page_layers().items():
+        for file in files:
+            parts = Path(file).with_suffix("").parts
+            module = ".".join(("hmarl", *(parts[:-1] if parts[-1] == "__init__" else parts)))
+            assert module not in found, f"{file} is in two layers of docs/architecture.md"
+            found[module] = name
+    return found
+
+
+def reachable(name: str, layers: dict[str, tuple[set[str], list[str]]]) -> set[str]:
+    """The layers `name` may import: itself, and those its `Imports:` names, and theirs, down to the base."""
+    seen, waiting = {name}, [name]
+    while waiting:
+        for below in layers[waiting.pop()][0]:
+            assert below in layers, f"{below} is not a layer of docs/architecture.md"
+            if below not in seen:
+                seen.add(below)
+                waiting.append(below)
+    return seen
 
 
 def modules() -> dict[str, Path]:
@@ -91,15 +86,32 @@ def imports(name: str, path: Path, known: dict[str, Path]) -> set[str]:
     return {module for module in found if module in known and module != name}
 
 
+def test_the_page_names_every_module_in_one_layer() -> None:
+    named, known = set(layer_of()), set(modules())
+    assert named - known == set(), "docs/architecture.md names modules that are not there"
+    assert known - named == set(), "docs/architecture.md does not name these modules"
+
+
 def test_every_import_goes_to_its_own_layer_or_one_below() -> None:
-    known = modules()
+    known, layers, where = modules(), page_layers(), layer_of()
     upward = [
-        f"{name} ({LAYERS[layer(name)][0]}) imports {target} ({LAYERS[layer(target)][0]})"
+        f"{name} ({where[name]}) imports {target} ({where[target]})"
         for name, path in known.items()
         for target in sorted(imports(name, path, known))
-        if layer(target) > layer(name)
+        if where[target] not in reachable(where[name], layers)
     ]
-    assert not upward, "arrows back up:\n" + "\n".join(upward)
+    assert not upward, "arrows that the page does not draw:\n" + "\n".join(upward)
+
+
+def test_play_and_experiments_sit_beside_each_other_and_the_adapters_aside() -> None:
+    """As the page draws it: neither of play and experiments reaches the other, serve reaches play and not the
+    experiments, and nothing below the command line reaches the adapters."""
+    layers = page_layers()
+    assert "experiments" not in reachable("play", layers) and "play" not in reachable("experiments", layers)
+    assert "play" in reachable("serve", layers) and "experiments" not in reachable("serve", layers)
+    assert all(
+        "adapters" not in reachable(name, layers) for name in layers if name not in ("adapters", "cli", "api")
+    )
 
 
 def test_no_modules_import_each_other_in_a_circle() -> None:
