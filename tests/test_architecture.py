@@ -1,7 +1,7 @@
-"""The layers of docs/architecture.md, held against the code: the page names every module of hmarl/ in one layer
-and each layer's imports; every import of hmarl/ (at the top of a module, under TYPE_CHECKING or inside a function)
-goes to its own layer or one the page puts below it, no modules import each other in a circle, the command line's
-help loads a handful of modules, and tabular work never loads torch."""
+"""The layers of docs/architecture.md, held against the code: the page names every module of hmarl/ in one
+layer and each layer's imports; every import of hmarl/ (at the top of a module, under TYPE_CHECKING or inside
+a function) goes to its own layer or one the page puts below it, no modules import each other in a circle, the
+command line's help loads a handful of modules, and tabular work never loads torch."""
 
 from __future__ import annotations
 
