@@ -30,7 +30,7 @@ Plain SGD on a sparse code (the table-equivalent network, `NetworkShape.sparse`)
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -55,6 +55,31 @@ class Layer(Protocol):
 
     @property
     def bias(self) -> slice | None: ...
+
+
+class Arrays(NamedTuple):
+    """The rows one update changes, as numpy views (`hmarl.learners.backend.Rows`): the networks', the
+    targets' (None without target networks) and Adam's moments [K, P], and per row Adam's step size lr / (1 -
+    beta1**t) and correction sqrt(1 - beta2**t), and the learning rate (SGD's step, and nothing else)."""
+
+    flat: np.ndarray
+    target: np.ndarray | None
+    exp_avg: np.ndarray
+    exp_avg_sq: np.ndarray
+    step_sizes: Sequence[float]
+    corrections: Sequence[float]
+    rates: Sequence[float]
+
+
+class Pass(NamedTuple):
+    """A forward pass over a batch: the layers' weights it ran on, the heads [K, B, O], each later layer's
+    input (after its ReLU), the code's positions [K, B, I] and the code [K, B, D] where it is dense."""
+
+    weights: list[tuple[np.ndarray, np.ndarray | None]]
+    heads: np.ndarray
+    inputs: list[np.ndarray]
+    columns: np.ndarray
+    code: np.ndarray
 
 
 class FusedUpdate:
@@ -124,12 +149,8 @@ class FusedUpdate:
         views = self._own if rows.whole else [None if t is None else t.detach().numpy() for t in tensors]
         flat, target, exp_avg, exp_avg_sq = views
         assert flat is not None and exp_avg is not None and exp_avg_sq is not None
-        measured = self.update(
-            self.replay.masks, flat, target, exp_avg, exp_avg_sq, rows.step_sizes, rows.corrections,
-            rows.rates,
-            batch,
-        )  # fmt: skip
-        result: list[list[float]] = measured.tolist()
+        arrays = Arrays(flat, target, exp_avg, exp_avg_sq, rows.step_sizes, rows.corrections, rows.rates)
+        result: list[list[float]] = self.update(self.replay.masks, arrays, batch).tolist()
         return result
 
     def _weights(self, rows_KP: np.ndarray) -> list[tuple[np.ndarray, np.ndarray | None]]:
@@ -228,9 +249,8 @@ class FusedUpdate:
 
     def _forward(
         self, weights: list[tuple[np.ndarray, np.ndarray | None]], observation_KBI: np.ndarray
-    ) -> tuple[np.ndarray, list[np.ndarray], np.ndarray, np.ndarray]:
-        """The heads [K, B, O], each later layer's input (after its ReLU), the code's positions and the
-        code."""
+    ) -> Pass:
+        """The forward pass of the networks whose layers are `weights` over a batch (`Pass`)."""
         columns_KBI, code_KBD = self._code(observation_KBI)
         (weight, bias), *rest = weights
         if self.dense:
@@ -247,40 +267,16 @@ class FusedUpdate:
             out = out @ weight.transpose(0, 2, 1)
             if bias is not None:
                 out += bias
-        return out, inputs, columns_KBI, code_KBD
+        return Pass(weights, out, inputs, columns_KBI, code_KBD)
 
-    def update(
-        self,
-        masks: np.ndarray,
-        flat_KP: np.ndarray,
-        target_KP: np.ndarray | None,
-        exp_avg_KP: np.ndarray,
-        exp_avg_sq_KP: np.ndarray,
-        step_sizes: Sequence[float],
-        corrections: Sequence[float],
-        rates: Sequence[float],
-        batch: dict[str, np.ndarray],
-    ) -> np.ndarray:
-        """One update of every row, in place, in the five steps of the module docstring; per row, the mean
-        loss over its batch, its mean absolute TD error and its mean Q(s, a) ([3, K]). `masks` is the replay's
-        table of masks, which the batch's `mask_number` names. `step_sizes` and `corrections` are Adam's (lr /
-        (1 - beta1**t), sqrt(1 - beta2**t)), `rates` the learning rates (SGD's step, and nothing else)."""
-        target_KB = self._target(masks, flat_KP if target_KP is None else target_KP, batch)
-        weights = self._weights(flat_KP)
-        heads_KBO, inputs, columns_KBI, code_KBD = self._forward(weights, batch["observation"])
-        slope_KB, measured, interaction = self._loss(heads_KBO, batch["action"], target_KB)
-        gradient_KP = self._gradient(
-            flat_KP.shape,
-            weights,
-            heads_KBO,
-            inputs,
-            columns_KBI,
-            code_KBD,
-            batch["action"],
-            slope_KB,
-            interaction,
-        )
-        self._step(flat_KP, target_KP, exp_avg_KP, exp_avg_sq_KP, gradient_KP, step_sizes, corrections, rates)
+    def update(self, masks: np.ndarray, arrays: Arrays, batch: dict[str, np.ndarray]) -> np.ndarray:
+        """One update of every row of `arrays`, in place, in the five steps of the module docstring; per row,
+        the mean loss over its batch, its mean absolute TD error and its mean Q(s, a) ([3, K]). `masks` is the
+        replay's table of masks, which the batch's `mask_number` names."""
+        target_KB = self._target(masks, arrays.flat if arrays.target is None else arrays.target, batch)
+        online = self._forward(self._weights(arrays.flat), batch["observation"])
+        slope_KB, measured, interaction = self._loss(online.heads, batch["action"], target_KB)
+        self._step(arrays, self._gradient(arrays.flat.shape, online, batch["action"], slope_KB, interaction))
         return measured
 
     def _target(
@@ -288,7 +284,7 @@ class FusedUpdate:
     ) -> np.ndarray:
         """y = R + gamma**tau (1 - terminal) max_{a' allowed in s'} Q(s', a'), from the rows `bootstrap_KP`
         (the target network's, or the network's own without one) [K, B]."""
-        next_heads = self._forward(self._weights(bootstrap_KP), batch["next_observation"])[0]
+        next_heads = self._forward(self._weights(bootstrap_KP), batch["next_observation"]).heads
         next_q = self._next_max(next_heads, masks, batch["mask_number"])
         terminal = batch["terminated"]
         next_q[terminal] = 0.0
@@ -337,17 +333,14 @@ class FusedUpdate:
     def _gradient(
         self,
         shape: tuple[int, ...],
-        weights: list[tuple[np.ndarray, np.ndarray | None]],
-        heads_KBO: np.ndarray,
-        inputs: list[np.ndarray],
-        columns_KBI: np.ndarray,
-        code_KBD: np.ndarray,
+        online: Pass,
         action_KB: np.ndarray,
         slope_KB: np.ndarray,
         interaction: tuple[np.ndarray, ...] | None,
     ) -> np.ndarray:
         """The loss's gradient [K, P]: the slope into the head outputs Q(s, a) read, then back through the
-        layers."""
+        layers of the online network's pass."""
+        weights, heads_KBO, inputs = online.weights, online.heads, online.inputs
         seeds, batch_size = action_KB.shape
         k_idx, b_idx = np.arange(seeds)[:, None], np.arange(batch_size)[None, :]
         out_KBO = np.zeros_like(heads_KBO)
@@ -370,27 +363,23 @@ class FusedUpdate:
             out_KBO *= below > 0.0
         weight_gradient, bias_gradient = gradients[0]
         if self.dense:
-            np.matmul(code_KBD.transpose(0, 2, 1), out_KBO, out=weight_gradient)
+            np.matmul(online.code.transpose(0, 2, 1), out_KBO, out=weight_gradient)
         else:
             weight_gradient[...] = 0.0
             rows = np.arange(seeds)[:, None, None]
-            np.add.at(weight_gradient, (rows, columns_KBI), out_KBO[:, :, None, :])
+            np.add.at(weight_gradient, (rows, online.columns), out_KBO[:, :, None, :])
         if bias_gradient is not None:
             out_KBO.sum(axis=1, keepdims=True, out=bias_gradient)
         return gradient_KP
 
-    def _step(
-        self,
-        flat_KP: np.ndarray,
-        target_KP: np.ndarray | None,
-        exp_avg_KP: np.ndarray,
-        exp_avg_sq_KP: np.ndarray,
-        gradient_KP: np.ndarray,
-        step_sizes: Sequence[float],
-        corrections: Sequence[float],
-        rates: Sequence[float],
-    ) -> None:
+    def _step(self, arrays: Arrays, gradient_KP: np.ndarray) -> None:
         """The gradient's norm clipped per row, Adam's (or SGD's) step, the soft target's Polyak average."""
+        flat_KP, target_KP, exp_avg_KP, exp_avg_sq_KP = (
+            arrays.flat,
+            arrays.target,
+            arrays.exp_avg,
+            arrays.exp_avg_sq,
+        )
         config = self.config
         if config.grad_clip is not None:
             norm_K1 = np.sqrt(np.einsum("kp,kp->k", gradient_KP, gradient_KP))[:, None]
@@ -400,12 +389,12 @@ class FusedUpdate:
             _lerp(exp_avg_KP, gradient_KP, 1 - beta1)
             exp_avg_sq_KP *= beta2
             exp_avg_sq_KP += gradient_KP * gradient_KP * (1 - beta2)
-            numbers = np.array([step_sizes, corrections], dtype=self.dtype)[:, :, None]
+            numbers = np.array([arrays.step_sizes, arrays.corrections], dtype=self.dtype)[:, :, None]
             denominator_KP = np.sqrt(exp_avg_sq_KP) / numbers[1]
             denominator_KP += ADAM_EPS
             flat_KP -= exp_avg_KP * numbers[0] / denominator_KP
         else:
-            flat_KP -= gradient_KP * np.array(rates, dtype=self.dtype)[:, None]
+            flat_KP -= gradient_KP * np.array(arrays.rates, dtype=self.dtype)[:, None]
         if target_KP is not None and config.target == "soft":
             _lerp(target_KP, flat_KP, config.target_rate)
 
