@@ -84,8 +84,7 @@ def main() -> None:
     )
     args = parser.parse_args()
     print(
-        "| participants at once | pause before a reply (s) | replies | median (ms) | 95th percentile (ms) "
-        "| "
+        "| participants at once | pause before a reply (s) | replies | median (ms) | 95th percentile (ms) | "
         "worst (ms) | replies/s |\n|---|---|---|---|---|---|---|"
     )
     for text in args.pauses:

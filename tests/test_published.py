@@ -366,8 +366,7 @@ def _support_figures() -> list[str]:
         "still a tie)",
         f"the network wins, {bracket('previous', 'neural_joint')}",
         f"(the table {ratio('previous', 'tabular')}, and {ratio('previous', 'tabular', SEEDS30)}, over 30 "
-        f"seeds; "
-        f"the network {ratio('previous', 'neural')})",
+        f"seeds; the network {ratio('previous', 'neural')})",
         f"{gain('previous', 'neural_joint', 'vs_verbal_only')[0]:+.1f} % over verbal-only and "
         f"{gain('previous', 'neural_joint')[0]:+.1f} % over hand-coded",
         f"only {gain('default', 'oracle')[0]:+.1f} % above it",

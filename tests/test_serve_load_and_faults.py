@@ -60,8 +60,7 @@ def test_fifty_participants_at_once_lose_nothing_and_see_only_their_own(tmp_path
     times = np.array([t for p in people for t in p.times[2:]])  # the replies, not the arrival and first view
     print(
         f"\n{len(times)} requests of {PARTICIPANTS} participants at once: median "
-        f"{np.median(times) * 1e3:.0f} ms, "
-        f"95th percentile {np.percentile(times, 95) * 1e3:.0f} ms"
+        f"{np.median(times) * 1e3:.0f} ms, 95th percentile {np.percentile(times, 95) * 1e3:.0f} ms"
     )
 
 

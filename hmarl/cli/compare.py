@@ -17,14 +17,12 @@ def add(commands: Commands) -> None:
         "compare",
         help="train several learners over seeds and compare them",
         description="Train each experiment with seeds 0 .. K-1 in parallel and print the mean reward over "
-        "the "
-        "last episodes with a 95 % interval over seeds, and the first experiment's relative gain over each "
-        "other one (the paper's +27 % and +8 %). Each run goes to DIR/{experiment}__{kind}__{seed}, with "
-        "DIR/results.json and DIR/compare_plan.json; --resume DIR continues a killed comparison.",
+        "the last episodes with a 95 % interval over seeds, and the first experiment's relative gain over "
+        "each other one (the paper's +27 % and +8 %). Each run goes to DIR/{experiment}__{kind}__{seed}, "
+        "with DIR/results.json and DIR/compare_plan.json; --resume DIR continues a killed comparison.",
         examples=(
             "hmarl compare configs/experiments/quiz_joint_tabular.yaml "
-            "configs/experiments/quiz_verbal_only.yaml --seeds 3 --episodes 2000 "
-            "--out runs/versus",
+            "configs/experiments/quiz_verbal_only.yaml --seeds 3 --episodes 2000 --out runs/versus",
             "hmarl compare --resume runs/versus",
         ),
     )
@@ -51,9 +49,8 @@ def add(commands: Commands) -> None:
     compare.add_argument(
         "--resume",
         metavar="DIR",
-        help="continue the killed comparison in DIR as it was planned: finished "
-        "runs "
-        "kept, the others from their last checkpoints (other flags but --workers and --ray are ignored)",
+        help="continue the killed comparison in DIR as it was planned: finished runs kept, the others from "
+        "their last checkpoints (other flags but --workers and --ray are ignored)",
     )
     add_ray(compare)
     compare.set_defaults(run=run)

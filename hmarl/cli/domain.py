@@ -20,10 +20,8 @@ def add(commands: Commands) -> None:
         "stats",
         help="count variables, actions and state-action spaces",
         description="Count a domain's variables, actions and subtasks, and its state-action spaces: all "
-        "values "
-        "of all variables x all joint actions (the paper's ~10^12), and what the constraints allow in the "
-        "states "
-        "the dialogue can reach (the paper's ~10^4). Also validates the domain.",
+        "values of all variables x all joint actions (the paper's ~10^12), and what the constraints allow in "
+        "the states the dialogue can reach (the paper's ~10^4). Also validates the domain.",
         examples=(
             "hmarl domain stats configs/domains/quiz.yaml",
             "hmarl domain stats configs/domains/taxi.yaml --json",
@@ -38,9 +36,8 @@ def add(commands: Commands) -> None:
         help="validate a domain file, and a simulator file against it",
         description="Validate a domain file (every name, reference, condition and effect, then the search of "
         "the states its dialogue can reach: every constraint matches one, every reachable state allows a "
-        "joint "
-        "action), and with --sim a simulator file against it, and say what was checked. Every mistake is one "
-        "line naming the file, the key and the value; exit code 2.",
+        "joint action), and with --sim a simulator file against it, and say what was checked. Every mistake "
+        "is one line naming the file, the key and the value; exit code 2.",
         examples=(
             "hmarl domain check configs/domains/quiz.yaml --sim configs/sim/quiz_users.yaml",
             "hmarl domain check configs/domains/taxi.yaml",
@@ -153,10 +150,9 @@ def run_check(args: argparse.Namespace) -> int:
         intuitive = "no intuitive gestures" if sim.intuitive_gestures is None else "intuitive gestures"
         print(
             f"{args.sim}: simulator is valid for {domain.name!r}: replies to {listed} of "
-            f"{len(domain.verbal)} "
-            f"verbal actions by their own row (the others by the default row), reactions to gestures "
-            f"({len(sim.gesture_responses) - 1} by their own row), recognition, users with {intuitive} and "
-            f"{len(sim.names)} name{'s' if len(sim.names) != 1 else ''}"
+            f"{len(domain.verbal)} verbal actions by their own row (the others by the default row), "
+            f"reactions to gestures ({len(sim.gesture_responses) - 1} by their own row), recognition, users "
+            f"with {intuitive} and {len(sim.names)} name{'s' if len(sim.names) != 1 else ''}"
             + ("" if sim.quiz is None else f"; the Quiz extension with {len(sim.quiz.questions)} questions")
         )
     return 0

@@ -57,8 +57,7 @@ def run(args: argparse.Namespace) -> int:
     of = f"the policy that ships ({path}; give RUN for another)" if not args.run_dir else str(path)
     print(
         f"greedy policy of {of}: mean reward {evaluation.mean_reward:.3f}{interval} over "
-        f"{evaluation.episodes} "
-        f"{episodes}"
+        f"{evaluation.episodes} {episodes}"
     )
     for name, value in evaluation.components.items():
         print(f"  {name:<16} {value:+.3f} per episode")

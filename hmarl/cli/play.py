@@ -19,12 +19,9 @@ def add(commands: Commands) -> None:
         help="play dialogues with a trained robot in the terminal (the Quiz, or any dialogue domain)",
         description="Play dialogues with a trained robot: it speaks and gestures, you type what you say "
         "(free text: in the Quiz a name, yes or no, a choice by number or word, 'I want to ask you', 'stop', "
-        "...; "
-        "in another domain its own lines, or an act's name) and pick a gesture, or give it in brackets on "
-        "the "
-        "same line ('yes [nod yes]'). It shows what it understood. Ctrl-D or Ctrl-C ends the session. Each "
-        "exchange is written to "
-        "a JSONL transcript.",
+        "...; in another domain its own lines, or an act's name) and pick a gesture, or give it in brackets "
+        "on the same line ('yes [nod yes]'). It shows what it understood. Ctrl-D or Ctrl-C ends the session. "
+        "Each exchange is written to a JSONL transcript.",
         examples=("hmarl play", "hmarl play runs/first --learn --save runs/first-played"),
     )
     play.add_argument(
@@ -37,8 +34,7 @@ def add(commands: Commands) -> None:
         "--learn",
         action="store_true",
         help="go on learning (HSMQ, the training reward) from this interaction; what was learnt is saved to "
-        "a "
-        "new run directory when the session ends",
+        "a new run directory when the session ends",
     )
     play.add_argument(
         "--explore",

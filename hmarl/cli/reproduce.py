@@ -16,14 +16,11 @@ def add(commands: Commands) -> None:
         "reproduce",
         help="the paper's experiment: Figure 2 and its +27 %% / +8 %%",
         description="Train the paper's three learners (joint verbal and non-verbal, verbal only, learnt "
-        "verbal "
-        "with hand-coded gestures; Figure 2's settings) with K seeds each in parallel (tabular, or the deep "
-        "variant's factored networks with --learner neural, or both), and write DIR/figure2.png, "
+        "verbal with hand-coded gestures; Figure 2's settings) with K seeds each in parallel (tabular, or "
+        "the deep variant's factored networks with --learner neural, or both), and write DIR/figure2.png, "
         "DIR/results.md and DIR/results.json: the mean reward over the last 1000 episodes with 95 % "
-        "intervals, "
-        "each reward component, and the joint learner's relative gains beside the paper's +27 % and +8 %. "
-        "Every "
-        "run keeps its TensorBoard events and checkpoints under DIR/runs.",
+        "intervals, each reward component, and the joint learner's relative gains beside the paper's +27 % "
+        "and +8 %. Every run keeps its TensorBoard events and checkpoints under DIR/runs.",
         examples=("hmarl reproduce", "hmarl reproduce --learner neural --seeds 2 --out runs/neural-figure2"),
     )
     reproduce.add_argument("--episodes", type=int, metavar="N", default=10_000, help="episodes per run")
@@ -38,8 +35,7 @@ def add(commands: Commands) -> None:
         choices=("tabular", "neural", "both"),
         default="tabular",
         help="the tabular learners, the neural ones (per subtask a network with verbal and non-verbal "
-        "heads), "
-        "or both (six curves in one figure)",
+        "heads), or both (six curves in one figure)",
     )
     reproduce.add_argument("--out", metavar="DIR", help="output directory (default: runs/reproduce__{time})")
     reproduce.add_argument(

@@ -18,8 +18,7 @@ def add(commands: Commands) -> None:
         help="print one simulated dialogue, turn by turn",
         description="Play one dialogue between the robot, choosing allowed joint actions at random, and the "
         "simulated user, and print it turn by turn. Needs a dialogue domain and its simulator file (by "
-        "default "
-        "the Quiz's).",
+        "default the Quiz's).",
         examples=(
             "hmarl simulate --seed 3",
             "hmarl simulate --policy runs/first --max-steps 40",
@@ -40,8 +39,7 @@ def add(commands: Commands) -> None:
         "--policy",
         metavar="RUN",
         help="play the greedy policy of a trained run (a run directory or a checkpoint) with that run's "
-        "user, "
-        "instead of random joint actions",
+        "user, instead of random joint actions",
     )
     simulate.set_defaults(run=run)
 

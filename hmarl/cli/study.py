@@ -53,10 +53,8 @@ def add(commands: Commands) -> None:
         "--domain",
         metavar="NAME",
         default="quiz",
-        help="the domain whose learners are studied: their "
-        "experiment files are NAME_joint_tabular.yaml, NAME_handcoded.yaml, ...; readings and learners it "
-        "cannot "
-        "run are skipped, and the report says why",
+        help="the domain whose learners are studied: their experiment files are NAME_joint_tabular.yaml, "
+        "NAME_handcoded.yaml, ...; readings and learners it cannot run are skipped, and the report says why",
     )
     study.add_argument(
         "--experiments",
@@ -68,13 +66,10 @@ def add(commands: Commands) -> None:
         "--vary",
         action="append",
         metavar="KEY=LIST",
-        help="run every reading at each value of a setting, "
-        "the "
-        "others as the reading has them (repeatable: one setting varied at a time, not a grid); KEY is an "
-        "experiment's dotted key, the simulator file's under env.sim_settings, LIST a YAML list, e.g. "
-        "'env.sim_settings.users.conformity=[[0, 0], [0.5, 0.5], [1, 1]]'; writes DIR/sweep.png and says "
-        "where "
-        "each gain crosses zero",
+        help="run every reading at each value of a setting, the others as the reading has them (repeatable: "
+        "one setting varied at a time, not a grid); KEY is an experiment's dotted key, the simulator file's "
+        "under env.sim_settings, LIST a YAML list, e.g. 'env.sim_settings.users.conformity=[[0, 0], [0.5, "
+        "0.5], [1, 1]]'; writes DIR/sweep.png and says where each gain crosses zero",
     )
     study.add_argument(
         "--grid",
@@ -86,9 +81,8 @@ def add(commands: Commands) -> None:
         "--no-oracle",
         dest="oracle",
         action="store_false",
-        help="leave out the myopic imitation oracle, "
-        "which "
-        "otherwise runs with every reading (its gains then go from the report)",
+        help="leave out the myopic imitation oracle, which otherwise runs with every reading (its gains then "
+        "go from the report)",
     )
     study.add_argument("--seeds", type=int, metavar="K", default=10, help="seeds per reading and learner")
     study.add_argument("--episodes", type=int, metavar="N", default=10_000, help="episodes per run")

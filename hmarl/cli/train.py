@@ -20,10 +20,9 @@ def add(commands: Commands) -> None:
         help="train one learner from an experiment file, or resume a run",
         description="Train one learner (tabular or neural) from an experiment file into a run directory: "
         "episodes.csv grows as it goes, TensorBoard logs (tensorboard --logdir DIR) and checkpoints are "
-        "written "
-        "along the way. Ctrl-C stops at the end of the episode under way, with a checkpoint; --resume "
-        "continues "
-        "exactly where the last checkpoint left off. A run directory is used by one process at a time.",
+        "written along the way. Ctrl-C stops at the end of the episode under way, with a checkpoint; "
+        "--resume continues exactly where the last checkpoint left off. A run directory is used by one "
+        "process at a time.",
         examples=(
             "hmarl train configs/experiments/quiz_joint_tabular.yaml --episodes 2000 --out runs/first",
             "hmarl train configs/experiments/quiz_joint_neural.yaml --set agent.neural.lr=3e-4 --out runs/lr",
@@ -36,8 +35,7 @@ def add(commands: Commands) -> None:
         metavar="CONFIG",
         nargs="?",
         help="an experiment file, e.g. configs/experiments/quiz_joint_tabular.yaml, or the name of a shipped "
-        "one "
-        "(quiz_joint_tabular)",
+        "one (quiz_joint_tabular)",
     )
     train.add_argument(
         "--set",
@@ -55,10 +53,8 @@ def add(commands: Commands) -> None:
         "--seeds",
         metavar="SPEC",
         help="K seeds of the configuration in one process, in lock-step, e.g. 0-9 or 0,3,7: each into its "
-        "own "
-        "run directory under --out (default: runs/{experiment}__{kind}__seeds-SPEC__{time}); --resume on "
-        "that "
-        "directory continues them all",
+        "own run directory under --out (default: runs/{experiment}__{kind}__seeds-SPEC__{time}); --resume on "
+        "that directory continues them all",
     )
     train.add_argument(
         "--out", metavar="DIR", help="run directory (default: runs/{experiment}__{kind}__{seed}__{time})"

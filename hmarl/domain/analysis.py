@@ -135,8 +135,7 @@ def analyse(domain: Domain, *, progress: Callable[[int, int], None] | None = Non
             domain.file,
             "verbal_actions",
             "no action, reply or user initiative changes the state, so the reachability search cannot "
-            "explore "
-            "this domain (its dynamics are not in the file)",
+            "explore this domain (its dynamics are not in the file)",
         )
     grouped = _grouped(domain)
     levels = [group[0] for group in confidence_classes(domain)]

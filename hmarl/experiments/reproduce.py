@@ -212,9 +212,8 @@ def _settings(config: ExperimentConfig) -> dict[str, Any]:
         clock = "transitions" if neural.update_clock == "transitions" else "primitive steps"
         return {
             "text": f"per subtask a {neural.head} network, hidden {list(neural.hidden)}, {neural.optimizer} "
-            f"at lr = "
-            f"{neural.lr:g}, batch {neural.batch_size}, an update every {neural.update_every} {clock}, "
-            f"gamma = {neural.gamma}, epsilon = {neural.epsilon}",
+            f"at lr = {neural.lr:g}, batch {neural.batch_size}, an update every {neural.update_every} "
+            f"{clock}, gamma = {neural.gamma}, epsilon = {neural.epsilon}",
             "gamma": neural.gamma,
             "epsilon": neural.epsilon,
             "users": config.env.users,

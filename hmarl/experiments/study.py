@@ -234,8 +234,7 @@ def skipped(domain: str = "quiz", experiments: str | None = None) -> dict[str, d
     Quiz-only file (the gesture-aware Quiz), a learner without its experiment file."""
     readings = {
         name: f"rests on {reading.described()['env.domain']}, the Quiz with the user's last gesture in its "
-        f"state "
-        f"(seen_gesture); {domain!r} has no such variant"
+        f"state (seen_gesture); {domain!r} has no such variant"
         for name, reading in READINGS.items()
         if reading.domain is not None and domain != "quiz"
     }

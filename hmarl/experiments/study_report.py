@@ -64,10 +64,9 @@ def markdown(results: dict[str, Any]) -> str:
     kind = ("point" if varied else "reading") + ("" if shown == 1 else "s")
     oracle = any(ORACLE[0] in part["learners"] for part in results["readings"].values())
     lines = [
-        f"# The study{'' if quiz else ' of ' + study_plan['domain']}: "
-        f"{shown} {kind} x {len(study_plan['learners'])} "
-        f"learners{' (and the myopic imitation oracle)' * oracle} "
-        f"x {len(study_plan['seeds'])} seeds x {study_plan['episodes']} episodes",
+        f"# The study{'' if quiz else ' of ' + study_plan['domain']}: {shown} {kind} x "
+        f"{len(study_plan['learners'])} learners{' (and the myopic imitation oracle)' * oracle} x "
+        f"{len(study_plan['seeds'])} seeds x {study_plan['episodes']} episodes",
         "",
         f"Mean reward over the last {window} episodes, 95 % interval over seeds; imitations per exchange; "
         f"gains "
@@ -399,8 +398,7 @@ def figure(results: dict[str, Any], path: Path, *, title: str | None = None) -> 
     axes.set_title(
         title
         or f"Learnt coordination against hand-coded gestures, per {'cell' if grid else 'reading'} ({seeds} "
-        f"seeds x "
-        f"{episodes} episodes)"
+        f"seeds x {episodes} episodes)"
         + ("" if _quiz(results) else f", {results['plan']['domain']}"),
         fontsize=9,
     )

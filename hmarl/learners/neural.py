@@ -437,8 +437,7 @@ class NeuralLearner:
             reason = "it ends before its last record" if cut else str(error).split(". ")[0]
             raise ValueError(
                 f"{path}: truncated or corrupt ({path.stat().st_size} bytes, not a whole file that "
-                f"torch.save "
-                f"wrote: {reason}); train the run again, or evaluate one of its checkpoints"
+                f"torch.save wrote: {reason}); train the run again, or evaluate one of its checkpoints"
             ) from None
         if not isinstance(state, dict):
             raise ValueError(f"{path}: not a neural learner's state")

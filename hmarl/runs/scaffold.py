@@ -179,16 +179,14 @@ def sim_text(domain: Domain, domain_file: str, gestures_file: str) -> str:
 
 _LEARNER_TEXT = {
     "joint_tabular": ("The paper's multiagent learner: per subtask, joint (verbal, non-verbal) actions "
-                      "learnt "
-                      "together.", "tabular", "joint"),
+                      "learnt together.", "tabular", "joint"),
     "verbal_only": ("Baseline 1 of section 4: learnt verbal actions without non-verbal ones.", "tabular",
                     "verbal_only"),
     "handcoded": ("Baseline 2 of section 4: learnt verbal actions with hand-coded non-verbal ones.",
     "tabular",
                   "handcoded"),
     "joint_neural": ("The multiagent learner with function approximation: per subtask one network whose "
-                     "verbal "
-                     "and non-verbal heads are the two learners.", "neural", "joint"),
+                     "verbal and non-verbal heads are the two learners.", "neural", "joint"),
 }  # fmt: skip
 
 

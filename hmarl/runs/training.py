@@ -494,9 +494,8 @@ def _readable(out: Path, latest: Path, *, last_intact: bool) -> tuple[Path, dict
             raise ConfigError(
                 error.file,
                 error.key,
-                f"{error.message}; the checkpoint of episode {payload['episode']} "
-                f"({earlier}) "
-                f"is intact: hmarl train --resume {out} --last-intact continues from it",
+                f"{error.message}; the checkpoint of episode {payload['episode']} ({earlier}) is intact: "
+                f"hmarl train --resume {out} --last-intact continues from it",
             ) from None
         raise ConfigError(
             error.file, error.key, f"{error.message}; no earlier checkpoint is intact"

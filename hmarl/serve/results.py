@@ -129,10 +129,8 @@ def report(results: dict[str, Any]) -> str:
         f"# Results of {results['study']}",
         "",
         f"{people['in_data']} participants in the data; {people['analysed']} analysed (failed an attention "
-        f"check: "
-        f"{len(people['failed_attention'])}; did not finish: {len(people['unfinished'])}). Practice games "
-        f"are left "
-        f"out. The items: {results['questionnaire_source']}.",
+        f"check: {len(people['failed_attention'])}; did not finish: {len(people['unfinished'])}). Practice "
+        f"games are left out. The items: {results['questionnaire_source']}.",
         "",
         "## Ratings and in-game measures per condition (mean, 95 % t-interval over participants)",
         "",

@@ -64,11 +64,10 @@ def create_app(conductor: Conductor, *, secret: str, pictograms: Path | None = N
             f'<meta name="hmarl-speech" content="{"on" if study.speech else "off"}">'
         )
         text = (
-            f'<!doctype html><html lang="en"><head><meta charset="utf-8">'
-            f'<meta name="viewport" content="width=device-width, '
-            f'initial-scale=1">{meta}<title>{title}</title>'
-            f'<link rel="stylesheet" href="/assets/style.css"></head><body><header><h1>{title}</h1></header>'
-            f'<main id="main">{body}</main><script src="/assets/app.js"></script></body></html>'
+            f'<!doctype html><html lang="en"><head><meta charset="utf-8"><meta name="viewport" '
+            f'content="width=device-width, initial-scale=1">{meta}<title>{title}</title><link '
+            f'rel="stylesheet" href="/assets/style.css"></head><body><header><h1>{title}</h1></header><main '
+            f'id="main">{body}</main><script src="/assets/app.js"></script></body></html>'
         )
         response = HTMLResponse(text, headers=HEADERS)
         secure = request.url.scheme == "https"  # behind a TLS proxy that says so (docs/user-study.md)

@@ -113,8 +113,7 @@ READINGS: dict[str, NamedReading] = {
             Reading(imitation="previous"),
             "per_episode",
             "beyond the paper: the user's last recognised gesture in the state, +1 for copying it, a new "
-            "user "
-            "every episode",
+            "user every episode",
             QUIZ_GESTURE_AWARE,
         ),
     )
