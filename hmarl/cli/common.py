@@ -112,6 +112,40 @@ def add_ray(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def add_plan_flags(
+    parser: argparse.ArgumentParser,
+    name: str,
+    what: str,
+    *,
+    seeds: int,
+    seeds_help: str,
+    episodes: int | None,
+    episodes_help: str = "episodes per run",
+    workers: int,
+    checkpoints: bool = True,
+) -> None:
+    """The flags of a command that runs a plan of runs (`run_plan`): its seeds, episodes and workers, the
+    checkpoints' interval, its output directory, `--resume` of the killed `what`, and Ray's flags."""
+    parser.add_argument("--seeds", type=int, metavar="K", default=seeds, help=seeds_help)
+    parser.add_argument("--episodes", type=int, metavar="N", default=episodes, help=episodes_help)
+    parser.add_argument("--workers", type=int, metavar="W", default=workers, help="processes")
+    if checkpoints:
+        parser.add_argument(
+            "--checkpoint-every",
+            type=int,
+            metavar="N",
+            help="episodes between checkpoints of each run (default: the experiment files', 1000)",
+        )
+    parser.add_argument("--out", metavar="DIR", help=f"output directory (default: runs/{name}__{{time}})")
+    parser.add_argument(
+        "--resume",
+        metavar="DIR",
+        help=f"continue the killed {what} in DIR as it was planned: finished runs "
+        "kept, the others from their last checkpoints (other flags but --workers and --ray are ignored)",
+    )
+    add_ray(parser)
+
+
 def ray_engine(args: argparse.Namespace) -> Any:
     """The `RayEngine` the arguments ask for (Ray checked to be installed), or None: the process pool."""
     if args.ray is None:

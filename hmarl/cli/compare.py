@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from hmarl.cli.common import Commands, add_ray, at_least, command, run_plan
+from hmarl.cli.common import Commands, add_plan_flags, at_least, command, run_plan
 
 
 def add(commands: Commands) -> None:
@@ -33,26 +33,20 @@ def add(commands: Commands) -> None:
         help="experiment files (or shipped experiments by name: "
         "quiz_joint_tabular); the first is compared with the others",
     )
-    compare.add_argument("--seeds", type=int, metavar="K", default=5, help="number of seeds, 0 .. K-1")
-    compare.add_argument(
-        "--episodes", type=int, metavar="N", help="episodes per run (default: the first file's)"
+    add_plan_flags(
+        compare,
+        "compare",
+        "comparison",
+        seeds=5,
+        seeds_help="number of seeds, 0 .. K-1",
+        episodes=None,
+        episodes_help="episodes per run (default: the first file's)",
+        workers=min(2, os.cpu_count() or 1),
+        checkpoints=False,
     )
     compare.add_argument(
         "--window", type=int, metavar="N", help="final episodes averaged per run (default: section 4's 1000)"
     )
-    compare.add_argument(
-        "--workers", type=int, metavar="W", default=min(2, os.cpu_count() or 1), help="processes"
-    )
-    compare.add_argument(
-        "--out", metavar="DIR", help="directory for the runs (default: runs/compare__{time})"
-    )
-    compare.add_argument(
-        "--resume",
-        metavar="DIR",
-        help="continue the killed comparison in DIR as it was planned: finished runs kept, the others from "
-        "their last checkpoints (other flags but --workers and --ray are ignored)",
-    )
-    add_ray(compare)
     compare.set_defaults(run=run)
 
 

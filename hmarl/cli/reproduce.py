@@ -7,7 +7,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from hmarl.cli.common import Commands, add_ray, at_least, command, run_plan
+from hmarl.cli.common import Commands, add_plan_flags, at_least, command, run_plan
 
 
 def add(commands: Commands) -> None:
@@ -23,12 +23,14 @@ def add(commands: Commands) -> None:
         "and +8 %. Every run keeps its TensorBoard events and checkpoints under DIR/runs.",
         examples=("hmarl reproduce", "hmarl reproduce --learner neural --seeds 2 --out runs/neural-figure2"),
     )
-    reproduce.add_argument("--episodes", type=int, metavar="N", default=10_000, help="episodes per run")
-    reproduce.add_argument(
-        "--seeds", type=int, metavar="K", default=10, help="seeds per learner (Figure 2: 10 runs)"
-    )
-    reproduce.add_argument(
-        "--workers", type=int, metavar="W", default=os.cpu_count() or 1, help="processes, one per core"
+    add_plan_flags(
+        reproduce,
+        "reproduce",
+        "reproduction",
+        seeds=10,
+        seeds_help="seeds per learner (Figure 2: 10 runs)",
+        episodes=10_000,
+        workers=os.cpu_count() or 1,
     )
     reproduce.add_argument(
         "--learner",
@@ -37,23 +39,9 @@ def add(commands: Commands) -> None:
         help="the tabular learners, the neural ones (per subtask a network with verbal and non-verbal "
         "heads), or both (six curves in one figure)",
     )
-    reproduce.add_argument("--out", metavar="DIR", help="output directory (default: runs/reproduce__{time})")
-    reproduce.add_argument(
-        "--resume",
-        metavar="DIR",
-        help="continue the killed reproduction in DIR as it was planned: finished "
-        "runs kept, the others from their last checkpoints (other flags but --workers and --ray are ignored)",
-    )
-    reproduce.add_argument(
-        "--checkpoint-every",
-        type=int,
-        metavar="N",
-        help="episodes between checkpoints of each run (default: the experiment files', 1000)",
-    )
     reproduce.add_argument(
         "--force", action="store_true", help="replace the reproduction already in --out (its files only)"
     )
-    add_ray(reproduce)
     reproduce.set_defaults(run=run)
 
 

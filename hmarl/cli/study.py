@@ -7,7 +7,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from hmarl.cli.common import Commands, add_ray, at_least, command, run_plan
+from hmarl.cli.common import Commands, add_plan_flags, at_least, command, run_plan
 
 
 def _names(text: str) -> list[str]:
@@ -84,23 +84,14 @@ def add(commands: Commands) -> None:
         help="leave out the myopic imitation oracle, which otherwise runs with every reading (its gains then "
         "go from the report)",
     )
-    study.add_argument("--seeds", type=int, metavar="K", default=10, help="seeds per reading and learner")
-    study.add_argument("--episodes", type=int, metavar="N", default=10_000, help="episodes per run")
-    study.add_argument(
-        "--workers", type=int, metavar="W", default=os.cpu_count() or 1, help="processes, one per core"
-    )
-    study.add_argument(
-        "--checkpoint-every",
-        type=int,
-        metavar="N",
-        help="episodes between checkpoints of each run (default: 1000)",
-    )
-    study.add_argument("--out", metavar="DIR", help="output directory (default: runs/study__{time})")
-    study.add_argument(
-        "--resume",
-        metavar="DIR",
-        help="continue the killed study in DIR as it was planned: finished runs "
-        "kept, the others from their last checkpoints (other flags but --workers and --ray are ignored)",
+    add_plan_flags(
+        study,
+        "study",
+        "study",
+        seeds=10,
+        seeds_help="seeds per reading and learner",
+        episodes=10_000,
+        workers=os.cpu_count() or 1,
     )
     study.add_argument(
         "--merge",
@@ -109,7 +100,6 @@ def add(commands: Commands) -> None:
         help="run nothing: merge finished studies of different readings "
         "(their directories or study.json files) into one study.json, study.md and study.png in --out",
     )
-    add_ray(study)
     study.set_defaults(run=run)
 
 
@@ -123,11 +113,19 @@ def run(args: argparse.Namespace) -> int:
     def new() -> StudyPlan:
         at_least(args.seeds, 1, "--seeds")
         at_least(args.episodes, 1, "--episodes")
+        at_least(args.checkpoint_every, 1, "--checkpoint-every")
         return plan(
-            readings=args.readings, learners=args.learners, seeds=args.seeds, episodes=args.episodes,
-            domain=args.domain, experiments=args.experiments, vary=args.vary, grid=args.grid,
+            readings=args.readings,
+            learners=args.learners,
+            seeds=args.seeds,
+            episodes=args.episodes,
+            checkpoint_every=args.checkpoint_every,
+            domain=args.domain,
+            experiments=args.experiments,
+            vary=args.vary,
+            grid=args.grid,
             oracle=args.oracle,
-        )  # fmt: skip
+        )
 
     def execute(chosen: StudyPlan, out: Path, advance: Any, ray: Any) -> dict[str, Any]:
         return study(

@@ -267,44 +267,43 @@ def plan(
     cannot = skipped(domain, experiments)
     oracle_file = experiment_file(ORACLE[0], domain=domain, experiments=experiments)
     if not oracle_file.is_file():
-        raise ConfigError(str(oracle_file), "<file>", "missing: the study's imitation oracle and hand-coded "
-                                                      "baseline run from "
-                          f"it (hmarl init writes {domain}_handcoded.yaml)")  # fmt: skip
+        raise ConfigError(
+            str(oracle_file),
+            "<file>",
+            "missing: the study's imitation oracle and hand-coded baseline run "
+            f"from it (hmarl init writes {domain}_handcoded.yaml)",
+        )
     for flag, asked, kind in (("--readings", readings, "readings"), ("--learners", learners, "learners")):
         for name in asked or ():
             if name in cannot.get(kind, {}):
                 raise ConfigError(
                     "command line", flag, f"{name!r} cannot run on {domain!r}: {cannot[kind][name]}"
                 )
-    chosen_readings = tuple(readings or (r for r in READINGS if r not in cannot.get("readings", {})))
-    chosen_learners = tuple(learners or (n for n in LEARNERS if n not in cannot.get("learners", {})))
-    try:  # each on its own, so that the error names its flag
-        StudyPlan(readings=chosen_readings)
-    except ValueError as error:
-        raise ConfigError("command line", "--readings", str(error)) from None
-    try:
-        StudyPlan(learners=chosen_learners)
-    except ValueError as error:
-        raise ConfigError("command line", "--learners", str(error)) from None
     if seeds < 1 or episodes < 1:
         raise ConfigError("command line", "--seeds/--episodes", "each must be at least 1")
-    if checkpoint_every is not None and checkpoint_every < 1:
-        raise ConfigError("command line", "--checkpoint-every", f"must be at least 1, got {checkpoint_every}")
-    try:
-        StudyPlan(vary=tuple(vary) if vary else None, grid=grid or None)
-    except ValueError as error:
-        raise ConfigError("command line", "--vary", str(error)) from None
+    asked = {
+        "--readings": {
+            "readings": tuple(readings or (r for r in READINGS if r not in cannot.get("readings", {})))
+        },
+        "--learners": {
+            "learners": tuple(learners or (n for n in LEARNERS if n not in cannot.get("learners", {})))
+        },
+        "--checkpoint-every": {"checkpoint_every": checkpoint_every},
+        "--vary": {"vary": tuple(vary) if vary else None, "grid": grid or None},
+    }
+    for flag, settings in asked.items():  # each on its own, so that the error names its flag
+        try:
+            StudyPlan(**settings)
+        except ValueError as error:
+            raise ConfigError("command line", flag, str(error)) from None
+    every = {key: value for settings in asked.values() for key, value in settings.items()}
     chosen = StudyPlan(
-        chosen_readings,
-        chosen_learners,
-        tuple(range(seeds)),
-        episodes,
-        checkpoint_every,
-        domain,
-        experiments,
-        tuple(vary) if vary else None,
-        grid or None,
-        None if oracle else False,
+        **every,
+        seeds=tuple(range(seeds)),
+        episodes=episodes,
+        domain=domain,
+        experiments=experiments,
+        oracle=None if oracle else False,
     )
     if vary:
         _check_points(chosen)
@@ -321,8 +320,13 @@ def _check_points(study_plan: StudyPlan) -> None:
             if cannot_run(point, learner) is not None:
                 continue
             try:
-                config = experiment(point.reading, learner, point=point, domain=study_plan.domain,
-                                    experiments=study_plan.experiments)  # fmt: skip
+                config = experiment(
+                    point.reading,
+                    learner,
+                    point=point,
+                    domain=study_plan.domain,
+                    experiments=study_plan.experiments,
+                )
                 make_env(config, seed=0)
             except DomainError as error:
                 shown = f"{', '.join(f'{k}={json.dumps(v)}' for k, v in point.varied)} ({learner})"

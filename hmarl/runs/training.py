@@ -36,9 +36,8 @@ from typing import Any, Literal, NamedTuple
 import numpy as np
 
 from hmarl.domain.spec import Subtask
-from hmarl.envs.base import PrimitiveEnv
 from hmarl.errors import ConfigError
-from hmarl.executor import EpisodeStats, Executor, Rollout, Step
+from hmarl.executor import EpisodeStats, Rollout, Step
 from hmarl.executor.contract import learn_from
 from hmarl.learners import Learner, UpdateStats, group_learners, make_learner
 from hmarl.random_state import generator_from, generator_state
@@ -153,32 +152,48 @@ class _StopRequest:
             signal.signal(signal.SIGINT, self._previous)
 
 
-@dataclass
 class _Session:
-    """A run's live pieces between two episodes."""
-
-    config: ExperimentConfig
-    out: Path
-    seed: int
-    episodes: int
-    done: int
-    env: PrimitiveEnv
-    learner: Learner
-    executor: Executor
-    rng: np.random.Generator
-    log: EpisodeLog
-    monitor: Monitor
-    rewards: list[float]
-    home: Path
-    """Where the run's files belong (its configuration's paths are written relative to it): `out`, unless the
+    """A run's live pieces between two episodes, new or from the checkpoint `saved` (its file and payload) at
+    `done` episodes: the rows of episodes.csv past it are dropped, TensorBoard's points past it hidden. `home`
+    is where the run's files belong (its configuration's paths are written relative to it): `out`, unless the
     run is trained in a scratch copy that will be returned there (a Ray task on a node without the disk)."""
 
-    new: bool = False
-    """Whether the run began here (what a failure to start must remove)."""
-    rollout: Rollout | None = None
-    _steps: Iterator[Step] | None = None
-    _measured: list[tuple[str, UpdateStats]] = field(default_factory=list)
-    """What the learner measured in the episode under way, by subtask name."""
+    def __init__(
+        self,
+        config: ExperimentConfig,
+        out: Path,
+        seed: int,
+        episodes: int,
+        done: int,
+        home: Path | None,
+        saved: tuple[Path, dict[str, Any]] | None = None,
+    ) -> None:
+        self.config, self.out, self.seed, self.episodes, self.done = config, out, seed, episodes, done
+        self.home = home or out
+        self.new = saved is None
+        """Whether the run began here (what a failure to start must remove)."""
+        self.env = make_env(config, seed=seed)
+        self.learner = make_learner(self.env.domain, config, seed=seed)
+        self.rng = RunSeeds(seed).generator("exploration")
+        if saved is not None:
+            try:
+                self.learner.load_state_dict(saved[1]["learner"])
+                self.env.load_state_dict(saved[1]["env"])  # type: ignore[attr-defined]
+                self.rng = generator_from(saved[1]["executor_rng"])
+            except (ValueError, KeyError, TypeError) as error:
+                raise ConfigError(
+                    str(saved[0]), "learner", f"does not fit the run's configuration ({error})"
+                ) from None
+        self.log = EpisodeLog(out / "episodes.csv", getattr(self.env, "reward_components", ()))
+        self.log.open(rows=done)
+        self.rewards: list[float] = [] if saved is None else list(read_episodes(out)["reward"])
+        purge = None if saved is None else done
+        self.monitor = Monitor(out, log_every=config.train.log_every, episodes=episodes, purge_from=purge)
+        self.executor = make_executor(config, self.learner, self.env)
+        self.rollout: Rollout | None = None
+        self._steps: Iterator[Step] | None = None
+        self._measured: list[tuple[str, UpdateStats]] = []
+        """What the learner measured in the episode under way, by subtask name."""
 
     def advance(self) -> bool:
         """One more primitive step of the episode under way (the first step of a new one if none is, the run's
@@ -422,16 +437,9 @@ def _start(config: ExperimentConfig, out: Path, episodes: int, seed: int, home: 
     plain["train"] = {**plain["train"], "episodes": episodes, "seed": seed}
     write_config(out, plain)
     write_run_info(out, plain, seed=seed, episodes=episodes)
-    env = make_env(config, seed=seed)
-    learner = make_learner(env.domain, config, seed=seed)
-    log = EpisodeLog(out / "episodes.csv", getattr(env, "reward_components", ()))
-    log.open(rows=0)
-    monitor = Monitor(out, log_every=config.train.log_every, episodes=episodes)
-    monitor.text("config", _settings_table(plain))
-    return _Session(
-        config, out, seed, episodes, 0, env, learner, make_executor(config, learner, env),
-        RunSeeds(seed).generator("exploration"), log, monitor, [], home or out, new=True,
-    )  # fmt: skip
+    session = _Session(config, out, seed, episodes, 0, home)
+    session.monitor.text("config", _settings_table(plain))
+    return session
 
 
 def _continue(
@@ -455,25 +463,11 @@ def _continue(
         raise ConfigError(
             str(found), "learner_kind", f"{payload['learner_kind']!r}, but the run's is {config.agent.kind!r}"
         )
-    env = make_env(config, seed=seed)
-    learner = make_learner(env.domain, config, seed=seed)
-    try:
-        learner.load_state_dict(payload["learner"])
-        env.load_state_dict(payload["env"])  # type: ignore[attr-defined]
-        rng = generator_from(payload["executor_rng"])
-    except (ValueError, KeyError, TypeError) as error:
-        raise ConfigError(str(found), "learner", f"does not fit the run's configuration ({error})") from None
-    log = EpisodeLog(out / "episodes.csv", getattr(env, "reward_components", ()))
-    log.open(rows=done)
-    rewards = list(read_episodes(out)["reward"])
-    monitor = Monitor(out, log_every=config.train.log_every, episodes=total, purge_from=done)
+    session = _Session(config, out, seed, total, done, home, (found, payload))
     if total != int(payload["episodes"]):
         plain = {**payload["experiment"], "train": {**payload["experiment"]["train"], "episodes": total}}
         write_run_info(out, plain, seed=seed, episodes=total)
-    executor = make_executor(config, learner, env)
-    return _Session(
-        config, out, seed, total, done, env, learner, executor, rng, log, monitor, rewards, home or out
-    )
+    return session
 
 
 def _readable(out: Path, latest: Path, *, last_intact: bool) -> tuple[Path, dict[str, Any]]:
