@@ -29,7 +29,7 @@ Plain SGD on a sparse code (the table-equivalent network, `NetworkShape.sparse`)
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Hashable, Sequence
 from typing import NamedTuple, Protocol
 
 import numpy as np
@@ -69,6 +69,8 @@ class Arrays(NamedTuple):
     step_sizes: Sequence[float]
     corrections: Sequence[float]
     rates: Sequence[float]
+    whole: bool
+    """They are the stack's own arrays, which persist (not a gathered copy of the due rows)."""
 
 
 class Pass(NamedTuple):
@@ -113,8 +115,8 @@ class FusedUpdate:
         self.inputs = network.inputs
         self.dense = self.inputs <= OneHotLinear.dense_limit
         self.dtype = np.dtype(str(shape.dtype).removeprefix("torch."))
-        self._views: dict[int, tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray | None]]]] = {}
-        """Layer views of the stack's own arrays (flat, target, the gradient), by the array's id."""
+        self._views: dict[Hashable, list[tuple[np.ndarray, np.ndarray | None]]] = {}
+        """Layer views of the arrays that persist (`_weights`), by their role."""
         self._gradients: dict[tuple[int, ...], np.ndarray] = {}
         self._bases: dict[tuple[int, int, int], np.ndarray] = {}
         """By (seeds, batch, width), each row's first position in a flat [K, B, width] array."""
@@ -149,16 +151,20 @@ class FusedUpdate:
         views = self._own if rows.whole else [None if t is None else t.detach().numpy() for t in tensors]
         flat, target, exp_avg, exp_avg_sq = views
         assert flat is not None and exp_avg is not None and exp_avg_sq is not None
-        arrays = Arrays(flat, target, exp_avg, exp_avg_sq, rows.step_sizes, rows.corrections, rows.rates)
+        arrays = Arrays(
+            flat, target, exp_avg, exp_avg_sq, rows.step_sizes, rows.corrections, rows.rates, rows.whole
+        )
         result: list[list[float]] = self.update(self.replay.masks, arrays, batch).tolist()
         return result
 
-    def _weights(self, rows_KP: np.ndarray) -> list[tuple[np.ndarray, np.ndarray | None]]:
-        """Each layer's weight and bias as views of the rows (kept for arrays that persist: the stack's
-        own)."""
-        known = self._views.get(id(rows_KP))
-        if known is not None and known[0] is rows_KP:
-            return known[1]
+    def _weights(
+        self, rows_KP: np.ndarray, role: Hashable | None = None
+    ) -> list[tuple[np.ndarray, np.ndarray | None]]:
+        """Each layer's weight and bias as views of the rows; made once for rows that persist, which `role`
+        names (the stack's own network and target, a gradient array by its shape)."""
+        known = None if role is None else self._views.get(role)
+        if known is not None:
+            return known
         seeds = rows_KP.shape[0]
         views = [
             (
@@ -167,9 +173,8 @@ class FusedUpdate:
             )
             for layer in self.layers
         ]
-        if len(self._views) >= 8:  # gathered rows of a partial stack come and go: start again
-            self._views.clear()
-        self._views[id(rows_KP)] = (rows_KP, views)
+        if role is not None:
+            self._views[role] = views
         return views
 
     def _gradient_array(self, shape: tuple[int, ...]) -> np.ndarray:
@@ -273,18 +278,23 @@ class FusedUpdate:
         """One update of every row of `arrays`, in place, in the five steps of the module docstring; per row,
         the mean loss over its batch, its mean absolute TD error and its mean Q(s, a) ([3, K]). `masks` is the
         replay's table of masks, which the batch's `mask_number` names."""
-        target_KB = self._target(masks, arrays.flat if arrays.target is None else arrays.target, batch)
-        online = self._forward(self._weights(arrays.flat), batch["observation"])
+        own = "network" if arrays.whole else None
+        bootstrap = self._weights(arrays.target, own and "target") if arrays.target is not None else None
+        online = self._forward(self._weights(arrays.flat, own), batch["observation"])
+        target_KB = self._target(masks, online.weights if bootstrap is None else bootstrap, batch)
         slope_KB, measured, interaction = self._loss(online.heads, batch["action"], target_KB)
         self._step(arrays, self._gradient(arrays.flat.shape, online, batch["action"], slope_KB, interaction))
         return measured
 
     def _target(
-        self, masks: np.ndarray, bootstrap_KP: np.ndarray, batch: dict[str, np.ndarray]
+        self,
+        masks: np.ndarray,
+        bootstrap: list[tuple[np.ndarray, np.ndarray | None]],
+        batch: dict[str, np.ndarray],
     ) -> np.ndarray:
-        """y = R + gamma**tau (1 - terminal) max_{a' allowed in s'} Q(s', a'), from the rows `bootstrap_KP`
+        """y = R + gamma**tau (1 - terminal) max_{a' allowed in s'} Q(s', a'), from the layers `bootstrap`
         (the target network's, or the network's own without one) [K, B]."""
-        next_heads = self._forward(self._weights(bootstrap_KP), batch["next_observation"]).heads
+        next_heads = self._forward(bootstrap, batch["next_observation"]).heads
         next_q = self._next_max(next_heads, masks, batch["mask_number"])
         terminal = batch["terminated"]
         next_q[terminal] = 0.0
@@ -352,7 +362,7 @@ class FusedUpdate:
             np.put_along_axis(out_KBO, u_positions, slope_KB[:, :, None] * w_KBR, axis=2)
             np.put_along_axis(out_KBO, w_positions, slope_KB[:, :, None] * u_KBR, axis=2)
         gradient_KP = self._gradient_array(shape)
-        gradients = self._weights(gradient_KP)
+        gradients = self._weights(gradient_KP, ("gradient", shape))
         for number in range(len(weights) - 1, 0, -1):
             (weight, _), (weight_gradient, bias_gradient) = weights[number], gradients[number]
             below = inputs[number - 1]

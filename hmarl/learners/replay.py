@@ -86,9 +86,9 @@ class StackedReplay:
         self._masks = torch.ones(1, actions, dtype=torch.bool)
         self._mask_array = self._masks.numpy()
         """The distinct masks seen, by number; number 0 (every action) is what a row never written holds."""
-        self._numbers: dict[int, int] = {}
+        self._numbers: dict[AllowedActions, int] = {}
+        """By allowed set (each built once and compared by identity), its mask's number."""
         self._by_bytes: dict[bytes, int] = {self._masks[0].numpy().tobytes(): 0}
-        self._held: list[AllowedActions] = []
         self._batch: TensorDict | None = None
         self._rows: dict[str, torch.Tensor] = {}
         """The last draw's rows [K * B] of each storage tensor, overwritten by every draw."""
@@ -105,11 +105,9 @@ class StackedReplay:
 
     def mask_number(self, allowed: AllowedActions) -> int:
         """The number of the allowed set's mask in the table (added when first seen)."""
-        number = self._numbers.get(id(allowed))
+        number = self._numbers.get(allowed)
         if number is None:
-            number = self._intern(allowed.mask.reshape(-1))
-            self._numbers[id(allowed)] = number
-            self._held.append(allowed)  # keeps the id from being reused
+            number = self._numbers[allowed] = self._intern(allowed.mask.reshape(-1))
         return number
 
     def _intern(self, mask: np.ndarray) -> int:
