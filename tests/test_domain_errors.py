@@ -242,6 +242,7 @@ def test_domain_check_says_what_it_checked_and_reports_every_mistake(
     assert len(lines) == 2 and all(str(broken) in line for line in lines)
 
 
+@pytest.mark.slow
 def test_domain_stats_says_how_far_a_long_search_is() -> None:
     """The Quiz's search is told how far it is every 10,000 states; the command shows it (here at once, not
     after a second)."""

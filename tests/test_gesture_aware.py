@@ -18,6 +18,7 @@ from hmarl.paths import QUIZ_DOMAIN, QUIZ_GESTURE_AWARE
 from hmarl.sim.readings import Reading
 
 
+@pytest.mark.slow
 def test_every_subtask_sees_the_gesture_and_nothing_else_changes() -> None:
     plain, aware = load_domain(QUIZ_DOMAIN), load_domain(QUIZ_GESTURE_AWARE)
     index = aware.gesture_variable

@@ -77,6 +77,7 @@ def mirror(domain: Domain, config: TabularConfig, **neural: Any) -> tuple[Mirror
     return tabular, comparison
 
 
+@pytest.mark.slow
 def test_table_equivalent_equals_the_tabular_learner_on_the_quiz() -> None:
     env = QuizEnv(user_seed=0)
     config = TabularConfig()  # the paper's: alpha = 100 / (100 + tau), epsilon 0.01, initial Q 0.01

@@ -29,6 +29,7 @@ def wait_until_held(process: subprocess.Popen[bytes], out: Path) -> None:
     raise AssertionError(f"the process ended before holding the run: {process.communicate()}")
 
 
+@pytest.mark.slow
 def test_a_second_process_on_a_run_is_refused_and_the_run_stays_whole(tmp_path: Path) -> None:
     reference = tmp_path / "reference"
     first = start(TABULAR, SETTINGS, reference)

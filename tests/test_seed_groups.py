@@ -68,6 +68,7 @@ def test_neural_seeds_in_float64_learn_in_a_batch_as_alone_for_300_episodes(tmp_
         assert same_state(state, alone.learner.state_dict())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("kind", "backend"), KINDS)
 def test_a_killed_group_resumes_to_the_uninterrupted_one(
     kind: str, backend: str | None, tmp_path: Path

@@ -80,6 +80,7 @@ def _answer(page: Page, values: dict[str, int]) -> None:
     assert response.value.status == 200
 
 
+@pytest.mark.slow
 def test_two_participants_play_to_the_end_in_chromium_and_the_data_hold_exactly_that(
     server: str, tmp_path: Path
 ) -> None:

@@ -148,7 +148,7 @@ def test_an_online_learner_learns_each_step_once_as_it_would_live() -> None:
         ("handcoded", False, 2, False),
         (None, True, 5, False),
         (None, True, 6, True),
-        (None, False, 4, True),
+        pytest.param(None, False, 4, True, marks=pytest.mark.slow),  # an untrained robot's long game
     ],
 )
 def test_a_live_game_is_its_replay_at_every_input(

@@ -44,6 +44,7 @@ def _without_time(text: str) -> str:
     return "\n".join(line for line in text.splitlines() if not line.endswith(" s."))
 
 
+@pytest.mark.slow
 def test_a_tiny_study_writes_every_file_and_a_killed_one_resumes_to_it(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -454,6 +455,7 @@ def test_a_sweep_lists_its_values_on_their_axis_whatever_order_they_were_given_i
     assert [value for _, value in found[("other", key)]] == words
 
 
+@pytest.mark.slow
 def test_the_population_baseline_and_a_merge_of_learners_of_one_reading(tmp_path: Path) -> None:
     """Population-fixed gestures run where the +1 is for the reply and are skipped, saying why, where it is
     for a copy; studies of different learners under the same readings merge into the study of all of them."""
@@ -588,6 +590,7 @@ def test_main_effects_average_the_other_factors() -> None:
     assert main_effects(cells) == {"a": [(0, 2.0), (1, 8.0)], "b": [("x", 3.0), ("y", 7.0)]}
 
 
+@pytest.mark.slow
 def test_the_gains_along_training_end_at_the_studys_gains(tmp_path: Path) -> None:
     """study.json's trajectory: 20 points from the first full window to the end, each the mean over the window
     before it; at the end, the study's own gains; learning.png draws them."""

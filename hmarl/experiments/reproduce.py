@@ -50,37 +50,23 @@ from hmarl.stats import WINDOW, ci95_columns, paired_gain
 
 Kind = Literal["tabular", "neural", "both"]
 FAMILIES = {
-    "tabular": {
-        "joint": "quiz_joint_tabular.yaml",
-        "verbal_only": "quiz_verbal_only.yaml",
-        "handcoded": "quiz_handcoded.yaml",
-    },
-    "neural": {
-        "joint": "quiz_joint_neural.yaml",
-        "verbal_only": "quiz_verbal_only_neural.yaml",
-        "handcoded": "quiz_handcoded_neural.yaml",
-    },
-}
+    "tabular": {"joint": "quiz_joint_tabular.yaml", "verbal_only": "quiz_verbal_only.yaml",
+                "handcoded": "quiz_handcoded.yaml"},
+    "neural": {"joint": "quiz_joint_neural.yaml", "verbal_only": "quiz_verbal_only_neural.yaml",
+               "handcoded": "quiz_handcoded_neural.yaml"},
+}  # fmt: skip
 """The three learners of Figure 2 by the names results.json gives them, and their experiment files, per kind.
 """
 LEARNERS = FAMILIES["tabular"]
 PAPER = {"gain_vs_verbal_only": 27.0, "gain_vs_handcoded": 8.0}
 """Section 4: "outperforms its counterparts ... by 27% and 8% in terms of average reward"."""
 _STYLE: dict[str, dict[str, Any]] = {
-    "joint": {
-        "color": "tab:red",
-        "linestyle": "-",
-        "marker": "x",
-        "label": "joint verbal + non-verbal (learnt)",
-    },
+    "joint": {"color": "tab:red", "linestyle": "-", "marker": "x",
+              "label": "joint verbal + non-verbal (learnt)"},
     "verbal_only": {"color": "tab:blue", "linestyle": "-", "marker": None, "label": "verbal only (learnt)"},
-    "handcoded": {
-        "color": "tab:green",
-        "linestyle": "--",
-        "marker": None,
-        "label": "learnt verbal + hand-coded non-verbal",
-    },
-}
+    "handcoded": {"color": "tab:green", "linestyle": "--", "marker": None,
+                  "label": "learnt verbal + hand-coded non-verbal"},
+}  # fmt: skip
 _NEURAL_STYLE = {"linestyle": ":", "marker": "o"}
 """How a neural learner's curve differs from its tabular twin's when both are drawn."""
 

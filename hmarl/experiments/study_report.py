@@ -331,6 +331,11 @@ _MARKS = {ORACLE[0]: "myopic imitation oracle", POPULATION: "population-fixed ge
 reward: docs/study.md)."""
 
 
+def _named(mark: str) -> str:
+    """A learner as a figure's legend names it."""
+    return _MARKS.get(mark, mark.replace("_", " "))
+
+
 def _shown(value: Any) -> str:
     """A setting's value as an axis shows it: a file by its stem, other text as it is, the rest as JSON."""
     if isinstance(value, str):
@@ -378,7 +383,7 @@ def figure(results: dict[str, Any], path: Path, *, title: str | None = None) -> 
             low.append(gain["value"] - interval[0])
             high.append(interval[1] - gain["value"])
         color, marker = styles[mark]
-        label = _MARKS.get(mark, mark.replace("_", " "))
+        label = _named(mark)
         axes.errorbar(xs, ys, yerr=[low, high], fmt=marker, color=color, capsize=3, label=label, markersize=7)
     if _quiz(results):
         axes.axhline(
@@ -429,7 +434,7 @@ def sweep_figure(results: dict[str, Any], path: Path) -> None:
                 continue
             shown.sort()
             xs, ys, low, high = (list(column) for column in zip(*shown, strict=True))
-            axis.plot(xs, ys, marker="o", color=color, label=_MARKS.get(mark, mark.replace("_", " ")))
+            axis.plot(xs, ys, marker="o", color=color, label=_named(mark))
             axis.fill_between(xs, low, high, color=color, alpha=0.15)
         axis.axhline(0.0, color="grey", linewidth=0.8)
         if not numeric:
@@ -465,9 +470,7 @@ def learning_figure(results: dict[str, Any], path: Path) -> None:
             low = [v if i is None else i[0] for v, i in zip(gain["value"], gain["interval"], strict=True)]
             high = [v if i is None else i[1] for v, i in zip(gain["value"], gain["interval"], strict=True)]
             color = colors.get(mark, "grey")
-            axis.plot(
-                track["episodes"], gain["value"], color=color, label=_MARKS.get(mark, mark.replace("_", " "))
-            )
+            axis.plot(track["episodes"], gain["value"], color=color, label=_named(mark))
             axis.fill_between(track["episodes"], low, high, color=color, alpha=0.15)
         if track["gain_vs_handcoded"]:
             axis.axhline(0.0, color="grey", linewidth=0.8)
@@ -476,9 +479,7 @@ def learning_figure(results: dict[str, Any], path: Path) -> None:
             spare = iter(("tab:green", "tab:brown", "tab:olive", "tab:cyan", "tab:pink", "grey"))
             for mark, means in track["mean_reward"].items():
                 color = colors.get(mark) or next(spare, "grey")
-                axis.plot(
-                    track["episodes"], means, color=color, label=_MARKS.get(mark, mark.replace("_", " "))
-                )
+                axis.plot(track["episodes"], means, color=color, label=_named(mark))
                 if "seeds" in track:  # a trajectory without per-seed values has no band
                     bands = [ci95(row) or 0.0 for row in track["seeds"][mark]]
                     axis.fill_between(

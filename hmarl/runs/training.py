@@ -271,24 +271,19 @@ def train_runs(
             raise ValueError(f"start={start!r} trains a configuration: give one")
         _check_seeds(config, [run.seed for run in runs], episodes)
     made = [run.out for run in runs if not run.out.exists()]
+    sessions: list[_Session | None] = []
     with contextlib.ExitStack() as held:
-        sessions: list[_Session | None] = []
         try:
             for run in runs:
                 sessions.append(_open(held, config, run, start, episodes, replace, last_intact, lock_wait))
+            running = [session for session in sessions if session is not None]
+            trained = iter(_run(running, hooks) if running else [])
         except BaseException:
-            for session in sessions:
-                if session is not None:
+            if len(sessions) < len(runs):  # a run failed to start: those that did are undone
+                for session in filter(None, sessions):
                     session.close()
                     if session.new:
                         clear_run(session.out)
-            held.close()
-            _unmake(made)
-            raise
-        running = [session for session in sessions if session is not None]
-        try:
-            trained = iter(_run(running, hooks) if running else [])
-        except BaseException:
             held.close()
             _unmake(made)
             raise

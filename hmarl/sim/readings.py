@@ -86,36 +86,18 @@ class NamedReading:
 READINGS: dict[str, NamedReading] = {
     reading.name: reading
     for reading in (
-        NamedReading(
-            "default", Reading(), "fixed", "the default of hmarl reproduce (docs/simulator.md argues it)"
-        ),
-        NamedReading(
-            "individual",
-            Reading(preferences="individual"),
-            "fixed",
-            "preferences unrelated to the intuitive combinations",
-        ),
-        NamedReading(
-            "response",
-            Reading(user_gesture="response"),
-            "fixed",
-            "the user's gesture from P(a^nv,usr | a^nv,sys) alone",
-        ),
-        NamedReading(
-            "previous",
-            Reading(imitation="previous"),
-            "fixed",
-            "+1 for copying the user's previous recognised gesture",
-        ),
+        NamedReading("default", Reading(), "fixed",
+                     "the default of hmarl reproduce (docs/simulator.md argues it)"),
+        NamedReading("individual", Reading(preferences="individual"), "fixed",
+                     "preferences unrelated to the intuitive combinations"),
+        NamedReading("response", Reading(user_gesture="response"), "fixed",
+                     "the user's gesture from P(a^nv,usr | a^nv,sys) alone"),
+        NamedReading("previous", Reading(imitation="previous"), "fixed",
+                     "+1 for copying the user's previous recognised gesture"),
         NamedReading("per_episode", Reading(), "per_episode", "a new user every episode"),
-        NamedReading(
-            "aware",
-            Reading(imitation="previous"),
-            "per_episode",
-            "beyond the paper: the user's last recognised gesture in the state, +1 for copying it, a new "
-            "user every episode",
-            QUIZ_GESTURE_AWARE,
-        ),
+        NamedReading("aware", Reading(imitation="previous"), "per_episode",
+                     "beyond the paper: the user's last recognised gesture in the state, +1 for copying it, "
+                     "a new user every episode", QUIZ_GESTURE_AWARE),
     )
-}
+}  # fmt: skip
 """The readings `hmarl study` runs by default, fixed before any study was run."""
