@@ -349,6 +349,7 @@ def test_resume_refuses_a_damaged_or_foreign_checkpoint(
     assert (out / "episodes.csv").read_bytes() == rows  # nothing was written over
 
 
+@pytest.mark.slow
 def test_a_long_command_off_a_terminal_prints_status_lines(tmp_path: Path) -> None:
     """stderr to a pipe (`| tee log`, CI, nohup): no bar, but a plain status line within 30 s."""
     process = subprocess.Popen(

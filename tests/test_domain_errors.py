@@ -216,6 +216,7 @@ def test_a_domain_file_reports_all_its_mistakes_in_one_run(tmp_path: Path) -> No
     assert all(each.file == error.file for each in error.every())
 
 
+@pytest.mark.slow
 def test_domain_check_says_what_it_checked_and_reports_every_mistake(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

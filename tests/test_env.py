@@ -164,6 +164,7 @@ def test_simulate_prints_a_dialogue(capsys: pytest.CaptureFixture[str]) -> None:
     assert "total reward" in out
 
 
+@pytest.mark.slow
 def test_domain_stats_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["domain", "stats", "configs/domains/quiz.yaml", "--json"]) == 0
     stats = json.loads(capsys.readouterr().out)

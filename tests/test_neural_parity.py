@@ -92,7 +92,10 @@ def test_table_equivalent_equals_the_tabular_learner_on_the_quiz() -> None:
     assert comparison.worst <= EXACT
 
 
-@pytest.mark.parametrize(("levels", "seed", "schedule"), [(2, 0, "visits"), (3, 1, "subtask_updates")])
+@pytest.mark.parametrize(
+    ("levels", "seed", "schedule"),
+    [pytest.param(2, 0, "visits", marks=pytest.mark.slow), (3, 1, "subtask_updates")],
+)
 def test_table_equivalent_equals_the_tabular_learner_on_random_smdps(
     levels: int, seed: int, schedule: str
 ) -> None:

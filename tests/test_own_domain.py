@@ -13,6 +13,7 @@ from hmarl.cli import main
 from hmarl.paths import CONFIGS, QUIZ_DOMAIN, QUIZ_USERS
 
 
+@pytest.mark.slow
 def test_a_domain_without_answers_shows_no_correct_answer(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -521,6 +521,7 @@ def test_what_the_sweep_shows_is_its_json() -> None:
     assert "tabular_joint: does not cross zero in this range" in SWEEP_DOC
 
 
+@pytest.mark.slow
 def test_the_population_gestures_are_the_file_from_conformity_0_4() -> None:
     """The sweep's reason for running the population baseline on four values only: its gestures' agreement
     with the file at c = 0, 0.2 and 0.4 and at the three expressivenesses, as docs/study.md gives it."""

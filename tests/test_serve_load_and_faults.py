@@ -23,6 +23,7 @@ from tests.serving import REPLIES, RUN, Participant, Server, study_text
 PARTICIPANTS, REPLIES_EACH = 50, 8
 
 
+@pytest.mark.slow
 def test_fifty_participants_at_once_lose_nothing_and_see_only_their_own(tmp_path: Path) -> None:
     (tmp_path / "study.yaml").write_text(study_text(f"  learnt: {{run: {RUN}}}\n"), encoding="utf-8")
     server = Server(tmp_path).start()
