@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from hmarl.runs import checkpoints
 from tests.serving import REPLIES, RUN, Participant, Server, study_text
