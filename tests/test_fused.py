@@ -115,15 +115,15 @@ def test_the_fused_update_is_the_autograd_update_in_float64(
 ) -> None:
     config = NeuralConfig(
         dtype="float64",
-        head=head,
-        loss=loss,
+        head=head,  # type: ignore[arg-type]
+        loss=loss,  # type: ignore[arg-type]
         hidden=hidden,
-        target=target,
+        target=target,  # type: ignore[arg-type]
         optimizer=optimizer,  # type: ignore[arg-type]
-        lr_schedule=schedule,
+        lr_schedule=schedule,  # type: ignore[arg-type]
         lr=0.01 if optimizer == "adam" else 0.05,
         batch_size=16,
-        buffer_size=400,  # type: ignore[arg-type]
+        buffer_size=400,
         grad_clip=1.0,
         target_rate=0.05,
     )

@@ -281,7 +281,7 @@ def plan(
                 )
     if seeds < 1 or episodes < 1:
         raise ConfigError("command line", "--seeds/--episodes", "each must be at least 1")
-    asked = {
+    flags: dict[str, dict[str, Any]] = {
         "--readings": {
             "readings": tuple(readings or (r for r in READINGS if r not in cannot.get("readings", {})))
         },
@@ -291,12 +291,12 @@ def plan(
         "--checkpoint-every": {"checkpoint_every": checkpoint_every},
         "--vary": {"vary": tuple(vary) if vary else None, "grid": grid or None},
     }
-    for flag, settings in asked.items():  # each on its own, so that the error names its flag
+    for flag, settings in flags.items():  # each on its own, so that the error names its flag
         try:
             StudyPlan(**settings)
         except ValueError as error:
             raise ConfigError("command line", flag, str(error)) from None
-    every = {key: value for settings in asked.values() for key, value in settings.items()}
+    every = {key: value for settings in flags.values() for key, value in settings.items()}
     chosen = StudyPlan(
         **every,
         seeds=tuple(range(seeds)),
