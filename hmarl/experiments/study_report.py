@@ -52,60 +52,49 @@ def _quiz(results: dict[str, Any]) -> bool:
 
 
 def markdown(results: dict[str, Any]) -> str:
-    study_plan, window = results["plan"], results["window"]
+    study_plan, window, parts = results["plan"], results["window"], results["readings"]
     quiz = _quiz(results)
-    paper = (" paper |", "---|") if quiz else ("", "")
-    population = any(
-        "vs_population" in g for part in results["readings"].values() for g in part["gains"].values()
-    )
-    fair = (" over population-fixed |", "---|") if population else ("", "")
-    shown = len(results["readings"])
-    varied = any("varied" in part for part in results["readings"].values())
-    kind = ("point" if varied else "reading") + ("" if shown == 1 else "s")
-    oracle = any(ORACLE[0] in part["learners"] for part in results["readings"].values())
+    population = any("vs_population" in g for part in parts.values() for g in part["gains"].values())
+    varied = any("varied" in part for part in parts.values())
+    kind = ("point" if varied else "reading") + ("" if len(parts) == 1 else "s")
+    oracle = " (and the myopic imitation oracle)" * any(ORACLE[0] in p["learners"] for p in parts.values())
     lines = [
-        f"# The study{'' if quiz else ' of ' + study_plan['domain']}: {shown} {kind} x "
-        f"{len(study_plan['learners'])} learners{' (and the myopic imitation oracle)' * oracle} x "
-        f"{len(study_plan['seeds'])} seeds x {study_plan['episodes']} episodes",
+        f"# The study{'' if quiz else ' of ' + study_plan['domain']}: {len(parts)} {kind} x "
+        f"{len(study_plan['learners'])} learners{oracle} x {len(study_plan['seeds'])} seeds x "
+        f"{study_plan['episodes']} episodes",
         "",
         f"Mean reward over the last {window} episodes, 95 % interval over seeds; imitations per exchange; "
-        f"gains "
-        "with 95 % paired-bootstrap intervals over seeds (the same seeds, so the same users, for every "
+        "gains with 95 % paired-bootstrap intervals over seeds (the same seeds, so the same users, for every "
         "learner).",
         "",
         "## Gains of learnt coordination",
         "",
-        "| reading | learner | over verbal-only | over hand-coded |" + fair[0] + paper[0],
-        "|---|---|---|---|" + fair[1] + paper[1],
     ]
-    for reading, part in results["readings"].items():
-        for learner, gain in part["gains"].items():
-            lines.append(
-                f"| {reading} | {_MARKS.get(learner, learner)} | {gain_text(gain.get('vs_verbal_only'))} | "
-                f"{gain_text(gain.get('vs_handcoded'))} |"
-                + (f" {gain_text(gain.get('vs_population'))} |" if fair[0] else "")
-                + (" +27 % / +8 % |" if quiz else "")
-            )
+    baselines = ["verbal_only", "handcoded", *(["population"] if population else [])]
+    header = ["reading", "learner", "over verbal-only", "over hand-coded"]
+    lines += table(
+        [*header, *(["over population-fixed"] if population else []), *(["paper"] if quiz else [])],
+        (
+            [reading, _MARKS.get(learner, learner), *(gain_text(gain.get(f"vs_{b}")) for b in baselines),
+             *(["+27 % / +8 %"] if quiz else [])]
+            for reading, part in parts.items()
+            for learner, gain in part["gains"].items()
+        ),
+    )  # fmt: skip
     implied = results["paper"]["ratio_handcoded_over_verbal_only"]
     lines += [
         "",
         "## Consistency: hand-coded / verbal-only"
         + (f" (the paper's numbers imply {implied:.2f})" if quiz else ""),
         "",
-        "| reading | tabular | neural |",
-        "|---|---|---|",
     ]
-    for reading, part in results["readings"].items():
-        ratio = part["ratio_handcoded_over_verbal_only"]
-        spans = part.get("ratio_interval", {})
-        cells = [
-            (f"{ratio[kind]:.2f}" + (f" ({spans[kind]['interval'][0]:.2f} to "
-                                     f"{spans[kind]['interval'][1]:.2f})"
-                                     if spans.get(kind, {}).get("interval") else ""))
-            if kind in ratio else ""
-            for kind in ("tabular", "neural")
-        ]  # fmt: skip
-        lines.append(f"| {reading} | {' | '.join(cells)} |")
+    lines += table(
+        ["reading", "tabular", "neural"],
+        (
+            [reading, *(_ratio(part, kind) for kind in ("tabular", "neural"))]
+            for reading, part in parts.items()
+        ),
+    )
     lines += ["", "(95 % paired-bootstrap intervals over seeds.)"]
     lines += _sweep_lines(results)
     lines += _factorial_lines(results)
@@ -142,6 +131,15 @@ def markdown(results: dict[str, Any]) -> str:
     if "wall_seconds" in results:
         lines += ["", f"{results['wall_seconds']:.0f} s."]
     return "\n".join(lines) + "\n"
+
+
+def _ratio(part: dict[str, Any], kind: str) -> str:
+    """A reading's hand-coded / verbal-only of one kind of learner, with its interval where it has one."""
+    ratio = part["ratio_handcoded_over_verbal_only"]
+    if kind not in ratio:
+        return ""
+    interval = part.get("ratio_interval", {}).get(kind, {}).get("interval")
+    return f"{ratio[kind]:.2f}" + (f" ({interval[0]:.2f} to {interval[1]:.2f})" if interval else "")
 
 
 def sweeps(results: dict[str, Any]) -> dict[tuple[str, str], list[tuple[str, Any]]]:

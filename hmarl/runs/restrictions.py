@@ -27,6 +27,7 @@ from hmarl.domain.baselines import GestureRestriction, Restriction, handcoded, v
 from hmarl.domain.conditions import State
 from hmarl.domain.spec import AllowedActions, Domain, Subtask
 from hmarl.errors import ConfigError
+from hmarl.runs.config import ExperimentConfig
 from hmarl.seeding import fixed
 
 
@@ -55,16 +56,6 @@ class World(Protocol):
     def simulator(self) -> Any: ...
 
     def imitation_chances(self, verbal: int) -> tuple[float, ...]: ...
-
-
-class Chosen(Protocol):
-    """An experiment, as far as its gestures go: its file (for errors) and its `agent` group."""
-
-    @property
-    def file(self) -> str: ...
-
-    @property
-    def agent(self) -> Any: ...
 
 
 NEEDS_A_WORLD = ("oracle", "population")
@@ -161,7 +152,9 @@ def gesture_restriction(
     return GestureRestriction("population", population_gestures(simulator), domain.none_gesture)
 
 
-def make_restriction(config: Chosen, domain: Domain, world: World | None = None) -> Restriction | None:
+def make_restriction(
+    config: ExperimentConfig, domain: Domain, world: World | None = None
+) -> Restriction | None:
     """The gesture restriction of the experiment's `agent.nonverbal` (`gesture_restriction`), over `world`
     where it asks the users."""
     agent = config.agent
