@@ -191,22 +191,15 @@ def _sweep_lines(results: dict[str, Any]) -> list[str]:
     over hand-coded at each value, and where the curve of each learner's gains crosses zero."""
     lines: list[str] = []
     for (reading, key), found in sweeps(results).items():
-        marks = [
-            m
-            for m in (*JOINT, ORACLE[0], POPULATION)
-            if any(m in results["readings"][n]["gains"] for n, _ in found)
-        ]
-        lines += [
-            "",
-            f"## {reading}, {key} varied: gain over hand-coded",
-            "",
-            f"| {key} | " + " | ".join(_MARKS.get(m, m) for m in marks) + " |",
-            "|---|" + "---|" * len(marks),
-        ]
-        for name, value in found:
-            gains = results["readings"][name]["gains"]
-            cells = [gain_text(gains.get(m, {}).get("vs_handcoded")) for m in marks]
-            lines.append(f"| {json.dumps(value)} | " + " | ".join(cells) + " |")
+        marks = _marks([results["readings"][n]["gains"] for n, _ in found])
+        lines += ["", f"## {reading}, {key} varied: gain over hand-coded", ""]
+        lines += table(
+            [key, *(_MARKS.get(m, m) for m in marks)],
+            (
+                [json.dumps(value), *_over_handcoded(results["readings"][name]["gains"], marks)]
+                for name, value in found
+            ),
+        )
         where = []
         for mark in marks:
             points_ = [
@@ -266,18 +259,15 @@ def _factorial_lines(results: dict[str, Any]) -> list[str]:
     lines: list[str] = []
     for (reading, keys), cells in factorials(results).items():
         gains_of = {name: results["readings"][name]["gains"] for name, _ in cells}
-        marks = [m for m in (*JOINT, ORACLE[0], POPULATION) if any(m in g for g in gains_of.values())]
-        lines += [
-            "",
-            f"## {reading}, a factorial of {' x '.join(keys)}: gain over hand-coded",
-            "",
-            "| " + " | ".join(keys) + " | " + " | ".join(_MARKS.get(m, m) for m in marks) + " |",
-            "|" + "---|" * (len(keys) + len(marks)),
-        ]
-        for name, settings in cells:
-            shown = [json.dumps(settings[key]) for key in keys]
-            gains = [gain_text(gains_of[name].get(m, {}).get("vs_handcoded")) for m in marks]
-            lines.append("| " + " | ".join([*shown, *gains]) + " |")
+        marks = _marks(list(gains_of.values()))
+        lines += ["", f"## {reading}, a factorial of {' x '.join(keys)}: gain over hand-coded", ""]
+        lines += table(
+            [*keys, *(_MARKS.get(m, m) for m in marks)],
+            (
+                [*(json.dumps(settings[key]) for key in keys), *_over_handcoded(gains_of[name], marks)]
+                for name, settings in cells
+            ),
+        )
         lines += [
             "",
             "Main effects (the mean gain over the cells at each value, the other factors averaged over):",
@@ -310,18 +300,28 @@ def _trajectory_lines(results: dict[str, Any]) -> list[str]:
     ends = tracks[0][1]["episodes"]
     picks = [0, len(ends) // 2, len(ends) - 1]
     window = results["window"]
+    rows = (
+        [name, _MARKS.get(mark, mark),
+         *(gain_text({"value": gain["value"][i], "interval": gain["interval"][i]}) for i in picks)]
+        for name, track in tracks
+        for mark, gain in track["gain_vs_handcoded"].items()
+    )  # fmt: skip
     lines = [
         "",
         f"## Along training: gain over hand-coded over the {window} episodes before (learning.png)",
         "",
-        "| reading | learner | " + " | ".join(f"episode {ends[i]}" for i in picks) + " |",
-        "|---|---|" + "---|" * len(picks),
     ]
-    for name, track in tracks:
-        for mark, gain in track["gain_vs_handcoded"].items():
-            cells = [gain_text({"value": gain["value"][i], "interval": gain["interval"][i]}) for i in picks]
-            lines.append(f"| {name} | {_MARKS.get(mark, mark)} | " + " | ".join(cells) + " |")
-    return lines
+    return lines + table(["reading", "learner", *(f"episode {ends[i]}" for i in picks)], rows)
+
+
+def _marks(gains: Sequence[dict[str, Any]]) -> list[str]:
+    """The learners measured against hand-coded gestures that some of `gains` has, in the report's order."""
+    return [m for m in (*JOINT, ORACLE[0], POPULATION) if any(m in g for g in gains)]
+
+
+def _over_handcoded(gains: dict[str, Any], marks: Sequence[str]) -> list[str]:
+    """Each of `marks`' gain over hand-coded gestures in a point's `gains`, as the tables write it."""
+    return [gain_text(gains.get(m, {}).get("vs_handcoded")) for m in marks]
 
 
 _MARKS = {ORACLE[0]: "myopic imitation oracle", POPULATION: "population-fixed gestures"}

@@ -6,22 +6,25 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, Generic, Protocol, TypeVar
 
+import numpy as np
 import torch
+
+Array = TypeVar("Array", torch.Tensor, np.ndarray)
 
 
 @dataclass(frozen=True)
-class Rows:
-    """The rows of a stack that one update changes, in place: the networks' parameters [K', P], the targets',
-    Adam's moments, and per row its seed's number in the stack, its learning rate, and Adam's step size lr /
-    (1 - beta1**t) and correction sqrt(1 - beta2**t) (none for plain SGD). `whole`: they are the stack's own
-    tensors, not a gathered copy of the due seeds' rows."""
+class Rows(Generic[Array]):
+    """The rows of a stack that one update changes, in place (torch's tensors, or numpy views of them): the
+    networks' parameters [K', P], the targets', Adam's moments, and per row its seed's number in the stack,
+    its learning rate, and Adam's step size lr / (1 - beta1**t) and correction sqrt(1 - beta2**t) (none for
+    plain SGD). `whole`: they are the stack's own tensors, not a gathered copy of the due seeds' rows."""
 
-    flat: torch.Tensor
-    target: torch.Tensor | None
-    exp_avg: torch.Tensor
-    exp_avg_sq: torch.Tensor
+    flat: Array
+    target: Array | None
+    exp_avg: Array
+    exp_avg_sq: Array
     seeds: tuple[int, ...]
     rates: tuple[float, ...]
     step_sizes: tuple[float, ...]
@@ -40,4 +43,4 @@ class UpdateBackend(Protocol):
 
     def gather(self, batch: Any, seeds: Sequence[int]) -> Any: ...
 
-    def learn(self, rows: Rows, batch: Any) -> list[list[float]]: ...
+    def learn(self, rows: Rows[torch.Tensor], batch: Any) -> list[list[float]]: ...

@@ -30,7 +30,7 @@ Plain SGD on a sparse code (the table-equivalent network, `NetworkShape.sparse`)
 from __future__ import annotations
 
 from collections.abc import Hashable, Sequence
-from typing import NamedTuple, Protocol
+from typing import TYPE_CHECKING, NamedTuple, Protocol
 
 import numpy as np
 
@@ -38,6 +38,9 @@ from hmarl.learners.backend import Rows
 from hmarl.learners.networks import OneHotLinear, SubtaskQNetwork
 from hmarl.learners.neural_config import NeuralConfig
 from hmarl.learners.replay import FUSED_KEYS, StackedReplay
+
+if TYPE_CHECKING:
+    import torch
 
 ADAM_BETAS = (0.9, 0.999)
 ADAM_EPS = 1e-8
@@ -55,22 +58,6 @@ class Layer(Protocol):
 
     @property
     def bias(self) -> slice | None: ...
-
-
-class Arrays(NamedTuple):
-    """The rows one update changes, as numpy views (`hmarl.learners.backend.Rows`): the networks', the
-    targets' (None without target networks) and Adam's moments [K, P], and per row Adam's step size lr / (1 -
-    beta1**t) and correction sqrt(1 - beta2**t), and the learning rate (SGD's step, and nothing else)."""
-
-    flat: np.ndarray
-    target: np.ndarray | None
-    exp_avg: np.ndarray
-    exp_avg_sq: np.ndarray
-    step_sizes: Sequence[float]
-    corrections: Sequence[float]
-    rates: Sequence[float]
-    whole: bool
-    """They are the stack's own arrays, which persist (not a gathered copy of the due rows)."""
 
 
 class Pass(NamedTuple):
@@ -143,7 +130,7 @@ class FusedUpdate:
     def gather(self, batch: dict[str, np.ndarray], seeds: Sequence[int]) -> dict[str, np.ndarray]:
         return {name: array[list(seeds)] for name, array in batch.items()}
 
-    def learn(self, rows: Rows, batch: dict[str, np.ndarray]) -> list[list[float]]:
+    def learn(self, rows: Rows[torch.Tensor], batch: dict[str, np.ndarray]) -> list[list[float]]:
         """The update of `rows` in place, on numpy views of their tensors (`update`)."""
         tensors = (rows.flat, rows.target, rows.exp_avg, rows.exp_avg_sq)
         if rows.whole and not self._own:
@@ -151,8 +138,16 @@ class FusedUpdate:
         views = self._own if rows.whole else [None if t is None else t.detach().numpy() for t in tensors]
         flat, target, exp_avg, exp_avg_sq = views
         assert flat is not None and exp_avg is not None and exp_avg_sq is not None
-        arrays = Arrays(
-            flat, target, exp_avg, exp_avg_sq, rows.step_sizes, rows.corrections, rows.rates, rows.whole
+        arrays = Rows(
+            flat,
+            target,
+            exp_avg,
+            exp_avg_sq,
+            rows.seeds,
+            rows.rates,
+            rows.step_sizes,
+            rows.corrections,
+            rows.whole,
         )
         result: list[list[float]] = self.update(self.replay.masks, arrays, batch).tolist()
         return result
@@ -274,7 +269,7 @@ class FusedUpdate:
                 out += bias
         return Pass(weights, out, inputs, columns_KBI, code_KBD)
 
-    def update(self, masks: np.ndarray, arrays: Arrays, batch: dict[str, np.ndarray]) -> np.ndarray:
+    def update(self, masks: np.ndarray, arrays: Rows[np.ndarray], batch: dict[str, np.ndarray]) -> np.ndarray:
         """One update of every row of `arrays`, in place, in the five steps of the module docstring; per row,
         the mean loss over its batch, its mean absolute TD error and its mean Q(s, a) ([3, K]). `masks` is the
         replay's table of masks, which the batch's `mask_number` names."""
@@ -382,7 +377,7 @@ class FusedUpdate:
             out_KBO.sum(axis=1, keepdims=True, out=bias_gradient)
         return gradient_KP
 
-    def _step(self, arrays: Arrays, gradient_KP: np.ndarray) -> None:
+    def _step(self, arrays: Rows[np.ndarray], gradient_KP: np.ndarray) -> None:
         """The gradient's norm clipped per row, Adam's (or SGD's) step, the soft target's Polyak average."""
         flat_KP, target_KP, exp_avg_KP, exp_avg_sq_KP = (
             arrays.flat,

@@ -354,7 +354,7 @@ class AutogradUpdate:
     def gather(self, batch: TensorDict, seeds: Sequence[int]) -> TensorDict:
         return batch[torch.tensor(seeds)]
 
-    def learn(self, rows: Rows, batch: TensorDict) -> list[list[float]]:
+    def learn(self, rows: Rows[torch.Tensor], batch: TensorDict) -> list[list[float]]:
         stack, config = self.stack, self.stack.config
         loss = self.loss
         if not rows.whole:
@@ -384,7 +384,7 @@ class AutogradUpdate:
                 rows.target.lerp_(flat, config.target_rate)
         return measured
 
-    def _adam(self, rows: Rows, gradient_KP: torch.Tensor) -> None:
+    def _adam(self, rows: Rows[torch.Tensor], gradient_KP: torch.Tensor) -> None:
         """torch.optim.Adam's step, its bias corrections in double precision (`Rows`)."""
         beta1, beta2 = ADAM_BETAS
         rows.exp_avg.lerp_(gradient_KP, 1 - beta1)
