@@ -41,6 +41,8 @@ class Population(Protocol):
 
     def imitation_chances(self, user: Any, verbal: int) -> Sequence[float]: ...
 
+    def imitation_table(self, user: Any) -> np.ndarray: ...
+
 
 class World(Protocol):
     """A world with a user in it: its domain, what earns the +1 for imitating, and its simulator (a person, in
@@ -104,9 +106,7 @@ def population_gestures(simulator: Population, *, users: int = POPULATION_USERS)
     rng = fixed("population")
     total = np.zeros((len(domain.verbal), len(domain.nonverbal)))
     for _ in range(users):
-        user = simulator.new_user(rng)
-        for verbal in range(len(domain.verbal)):
-            total[verbal] += simulator.imitation_chances(user, verbal)
+        total += simulator.imitation_table(simulator.new_user(rng))
     none = domain.none_gesture
     chosen = []
     for verbal, allowed in enumerate(domain.gestures_with):

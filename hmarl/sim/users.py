@@ -14,7 +14,7 @@ randomness comes from the generator passed in. The Quiz's questions and answers 
 from __future__ import annotations
 
 from bisect import bisect_right
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from itertools import accumulate
 from typing import Any, NamedTuple
@@ -223,14 +223,18 @@ class UserSimulator:
         """For each gesture g the robot could make with `verbal`, the probability that the user's gesture in
         reply is recognised as g: P(user makes g) * (1 - error) + P(user makes another) * error / (gestures -
         1)."""
+        return tuple(self.imitation_table(user, (verbal,))[0].tolist())
+
+    def imitation_table(self, user: UserProfile, verbals: Sequence[int] | None = None) -> np.ndarray:
+        """`imitation_chances` of the verbal actions `verbals` (default: every one), a row each [V, G]."""
+        chosen = range(len(self._names)) if verbals is None else verbals
         size, error = len(self._gesture_names), self.config.gesture_error
         expressiveness = user.expressiveness if self.reading.user_gesture == "preference" else 0.0
-        preferred = user.preferred[self._names[verbal]]
-        chances = []
-        for gesture, reacts in enumerate(self._mirrors):
-            makes = expressiveness * (preferred == gesture) + (1.0 - expressiveness) * reacts
-            chances.append(makes * (1.0 - error) + (1.0 - makes) * error / (size - 1))
-        return tuple(chances)
+        preferred = np.array([user.preferred[self._names[verbal]] for verbal in chosen])
+        made = preferred[:, None] == np.arange(size)
+        makes = expressiveness * made + (1.0 - expressiveness) * np.array(self._mirrors)
+        table: np.ndarray = makes * (1.0 - error) + (1.0 - makes) * error / (size - 1)
+        return table
 
     def _verbal_act(self, user: UserProfile, state: State, verbal: int) -> str:
         uniform = self._draws.uniform
