@@ -76,9 +76,8 @@ def run(args: argparse.Namespace) -> int:
     from hmarl.runs.directory import default_directory, read_run_info, stamped
     from hmarl.runs.training import Hooks, Run, is_group, resume_seeds, train, train_runs, train_seeds
 
-    at_least(
-        args.episodes, 1, "--episodes"
-    )  # --resume's; a new run's is checked as the file's train.episodes
+    # --resume's; a new run's is checked as the file's train.episodes
+    at_least(args.episodes, 1, "--episodes")
     started = time.perf_counter()
     if args.resume:
         if args.config or args.set or args.seed is not None or args.out or args.force:

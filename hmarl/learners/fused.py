@@ -227,9 +227,8 @@ class FusedUpdate:
         is)."""
         seeds, batch, outputs = heads_KBO.shape
         positions, allowed, padding, counts = self._pairs(masks)
-        width = max(
-            1, int(counts[numbers_KB].max())
-        )  # the table's widest rows (every action: number 0) are rare
+        # the table's widest rows (every action: number 0) are rare
+        width = max(1, int(counts[numbers_KB].max()))
         positions, allowed, padding = positions[:, :, :width], allowed[:, :width], padding[:, :width]
         flat = heads_KBO.reshape(-1)
         base = self._base(seeds, batch, outputs)

@@ -89,9 +89,8 @@ def _value_head(tag: str, known: dict[str, bytes]) -> bytes:
     if found is not None:
         return found
     name = tag.encode("utf-8")
-    inner = (
-        b"\x0a" + _varint(len(name)) + name + b"\x15"
-    )  # tag (field 1, bytes), simple_value (field 2, float)
+    # tag (field 1, bytes), simple_value (field 2, float)
+    inner = b"\x0a" + _varint(len(name)) + name + b"\x15"
     found = known[tag] = b"\x0a" + _varint(len(inner) + 4) + inner  # Summary.value (field 1, message)
     return found
 

@@ -186,9 +186,8 @@ def create_app(conductor: Conductor, *, secret: str, pictograms: Path | None = N
     @asynccontextmanager
     async def lifespan(app: Starlette) -> AsyncIterator[None]:
         yield
-        await run_in_threadpool(
-            conductor.stop
-        )  # the online learners' checkpoints, on a clean stop (SIGTERM, Ctrl-C)
+        # the online learners' checkpoints, on a clean stop (SIGTERM, Ctrl-C)
+        await run_in_threadpool(conductor.stop)
 
     return Starlette(routes=routes, lifespan=lifespan)
 
