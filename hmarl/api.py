@@ -147,8 +147,7 @@ class Policy:
         names = " or ".join(repr(child.name) for child in running)
         raise ValueError(
             f"{parent.name} waits on a child here, and {names} could be running: the state does not tell "
-            f"which "
-            "(the call stack is the dialogue's history); name it: decide(state, subtask=...)"
+            "which (the call stack is the dialogue's history); name it: decide(state, subtask=...)"
         )
 
     def _acts(self, subtask: Subtask, full: State) -> bool:

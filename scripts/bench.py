@@ -731,10 +731,8 @@ def taxi_rows(args: argparse.Namespace) -> list[dict[str, Any]]:
                     "per_seed": ours_steps,
                     "anchor_per_seed": theirs_steps,
                     "note": f"median of {args.taxi_seeds} seeds, per seed {ours_steps} against "
-                    f"{theirs_steps};"
-                    f" evaluated every {args.taxi_eval_every:,} steps, within {args.taxi_budget:,}; ratio: "
-                    f"how"
-                    " many times fewer",
+                    f"{theirs_steps}; evaluated every {args.taxi_eval_every:,} steps, within "
+                    f"{args.taxi_budget:,}; ratio: how many times fewer",
                 }
             )
             ours_rate, theirs_rate = (float(np.mean([r for r, _ in speeds[k]])) for k in ("hmarl", key))

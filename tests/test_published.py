@@ -362,8 +362,7 @@ def _support_figures() -> list[str]:
         f"the network {bracket('aware', 'neural_joint')}",
         f"ties with the file ({comma('previous', 'tabular_joint')}; the factored table "
         f"{comma('previous', 'tabular_factored')}; over 30 seeds "
-        f"{comma('previous', 'tabular_joint', SEEDS30)}, "
-        "still a tie)",
+        f"{comma('previous', 'tabular_joint', SEEDS30)}, still a tie)",
         f"the network wins, {bracket('previous', 'neural_joint')}",
         f"(the table {ratio('previous', 'tabular')}, and {ratio('previous', 'tabular', SEEDS30)}, over 30 "
         f"seeds; the network {ratio('previous', 'neural')})",
@@ -612,8 +611,7 @@ def test_the_study_docs_learning_budget_is_its_json() -> None:
     low, high = gains["vs_handcoded"]["interval"]
     clause = (
         f"nor do ten times the episodes ({gains['vs_handcoded']['value']:+.1f} %, {low:+.1f} % to "
-        f"{high:+.1f} %, "
-        "after 100,000)"
+        f"{high:+.1f} %, after 100,000)"
     )
     assert clause in " ".join(STUDY_DOC.split())
 
@@ -1098,8 +1096,7 @@ def test_the_study_docs_thirty_seeds_are_their_json() -> None:
     ]
     assert (
         f"(hand-coded {handcoded[0]:.2f} -> {handcoded[1]:.2f} under `response`, {handcoded[2]:.2f} -> "
-        f"{handcoded[3]:.2f} "
-        "under `previous`)" in text
+        f"{handcoded[3]:.2f} under `previous`)" in text
     )
     readme = " ".join(STUDY_DOC.split())
     for name, before in (("response", "+1.6 %; "), ("previous", "+10.3 %; ")):

@@ -140,8 +140,8 @@ def add_plan_flags(
     parser.add_argument(
         "--resume",
         metavar="DIR",
-        help=f"continue the killed {what} in DIR as it was planned: finished runs "
-        "kept, the others from their last checkpoints (other flags but --workers and --ray are ignored)",
+        help=f"continue the killed {what} in DIR as it was planned: finished runs kept, the others from "
+        "their last checkpoints (other flags but --workers and --ray are ignored)",
     )
     add_ray(parser)
 

@@ -120,11 +120,9 @@ def run_check(args: argparse.Namespace) -> int:
     levels = len({subtask.level for subtask in domain.subtasks})
     print(
         f"{args.path}: domain {domain.name!r} is valid: {len(domain.variables)} variables, "
-        f"{len(domain.verbal)} "
-        f"verbal and {len(domain.nonverbal)} non-verbal actions, {len(domain.subtasks)} subtasks on {levels} "
-        f"levels, {len(domain.transitions)} model transitions, {len(domain.user_acts)} user acts; every "
-        f"name, "
-        "reference, condition and effect checked"
+        f"{len(domain.verbal)} verbal and {len(domain.nonverbal)} non-verbal actions, {len(domain.subtasks)} "
+        f"subtasks on {levels} levels, {len(domain.transitions)} model transitions, {len(domain.user_acts)} "
+        "user acts; every name, reference, condition and effect checked"
     )
     if explorable(domain):
         searching = Searching("hmarl domain check")
@@ -134,8 +132,7 @@ def run_check(args: argparse.Namespace) -> int:
             searching.done()
         print(
             f"  searched: {stats.reachable_states:,} reachable states; every constraint matches one of them, "
-            f"and "
-            "each allows a joint action to the subtask in control"
+            "and each allows a joint action to the subtask in control"
         )
     else:
         print(

@@ -24,12 +24,11 @@ def add(commands: Commands) -> None:
         "serve",
         help="run a user study in the browser: participants play the robot under each condition",
         description="Serve the study of STUDY.yaml (docs/user-study.md): a consent page, then each "
-        "participant's "
-        "games under the study's conditions in a counterbalanced order, the questionnaire after each, and "
-        "the "
-        "completion code. Everything lands in a database (SQLite in runs/STUDY-serve/ by default), committed "
-        "before the page gets its reply, so a restarted server continues every game. Needs the web extra "
-        f"({WEB}). The data's export needs the secret: HMARL_SECRET, or one printed at start-up.",
+        "participant's games under the study's conditions in a counterbalanced order, the questionnaire "
+        "after each, and the completion code. Everything lands in a database (SQLite in runs/STUDY-serve/ "
+        "by default), committed before the page gets its reply, so a restarted server continues every game. "
+        f"Needs the web extra ({WEB}). The data's export needs the secret: HMARL_SECRET, or one printed at "
+        "start-up.",
         examples=(
             "hmarl serve configs/studies/quiz_pilot.yaml",
             "hmarl serve my_study.yaml --host 0.0.0.0 --port 8080 --db sqlite:///study.db",

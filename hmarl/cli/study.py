@@ -19,15 +19,14 @@ def _description() -> str:
     from hmarl.sim.readings import READINGS
 
     return (
-        "Run every named reading of the paper's open choices (docs/simulator.md) with every learner, K seeds "
-        "each "
-        "(the same seeds, so the same users, across learners), plus each reading's myopic imitation oracle "
-        "(the "
-        "learnt verbal policy with, at each exchange, the gesture the user is likeliest to imitate; not with "
-        "--no-oracle), as resumable runs under DIR/runs; write DIR/study.md, DIR/study.json "
-        "and DIR/study.png: per reading and learner the mean reward over the last 1000 episodes with 95 % "
-        "intervals, the imitation rate and the reward components, and each joint learner's gains with "
-        f"paired-bootstrap intervals. Readings: {', '.join(READINGS)}. Learners: {', '.join(LEARNERS)}."
+        "Run every named reading of the paper's open choices (docs/simulator.md) with every learner, K "
+        "seeds each (the same seeds, so the same users, across learners), plus each reading's myopic "
+        "imitation oracle (the learnt verbal policy with, at each exchange, the gesture the user is "
+        "likeliest to imitate; not with --no-oracle), as resumable runs under DIR/runs; write DIR/study.md, "
+        "DIR/study.json and DIR/study.png: per reading and learner the mean reward over the last 1000 "
+        "episodes with 95 % intervals, the imitation rate and the reward components, and each joint "
+        f"learner's gains with paired-bootstrap intervals. Readings: {', '.join(READINGS)}. Learners: "
+        f"{', '.join(LEARNERS)}."
     )
 
 

@@ -715,11 +715,9 @@ def _transitions(
             for source in sources:
                 above = _ancestors(source, parents)
                 if target not in above and not any(target in subtasks[a].children for a in above):
-                    raise reader.fail(
-                        f"{key}.to",
-                        f"{target_name!r} is neither an ancestor of {subtasks[source].name!r} nor a child of "
-                        f"one",
-                    )
+                    below = subtasks[source].name
+                    message = f"{target_name!r} is neither an ancestor of {below!r} nor a child of one"
+                    raise reader.fail(f"{key}.to", message)
             when = reader.condition(spec["when"], f"{key}.when")
             transitions.append(Transition(name=name, sources=frozenset(sources), when=when, target=target))
     mistakes.check()

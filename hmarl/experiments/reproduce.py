@@ -270,8 +270,7 @@ def _figure(
     settings = "; ".join(f"{kind}: {part['settings']['text']}" for kind, part in parts.items())
     caption = (
         f"Settings: {settings}. The band is the 95 % interval of the mean over {seeds} seeds, each seed its "
-        f"own "
-        "simulated user."
+        "own simulated user."
     )
     figure.text(0.01, 0.01, caption, fontsize=7, wrap=True, va="bottom")
     figure.subplots_adjust(bottom=0.2)

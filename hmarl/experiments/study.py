@@ -270,8 +270,8 @@ def plan(
         raise ConfigError(
             str(oracle_file),
             "<file>",
-            "missing: the study's imitation oracle and hand-coded baseline run "
-            f"from it (hmarl init writes {domain}_handcoded.yaml)",
+            "missing: the study's imitation oracle and hand-coded baseline run from it (hmarl init writes "
+            f"{domain}_handcoded.yaml)",
         )
     for flag, asked, kind in (("--readings", readings, "readings"), ("--learners", learners, "learners")):
         for name in asked or ():

@@ -64,8 +64,8 @@ def markdown(results: dict[str, Any]) -> str:
         f"{study_plan['episodes']} episodes",
         "",
         f"Mean reward over the last {window} episodes, 95 % interval over seeds; imitations per exchange; "
-        "gains with 95 % paired-bootstrap intervals over seeds (the same seeds, so the same users, for every "
-        "learner).",
+        "gains with 95 % paired-bootstrap intervals over seeds (the same seeds, so the same users, for "
+        "every learner).",
         "",
         "## Gains of learnt coordination",
         "",

@@ -94,9 +94,8 @@ def load_run(path: Path) -> TrainedRun:
         raise ConfigError(
             str(path),
             "RUN",
-            f"is an experiment file, not a run: train it first (hmarl train {path} --out "
-            f"DIR), "
-            "then give DIR or one of its checkpoints",
+            f"is an experiment file, not a run: train it first (hmarl train {path} --out DIR), then give DIR "
+            "or one of its checkpoints",
         )
     if path.is_file():
         return _from_checkpoint(path)

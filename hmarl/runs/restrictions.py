@@ -144,10 +144,9 @@ def gesture_restriction(
         raise ConfigError(
             file,
             "agent.nonverbal",
-            "'population' is computed for the +1 of the user's reply "
-            f"(env.reading.imitation: reply), not {world.imitation!r}: a copy of the previous gesture "
-            f"depends on "
-            "the dialogue, not on the verbal act alone",
+            "'population' is computed for the +1 of the user's reply (env.reading.imitation: reply), not "
+            f"{world.imitation!r}: a copy of the previous gesture depends on the dialogue, not on the verbal "
+            "act alone",
         )
     return GestureRestriction("population", population_gestures(simulator), domain.none_gesture)
 

@@ -48,8 +48,7 @@ def scaffold(domain_path: str | Path, out: str | Path, *, force: bool = False) -
             "environment",
             f"domain {domain.name!r} is bound to the gymnasium environment "
             f"{domain.environment.gymnasium_id!r}, which is its own simulator: init writes a simulator file "
-            f"for a "
-            "dialogue domain",
+            "for a dialogue domain",
         )
     if out.exists() and not force:
         raise ConfigError(

@@ -73,9 +73,8 @@ class Online:
                 raise ConfigError(
                     str(self.run),
                     "checkpoints",
-                    f"replaying exchange {exchange.id} of the store decides "
-                    f"otherwise "
-                    "than the store says it did: this run directory and this database do not belong together",
+                    f"replaying exchange {exchange.id} of the store decides otherwise than the store says it "
+                    "did: this run directory and this database do not belong together",
                 )
             self.done(exchange.id, checkpoint=False)
             replayed += 1
