@@ -16,7 +16,7 @@ def _umask() -> int:
     return mask
 
 
-def write_atomic(path: str | Path, write: Callable[[IO[bytes]], None]) -> None:
+def write_atomic(path: str | Path, write: Callable[[IO[bytes]], object]) -> None:
     """Call `write` on a temporary file beside `path`, flush it to disk, then rename it to `path`.
 
     A reader sees the old file or the whole new one, never a part. The file gets the permissions an ordinary
@@ -37,13 +37,12 @@ def write_atomic(path: str | Path, write: Callable[[IO[bytes]], None]) -> None:
         raise
 
 
+def write_bytes_atomic(path: str | Path, data: bytes) -> None:
+    write_atomic(path, lambda stream: stream.write(data))
+
+
 def write_text_atomic(path: str | Path, text: str) -> None:
-    data = text.encode("utf-8")
-
-    def write(stream: IO[bytes]) -> None:
-        stream.write(data)
-
-    write_atomic(path, write)
+    write_bytes_atomic(path, text.encode("utf-8"))
 
 
 def write_json_atomic(path: str | Path, data: Any) -> None:

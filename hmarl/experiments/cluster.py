@@ -30,10 +30,10 @@ import socket
 import tempfile
 import time
 import uuid
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from hmarl.errors import ConfigError, Stopped
 from hmarl.runs import checkpoints
@@ -209,22 +209,15 @@ class _Hub:
         """Write a task's changed files of `run` (every file to a temporary name, then renamed; the rows
         before the checkpoint that covers them), then remove the files the task no longer has (pruned
         checkpoints)."""
-        from hmarl.files import write_atomic
+        from hmarl.files import write_bytes_atomic
 
         root = self.out / run
         for name in sorted(changed, key=lambda name: name.startswith("checkpoints/")):
-            write_atomic(root / name, _writer(changed[name]))
+            write_bytes_atomic(root / name, changed[name])
         keep = set(present)
         for path in sorted(root.rglob("*")) if root.is_dir() else []:
             if path.is_file() and _kept(path) and str(path.relative_to(root)) not in keep:
                 path.unlink()
-
-
-def _writer(data: bytes) -> Callable[[IO[bytes]], None]:
-    def write(stream: IO[bytes]) -> None:
-        stream.write(data)
-
-    return write
 
 
 def _kept(path: Path) -> bool:

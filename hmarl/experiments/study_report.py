@@ -14,15 +14,17 @@ import numpy as np
 
 from hmarl.experiments.report import component_cells, component_names, gain_text, spread_text
 from hmarl.experiments.reproduce import PAPER
-from hmarl.experiments.roster import JOINT, ORACLE, POPULATION
+from hmarl.experiments.roster import ORACLE, POPULATION
 from hmarl.figures import pyplot, save_figure
 from hmarl.files import write_json_atomic, write_text_atomic
 from hmarl.markdown import table
 from hmarl.stats import ci95
 
-_COLORS = {"tabular_joint": "tab:red", "tabular_factored": "tab:orange", "neural_joint": "tab:purple",
-           ORACLE[0]: "black", POPULATION: "tab:blue"}  # fmt: skip
-"""Each learner's colour in the figures."""
+_STYLES = {"tabular_joint": ("tab:red", "x"), "tabular_factored": ("tab:orange", "s"),
+           "neural_joint": ("tab:purple", "o"),
+           ORACLE[0]: ("black", "_"), POPULATION: ("tab:blue", "D")}  # fmt: skip
+"""Each learner's colour and marker in the figures, in the order they are drawn."""
+_COLORS = {mark: color for mark, (color, _) in _STYLES.items()}
 
 
 def write(results: dict[str, Any], out: Path) -> None:
@@ -202,10 +204,7 @@ def _sweep_lines(results: dict[str, Any]) -> list[str]:
         )
         where = []
         for mark in marks:
-            points_ = [
-                (abscissa(v), results["readings"][n]["gains"].get(mark, {}).get("vs_handcoded"))
-                for n, v in found
-            ]
+            points_ = [(abscissa(v), _over(results, n, mark)) for n, v in found]
             shown = [(x, g["value"]) for x, g in points_ if x is not None and g is not None]
             if len(shown) < 2:
                 continue
@@ -316,7 +315,7 @@ def _trajectory_lines(results: dict[str, Any]) -> list[str]:
 
 def _marks(gains: Sequence[dict[str, Any]]) -> list[str]:
     """The learners measured against hand-coded gestures that some of `gains` has, in the report's order."""
-    return [m for m in (*JOINT, ORACLE[0], POPULATION) if any(m in g for g in gains)]
+    return [m for m in _STYLES if any(m in g for g in gains)]
 
 
 def _over_handcoded(gains: dict[str, Any], marks: Sequence[str]) -> list[str]:
@@ -327,6 +326,12 @@ def _over_handcoded(gains: dict[str, Any], marks: Sequence[str]) -> list[str]:
 _MARKS = {ORACLE[0]: "myopic imitation oracle", POPULATION: "population-fixed gestures"}
 """How the report names a learner where its key does not say what it is (the oracle bounds imitation, not
 reward: docs/study.md)."""
+
+
+def _over(results: dict[str, Any], point: str, mark: str) -> dict[str, Any] | None:
+    """A learner's gain over hand-coded gestures at a point of a study (None where it has none)."""
+    found: dict[str, Any] | None = results["readings"][point]["gains"].get(mark, {}).get("vs_handcoded")
+    return found
 
 
 def _named(mark: str) -> str:
@@ -358,21 +363,13 @@ def figure(results: dict[str, Any], path: Path, *, title: str | None = None) -> 
     oracle's; `title` replaces the one the plan gives."""
     plt = pyplot()
     readings = list(results["readings"])
-    marks = [*JOINT, ORACLE[0], POPULATION]
-    styles = {
-        "tabular_joint": ("tab:red", "x"),
-        "tabular_factored": ("tab:orange", "s"),
-        "neural_joint": ("tab:purple", "o"),
-        ORACLE[0]: ("black", "_"),
-        POPULATION: ("tab:blue", "D"),
-    }
     figure_, axes = plt.subplots(figsize=(max(6.0, 1.6 * len(readings) + 2), 4.5), dpi=120)
-    shown = [m for m in marks if any(m in results["readings"][r]["gains"] for r in readings)]
+    shown = [m for m in _STYLES if any(m in results["readings"][r]["gains"] for r in readings)]
     for number, mark in enumerate(shown):
         offset = (number - (len(shown) - 1) / 2) * 0.15
         xs, ys, low, high = [], [], [], []
         for x, reading in enumerate(readings):
-            gain = results["readings"][reading]["gains"].get(mark, {}).get("vs_handcoded")
+            gain = _over(results, reading, mark)
             if gain is None:
                 continue
             xs.append(x + offset)
@@ -380,7 +377,7 @@ def figure(results: dict[str, Any], path: Path, *, title: str | None = None) -> 
             interval = gain["interval"] or [gain["value"], gain["value"]]
             low.append(gain["value"] - interval[0])
             high.append(interval[1] - gain["value"])
-        color, marker = styles[mark]
+        color, marker = _STYLES[mark]
         label = _named(mark)
         axes.errorbar(xs, ys, yerr=[low, high], fmt=marker, color=color, capsize=3, label=label, markersize=7)
     if _quiz(results):
@@ -416,14 +413,13 @@ def sweep_figure(results: dict[str, Any], path: Path) -> None:
     with its 95 % interval as a band, and the myopic imitation oracle's."""
     plt = pyplot()
     found = sweeps(results)
-    colors = _COLORS
     figure_, axes = plt.subplots(1, len(found), figsize=(5.0 * len(found), 4.0), dpi=120, squeeze=False)
     for axis, ((reading, key), named) in zip(axes[0], found.items(), strict=True):
         numeric = all(abscissa(value) is not None for _, value in named)
-        for mark, color in colors.items():
+        for mark, color in _COLORS.items():
             shown = []
             for index, (name, value) in enumerate(named):
-                gain = results["readings"][name]["gains"].get(mark, {}).get("vs_handcoded")
+                gain = _over(results, name, mark)
                 if gain is not None:
                     x = abscissa(value) if numeric else float(index)
                     interval = gain["interval"] or [gain["value"], gain["value"]]
@@ -462,12 +458,11 @@ def learning_figure(results: dict[str, Any], path: Path) -> None:
     columns = min(3, len(parts))
     rows = -(-len(parts) // columns)
     figure_, axes = plt.subplots(rows, columns, figsize=(4.6 * columns, 3.4 * rows), dpi=110, squeeze=False)
-    colors = _COLORS
     for axis, (name, track) in zip(axes.flat, parts, strict=False):
         for mark, gain in track["gain_vs_handcoded"].items():
             low = [v if i is None else i[0] for v, i in zip(gain["value"], gain["interval"], strict=True)]
             high = [v if i is None else i[1] for v, i in zip(gain["value"], gain["interval"], strict=True)]
-            color = colors.get(mark, "grey")
+            color = _COLORS.get(mark, "grey")
             axis.plot(track["episodes"], gain["value"], color=color, label=_named(mark))
             axis.fill_between(track["episodes"], low, high, color=color, alpha=0.15)
         if track["gain_vs_handcoded"]:
@@ -476,7 +471,7 @@ def learning_figure(results: dict[str, Any], path: Path) -> None:
         else:  # the learners' rewards (no hand-coded learner to measure against, or beside the gains)
             spare = iter(("tab:green", "tab:brown", "tab:olive", "tab:cyan", "tab:pink", "grey"))
             for mark, means in track["mean_reward"].items():
-                color = colors.get(mark) or next(spare, "grey")
+                color = _COLORS.get(mark) or next(spare, "grey")
                 axis.plot(track["episodes"], means, color=color, label=_named(mark))
                 if "seeds" in track:  # a trajectory without per-seed values has no band
                     bands = [ci95(row) or 0.0 for row in track["seeds"][mark]]

@@ -17,10 +17,10 @@ from __future__ import annotations
 import json
 import re
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
 from hmarl.errors import ConfigError
-from hmarl.files import write_atomic
+from hmarl.files import write_atomic, write_bytes_atomic
 from hmarl.version import __version__
 
 FORMAT = 1
@@ -55,16 +55,12 @@ def write(run: Path, payload: dict[str, Any], *, torch_format: bool, keep: int) 
     payload = {"format": FORMAT, "hmarl": __version__, **payload}
     suffix = "pt" if torch_format else "json"
     path = folder(run) / f"episode-{payload['episode']:08d}.{suffix}"
+    if torch_format:
+        import torch
 
-    def dump(stream: IO[bytes]) -> None:
-        if torch_format:
-            import torch
-
-            torch.save(payload, stream)
-        else:
-            stream.write(json.dumps(payload).encode("utf-8"))
-
-    write_atomic(path, dump)
+        write_atomic(path, lambda stream: torch.save(payload, stream))
+    else:
+        write_bytes_atomic(path, json.dumps(payload).encode("utf-8"))
     for old in listed(run)[:-keep]:
         old.unlink(missing_ok=True)
     return path
