@@ -27,6 +27,7 @@ from typing import Any, Literal, TypeVar, Union
 from hmarl.errors import DomainError, combine
 
 Group = TypeVar("Group", bound="Settings")
+Known = TypeVar("Known")
 
 
 @dataclass(frozen=True)
@@ -181,6 +182,12 @@ class Reader:
 
     def fail(self, key: str, message: str) -> DomainError:
         return self.error(self.file, key, message)
+
+    def known(self, name: Any, names: Mapping[Any, Known], key: str, what: str) -> Known:
+        """`names[name]`, or an error naming `key`: no `what` of the file is called `name`."""
+        if name not in names:
+            raise self.fail(key, f"unknown {what} {name!r}")
+        return names[name]
 
     def mapping(self, raw: Any, key: str) -> Mapping[Any, Any]:
         if not isinstance(raw, Mapping):

@@ -75,9 +75,7 @@ class _Reader(Reader):
     def assignment(self, raw: Any, key: str) -> tuple[tuple[int, int], ...]:
         pairs = []
         for name, value in self.mapping(raw, key).items():
-            if name not in self.variable_index:
-                raise self.fail(f"{key}.{name}", f"unknown variable {name!r}")
-            index = self.variable_index[name]
+            index = self.known(name, self.variable_index, f"{key}.{name}", "variable")
             text = value_text(value)
             if text not in self.values[index]:
                 raise self.fail(
@@ -295,10 +293,7 @@ def _user_acts(reader: _Reader, raw: Any) -> dict[str, str]:
 
 
 def _no_gesture(reader: _Reader, raw: Any, gesture_index: Mapping[str, int]) -> int:
-    name = value_text(raw)
-    if name not in gesture_index:
-        raise reader.fail("no_gesture", f"unknown non-verbal action {name!r}")
-    return gesture_index[name]
+    return reader.known(value_text(raw), gesture_index, "no_gesture", "non-verbal action")
 
 
 def _with_seen_gesture(reader: _Reader, top: Mapping[Any, Any]) -> tuple[Mapping[Any, Any], str | None]:
@@ -326,8 +321,7 @@ def _with_seen_gesture(reader: _Reader, top: Mapping[Any, Any]) -> tuple[Mapping
         else [value_text(n) for n in reader.listing(seen_by, "seen_gesture.seen_by")]
     )
     for subtask in names:
-        if subtask not in subtasks:
-            raise reader.fail("seen_gesture.seen_by", f"unknown subtask {subtask!r}")
+        reader.known(subtask, subtasks, "seen_gesture.seen_by", "subtask")
         own = dict(reader.mapping(subtasks[subtask], f"subtasks.{subtask}"))
         own["variables"] = [*reader.listing(own.get("variables"), f"subtasks.{subtask}.variables"), name]
         subtasks[subtask] = own
@@ -388,8 +382,7 @@ def _verbal_actions(reader: _Reader, raw: Any, user_acts: Mapping[str, str]) -> 
             responses = []
             for act, effect in reader.mapping(spec.get("responses") or {}, f"{key}.responses").items():
                 act = value_text(act)
-                if act not in user_acts:
-                    raise reader.fail(f"{key}.responses.{act}", f"unknown user act {act!r}")
+                reader.known(act, user_acts, f"{key}.responses.{act}", "user act")
                 responses.append((act, reader.effect(effect, f"{key}.responses.{act}")))
             actions.append(
                 VerbalAction(
@@ -429,10 +422,7 @@ def _groups(reader: _Reader, raw: Any, gesture_index: Mapping[str, int]) -> dict
             )
         chosen = []
         for member in reader.listing(members, key):
-            member = value_text(member)
-            if member not in gesture_index:
-                raise reader.fail(key, f"unknown non-verbal action {member!r}")
-            chosen.append(gesture_index[member])
+            chosen.append(reader.known(value_text(member), gesture_index, key, "non-verbal action"))
         groups[name] = tuple(chosen)
     return groups
 
@@ -442,8 +432,7 @@ def _initiatives(reader: _Reader, raw: Any, user_acts: Mapping[str, str]) -> tup
     for act, spec in reader.mapping(raw or {}, "user_initiatives").items():
         act = value_text(act)
         key = f"user_initiatives.{act}"
-        if act not in user_acts:
-            raise reader.fail(key, f"unknown user act {act!r}")
+        reader.known(act, user_acts, key, "user act")
         spec = reader.mapping(spec, key)
         reader.keys(spec, {"when", "effects"}, key)
         initiatives.append(
@@ -461,9 +450,7 @@ def _confidence(reader: _Reader, raw: Any) -> int | None:
     if raw is None:
         return None
     name = reader.text(raw, "confidence")
-    if name not in reader.variable_index:
-        raise reader.fail("confidence", f"unknown variable {name!r}")
-    index = reader.variable_index[name]
+    index = reader.known(name, reader.variable_index, "confidence", "variable")
     for value in reader.values[index][1:]:
         try:
             number = float(value)
@@ -480,11 +467,10 @@ def _names(reader: _Reader, raw: Any, key: str, known: Mapping[str, int], what: 
     chosen: list[int] = []
     for name in reader.listing(raw, key):
         name = value_text(name)
-        if name not in known:
-            raise reader.fail(key, f"unknown {what} {name!r}")
-        if known[name] in chosen:
+        number = reader.known(name, known, key, what)
+        if number in chosen:
             raise reader.fail(key, f"duplicate {what} {name!r}")
-        chosen.append(known[name])
+        chosen.append(number)
     return tuple(chosen)
 
 
@@ -709,9 +695,7 @@ def _transitions(
                 raise reader.fail(f"{key}.name", f"duplicate transition name {name!r}")
             sources = _names(reader, spec["from"], f"{key}.from", index, "subtask")
             target_name = value_text(spec["to"])
-            if target_name not in index:
-                raise reader.fail(f"{key}.to", f"unknown subtask {target_name!r}")
-            target = index[target_name]
+            target = reader.known(target_name, index, f"{key}.to", "subtask")
             for source in sources:
                 above = _ancestors(source, parents)
                 if target not in above and not any(target in subtasks[a].children for a in above):
@@ -756,8 +740,7 @@ def _environment(reader: _Reader, raw: Any, verbal: tuple[VerbalAction, ...]) ->
             )
         mapped.append(number)
     for name in actions:
-        if name not in {a.name for a in verbal}:
-            raise reader.fail(f"environment.actions.{name}", f"unknown verbal action {name!r}")
+        reader.known(name, {a.name: a for a in verbal}, f"environment.actions.{name}", "verbal action")
     return EnvironmentBinding(
         gymnasium_id=reader.text(spec["gymnasium"], "environment.gymnasium"),
         observation=observation,
