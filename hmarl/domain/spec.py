@@ -12,7 +12,7 @@ paired with the domain's "no gesture" action, as a sub-dialogue is chosen by the
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from functools import cached_property
 from itertools import pairwise
 from operator import itemgetter
@@ -289,11 +289,11 @@ class DomainStats:
     verbal_actions: int
     nonverbal_actions: int
     subtasks: int
-    propositional_states: int
     propositional_state_actions: int
+    constrained_state_actions: int
+    propositional_states: int
     reachable_states: int
     constrained_states: int
-    constrained_state_actions: int
     per_subtask: dict[str, tuple[int, int]]
     """Subtask label -> (reachable projected states, allowed state-action pairs in them)."""
     states: dict[str, frozenset[State]] = field(default_factory=dict, compare=False)
@@ -304,21 +304,13 @@ class DomainStats:
     """
 
     def as_json(self) -> dict[str, object]:
-        return {
-            "variables": self.variables,
-            "verbal_actions": self.verbal_actions,
-            "nonverbal_actions": self.nonverbal_actions,
-            "subtasks": self.subtasks,
-            "propositional_state_actions": self.propositional_state_actions,
-            "constrained_state_actions": self.constrained_state_actions,
-            "propositional_states": self.propositional_states,
-            "reachable_states": self.reachable_states,
-            "constrained_states": self.constrained_states,
-            "per_subtask": {
-                name: {"states": states, "state_actions": pairs}
-                for name, (states, pairs) in self.per_subtask.items()
-            },
+        """The counts, in the order they are declared, and each subtask's."""
+        counts = {f.name: getattr(self, f.name) for f in fields(self) if f.type == "int"}
+        each = {
+            name: {"states": states, "state_actions": pairs}
+            for name, (states, pairs) in self.per_subtask.items()
         }
+        return {**counts, "per_subtask": each}
 
 
 @dataclass(frozen=True)
