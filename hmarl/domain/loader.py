@@ -34,24 +34,9 @@ from hmarl.domain.spec import (
 from hmarl.reader import Mistakes, Reader, shown
 from hmarl.yamlio import load_yaml
 
-_TOP_KEYS = {
-    "domain",
-    "description",
-    "variables",
-    "verbal_actions",
-    "nonverbal_actions",
-    "nonverbal_groups",
-    "no_gesture",
-    "user_acts",
-    "user_initiatives",
-    "confidence",
-    "subtasks",
-    "transitions",
-    "reward",
-    "environment",
-    "extends",
-    "seen_gesture",
-}
+_TOP_KEYS = {"domain", "description", "variables", "verbal_actions", "nonverbal_actions", "nonverbal_groups",
+             "no_gesture", "user_acts", "user_initiatives", "confidence", "subtasks", "transitions", "reward",
+             "environment", "extends", "seen_gesture"}  # fmt: skip
 _REQUIRED = ("domain", "variables", "verbal_actions", "nonverbal_actions", "subtasks", "reward")
 _ACTION_NAME = re.compile(r"^(?P<act>[A-Za-z][A-Za-z0-9_]*)(?:\((?P<param>[A-Za-z][A-Za-z0-9_]*)\))?$")
 
@@ -514,16 +499,8 @@ class _Names:
         object.__setattr__(self, "subtask_index", {name: n for n, name in enumerate(self.subtasks)})
 
 
-_SUBTASK_KEYS = (
-    "id",
-    "description",
-    "variables",
-    "verbal",
-    "nonverbal",
-    "children",
-    "terminal",
-    "constraints",
-)
+_SUBTASK_KEYS = ("id", "description", "variables", "verbal", "nonverbal", "children", "terminal",
+                 "constraints")  # fmt: skip
 
 
 def _subtasks(reader: _Reader, raw: Any, names: _Names) -> tuple[tuple[Subtask, ...], int]:

@@ -118,43 +118,29 @@ FUNCTION_WORDS = frozenset(
     {"a", "an", "the", "of", "in", "on", "at", "to", "is", "are", "was", "were", "be", "and", "or"}
 )
 """Words every sentence shares."""
-CONTENTLESS = FUNCTION_WORDS | {
-    "i", "you", "it", "me", "my", "we", "our", "this", "that", "these", "those", "so", "but", "please",
-    "would",
-    "like", "want", "do", "does", "did", "can", "could", "will", "shall", "some", "any",
-}  # fmt: skip
+CONTENTLESS = FUNCTION_WORDS | {"i", "you", "it", "me", "my", "we", "our", "this", "that", "these", "those",
+                                "so", "but", "please", "would", "like", "want", "do", "does", "did", "can",
+                                "could", "will", "shall", "some", "any"}  # fmt: skip
 """Words that say nothing about which act a line is."""
 
-_WORD_NUMBERS = {
-    "one": 1, "first": 1, "a": 1, "two": 2, "second": 2, "b": 2, "three": 3, "third": 3, "c": 3,
-    "four": 4, "fourth": 4, "d": 4,
-}  # fmt: skip
+_WORD_NUMBERS = {"one": 1, "first": 1, "a": 1, "two": 2, "second": 2, "b": 2, "three": 3, "third": 3, "c": 3,
+                 "four": 4, "fourth": 4, "d": 4}  # fmt: skip
 _YES = {"yes", "yeah", "yep", "yup", "sure", "y", "certainly", "definitely", "absolutely", "indeed"}
 _YES_PHRASES = ("of course", "i do", "i did", "sounds good", "why not", "i would like", "i'd like", "let's")
 _NO = {"no", "nope", "nah", "n", "never"}
 _NO_PHRASES = ("not really", "i don't", "i do not", "i didn't", "no thanks", "no thank you", "rather not")
 _ACK = {"ok", "okay", "fine", "alright", "good", "great", "cool", "thanks", "nice", "hm", "hmm", "right",
-"hi", "hello",
-        "hey"}  # fmt: skip
+        "hi", "hello", "hey"}  # fmt: skip
 _GREETING = re.compile(r"^(?:hi|hello|hey|good (?:morning|afternoon|evening))\b[,!.]?\s*", re.IGNORECASE)
 _ACK_PHRASES = ("let's go", "go on", "go ahead", "thank you", "all right", "got it")
 _STOP = ("stop", "quit", "i want to stop", "enough", "no more", "i am done", "i'm done", "end the game")
 _BYE = ("bye", "goodbye", "good bye", "bye bye", "see you", "see you later", "farewell", "cheers")
 _I_ASK = ("i want to ask", "i'd like to ask", "i would like to ask", "let me ask", "my turn", "i ask",
-"i'll ask",
-          "i will ask", "me first", "can i ask")  # fmt: skip
+          "i'll ask", "i will ask", "me first", "can i ask")  # fmt: skip
 _YOU_ASK = ("you ask", "ask me", "your turn", "you first", "you go first", "you start", "quiz me")
 _DONT_KNOW = ("don't know", "dont know", "do not know", "no idea", "not sure", "pass", "no clue", "dunno")
-_CORRECT = (
-    "correct",
-    "that's right",
-    "that is right",
-    "right answer",
-    "well done",
-    "exactly",
-    "true",
-    "right",
-)
+_CORRECT = ("correct", "that's right", "that is right", "right answer", "well done", "exactly", "true",
+            "right")  # fmt: skip
 _WRONG = ("wrong", "incorrect", "not right", "not correct", "false", "that's not it", "nope")
 _ANSWER_WAS = re.compile(
     r"^(?:no,?\s*)?(?:the (?:right |correct )?answer (?:was|is)|it (?:was|is))\s+(.+)$", re.IGNORECASE
@@ -165,12 +151,10 @@ _QUESTION_START = re.compile(
 )
 
 
-_APOSTROPHES = {
-    "lets": "let's", "dont": "don't", "im": "i'm", "ive": "i've", "thats": "that's", "didnt": "didn't",
-    "doesnt": "doesn't", "isnt": "isn't", "cant": "can't", "wont": "won't", "youre": "you're",
-    "whats": "what's",
-    "youll": "you'll", "wasnt": "wasn't", "arent": "aren't",
-}  # fmt: skip
+_APOSTROPHES = {"lets": "let's", "dont": "don't", "im": "i'm", "ive": "i've", "thats": "that's",
+                "didnt": "didn't", "doesnt": "doesn't", "isnt": "isn't", "cant": "can't", "wont": "won't",
+                "youre": "you're", "whats": "what's", "youll": "you'll", "wasnt": "wasn't",
+                "arent": "aren't"}  # fmt: skip
 """Contractions as people type them without the apostrophe ("lets go")."""
 _CONTRACTION = re.compile(r"\b(?:" + "|".join(_APOSTROPHES) + r")\b")
 
