@@ -26,9 +26,10 @@ import json
 import secrets
 import threading
 from collections import OrderedDict
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
+from functools import partial
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -36,6 +37,7 @@ from hmarl.errors import ConfigError
 from hmarl.serve.studyfile import StudyFile
 
 Row = TypeVar("Row", "Participant", "Game")
+Found = TypeVar("Found")
 
 SCHEMA = 1
 """The version of the tables below; a store of another version is refused."""
@@ -421,29 +423,30 @@ class Store:
             row = db.execute(self._sa.select(table).where(table.c.id == game_id)).mappings().one()
         return _record(Game, row)
 
-    def moves(self, game_id: int) -> list[Move]:
+    def _of_kept(self, game_id: int, part: str, read: Callable[[], Found]) -> Found:
+        """A game's `part` (moves, exchanges, answers) as kept, else as `read` reads it (and then kept)."""
         kept = self._of_game(game_id)
-        if kept is not None and game_id in kept.moves:
-            return list(kept.moves[game_id])
-        table = self.tables.tables["moves"]
-        with self.engine.connect() as db:
-            rows = db.execute(
-                self._sa.select(table).where(table.c.game_id == game_id).order_by(table.c.seq)
-            ).mappings()
-            moves = [_move(r) for r in rows]
-        if kept is not None:
-            kept.moves[game_id] = moves
-        return list(moves)
+        known: dict[int, Found] | None = None if kept is None else getattr(kept, part)
+        if known is not None and game_id in known:
+            return known[game_id]
+        found = read()
+        if known is not None:
+            known[game_id] = found
+        return found
+
+    def moves(self, game_id: int) -> list[Move]:
+        def read() -> list[Move]:
+            table = self.tables.tables["moves"]
+            query = self._sa.select(table).where(table.c.game_id == game_id).order_by(table.c.seq)
+            with self.engine.connect() as db:
+                return [_move(row) for row in db.execute(query).mappings()]
+
+        return list(self._of_kept(game_id, "moves", read))
 
     def exchanges(self, game_id: int) -> list[Exchange]:
-        kept = self._of_game(game_id)
-        if kept is not None and game_id in kept.exchanges:
-            return list(kept.exchanges[game_id])
         table = self.tables.tables["exchanges"]
-        exchanges = self._exchanges(table.c.game_id == game_id, table.c.seq)
-        if kept is not None:
-            kept.exchanges[game_id] = exchanges
-        return list(exchanges)
+        read = partial(self._exchanges, table.c.game_id == game_id, table.c.seq)
+        return list(self._of_kept(game_id, "exchanges", read))
 
     def exchanges_under(self, condition: str, *, after: int = 0) -> list[Exchange]:
         """Every exchange of the condition's games with an id above `after`, in the order committed."""
@@ -519,20 +522,13 @@ class Store:
             kept.answers[game_id] = dict(sorted(answers.items()))
 
     def answers(self, game_id: int) -> dict[str, int]:
-        kept = self._of_game(game_id)
-        if kept is not None and game_id in kept.answers:
-            return dict(kept.answers[game_id])
-        table = self.tables.tables["answers"]
-        with self.engine.connect() as db:
-            rows = db.execute(
-                self._sa.select(table.c.item, table.c.value)
-                .where(table.c.game_id == game_id)
-                .order_by(table.c.item)
-            )
-            found = {item: value for item, value in rows}
-        if kept is not None:
-            kept.answers[game_id] = found
-        return dict(found)
+        def read() -> dict[str, int]:
+            table = self.tables.tables["answers"]
+            query = self._sa.select(table.c.item, table.c.value).where(table.c.game_id == game_id)
+            with self.engine.connect() as db:
+                return {item: value for item, value in db.execute(query.order_by(table.c.item))}
+
+        return dict(self._of_kept(game_id, "answers", read))
 
     def rows(self, name: str) -> list[dict[str, Any]]:
         """Every row of a table, in its key's order (the exports read these)."""
