@@ -25,6 +25,8 @@ The fixed streams (`fixed`) draw what must not depend on any run's seed:
     ties          the choice among equal values where no run's stream is given    the API, a served game
     order         a user study's orders of conditions (keys: its seed, and a      `hmarl.serve.order`
                   participant's number)
+    games         a user study's games' seeds (keys: its seed, a participant's     `hmarl.serve.order`
+                  number and the game's)
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ FIXED: dict[str, Callable[..., np.random.SeedSequence]] = {
     "population": lambda: np.random.SeedSequence(0, spawn_key=(1000,)),
     "ties": lambda: np.random.SeedSequence(0),
     "order": lambda *key: np.random.SeedSequence([*key, 0x0ADE]),
+    "games": lambda *key: np.random.SeedSequence(list(key)),
 }
 """How each fixed stream's `SeedSequence` is made from its keys. The bootstrap's is `SeedSequence(0)`, what
 `default_rng(0)` draws from; the population's a child of it that no run's stream is."""

@@ -42,6 +42,7 @@ from hmarl.play.person import PersonUser
 from hmarl.runs.config import ExperimentConfig
 from hmarl.runs.evaluation import load_run
 from hmarl.runs.restrictions import gesture_restriction
+from hmarl.seeding import fixed
 from hmarl.sim.config import SimConfig, load_sim_config
 
 
@@ -181,7 +182,7 @@ class _Game:
         self.person = _Replayed(list(inputs), wait)
         self.shown = _Shown(self.person)
         self.user = PersonUser(robot.sim, self.shown, self.person)
-        self.policy = _Forced(robot.learner, decisions, np.random.default_rng(0) if rng is None else rng)
+        self.policy = _Forced(robot.learner, decisions, fixed("ties") if rng is None else rng)
         self.outcomes: list[Outcome] = []
         self.ended: str | None = None
 
@@ -262,7 +263,7 @@ class Live:
         if self.played.ended is not None or not self._thread.is_alive():
             raise ValueError("the game is over: it takes no input")
         self._learn = learn
-        self._game.policy.rng = np.random.default_rng(0) if rng is None else rng
+        self._game.policy.rng = fixed("ties") if rng is None else rng
         self._inbox.put(new)
         self.played = self._reply()
         return self.played

@@ -20,11 +20,10 @@ import threading
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from hmarl.errors import ConfigError
 from hmarl.play.session import save_run
 from hmarl.runs import checkpoints
+from hmarl.seeding import fixed
 from hmarl.serve.game import Input, Robot
 from hmarl.serve.store import Store
 
@@ -35,7 +34,7 @@ class Online:
     def __init__(self, condition: str, robot: Robot, run: Path, *, source: Path, every: int = 20) -> None:
         self.condition, self.robot, self.run, self.source, self.every = condition, robot, run, source, every
         self.lock = threading.Lock()
-        self.rng = np.random.default_rng(0)
+        self.rng = fixed("ties")
         """Its exploration generator: it plays greedily, as `hmarl play --learn` does, but the generator is
         saved and restored with it."""
         self.last = 0

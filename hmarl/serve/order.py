@@ -15,6 +15,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from hmarl.seeding import fixed, fixed_sequence
 from hmarl.serve.studyfile import Order
 
 
@@ -41,13 +42,13 @@ def games_of(conditions: Sequence[str], games: int, order: Order, participant: i
     if games == n:
         rows = williams(n)
         return [conditions[i] for i in rows[participant % len(rows)]]
-    rng = np.random.default_rng([seed, participant, 0x0ADE])
+    rng = fixed("order", seed, participant)
     played: list[str] = []
     for _ in range(games // n):
         played += [conditions[i] for i in rng.permutation(n)]
     rest = games % n
     if rest:
-        shared = np.random.default_rng([seed, 0x0ADE]).permutation(n)  # one rotation for every participant
+        shared = fixed("order", seed).permutation(n)  # one rotation for every participant
         start = (participant * rest) % n
         chosen = [int(shared[(start + i) % n]) for i in range(rest)]
         played += [conditions[chosen[i]] for i in rng.permutation(rest)]
@@ -58,5 +59,5 @@ def game_seed(seed: int, participant: int, game: int) -> int:
     """The seed of a participant's game (its dialogue's recognition errors and questions): fixed by the
     study's seed, the participant's number and the game's, so that a game rebuilt from the store replays the
     same."""
-    state = np.random.SeedSequence([seed, participant, game]).generate_state(1, dtype=np.uint32)
+    state = fixed_sequence("games", seed, participant, game).generate_state(1, dtype=np.uint32)
     return int(state[0]) & 0x7FFFFFFF
