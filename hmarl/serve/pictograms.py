@@ -128,11 +128,8 @@ def drawing(name: str, description: str = "", *, own: Path | None = None) -> str
         sx = cx + side * 15
         ex, ey, hx, hy = arm
         dash = ' stroke-dasharray="3 5"' if pose.behind else ""
-        parts.append(
-            f'<polyline points="{sx},{neck + 4} {sx + side * ex},{neck + 4 + ey} '
-            f'{sx + side * hx},{neck + 4 + hy}"'
-            f"{dash}/>"
-        )
+        points = f"{sx},{neck + 4} {sx + side * ex},{neck + 4 + ey} {sx + side * hx},{neck + 4 + hy}"
+        parts.append(f'<polyline points="{points}"{dash}/>')
         parts.append(f'<circle cx="{sx + side * hx}" cy="{neck + 4 + hy}" r="3.5" fill="{INK}"/>')
     parts.append(f'<line x1="{head_x}" y1="{head_y + 14}" x2="{cx}" y2="{neck}"/>')
     parts.append(f'<rect x="{head_x - 16}" y="{head_y - 16}" width="32" height="28" rx="10" fill="{FACE}"/>')
@@ -143,31 +140,17 @@ def drawing(name: str, description: str = "", *, own: Path | None = None) -> str
     return "\n".join(parts)
 
 
+_LEGS = {"stand": ((-4, 36),), "extended": ((-34, 8),), "crossed": ((28, 18),), "sit": ((-6, 14), (-6, 30))}
+"""Each kind of legs: the left leg's points after the hip, as offsets from it (the right leg mirrors them)."""
+
+
 def _legs(kind: str, cx: float, hip: float) -> list[str]:
-    left, right = cx - 7, cx + 7
-    if kind == "stand":
-        return [
-            f'<polyline points="{left},{hip} {left - 4},{hip + 36}"/>',
-            f'<polyline points="{right},{hip} {right + 4},{hip + 36}"/>',
-        ]
+    legs = []
+    for x, side in ((cx - 7, 1), (cx + 7, -1)):
+        points = " ".join(f"{x + side * dx},{hip + dy}" for dx, dy in _LEGS[kind])
+        legs.append(f'<polyline points="{x},{hip} {points}"/>')
     seat = f'<line x1="{cx - 26}" y1="{hip + 4}" x2="{cx + 26}" y2="{hip + 4}" stroke="{ACCENT}"/>'
-    if kind == "extended":
-        return [
-            seat,
-            f'<polyline points="{left},{hip} {left - 34},{hip + 8}"/>',
-            f'<polyline points="{right},{hip} {right + 34},{hip + 8}"/>',
-        ]
-    if kind == "crossed":
-        return [
-            seat,
-            f'<polyline points="{left},{hip} {right + 14},{hip + 18}"/>',
-            f'<polyline points="{right},{hip} {left - 14},{hip + 18}"/>',
-        ]
-    return [
-        seat,
-        f'<polyline points="{left},{hip} {left - 6},{hip + 14} {left - 6},{hip + 30}"/>',
-        f'<polyline points="{right},{hip} {right + 6},{hip + 14} {right + 6},{hip + 30}"/>',
-    ]
+    return legs if kind == "stand" else [seat, *legs]
 
 
 def _mark(pose: Pose, x: float, y: float, hand_x: float) -> list[str]:
