@@ -79,34 +79,6 @@ class Questionnaire:
 
 
 @dataclass(frozen=True)
-class StudyFile:
-    file: Path
-    digest: str
-    """The sha256 of the file's bytes."""
-    title: str
-    consent: str
-    conditions: tuple[Condition, ...]
-    games: int
-    """Games per participant, the practice game aside."""
-    order: Order
-    practice: str | None
-    """The condition of a practice game played first (its answers are kept, and marked practice), or None."""
-    questionnaire: Questionnaire
-    completion_code: str
-    arrival: Arrival
-    link_parameter: str
-    idle_minutes: float
-    """A session not heard from for this long is expired: its token no longer opens it."""
-    seed: int
-    """The base of every game's seed (`hmarl.serve.order.game_seed`)."""
-    speech: bool
-    """Whether the page offers to speak the robot's words with the browser's speech synthesis."""
-
-    def condition(self, name: str) -> Condition:
-        return next(c for c in self.conditions if c.name == name)
-
-
-@dataclass(frozen=True)
 class StudySettings(Settings):
     """The study file's keys that are single values (`hmarl.reader.Settings`: each declared once, with its
     type, default and range)."""
@@ -130,23 +102,31 @@ class StudySettings(Settings):
             )
 
 
+@dataclass(frozen=True, kw_only=True)
+class StudyFile(StudySettings):
+    """A study file as read: its single values (`StudySettings`, `games` resolved to a number), its texts,
+    conditions and questionnaire."""
+
+    file: Path
+    digest: str
+    """The sha256 of the file's bytes."""
+    title: str
+    consent: str
+    conditions: tuple[Condition, ...]
+    games: int
+    """Games per participant, the practice game aside."""
+    practice: str | None
+    """The condition of a practice game played first (its answers are kept, and marked practice), or None."""
+    questionnaire: Questionnaire
+    completion_code: str
+
+    def condition(self, name: str) -> Condition:
+        return next(c for c in self.conditions if c.name == name)
+
+
 SCALARS = tuple(field.name for field in dataclasses.fields(StudySettings))
 """The keys `StudySettings` reads."""
-_KEYS = {
-    "title": "a line shown at the top of every page",
-    "consent": "the text a participant agrees to before anything is stored",
-    "conditions": "name: {run, gestures, handcoded, online}",
-    "games": "games per participant",
-    "order": "counterbalanced or fixed",
-    "practice": "a condition's name",
-    "questionnaire": "{points, source, items, attention}",
-    "completion_code": "shown at the end",
-    "arrival": "token or link",
-    "link_parameter": "the link's query parameter with arrival: link",
-    "idle_minutes": "minutes before an idle session expires",
-    "seed": "the base of the games' seeds",
-    "speech": "true or false",
-}
+_KEYS = {"title", "consent", "conditions", "practice", "questionnaire", "completion_code", *SCALARS}
 _REQUIRED = ("title", "consent", "conditions", "questionnaire", "completion_code")
 
 
@@ -195,21 +175,15 @@ def read_study(path: str | Path) -> StudyFile:
     if settings.arrival == "link" and "link_parameter" not in given:
         raise reader.fail("link_parameter", "missing: arrival: link names the link's query parameter")
     return StudyFile(
+        **{**dataclasses.asdict(settings), "games": settings.games or len(found["conditions"])},
         file=file,
         digest=hashlib.sha256(data).hexdigest(),
         title=found["title"],
         consent=found["consent"],
         conditions=found["conditions"],
-        games=settings.games or len(found["conditions"]),
-        order=settings.order,
         practice=found.get("practice"),
         questionnaire=found["questionnaire"],
         completion_code=found["completion_code"],
-        arrival=settings.arrival,
-        link_parameter=settings.link_parameter,
-        idle_minutes=settings.idle_minutes,
-        seed=settings.seed,
-        speech=settings.speech,
     )
 
 
