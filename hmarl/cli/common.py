@@ -168,10 +168,10 @@ def run_plan(
     execute: Callable[[Any, Path, Callable[[int], None], Any], Any],
 ) -> tuple[Path, Any] | None:
     """What `compare`, `reproduce` and `study` share: the plan read from `--resume DIR` (`plan_file`, a
-    `PlanFile`) or made anew (`new`), its output directory (`--out`, or `runs/{name}__{time}`), its runs
-    (`runs_of`) trained by `execute(plan, out, advance, ray)` over `--workers` processes or `--ray` with one
-    progress display; the directory and what `execute` returned, or None where Ctrl-C stopped them (with the
-    line that says how to go on)."""
+    `PlanFile`) or made anew (`new`, once the counts asked are checked), its output directory (`--out`, or
+    `runs/{name}__{time}`), its runs (`runs_of`) trained by `execute(plan, out, advance, ray)` over
+    `--workers` processes or `--ray` with one progress display; the directory and what `execute` returned, or
+    None where Ctrl-C stopped them (with the line that says how to go on)."""
     from hmarl.errors import Stopped
     from hmarl.runs.directory import stamped
 
@@ -181,6 +181,8 @@ def run_plan(
         out = Path(args.resume)
         plan = plan_file.read(out)
     else:
+        for flag in ("seeds", "episodes", "checkpoint_every"):
+            at_least(getattr(args, flag, None), 1, "--" + flag.replace("_", "-"))
         plan = new()  # checked before a default directory is made for it: a refused plan leaves none
         out = Path(args.out or stamped(name))
     runs = runs_of(plan, out)

@@ -57,13 +57,11 @@ def run(args: argparse.Namespace) -> int:
     from hmarl.runs.config import load_experiment
     from hmarl.stats import WINDOW, gain
 
-    at_least(args.seeds, 1, "--seeds")
-    at_least(args.episodes, 1, "--episodes")
-    at_least(args.window, 1, "--window")
     if args.resume and args.configs:
         raise ConfigError("command line", "--resume", "continues the comparison as planned: give only DIR")
 
     def new() -> compare.ComparePlan:
+        at_least(args.window, 1, "--window")
         if not args.configs:
             raise ConfigError("command line", "CONFIG", "missing: give experiment files, or --resume DIR")
         configs = [load_experiment(experiment(path)) for path in args.configs]

@@ -7,7 +7,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from hmarl.cli.common import Commands, add_plan_flags, at_least, command, run_plan
+from hmarl.cli.common import Commands, add_plan_flags, command, run_plan
 
 
 def add(commands: Commands) -> None:
@@ -50,9 +50,6 @@ def run(args: argparse.Namespace) -> int:
     from hmarl.runs.plan_file import plain
 
     def new() -> ReproducePlan:
-        at_least(args.episodes, 1, "--episodes")
-        at_least(args.seeds, 1, "--seeds")
-        at_least(args.checkpoint_every, 1, "--checkpoint-every")
         return ReproducePlan(args.learner, args.episodes, args.seeds, args.checkpoint_every)
 
     def execute(plan: ReproducePlan, out: Path, advance: Any, ray: Any) -> Any:

@@ -110,9 +110,6 @@ def run(args: argparse.Namespace) -> int:
         return _merge(args)
 
     def new() -> StudyPlan:
-        at_least(args.seeds, 1, "--seeds")
-        at_least(args.episodes, 1, "--episodes")
-        at_least(args.checkpoint_every, 1, "--checkpoint-every")
         return plan(
             readings=args.readings,
             learners=args.learners,
