@@ -17,7 +17,6 @@ that ask a user what it would do.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
@@ -39,7 +38,6 @@ class Population(Protocol):
 
     def new_user(self, rng: np.random.Generator) -> Any: ...
 
-    def imitation_chances(self, user: Any, verbal: int) -> Sequence[float]: ...
 
     def imitation_table(self, user: Any) -> np.ndarray: ...
 
