@@ -15,7 +15,7 @@ import pytest
 
 from hmarl.cli import main
 from hmarl.experiments.roster import JOINT, ORACLE, POPULATION
-from hmarl.experiments.study import PLAN, PLAN_FILE, experiment
+from hmarl.experiments.study import PLAN_FILE, experiment
 from hmarl.experiments.study_report import _tick, abscissa, crossings, main_effects, sweeps
 from hmarl.files import write_json_atomic
 from hmarl.paths import ROOT
@@ -129,8 +129,8 @@ def merges_into_the_study_of_both(
         part = tmp_path / f"only_{reading}"
         for run in (reference / "runs").glob(f"{reading}__*"):
             shutil.copytree(run, part / "runs" / run.name)
-        saved = json.loads((reference / PLAN).read_text(encoding="utf-8"))
-        write_json_atomic(part / PLAN, {**saved, "readings": [reading]})
+        saved = json.loads((reference / PLAN_FILE.name).read_text(encoding="utf-8"))
+        write_json_atomic(part / PLAN_FILE.name, {**saved, "readings": [reading]})
         assert main(["study", "--resume", str(part)]) == 0
         parts.append(part)
     capsys.readouterr()
@@ -155,7 +155,7 @@ def merges_into_the_study_of_both(
         ),
         ([parts[0], other_seeds], ["plan.seeds", str(other_seeds), "[0, 1, 2]"]),
         ([parts[0], tmp_path], ["holds no study.json", str(tmp_path)]),
-        ([reference / PLAN], ["plan: missing", str(reference / PLAN)]),
+        ([reference / PLAN_FILE.name], ["plan: missing", str(reference / PLAN_FILE.name)]),
     ):
         assert main(["study", "--merge", *map(str, sources), "--out", str(tmp_path / "refused")]) == 2
         error = capsys.readouterr().err
@@ -228,13 +228,13 @@ def test_a_plans_settings_valid_only_together_are_read_together(
         "grid": True,
     }
     crossed = {**grid, "vary": ["env.users=[fixed, per_episode]"]}
-    write_json_atomic(out / PLAN, crossed)
+    write_json_atomic(out / PLAN_FILE.name, crossed)
     assert PLAN_FILE.read(out).grid is True
     for plan, at_fault, blameless in (
         (grid, "grid:", "learners:"),
         ({**crossed, "learners": ["tabular_jiont"]}, "learners:", "grid:"),
     ):
-        write_json_atomic(out / PLAN, plan)
+        write_json_atomic(out / PLAN_FILE.name, plan)
         assert main(["study", "--resume", str(out), "--workers", "1"]) == 2
         error = capsys.readouterr().err
         assert at_fault in error and blameless not in error and len(error.strip().splitlines()) == 1, error
@@ -387,7 +387,7 @@ def test_a_study_varies_a_setting_over_a_list_of_values(tmp_path: Path) -> None:
     assert "## default, env.sim_settings.users.conformity varied: gain over hand-coded" in text
     assert "Where the mean gain crosses zero" in text and "myopic imitation oracle" in text
     assert (out / "sweep.png").stat().st_size > 10_000 and not (out / "study.png").exists()
-    assert json.loads((out / PLAN).read_text(encoding="utf-8"))["vary"] == [SWEEP]
+    assert json.loads((out / PLAN_FILE.name).read_text(encoding="utf-8"))["vary"] == [SWEEP]
     assert main(["study", "--resume", str(out), "--workers", "1"]) == 0
     again = json.loads((out / "study.json").read_text(encoding="utf-8"))
     assert again["readings"] == results["readings"]

@@ -139,7 +139,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _merge(args: argparse.Namespace) -> int:
     from hmarl.errors import ConfigError
-    from hmarl.experiments.study import PLAN
+    from hmarl.experiments.study import PLAN_FILE
     from hmarl.experiments.study_report import write
     from hmarl.experiments.study_results import merge
     from hmarl.runs import directory
@@ -147,7 +147,7 @@ def _merge(args: argparse.Namespace) -> int:
     if args.resume:
         raise ConfigError("command line", "--merge", "merges finished studies: it cannot --resume one")
     out = Path(args.out or directory.stamped("study"))
-    if (out / PLAN).exists():
+    if (out / PLAN_FILE.name).exists():
         raise ConfigError(str(out), "--out", "is a study's own directory: merge into another")
     results = merge([Path(source) for source in args.merge])
     write(results, out)

@@ -39,9 +39,8 @@ class ComparePlan(Settings):
     """The final episodes averaged per run."""
 
 
-PLAN = "compare_plan.json"
-"""What the view was asked to do, so that `--resume` continues it as planned."""
-PLAN_FILE = PlanFile(PLAN, "a comparison", ComparePlan, ("results.json",))
+PLAN_FILE = PlanFile("compare_plan.json", "a comparison", ComparePlan, ("results.json",))
+"""What a comparison was asked to do, so that `--resume` continues it as planned."""
 
 
 @dataclass(frozen=True)

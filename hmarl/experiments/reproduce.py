@@ -90,15 +90,14 @@ class ReproducePlan(Settings):
     """Episodes between two checkpoints of a run (None: the experiment files')."""
 
 
-PLAN = "reproduce_plan.json"
-"""What the view was asked to do, so that `--resume` continues it as planned."""
 PLAN_FILE = PlanFile(
-    PLAN,
+    "reproduce_plan.json",
     "a reproduction",
     ReproducePlan,
     ("runs", "figure2.png", "results.json", "results.md"),
     forced=True,
 )
+"""What a reproduction was asked to do, so that `--resume` continues it as planned."""
 
 
 def learners(plan: ReproducePlan) -> dict[str, dict[str, ExperimentConfig]]:

@@ -176,16 +176,15 @@ def points(study_plan: StudyPlan) -> list[Point]:
     ]
 
 
-PLAN = "study_plan.json"
-"""What the view was asked to do, so that `--resume` continues it as planned."""
 CLOCK = "study_time.json"
 """The study's wall time so far, over every invocation of it (`StudyClock`)."""
 PLAN_FILE = PlanFile(
-    PLAN,
+    "study_plan.json",
     "a study directory",
     StudyPlan,
     ("runs", CLOCK, "study.json", "study.md", "study.png", "sweep.png", "learning.png"),
 )
+"""What a study was asked to do, so that `--resume` continues it as planned."""
 
 
 class StudyClock:

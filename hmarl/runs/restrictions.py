@@ -38,7 +38,6 @@ class Population(Protocol):
 
     def new_user(self, rng: np.random.Generator) -> Any: ...
 
-
     def imitation_table(self, user: Any) -> np.ndarray: ...
 
 
