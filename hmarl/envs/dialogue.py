@@ -79,11 +79,11 @@ class DialogueEnv(gym.Env[np.ndarray, np.ndarray]):
         simulator: the user simulator; its `domain` is the environment's.
         users: `fixed` keeps one user so that a learner can adapt to it, as in the paper; `per_episode` meets
             a new user every episode.
-        imitation: what earns the +1 for imitating, `reply` or `previous` (`hmarl.sim.readings`). user_seed:
-        with `fixed`, the seed (or seed sequence: a run's `user` stream, `hmarl.seeding`) that draws
-            the user, apart from the dialogues' randomness (so that a
-            policy trained with one user can be evaluated on other dialogues with the same user). Without it,
-            the user is drawn on the first reset and again on every seeded reset.
+        imitation: what earns the +1 for imitating, `reply` or `previous` (`hmarl.sim.readings`).
+        user_seed: with `fixed`, the seed (or seed sequence: a run's `user` stream, `hmarl.seeding`) that
+            draws the user, apart from the dialogues' randomness (so that a policy trained with one user can
+            be evaluated on other dialogues with the same user). Without it, the user is drawn on the first
+            reset and again on every seeded reset.
 
     A dialogue ends when the root's terminal condition holds; the cap on its length is the executor's.
     """

@@ -25,9 +25,9 @@ class FlatHierarchy:
 
     Args:
         env: the primitive environment (`QuizEnv`, `BoundEnv`, ...); its `domain` gives the hierarchy.
-        max_steps: cap on an episode's primitive steps (a truncation), as `Executor`'s. restriction: a
-        baseline's gesture restriction (`hmarl.domain.baselines`), applied to every subtask's allowed
-            joint actions as the executor applies it.
+        max_steps: cap on an episode's primitive steps (a truncation), as `Executor`'s.
+        restriction: a baseline's gesture restriction (`hmarl.domain.baselines`), applied to every
+            subtask's allowed joint actions as the executor applies it.
     """
 
     def __init__(

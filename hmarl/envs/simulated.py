@@ -29,10 +29,9 @@ class SimulatedEnv(DialogueEnv):
         reading: the simulator's and the reward's open choices (`hmarl.sim.readings`; default: the default
             reading).
         user_seed: the seed of the stream that draws the user (`fixed`) or each episode's user
-        (`per_episode`),
-            apart from the dialogues' randomness, so two learners of one seed meet the same users in the same
-            order however differently their dialogues go. Without it the user comes from the dialogues'
-            stream.
+            (`per_episode`), apart from the dialogues' randomness, so two learners of one seed meet the same
+            users in the same order however differently their dialogues go. Without it the user comes from
+            the dialogues' stream.
     """
 
     def __init__(

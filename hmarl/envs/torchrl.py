@@ -35,9 +35,8 @@ class HierarchyEnv(EnvBase):  # type: ignore[misc]  # torchrl has no type hints
         env: the primitive environment (`QuizEnv`, `BoundEnv`, ...); its `domain` gives the hierarchy.
         max_steps: cap on an episode's primitive steps (a truncation), as `Executor`'s: a TorchRL collector
             walks the hierarchy through this environment instead of through an executor.
-        restriction: a baseline's gesture restriction (`hmarl.domain.baselines`), applied to every subtask's
-        allowed
-            joint actions as the executor applies it.
+        restriction: a baseline's gesture restriction (`hmarl.domain.baselines`), applied to every
+            subtask's allowed joint actions as the executor applies it.
     """
 
     def __init__(
