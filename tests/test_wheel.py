@@ -47,6 +47,7 @@ def test_an_installed_wheel_simulates_evaluates_trains_and_plays_from_an_empty_d
     ):
         assert f"hmarl/_shipped/{shipped}" in names, shipped
     assert {"hmarl/serve/assets/app.js", "hmarl/serve/assets/style.css"} <= names  # the study's page
+    assert "hmarl/runs/templates/users.yaml" in names  # what hmarl init fills in
 
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
@@ -115,6 +116,8 @@ def test_an_installed_wheel_simulates_evaluates_trains_and_plays_from_an_empty_d
         "train", "quiz_joint_tabular", "--episodes", "50", "--out", "runs/first"
     )
     assert "greedy policy of runs/first" in hmarl("evaluate", "runs/first", "--episodes", "5")
+    shipped_quiz = package / "_shipped" / "configs" / "domains" / "quiz.yaml"
+    assert "wrote 6 files into mine" in hmarl("init", str(shipped_quiz), "--out", "mine")
     # The shipped policy; each line a reply with no gesture (`[]`), then the end of input.
     played = hmarl("play", "--seed", "1", typed="My name is Kim []\nyes []\nyes []\n")
     assert "robot:" in played
