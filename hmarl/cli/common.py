@@ -119,16 +119,18 @@ def add_plan_flags(
     *,
     seeds: int,
     seeds_help: str,
-    episodes: int | None,
+    episodes: int | None = 10_000,
     episodes_help: str = "episodes per run",
-    workers: int,
+    workers: int | None = None,
     checkpoints: bool = True,
 ) -> None:
-    """The flags of a command that runs a plan of runs (`run_plan`): its seeds, episodes and workers, the
-    checkpoints' interval, its output directory, `--resume` of the killed `what`, and Ray's flags."""
+    """The flags of a command that runs a plan of runs (`run_plan`): its seeds, episodes and workers (by
+    default one per core), the checkpoints' interval, its output directory, `--resume` of the killed `what`,
+    and Ray's flags."""
     parser.add_argument("--seeds", type=int, metavar="K", default=seeds, help=seeds_help)
     parser.add_argument("--episodes", type=int, metavar="N", default=episodes, help=episodes_help)
-    parser.add_argument("--workers", type=int, metavar="W", default=workers, help="processes")
+    cores = os.cpu_count() or 1
+    parser.add_argument("--workers", type=int, metavar="W", default=workers or cores, help="processes")
     if checkpoints:
         parser.add_argument(
             "--checkpoint-every",

@@ -16,8 +16,8 @@ def add(commands: Commands) -> None:
         description="Write, for a dialogue domain, everything training needs: a simulator file with neutral "
         "tables, the hand-coded gesture file of the baseline, and one experiment file per learner (joint, "
         "verbal-only, hand-coded, neural joint), every value commented. Then `hmarl train "
-        "DIR/<experiment>.yaml` "
-        "works as written. Replace the neutral tables with what your users do (docs/simulator-format.md).",
+        "DIR/<experiment>.yaml` works as written. Replace the neutral tables with what your users do "
+        "(docs/simulator-format.md).",
         examples=(
             "hmarl init my_robot.yaml --out my_robot",
             "hmarl init my_robot.yaml --out my_robot --force",

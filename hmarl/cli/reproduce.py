@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import os
 from pathlib import Path
 from typing import Any
 
@@ -29,8 +28,6 @@ def add(commands: Commands) -> None:
         "reproduction",
         seeds=10,
         seeds_help="seeds per learner (Figure 2: 10 runs)",
-        episodes=10_000,
-        workers=os.cpu_count() or 1,
     )
     reproduce.add_argument(
         "--learner",

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import os
 from pathlib import Path
 from typing import Any
 
@@ -89,8 +88,6 @@ def add(commands: Commands) -> None:
         "study",
         seeds=10,
         seeds_help="seeds per reading and learner",
-        episodes=10_000,
-        workers=os.cpu_count() or 1,
     )
     study.add_argument(
         "--merge",

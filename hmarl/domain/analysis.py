@@ -298,8 +298,7 @@ def indexed_states(domain: Domain) -> dict[str, tuple[State, ...]]:
                 domain.file,
                 f"subtasks.{subtask.name}.variables",
                 f"{count} projected states, too many to index without the reachability search (which cannot "
-                "explore this domain, its dynamics not being in the file): give the states to index, "
-                "states=",
+                "explore this domain, its dynamics not being in the file): give the states to index, states=",
             )
         out[subtask.name] = tuple(itertools.product(*(range(size) for size in sizes)))
     return out
