@@ -106,9 +106,9 @@ def add_ray(parser: argparse.ArgumentParser) -> None:
         "--ray-storage",
         choices=("auto", "shared", "driver"),
         default="auto",
-        help="with --ray, where the "
-        "runs are written: shared (every node sees the output directory), driver (the nodes share no disk: "
-        "files go back to this machine after each checkpoint), or auto (shared if the nodes see it)",
+        help="with --ray, where the runs are written: shared (every node sees the output directory), driver "
+        "(the nodes share no disk: files go back to this machine after each checkpoint), or auto (shared if "
+        "the nodes see it)",
     )
 
 

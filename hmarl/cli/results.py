@@ -21,8 +21,8 @@ def add(commands: Commands) -> None:
         "ratings.png: per condition each item's mean rating with its 95 % interval and the in-game measures "
         "(reward, imitations and exchanges per dialogue), per pair of conditions Wilcoxon's paired test, and "
         "Friedman's over all of them. Practice games and participants who failed an attention check or did "
-        "not "
-        "finish are left out of the analysis (and counted). Needs the web extra (pip install -e '.[web]').",
+        "not finish are left out of the analysis (and counted). Needs the web extra "
+        "(pip install -e '.[web]').",
         examples=(
             "hmarl results configs/studies/quiz_pilot.yaml",
             "hmarl results my_study.yaml --db sqlite:///s.db --out report",

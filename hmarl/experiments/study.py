@@ -239,7 +239,7 @@ def skipped(domain: str = "quiz", experiments: str | None = None) -> dict[str, d
     }
     shown = "configs/experiments" if experiments is None else experiments
     learners = {
-        name: f"no experiment file "
+        name: "no experiment file "
         f"{shown}/{experiment_file(name, domain=domain, experiments=experiments).name}"
         for name in LEARNERS
         if not experiment_file(name, domain=domain, experiments=experiments).is_file()
