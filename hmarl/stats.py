@@ -1,5 +1,5 @@
-"""The statistics every report of hmarl shares: the paper's measure, the 95 % interval of a mean, and relative
-gains with their paired-bootstrap intervals.
+"""The statistics every report of hmarl shares: the paper's measure, the 95 % interval of a mean, relative
+gains with their paired-bootstrap intervals, and the paired comparison a study reports (`compare`).
 
 Section 4 reports the mean reward over the last 1000 episodes (`WINDOW`) and the joint learner's relative
 gains (+27 %, +8 %). A mean over seeds, episodes or participants gets a 95 % Student's-t interval (`ci95`); a
@@ -7,6 +7,13 @@ relative gain 100 (J - B) / |B| of two learners run with the same seeds gets a 9
 (`paired_gain`: the seed fixes the user, so both learners met the same users), and a ratio of their means the
 same (`paired_ratio`). The bootstrap draws its resamples from the fixed `bootstrap` stream (`hmarl.seeding`),
 so an interval depends only on the two learners' numbers, not on what else was compared before it.
+
+`compare` says what a reader needs to judge a paired comparison of seeds: the difference in reward with its
+t interval, the relative gain with its percentile-bootstrap interval and its delta-method t interval side by
+side (flagged where they disagree on the sign), paired d_z, the paired t-test's and Wilcoxon's p-values, the
+seeds won, and the two one-sided tests (TOST) of equivalence within ±`MARGIN` %. `holm` adjusts a family's
+p-values for multiplicity. The tests and the t quantiles are SciPy's; the bootstrap and Holm's step-down are
+written here, and tests/test_stats.py holds them to SciPy and statsmodels.
 """
 
 from __future__ import annotations
@@ -21,6 +28,30 @@ from hmarl.seeding import fixed
 
 WINDOW = 1000
 """Section 4: "Results from the last 1000 episodes"."""
+
+RESAMPLES = 10_000
+"""Resamples of every paired bootstrap a study draws."""
+
+MARGIN = 8.0
+"""The equivalence margin of a relative gain, in percent: the paper's +8 %, the smaller gain it reports. A
+tie is claimed only where the gain's 90 % interval lies inside ±8 % (`compare`'s `tost`)."""
+
+ALPHA = 0.05
+"""The level of every test: a Holm-adjusted p below it is a difference; TOST at it is a 90 % interval."""
+
+METHODS = {
+    "difference": "mean of the per-seed differences, 95 % Student's t interval (paired)",
+    "bootstrap": f"percentile bootstrap of the relative gain of the means, {RESAMPLES} resamples of the "
+    "seeds (pairs kept) from the fixed stream `bootstrap`, SeedSequence(0)",
+    "t": "delta-method Student's t interval of the relative gain of the means (ratio of paired means)",
+    "d_z": "mean of the per-seed differences over their standard deviation (ddof 1)",
+    "p_t": "two-sided paired t-test (scipy.stats.ttest_rel)",
+    "p_wilcoxon": "two-sided Wilcoxon signed-rank test of the per-seed differences (scipy.stats.wilcoxon)",
+    "p_holm": "Holm's step-down adjustment of p_t within the comparison's family",
+    "tost": f"two one-sided tests at {ALPHA}: the 90 % percentile-bootstrap interval of the relative gain "
+    f"inside ±{MARGIN:g} %",
+}
+"""What each figure of a comparison is and how it was computed, as study.json and study.md's footer say."""
 
 T95 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228,
        2.201, 2.179, 2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086,
@@ -71,14 +102,22 @@ def paired_gain(joint: np.ndarray, baseline: np.ndarray, samples: int) -> dict[s
     value = gain(joint.mean(), baseline.mean())
     if len(joint) < 2:
         return {"value": float(value), "ci95": None, "interval": None}
+    low, high = _percentiles(_resampled_gains(joint, baseline, samples), ALPHA)
+    return {"value": float(value), "ci95": (high - low) / 2, "interval": [low, high]}
+
+
+def _resampled_gains(joint: np.ndarray, baseline: np.ndarray, samples: int) -> np.ndarray:
+    """The relative gain of the means on each of `_resamples`."""
     picks = _resamples(len(joint), samples)
-    resampled = (
-        100.0
-        * (joint[picks].mean(axis=1) - baseline[picks].mean(axis=1))
-        / np.abs(baseline[picks].mean(axis=1))
-    )
-    low, high = np.percentile(resampled, [2.5, 97.5])
-    return {"value": float(value), "ci95": float((high - low) / 2), "interval": [float(low), float(high)]}
+    means = baseline[picks].mean(axis=1)
+    resampled: np.ndarray = 100.0 * (joint[picks].mean(axis=1) - means) / np.abs(means)
+    return resampled
+
+
+def _percentiles(resampled: np.ndarray, alpha: float) -> list[float]:
+    """The percentile interval of resampled values leaving `alpha` / 2 out on each side (`ALPHA`: 95 %)."""
+    tail = 50 * alpha  # 2.5 exactly for 0.05, as 100 (1 - 0.95) / 2 is not
+    return [float(v) for v in np.percentile(resampled, [tail, 100 - tail])]
 
 
 def paired_ratio(numerator: np.ndarray, denominator: np.ndarray, samples: int) -> dict[str, Any]:
@@ -91,3 +130,78 @@ def paired_ratio(numerator: np.ndarray, denominator: np.ndarray, samples: int) -
     resampled = numerator[picks].mean(axis=1) / denominator[picks].mean(axis=1)
     low, high = np.percentile(resampled, [2.5, 97.5])
     return {"value": value, "interval": [float(low), float(high)]}
+
+
+def compare(learner: np.ndarray, baseline: np.ndarray, resamples: int = RESAMPLES) -> dict[str, Any]:
+    """A paired comparison of two learners run with the same seeds (`METHODS` says what each key is): the keys
+    of `paired_gain` (`value`, `ci95`, `interval`: the relative gain and its bootstrap interval), and
+    `difference` with its `difference_interval`, `t_interval`, `disagree` (one interval excludes 0 and the
+    other does not, or they lie on either side of it), `d_z`, `p_t`, `p_wilcoxon`, `wins` (seeds where the
+    learner did better), `seeds` and `tost`. With fewer than two seeds only the gain and the difference."""
+    from scipy import stats
+
+    differences = learner - baseline
+    count = len(differences)
+    found: dict[str, Any] = {
+        "value": gain(learner.mean(), baseline.mean()),
+        "ci95": None,
+        "interval": None,
+        "difference": float(differences.mean()),
+        "seeds": count,
+        "wins": int((differences > 0).sum()),
+    }
+    if count < 2:
+        return found
+    resampled = _resampled_gains(learner, baseline, resamples)
+    low, high = _percentiles(resampled, ALPHA)
+    equivalence = _percentiles(resampled, 2 * ALPHA)
+    quantile = float(stats.t.ppf(1 - ALPHA / 2, count - 1))
+    spread = float(differences.std(ddof=1))
+    half = quantile * spread / math.sqrt(count)
+    t_interval = _delta_interval(learner, baseline, quantile)
+    found.update(
+        ci95=(high - low) / 2,
+        interval=[low, high],
+        difference_interval=[found["difference"] - half, found["difference"] + half],
+        t_interval=t_interval,
+        disagree=_side([low, high]) != _side(t_interval),
+        d_z=found["difference"] / spread if spread > 0 else None,
+        p_t=float(stats.ttest_rel(learner, baseline).pvalue) if spread > 0 else None,
+        p_wilcoxon=float(stats.wilcoxon(differences).pvalue) if differences.any() else None,
+        tost={
+            "margin": MARGIN,
+            "interval90": equivalence,
+            "equivalent": bool(equivalence[0] > -MARGIN and equivalence[1] < MARGIN),
+        },
+    )
+    return found
+
+
+def _delta_interval(learner: np.ndarray, baseline: np.ndarray, quantile: float) -> list[float]:
+    """The relative gain's t interval by the delta method: the ratio of the two means' standard error from the
+    paired covariance, times the t quantile."""
+    count = len(learner)
+    means = np.array([learner.mean(), baseline.mean()])
+    covariance = np.cov(np.vstack([learner, baseline])) / count
+    ratio = means[0] / means[1]
+    slope = np.array([1.0 / means[1], -means[0] / means[1] ** 2])
+    error = math.sqrt(max(float(slope @ covariance @ slope), 0.0))
+    sign = math.copysign(100.0, means[1])
+    return sorted([sign * (ratio - 1 - quantile * error), sign * (ratio - 1 + quantile * error)])
+
+
+def _side(interval: Sequence[float]) -> int:
+    """-1, 0 or 1: an interval wholly below zero, across it, or wholly above it."""
+    return -1 if interval[1] < 0 else 1 if interval[0] > 0 else 0
+
+
+def holm(p_values: Sequence[float]) -> list[float]:
+    """Holm's step-down adjustment of a family's p-values, in their order: the i-th smallest times
+    (m - i + 1), never below the one before it, at most 1."""
+    order = sorted(range(len(p_values)), key=lambda i: p_values[i])
+    adjusted = [0.0] * len(p_values)
+    running = 0.0
+    for rank, index in enumerate(order):
+        running = max(running, min(1.0, (len(p_values) - rank) * p_values[index]))
+        adjusted[index] = running
+    return adjusted

@@ -40,7 +40,6 @@ def add(commands: Commands) -> None:
 
 def run(args: argparse.Namespace) -> int:
     try:
-        import scipy  # noqa: F401
         import sqlalchemy  # noqa: F401
     except ImportError as error:
         raise ConfigError(

@@ -46,7 +46,7 @@ from hmarl.reader import Settings, setting
 from hmarl.runs.config import ExperimentConfig, load_experiment
 from hmarl.runs.directory import run_label
 from hmarl.runs.plan_file import PlanFile
-from hmarl.stats import WINDOW, ci95_columns, paired_gain
+from hmarl.stats import RESAMPLES, WINDOW, ci95_columns, paired_gain
 
 Kind = Literal["tabular", "neural", "both"]
 FAMILIES = {
@@ -125,7 +125,7 @@ def reproduce(
     out: Path,
     learner: Kind = "tabular",
     progress: Advance | None = None,
-    bootstrap: int = 10_000,
+    bootstrap: int = RESAMPLES,
     resume: bool = False,
     force: bool = False,
     ray: RayEngine | None = None,

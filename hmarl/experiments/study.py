@@ -45,7 +45,7 @@ from hmarl.experiments.plan import Plan
 from hmarl.experiments.reproduce import PAPER
 from hmarl.experiments.roster import LEARNERS, OLD_NAMES, ORACLE, PAPER_RATIO
 from hmarl.experiments.study_report import write
-from hmarl.experiments.study_results import compared, trajectory
+from hmarl.experiments.study_results import adjust, compared, statistics, trajectory
 from hmarl.experiments.summary import Curves, imitation_rate, learner_summary
 from hmarl.files import write_json_atomic
 from hmarl.paths import CONFIGS
@@ -53,7 +53,7 @@ from hmarl.reader import Settings, setting
 from hmarl.runs.config import ExperimentConfig, load_experiment, parse_override
 from hmarl.runs.plan_file import PlanFile, plain
 from hmarl.sim.readings import READINGS
-from hmarl.stats import WINDOW
+from hmarl.stats import RESAMPLES, WINDOW
 
 
 @dataclass(frozen=True)
@@ -405,7 +405,7 @@ def study(
     workers: int = 2,
     resume: bool = False,
     progress: Advance | None = None,
-    bootstrap: int = 10_000,
+    bootstrap: int = RESAMPLES,
     ray: RayEngine | None = None,
 ) -> dict[str, Any]:
     """Run (or, with `resume`, continue) the study into `out` over `workers` processes (or as Ray tasks, each
@@ -443,7 +443,7 @@ def _rename_old_runs(root: Path) -> None:
             run.rename(run.with_name(run.name.replace(f"__{old}__", f"__{new}__")))
 
 
-def summarise(runs: Plan, study_plan: StudyPlan, *, bootstrap: int = 10_000) -> dict[str, Any]:
+def summarise(runs: Plan, study_plan: StudyPlan, *, bootstrap: int = RESAMPLES) -> dict[str, Any]:
     """The study's numbers from its runs' episodes.csv files."""
     window = min(WINDOW, study_plan.episodes)
     readings: dict[str, Any] = {}
@@ -476,7 +476,9 @@ def summarise(runs: Plan, study_plan: StudyPlan, *, bootstrap: int = 10_000) -> 
         "window": window,
         "paper": {**PAPER, "ratio_handcoded_over_verbal_only": PAPER_RATIO},
         "readings": readings,
+        "statistics": statistics(),
     }
+    adjust(readings)
     cannot = skipped(study_plan.domain, study_plan.experiments)
     if cannot:
         results["skipped"] = cannot

@@ -83,6 +83,7 @@ def markdown(results: dict[str, Any]) -> str:
             for learner, gain in part["gains"].items()
         ),
     )  # fmt: skip
+    lines += _tests_lines(results)
     implied = results["paper"]["ratio_handcoded_over_verbal_only"]
     lines += [
         "",
@@ -132,7 +133,81 @@ def markdown(results: dict[str, Any]) -> str:
         ) + "."]  # fmt: skip
     if "wall_seconds" in results:
         lines += ["", f"{results['wall_seconds']:.0f} s."]
+    lines += _methods_lines(results)
     return "\n".join(lines) + "\n"
+
+
+def _tests_lines(results: dict[str, Any]) -> list[str]:
+    """study.md's table of every comparison's tests: the difference in reward, the gain's two intervals, d_z,
+    the two p-values, the seeds won, the Holm-adjusted p within its family and what it supports."""
+    rows = [
+        [
+            reading,
+            f"{_MARKS.get(learner, learner)} vs {key.removeprefix('vs_').replace('_', '-')}",
+            _interval_text(found.get("difference"), found.get("difference_interval"), ""),
+            _interval_text(found["value"], found["interval"], " %"),
+            _interval_text(None, found.get("t_interval"), " %"),
+            _number(found.get("d_z"), ".2f"),
+            _number(found.get("p_t"), ".3g"),
+            _number(found.get("p_wilcoxon"), ".3g"),
+            f"{found['wins']} of {found['seeds']}" if "wins" in found else "",
+            _number(found.get("p_holm"), ".3g") + f" ({found['family']})" * ("family" in found),
+            found.get("verdict", "")
+            + " (the intervals disagree)" * bool(found.get("disagree"))
+            + (f" (the runs of {found['same_as'].replace('_', '-')})" if "same_as" in found else ""),
+        ]
+        for reading, part in results["readings"].items()
+        for learner, gains in part["gains"].items()
+        for key, found in gains.items()
+    ]
+    if not any(row[-1] for row in rows):
+        return []
+    header = ["reading", "comparison", "difference in reward (95 % t)", "gain (95 % bootstrap)",
+              "gain (95 % t, delta method)", "d_z", "p (t)", "p (Wilcoxon)", "seeds won", "Holm p (family)",
+              "supports"]  # fmt: skip
+    return [
+        "",
+        "## Tests of the comparisons",
+        "",
+        "Each comparison paired by seed. `higher` or `lower`: the Holm-adjusted p of the paired t-test is "
+        f"below {results['statistics']['alpha']:g} within its family; `equivalent`: the gain's 90 % interval "
+        "lies inside the margin (TOST); else `not distinguished` at this number of seeds.",
+        "",
+        *table(header, rows),
+    ]
+
+
+def _interval_text(value: float | None, interval: Sequence[float] | None, unit: str) -> str:
+    """`+1.75 (-0.16 to +3.67)`, the value or the interval alone, or nothing."""
+    shown = "" if value is None else f"{value:+.2f}{unit}"
+    if interval is not None:
+        shown += (
+            f" ({interval[0]:+.2f} to {interval[1]:+.2f})"
+            if shown
+            else f"{interval[0]:+.2f} to {interval[1]:+.2f}{unit}"
+        )
+    return shown
+
+
+def _number(value: float | None, spec: str) -> str:
+    return "" if value is None else format(value, spec)
+
+
+def _methods_lines(results: dict[str, Any]) -> list[str]:
+    """study.md's footer: how each figure was computed, the families and the margin (study.json's
+    `statistics`)."""
+    found = results.get("statistics")
+    if found is None:
+        return []
+    return [
+        "",
+        "## Methods",
+        "",
+        *(f"- {name}: {text}." for name, text in found["methods"].items()),
+        "- families (Holm within each, per reading or per sweep or grid): "
+        + "; ".join(f"{name}, {text}" for name, text in found["families"].items())
+        + ".",
+    ]
 
 
 def _ratio(part: dict[str, Any], kind: str) -> str:

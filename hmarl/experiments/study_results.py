@@ -1,13 +1,16 @@
 """A study's numbers once its runs are summarised: the comparisons between its learners, how they went along
 training, and the merge of finished studies into one (docs/study.md).
 
-Every comparison is computed from the learners' per-seed means (`hmarl.experiments.stats`), so a merge of
-studies that ran different learners under one reading computes what the one study of them all would.
+Every comparison is computed from the learners' per-seed means (`hmarl.stats.compare`), so a merge of
+studies that ran different learners under one reading computes what the one study of them all would. The
+comparisons fall into families (`FAMILIES`), within which their p-values are adjusted by Holm's method
+(`adjust`): per reading, or per sweep or grid for its points.
 """
 
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -18,10 +21,17 @@ from hmarl.errors import ConfigError
 from hmarl.experiments.roster import JOINT, LEARNERS, OLD_NAMES, ORACLE, POPULATION
 from hmarl.experiments.summary import Curves
 from hmarl.sim.readings import READINGS
-from hmarl.stats import paired_gain, paired_ratio
+from hmarl.stats import ALPHA, METHODS, RESAMPLES, compare, holm, paired_gain, paired_ratio
 
 TRAJECTORY_POINTS = 20
 """Where along training a study measures its comparisons again (`trajectory`)."""
+
+FAMILIES = {
+    "baselines": "each joint learner against each baseline of its kind",
+    "oracle": "the oracle and the population-fixed gestures against hand-coded gestures",
+    "factored": "the joint table against the factored one",
+}
+"""The kinds of comparison whose p-values are adjusted together, per reading (or per sweep or grid)."""
 
 
 def _against_handcoded() -> list[tuple[str, str]]:
@@ -45,7 +55,7 @@ def trajectory(curves: dict[str, Curves], episodes: int, window: int, bootstrap:
     return along({"episodes": ends, "seeds": seeds}, bootstrap)
 
 
-def along(track: dict[str, Any], bootstrap: int = 10_000) -> dict[str, Any]:
+def along(track: dict[str, Any], bootstrap: int = RESAMPLES) -> dict[str, Any]:
     """A trajectory's means and gains from its per-seed means (`seeds`: by learner, one row per point, one
     value per seed): each learner's mean over seeds, and each joint learner's, the oracle's and the
     population-fixed gestures' gain over hand-coded of their kind with 95 % paired-bootstrap intervals (at the
@@ -67,27 +77,34 @@ def along(track: dict[str, Any], bootstrap: int = 10_000) -> dict[str, Any]:
     }
 
 
-def compared(learners: dict[str, Any], bootstrap: int = 10_000) -> dict[str, Any]:
+def compared(learners: dict[str, Any], bootstrap: int = RESAMPLES) -> dict[str, Any]:
     """A reading's comparisons from its learners' per-seed means (`learner_summary`'s `seeds`, the same
-    numbers the runs give, so a merge of parts computes what one study would): each joint learner's gains over
-    the baselines of its kind, the oracle's and the population-fixed gestures' over hand-coded, the ratio
-    hand-coded / verbal-only and its interval."""
+    numbers the runs give, so a merge of parts computes what one study would): each joint learner against the
+    baselines of its kind, the oracle and the population-fixed gestures against hand-coded gestures, the joint
+    table against the factored one (`hmarl.stats.compare`, each with its family), the ratio hand-coded /
+    verbal-only and its interval. The families' adjusted p-values are `adjust`'s, over the whole study."""
     finals = {name: np.array(row["seeds"]) for name, row in learners.items()}
     gains: dict[str, Any] = {}
+    against: dict[str, dict[str, str]] = {}  # per learner, the baseline of each of its comparisons
+
+    def measure(mark: str, key: str, other: str, family: str) -> None:
+        if mark not in finals or other not in finals:
+            return
+        done = against.setdefault(mark, {})
+        twins = [k for k, b in done.items() if np.array_equal(finals[b], finals[other])]
+        if twins:  # the same numbers as a baseline compared already (the file is the best fixed one)
+            gains[mark][key] = {**gains[mark][twins[0]], "same_as": twins[0]}
+        else:
+            found = compare(finals[mark], finals[other], bootstrap)
+            gains.setdefault(mark, {})[key] = {**found, "family": family}
+        done[key] = other
+
     for joint, kind in JOINT.items():
-        if joint not in finals:
-            continue
         for baseline in ("verbal_only", "handcoded", "population"):
-            other = f"{kind}_{baseline}"
-            if other in finals:
-                gains.setdefault(joint, {})[f"vs_{baseline}"] = paired_gain(
-                    finals[joint], finals[other], bootstrap
-                )
+            measure(joint, f"vs_{baseline}", f"{kind}_{baseline}", "baselines")
     for other in (ORACLE[0], POPULATION):
-        if other in finals and "tabular_handcoded" in finals:
-            gains[other] = {
-                "vs_handcoded": paired_gain(finals[other], finals["tabular_handcoded"], bootstrap)
-            }
+        measure(other, "vs_handcoded", "tabular_handcoded", "oracle")
+    measure("tabular_joint", "vs_factored", "tabular_factored", "factored")
     ratio = {
         kind: float(finals[f"{kind}_handcoded"].mean() / finals[f"{kind}_verbal_only"].mean())
         for kind in ("tabular", "neural")
@@ -100,7 +117,46 @@ def compared(learners: dict[str, Any], bootstrap: int = 10_000) -> dict[str, Any
     }
 
 
-def ratio_intervals(learners: dict[str, Any], bootstrap: int = 10_000) -> dict[str, Any]:
+def adjust(readings: dict[str, Any]) -> None:
+    """Holm's adjustment of the paired t-tests' p-values within each family, written into each comparison
+    (`p_holm`, and `family` named in full: the reading, or its sweep's or grid's points together, and the kind
+    of comparison) with its `verdict`. A comparison with the same numbers as another of its learner's
+    (`same_as`: the population-fixed gestures where they are the file's) is one test, counted once."""
+    families: dict[str, list[dict[str, Any]]] = {}
+    for name, part in readings.items():
+        group = "~".join(re.sub(r"\d+$", "", piece) for piece in name.split("~"))
+        for gains in part["gains"].values():
+            for found in gains.values():
+                found["family"] = f"{group}: {found['family'].rpartition(': ')[2]}"
+                families.setdefault(found["family"], []).append(found)
+    for members in families.values():
+        tested = [found for found in members if found.get("p_t") is not None and "same_as" not in found]
+        for found, adjusted in zip(tested, holm([found["p_t"] for found in tested]), strict=True):
+            found["p_holm"] = adjusted
+    for part in readings.values():
+        for gains in part["gains"].values():
+            for found in gains.values():
+                if "same_as" in found:
+                    found["p_holm"] = gains[found["same_as"]].get("p_holm")
+                found["verdict"] = verdict(found)
+
+
+def verdict(found: dict[str, Any]) -> str:
+    """What a comparison supports: `higher` or `lower` where its Holm-adjusted p is below `ALPHA`,
+    `equivalent` where its TOST shows the gain within the margin, else `not distinguished` (at this n)."""
+    if found.get("p_holm") is not None and found["p_holm"] < ALPHA:
+        return "higher" if found["difference"] > 0 else "lower"
+    if found.get("tost", {}).get("equivalent"):
+        return "equivalent"
+    return "not distinguished"
+
+
+def statistics() -> dict[str, Any]:
+    """What study.json says of its methods: each figure's, the level, the margin and the families."""
+    return {"alpha": ALPHA, "resamples": RESAMPLES, "methods": METHODS, "families": FAMILIES}
+
+
+def ratio_intervals(learners: dict[str, Any], bootstrap: int = RESAMPLES) -> dict[str, Any]:
     """Per kind, hand-coded / verbal-only with its 95 % paired-bootstrap interval, from the learners' per-seed
     means (a merged study's intervals come from its own numbers, whether its file holds them or not)."""
     return {
@@ -214,13 +270,15 @@ def merge(sources: Sequence[Path]) -> dict[str, Any]:
         for reading, part in results["readings"].items():
             if reading in readings:
                 part = _joined(readings[reading], (file, part))
-            elif "ratio_interval" not in part:
-                part = {**part, "ratio_interval": ratio_intervals(part["learners"])}
+            else:  # its comparisons as this version computes them, from its per-seed means
+                part = {**part, **compared(part["learners"])}
             readings[reading] = (file, part)
     known = list(READINGS)
     order = sorted(readings, key=lambda name: known.index(name) if name in known else len(known))
     learners = {name for _, results in found for name in results["plan"]["learners"]}
     every = list(LEARNERS)
+    merged = {reading: readings[reading][1] for reading in order}
+    adjust(merged)
     intervals = {results["plan"].get("checkpoint_every") for _, results in found}
     varied = list(dict.fromkeys(text for _, results in found for text in results["plan"].get("vary") or ()))
     return {
@@ -235,7 +293,8 @@ def merge(sources: Sequence[Path]) -> dict[str, Any]:
         },
         "window": first["window"],
         "paper": first["paper"],
-        "readings": {reading: readings[reading][1] for reading in order},
+        "readings": merged,
+        "statistics": statistics(),
         **({"skipped": first["skipped"]} if "skipped" in first else {}),
         "wall_seconds": sum(float(results.get("wall_seconds", 0.0)) for _, results in found),
         "merged": [
