@@ -104,6 +104,15 @@ class Settings:
         """Rules between settings; raise `ValueError` naming them."""
 
 
+def _refusal(cls: type[Settings], values: Mapping[str, Any]) -> ValueError | None:
+    """Why a group refuses `values`, or None where it takes them."""
+    try:
+        cls(**values)
+    except ValueError as error:
+        return error
+    return None
+
+
 def _finite_or_bounded(value: float, bound: Bound) -> bool:
     return not math.isnan(value) and bound.holds(value)
 
@@ -282,7 +291,14 @@ class Reader:
         """The given settings that a group refuses, each named by its key: a setting is tried alone (beside
         the required ones), so that the error names the key that is out of range; one refused alone is tried
         again beside every setting accepted alone, so that a setting valid only together with another (a grid
-        with the settings it crosses) is not blamed for the other's absence."""
+        with the settings it crosses) is not blamed for the other's absence. A rule that the required settings
+        break among themselves is one error, at the group's key."""
+        if _refusal(cls, values) is None:
+            return []
+        among = _refusal(cls, needed)
+        optional = [name for name in values if name not in needed]
+        if among is not None and all(_refusal(cls, {**needed, name: values[name]}) for name in optional):
+            return [self.fail(key or "<file>", str(among))]  # a rule the required settings break together
         refused: dict[str, ValueError] = {}
         for name, value in values.items():
             try:

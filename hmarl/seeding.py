@@ -31,6 +31,7 @@ The fixed streams (`fixed`) draw what must not depend on any run's seed:
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -86,3 +87,18 @@ def fixed_sequence(stream: str, *key: int) -> np.random.SeedSequence:
 def fixed(stream: str, *key: int) -> np.random.Generator:
     """A new generator on a fixed stream, at its start."""
     return np.random.default_rng(fixed_sequence(stream, *key))
+
+
+def parse_seeds(spec: str) -> list[int]:
+    """Seeds as a person writes them: `0-9` (a range, both ends included), `0,3,7` (a list), or a mix, `0-4,9`
+    (a ValueError says what is wrong)."""
+    seeds: list[int] = []
+    for part in spec.split(","):
+        found = re.fullmatch(r"\s*(\d+)\s*(?:-\s*(\d+)\s*)?", part)
+        if found is None or (found[2] is not None and int(found[2]) < int(found[1])):
+            raise ValueError(f"expected seeds such as 0-9 or 0,3,7, got {spec!r}")
+        low = int(found[1])
+        seeds.extend(range(low, int(found[2] or low) + 1))
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(f"a seed given twice in {spec!r}")
+    return seeds

@@ -172,6 +172,7 @@ def compare(learner: np.ndarray, baseline: np.ndarray, resamples: int = RESAMPLE
             "margin": MARGIN,
             "interval90": equivalence,
             "equivalent": bool(equivalence[0] > -MARGIN and equivalence[1] < MARGIN),
+            "p": _tost_p(resampled, MARGIN),
         },
     )
     return found
@@ -193,6 +194,32 @@ def _delta_interval(learner: np.ndarray, baseline: np.ndarray, quantile: float) 
 def _side(interval: Sequence[float]) -> int:
     """-1, 0 or 1: an interval wholly below zero, across it, or wholly above it."""
     return -1 if interval[1] < 0 else 1 if interval[0] > 0 else 0
+
+
+def tost_p(learner: np.ndarray, baseline: np.ndarray, margin: float, resamples: int = RESAMPLES) -> float:
+    """The p-value of the two one-sided tests of equivalence within ±`margin` % on the percentile bootstrap
+    (`compare`'s resamples): the larger of the shares of resampled gains at or below -margin and at or above
+    +margin (below `ALPHA` exactly where the 90 % interval lies inside the margin, up to interpolation)."""
+    return _tost_p(_resampled_gains(learner, baseline, resamples), margin)
+
+
+def _tost_p(resampled: np.ndarray, margin: float) -> float:
+    return float(max((resampled <= -margin).mean(), (resampled >= margin).mean()))
+
+
+def one_sided(learner: np.ndarray, baseline: np.ndarray, direction: str, *, test: str = "paired_t") -> float:
+    """The one-sided p-value of the learner's mean above (`greater`) or below (`less`) the baseline's, paired
+    by seed: SciPy's paired t-test, or Wilcoxon's signed-rank test (`test="wilcoxon"`)."""
+    from scipy import stats
+
+    if test == "wilcoxon":
+        return float(stats.wilcoxon(learner, baseline, alternative=direction).pvalue)
+    return float(stats.ttest_rel(learner, baseline, alternative=direction).pvalue)
+
+
+def bonferroni(p_values: Sequence[float]) -> list[float]:
+    """Bonferroni's adjustment of a family's p-values: each times their number, at most 1."""
+    return [min(1.0, len(p_values) * p) for p in p_values]
 
 
 def holm(p_values: Sequence[float]) -> list[float]:

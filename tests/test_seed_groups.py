@@ -11,7 +11,7 @@ from typing import Any
 import pytest
 
 from hmarl.cli import main
-from hmarl.cli.train import parse_seeds
+from hmarl.cli.common import parse_seeds
 from hmarl.errors import ConfigError
 from hmarl.paths import CONFIGS
 from hmarl.runs.config import load_experiment, parse_override

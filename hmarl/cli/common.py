@@ -127,8 +127,20 @@ def add_plan_flags(
     """The flags of a command that runs a plan of runs (`run_plan`): its seeds, episodes and workers (by
     default one per core), the checkpoints' interval, its output directory, `--resume` of the killed `what`,
     and Ray's flags."""
-    parser.add_argument("--seeds", type=int, metavar="K", default=seeds, help=seeds_help)
-    parser.add_argument("--episodes", type=int, metavar="N", default=episodes, help=episodes_help)
+    # None where not given (`run_plan` puts the default in), so that a plan file's command can refuse them
+    parser.set_defaults(default_seeds=seeds, default_episodes=episodes)
+    parser.add_argument(
+        "--seeds",
+        type=plan_seeds,
+        metavar="K|SPEC",
+        help=f"{seeds_help}: K for seeds 0..K-1, or the seeds, e.g. 100-129 or 0,3,7 (default: {seeds})",
+    )
+    parser.add_argument(
+        "--episodes",
+        type=int,
+        metavar="N",
+        help=episodes_help + ("" if episodes is None else f" (default: {episodes})"),
+    )
     cores = os.cpu_count() or 1
     parser.add_argument("--workers", type=int, metavar="W", default=workers or cores, help="processes")
     if checkpoints:
@@ -183,7 +195,9 @@ def run_plan(
         out = Path(args.resume)
         plan = plan_file.read(out)
     else:
-        for flag in ("seeds", "episodes", "checkpoint_every"):
+        args.seeds = args.seeds or tuple(range(args.default_seeds))
+        args.episodes = args.default_episodes if args.episodes is None else args.episodes
+        for flag in ("episodes", "checkpoint_every"):
             at_least(getattr(args, flag, None), 1, "--" + flag.replace("_", "-"))
         plan = new()  # checked before a default directory is made for it: a refused plan leaves none
         out = Path(args.out or stamped(name))
@@ -194,6 +208,28 @@ def run_plan(
     except Stopped:
         print(f"hmarl {name}: stopped; continue it with: hmarl {name} --resume {out}", file=sys.stderr)
         return None
+
+
+def parse_seeds(spec: str) -> list[int]:
+    """`hmarl.seeding.parse_seeds`, its mistake named as the `--seeds` flag's."""
+    from hmarl.seeding import parse_seeds as parsed
+
+    try:
+        return parsed(spec)
+    except ValueError as error:
+        raise ConfigError("command line", "--seeds", str(error)) from None
+
+
+def plan_seeds(spec: str) -> tuple[int, ...]:
+    """A plan's `--seeds`: a count K (seeds 0..K-1, at least 1), or seeds as `parse_seeds` reads them:
+    `100-129`, `0,3,7`."""
+    try:
+        if spec.strip().isdigit():
+            at_least(int(spec), 1, "--seeds")
+            return tuple(range(int(spec)))
+        return tuple(parse_seeds(spec))
+    except ConfigError as error:  # argparse shows only this kind's message
+        raise argparse.ArgumentTypeError(error.message) from None
 
 
 def at_least(value: int | None, minimum: int, flag: str) -> None:

@@ -67,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
         configs = [load_experiment(experiment(path)) for path in args.configs]
         return compare.plan(
             configs,
-            seeds=list(range(args.seeds)),
+            seeds=list(args.seeds),
             episodes=args.episodes or configs[0].train.episodes,
             window=args.window or WINDOW,
             workers=args.workers,

@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from hmarl.cli.common import Commands, add_plan_flags, command, run_plan
+from hmarl.errors import ConfigError
 
 
 def add(commands: Commands) -> None:
@@ -47,7 +48,9 @@ def run(args: argparse.Namespace) -> int:
     from hmarl.runs.plan_file import plain
 
     def new() -> ReproducePlan:
-        return ReproducePlan(args.learner, args.episodes, args.seeds, args.checkpoint_every)
+        if args.seeds != tuple(range(len(args.seeds))):
+            raise ConfigError("command line", "--seeds", "Figure 2 is of seeds 0..K-1: give their count K")
+        return ReproducePlan(args.learner, args.episodes, len(args.seeds), args.checkpoint_every)
 
     def execute(plan: ReproducePlan, out: Path, advance: Any, ray: Any) -> Any:
         return reproduce(

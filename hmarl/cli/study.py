@@ -43,6 +43,7 @@ def add(commands: Commands) -> None:
             "hmarl study --readings default --learners tabular_joint,tabular_handcoded --vary "
             "'env.sim_settings.users.conformity=[[0, 0], [0.5, 0.5], [1, 1]]' --seeds 3 --episodes 3000",
             "hmarl study --domain my_robot --experiments my_robot_files --seeds 3 --episodes 2000",
+            "hmarl study --plan docs/study/confirm/plan.yaml --out runs/confirm",
         ),
     )
     study.add_argument("--readings", type=_names, metavar="A,B", help="readings to run (default: all)")
@@ -50,9 +51,9 @@ def add(commands: Commands) -> None:
     study.add_argument(
         "--domain",
         metavar="NAME",
-        default="quiz",
         help="the domain whose learners are studied: their experiment files are NAME_joint_tabular.yaml, "
-        "NAME_handcoded.yaml, ...; readings and learners it cannot run are skipped, and the report says why",
+        "NAME_handcoded.yaml, ...; readings and learners it cannot run are skipped, and the report says why "
+        "(default: quiz)",
     )
     study.add_argument(
         "--experiments",
@@ -90,6 +91,13 @@ def add(commands: Commands) -> None:
         seeds_help="seeds per reading and learner",
     )
     study.add_argument(
+        "--plan",
+        metavar="FILE",
+        help="run a pre-registered plan, exactly as its file says (docs/study.md): the file must be "
+        "committed to git as it is; its sha256 and commit go into study.json with the test of each "
+        "hypothesis; the flags that shape a study are refused beside it",
+    )
+    study.add_argument(
         "--merge",
         nargs="+",
         metavar="DIR",
@@ -100,20 +108,25 @@ def add(commands: Commands) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from hmarl.experiments.study import PLAN_FILE, StudyPlan, plan, runs_of, study
+    from hmarl.experiments.study import PLAN_FILE, StudyPlan, plan, registered_plan, runs_of, study
 
     at_least(args.workers, 1, "--workers")
     if args.merge:
         return _merge(args)
 
+    if args.plan:
+        _only_the_plan(args)
+
     def new() -> StudyPlan:
+        if args.plan:
+            return registered_plan(args.plan)
         return plan(
             readings=args.readings,
             learners=args.learners,
             seeds=args.seeds,
             episodes=args.episodes,
             checkpoint_every=args.checkpoint_every,
-            domain=args.domain,
+            domain=args.domain or "quiz",
             experiments=args.experiments,
             vary=args.vary,
             grid=args.grid,
@@ -132,6 +145,37 @@ def run(args: argparse.Namespace) -> int:
     print((out / "study.md").read_text(encoding="utf-8"))
     print(f"study.md, study.json and {_figures(results)} written to {out} in {results['wall_seconds']:.0f} s")
     return 0
+
+
+def _only_the_plan(args: argparse.Namespace) -> None:
+    """`--plan` runs what its file says: a flag that would shape the study beside it is refused."""
+    from hmarl.errors import ConfigError
+
+    given = [
+        flag
+        for flag, value in (
+            ("--readings", args.readings),
+            ("--learners", args.learners),
+            ("--domain", args.domain),
+            ("--experiments", args.experiments),
+            ("--vary", args.vary),
+            ("--grid", args.grid),
+            ("--no-oracle", not args.oracle),
+            ("--seeds", args.seeds),
+            ("--episodes", args.episodes),
+            ("--checkpoint-every", args.checkpoint_every),
+            ("--resume", args.resume),
+            ("--merge", args.merge),
+        )
+        if value
+    ]
+    if given:
+        raise ConfigError(
+            "command line",
+            "--plan",
+            f"runs what the plan file says: leave out {', '.join(given)} (a killed plan's study continues "
+            "with --resume DIR alone)",
+        )
 
 
 def _merge(args: argparse.Namespace) -> int:

@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import re
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from hmarl.cli.common import Commands, Progress, at_least, command
+from hmarl.cli.common import Commands, Progress, at_least, command, parse_seeds
 from hmarl.errors import ConfigError
 
 
@@ -132,20 +131,6 @@ def run(args: argparse.Namespace) -> int:
             result = train(config, out=out, replace=args.force, hooks=Hooks(on_episode=progress.episode))
         name = config.name
     return _report(name, out, [result], time.perf_counter() - started)
-
-
-def parse_seeds(spec: str) -> list[int]:
-    """`0-9` (a range, both ends included), `0,3,7` (a list), or a mix: `0-4,9`."""
-    seeds: list[int] = []
-    for part in spec.split(","):
-        found = re.fullmatch(r"\s*(\d+)\s*(?:-\s*(\d+)\s*)?", part)
-        if found is None or (found[2] is not None and int(found[2]) < int(found[1])):
-            raise ConfigError("command line", "--seeds", f"expected seeds such as 0-9 or 0,3,7, got {spec!r}")
-        low = int(found[1])
-        seeds.extend(range(low, int(found[2] or low) + 1))
-    if len(set(seeds)) != len(seeds):
-        raise ConfigError("command line", "--seeds", f"a seed given twice in {spec!r}")
-    return seeds
 
 
 def _report_group(directory: Path, train: Callable[[Any], list[Any]], started: float) -> int:

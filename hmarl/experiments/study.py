@@ -37,6 +37,8 @@ from itertools import product
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from hmarl.errors import ConfigError, DomainError, combine
 from hmarl.experiments import engine
 from hmarl.experiments.cluster import RayEngine
@@ -49,9 +51,11 @@ from hmarl.experiments.study_results import adjust, compared, statistics, trajec
 from hmarl.experiments.summary import Curves, imitation_rate, learner_summary
 from hmarl.files import write_json_atomic
 from hmarl.paths import CONFIGS
-from hmarl.reader import Settings, setting
+from hmarl.reader import Reader, Settings, setting
+from hmarl.registration import Hypothesis, Registration, committed, confirm, read_registration
 from hmarl.runs.config import ExperimentConfig, load_experiment, parse_override
 from hmarl.runs.plan_file import PlanFile, plain
+from hmarl.seeding import parse_seeds
 from hmarl.sim.readings import READINGS
 from hmarl.stats import RESAMPLES, WINDOW
 
@@ -65,7 +69,8 @@ class StudyPlan(Settings):
     learners: tuple[str, ...] = tuple(LEARNERS)
     """Names of `LEARNERS` (the myopic imitation oracle runs with every reading besides them)."""
     seeds: tuple[int, ...] = tuple(range(10))
-    """Seeds 0..K-1, the same for every reading and learner (so the same users)."""
+    """The seeds, the same for every reading and learner (so the same users): 0..K-1, or any others (a
+    confirmation runs seeds no study used before)."""
     episodes: int = setting(10_000, low=1)
     checkpoint_every: int | None = setting(None, low=1)
     """Episodes between two checkpoints of each run (None: the experiment files', 1000)."""
@@ -78,6 +83,11 @@ class StudyPlan(Settings):
     takes it): every reading is run at each value of each, one setting varied at a time (`points`)."""
     grid: bool | None = None
     """With `vary`: every combination of the values instead (a factorial)."""
+    registration: str | None = None
+    """The pre-registered plan file this study runs (`hmarl study --plan`), as a path: None for a study that
+    is not one. Not shown in study.json, whose `registration` says where git holds it."""
+    registration_sha256: str | None = None
+    """Its sha256 when the study started: a resumed study refuses a plan file changed since."""
     oracle: bool | None = None
     """False: the myopic imitation oracle is left out (`--no-oracle`: where it is not asked for, as in a study
     of the learning budget, whose oracle would cost a learner's runs); None (or absent from the plan file): it
@@ -93,8 +103,8 @@ class StudyPlan(Settings):
                     raise ValueError(f"unknown {kind} {name!r} (one of: {', '.join(known)})")
             if len(set(names)) != len(names) or not names:
                 raise ValueError(f"expected distinct names of {kind}s, got {list(names)!r}")
-        if list(self.seeds) != list(range(len(self.seeds))) or not self.seeds:
-            raise ValueError(f"expected seeds 0..K-1, got {list(self.seeds)!r}")
+        if not self.seeds or len(set(self.seeds)) != len(self.seeds) or min(self.seeds) < 0:
+            raise ValueError(f"expected distinct seeds of at least 0, got {list(self.seeds)!r}")
         variations(self.vary or ())
         if self.grid and not self.vary:
             raise ValueError("a grid crosses the --vary settings: give at least one")
@@ -182,7 +192,7 @@ PLAN_FILE = PlanFile(
     "study_plan.json",
     "a study directory",
     StudyPlan,
-    ("runs", CLOCK, "study.json", "study.md", "study.png", "sweep.png", "learning.png"),
+    ("runs", CLOCK, "study.json", "study.md", "study.png", "sweep.png", "learning.png", "registration.json"),
 )
 """What a study was asked to do, so that `--resume` continues it as planned."""
 
@@ -251,7 +261,7 @@ def plan(
     *,
     readings: Sequence[str] | None,
     learners: Sequence[str] | None,
-    seeds: int,
+    seeds: Sequence[int],
     episodes: int,
     checkpoint_every: int | None = None,
     domain: str = "quiz",
@@ -261,7 +271,7 @@ def plan(
     oracle: bool = True,
 ) -> StudyPlan:
     """A study's plan, every name checked: the readings and learners (default: all that `domain` can run, its
-    experiment files in `experiments`), seeds 0..K-1, and the settings varied (each value checked as the
+    experiment files in `experiments`), the seeds, and the settings varied (each value checked as the
     experiment files would check it, with every learner, before anything runs)."""
     cannot = skipped(domain, experiments)
     oracle_file = experiment_file(ORACLE[0], domain=domain, experiments=experiments)
@@ -278,8 +288,8 @@ def plan(
                 raise ConfigError(
                     "command line", flag, f"{name!r} cannot run on {domain!r}: {cannot[kind][name]}"
                 )
-    if seeds < 1 or episodes < 1:
-        raise ConfigError("command line", "--seeds/--episodes", "each must be at least 1")
+    if not seeds or episodes < 1:
+        raise ConfigError("command line", "--seeds/--episodes", "give at least one seed and one episode")
     flags: dict[str, dict[str, Any]] = {
         "--readings": {
             "readings": tuple(readings or (r for r in READINGS if r not in cannot.get("readings", {})))
@@ -288,6 +298,7 @@ def plan(
             "learners": tuple(learners or (n for n in LEARNERS if n not in cannot.get("learners", {})))
         },
         "--checkpoint-every": {"checkpoint_every": checkpoint_every},
+        "--seeds": {"seeds": tuple(seeds)},
         "--vary": {"vary": tuple(vary) if vary else None, "grid": grid or None},
     }
     for flag, settings in flags.items():  # each on its own, so that the error names its flag
@@ -298,7 +309,6 @@ def plan(
     every = {key: value for settings in flags.values() for key, value in settings.items()}
     chosen = StudyPlan(
         **every,
-        seeds=tuple(range(seeds)),
         episodes=episodes,
         domain=domain,
         experiments=experiments,
@@ -391,6 +401,8 @@ def _shown(key: str, value: Any) -> bool:
     that a study that does not use them writes the file the earlier ones wrote."""
     if key in ("vary", "grid"):
         return bool(value)
+    if key.startswith("registration"):
+        return False
     return key != "oracle" or value is False
 
 
@@ -413,6 +425,7 @@ def study(
     if workers < 1:
         raise ConfigError("command line", "--workers", "must be at least 1")
     PLAN_FILE.claim(out, study_plan, resume=resume)
+    registration = _registered(study_plan, out)
     if resume:
         _rename_old_runs(out / "runs")
     clock = StudyClock(out, resume=resume)
@@ -429,10 +442,84 @@ def study(
     finally:  # stopped (Ctrl-C) or failed: what it ran counts when it is resumed
         clock.beat(now=True)
     results = summarise(runs, study_plan, bootstrap=bootstrap)
+    if registration is not None:
+        results["confirmation"] = confirmed(registration, results)
     results["wall_seconds"] = clock.total()
     clock.beat(now=True)
     write(results, out)
     return results
+
+
+def registered_plan(path: str | Path) -> StudyPlan:
+    """The plan of a pre-registered study (`hmarl study --plan FILE`, docs/study.md): the plan file's `run`
+    (the settings of `StudyPlan`, seeds as a list or as `100-129`), every name checked as `plan` checks a
+    study's, each hypothesis's learners and reading among the plan's. Refused unless git holds the file as
+    it is (`hmarl.registration.committed`)."""
+    registration = committed(read_registration(path))
+    reader = Reader(str(registration.file), error=ConfigError)
+    run = dict(registration.run)
+    reader.keys(run, [f.name for f in dataclasses.fields(StudyPlan) if not _registration_key(f.name)], "run")
+    if isinstance(run.get("seeds"), str):
+        try:
+            run["seeds"] = parse_seeds(run["seeds"])
+        except ValueError as error:
+            raise reader.fail("run.seeds", str(error)) from None
+    given = reader.settings(StudyPlan, run, "run")
+    chosen = plan(
+        readings=given.readings,
+        learners=given.learners,
+        seeds=given.seeds,
+        episodes=given.episodes,
+        checkpoint_every=given.checkpoint_every,
+        domain=given.domain,
+        experiments=given.experiments,
+        vary=given.vary,
+        grid=bool(given.grid),
+        oracle=given.oracle is not False,
+    )
+    names = {point.name: point for point in points(chosen)}
+    learners = {name: name for name in chosen.every()}
+    for name, hypothesis in registration.hypotheses.items():
+        reader.known(hypothesis.under, names, f"hypotheses.{name}.under", "reading of the plan")
+        for thing in hypothesis.compare:
+            reader.known(thing, learners, f"hypotheses.{name}.compare", "learner of the plan")
+    return dataclasses.replace(
+        chosen, registration=str(registration.file.resolve()), registration_sha256=registration.sha256
+    )
+
+
+def _registration_key(name: str) -> bool:
+    return name.startswith("registration")
+
+
+def _registered(study_plan: StudyPlan, out: Path) -> Registration | None:
+    """A pre-registered study's plan file, read again and held to git (and, resumed, to the sha256 it
+    started with), its record written to `out/registration.json` when it starts (a resumed study keeps
+    the record it started with); None for a study that is not pre-registered."""
+    if study_plan.registration is None:
+        return None
+    registration = committed(read_registration(study_plan.registration))
+    if registration.sha256 != study_plan.registration_sha256:
+        raise ConfigError(
+            study_plan.registration, "<file>", "changed since the study started: it runs as it was committed"
+        )
+    kept = out / "registration.json"
+    if kept.is_file():
+        registration = dataclasses.replace(registration, record=json.loads(kept.read_text(encoding="utf-8")))
+    else:
+        write_json_atomic(kept, registration.record)
+    return registration
+
+
+def confirmed(registration: Registration, results: dict[str, Any]) -> dict[str, Any]:
+    """The plan's hypotheses tested on the study's per-seed means (`hmarl.registration.confirm`)."""
+
+    def paired(hypothesis: Hypothesis) -> tuple[np.ndarray, np.ndarray]:
+        learners = results["readings"][hypothesis.under]["learners"]
+        first, second = (np.array(learners[name]["seeds"]) for name in hypothesis.compare)
+        return first, second
+
+    return confirm(registration, paired)
 
 
 def _rename_old_runs(root: Path) -> None:

@@ -69,6 +69,7 @@ def markdown(results: dict[str, Any]) -> str:
         "gains with 95 % paired-bootstrap intervals over seeds (the same seeds, so the same users, for "
         "every learner).",
         "",
+        *_confirmation_lines(results),
         "## Gains of learnt coordination",
         "",
     ]
@@ -135,6 +136,44 @@ def markdown(results: dict[str, Any]) -> str:
         lines += ["", f"{results['wall_seconds']:.0f} s."]
     lines += _methods_lines(results)
     return "\n".join(lines) + "\n"
+
+
+_CONFIRMATION_HEADER = ["hypothesis", "claim", "test", "seeds", "difference in reward", "gain", "p",
+                        "adjusted p (family)", "supported"]  # fmt: skip
+
+
+def _confirmation_lines(results: dict[str, Any]) -> list[str]:
+    """study.md's first part for a pre-registered study: the plan's record and each hypothesis's test."""
+    found = results.get("confirmation")
+    if found is None:
+        return []
+    record = found["record"]
+    rows = [
+        [
+            name,
+            tested["claim"],
+            f"{tested['kind']}, {tested['test']}"
+            + (f", margin ±{tested['margin']:g} %" if "margin" in tested else ""),
+            str(tested["seeds"]),
+            f"{tested['difference']:+.2f}",
+            f"{tested['gain']:+.1f} %",
+            f"{tested['p']:.3g}",
+            f"{tested['p_adjusted']:.3g} ({tested['family']})",
+            "yes" if tested["supported"] else "no",
+        ]
+        for name, tested in found["hypotheses"].items()
+    ]
+    return [
+        f"## Confirmation: {found['title']}",
+        "",
+        f"Pre-registered in `{record['file']}` (sha256 {record['sha256']}), committed in "
+        f"{record['plan_commit']} on {found['registered']}; run from commit {record['commit']}. Level "
+        f"{found['alpha']:g}, {found['multiplicity']} within each family; stopping rule: "
+        f"{found['stopping']}.",
+        "",
+        *table(_CONFIRMATION_HEADER, rows),
+        "",
+    ]
 
 
 def _tests_lines(results: dict[str, Any]) -> list[str]:
