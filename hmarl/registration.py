@@ -122,19 +122,19 @@ def committed(registration: Registration) -> Registration:
     file = registration.file.resolve()
     reader = Reader(str(registration.file), error=ConfigError)
 
-    def git(*args: str) -> str:
+    def git(*args: str, where: Path = file.parent) -> str:
         try:
             done = subprocess.run(
-                ["git", *args], cwd=file.parent, capture_output=True, text=True, check=True, timeout=60
+                ["git", *args], cwd=where, capture_output=True, text=True, check=True, timeout=60
             )
         except (OSError, subprocess.SubprocessError) as error:
             detail = getattr(error, "stderr", "") or str(error)
             raise reader.fail("<file>", f"a plan is read from a git repository: {detail.strip()}") from None
         return done.stdout.strip()
 
-    top = Path(git("rev-parse", "--show-toplevel"))
-    name = file.relative_to(top.resolve()).as_posix()
-    if not git("ls-files", "--", name):
+    top = Path(git("rev-parse", "--show-toplevel")).resolve()
+    name = file.relative_to(top).as_posix()
+    if not git("ls-files", "--", name, where=top):
         raise reader.fail("<file>", "not committed: commit the plan, alone, before any of its runs")
     held = subprocess.run(["git", "show", f"HEAD:{name}"], cwd=top, capture_output=True, check=False).stdout
     if hashlib.sha256(held).hexdigest() != registration.sha256:
@@ -142,8 +142,8 @@ def committed(registration: Registration) -> Registration:
     record = {
         "file": name,
         "sha256": registration.sha256,
-        "plan_commit": git("log", "-1", "--format=%H", "--", name),
-        "commit": git("rev-parse", "HEAD"),
+        "plan_commit": git("log", "-1", "--format=%H", "--", name, where=top),
+        "commit": git("rev-parse", "HEAD", where=top),
     }
     return Registration(
         registration.file,

@@ -62,14 +62,15 @@ def _git(repo: Path, *args: str) -> str:
 
 
 def _repo(tmp_path: Path, plan: dict[str, object] = PLAN) -> Path:
-    """A git repository holding `plan.yaml`, committed."""
+    """A git repository holding `docs/confirm/plan.yaml`, committed."""
     repo = tmp_path / "repo"
-    repo.mkdir()
+    (repo / "docs" / "confirm").mkdir(parents=True)
     _git(repo, "init", "-q")
-    (repo / "plan.yaml").write_text(yaml.safe_dump(plan, sort_keys=False), encoding="utf-8")
-    _git(repo, "add", "plan.yaml")
+    path = repo / "docs" / "confirm" / "plan.yaml"
+    path.write_text(yaml.safe_dump(plan, sort_keys=False), encoding="utf-8")
+    _git(repo, "add", "docs/confirm/plan.yaml")
     _git(repo, "commit", "-q", "-m", "the plan, alone")
-    return repo / "plan.yaml"
+    return path
 
 
 @pytest.mark.parametrize(
@@ -107,7 +108,7 @@ def test_git_must_hold_the_plan_as_it_is(tmp_path: Path) -> None:
     record = committed(read_registration(path)).record
     head = _git(path.parent, "rev-parse", "HEAD")
     assert record == {
-        "file": "plan.yaml",
+        "file": "docs/confirm/plan.yaml",
         "sha256": read_registration(path).sha256,
         "plan_commit": head,
         "commit": head,
