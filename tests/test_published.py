@@ -104,17 +104,21 @@ REPRODUCED = {
 def test_the_readmes_table_is_the_reproductions_results_json() -> None:
     """The README's one table: the paper's gains beside the tabular and the neural reproduction's, each with
     its 95 % paired-bootstrap interval, as results.json gives them."""
-    start = README.index("| the joint learner's gain (95 % paired-bootstrap interval) |")
+    start = README.index(
+        "| the joint learner's gain (95 % paired-bootstrap interval), and the difference in mean"
+    )
     rows = [line.strip("|").split("|") for line in README[start:].splitlines()[2:4]]
 
-    def shown(gain: dict[str, Any]) -> str:
+    def shown(kind: str, baseline: str) -> str:
+        gain, learners = REPRODUCED[kind][f"gain_vs_{baseline}"], REPRODUCED[kind]["learners"]
         low, high = gain["interval"]
-        return f"{gain['value']:+.1f} % ({low:+.1f} % to {high:+.1f} %)"
+        difference = np.mean(learners["joint"]["seeds"]) - np.mean(learners[baseline]["seeds"])
+        return f"{gain['value']:+.1f} % ({low:+.1f} % to {high:+.1f} %), {difference:+.2f} in reward"
 
     for (label, paper, table, network), baseline in zip(rows, ("verbal_only", "handcoded"), strict=True):
         assert paper.strip() == f"+{REPRODUCED['tabular'][f'gain_vs_{baseline}']['paper']:.0f} %", label
-        assert table.strip() == shown(REPRODUCED["tabular"][f"gain_vs_{baseline}"]), label
-        assert network.strip() == shown(REPRODUCED["neural"][f"gain_vs_{baseline}"]), label
+        assert table.strip() == shown("tabular", baseline), label
+        assert network.strip() == shown("neural", baseline), label
     for kind in ("tabular", "neural"):
         assert REPRODUCED[kind]["seeds"] == 10 and REPRODUCED[kind]["episodes"] == 10_000
     assert "10 seeds x 10,000 episodes" in README
@@ -144,9 +148,25 @@ def test_the_readmes_sentence_on_the_readings_is_the_studys_json() -> None:
         f"{gains['vs_handcoded']['value']:+.1f} % over 30 seeds, its interval over verbal-only "
         f"({low_high[0]:+.1f} % to {low_high[1]:+.1f} %) short of +{paper['gain_vs_verbal_only']:.0f} %"
     )
-    assert sentence in " ".join(README.split())
-    assert len(STUDY["readings"]) == 6 and "measures six readings, all of them exploratory" in " ".join(
-        README.split()
+    readme = " ".join(README.split())
+    assert sentence in readme
+    assert len(STUDY["readings"]) == 6 and "measures six readings of it" in readme
+    assert (
+        "all six exploratory (`default` and `response` defined before any result, the other four after)"
+        in readme
+    )
+    assert "**no reading reproduces both of the paper's numbers**" in readme
+    individual = STUDY["readings"]["individual"]["gains"]["tabular_joint"]["vs_handcoded"]
+    assert individual["verdict"] == "higher"
+    assert (
+        f"the table beats the file by {individual['value']:+.1f} % "
+        f"({individual['difference']:+.2f} in reward, Holm-adjusted p {individual['p_holm']:.1g})" in readme
+    )
+    null = SWEEP["readings"]["default~conformity0"]["gains"]["tabular_joint"]["vs_handcoded"]
+    assert null["verdict"] == "not distinguished"
+    low, high = null["interval"]
+    assert (
+        f"not distinguished from the file ({null['value']:+.1f} %, {low:+.1f} % to {high:+.1f} %)" in readme
     )
 
 
@@ -357,12 +377,14 @@ def _support_figures() -> list[str]:
     return [
         f"hand-coded gestures by {whole('individual', 'tabular_joint')}",
         f"on the same network by {whole('individual', 'neural_joint')}",
-        f"the joint table {bracket('aware', 'tabular_joint')}",
-        f"the factored table {bracket('aware', 'tabular_factored')}",
-        f"the network {bracket('aware', 'neural_joint')}",
-        f"ties with the file ({comma('previous', 'tabular_joint')}; the factored table "
-        f"{comma('previous', 'tabular_factored')}; over 30 seeds "
-        f"{comma('previous', 'tabular_joint', SEEDS30)}, still a tie)",
+        f"the joint table's {gain('aware', 'tabular_joint')[0]:+.1f} % is not distinguished from zero at 10 "
+        "seeds",
+        f"the factored table ({comma('aware', 'tabular_factored')}, Holm p",
+        f"the network ({comma('aware', 'neural_joint')}) win",
+        "the joint table is not distinguished from the file at 10 seeds "
+        f"({comma('previous', 'tabular_joint')}; the factored table "
+        f"{comma('previous', 'tabular_factored')}, Holm p",
+        f"over 30 ({comma('previous', 'tabular_joint', SEEDS30).split(',')[0]}, 90 % interval",
         f"the network wins, {bracket('previous', 'neural_joint')}",
         f"(the table {ratio('previous', 'tabular')}, and {ratio('previous', 'tabular', SEEDS30)}, over 30 "
         f"seeds; the network {ratio('previous', 'neural')})",
@@ -384,8 +406,9 @@ def _support_figures() -> list[str]:
         f"{per_episode('per_episode', 'oracle'):.2f}",
         f"({short['per_episode']:.1f} imitations short of the file, against {short['default']:.1f} under "
         f"`default`)",
-        f"the joint table ties with the file ({comma('response', 'tabular_joint')}; over 30 seeds "
-        f"{comma('response', 'tabular_joint', SEEDS30)})",
+        "the joint table is equivalent to the file within ±8 % "
+        f"({comma('response', 'tabular_joint')}, its 90 %",
+        f"over 30 seeds {comma('response', 'tabular_joint', SEEDS30)}, 90 %",
         f"the network ({comma('response', 'neural_joint')})",
         f"({per_episode('response', 'neural_joint'):.2f} times per episode against "
         f"{per_episode('response', 'neural_handcoded'):.2f}; the oracle "
@@ -399,8 +422,6 @@ def _support_figures() -> list[str]:
         f"{component('aware', 'oracle', 'correct_answer'):+.1f}",
         f"its reward, {learner('aware', 'neural_joint')['mean']:.2f}, is above the oracle's "
         f"{learner('aware', 'oracle')['mean']:.2f}",
-        f"(`individual`: {gain('individual', 'tabular_factored')[0]:+.0f} % against the joint table's "
-        f"{gain('individual', 'tabular_joint')[0]:+.0f} %)",
         "("
         + ", ".join(f"{gain(r, 'oracle')[0]:+.0f} %" for r in ("individual", "previous", "aware"))
         + " over hand-coded)",
@@ -430,8 +451,12 @@ def test_what_the_study_tables_support_says_only_what_study_json_shows(figure: s
             "individual",
             ("tabular_joint", "tabular_joint.interval", "neural_joint"),
         ),
-        ("(`aware`: {}, the network {})", "aware", ("tabular_joint", "neural_joint")),
-        ("and the network wins ({})", "previous", ("neural_joint",)),
+        (
+            "(`aware`) the network wins ({}), and the joint table's {} is",
+            "aware",
+            ("neural_joint", "tabular_joint"),
+        ),
+        ("the network wins ({}); with a new user", "previous", ("neural_joint",)),
         ("it loses ({}, the network {})", "per_episode", ("tabular_joint", "neural_joint")),
     ],
 )
@@ -624,8 +649,8 @@ def test_the_readmes_sweep_sentence_is_the_sweeps_and_sensitivitys_json() -> Non
     assert sweep["default~conformity2"]["varied"]["value"] == [1, 1]
     low, high = tie["interval"]
     assert (
-        f"a tie at c = 0 ({tie['value']:+.1f} %, {low:+.1f} % to {high:+.1f} %), {full['value']:+.1f} %"
-        in text
+        f"not distinguished from the file at c = 0 ({tie['value']:+.1f} %, {low:+.1f} % to {high:+.1f} %), "
+        f"{full['value']:+.1f} %" in text
     )
     assert all(
         point["gains"]["tabular_joint"]["vs_handcoded"]["value"] < 0.0
@@ -985,22 +1010,29 @@ def test_the_study_docs_do_not_rank_per_episode_against_default() -> None:
         assert not _apart(*gains), learner
 
 
-def test_the_study_docs_do_not_rank_the_two_tables() -> None:
-    """ "in every reading its gain over hand-coded and the joint table's have overlapping intervals", and the
-    means on the sides the sentence puts them."""
+def test_the_study_docs_rank_the_two_tables_by_their_paired_test() -> None:
+    """The joint table against the factored one, by the verdict of their own paired comparison in each reading
+    (at 10 seeds, and `previous` at 30), as "What the factored table changes" states it."""
+    verdicts = {
+        name: reading["gains"]["tabular_joint"]["vs_factored"]["verdict"]
+        for name, reading in STUDY["readings"].items()
+    }
+    assert verdicts == {
+        "default": "equivalent",
+        "individual": "higher",
+        "response": "equivalent",
+        "previous": "not distinguished",
+        "per_episode": "not distinguished",
+        "aware": "not distinguished",
+    }
+    assert SEEDS30["readings"]["previous"]["gains"]["tabular_joint"]["vs_factored"]["verdict"] == "equivalent"
+    found = STUDY["readings"]["individual"]["gains"]["tabular_joint"]["vs_factored"]
+    low, high = found["interval"]
     assert (
-        "in every reading its gain over hand-coded and the joint table's have overlapping intervals"
-        in " ".join(STUDY_DOC.split())
+        "the two tables are ranked under `individual` only: the joint table earns "
+        f"{found['value']:+.1f} % more ({low:+.1f} to {high:+.1f}, Holm p {found['p_holm']:.2g}, "
+        f"{found['wins']} of {found['seeds']} seeds)" in " ".join(STUDY_DOC.split())
     )
-    for name, reading in STUDY["readings"].items():
-        joint, factored = (
-            reading["gains"][learner]["vs_handcoded"] for learner in ("tabular_joint", "tabular_factored")
-        )
-        assert not _apart(joint, factored), name
-        if name in ("previous", "aware"):
-            assert factored["value"] > joint["value"], name
-        if name == "individual":
-            assert factored["value"] < joint["value"]
 
 
 def test_the_study_docs_thirty_seeds_are_their_json() -> None:
@@ -1098,14 +1130,13 @@ def test_the_study_docs_thirty_seeds_are_their_json() -> None:
         f"(hand-coded {handcoded[0]:.2f} -> {handcoded[1]:.2f} under `response`, {handcoded[2]:.2f} -> "
         f"{handcoded[3]:.2f} under `previous`)" in text
     )
-    readme = " ".join(STUDY_DOC.split())
-    for name, before in (("response", "+1.6 %; "), ("previous", "+10.3 %; ")):
-        gain = thirty[name]["gains"]["tabular_joint"]["vs_handcoded"]
-        low, high = gain["interval"]
-        table = "the table " if name == "response" else ""
-        assert (
-            f"{before}over 30 seeds {table}{gain['value']:+.1f} %, {low:+.1f} % to {high:+.1f} %)" in readme
-        ), name
+    brief = " ".join(STUDY_DOC.split())
+    gain = thirty["response"]["gains"]["tabular_joint"]["vs_handcoded"]
+    low, high = gain["interval"]
+    assert f"+1.6 %; over 30 seeds the table {gain['value']:+.1f} %, {low:+.1f} % to {high:+.1f} %)" in brief
+    gain = thirty["previous"]["gains"]["tabular_joint"]["vs_handcoded"]
+    low, high = gain["tost"]["interval90"]
+    assert f"over 30 ({gain['value']:+.1f} %, 90 % interval {low:+.1f} % to {high:+.1f} %)" in brief
 
 
 def test_the_factored_tables_thirty_seed_gains_are_as_said() -> None:
@@ -1127,3 +1158,57 @@ def test_the_readme_is_a_front_page_whose_links_lead_somewhere() -> None:
         text = page.read_text(encoding="utf-8")
         for target in re.findall(r"\]\(([^)#:\s]+)(?:#[^)]*)?\)", text):
             assert (page.parent / target).exists(), f"{page.name} links to {target}, which is not there"
+
+
+CLAIMS = [
+    # (what docs/study.md says, in which study, reading, learner, comparison, the verdict it needs)
+    ("under `response` it is equivalent to the file within ±8 %", "study", "response", "tabular_joint",
+     "vs_handcoded", "equivalent"),
+    ("(+1.6 %, -3.2 to +6.3)", "study", "response", "neural_joint", "vs_handcoded", "equivalent"),
+    ("over 30 seeds -2.5 %, -6.2 to +1.0, 90 % -5.6 to +0.5", "seeds30", "response", "tabular_joint",
+     "vs_handcoded", "equivalent"),
+    ("it wins (`individual`: the table +19 %", "study", "individual", "tabular_joint", "vs_handcoded",
+     "higher"),
+    ("the network +43 %), but that reading", "study", "individual", "neural_joint", "vs_handcoded", "higher"),
+    ("the joint table wins under `individual` (+15.3 %, +6.2 % to +24.8 %, Holm p 0.029)", "study",
+     "individual", "tabular_joint", "vs_population", "higher"),
+    ("loses under `response` (-14.2 %, -17.2 % to -11.8 %)", "study", "response", "tabular_joint",
+     "vs_population", "lower"),
+    ("the joint table's +20 % is not distinguished at 10 seeds", "study", "aware", "tabular_joint",
+     "vs_handcoded", "not distinguished"),
+    ("the factored table (+29.1 %, +10.5 to +52.7, Holm p 0.032)", "study", "aware", "tabular_factored",
+     "vs_handcoded", "higher"),
+    ("and the network (+44.1 %, +37.1 to +51.1) win", "study", "aware", "neural_joint", "vs_handcoded",
+     "higher"),
+    ("the table is not distinguished from the file at 10 seeds (+1.6 %, -7.9 % to +10.3 %)", "study",
+     "previous", "tabular_joint", "vs_handcoded", "not distinguished"),
+    ("equivalent to it over 30 (+2.9 %, 90 % interval -1.5 % to +7.2 %)", "seeds30", "previous",
+     "tabular_joint", "vs_handcoded", "equivalent"),
+    ("the factored table +5.7 %, +0.4 to +12.8, Holm p 0.18", "study", "previous", "tabular_factored",
+     "vs_handcoded", "not distinguished"),
+    ("the network wins, +21.4 % (+16.6 to +26.9)", "study", "previous", "neural_joint", "vs_handcoded",
+     "higher"),
+    ("(`per_episode`) it loses (-29 %, the network -11 %)", "study", "per_episode", "tabular_joint",
+     "vs_handcoded", "lower"),
+    ("the network -11 %)", "study", "per_episode", "neural_joint", "vs_handcoded", "lower"),
+    ("Under `default` learnt coordination loses to the hand-coded gestures (the joint table -24 %", "study",
+     "default", "tabular_joint", "vs_handcoded", "lower"),
+    ("the network -7 %;", "study", "default", "neural_joint", "vs_handcoded", "lower"),
+    ("had found the table not distinguished from the file (-0.7 %, -14.3 % to +12.0 %)", "sweep",
+     "default~conformity0", "tabular_joint", "vs_handcoded", "not distinguished"),
+    ("which after Holm over the sweep's comparisons is not distinguished either, p 0.058", "sweep",
+     "default~conformity0", "tabular_joint", "vs_population", "not distinguished"),
+]  # fmt: skip
+"""The study's claims as docs/study.md states them, each with the verdict of its test (`hmarl.stats`, Holm
+within its family, TOST for a tie) that the sentence needs."""
+
+
+@pytest.mark.parametrize(("shown", "study", "reading", "learner", "key", "verdict"), CLAIMS)
+def test_the_study_docs_claims_are_their_verdicts(
+    shown: str, study: str, reading: str, learner: str, key: str, verdict: str
+) -> None:
+    """A win, a loss, a tie or "not distinguished" stated where study.json's verdict says so: the sentence is
+    on the page, and its comparison's verdict is the one it states."""
+    results = {"study": STUDY, "seeds30": SEEDS30, "sweep": SWEEP}[study]
+    assert shown in " ".join(STUDY_DOC.split())
+    assert results["readings"][reading]["gains"][learner][key]["verdict"] == verdict
