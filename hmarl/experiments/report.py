@@ -13,13 +13,15 @@ def spread_text(ci95: float | None) -> str:
 
 
 def gain_text(gain: dict[str, Any] | None) -> str:
-    """`+12.3 % (+4.5 to +20.1)`: a `paired_gain` with its interval, or without one for a single seed."""
+    """`+12.3 % (+4.5 to +20.1)`: a `paired_gain` with its interval, or without one for a single seed; with
+    a study's comparison (`hmarl.stats.compare`) the difference in reward after it, `[+2.10]`."""
     if gain is None:
         return ""
+    points = f" [{gain['difference']:+.2f}]" if "difference" in gain else ""
     if gain["interval"] is None:
-        return f"{gain['value']:+.1f} %"
+        return f"{gain['value']:+.1f} %{points}"
     low, high = gain["interval"]
-    return f"{gain['value']:+.1f} % ({low:+.1f} to {high:+.1f})"
+    return f"{gain['value']:+.1f} % ({low:+.1f} to {high:+.1f}){points}"
 
 
 def component_names(learners: Mapping[str, Mapping[str, Any]]) -> list[str]:

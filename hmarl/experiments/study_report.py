@@ -5,6 +5,7 @@ factorials, the gains along training) and its figures, study.png, sweep.png and 
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Sequence
 from itertools import pairwise
 from pathlib import Path
@@ -67,7 +68,7 @@ def markdown(results: dict[str, Any]) -> str:
         "",
         f"Mean reward over the last {window} episodes, 95 % interval over seeds; imitations per exchange; "
         "gains with 95 % paired-bootstrap intervals over seeds (the same seeds, so the same users, for "
-        "every learner).",
+        "every learner), and in brackets the difference in mean reward.",
         "",
         *_confirmation_lines(results),
         "## Gains of learnt coordination",
@@ -383,19 +384,25 @@ def _factorial_lines(results: dict[str, Any]) -> list[str]:
         )
         lines += [
             "",
-            "Main effects (the mean gain over the cells at each value, the other factors averaged over):",
+            "Main effects (the mean gain over the cells at each value, the other factors averaged over; in "
+            "brackets the mean difference in reward, in points):",
         ]
         for mark in marks:
-            measured = [
-                (settings, gains_of[name][mark]["vs_handcoded"]["value"])
+            found = [
+                (settings, gains_of[name][mark]["vs_handcoded"])
                 for name, settings in cells
                 if "vs_handcoded" in gains_of[name].get(mark, {})
             ]
-            if len(measured) < len(cells):
+            if len(found) < len(cells):
                 continue
-            effects = main_effects(measured)
+            effects = main_effects([(settings, gain["value"]) for settings, gain in found])
+            points = main_effects([(settings, gain.get("difference", math.nan)) for settings, gain in found])
             said = "; ".join(
-                f"{key.rsplit('.', 1)[-1]} " + " -> ".join(f"{json.dumps(v)} {m:+.1f} %" for v, m in levels)
+                f"{key.rsplit('.', 1)[-1]} "
+                + " -> ".join(
+                    f"{json.dumps(v)} {m:+.1f} %" + ("" if math.isnan(d) else f" [{d:+.2f}]")
+                    for (v, m), (_, d) in zip(levels, points[key], strict=True)
+                )
                 for key, levels in effects.items()
             )
             lines.append(f"- {_MARKS.get(mark, mark)}: {said}.")
