@@ -102,12 +102,13 @@ def paired_gain(joint: np.ndarray, baseline: np.ndarray, samples: int) -> dict[s
     value = gain(joint.mean(), baseline.mean())
     if len(joint) < 2:
         return {"value": float(value), "ci95": None, "interval": None}
-    low, high = _percentiles(_resampled_gains(joint, baseline, samples), ALPHA)
+    low, high = _percentiles(resampled_gains(joint, baseline, samples), ALPHA)
     return {"value": float(value), "ci95": (high - low) / 2, "interval": [low, high]}
 
 
-def _resampled_gains(joint: np.ndarray, baseline: np.ndarray, samples: int) -> np.ndarray:
-    """The relative gain of the means on each of `_resamples`."""
+def resampled_gains(joint: np.ndarray, baseline: np.ndarray, samples: int = RESAMPLES) -> np.ndarray:
+    """The relative gain of the means on each of the bootstrap's resamples of the seeds: the same resamples
+    for every comparison of as many seeds, so that comparisons of the same seeds are resampled together."""
     picks = _resamples(len(joint), samples)
     means = baseline[picks].mean(axis=1)
     resampled: np.ndarray = 100.0 * (joint[picks].mean(axis=1) - means) / np.abs(means)
@@ -152,7 +153,7 @@ def compare(learner: np.ndarray, baseline: np.ndarray, resamples: int = RESAMPLE
     }
     if count < 2:
         return found
-    resampled = _resampled_gains(learner, baseline, resamples)
+    resampled = resampled_gains(learner, baseline, resamples)
     low, high = _percentiles(resampled, ALPHA)
     equivalence = _percentiles(resampled, 2 * ALPHA)
     quantile = float(stats.t.ppf(1 - ALPHA / 2, count - 1))
@@ -200,7 +201,7 @@ def tost_p(learner: np.ndarray, baseline: np.ndarray, margin: float, resamples: 
     """The p-value of the two one-sided tests of equivalence within ±`margin` % on the percentile bootstrap
     (`compare`'s resamples): the larger of the shares of resampled gains at or below -margin and at or above
     +margin (below `ALPHA` exactly where the 90 % interval lies inside the margin, up to interpolation)."""
-    return _tost_p(_resampled_gains(learner, baseline, resamples), margin)
+    return _tost_p(resampled_gains(learner, baseline, resamples), margin)
 
 
 def _tost_p(resampled: np.ndarray, margin: float) -> float:

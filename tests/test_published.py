@@ -523,7 +523,7 @@ def test_what_the_sweep_shows_is_its_json() -> None:
     for point in ("conformity3", "conformity1", "conformity4", "conformity5", "conformity2"):  # c >= 0.2
         for learner in ("tabular_joint", "tabular_factored"):
             assert gain(point, learner)["interval"][1] < 0.0, (point, learner)
-    crossing = re.search(r"tabular_factored: ([0-9.]+);", SWEEP_DOC)
+    crossing = re.search(r"tabular_factored: ([0-9.]+) \(", SWEEP_DOC)
     assert crossing is not None and f"crosses at c = {crossing.group(1)}" in text
     network = [gain(f"conformity{i}", "neural_joint") for i in (0, 1, 2)]  # c = 0, 0.4, 1
     assert [readings[f"default~conformity{i}"]["varied"]["value"] for i in (0, 1, 2)] == [
@@ -540,8 +540,12 @@ def test_what_the_sweep_shows_is_its_json() -> None:
         )
     assert network[0]["interval"][0] > 0.0 > network[2]["interval"][1]  # wins at 0, loses at 1
     assert network[1]["interval"][0] < 0.0 < network[1]["interval"][1]  # "ties at c = 0.4"
-    neural = re.search(r"neural_joint \(on its 3 points\): ([0-9.]+);", SWEEP_DOC)
-    assert neural is not None and f"its mean gain crosses zero at c = {neural.group(1)}" in text
+    neural = re.search(r"neural_joint \(on its 3 points\): ([0-9.]+) \(([0-9.]+) to ([0-9.]+);", SWEEP_DOC)
+    assert neural is not None
+    assert (
+        f"its mean gain crosses zero at c = {neural.group(1)} ({neural.group(2)} to {neural.group(3)}, the "
+        "95 % interval of the seeds' bootstrap, on three points only)" in text
+    )
     assert "tabular_joint: does not cross zero in this range" in SWEEP_DOC
 
 
@@ -660,7 +664,7 @@ def test_the_readmes_sweep_sentence_is_the_sweeps_and_sensitivitys_json() -> Non
     network = [
         sweep[f"default~conformity{i}"]["gains"]["neural_joint"]["vs_handcoded"]["value"] for i in (0, 2)
     ]
-    crossing = re.search(r"neural_joint \(on its 3 points\): ([0-9.]+);", SWEEP_DOC)
+    crossing = re.search(r"neural_joint \(on its 3 points\): ([0-9.]+) \(", SWEEP_DOC)
     assert crossing is not None
     assert (
         f"the network's crosses it at c = {crossing.group(1)} ({network[0]:+.1f} % at c = 0, "

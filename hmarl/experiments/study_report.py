@@ -19,7 +19,7 @@ from hmarl.experiments.roster import ORACLE, POPULATION
 from hmarl.figures import pyplot, save_figure
 from hmarl.files import write_json_atomic, write_text_atomic
 from hmarl.markdown import table
-from hmarl.stats import ci95
+from hmarl.stats import ci95, resampled_gains
 
 _STYLES = {"tabular_joint": ("tab:red", "x"), "tabular_factored": ("tab:orange", "s"),
            "neural_joint": ("tab:purple", "o"),
@@ -326,16 +326,37 @@ def _sweep_lines(results: dict[str, Any]) -> list[str]:
             shown.sort()
             at = crossings([x for x, _ in shown], [y for _, y in shown])
             some = "" if len(shown) == len(points_) else f" (on its {len(shown)} points)"
+            measured = sorted((abscissa(v), n) for n, v in found if _over(results, n, mark) is not None)
             where.append(
                 f"{_MARKS.get(mark, mark)}{some}: "
                 + (", ".join(f"{x:.2f}" for x in at) if at else "does not cross zero in this range")
+                + (_crossing_interval(results, measured, mark) if at else "")
             )
         if where:
             lines += [
                 "",
-                "Where the mean gain crosses zero (linear between the points): " + "; ".join(where) + ".",
+                "Where the mean gain crosses zero (linear between the points; for the first crossing, its "
+                "95 % interval from the seeds' bootstrap, resampled together over the points, and how often "
+                "a resample does not cross): " + "; ".join(where) + ".",
             ]
     return lines
+
+
+def _crossing_interval(results: dict[str, Any], measured: Sequence[tuple[Any, str]], mark: str) -> str:
+    """` (0.37 to 0.68; 2 % no crossing)`: the first crossing of zero by `mark`'s gain over its hand-coded
+    learner, on the bootstrap's resamples of the seeds (`hmarl.stats.resampled_gains`, the same for every
+    point), its percentile interval and the share of resamples that do not cross."""
+    baseline = "neural_handcoded" if mark.startswith("neural") else "tabular_handcoded"
+    learners = [results["readings"][name]["learners"] for _, name in measured]
+    gains = np.array(
+        [resampled_gains(np.array(at[mark]["seeds"]), np.array(at[baseline]["seeds"])) for at in learners]
+    )
+    xs = [float(x) for x, _ in measured]
+    first = [found[0] for found in (crossings(xs, list(column)) for column in gains.T) if found]
+    if not first:
+        return " (no resample crosses)"
+    low, high = np.percentile(first, [2.5, 97.5])
+    return f" ({low:.2f} to {high:.2f}; {100 * (1 - len(first) / gains.shape[1]):.0f} % no crossing)"
 
 
 def factorials(
