@@ -64,6 +64,7 @@ def test_a_tiny_study_writes_every_file_and_a_killed_one_resumes_to_it(
         assert set(part["gains"]) == {"tabular_joint", "tabular_factored", ORACLE[0]}
         for name, gain in part["gains"].items():
             expected = {"vs_handcoded"} if name == ORACLE[0] else {"vs_verbal_only", "vs_handcoded"}
+            expected |= {"vs_factored"} if name == "tabular_joint" else set()  # the two tables, paired
             assert set(gain) == expected
             for value in gain.values():
                 assert value["interval"][0] <= value["value"] <= value["interval"][1]
