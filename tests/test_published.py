@@ -622,7 +622,7 @@ def test_the_study_docs_learning_budget_is_its_json() -> None:
     }
     assert _rows("| episodes (10 seeds) |", begins="| ") == expected
     assert joint["value"][-1] == gains["vs_handcoded"]["value"]  # the last point is the study's own gain
-    text = _prose("**Mostly where it ends.**", "## The same on the network")
+    text = _prose("**Not shown to have stopped moving.**", "## The same on the network")
     later = joint["value"][2:]
     first = f"{track['episodes'][2]:,}"
     assert f"From {first} episodes on" in text
@@ -1216,3 +1216,15 @@ def test_the_study_docs_claims_are_their_verdicts(
     results = {"study": STUDY, "seeds30": SEEDS30, "sweep": SWEEP}[study]
     assert shown in " ".join(STUDY_DOC.split())
     assert results["readings"][reading]["gains"][learner][key]["verdict"] == verdict
+
+
+def test_the_budgets_slope_is_its_json() -> None:
+    """ "Not shown to have stopped moving": the slope over the last tenfold of training, its interval holding
+    zero, as the budget's study.json has it."""
+    slope = BUDGET["readings"]["default"]["trajectory"]["gain_vs_handcoded"]["tabular_joint"]["slope"]
+    low, high = slope["interval"]
+    assert low < 0.0 < high and slope["from"] == 11_421
+    assert (
+        f"tenfold is {slope['value']:+.1f} percentage points per tenfold episodes ({low:+.1f} to "
+        f"{high:+.1f}, the seeds' bootstrap)" in " ".join(STUDY_DOC.split())
+    )

@@ -451,8 +451,23 @@ def _trajectory_lines(results: dict[str, Any]) -> list[str]:
         "",
         f"## Along training: gain over hand-coded over the {window} episodes before (learning.png)",
         "",
+        *table(["reading", "learner", *(f"episode {ends[i]}" for i in picks)], rows),
     ]
-    return lines + table(["reading", "learner", *(f"episode {ends[i]}" for i in picks)], rows)
+    slopes = [
+        f"{name}, {_MARKS.get(mark, mark)}: {found['value']:+.1f} ({found['interval'][0]:+.1f} to "
+        f"{found['interval'][1]:+.1f}) from episode {found['from']}"
+        for name, track in tracks
+        for mark, gain in track["gain_vs_handcoded"].items()
+        if (found := gain.get("slope")) is not None
+    ]
+    if slopes:
+        lines += [
+            "",
+            "Does the gain still move where training ends? Its slope in percentage points per tenfold "
+            "episodes over the last tenfold of training (least squares on log10 of the episode; 95 % "
+            "interval from the seeds' bootstrap): " + "; ".join(slopes) + ".",
+        ]
+    return lines
 
 
 def _marks(gains: Sequence[dict[str, Any]]) -> list[str]:

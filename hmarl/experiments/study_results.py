@@ -21,7 +21,17 @@ from hmarl.errors import ConfigError
 from hmarl.experiments.roster import JOINT, LEARNERS, OLD_NAMES, ORACLE, POPULATION
 from hmarl.experiments.summary import Curves
 from hmarl.sim.readings import READINGS
-from hmarl.stats import ALPHA, METHODS, RESAMPLES, compare, holm, paired_gain, paired_ratio
+from hmarl.stats import (
+    ALPHA,
+    METHODS,
+    RESAMPLES,
+    compare,
+    gain,
+    holm,
+    paired_gain,
+    paired_ratio,
+    resampled_gains,
+)
 
 TRAJECTORY_POINTS = 20
 """Where along training a study measures its comparisons again (`trajectory`)."""
@@ -69,12 +79,38 @@ def along(track: dict[str, Any], bootstrap: int = RESAMPLES) -> dict[str, Any]:
                 for i in range(len(track["episodes"]))
             ]
             gains[mark] = {"value": [g["value"] for g in found], "interval": [g["interval"] for g in found]}
+            slope = decade_slope(track["episodes"], per_seed[mark], per_seed[baseline], bootstrap)
+            if slope is not None:
+                gains[mark]["slope"] = slope
     return {
         "episodes": track["episodes"],
         "seeds": track["seeds"],
         "mean_reward": {name: [float(v) for v in means.mean(axis=1)] for name, means in per_seed.items()},
         "gain_vs_handcoded": gains,
     }
+
+
+def decade_slope(
+    episodes: Sequence[int], learner: np.ndarray, baseline: np.ndarray, bootstrap: int = RESAMPLES
+) -> dict[str, Any] | None:
+    """Whether a gain still moves where training ends: the least-squares slope of the gain over hand-coded
+    (percentage points) against log10 of the episode, over the points of the last tenfold of training (from a
+    tenth of the episodes on), with its 95 % interval on the bootstrap's resamples of the seeds (the same at
+    every point; `undefined` counts the resamples left out, whose baseline's mean is 0 at a point); None with
+    fewer than three such points. `learner` and `baseline`: one row of per-seed means per point."""
+    kept = [i for i, end in enumerate(episodes) if end >= episodes[-1] / 10]
+    if len(kept) < 3 or learner.shape[1] < 2:
+        return None
+    design = np.vstack([np.log10([episodes[i] for i in kept]), np.ones(len(kept))]).T
+    means = [gain(learner[i].mean(), baseline[i].mean()) for i in kept]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        resampled = np.array([resampled_gains(learner[i], baseline[i], bootstrap) for i in kept])
+    defined = np.isfinite(resampled).all(axis=0)  # a resample whose baseline's mean is 0 has no gain
+    slopes = np.linalg.lstsq(design, resampled[:, defined], rcond=None)[0][0]
+    low, high = np.percentile(slopes, [2.5, 97.5])
+    value = float(np.linalg.lstsq(design, np.array(means), rcond=None)[0][0])
+    found = {"value": value, "interval": [float(low), float(high)], "from": int(episodes[kept[0]])}
+    return found if defined.all() else {**found, "undefined": int((~defined).sum())}
 
 
 def compared(learners: dict[str, Any], bootstrap: int = RESAMPLES) -> dict[str, Any]:
@@ -272,6 +308,8 @@ def merge(sources: Sequence[Path]) -> dict[str, Any]:
                 part = _joined(readings[reading], (file, part))
             else:  # its comparisons as this version computes them, from its per-seed means
                 part = {**part, **compared(part["learners"])}
+                if "seeds" in part.get("trajectory", {}):
+                    part["trajectory"] = along(part["trajectory"])
             readings[reading] = (file, part)
     known = list(READINGS)
     order = sorted(readings, key=lambda name: known.index(name) if name in known else len(known))
