@@ -1228,3 +1228,18 @@ def test_the_budgets_slope_is_its_json() -> None:
         f"tenfold is {slope['value']:+.1f} percentage points per tenfold episodes ({low:+.1f} to "
         f"{high:+.1f}, the seeds' bootstrap)" in " ".join(STUDY_DOC.split())
     )
+
+
+def test_the_factorials_percentages_say_their_bases_and_points() -> None:
+    """In brief's clause on the factorial: the range of the hand-coded rewards its mean gains are percentages
+    of, and the main effect of what earns the +1 in points of reward, as the factorial's report gives it."""
+    cells = [part for part in FACTORIAL["readings"].values() if "env.domain" in part["varied"]["settings"]]
+    bases = [part["learners"]["tabular_handcoded"]["mean"] for part in cells]
+    effects = next(line for line in FACTORIAL_DOC.splitlines() if line.startswith("- tabular_joint: domain "))
+    found = re.search(r'imitation "reply" [^[]*\[([^]]+)\] -> "previous" [^[]*\[([^]]+)\]', effects)
+    assert found is not None
+    reply, copy = found.groups()
+    assert (
+        f"a mean of percentages over hand-coded rewards from {min(bases):.1f} to {max(bases):.1f}; in reward "
+        f"{reply} and {copy} points" in " ".join(STUDY_DOC.split())
+    )
