@@ -145,7 +145,6 @@ def test_killed_and_resumed_runs_equal_the_uninterrupted_run(kind: str, tmp_path
     assert mid_run >= 3, "too few kills landed between the first and the last checkpoint"
 
 
-@pytest.mark.slow
 def test_ctrl_c_stops_at_an_episode_end_with_a_checkpoint_and_resumes(tmp_path: Path) -> None:
     config, settings = CASES["tabular"]
     settings = ["train.episodes=20000", "train.checkpoint_every=0"]
@@ -182,7 +181,6 @@ def _interruptible() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("group", [True, False], ids=["terminal's Ctrl-C", "parent only"])
 def test_ctrl_c_stops_a_comparisons_workers_promptly(group: bool, tmp_path: Path) -> None:
     """Ctrl-C in a terminal reaches the whole process group; `kill -INT` may reach the parent alone."""
