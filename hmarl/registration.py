@@ -13,6 +13,7 @@ tests the hypotheses on the paired numbers the runs gave.
 from __future__ import annotations
 
 import hashlib
+import math
 import subprocess
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -177,6 +178,7 @@ def confirm(
             p = tost_p(first, second, hypothesis.margin)
         else:
             p = one_sided(first, second, hypothesis.kind, test=hypothesis.test)
+        p = p if math.isfinite(p) else 1.0  # no spread at all: no evidence either way
         tested[name] = {
             "claim": hypothesis.claim,
             "kind": hypothesis.kind,

@@ -209,3 +209,12 @@ def test_a_study_runs_seeds_never_used_before(tmp_path: Path) -> None:
     assert (single / "episodes.csv").read_bytes() == (
         out / "runs" / "default__tabular_joint__101" / "episodes.csv"
     ).read_bytes()
+
+
+def test_a_hypothesis_without_any_spread_is_not_supported(tmp_path: Path) -> None:
+    """Two learners with the same numbers on every seed: no test can say anything, and none is supported."""
+    same = np.array([10.0, 12.0, 11.0])
+    registration = read_registration(_repo(tmp_path))
+    found = confirm(registration, lambda h: (same, same.copy()))
+    assert found["hypotheses"]["H1"]["p"] == 1.0 and not found["hypotheses"]["H1"]["supported"]
+    json.dumps(found, allow_nan=False)
