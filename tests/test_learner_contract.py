@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -99,3 +101,39 @@ def test_a_saved_tabular_learner_continues_exactly_with_visit_counts_and_epsilon
     assert loaded.value(subtask, again.state, again.action) == learner.value(
         subtask, again.state, again.action
     )
+
+
+def test_a_decaying_epsilon_follows_its_schedule_and_is_saved_where_it_is(tmp_path: Path) -> None:
+    """`epsilon_decay`: from `epsilon_start` linearly to `epsilon` over the exploring choices, as the neural
+    learner's schedule; a greedy choice does not move it; a saved learner continues from its position, and one
+    whose epsilon does not decay saves the file it always did."""
+    env = QuizEnv(user_seed=1)
+    config = TabularConfig(epsilon=0.05, epsilon_start=0.65, epsilon_decay=200)
+    learner = TabularLearner(env.domain, config)
+    seen: list[tuple[float, Subtask, Any, AllowedActions]] = []
+    original = learner.act
+
+    def watched(subtask: Subtask, state: Any, allowed: AllowedActions, rng: Any, *, explore: bool) -> Any:
+        seen.append((learner.epsilon, subtask, state, allowed))
+        return original(subtask, state, allowed, rng, explore=explore)
+
+    learner.act = watched  # type: ignore[method-assign]
+    executor = Executor(env, learner, max_steps=200)
+    rng = np.random.default_rng(0)
+    while len(seen) < 300:
+        executor.run_episode(rng, seed=1 if not seen else None)
+    rates = [rate for rate, *_ in seen]
+    assert rates == pytest.approx([0.65 + (0.05 - 0.65) * min(k, 200) / 200 for k in range(len(seen))])
+    assert learner.explored == len(seen) and learner.epsilon == 0.05
+    _, subtask, state, allowed = seen[0]
+    original(subtask, state, allowed, rng, explore=False)
+    assert learner.explored == len(seen), "a greedy choice is not an exploring one"
+    learner.save(tmp_path / "decaying")
+    loaded = TabularLearner(env.domain, config)
+    loaded.load(tmp_path / "decaying")
+    assert loaded.explored == learner.explored and loaded.epsilon == learner.epsilon
+    fresh = TabularLearner(env.domain, config)
+    assert fresh.epsilon == 0.65
+    steady = TabularLearner(env.domain, TabularConfig())
+    steady.save(tmp_path / "steady")
+    assert "explored" not in json.loads((tmp_path / "steady" / "qtables.json").read_text(encoding="utf-8"))

@@ -110,12 +110,18 @@ def test_table_equivalent_equals_the_tabular_learner_on_random_smdps(
     assert comparison.worst <= EXACT
 
 
-def test_table_equivalent_plays_the_tabular_learners_episodes() -> None:
-    """Acting too: the same choices from the same draws, so the same dialogues, reward for reward."""
+@pytest.mark.parametrize(
+    "config",
+    [TabularConfig(epsilon=0.1), TabularConfig(epsilon=0.02, epsilon_start=0.6, epsilon_decay=3000)],
+    ids=["constant", "decaying"],
+)
+def test_table_equivalent_plays_the_tabular_learners_episodes(config: TabularConfig) -> None:
+    """Acting too: the same choices from the same draws, so the same dialogues, reward for reward, with a
+    constant epsilon or one that decays over the exploring choices (the two learners share the schedule)."""
     runs = []
     for make in (TabularLearner, NeuralLearner.table_equivalent):
         env = QuizEnv(user_seed=3)
-        executor = Executor(env, make(env.domain, TabularConfig(epsilon=0.1)), max_steps=200)
+        executor = Executor(env, make(env.domain, config), max_steps=200)
         rng = np.random.default_rng(3)
         runs.append([executor.run_episode(rng, seed=3 if n == 0 else None) for n in range(60)])
     assert [(e.reward, e.steps, e.components) for e in runs[0]] == [

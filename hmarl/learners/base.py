@@ -15,7 +15,14 @@ import numpy as np
 
 from hmarl.domain.spec import JointAction
 
-__all__ = ["check_stamp", "epsilon_greedy", "explore_draw", "greedy_position", "smdp_target"]
+__all__ = [
+    "check_stamp",
+    "decayed_epsilon",
+    "epsilon_greedy",
+    "explore_draw",
+    "greedy_position",
+    "smdp_target",
+]
 
 
 Number = TypeVar("Number")
@@ -27,6 +34,14 @@ def smdp_target(reward: Number, tau: Number, terminal: Number, next_max: Number,
     `next_max` must be finite where `terminal` holds (pass 0 there): it is multiplied by zero, not skipped.
     """
     return reward + gamma**tau * (1 - terminal) * next_max  # type: ignore[operator, no-any-return]
+
+
+def decayed_epsilon(epsilon: float, start: float, decay: int, choices: int) -> float:
+    """The exploration rate after `choices` exploring choices: from `start`, linearly to `epsilon` over
+    `decay` of them, then `epsilon` (`decay` 0: `epsilon` from the start). Both learners' schedule."""
+    if decay == 0 or choices >= decay:
+        return epsilon
+    return start + (epsilon - start) * choices / decay
 
 
 def explore_draw(count: int, rng: np.random.Generator, epsilon: float) -> int | None:

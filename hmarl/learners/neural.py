@@ -181,7 +181,8 @@ class NeuralLearner:
             replay=False,
             target="none",
             epsilon=tabular.epsilon,
-            epsilon_decay=0,
+            epsilon_start=tabular.epsilon_start,
+            epsilon_decay=tabular.epsilon_decay,
         )
         return cls(domain, config, seed=seed, states=states)
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
+from hmarl.learners.base import decayed_epsilon
 from hmarl.reader import Settings, setting
 
 Encoding = Literal["one_hot", "state_index"]
@@ -110,7 +111,5 @@ class NeuralConfig(Settings):
             )
 
     def epsilon_after(self, choices: int) -> float:
-        """The exploration rate after `choices` exploring choices."""
-        if self.epsilon_decay == 0 or choices >= self.epsilon_decay:
-            return self.epsilon
-        return self.epsilon_start + (self.epsilon - self.epsilon_start) * choices / self.epsilon_decay
+        """The exploration rate after `choices` exploring choices (`decayed_epsilon`)."""
+        return decayed_epsilon(self.epsilon, self.epsilon_start, self.epsilon_decay, choices)

@@ -35,7 +35,7 @@ from hmarl.domain.conditions import State
 from hmarl.domain.spec import AllowedActions, Domain, JointAction, Subtask
 from hmarl.executor.contract import SubtaskTransition, UpdateStats
 from hmarl.files import write_json_atomic
-from hmarl.learners.base import check_stamp, epsilon_greedy, smdp_target
+from hmarl.learners.base import check_stamp, decayed_epsilon, epsilon_greedy, smdp_target
 from hmarl.reader import Settings, setting
 
 AlphaSchedule = Literal["subtask_updates", "visits", "constant"]
@@ -52,7 +52,12 @@ class TabularConfig(Settings):
     gamma: float = setting(0.99, low=0.0, high=1.0)
     """Discount factor."""
     epsilon: float = setting(0.01, low=0.0, high=1.0)
-    """Exploration rate of epsilon-greedy."""
+    """Exploration rate of epsilon-greedy (once decayed, with `epsilon_decay`)."""
+    epsilon_start: float = setting(1.0, low=0.0, high=1.0)
+    """With `epsilon_decay`: the exploration rate at the start, decaying linearly to `epsilon`."""
+    epsilon_decay: int = setting(0, low=0)
+    """Exploring choices over which epsilon decays from `epsilon_start` (0, the paper's: `epsilon`
+    throughout); the neural learner's schedule (`hmarl.learners.base.decayed_epsilon`)."""
     initial_q: float = setting(0.01, finite=True)
     """Value of a joint action never updated."""
     alpha_schedule: AlphaSchedule = "subtask_updates"
@@ -80,8 +85,9 @@ class TabularLearner:
         self.domain = domain
         self.config = config or TabularConfig()
         self.gamma = self.config.gamma
-        self.epsilon = self.config.epsilon
-        """The current exploration rate; a training loop may anneal it."""
+        self._epsilon = self.config.epsilon
+        self.explored = 0
+        """Exploring choices made so far: the position of a decaying epsilon (saved only where it decays)."""
         self.tables: list[Table] = [{} for _ in domain.subtasks]
         self.updates: list[int] = [0 for _ in domain.subtasks]
         self.visits: list[dict[tuple[State, JointAction], int]] = [{} for _ in domain.subtasks]
@@ -100,7 +106,19 @@ class TabularLearner:
     ) -> JointAction:
         pairs = allowed.pairs
         epsilon = self.epsilon if explore else None
+        self.explored += explore
         return epsilon_greedy(pairs, rng, epsilon, lambda: self.pair_values(subtask, state, pairs))
+
+    @property
+    def epsilon(self) -> float:
+        """The exploration rate of the next exploring choice: the rate set (the config's `epsilon`, or what a
+        training loop sets), after `epsilon_decay` exploring choices from `epsilon_start`."""
+        config = self.config
+        return decayed_epsilon(self._epsilon, config.epsilon_start, config.epsilon_decay, self.explored)
+
+    @epsilon.setter
+    def epsilon(self, value: float) -> None:
+        self._epsilon = value
 
     def pair_values(self, subtask: Subtask, state: State, pairs: tuple[JointAction, ...]) -> list[float]:
         """Q(state, a) for each joint action of `pairs`, in order."""
@@ -172,7 +190,8 @@ class TabularLearner:
             "kind": self.kind,
             "domain": domain.name,
             "config": dataclasses.asdict(self.config),
-            "epsilon": self.epsilon,
+            "epsilon": self._epsilon,
+            **({"explored": self.explored} if self.config.epsilon_decay else {}),
             "subtasks": subtasks,
         }
 
@@ -214,7 +233,10 @@ class TabularLearner:
             updates.append(_count(mine["updates"], subtask))
         for name, tables in rows.items():  # all read: a bad file has changed nothing
             setattr(self, name, tables)
-        self.visits, self.updates, self.epsilon = visits, updates, float(epsilon)
+        explored = state.get("explored", 0)
+        if isinstance(explored, bool) or not isinstance(explored, int) or explored < 0:
+            raise ValueError(f"explored {explored!r} is not a count")
+        self.visits, self.updates, self._epsilon, self.explored = visits, updates, float(epsilon), explored
 
     def _rows(self, subtask: Subtask, names: Any) -> dict[str, Any]:
         """A subtask's Q rows as saved: [state values by name, verbal slot, non-verbal slot, q]."""
