@@ -228,14 +228,14 @@ def test_a_study_of_another_dialogue_domain_is_played_and_drawn(tmp_path: Path) 
 @pytest.mark.parametrize("command", ["serve", "results"])
 def test_without_the_web_extra_the_command_names_what_to_install(tmp_path: Path, command: str) -> None:
     """The web dependencies are imported only when the command runs; missing, they are named with the install
-    line (simulated by making starlette and scipy unimportable in a fresh interpreter)."""
+    line (simulated by making starlette and sqlalchemy unimportable in a fresh interpreter; SciPy is core)."""
     import subprocess
     import sys
 
     path = tmp_path / "study.yaml"
     path.write_text(STUDY, encoding="utf-8")
     code = (
-        "import sys\nsys.modules['starlette'] = None\nsys.modules['scipy'] = None\n"
+        "import sys\nsys.modules['starlette'] = None\nsys.modules['sqlalchemy'] = None\n"
         f"from hmarl.cli import main\nsys.exit(main([{command!r}, {str(path)!r}]))"
     )
     done = subprocess.run(
