@@ -5,8 +5,11 @@ its sentence on the readings and docs/study.md's tables, figures and prose again
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import json
 import re
+import subprocess
 from typing import Any
 
 import numpy as np
@@ -1242,4 +1245,74 @@ def test_the_factorials_percentages_say_their_bases_and_points() -> None:
     assert (
         f"a mean of percentages over hand-coded rewards from {min(bases):.1f} to {max(bases):.1f}; in reward "
         f"{reply} and {copy} points" in " ".join(STUDY_DOC.split())
+    )
+
+
+CONFIRM = json.loads((ROOT / "docs" / "study" / "confirm" / "study.json").read_text(encoding="utf-8"))
+CONFIRM_DOC = (ROOT / "docs" / "study" / "confirm" / "study.md").read_text(encoding="utf-8")
+
+
+def _git(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True, check=False)
+
+
+def test_the_confirmation_ran_its_committed_plan_unchanged() -> None:
+    """docs/study/confirm was run by `hmarl study --plan` from the plan committed before it: the recorded
+    sha256 is the plan file's, the plan's commit is an ancestor of the commit the runs started from and of the
+    results' commit, and the runs are the plan's."""
+    from hmarl.registration import read_registration
+
+    record = CONFIRM["confirmation"]["record"]
+    plan = ROOT / record["file"]
+    assert hashlib.sha256(plan.read_bytes()).hexdigest() == record["sha256"] == read_registration(plan).sha256
+    if _git("rev-parse", "--git-dir").returncode != 0:
+        pytest.skip("not a git checkout: the commits cannot be read")
+    # the commit that published the results (HEAD while they are not committed yet)
+    results = _git("log", "-1", "--format=%H", "--", "docs/study/confirm/study.json").stdout.strip() or "HEAD"
+    if _git("cat-file", "-e", f"{record['plan_commit']}^{{commit}}").returncode != 0:
+        shallow = _git("rev-parse", "--is-shallow-repository").stdout.strip()
+        assert shallow == "true", "the plan's commit is not in the repository"
+        pytest.skip("a shallow clone: the plan's commit is not in it")
+    for earlier, later in ((record["plan_commit"], record["commit"]), (record["commit"], results)):
+        assert _git("merge-base", "--is-ancestor", earlier, later).returncode == 0, (earlier, later)
+    where = f"{record['plan_commit']}:{record['file']}"
+    held = subprocess.run(["git", "show", where], cwd=ROOT, capture_output=True, check=True).stdout
+    assert hashlib.sha256(held).hexdigest() == record["sha256"]
+    run, ran = read_registration(plan).run, CONFIRM["plan"]
+    assert ran["readings"] == run["readings"] and ran["learners"] == run["learners"]
+    assert ran["seeds"] == list(range(100, 130)) and ran["episodes"] == run["episodes"]
+
+
+def test_the_confirmations_tests_recompute_from_its_runs() -> None:
+    from hmarl.experiments.study import confirmed
+    from hmarl.registration import read_registration
+
+    record = CONFIRM["confirmation"]["record"]
+    registration = read_registration(ROOT / record["file"])
+    registration = dataclasses.replace(registration, record=record)
+    assert confirmed(registration, CONFIRM) == CONFIRM["confirmation"]
+
+
+def test_the_docs_report_the_confirmation_as_it_came() -> None:
+    """docs/study.md's table is the confirmation's report, and the README's and the page's sentences its
+    numbers, every hypothesis as supported or not as study.json says."""
+    found = CONFIRM["confirmation"]["hypotheses"]
+    header = next(line for line in CONFIRM_DOC.splitlines() if line.startswith("| hypothesis | claim |"))
+    assert _table_lines(STUDY_DOC, header) == _table_lines(CONFIRM_DOC, header)
+    supported = all(h["supported"] for h in found.values())
+    assert ("**The confirmatory result: every hypothesis is supported**" in STUDY_DOC) == supported
+    readme = " ".join(README.split())
+    assert ("supports all four of its hypotheses" in readme) == supported
+    h1, h2, h3, h4 = (found[name] for name in ("H1", "H2", "H3", "H4"))
+    assert (
+        f"gestures ({h1['gain']:+.1f} %, {h1['difference']:+.2f} in reward) and the file "
+        f"({h2['gain']:+.1f} %, {h2['difference']:+.2f}); under `response` it is equivalent to the file "
+        f"within ±8 % ({h3['gain']:+.1f} %) and below the population-fixed gestures ({h4['gain']:+.1f} %)"
+        in readme
+    )
+    tost = CONFIRM["readings"]["response"]["gains"]["tabular_joint"]["vs_handcoded"]["tost"]
+    low, high = tost["interval90"]
+    assert (
+        f"({h3['gain']:+.1f} %, the 90 % interval {low:+.1f} % to {high:+.1f} %; the TOST p, {h3['p']:.4f}"
+        in " ".join(STUDY_DOC.split())
     )
