@@ -12,6 +12,7 @@ tests the hypotheses on the paired numbers the runs gave.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 import subprocess
@@ -146,15 +147,7 @@ def committed(registration: Registration) -> Registration:
         "plan_commit": git("log", "-1", "--format=%H", "--", name, where=top),
         "commit": git("rev-parse", "HEAD", where=top),
     }
-    return Registration(
-        registration.file,
-        registration.rules,
-        registration.run,
-        registration.hypotheses,
-        registration.families,
-        registration.sha256,
-        record,
-    )
+    return dataclasses.replace(registration, record=record)
 
 
 ADJUSTMENTS: dict[str, Callable[[list[float]], list[float]]] = {
