@@ -27,6 +27,8 @@ The fixed streams (`fixed`) draw what must not depend on any run's seed:
                   participant's number)
     games         a user study's games' seeds (keys: its seed, a participant's     `hmarl.serve.order`
                   number and the game's)
+    copy_search   the users, dialogues and choices that search the population-     `hmarl.runs.restrictions`
+                  fixed gestures for a copy
 """
 
 from __future__ import annotations
@@ -44,6 +46,7 @@ FIXED: dict[str, Callable[..., np.random.SeedSequence]] = {
     "ties": lambda: np.random.SeedSequence(0),
     "order": lambda *key: np.random.SeedSequence([*key, 0x0ADE]),
     "games": lambda *key: np.random.SeedSequence(list(key)),
+    "copy_search": lambda: np.random.SeedSequence(0, spawn_key=(1001,)),
 }
 """How each fixed stream's `SeedSequence` is made from its keys. The bootstrap's is `SeedSequence(0)`, what
 `default_rng(0)` draws from; the population's a child of it that no run's stream is."""

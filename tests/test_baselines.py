@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+import itertools
+from collections.abc import Iterator, Sequence
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -10,14 +12,20 @@ import numpy as np
 import pytest
 
 from hmarl.domain.analysis import analyse, full_state
-from hmarl.domain.baselines import gesture_file, handcoded, verbal_only
+from hmarl.domain.baselines import GestureRestriction, gesture_file, handcoded, verbal_only
 from hmarl.domain.spec import Domain, JointAction, Subtask
+from hmarl.envs.dialogue import DialogueEnv
 from hmarl.envs.quiz import QuizEnv
 from hmarl.errors import ConfigError, DomainError
+from hmarl.executor import Executor
+from hmarl.executor.turns import RandomPolicy
 from hmarl.paths import CONFIGS
+from hmarl.runs import restrictions
 from hmarl.runs.config import load_experiment
 from hmarl.runs.factory import make_env, world_restriction
-from hmarl.runs.restrictions import population_gestures
+from hmarl.runs.restrictions import best_copy_mapping, expected_copies, population_gestures
+from hmarl.sim.config import SimConfig
+from hmarl.sim.quiz import QuizUserSimulator
 from hmarl.sim.readings import Reading
 
 MAPPING = CONFIGS / "baselines" / "quiz_handcoded_gestures.yaml"
@@ -128,14 +136,125 @@ def test_population_gestures_are_the_best_fixed_gesture_over_the_users(preferenc
         assert agree < len(file) // 2  # the users' own preferences are not the file's
 
 
-def test_population_gestures_refuse_a_copy_of_the_previous_gesture() -> None:
-    config = load_experiment(
+def _copying(**overrides: Any) -> Any:
+    settings = {"agent.nonverbal": "population", "env.reading.imitation": "previous", **overrides}
+    return load_experiment(
         CONFIGS / "experiments" / "quiz_handcoded.yaml",
-        overrides=[("agent.nonverbal", "population", "test"), ("env.reading.imitation", "previous", "test")],
+        overrides=[(key, value, "test") for key, value in settings.items()],
     )
-    with pytest.raises(ConfigError, match=r"agent\.nonverbal") as raised:
-        make_env_and_restriction(config)
-    assert "previous" in str(raised.value)
+
+
+@pytest.mark.parametrize("user_gesture", ["preference", "response"])
+def test_the_reply_table_is_what_the_simulator_does(
+    quiz: Domain, quiz_sim: SimConfig, user_gesture: str
+) -> None:
+    """Every recognised reply gesture's chance, by Monte Carlo over `respond`; its diagonal is
+    `imitation_table`, the reply readings' chance of the +1."""
+    simulator = QuizUserSimulator(quiz_sim, Reading(user_gesture=user_gesture))  # type: ignore[arg-type]
+    user = simulator.new_user(np.random.default_rng(11))
+    table = simulator.reply_table(user)
+    assert np.array_equal(np.einsum("vgg->vg", table), simulator.imitation_table(user))
+    assert np.allclose(table.sum(axis=2), 1.0)
+    rng, trials = np.random.default_rng(12), 20_000
+    verbal = quiz.verbal_index("Salutation(Greeting)")
+    gesture = quiz.nonverbal_index("HandShake")
+    seen = np.bincount(
+        [
+            simulator.respond(user, quiz.initial_state(), verbal, gesture, rng).recognised_gesture
+            for _ in range(trials)
+        ],
+        minlength=len(quiz.nonverbal),
+    )
+    p = table[verbal, gesture]
+    assert np.all(np.abs(seen / trials - p) <= 4 * np.sqrt(p * (1 - p) / trials) + 1e-9)
+
+
+def test_expected_copies_are_the_copies_the_world_pays() -> None:
+    """Over dialogues a random policy plays with a mapping, the +1s for a copy that the world pays, against
+    the `expected_copies` of the acts it played, with one fixed user's reply table."""
+    env = QuizEnv(reading=Reading(imitation="previous"), user_seed=3)
+    domain = env.domain
+    mapping = gesture_file(domain, MAPPING)
+    executor = Executor(
+        env, RandomPolicy(), restriction=GestureRestriction("m", mapping, domain.none_gesture)
+    )
+    rng = np.random.default_rng(4)
+    pairs, paid = np.zeros((len(domain.verbal), len(domain.verbal))), 0.0
+    played: list[int] = []
+    for episode in range(300):
+        played.clear()
+        stats = executor.run_episode(
+            rng, learn=False, seed=4 if episode == 0 else None, observer=lambda s: played.append(s.verbal)
+        )
+        np.add.at(pairs, (played[:-1], played[1:]), 1.0)
+        paid += stats.components["imitation"]
+    assert env.user is not None
+    replies = env.simulator.reply_table(env.user)
+    expected = expected_copies(replies, pairs, mapping, domain.none_gesture)
+    after = replies[np.arange(len(mapping)), np.asarray(mapping)][:, np.asarray(mapping)]
+    spread = float(np.sqrt((pairs * after * (1 - after)).sum()))
+    assert expected > 100 and abs(paid - expected) <= 4 * spread
+
+
+def _copies_written_out(replies: np.ndarray, pairs: np.ndarray, m: Sequence[int], *, none: int) -> float:
+    """`expected_copies` as a sum over the pairs of acts, one term at a time."""
+    acts = range(len(m))
+    return float(sum(pairs[u, v] * replies[u, m[u], m[v]] * (m[v] != none) for u in acts for v in acts))
+
+
+def test_the_copy_search_climbs_to_a_mapping_no_one_change_betters() -> None:
+    """On small random problems, against every mapping: coordinate ascent never loses what it starts from and
+    ends where no single act's gesture earns more; `expected_copies` is its sum written out."""
+    rng = np.random.default_rng(0)
+    global_best = 0
+    for _ in range(30):
+        acts, gestures, none = 4, 3, 0
+        replies = rng.dirichlet(np.ones(gestures), size=(acts, gestures))
+        pairs = rng.integers(0, 5, size=(acts, acts)).astype(float)
+        allowed = [sorted({0, *rng.choice(gestures, size=2, replace=False).tolist()}) for _ in range(acts)]
+        start = tuple(int(a[-1]) for a in allowed)
+
+        value = partial(_copies_written_out, replies, pairs, none=none)
+
+        found = best_copy_mapping(replies, pairs, start, allowed, none)
+        assert expected_copies(replies, pairs, found, none) == pytest.approx(value(found), abs=1e-12)
+        assert value(found) >= value(start) - 1e-12
+        for act in range(acts):
+            for other in allowed[act]:
+                changed = [*found[:act], other, *found[act + 1 :]]
+                assert value(changed) <= value(found) + 1e-12
+        every = [value(m) for m in itertools.product(*allowed)]
+        global_best += value(found) >= max(every) - 1e-12
+    assert global_best >= 20  # mostly the best of all; a local best where not
+
+
+def test_population_gestures_for_a_copy_are_searched(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Under a copy reward the population-fixed gestures are searched from the file's: the same every time,
+    each allowed with its act, earning more copies than the file in the dialogues searched."""
+    monkeypatch.setattr(restrictions, "COPY_SEARCH_EPISODES", 300)
+    monkeypatch.setattr(restrictions, "COPY_SEARCH_DIALOGUES", 100)
+    config = _copying()
+    restriction = make_env_and_restriction(config)
+    assert restriction.name == "population"
+    assert restriction == make_env_and_restriction(config)
+    env = make_env(config, seed=0)
+    assert isinstance(env, DialogueEnv)
+    domain, simulator = env.domain, env.simulator
+    file = gesture_file(domain, MAPPING)
+    assert restriction.gestures != file
+    assert all(g in allowed for g, allowed in zip(restriction.gestures, domain.gestures_with, strict=True))
+    pairs = restrictions.dialogue_pairs(simulator, file, episodes=300, dialogues=100)
+    assert np.array_equal(pairs, restrictions.dialogue_pairs(simulator, file, episodes=300, dialogues=100))
+    users = [simulator.new_user(np.random.default_rng(n)) for n in range(50)]
+    replies = np.mean([simulator.reply_table(user) for user in users], axis=0)
+    none = domain.none_gesture
+    searched = expected_copies(replies, pairs, restriction.gestures, none)
+    assert searched > expected_copies(replies, pairs, file, none)
+
+
+def test_population_gestures_for_a_copy_need_the_file_they_start_from() -> None:
+    with pytest.raises(ConfigError, match=r"agent\.handcoded"):
+        make_env_and_restriction(_copying(**{"agent.handcoded": None}))
 
 
 def make_env_and_restriction(config: Any) -> Any:

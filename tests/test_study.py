@@ -19,6 +19,7 @@ from hmarl.experiments.study import PLAN_FILE, experiment
 from hmarl.experiments.study_report import _tick, abscissa, crossings, main_effects, sweeps
 from hmarl.files import write_json_atomic
 from hmarl.paths import ROOT
+from hmarl.runs import restrictions
 from hmarl.runs.directory import read_episodes
 from hmarl.sim.readings import READINGS
 from tests.test_resume import command
@@ -457,9 +458,13 @@ def test_a_sweep_lists_its_values_on_their_axis_whatever_order_they_were_given_i
 
 
 @pytest.mark.slow
-def test_the_population_baseline_and_a_merge_of_learners_of_one_reading(tmp_path: Path) -> None:
-    """Population-fixed gestures run where the +1 is for the reply and are skipped, saying why, where it is
-    for a copy; studies of different learners under the same readings merge into the study of all of them."""
+def test_the_population_baseline_and_a_merge_of_learners_of_one_reading(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Population-fixed gestures run under a reward for the reply and, searched, for a copy; studies of
+    different learners under the same readings merge into the study of all of them."""
+    monkeypatch.setattr(restrictions, "COPY_SEARCH_EPISODES", 100)  # the search's cost, not its subject
+    monkeypatch.setattr(restrictions, "COPY_SEARCH_DIALOGUES", 50)
     common = ["--readings", "default,previous", "--seeds", "2", "--episodes", "80", "--workers", "1"]
     studies = {}
     for name, learners in (
@@ -478,9 +483,9 @@ def test_the_population_baseline_and_a_merge_of_learners_of_one_reading(tmp_path
     }
     assert set(together["default"]["gains"]["tabular_joint"]) == {"vs_handcoded", "vs_population"}
     assert set(together["default"]["gains"][POPULATION]) == {"vs_handcoded"}
-    assert POPULATION not in together["previous"]["learners"]
-    assert "previous gesture" in together["previous"]["skipped"][POPULATION]
-    assert "Not run: population-fixed gestures" in (tmp_path / "all" / "study.md").read_text(encoding="utf-8")
+    assert set(together["previous"]["learners"]) == set(together["default"]["learners"])
+    assert set(together["previous"]["gains"]["tabular_joint"]) == {"vs_handcoded", "vs_population"}
+    assert "skipped" not in together["previous"]
     merged = tmp_path / "merged"
     assert (
         main(

@@ -17,6 +17,7 @@ LEARNERS: dict[str, tuple[str, dict[str, Any]]] = {
     "neural_joint": ("joint_neural.yaml", {}),
     "neural_verbal_only": ("verbal_only_neural.yaml", {}),
     "neural_handcoded": ("handcoded_neural.yaml", {}),
+    "neural_population": ("handcoded_neural.yaml", {"agent.nonverbal": "population"}),
 }
 """The study's learners by name: an experiment file `{domain}_{file}` of the study's experiment directory (the
 shipped `configs/experiments/` by default, where the Quiz has all seven: `quiz_joint_tabular.yaml`, ...;
@@ -27,9 +28,13 @@ the user is likeliest to imitate at each exchange. It bounds imitation, not rewa
 OLD_NAMES = {"ceiling": "oracle"}
 """Learners' keys as studies' files once had them, and their names now (`hmarl.experiments.study_results`)."""
 POPULATION = "tabular_population"
-"""The fair fixed baseline: the table's verbal learner with, for each verbal act, the one gesture most likely
-to be imitated over the simulator's population (`agent.nonverbal: population`); it knows the users' shared
-convention and nothing of the user in front of it."""
+"""The fair fixed baseline: the table's verbal learner with, for each verbal act, one gesture chosen for the
+simulator's population, the likeliest to be imitated (to be copied, under a copy reward: searched;
+`agent.nonverbal: population`, `hmarl.runs.restrictions`); it knows the users' shared convention and nothing
+of the user in front of it. `neural_population` is the network's: its hand-coded learner with those
+gestures."""
+POPULATIONS = {POPULATION: "tabular", "neural_population": "neural"}
+"""The fair fixed baselines, and the kind of each (measured against the hand-coded learner of its kind)."""
 JOINT = {"tabular_joint": "tabular", "tabular_factored": "tabular", "neural_joint": "neural"}
 """The joint learners, and the kind whose baselines each is measured against."""
 PAPER_RATIO = (100.0 + PAPER["gain_vs_verbal_only"]) / (100.0 + PAPER["gain_vs_handcoded"])

@@ -219,19 +219,6 @@ class StudyClock:
             self.last = time.perf_counter()
 
 
-def cannot_run(point: Point, learner: str) -> str | None:
-    """Why a learner has no runs at a point (None: it has): the population-fixed gestures are computed for the
-    +1 of the user's reply, not for a copy of the previous gesture, which depends on the dialogue."""
-    settings = LEARNERS.get(learner, ("", {}))[1]
-    imitation = point.settings().get("env.reading.imitation", READINGS[point.reading].reading.imitation)
-    if settings.get("agent.nonverbal") == "population" and imitation != "reply":
-        return (
-            "population-fixed gestures are computed for the +1 of the user's reply, not of a copy of the "
-            "previous gesture"
-        )
-    return None
-
-
 def experiment_file(learner: str, *, domain: str = "quiz", experiments: str | None = None) -> Path:
     """The experiment file of one of `LEARNERS` (or the oracle, `oracle`) for `domain`."""
     file = ORACLE[1] if learner == ORACLE[0] else LEARNERS[learner][0]
@@ -326,8 +313,6 @@ def _check_points(study_plan: StudyPlan) -> None:
 
     for point in points(study_plan):
         for learner in study_plan.every():
-            if cannot_run(point, learner) is not None:
-                continue
             try:
                 config = experiment(
                     point.reading,
@@ -391,7 +376,6 @@ def runs_of(study_plan: StudyPlan, out: Path) -> Plan:
         )
         for learner in order
         for point in points(study_plan)
-        if cannot_run(point, learner) is None
     )
     return Plan(out / "runs", learners, study_plan.seeds, study_plan.episodes)
 
@@ -546,10 +530,6 @@ def summarise(runs: Plan, study_plan: StudyPlan, *, bootstrap: int = RESAMPLES) 
         measured: dict[str, Any] = {}
         every: dict[str, Curves] = {}
         for learner in study_plan.every():
-            why = cannot_run(point, learner)
-            if why is not None:
-                part.setdefault("skipped", {})[learner] = why
-                continue
             curves = every[learner] = runs.curves(label(point.name, learner))
             summary = learner_summary(curves, window)
             measured[learner] = {**summary, "imitation_rate": imitation_rate(curves, window)}

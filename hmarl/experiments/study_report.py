@@ -23,7 +23,8 @@ from hmarl.stats import ci95, resampled_gains
 
 _STYLES = {"tabular_joint": ("tab:red", "x"), "tabular_factored": ("tab:orange", "s"),
            "neural_joint": ("tab:purple", "o"),
-           ORACLE[0]: ("black", "_"), POPULATION: ("tab:blue", "D")}  # fmt: skip
+           ORACLE[0]: ("black", "_"), POPULATION: ("tab:blue", "D"),
+           "neural_population": ("tab:cyan", "D")}  # fmt: skip
 """Each learner's colour and marker in the figures, in the order they are drawn."""
 _COLORS = {mark: color for mark, (color, _) in _STYLES.items()}
 
@@ -480,7 +481,8 @@ def _over_handcoded(gains: dict[str, Any], marks: Sequence[str]) -> list[str]:
     return [gain_text(gains.get(m, {}).get("vs_handcoded")) for m in marks]
 
 
-_MARKS = {ORACLE[0]: "myopic imitation oracle", POPULATION: "population-fixed gestures"}
+_MARKS = {ORACLE[0]: "myopic imitation oracle", POPULATION: "population-fixed gestures",
+          "neural_population": "population-fixed gestures (network)"}  # fmt: skip
 """How the report names a learner where its key does not say what it is (the oracle bounds imitation, not
 reward: docs/study.md)."""
 

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from hmarl.errors import ConfigError
-from hmarl.experiments.roster import JOINT, LEARNERS, OLD_NAMES, ORACLE, POPULATION
+from hmarl.experiments.roster import JOINT, LEARNERS, OLD_NAMES, ORACLE, POPULATIONS
 from hmarl.experiments.summary import Curves
 from hmarl.sim.readings import READINGS
 from hmarl.stats import (
@@ -44,13 +44,17 @@ FAMILIES = {
 """The kinds of comparison whose p-values are adjusted together, per reading (or per sweep or grid)."""
 
 
+_FIXED = [
+    (ORACLE[0], "tabular_handcoded"),
+    *((fixed, f"{kind}_handcoded") for fixed, kind in POPULATIONS.items()),
+]
+"""The learners with fixed or oracle gestures measured against hand-coded gestures, each with the hand-coded
+learner of its kind."""
+
+
 def _against_handcoded() -> list[tuple[str, str]]:
     """Each learner measured against hand-coded gestures, and the hand-coded learner of its kind."""
-    return [
-        *((joint, f"{kind}_handcoded") for joint, kind in JOINT.items()),
-        (ORACLE[0], "tabular_handcoded"),
-        (POPULATION, "tabular_handcoded"),
-    ]
+    return [*((joint, f"{kind}_handcoded") for joint, kind in JOINT.items()), *_FIXED]
 
 
 def trajectory(curves: dict[str, Curves], episodes: int, window: int, bootstrap: int) -> dict[str, Any]:
@@ -138,8 +142,8 @@ def compared(learners: dict[str, Any], bootstrap: int = RESAMPLES) -> dict[str, 
     for joint, kind in JOINT.items():
         for baseline in ("verbal_only", "handcoded", "population"):
             measure(joint, f"vs_{baseline}", f"{kind}_{baseline}", "baselines")
-    for other in (ORACLE[0], POPULATION):
-        measure(other, "vs_handcoded", "tabular_handcoded", "oracle")
+    for other, baseline in _FIXED:
+        measure(other, "vs_handcoded", baseline, "oracle")
     measure("tabular_joint", "vs_factored", "tabular_factored", "factored")
     ratio = {
         kind: float(finals[f"{kind}_handcoded"].mean() / finals[f"{kind}_verbal_only"].mean())
@@ -267,7 +271,11 @@ def _joined(earlier: tuple[Path, Any], later: tuple[Path, Any]) -> Any:
         for name in sorted(learners, key=lambda n: every.index(n) if n in every else len(every))
     }
     joined = {key: value for key, value in first.items() if key in ("text", "settings", "varied")}
-    skipped = {**first.get("skipped", {}), **part.get("skipped", {})}
+    skipped = {  # an earlier study's learner not run there, run by another part
+        name: why
+        for name, why in {**first.get("skipped", {}), **part.get("skipped", {})}.items()
+        if name not in learners
+    }
     tracks = [found.get("trajectory") for found in (first, part)]
     track = {}
     if all(t is not None and "seeds" in t for t in tracks) and tracks[0]["episodes"] == tracks[1]["episodes"]:

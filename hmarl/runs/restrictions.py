@@ -9,25 +9,33 @@ that ask a user what it would do.
   learnt as by the verbal-only learner (whose table does not hold gestures), the gesture is the oracle's
   (`perform`). It is myopic (it does not plan which gesture the user will make next), so it bounds what
   gestures can earn per exchange, not what a policy could ever earn.
-- population, a fair baseline that does not adapt: with each verbal action, the one gesture most likely to
-  earn the +1 over the simulator's whole population of users, the same for every user (`population_gestures`).
-  It knows the convention users share, as the hand-coded file claims to, and nothing of the user in front of
-  it, so a learner's gain over it is what adapting to a user is worth.
+- population, a fair baseline that does not adapt: with each verbal action one gesture, the same for every
+  user, chosen for the simulator's whole population of users. Where the +1 is for the user's reply, the one
+  most likely to earn it (`population_gestures`). Where it is for a copy of the user's previous gesture, that
+  chance depends on the act before, so the mapping is searched (`copy_gestures`): greedily, act by act, for
+  the most copies expected in the dialogues a hand-coded learner plays, simulated on a stream of their own. It
+  knows the convention users share, as the hand-coded file claims to, and nothing of the user in front of it,
+  so a learner's gain over it is what adapting to a user is worth.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from hmarl.domain.baselines import GestureRestriction, Restriction, handcoded, verbal_only
+from hmarl.domain.baselines import GestureRestriction, Restriction, gesture_file, handcoded, verbal_only
 from hmarl.domain.conditions import State
 from hmarl.domain.spec import AllowedActions, Domain, Subtask
+from hmarl.envs.dialogue import DialogueEnv
 from hmarl.errors import ConfigError
+from hmarl.executor import Executor
+from hmarl.learners.tabular import TabularLearner
 from hmarl.runs.config import ExperimentConfig
-from hmarl.seeding import fixed
+from hmarl.seeding import fixed, fixed_sequence
+from hmarl.sim.make import make_simulator
 
 
 @runtime_checkable
@@ -113,6 +121,112 @@ def population_gestures(simulator: Population, *, users: int = POPULATION_USERS)
     return tuple(chosen)
 
 
+COPY_SEARCH_EPISODES = 10_000
+"""Episodes the search's hand-coded learner trains for before its dialogues are counted (`dialogue_pairs`)."""
+COPY_SEARCH_DIALOGUES = 2000
+"""Greedy dialogues whose consecutive verbal acts the search counts (`dialogue_pairs`)."""
+
+
+@runtime_checkable
+class Replies(Population, Protocol):
+    """A population whose users' reply gestures can be asked for every joint action of the robot."""
+
+    config: Any
+    reading: Any
+
+    def reply_table(self, user: Any) -> np.ndarray: ...
+
+
+def copy_gestures(
+    simulator: Replies, start: tuple[int, ...], *, users: int = POPULATION_USERS
+) -> tuple[int, ...]:
+    """The fixed gesture per verbal act for the +1 of copying the user's previous recognised gesture: from the
+    gestures `start` (the hand-coded file's), the mapping `best_copy_mapping` finds for the consecutive verbal
+    acts of the dialogues the hand-coded learner plays (`dialogue_pairs`) and the users' replies averaged over
+    `users` users of the fixed `population` stream. Every call gives the same gestures."""
+    domain = simulator.domain
+    rng = fixed("population")
+    replies = np.zeros((len(domain.verbal), len(domain.nonverbal), len(domain.nonverbal)))
+    for _ in range(users):
+        replies += simulator.reply_table(simulator.new_user(rng))
+    pairs = dialogue_pairs(simulator, start)
+    return best_copy_mapping(replies / users, pairs, start, domain.gestures_with, domain.none_gesture)
+
+
+def dialogue_pairs(
+    simulator: Replies,
+    gestures: tuple[int, ...],
+    *,
+    episodes: int | None = None,
+    dialogues: int | None = None,
+) -> np.ndarray:
+    """How often verbal act u is followed by verbal act v in one dialogue, [u, v]: a hand-coded learner (the
+    paper's tabular learner, the gestures `gestures`) trains for `episodes` episodes under the copy reward, a
+    new user of the simulator's population every episode, then plays `dialogues` greedy dialogues (None: the
+    module's `COPY_SEARCH_EPISODES` and `COPY_SEARCH_DIALOGUES`, read when called). Users, dialogues and
+    choices come from the fixed `copy_search` stream, apart from every run's."""
+    domain = simulator.domain
+    users, dialogue_seed, choices = fixed_sequence("copy_search").spawn(3)
+    env = DialogueEnv(
+        make_simulator(simulator.config, simulator.reading),
+        users="per_episode",
+        imitation="previous",
+        user_seed=users,
+    )
+    restriction = GestureRestriction("copy_search", gestures, domain.none_gesture)
+    executor = Executor(env, TabularLearner(domain), restriction=restriction)
+    rng = np.random.default_rng(choices)
+    first = int(dialogue_seed.generate_state(1)[0])
+    for episode in range(COPY_SEARCH_EPISODES if episodes is None else episodes):
+        executor.run_episode(rng, seed=first if episode == 0 else None)
+    counts = np.zeros((len(domain.verbal), len(domain.verbal)))
+    played: list[int] = []
+    for _ in range(COPY_SEARCH_DIALOGUES if dialogues is None else dialogues):
+        played.clear()
+        executor.run_episode(
+            rng, explore=False, learn=False, observer=lambda step: played.append(step.verbal)
+        )
+        np.add.at(counts, (played[:-1], played[1:]), 1.0)
+    return counts
+
+
+def expected_copies(replies: np.ndarray, pairs: np.ndarray, gestures: Sequence[int], none: int) -> float:
+    """The copies a mapping `gestures` earns: over the consecutive verbal acts (u, v) counted in `pairs`, the
+    chance that the user's reply to (u, gestures[u]) is recognised as gestures[v], where that is a gesture."""
+    mapping = np.asarray(gestures)
+    after = replies[np.arange(len(mapping)), mapping]  # [u, h]: the reply to u with its gesture
+    earned = after[:, mapping] * (mapping != none)[None, :]  # [u, v]
+    return float((pairs * earned).sum())
+
+
+def best_copy_mapping(
+    replies: np.ndarray,
+    pairs: np.ndarray,
+    start: tuple[int, ...],
+    allowed: Sequence[Sequence[int]],
+    none: int,
+) -> tuple[int, ...]:
+    """Coordinate ascent on `expected_copies` from `start`: each verbal act that the dialogues hold takes, in
+    turn, the allowed gesture that earns most with the others as they are (the current one where none earns
+    more), until a whole pass changes nothing. No step loses, so the result earns at least what `start` does;
+    it is a local best, not necessarily the best of all mappings."""
+    mapping = list(start)
+    played = [v for v in range(len(mapping)) if pairs[v].any() or pairs[:, v].any()]
+    best = expected_copies(replies, pairs, mapping, none)
+    changed = True
+    while changed:
+        changed = False
+        for verbal in played:
+            current = mapping[verbal]
+            for gesture in allowed[verbal]:
+                mapping[verbal] = gesture
+                value = expected_copies(replies, pairs, mapping, none)
+                if value > best + 1e-12:
+                    best, current, changed = value, gesture, True
+            mapping[verbal] = current
+    return tuple(mapping)
+
+
 def gesture_restriction(
     nonverbal: str, domain: Domain, *, handcoded_file: Path | None, world: World | None, file: str
 ) -> Restriction | None:
@@ -137,15 +251,18 @@ def gesture_restriction(
         raise ConfigError(file, "agent.nonverbal", f"{nonverbal!r} needs {needs}")
     if nonverbal == "oracle":
         return OracleGestures(world)
-    if world.imitation != "reply":
+    if world.imitation == "reply":
+        return GestureRestriction("population", population_gestures(simulator), domain.none_gesture)
+    if handcoded_file is None:
         raise ConfigError(
             file,
-            "agent.nonverbal",
-            "'population' is computed for the +1 of the user's reply (env.reading.imitation: reply), not "
-            f"{world.imitation!r}: a copy of the previous gesture depends on the dialogue, not on the verbal "
-            "act alone",
+            "agent.handcoded",
+            "missing: the population-fixed gestures for a copy are searched from the hand-coded file's",
         )
-    return GestureRestriction("population", population_gestures(simulator), domain.none_gesture)
+    if not isinstance(simulator, Replies):
+        raise ConfigError(file, "agent.nonverbal", "'population' for a copy needs a simulator of replies")
+    searched = copy_gestures(simulator, gesture_file(domain, handcoded_file))
+    return GestureRestriction("population", searched, domain.none_gesture)
 
 
 def make_restriction(

@@ -136,6 +136,8 @@ class UserSimulator:
             for name in self._gesture_names
         )
         """By gesture g of the robot, P(the user reacts with g | g)."""
+        self._reactions = self._reaction_matrix(config.gesture_responses, gesture_default)
+        """P(the user reacts with h | the robot's gesture g), [g, h]."""
         self._preferences = {s: _Sampler(d) for s, d in config.preferred_gestures.items()}
         self._initiatives = domain.user_initiatives
         self._intuitive = config.intuitive_gestures or tuple(-1 for _ in domain.verbal)
@@ -235,6 +237,29 @@ class UserSimulator:
         makes = expressiveness * made + (1.0 - expressiveness) * np.array(self._mirrors)
         table: np.ndarray = makes * (1.0 - error) + (1.0 - makes) * error / (size - 1)
         return table
+
+    def reply_table(self, user: UserProfile) -> np.ndarray:
+        """For every joint action (v, g) of the robot, the probability that the user's gesture in reply is
+        recognised as h, [V, G, H]: what the `previous` reading's next +1 depends on. Its diagonal in (g, h)
+        is `imitation_table`."""
+        size, error = len(self._gesture_names), self.config.gesture_error
+        expressiveness = user.expressiveness if self.reading.user_gesture == "preference" else 0.0
+        preferred = np.array([user.preferred[name] for name in self._names])
+        made = (preferred[:, None] == np.arange(size))[:, None, :]
+        makes = expressiveness * made + (1.0 - expressiveness) * self._reactions[None, :, :]
+        table: np.ndarray = makes * (1.0 - error) + (1.0 - makes) * error / (size - 1)
+        return table
+
+    def _reaction_matrix(self, responses: dict[str, Distribution], default: Distribution) -> np.ndarray:
+        """P(a^nv,usr = h | a^nv,sys = g) from the file's `gesture_responses` (`same`: h = g), [g, h]."""
+        index, size = self._gesture_index, len(self._gesture_names)
+        matrix = np.zeros((size, size))
+        for robot, name in enumerate(self._gesture_names):
+            distribution = responses.get(name, default)
+            total = sum(p for _, p in distribution)
+            for outcome, p in distribution:
+                matrix[robot, robot if index[outcome] < 0 else index[outcome]] += p / total
+        return matrix
 
     def _verbal_act(self, user: UserProfile, state: State, verbal: int) -> str:
         uniform = self._draws.uniform
