@@ -29,6 +29,8 @@ SEEDS30 = json.loads((ROOT / "docs" / "study" / "seeds30" / "study.json").read_t
 SWEEP_DOC = (ROOT / "docs" / "study" / "sweep" / "study.md").read_text(encoding="utf-8")
 README = (ROOT / "README.md").read_text(encoding="utf-8")
 STUDY_DOC = (ROOT / "docs" / "study.md").read_text(encoding="utf-8")
+CONFIRM = json.loads((ROOT / "docs" / "study" / "confirm" / "study.json").read_text(encoding="utf-8"))
+CONFIRM_DOC = (ROOT / "docs" / "study" / "confirm" / "study.md").read_text(encoding="utf-8")
 """docs/study.md, whose first section ('In brief') the README links to."""
 ROWS = {
     "default": "default",
@@ -1205,9 +1207,115 @@ CLAIMS = [
      "default~conformity0", "tabular_joint", "vs_handcoded", "not distinguished"),
     ("which after Holm over the sweep's comparisons is not distinguished either, p 0.058", "sweep",
      "default~conformity0", "tabular_joint", "vs_population", "not distinguished"),
+    ("The joint table still beats them by +15.3 % (+6.2 to +24.8)", "study", "individual", "tabular_joint",
+     "vs_population", "higher"),
+    ("The joint table tied with the file (-0.9 %)", "study", "response", "tabular_joint", "vs_handcoded",
+     "equivalent"),
+    ("but loses to this baseline by -14.2 % (-17.2 to -11.8)", "study", "response", "tabular_joint",
+     "vs_population", "lower"),
+    ("Its tie was a weak file", "study", "response", "tabular_joint", "vs_handcoded", "equivalent"),
+    ("Both are ties over 30 seeds.", "seeds30", "response", "tabular_joint", "vs_handcoded", "equivalent"),
+    ("Both are ties over 30 seeds.", "seeds30", "previous", "tabular_joint", "vs_handcoded", "equivalent"),
+    ("equivalent to the file within ±8 % under both;", "seeds30", "response", "tabular_factored",
+     "vs_handcoded", "equivalent"),
+    ("equivalent to the file within ±8 % under both;", "seeds30", "previous", "tabular_factored",
+     "vs_handcoded", "equivalent"),
+    ("The fair baseline still beats the joint table under `response`", "seeds30", "response",
+     "tabular_joint", "vs_population", "lower"),
+    ("the population-fixed gestures beat the file there (+12.8 %, Holm p 0.023)", "sweep",
+     "default~conformity0", "tabular_population", "vs_handcoded", "higher"),
+    ("the joint table's -11.9 % (-19.9 to -5.3) below them is not distinguished after Holm", "sweep",
+     "default~conformity0", "tabular_joint", "vs_population", "not distinguished"),
+    ("from +1.3 % at c = 0, a tie by TOST (90 % interval -5.3 to +8.0)", "sweep", "default~conformity0",
+     "tabular_factored", "vs_handcoded", "equivalent"),
+    *(("From c = 0.2 on, both tables' intervals lie below zero: the file wins.", "sweep", f"default~{point}",
+       table, "vs_handcoded", "lower")
+      for point in ("conformity3", "conformity1", "conformity4", "conformity5", "conformity2")
+      for table in ("tabular_joint", "tabular_factored")),
+    ("network is +26.7 % (+19.8 to +35.3) at c = 0", "sweep", "default~conformity0", "neural_joint",
+     "vs_handcoded", "higher"),
+    ("is not distinguished from it at c = 0.4 (+3.7 %, -2.2 to +10.1)", "sweep", "default~conformity1",
+     "neural_joint", "vs_handcoded", "not distinguished"),
+    ("and loses at c = 1, -12.5 % (-15.2 to -10.3)", "sweep", "default~conformity2", "neural_joint",
+     "vs_handcoded", "lower"),
+    ("(the table is not distinguished from the file at c = 0)", "sweep", "default~conformity0",
+     "tabular_joint", "vs_handcoded", "not distinguished"),
+    ("it learns the users' own and wins, as the table does not", "sweep", "default~conformity0",
+     "neural_joint", "vs_handcoded", "higher"),
+    ("and the joint table wins, +19.4 % (the section above)", "study", "individual", "tabular_joint",
+     "vs_handcoded", "higher"),
+    ("the joint table beats the hand-coded gestures by +19 % (+14 % to +26 %)", "study", "individual",
+     "tabular_joint", "vs_handcoded", "higher"),
+    ("and the joint network beats them on the same network by +43 % (+36 % to +52 %)", "study", "individual",
+     "neural_joint", "vs_handcoded", "higher"),
+    ("the network recovers most of it (15.4 against 17.4) and still loses, -7.3 %", "study", "default",
+     "neural_joint", "vs_handcoded", "lower"),
+    ("the joint table loses by -29.2 % (-37.1 to -21.4)", "study", "per_episode", "tabular_joint",
+     "vs_handcoded", "lower"),
+    ("and the network by -11.2 % (-13.1 to -9.2)", "study", "per_episode", "neural_joint", "vs_handcoded",
+     "lower"),
+    ("the two tables are ranked under `individual` only", "study", "individual", "tabular_joint",
+     "vs_factored", "higher"),
+    ("They are equivalent within ±8 % under `default` and `response`", "study", "default", "tabular_joint",
+     "vs_factored", "equivalent"),
+    ("They are equivalent within ±8 % under `default` and `response`", "study", "response", "tabular_joint",
+     "vs_factored", "equivalent"),
+    ("(and under `previous` over 30 seeds)", "seeds30", "previous", "tabular_joint", "vs_factored",
+     "equivalent"),
+    ("but it loses: over 10 seeds its interval lies below zero, Holm p 0.0003", "study", "default",
+     "neural_joint", "vs_handcoded", "lower"),
+    ("Under `individual` the joint table beats the population-fixed gestures by +8.2 %", "confirm", "H1", "",
+     "", "supported"),
+    ("and the hand-coded file by +13.0 % (+2.64)", "confirm", "H2", "", "", "supported"),
+    ("Under `response` the table is equivalent to the file within ±8 % (+3.4 %", "confirm", "H3", "", "",
+     "supported"),
+    ("H3, under `response` the joint table equivalent to the file within ±8 %", "confirm", "H3", "", "",
+     "supported"),
+    ("and below the population-fixed gestures (-14.9 %)", "confirm", "H4", "", "", "supported"),
 ]  # fmt: skip
 """The study's claims as docs/study.md states them, each with the verdict of its test (`hmarl.stats`, Holm
-within its family, TOST for a tie) that the sentence needs."""
+within its family, TOST for a tie) that the sentence needs; for the confirmation, the hypothesis its plan's
+test supports."""
+
+NOT_CLAIMS = {
+    "**The study**: when learnt coordination beats hand-coded gestures": "the study's question",
+    "resume from their checkpoints when a node is lost": "no comparison",
+    "The paper's central claim is that the jointly learnt robot beats": "the paper's claim, quoted",
+    "A win, a loss or a ranking is stated only where": "the rule, not a claim",
+    "Wilcoxon's signed-rank p": "a method",
+    "**equivalent** where TOST shows the gain within ±8 %": "the rule, not a claim",
+    "The pages state a win, a loss, a ranking or a tie only with that verdict": "the rule, not a claim",
+    "Where a table wins, the network's mean gain over its own file is larger": "the wins are CLAIMS'; the "
+    "two gains are said to be untested against each other",
+}
+"""Sentences with a word of winning, losing, tying or ranking that claim no comparison, each with why."""
+
+CLAIM_WORDS = re.compile(
+    r"\b(wins?|won|loses?|lost|beats?|beaten|ties?|tied|equivalent|ranks?|ranked)\b", re.I
+)
+"""What a sentence that states a win, a loss, a tie or a ranking says it with."""
+
+
+def _sentences(text: str) -> list[str]:
+    """A page's prose, sentence by sentence (code blocks, tables, headings and figures left out)."""
+    text = re.sub(r"```.*?```", " ", text, flags=re.S)
+    kept = [line for line in text.splitlines() if not line.lstrip().startswith(("|", "#", "!["))]
+    flat = " ".join(" ".join(kept).split())
+    return [s for s in re.split(r"(?<=[.;:!?])\s+(?=[-*(`A-Z])", flat) if s]
+
+
+@pytest.mark.parametrize("page", ["README.md", "docs/study.md"])
+def test_every_sentence_that_wins_loses_ties_or_ranks_is_read_against_its_test(page: str) -> None:
+    """Each sentence of the page that states a win, a loss, a tie or a ranking holds a claim of `CLAIMS`
+    (whose verdicts `test_the_study_docs_claims_are_their_verdicts` checks against study.json), or is one of
+    `NOT_CLAIMS`, which claim no comparison: a new claim cannot go unread."""
+    shown = [claim[0] for claim in CLAIMS]
+    unread = [
+        sentence
+        for sentence in _sentences((ROOT / page).read_text(encoding="utf-8"))
+        if CLAIM_WORDS.search(sentence) and not any(text in sentence for text in [*shown, *NOT_CLAIMS])
+    ]
+    assert not unread, "\n".join(unread)
 
 
 @pytest.mark.parametrize(("shown", "study", "reading", "learner", "key", "verdict"), CLAIMS)
@@ -1216,8 +1324,11 @@ def test_the_study_docs_claims_are_their_verdicts(
 ) -> None:
     """A win, a loss, a tie or "not distinguished" stated where study.json's verdict says so: the sentence is
     on the page, and its comparison's verdict is the one it states."""
-    results = {"study": STUDY, "seeds30": SEEDS30, "sweep": SWEEP}[study]
     assert shown in " ".join(STUDY_DOC.split())
+    if study == "confirm":  # a hypothesis of the confirmation, by its plan's test
+        assert CONFIRM["confirmation"]["hypotheses"][reading]["supported"] == (verdict == "supported")
+        return
+    results = {"study": STUDY, "seeds30": SEEDS30, "sweep": SWEEP}[study]
     assert results["readings"][reading]["gains"][learner][key]["verdict"] == verdict
 
 
@@ -1246,10 +1357,6 @@ def test_the_factorials_percentages_say_their_bases_and_points() -> None:
         f"a mean of percentages over hand-coded rewards from {min(bases):.1f} to {max(bases):.1f}; in reward "
         f"{reply} and {copy} points" in " ".join(STUDY_DOC.split())
     )
-
-
-CONFIRM = json.loads((ROOT / "docs" / "study" / "confirm" / "study.json").read_text(encoding="utf-8"))
-CONFIRM_DOC = (ROOT / "docs" / "study" / "confirm" / "study.md").read_text(encoding="utf-8")
 
 
 def _git(*args: str) -> subprocess.CompletedProcess[str]:
