@@ -20,6 +20,7 @@ that ask a user what it would do.
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
@@ -143,7 +144,23 @@ def copy_gestures(
     """The fixed gesture per verbal act for the +1 of copying the user's previous recognised gesture: from the
     gestures `start` (the hand-coded file's), the mapping `best_copy_mapping` finds for the consecutive verbal
     acts of the dialogues the hand-coded learner plays (`dialogue_pairs`) and the users' replies averaged over
-    `users` users of the fixed `population` stream. Every call gives the same gestures."""
+    `users` users of the fixed `population` stream. Every call gives the same gestures; a process searches
+    once per simulator, reading and start (the seeds of a group, the runs of a study's worker share it)."""
+    key = hashlib.sha256(
+        repr(
+            (simulator.config, simulator.reading, start, users, COPY_SEARCH_EPISODES, COPY_SEARCH_DIALOGUES)
+        ).encode()
+    ).hexdigest()
+    if key not in _SEARCHED:
+        _SEARCHED[key] = _search_copy_gestures(simulator, start, users)
+    return _SEARCHED[key]
+
+
+_SEARCHED: dict[str, tuple[int, ...]] = {}
+"""`copy_gestures`' results in this process, by what they were searched from."""
+
+
+def _search_copy_gestures(simulator: Replies, start: tuple[int, ...], users: int) -> tuple[int, ...]:
     domain = simulator.domain
     rng = fixed("population")
     replies = np.zeros((len(domain.verbal), len(domain.nonverbal), len(domain.nonverbal)))
