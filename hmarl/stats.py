@@ -143,11 +143,12 @@ def compare(learner: np.ndarray, baseline: np.ndarray, resamples: int = RESAMPLE
 
     differences = learner - baseline
     count = len(differences)
+    paired = paired_difference(learner, baseline)
     found: dict[str, Any] = {
         "value": gain(learner.mean(), baseline.mean()),
         "ci95": None,
         "interval": None,
-        "difference": float(differences.mean()),
+        "difference": paired["difference"],
         "seeds": count,
         "wins": int((differences > 0).sum()),
     }
@@ -156,18 +157,15 @@ def compare(learner: np.ndarray, baseline: np.ndarray, resamples: int = RESAMPLE
     resampled = resampled_gains(learner, baseline, resamples)
     low, high = _percentiles(resampled, ALPHA)
     equivalence = _percentiles(resampled, 2 * ALPHA)
-    quantile = float(stats.t.ppf(1 - ALPHA / 2, count - 1))
-    spread = float(differences.std(ddof=1))
-    half = quantile * spread / math.sqrt(count)
-    t_interval = _delta_interval(learner, baseline, quantile)
+    t_interval = _delta_interval(learner, baseline, float(stats.t.ppf(1 - ALPHA / 2, count - 1)))
     found.update(
         ci95=(high - low) / 2,
         interval=[low, high],
-        difference_interval=[found["difference"] - half, found["difference"] + half],
+        difference_interval=paired["difference_interval"],
         t_interval=t_interval,
         disagree=_side([low, high]) != _side(t_interval),
-        d_z=found["difference"] / spread if spread > 0 else None,
-        p_t=float(stats.ttest_rel(learner, baseline).pvalue) if spread > 0 else None,
+        d_z=paired["d_z"],
+        p_t=paired["p_t"],
         p_wilcoxon=float(stats.wilcoxon(differences).pvalue) if differences.any() else None,
         tost={
             "margin": MARGIN,
@@ -175,6 +173,27 @@ def compare(learner: np.ndarray, baseline: np.ndarray, resamples: int = RESAMPLE
             "equivalent": bool(equivalence[0] > -MARGIN and equivalence[1] < MARGIN),
             "p": _tost_p(resampled, MARGIN),
         },
+    )
+    return found
+
+
+def paired_difference(after: np.ndarray, before: np.ndarray) -> dict[str, Any]:
+    """A paired difference in reward (or in reward differences) over seeds, with no ratio: its mean,
+    `difference_interval` (Student t, 95 %), `d_z`, the paired t-test's `p_t` and `seeds` (one seed: the mean
+    alone). A factorial's main effect per seed is one (`hmarl.experiments.study_report`)."""
+    from scipy import stats
+
+    differences = after - before
+    count = len(differences)
+    found: dict[str, Any] = {"difference": float(differences.mean()), "seeds": count}
+    if count < 2:
+        return found
+    spread = float(differences.std(ddof=1))
+    half = float(stats.t.ppf(1 - ALPHA / 2, count - 1)) * spread / math.sqrt(count)
+    found.update(
+        difference_interval=[found["difference"] - half, found["difference"] + half],
+        d_z=found["difference"] / spread if spread > 0 else None,
+        p_t=float(stats.ttest_rel(after, before).pvalue) if spread > 0 else None,
     )
     return found
 

@@ -17,6 +17,7 @@ import pytest
 
 from hmarl.domain.baselines import gesture_file
 from hmarl.envs.quiz import QuizEnv
+from hmarl.experiments.study_report import factor_effects
 from hmarl.paths import ROOT
 from hmarl.runs.restrictions import POPULATION_USERS, population_gestures
 from hmarl.seeding import fixed
@@ -704,7 +705,11 @@ def test_the_study_docs_factorial_is_its_json() -> None:
     JSON."""
     header = next(line for line in FACTORIAL_DOC.splitlines() if line.startswith("| env.domain |"))
     assert _table_lines(STUDY_DOC, header) == _table_lines(FACTORIAL_DOC, header)
-    effects = [line for line in FACTORIAL_DOC.splitlines() if line.startswith("- ") and ": domain " in line]
+    effects = [
+        line
+        for line in FACTORIAL_DOC.splitlines()
+        if line.startswith("- ") and ": domain " in line and "Holm p" not in line
+    ]
     assert len(effects) == 2 and all(line in STUDY_DOC.splitlines() for line in effects)
     cells = {
         tuple(part["varied"]["settings"].values()): part
@@ -840,7 +845,9 @@ def test_the_individual_by_previous_grid_is_its_runs_and_its_json() -> None:
     )
     assert _table_lines(STUDY_DOC, header) == _table_lines(FACTORIAL_DOC, header)
     effects = [
-        line for line in FACTORIAL_DOC.splitlines() if line.startswith("- ") and ": preferences " in line
+        line
+        for line in FACTORIAL_DOC.splitlines()
+        if line.startswith("- ") and ": preferences " in line and "Holm p" not in line
     ]
     assert len(effects) == 2 and all(line in STUDY_DOC.splitlines() for line in effects)
     cells = {
@@ -871,7 +878,7 @@ def test_the_individual_by_previous_grid_is_its_runs_and_its_json() -> None:
         for p in ("conventional", "individual")
     ]
     assert "({:.2f} and {:.2f})".format(*handcoded) in text
-    assert f"with a copy ({copy[1]['value']:+.1f} %) gain no more than" in text
+    assert f"with a copy ({copy[1]['value']:+.1f} %) gain no more on average than" in text
     assert f"alone ({reply[1]['value']:+.1f} %), the intervals overlapping" in text and not _apart(
         copy[1], reply[1]
     )
@@ -1342,6 +1349,40 @@ def test_the_budgets_slope_is_its_json() -> None:
         f"tenfold is {slope['value']:+.1f} percentage points per tenfold episodes ({low:+.1f} to "
         f"{high:+.1f}, the seeds' bootstrap)" in " ".join(STUDY_DOC.split())
     )
+
+
+def test_the_factorials_tested_main_effects_are_its_reports_and_its_prose() -> None:
+    """The main effects tested seed by seed: the report's lines, copied into docs/study.md, and the prose's
+    figures and verdicts (distinguished: Holm p below 0.05) recomputed from the cells' per-seed means."""
+    tested = [line for line in FACTORIAL_DOC.splitlines() if line.startswith("- ") and "Holm p" in line]
+    assert len(tested) == 4 and all(line in STUDY_DOC.splitlines() for line in tested)
+    text = " ".join(STUDY_DOC.split())
+    said = {  # the factors crossed: each factor's sentence, and whether the prose calls it distinguished
+        ("env.domain", "env.reading.imitation", "env.users"): {
+            "env.reading.imitation": ("distinguished: {d} points over the file ({i}, Holm p {p})", True),
+            "env.domain": ("against {d} for the gesture in the state (Holm p {p})", False),
+            "env.users": ("is {d} points of reward ({i}, Holm p {p})", False),
+        },
+        ("env.reading.preferences", "env.reading.imitation"): {
+            "env.reading.preferences": ("preferences {d} points of reward over the file (Holm p {p})", True),
+            "env.reading.imitation": ("the +1 for a copy {d} (Holm p {p})", True),
+        },
+    }  # fmt: skip
+    for keys, sentences in said.items():
+        cells = [
+            (name, part["varied"]["settings"])
+            for name, part in FACTORIAL["readings"].items()
+            if tuple(part["varied"]["settings"]) == keys
+        ]
+        effects = factor_effects(FACTORIAL, cells, "tabular_joint")
+        for key, (pattern, distinguished) in sentences.items():
+            effect = effects[key]
+            low, high = effect["difference_interval"]
+            shown = pattern.format(
+                d=f"{effect['difference']:+.2f}", i=f"{low:+.2f} to {high:+.2f}", p=f"{effect['p_holm']:.2g}"
+            )
+            assert shown in text, shown
+            assert (effect["p_holm"] < 0.05) == distinguished, key
 
 
 def test_the_factorials_percentages_say_their_bases_and_points() -> None:

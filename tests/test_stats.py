@@ -21,6 +21,7 @@ from hmarl.stats import (
     compare,
     gain,
     holm,
+    paired_difference,
     paired_gain,
     paired_ratio,
     t95,
@@ -187,3 +188,18 @@ def test_holm_is_statsmodels_holm(seed: int) -> None:
     p_values[0] = p_values[-1]  # a tie
     assert holm(p_values) == pytest.approx(list(multipletests(p_values, method="holm")[1]))
     assert holm([]) == [] and holm([0.3]) == [0.3]
+
+
+def test_a_paired_difference_is_scipys_and_compare_holds_it() -> None:
+    """A difference without a ratio (a factorial's main effect per seed): SciPy's paired t interval and test;
+    `compare` reports the same figures beside its gains; one seed has the mean alone."""
+    after, before = _pair(12, 0.8, seed=3)
+    found = paired_difference(after, before)
+    differences = after - before
+    low, high = stats.t.interval(0.95, 11, loc=differences.mean(), scale=stats.sem(differences))
+    assert found["difference_interval"] == pytest.approx([low, high])
+    assert found["p_t"] == pytest.approx(stats.ttest_rel(after, before).pvalue)
+    assert found["d_z"] == pytest.approx(differences.mean() / differences.std(ddof=1))
+    compared = compare(after, before)
+    assert all(compared[key] == found[key] for key in ("difference", "difference_interval", "d_z", "p_t"))
+    assert paired_difference(after[:1], before[:1]) == {"difference": float(differences[0]), "seeds": 1}

@@ -4,6 +4,7 @@ bad input refused in one line."""
 from __future__ import annotations
 
 import fcntl
+import itertools
 import json
 import shutil
 import subprocess
@@ -16,12 +17,13 @@ import pytest
 from hmarl.cli import main
 from hmarl.experiments.roster import JOINT, ORACLE, POPULATION
 from hmarl.experiments.study import PLAN_FILE, experiment
-from hmarl.experiments.study_report import _tick, abscissa, crossings, main_effects, sweeps
+from hmarl.experiments.study_report import _tick, abscissa, crossings, factor_effects, main_effects, sweeps
 from hmarl.files import write_json_atomic
 from hmarl.paths import ROOT
 from hmarl.runs import restrictions
 from hmarl.runs.directory import read_episodes
 from hmarl.sim.readings import READINGS
+from hmarl.stats import holm
 from tests.test_resume import command
 
 TINY = [
@@ -614,3 +616,29 @@ def test_the_gains_along_training_end_at_the_studys_gains(tmp_path: Path) -> Non
     expected = np.mean([run["reward"][middle - 1000 : middle].mean() for run in runs])
     assert track["mean_reward"]["tabular_joint"][9] == pytest.approx(expected, abs=1e-12)
     assert (out / "learning.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_factors_tested_main_effect_is_the_mean_over_its_cells_seed_by_seed() -> None:
+    """A 2 x 2 by hand: each seed's difference over hand-coded, averaged over a value's cells, the second
+    value's against the first's by a paired t-test, and Holm over the two factors."""
+    from scipy import stats
+
+    rng = np.random.default_rng(1)
+    cells, readings, differences = [], {}, {}
+    for a, b in itertools.product(["x", "y"], [0, 1]):
+        name = f"default~a{a}~b{b}"
+        hand = rng.normal(20.0, 2.0, size=6)
+        joint = hand + (1.5 if a == "y" else 0.0) + rng.normal(0.0, 1.0, size=6)
+        learners = {"tabular_joint": {"seeds": joint.tolist()}, "tabular_handcoded": {"seeds": hand.tolist()}}
+        readings[name] = {"learners": learners}
+        cells.append((name, {"env.a": a, "env.b": b}))
+        differences[(a, b)] = joint - hand
+    effects = factor_effects({"readings": readings}, cells, "tabular_joint")
+    first = (differences[("x", 0)] + differences[("x", 1)]) / 2
+    second = (differences[("y", 0)] + differences[("y", 1)]) / 2
+    assert effects["env.a"]["from"] == "x" and effects["env.a"]["to"] == "y"
+    assert effects["env.a"]["difference"] == pytest.approx((second - first).mean())
+    assert effects["env.a"]["p_t"] == pytest.approx(stats.ttest_rel(second, first).pvalue)
+    p_values = [effects[key]["p_t"] for key in ("env.a", "env.b")]
+    assert [effects[key]["p_holm"] for key in ("env.a", "env.b")] == pytest.approx(holm(p_values))
+    assert factor_effects({"readings": readings}, cells, "neural_joint") == {}  # not run: no effects

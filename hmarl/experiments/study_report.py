@@ -19,7 +19,7 @@ from hmarl.experiments.roster import ORACLE, POPULATION
 from hmarl.figures import pyplot, save_figure
 from hmarl.files import write_json_atomic, write_text_atomic
 from hmarl.markdown import table
-from hmarl.stats import ci95, resampled_gains
+from hmarl.stats import ci95, holm, paired_difference, resampled_gains
 
 _STYLES = {"tabular_joint": ("tab:red", "x"), "tabular_factored": ("tab:orange", "s"),
            "neural_joint": ("tab:purple", "o"),
@@ -428,7 +428,61 @@ def _factorial_lines(results: dict[str, Any]) -> list[str]:
                 for key, levels in effects.items()
             )
             lines.append(f"- {_MARKS.get(mark, mark)}: {said}.")
+        tested = [(mark, factor_effects(results, cells, mark)) for mark in marks]
+        lines += [
+            "",
+            "Main effects tested seed by seed (at each value, the mean over its cells of each seed's "
+            "difference in reward over hand-coded; the second value's minus the first's, in points, with its "
+            "95 % t interval; paired t-test, Holm over the learner's factors):",
+        ]
+        lines += [
+            f"- {_MARKS.get(mark, mark)}: "
+            + "; ".join(
+                f"{key.rsplit('.', 1)[-1]} {json.dumps(e['from'])} -> {json.dumps(e['to'])} "
+                f"{e['difference']:+.2f} ({e['difference_interval'][0]:+.2f} to "
+                f"{e['difference_interval'][1]:+.2f}, Holm p {e['p_holm']:.2g})"
+                for key, e in effects.items()
+            )
+            + "."
+            for mark, effects in tested
+            if effects and all("p_holm" in e for e in effects.values())
+        ]
     return lines
+
+
+def factor_effects(
+    results: dict[str, Any], cells: Sequence[tuple[str, dict[str, Any]]], mark: str
+) -> dict[str, dict[str, Any]]:
+    """Each two-valued factor's main effect on `mark`'s reward difference over the hand-coded learner of its
+    kind, seed by seed: at each value the mean over its cells of each seed's difference, the second value's
+    against the first's (`hmarl.stats.paired_difference`), with Holm's adjustment over the factors (`p_holm`,
+    where every factor has a p). The seeds are the blocks: every cell ran the same seeds."""
+    baseline = "neural_handcoded" if mark.startswith("neural") else "tabular_handcoded"
+    differences = {}
+    for name, _ in cells:
+        learners = results["readings"][name]["learners"]
+        if mark not in learners or baseline not in learners:
+            return {}
+        differences[name] = np.array(learners[mark]["seeds"]) - np.array(learners[baseline]["seeds"])
+    effects: dict[str, dict[str, Any]] = {}
+    for key in cells[0][1]:
+        values = list(dict.fromkeys(json.dumps(settings[key]) for _, settings in cells))
+        if len(values) != 2:
+            continue
+        at = [
+            np.mean([differences[name] for name, settings in cells if json.dumps(settings[key]) == v], axis=0)
+            for v in values
+        ]
+        effects[key] = {
+            "from": json.loads(values[0]),
+            "to": json.loads(values[1]),
+            **paired_difference(at[1], at[0]),
+        }
+    p_values = [effect["p_t"] for effect in effects.values() if effect.get("p_t") is not None]
+    if effects and len(p_values) == len(effects):
+        for effect, adjusted in zip(effects.values(), holm(p_values), strict=True):
+            effect["p_holm"] = adjusted
+    return effects
 
 
 def _trajectory_lines(results: dict[str, Any]) -> list[str]:
