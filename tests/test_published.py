@@ -26,6 +26,7 @@ from hmarl.sim.readings import Reading
 STUDY = json.loads((ROOT / "docs" / "study" / "study.json").read_text(encoding="utf-8"))
 SWEEP = json.loads((ROOT / "docs" / "study" / "sweep" / "study.json").read_text(encoding="utf-8"))
 BUDGET = json.loads((ROOT / "docs" / "study" / "budget" / "study.json").read_text(encoding="utf-8"))
+SWEEP_FINE = json.loads((ROOT / "docs" / "study" / "sweep_fine" / "study.json").read_text(encoding="utf-8"))
 SEEDS30 = json.loads((ROOT / "docs" / "study" / "seeds30" / "study.json").read_text(encoding="utf-8"))
 SWEEP_DOC = (ROOT / "docs" / "study" / "sweep" / "study.md").read_text(encoding="utf-8")
 README = (ROOT / "README.md").read_text(encoding="utf-8")
@@ -1271,6 +1272,10 @@ CLAIMS = [
      "equivalent"),
     ("but it loses: over 10 seeds its interval lies below zero, Holm p 0.0003", "study", "default",
      "neural_joint", "vs_handcoded", "lower"),
+    *(("at 0.6 and 0.7 it is equivalent to the file within ±8 % (TOST)", "sweep_fine", f"default~{point}",
+       "neural_joint", "vs_handcoded", "equivalent") for point in ("conformity2", "conformity3")),
+    *(("at 0.4 and 0.5 not shown to be", "sweep_fine", f"default~{point}", "neural_joint", "vs_handcoded",
+       "not distinguished") for point in ("conformity0", "conformity1")),
     ("Under `individual` the joint table beats the population-fixed gestures by +8.2 %", "confirm", "H1", "",
      "", "supported"),
     ("and the hand-coded file by +13.0 % (+2.64)", "confirm", "H2", "", "", "supported"),
@@ -1335,7 +1340,7 @@ def test_the_study_docs_claims_are_their_verdicts(
     if study == "confirm":  # a hypothesis of the confirmation, by its plan's test
         assert CONFIRM["confirmation"]["hypotheses"][reading]["supported"] == (verdict == "supported")
         return
-    results = {"study": STUDY, "seeds30": SEEDS30, "sweep": SWEEP}[study]
+    results = {"study": STUDY, "seeds30": SEEDS30, "sweep": SWEEP, "sweep_fine": SWEEP_FINE}[study]
     assert results["readings"][reading]["gains"][learner][key]["verdict"] == verdict
 
 
@@ -1349,6 +1354,36 @@ def test_the_budgets_slope_is_its_json() -> None:
         f"tenfold is {slope['value']:+.1f} percentage points per tenfold episodes ({low:+.1f} to "
         f"{high:+.1f}, the seeds' bootstrap)" in " ".join(STUDY_DOC.split())
     )
+
+
+def test_the_finer_sweep_is_its_json_and_its_first_point_the_first_sweeps_runs() -> None:
+    """The finer sweep's table, row for row; its c = 0.4 runs are the first sweep's seeds 0-4, every seed's
+    mean to the digit; "between -2.9 % and -0.3 %, none distinguished" is its verdicts'."""
+    rows = _rows("| c (5 seeds x 10,000 episodes) |", begins="| 0.")
+    expected = {}
+    for point in SWEEP_FINE["readings"].values():
+        learners, gain = point["learners"], point["gains"]["neural_joint"]["vs_handcoded"]
+        low, high = gain["tost"]["interval90"]
+        expected[str(point["varied"]["value"][0])] = [
+            _mean(learners["neural_handcoded"]),
+            _mean(learners["neural_joint"]),
+            f"{_interval(gain)} [{gain['difference']:+.2f}]",
+            f"{low:+.1f} to {high:+.1f}",
+            f"{gain['p_holm']:.2g}",
+            gain["verdict"],
+        ]
+    assert rows == expected
+    first = SWEEP["readings"]["default~conformity1"]
+    again = SWEEP_FINE["readings"]["default~conformity0"]
+    assert first["varied"]["value"] == again["varied"]["value"] == [0.4, 0.4]
+    for learner in ("neural_joint", "neural_handcoded"):
+        assert again["learners"][learner]["seeds"] == first["learners"][learner]["seeds"][:5], learner
+    gains = [p["gains"]["neural_joint"]["vs_handcoded"] for p in SWEEP_FINE["readings"].values()]
+    text = " ".join(STUDY_DOC.split())
+    assert (
+        f"between {min(g['value'] for g in gains):+.1f} % and {max(g['value'] for g in gains):+.1f} %" in text
+    )
+    assert all(g["verdict"] in ("not distinguished", "equivalent") for g in gains)  # "none distinguished"
 
 
 def test_the_factorials_tested_main_effects_are_its_reports_and_its_prose() -> None:
