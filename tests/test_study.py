@@ -332,12 +332,13 @@ def test_a_study_killed_while_the_oracle_was_ceiling_resumes_its_runs(tmp_path: 
 PUBLISHED_SIZE = {
     "study": (10, 10_000),
     "study/sweep": (10, 10_000),
+    "study/sweep_fine": (5, 10_000),
     "study/sensitivity": (5, 10_000),
     "study/factorial": (10, 10_000),
     "study/budget": (10, 100_000),
     "study/seeds30": (30, 10_000),
 }
-"""Each published study's seeds and episodes, as issue 26 fixed them before it ran."""
+"""Each published study's seeds and episodes, as fixed before it ran (issue 26; the finer sweep, issue 38)."""
 
 
 def test_the_published_study_has_every_reading() -> None:
