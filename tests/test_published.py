@@ -27,6 +27,9 @@ STUDY = json.loads((ROOT / "docs" / "study" / "study.json").read_text(encoding="
 SWEEP = json.loads((ROOT / "docs" / "study" / "sweep" / "study.json").read_text(encoding="utf-8"))
 BUDGET = json.loads((ROOT / "docs" / "study" / "budget" / "study.json").read_text(encoding="utf-8"))
 SWEEP_FINE = json.loads((ROOT / "docs" / "study" / "sweep_fine" / "study.json").read_text(encoding="utf-8"))
+SENSITIVITY_WIDE = json.loads(
+    (ROOT / "docs" / "study" / "sensitivity_wide" / "study.json").read_text(encoding="utf-8")
+)
 SEEDS30 = json.loads((ROOT / "docs" / "study" / "seeds30" / "study.json").read_text(encoding="utf-8"))
 SWEEP_DOC = (ROOT / "docs" / "study" / "sweep" / "study.md").read_text(encoding="utf-8")
 README = (ROOT / "README.md").read_text(encoding="utf-8")
@@ -613,6 +616,37 @@ def test_the_study_docs_sensitivity_check_is_its_json() -> None:
     )
 
 
+def test_the_widened_sensitivity_check_is_its_json() -> None:
+    """Its table, row for row; every setting's joint table below hand-coded after Holm; the decaying epsilon's
+    means beside the defaults' (the first check's same seeds)."""
+    rows = _rows("| setting, widened (5 seeds x 10,000 episodes) |")
+    wide = {}
+    for point in SENSITIVITY_WIDE["readings"].values():
+        learners, gains = point["learners"], point["gains"]["tabular_joint"]
+        name = f"{point['varied']['key'].rsplit('.', 1)[-1]} = {json.dumps(point['varied']['value'])}"
+        wide[name] = [
+            *(
+                _mean(learners[k])
+                for k in ("tabular_joint", "tabular_verbal_only", "tabular_handcoded", "oracle")
+            ),
+            _interval(gains["vs_handcoded"]),
+            _interval(gains["vs_verbal_only"]),
+        ]
+        assert gains["vs_handcoded"]["verdict"] == "lower", name
+    assert rows == wide
+    text = _prose("**No setting closes the gap either.**", "## Is the table's gap slow learning?")
+    decaying = SENSITIVITY_WIDE["readings"]["default~epsilon_decay0"]["learners"]
+    defaults = SENSITIVITY["readings"]["default~alpha_scale1"]["learners"]
+    assert SENSITIVITY_WIDE["plan"]["seeds"] == SENSITIVITY["plan"]["seeds"]
+    for learner in ("tabular_joint", "tabular_handcoded"):
+        assert f"{decaying[learner]['mean']:.2f} against {defaults[learner]['mean']:.2f}" in text, learner
+    gap = SENSITIVITY["readings"]["default~alpha_scale1"]["gains"]["tabular_joint"]["vs_handcoded"]
+    assert f"against {_interval(gap)}" in text
+    assert _apart(
+        gap, SENSITIVITY_WIDE["readings"]["default~epsilon_decay0"]["gains"]["tabular_joint"]["vs_handcoded"]
+    )
+
+
 def test_the_study_docs_learning_budget_is_its_json() -> None:
     """The learning budget's table (every other point of its trajectory, and the last), what the text draws
     from it, and the README's clause."""
@@ -677,7 +711,11 @@ def test_the_readmes_sweep_sentence_is_the_sweeps_and_sensitivitys_json() -> Non
         f"the network's crosses it at c = {crossing.group(1)} ({network[0]:+.1f} % at c = 0, "
         f"{network[1]:+.1f} % at c = 1," in text
     )
-    gains = [p["gains"]["tabular_joint"]["vs_handcoded"]["value"] for p in SENSITIVITY["readings"].values()]
+    gains = [
+        p["gains"]["tabular_joint"]["vs_handcoded"]["value"]
+        for study in (SENSITIVITY, SENSITIVITY_WIDE)
+        for p in study["readings"].values()
+    ]
     assert f"closes the gap ({max(gains):+.1f} % to {min(gains):+.1f} %)" in text
 
 
