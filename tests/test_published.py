@@ -247,7 +247,7 @@ def test_the_study_docs_population_table_is_study_json_to_the_digit() -> None:
     expected = {
         name for name, reading in STUDY["readings"].items() if "tabular_population" in reading["learners"]
     }
-    assert set(rows) == expected == {"default", "individual", "response", "per_episode"}
+    assert set(rows) == expected == set(STUDY["readings"])
     for name, cells in rows.items():
         learners, gains = STUDY["readings"][name]["learners"], STUDY["readings"][name]["gains"]
         assert cells == [
@@ -387,15 +387,16 @@ def _support_figures() -> list[str]:
     return [
         f"hand-coded gestures by {whole('individual', 'tabular_joint')}",
         f"on the same network by {whole('individual', 'neural_joint')}",
-        f"the joint table's {gain('aware', 'tabular_joint')[0]:+.1f} % is not distinguished from zero at 10 "
+        f"the factored table's {gain('aware', 'tabular_factored')[0]:+.1f} % "
+        f"({comma('aware', 'tabular_factored').split(', ', 1)[1]}, Holm p",
+        f"the joint table's {gain('aware', 'tabular_joint')[0]:+.1f} % are not distinguished from zero at 10 "
         "seeds",
-        f"the factored table ({comma('aware', 'tabular_factored')}, Holm p",
-        f"the network ({comma('aware', 'neural_joint')}) win",
+        f"the network ({comma('aware', 'neural_joint')}) wins",
         "the joint table is not distinguished from the file at 10 seeds "
         f"({comma('previous', 'tabular_joint')}; the factored table "
         f"{comma('previous', 'tabular_factored')}, Holm p",
         f"over 30 ({comma('previous', 'tabular_joint', SEEDS30).split(',')[0]}, 90 % interval",
-        f"the network wins, {bracket('previous', 'neural_joint')}",
+        f"the network wins over the file, {bracket('previous', 'neural_joint')}",
         f"(the table {ratio('previous', 'tabular')}, and {ratio('previous', 'tabular', SEEDS30)}, over 30 "
         f"seeds; the network {ratio('previous', 'neural')})",
         f"{gain('previous', 'neural_joint', 'vs_verbal_only')[0]:+.1f} % over verbal-only and "
@@ -1231,9 +1232,27 @@ CLAIMS = [
      "vs_population", "lower"),
     ("the joint table's +20 % is not distinguished at 10 seeds", "study", "aware", "tabular_joint",
      "vs_handcoded", "not distinguished"),
-    ("the factored table (+29.1 %, +10.5 to +52.7, Holm p 0.032)", "study", "aware", "tabular_factored",
+    ("the factored table's +29.1 % (+10.5 to +52.7, Holm p 0.064)", "study", "aware", "tabular_factored",
+     "vs_handcoded", "not distinguished"),
+    ("is no longer distinguished (0.064)", "study", "aware", "tabular_factored", "vs_handcoded",
+     "not distinguished"),
+    ("beat the file by +23.0 % under `previous` (+3.66 in reward, Holm p 0.0026)", "study", "previous",
+     "tabular_population", "vs_handcoded", "higher"),
+    ("and +44.4 % under `aware` (+3.80, Holm p 0.001)", "study", "aware", "tabular_population",
      "vs_handcoded", "higher"),
-    ("and the network (+44.1 %, +37.1 to +51.1) win", "study", "aware", "neural_joint", "vs_handcoded",
+    ("Under `previous` the joint table loses to them, -17.4 % (-21.9 to -13.8, Holm p 0.0001)", "study",
+     "previous", "tabular_joint", "vs_population", "lower"),
+    ("and so does the factored table (-14.0 %, Holm p 0.024)", "study", "previous", "tabular_factored",
+     "vs_population", "lower"),
+    ("its tie with the file was a weak file again", "seeds30", "previous", "tabular_joint", "vs_handcoded",
+     "equivalent"),
+    ("Under `aware` the joint table's -16.6 % (-27.0 to -4.7) is not distinguished after Holm (p 0.096)",
+     "study", "aware", "tabular_joint", "vs_population", "not distinguished"),
+    ("but loses to the gestures searched for a copy (-17.4 %)", "study", "previous", "tabular_joint",
+     "vs_population", "lower"),
+    ("the network wins over the file, +21.4 % (+16.6 to +26.9)", "study", "previous", "neural_joint",
+     "vs_handcoded", "higher"),
+    ("the network (+44.1 %, +37.1 to +51.1) wins", "study", "aware", "neural_joint", "vs_handcoded",
      "higher"),
     ("the table is not distinguished from the file at 10 seeds (+1.6 %, -7.9 % to +10.3 %)", "study",
      "previous", "tabular_joint", "vs_handcoded", "not distinguished"),
@@ -1241,8 +1260,6 @@ CLAIMS = [
      "tabular_joint", "vs_handcoded", "equivalent"),
     ("the factored table +5.7 %, +0.4 to +12.8, Holm p 0.18", "study", "previous", "tabular_factored",
      "vs_handcoded", "not distinguished"),
-    ("the network wins, +21.4 % (+16.6 to +26.9)", "study", "previous", "neural_joint", "vs_handcoded",
-     "higher"),
     ("(`per_episode`) it loses (-29 %, the network -11 %)", "study", "per_episode", "tabular_joint",
      "vs_handcoded", "lower"),
     ("the network -11 %)", "study", "per_episode", "neural_joint", "vs_handcoded", "lower"),
@@ -1335,8 +1352,10 @@ NOT_CLAIMS = {
     "Wilcoxon's signed-rank p": "a method",
     "**equivalent** where TOST shows the gain within ±8 %": "the rule, not a claim",
     "The pages state a win, a loss, a ranking or a tie only with that verdict": "the rule, not a claim",
-    "Where a table wins, the network's mean gain over its own file is larger": "the wins are CLAIMS'; the "
-    "two gains are said to be untested against each other",
+    "table wins (`individual`), the network's mean gain over its own file is larger": "the wins are CLAIMS'; "
+    "the two gains are said to be untested against each other",
+    "Against the fair fixed baselines the copy readings' tables lose or are not distinguished": "a summary "
+    "of the population section's claims, each in CLAIMS",
 }
 """Sentences with a word of winning, losing, tying or ranking that claim no comparison, each with why."""
 
