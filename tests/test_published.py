@@ -22,6 +22,7 @@ from hmarl.paths import ROOT
 from hmarl.runs.restrictions import POPULATION_USERS, population_gestures
 from hmarl.seeding import fixed
 from hmarl.sim.readings import Reading
+from hmarl.stats import compare, paired_difference
 
 STUDY = json.loads((ROOT / "docs" / "study" / "study.json").read_text(encoding="utf-8"))
 SWEEP = json.loads((ROOT / "docs" / "study" / "sweep" / "study.json").read_text(encoding="utf-8"))
@@ -29,6 +30,9 @@ BUDGET = json.loads((ROOT / "docs" / "study" / "budget" / "study.json").read_tex
 SWEEP_FINE = json.loads((ROOT / "docs" / "study" / "sweep_fine" / "study.json").read_text(encoding="utf-8"))
 SENSITIVITY_WIDE = json.loads(
     (ROOT / "docs" / "study" / "sensitivity_wide" / "study.json").read_text(encoding="utf-8")
+)
+BUDGET_CONSTANT = json.loads(
+    (ROOT / "docs" / "study" / "budget_constant" / "study.json").read_text(encoding="utf-8")
 )
 SEEDS30 = json.loads((ROOT / "docs" / "study" / "seeds30" / "study.json").read_text(encoding="utf-8"))
 SWEEP_DOC = (ROOT / "docs" / "study" / "sweep" / "study.md").read_text(encoding="utf-8")
@@ -615,6 +619,45 @@ def test_the_study_docs_sensitivity_check_is_its_json() -> None:
         f"table is {over_handcoded:+.1f} % below hand-coded and {over_verbal:+.1f} % above verbal-only"
         in text
     )
+
+
+def test_the_constant_alpha_budget_is_its_json_and_the_schedules_on_its_seeds() -> None:
+    """Its table (every other point and the last), its end against the 1 / n schedule's budget on the same
+    five seeds, seed by seed, and its slope, as docs/study.md gives them."""
+    reading = BUDGET_CONSTANT["readings"]["default~alpha_schedule0"]
+    track = reading["trajectory"]
+    means, joint = track["mean_reward"], track["gain_vs_handcoded"]["tabular_joint"]
+    shown = [*range(0, len(track["episodes"]), 2), len(track["episodes"]) - 1]
+    expected = {
+        f"{track['episodes'][i]:,}": [
+            *(f"{means[k][i]:.2f}" for k in ("tabular_joint", "tabular_verbal_only", "tabular_handcoded")),
+            _interval({"value": joint["value"][i], "interval": joint["interval"][i]}),
+        ]
+        for i in shown
+    }
+    assert _rows("| episodes (5 seeds, alpha = 0.1) |", begins="| ") == expected
+    text = _prose("**The gap is not the vanishing step size's.**", "## The same on the network")
+    end = reading["gains"]["tabular_joint"]["vs_handcoded"]
+    assert end["verdict"] == "lower" and f"ends {_interval(end)} below hand-coded" in text
+    schedule = BUDGET["readings"]["default"]["learners"]
+    assert BUDGET_CONSTANT["plan"]["seeds"] == BUDGET["plan"]["seeds"][:5] == [0, 1, 2, 3, 4]
+    first = {k: np.array(schedule[k]["seeds"][:5]) for k in ("tabular_joint", "tabular_handcoded")}
+    same = compare(first["tabular_joint"], first["tabular_handcoded"])
+    assert f"the 1 / n schedule's budget ends {_interval(same)}" in text
+    for learner, said in (
+        ("tabular_joint", "the joint table"),
+        ("tabular_handcoded", "the hand-coded learner"),
+    ):
+        found = paired_difference(np.array(reading["learners"][learner]["seeds"]), first[learner])
+        low, high = found["difference_interval"]
+        assert f"{said} {-found['difference']:.2f} below" in text and f"({low:+.2f} to {high:+.2f})" in text
+        assert low < 0.0 < high  # "neither distinguished"
+    slope = joint["slope"]
+    assert slope["interval"][0] < 0.0 < slope["interval"][1]
+    assert f"+{slope['value']:.1f} points per tenfold episodes ({slope['interval'][0]:+.1f} to" in text
+    later = joint["value"][2:]
+    assert f"between {min(later):+.1f} % and {max(later):+.1f} %" in text
+    assert all(interval[1] < 0.0 for interval in joint["interval"][2:])
 
 
 def test_the_widened_sensitivity_check_is_its_json() -> None:
@@ -1325,6 +1368,8 @@ CLAIMS = [
      "vs_factored", "equivalent"),
     ("(and under `previous` over 30 seeds)", "seeds30", "previous", "tabular_joint", "vs_factored",
      "equivalent"),
+    ("The gap is not the vanishing step size's.", "budget_constant", "default~alpha_schedule0",
+     "tabular_joint", "vs_handcoded", "lower"),
     ("but it loses: over 10 seeds its interval lies below zero, Holm p 0.0003", "study", "default",
      "neural_joint", "vs_handcoded", "lower"),
     *(("at 0.6 and 0.7 it is equivalent to the file within ±8 % (TOST)", "sweep_fine", f"default~{point}",
@@ -1397,7 +1442,13 @@ def test_the_study_docs_claims_are_their_verdicts(
     if study == "confirm":  # a hypothesis of the confirmation, by its plan's test
         assert CONFIRM["confirmation"]["hypotheses"][reading]["supported"] == (verdict == "supported")
         return
-    results = {"study": STUDY, "seeds30": SEEDS30, "sweep": SWEEP, "sweep_fine": SWEEP_FINE}[study]
+    results = {
+        "study": STUDY,
+        "seeds30": SEEDS30,
+        "sweep": SWEEP,
+        "sweep_fine": SWEEP_FINE,
+        "budget_constant": BUDGET_CONSTANT,
+    }[study]
     assert results["readings"][reading]["gains"][learner][key]["verdict"] == verdict
 
 

@@ -334,13 +334,14 @@ PUBLISHED_SIZE = {
     "study/sweep": (10, 10_000),
     "study/sweep_fine": (5, 10_000),
     "study/sensitivity_wide": (5, 10_000),
+    "study/budget_constant": (5, 100_000),
     "study/sensitivity": (5, 10_000),
     "study/factorial": (10, 10_000),
     "study/budget": (10, 100_000),
     "study/seeds30": (30, 10_000),
 }
-"""Each published study's seeds and episodes, as fixed before it ran (issue 26; the finer sweep and the
-widened sensitivity check, issue 38)."""
+"""Each published study's seeds and episodes, as fixed before it ran (issue 26; the finer sweep, the widened
+sensitivity check and the constant-alpha budget, issue 38)."""
 
 
 def test_the_published_study_has_every_reading() -> None:
