@@ -621,21 +621,26 @@ def test_the_study_docs_sensitivity_check_is_its_json() -> None:
     )
 
 
+def _budget_rows(track: dict[str, Any]) -> dict[str, list[str]]:
+    """A budget's table as docs/study.md shows its trajectory: every other point and the last, each learner's
+    mean reward and the joint table's gain over hand-coded."""
+    means, joint = track["mean_reward"], track["gain_vs_handcoded"]["tabular_joint"]
+    return {
+        f"{track['episodes'][i]:,}": [
+            *(f"{means[k][i]:.2f}" for k in ("tabular_joint", "tabular_verbal_only", "tabular_handcoded")),
+            _interval({"value": joint["value"][i], "interval": joint["interval"][i]}),
+        ]
+        for i in [*range(0, len(track["episodes"]), 2), len(track["episodes"]) - 1]
+    }
+
+
 def test_the_constant_alpha_budget_is_its_json_and_the_schedules_on_its_seeds() -> None:
     """Its table (every other point and the last), its end against the 1 / n schedule's budget on the same
     five seeds, seed by seed, and its slope, as docs/study.md gives them."""
     reading = BUDGET_CONSTANT["readings"]["default~alpha_schedule0"]
     track = reading["trajectory"]
-    means, joint = track["mean_reward"], track["gain_vs_handcoded"]["tabular_joint"]
-    shown = [*range(0, len(track["episodes"]), 2), len(track["episodes"]) - 1]
-    expected = {
-        f"{track['episodes'][i]:,}": [
-            *(f"{means[k][i]:.2f}" for k in ("tabular_joint", "tabular_verbal_only", "tabular_handcoded")),
-            _interval({"value": joint["value"][i], "interval": joint["interval"][i]}),
-        ]
-        for i in shown
-    }
-    assert _rows("| episodes (5 seeds, alpha = 0.1) |", begins="| ") == expected
+    joint = track["gain_vs_handcoded"]["tabular_joint"]
+    assert _rows("| episodes (5 seeds, alpha = 0.1) |", begins="| ") == _budget_rows(track)
     text = _prose("**The gap is not the vanishing step size's.**", "## The same on the network")
     end = reading["gains"]["tabular_joint"]["vs_handcoded"]
     assert end["verdict"] == "lower" and f"ends {_interval(end)} below hand-coded" in text
@@ -697,15 +702,7 @@ def test_the_study_docs_learning_budget_is_its_json() -> None:
     reading = BUDGET["readings"]["default"]
     track, gains = reading["trajectory"], reading["gains"]["tabular_joint"]
     means, joint = track["mean_reward"], track["gain_vs_handcoded"]["tabular_joint"]
-    shown = [*range(0, len(track["episodes"]), 2), len(track["episodes"]) - 1]
-    expected = {
-        f"{track['episodes'][i]:,}": [
-            *(f"{means[k][i]:.2f}" for k in ("tabular_joint", "tabular_verbal_only", "tabular_handcoded")),
-            _interval({"value": joint["value"][i], "interval": joint["interval"][i]}),
-        ]
-        for i in shown
-    }
-    assert _rows("| episodes (10 seeds) |", begins="| ") == expected
+    assert _rows("| episodes (10 seeds) |", begins="| ") == _budget_rows(track)
     assert joint["value"][-1] == gains["vs_handcoded"]["value"]  # the last point is the study's own gain
     text = _prose("**Not shown to have stopped moving.**", "## The same on the network")
     later = joint["value"][2:]
