@@ -1288,7 +1288,7 @@ CLAIMS = [
      "equivalent"),
     ("Under `aware` the joint table's -16.6 % (-27.0 to -4.7) is not distinguished after Holm (p 0.096)",
      "study", "aware", "tabular_joint", "vs_population", "not distinguished"),
-    ("but loses to the gestures searched for a copy (-17.4 %)", "study", "previous", "tabular_joint",
+    ("loses to the gestures searched for a copy (-17.4 %)", "study", "previous", "tabular_joint",
      "vs_population", "lower"),
     ("the network wins over the file, +21.4 % (+16.6 to +26.9)", "study", "previous", "neural_joint",
      "vs_handcoded", "higher"),
