@@ -246,6 +246,23 @@ def test_the_study_docs_tables_are_study_json_to_the_digit() -> None:
         ], name
 
 
+def test_the_study_docs_networks_population_table_is_study_json_to_the_digit() -> None:
+    """The network's fair baseline, where its gestures are not the file's: every reading it ran under."""
+    rows = _rows("| reading | hand-coded (network) | population-fixed (network) |")
+    expected = {
+        name for name, reading in STUDY["readings"].items() if "neural_population" in reading["learners"]
+    }
+    assert set(rows) == expected == {"individual", "response", "previous", "aware"}
+    for name, cells in rows.items():
+        learners, gains = STUDY["readings"][name]["learners"], STUDY["readings"][name]["gains"]
+        assert cells == [
+            *(_mean(learners[f"neural_{kind}"]) for kind in ("handcoded", "population", "joint")),
+            _interval(gains["neural_population"]["vs_handcoded"]),
+            _interval(gains["neural_joint"]["vs_population"], bold=True),
+            gains["neural_joint"]["vs_population"]["verdict"],
+        ], name
+
+
 def test_the_study_docs_population_table_is_study_json_to_the_digit() -> None:
     rows = _rows("| reading | hand-coded | population-fixed | joint (table) |")
     expected = {
@@ -1367,6 +1384,15 @@ CLAIMS = [
      "equivalent"),
     ("The gap is not the vanishing step size's.", "budget_constant", "default~alpha_schedule0",
      "tabular_joint", "vs_handcoded", "lower"),
+    ("Under `individual` the network beats its fair baseline", "study", "individual", "neural_joint",
+     "vs_population", "higher"),
+    ("Under `response` it loses to it", "study", "response", "neural_joint", "vs_population", "lower"),
+    ("Under `previous` it is equivalent to it", "study", "previous", "neural_joint", "vs_population",
+     "equivalent"),
+    ("Under `aware` it beats it", "study", "aware", "neural_joint", "vs_population", "higher"),
+    ("the network is equivalent to its own under `previous` (+1.9 %)", "study", "previous", "neural_joint",
+     "vs_population", "equivalent"),
+    ("and beats it under `aware` (+19.9 %)", "study", "aware", "neural_joint", "vs_population", "higher"),
     ("but it loses: over 10 seeds its interval lies below zero, Holm p 0.0003", "study", "default",
      "neural_joint", "vs_handcoded", "lower"),
     *(("at 0.6 and 0.7 it is equivalent to the file within ±8 % (TOST)", "sweep_fine", f"default~{point}",
