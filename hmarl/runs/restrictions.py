@@ -21,7 +21,7 @@ that ask a user what it would do.
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
@@ -103,16 +103,23 @@ POPULATION_USERS = 2000
 """Users drawn to estimate the population's chances (`population_gestures`)."""
 
 
+def _over_population(simulator: Population, table: Callable[[Any], np.ndarray], users: int) -> np.ndarray:
+    """The sum of a user's `table` over `users` users the simulator draws from the fixed `population` stream
+    (the same users for every table)."""
+    rng = fixed("population")
+    total = table(simulator.new_user(rng))
+    for _ in range(users - 1):
+        total = total + table(simulator.new_user(rng))
+    return total
+
+
 def population_gestures(simulator: Population, *, users: int = POPULATION_USERS) -> tuple[int, ...]:
     """For each verbal action, the gesture the domain allows with it whose chance of the +1 for imitating,
     averaged over `users` users the simulator draws from the fixed `population` stream (`imitation_chances`,
     the user's reply), is highest; no gesture where none has a chance. A Monte Carlo estimate: every call
     gives the same gestures."""
     domain = simulator.domain
-    rng = fixed("population")
-    total = np.zeros((len(domain.verbal), len(domain.nonverbal)))
-    for _ in range(users):
-        total += simulator.imitation_table(simulator.new_user(rng))
+    total = _over_population(simulator, simulator.imitation_table, users)
     none = domain.none_gesture
     chosen = []
     for verbal, allowed in enumerate(domain.gestures_with):
@@ -162,10 +169,7 @@ _SEARCHED: dict[str, tuple[int, ...]] = {}
 
 def _search_copy_gestures(simulator: Replies, start: tuple[int, ...], users: int) -> tuple[int, ...]:
     domain = simulator.domain
-    rng = fixed("population")
-    replies = np.zeros((len(domain.verbal), len(domain.nonverbal), len(domain.nonverbal)))
-    for _ in range(users):
-        replies += simulator.reply_table(simulator.new_user(rng))
+    replies = _over_population(simulator, simulator.reply_table, users)
     pairs = dialogue_pairs(simulator, start)
     return best_copy_mapping(replies / users, pairs, start, domain.gestures_with, domain.none_gesture)
 

@@ -230,23 +230,25 @@ class UserSimulator:
     def imitation_table(self, user: UserProfile, verbals: Sequence[int] | None = None) -> np.ndarray:
         """`imitation_chances` of the verbal actions `verbals` (default: every one), a row each [V, G]."""
         chosen = range(len(self._names)) if verbals is None else verbals
-        size, error = len(self._gesture_names), self.config.gesture_error
-        expressiveness = user.expressiveness if self.reading.user_gesture == "preference" else 0.0
-        preferred = np.array([user.preferred[self._names[verbal]] for verbal in chosen])
-        made = preferred[:, None] == np.arange(size)
-        makes = expressiveness * made + (1.0 - expressiveness) * np.array(self._mirrors)
-        table: np.ndarray = makes * (1.0 - error) + (1.0 - makes) * error / (size - 1)
-        return table
+        return self._recognised(user, chosen, np.array(self._mirrors))
 
     def reply_table(self, user: UserProfile) -> np.ndarray:
         """For every joint action (v, g) of the robot, the probability that the user's gesture in reply is
         recognised as h, [V, G, H]: what the `previous` reading's next +1 depends on. Its diagonal in (g, h)
         is `imitation_table`."""
+        return self._recognised(user, range(len(self._names)), self._reactions)
+
+    def _recognised(self, user: UserProfile, verbals: Sequence[int], reactions: np.ndarray) -> np.ndarray:
+        """P(the user's reply to each verbal act of `verbals` is recognised as h), [V, ..., H]: the user makes
+        its preference with the act where expressive, else a reaction (`reactions`, P(h) over its last axis,
+        its other axes the robot's gesture), and recognition errs to another gesture uniformly."""
         size, error = len(self._gesture_names), self.config.gesture_error
         expressiveness = user.expressiveness if self.reading.user_gesture == "preference" else 0.0
-        preferred = np.array([user.preferred[name] for name in self._names])
-        made = (preferred[:, None] == np.arange(size))[:, None, :]
-        makes = expressiveness * made + (1.0 - expressiveness) * self._reactions[None, :, :]
+        preferred = np.array([user.preferred[self._names[verbal]] for verbal in verbals])
+        made = (preferred[:, None] == np.arange(size)).reshape(
+            len(preferred), *[1] * (reactions.ndim - 1), size
+        )
+        makes = expressiveness * made + (1.0 - expressiveness) * reactions
         table: np.ndarray = makes * (1.0 - error) + (1.0 - makes) * error / (size - 1)
         return table
 
