@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from hmarl.play.person import PersonUser
@@ -130,3 +131,24 @@ def test_gestures_by_number_name_or_start_of_a_name(quiz_sim: SimConfig) -> None
     assert user.gesture_index("think") == domain.nonverbal_index("Thinking")
     assert user.gesture_index("") == domain.none_gesture
     assert user.gesture_index("21") is None and user.gesture_index("Seated") is None  # two postures start so
+
+
+def test_the_robots_total_is_of_every_round_not_the_last(quiz_sim: SimConfig) -> None:
+    """Rounds of 2 and then 1 correct answers make "3", though `Correct` counts each round from zero."""
+    user = PersonUser(quiz_sim, Silent(), Nobody())
+    domain = quiz_sim.domain
+    user.begin_dialogue()
+    correct = domain.variable("Correct")
+    start = domain.initial_state()
+
+    def counting(n: int) -> tuple[int, ...]:
+        return tuple(n if i == correct else v for i, v in enumerate(start))
+
+    rng = np.random.default_rng(0)
+    user.observe_action(counting(1), counting(2), rng)  # the first round: two right
+    user.observe_action(counting(2), counting(0), rng)  # the second round starts counting again
+    user.observe_action(counting(0), counting(1), rng)  # and gets one right
+    said = user.utterance(domain.verbal_index("Provide(GlobalGameScore)"), counting(1))
+    assert said == "Altogether we answered 3 questions correctly."
+    user.begin_dialogue()  # a new dialogue starts from none
+    assert user.utterance(domain.verbal_index("Provide(GlobalGameScore)"), counting(1)).count("1 questions")

@@ -179,18 +179,19 @@ verbal_actions:
     responses:
       yes: {QuizGame: stopPlaying, ConfScore: null}
       no: {Confirmed: no, ConfScore: null}
-  # Apology
+  # Apology: the robot asks again. The policy may choose it after a reply it understood well (at 0.7-0.9), so
+  # its words ask for a repetition and do not claim a failure to understand (issue 39).
   Apology(Name):
-    say: "Sorry, I did not catch your name. What is your name?"
+    say: "Could you tell me your name once more?"
     responses:
       name: {UserName: filled, Confirmed: null}
   Apology(PlayGame):
-    say: "Sorry, I did not understand. Do you want to play a Quiz game?"
+    say: "Could you say that again? Do you want to play a Quiz game?"
     responses:
       yes: {PlayGame: yes, Confirmed: null}
       no: {PlayGame: no, Confirmed: null}
   Apology(Answer):
-    say: "Sorry, I did not understand your answer. What is your choice?"
+    say: "Could you say your choice once more?"
     effects: *reask
     responses: *answer_responses
   Apology(Question):

@@ -36,7 +36,7 @@ from hmarl.yamlio import load_yaml
 
 _TOP_KEYS = {"domain", "description", "variables", "verbal_actions", "nonverbal_actions", "nonverbal_groups",
              "no_gesture", "user_acts", "user_initiatives", "confidence", "subtasks", "transitions", "reward",
-             "environment", "extends", "seen_gesture"}  # fmt: skip
+             "environment", "extends", "seen_gesture", "acknowledgements"}  # fmt: skip
 _REQUIRED = ("domain", "variables", "verbal_actions", "nonverbal_actions", "subtasks", "reward")
 _ACTION_NAME = re.compile(r"^(?P<act>[A-Za-z][A-Za-z0-9_]*)(?:\((?P<param>[A-Za-z][A-Za-z0-9_]*)\))?$")
 
@@ -204,6 +204,11 @@ def parse_domain(raw: Any, *, file: str) -> Domain:
     top, seen_gesture = _with_seen_gesture(reader, top)
     read("variables", (), lambda: _variables(reader, top["variables"]))
     read("user_acts", (), lambda: _user_acts(reader, top.get("user_acts")))
+    read(
+        "acknowledgements",
+        ("user_acts",),
+        lambda: _acknowledgements(reader, top.get("acknowledgements"), part["user_acts"]),
+    )
     read("gestures", (), lambda: _nonverbal_actions(reader, top["nonverbal_actions"]))
     read(
         "no_gesture",
@@ -258,6 +263,7 @@ def parse_domain(raw: Any, *, file: str) -> Domain:
         nonverbal_groups=part["groups"],
         none_gesture=part["no_gesture"],
         user_acts=part["user_acts"],
+        acknowledgements=part["acknowledgements"],
         user_initiatives=part["initiatives"],
         confidence_variable=part["confidence"],
         subtasks=subtasks,
@@ -275,6 +281,20 @@ def _user_acts(reader: _Reader, raw: Any) -> dict[str, str]:
         reader.text(act, f"user_acts.{act}"): str(text)
         for act, text in reader.mapping(raw or {}, "user_acts").items()
     }
+
+
+def _acknowledgements(reader: _Reader, raw: Any, acts: Mapping[str, str]) -> tuple[str, ...]:
+    """The user acts that only acknowledge what the robot said: `ack` if the domain has one, unless told."""
+    if raw is None:
+        return ("ack",) if "ack" in acts else ()
+    found = tuple(
+        reader.text(act, f"acknowledgements[{i}]")
+        for i, act in enumerate(reader.listing(raw, "acknowledgements"))
+    )
+    for i, act in enumerate(found):
+        if act not in acts:
+            raise reader.fail(f"acknowledgements[{i}]", f"{act!r} is not one of the user_acts")
+    return found
 
 
 def _no_gesture(reader: _Reader, raw: Any, gesture_index: Mapping[str, int]) -> int:

@@ -331,6 +331,9 @@ class Domain:
     reward: RewardSpec
     parents: dict[int, tuple[int, ...]] = field(default_factory=dict)
     environment: EnvironmentBinding | None = None
+    acknowledgements: tuple[str, ...] = ()
+    """The user acts that only acknowledge what the robot said (`ack`): a person's empty reply is one, and a
+    robot line that expects nothing else is answered by a Continue button in `hmarl serve`."""
     gesture_variable: int | None = None
     """The variable that holds the user's last recognised gesture (`seen_gesture`), if the domain has one."""
     searched: DomainStats | None = field(default=None, compare=False, repr=False)

@@ -62,6 +62,9 @@ class PersonUser:
         self.name = "friend"
         self.choice: str | None = None
         self.last: Exchange | None = None
+        self.banked = 0
+        """Correct answers of the dialogue's earlier rounds: a new round counts `Correct` from zero again, and
+        the robot's total ("Altogether we answered {total} ...") is of every round."""
         domain = self.domain
         self._gestures = tuple(g.name for g in domain.nonverbal)
         self._by_name = {name.lower(): index for index, name in enumerate(self._gestures)}
@@ -82,9 +85,13 @@ class PersonUser:
         self.question = None
         self.choice = None
         self.last = None
+        self.banked = 0
 
     def observe_action(self, before: State, after: State, rng: np.random.Generator) -> None:
-        """Start a question of the bank where the simulator would (a domain with the Quiz extension)."""
+        """Start a question of the bank where the simulator would (a domain with the Quiz extension), and keep
+        a round's count of correct answers when the next round starts counting again."""
+        if self._correct is not None and after[self._correct] < before[self._correct]:
+            self.banked += int(before[self._correct])
         quiz = self.config.quiz
         if quiz is None:
             return
@@ -107,6 +114,9 @@ class PersonUser:
         domain = self.domain
         utterance = self.utterance(verbal, state)
         self.robot.say(utterance)
+        expect = getattr(self.robot, "expect", None)
+        if expect is not None:  # a page that shows a Continue button, or offers a made-up name
+            expect(tuple(sorted(self._expected[verbal])))
         if gesture != domain.none_gesture:
             self.robot.gesture(self._gestures[gesture], domain.nonverbal[gesture].description)
         expecting = Expecting(
@@ -135,7 +145,7 @@ class PersonUser:
             question=self.question,
             asker=asker,
             score=score,
-            total=score,
+            total=score if self._correct is None else str(self.banked + int(state[self._correct])),
             choice=self.choice,
         )
         return fill(self.domain.verbal[verbal].utterance, context)
@@ -158,8 +168,9 @@ class PersonUser:
             texts.append(text)
             speech, gesture = self._split(text)
             if not speech.strip():
-                if "ack" in expecting.acts:
-                    return Understood("ack", EXPECTED), texts, gesture
+                acknowledged = [a for a in self.domain.acknowledgements if a in expecting.acts]
+                if acknowledged:
+                    return Understood(acknowledged[0], EXPECTED), texts, gesture
                 self.robot.note(f"say something, for instance: {self.hint(expecting)}")
                 continue
             understood = understand(speech, expecting, self.vocabulary)
