@@ -20,7 +20,7 @@ from typing import Any
 from hmarl.paths import ROOT
 
 RUN = ROOT / "checkpoints" / "quiz_joint"
-SECRET = "serve-test-secret"
+SECRET = "serve-test-secret-of-32-characters-or-more"
 REPLIES = [
     "My name is Ana",
     "yes",

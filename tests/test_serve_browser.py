@@ -9,6 +9,7 @@ without root, this test is skipped with one line naming the package."""
 from __future__ import annotations
 
 import os
+import re
 import shutil
 from collections.abc import Iterator
 from pathlib import Path
@@ -51,15 +52,19 @@ def server(tmp_path: Path) -> Iterator[str]:
 
 def _play_game(page: Page, typed: list[tuple[str, str]], *, reload_at: int | None = None) -> None:
     """Reply until the questionnaire shows, recording every (text, gesture) sent."""
-    while page.locator("#reply").count():
+    while page.locator("form.reply").count():
         if reload_at is not None and len(typed) == reload_at:
             before = page.locator(".history li").count()
             page.reload()
-            page.wait_for_selector("#reply")
+            page.wait_for_selector("form.reply")
             assert page.locator(".history li").count() == before  # the game continues where it was
         k = len(typed)
         text, gesture = REPLIES[k % len(REPLIES)], GESTURES[k % len(GESTURES)]
-        page.fill("#reply", text)
+        if page.locator("#reply").count():
+            page.fill("#reply", text)
+        else:  # a line that expects only an acknowledgement: Continue sends the empty reply
+            assert page.locator("#send").inner_text() == "Continue"
+            text = ""
         page.click(f'button.gesture[data-gesture="{gesture}"]')
         with page.expect_response(lambda r: r.url.endswith("/reply")) as response:
             page.click("form.reply button.primary")
@@ -97,7 +102,10 @@ def test_two_participants_play_to_the_end_in_chromium_and_the_data_hold_exactly_
             page.wait_for_selector("#reply")
             assert page.locator(".said").inner_text().startswith("Hi")
             if who == "first":  # the robot's first gesture, and a reply being typed
-                assert page.locator(".robot figcaption").inner_text() == "Hello"
+                assert (
+                    page.locator(".robot figcaption").inner_text()
+                    == "The robot waves hello with the right hand"
+                )
                 page.fill("#reply", "My name is Ana")
                 page.click('button.gesture[data-gesture="Hello"]')
                 page.screenshot(path=str(shots / "game.png"), full_page=True)
@@ -135,3 +143,112 @@ def test_two_participants_play_to_the_end_in_chromium_and_the_data_hold_exactly_
     assert (shots / "game.png").stat().st_size > 10_000 and (
         shots / "questionnaire.png"
     ).stat().st_size > 10_000
+
+
+SERIOUS = ("serious", "critical")
+
+
+def _axe(page: Page, where: str) -> None:
+    """axe-core on the page as it is: no serious or critical violation."""
+    from axe_playwright_python.sync_playwright import Axe  # type: ignore[import-untyped]
+
+    found = Axe().run(page)
+    bad = [v for v in found.response["violations"] if v["impact"] in SERIOUS]
+    assert not bad, f"{where}: " + "; ".join(f"{v['id']}: {v['help']}" for v in bad)
+
+
+def _ratio(first: str, second: str) -> float:
+    """WCAG's contrast ratio of two CSS colours `rgb(r, g, b)`."""
+
+    def luminance(colour: str) -> float:
+        r, g, b = (int(x) / 255 for x in re.findall(r"\d+", colour)[:3])
+        linear = [c / 12.92 if c <= 0.03928 else ((c + 0.055) / 1.055) ** 2.4 for c in (r, g, b)]
+        return 0.2126 * linear[0] + 0.7152 * linear[1] + 0.0722 * linear[2]
+
+    low, high = sorted((luminance(first), luminance(second)))
+    return (high + 0.05) / (low + 0.05)
+
+
+def _style(page: Page, selector: str, prop: str) -> str:
+    return str(page.eval_on_selector(selector, f"e => getComputedStyle(e).{prop}"))
+
+
+def _wide(page: Page) -> int:
+    return int(page.evaluate("document.documentElement.scrollWidth"))
+
+
+@pytest.mark.slow
+def test_on_a_phone_every_page_fits_and_passes_axe_core_and_the_direct_checks(server: str) -> None:
+    """At 390 x 844 and at 360 px: no horizontal scrolling, both ends of every scale on screen, axe-core
+    without a serious or critical violation on every page, and asserted directly: the contrast of text and
+    borders, each scale's end labels tied to its end inputs, one live region announcing each robot line once,
+    and at most two Tab presses from the reply box to Send through the gesture group."""
+    with sync_playwright() as playwright:
+        browser = playwright.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
+        page = browser.new_context(viewport={"width": 390, "height": 844}).new_page()
+        page.goto(server)
+        _axe(page, "consent")
+        page.click("#agree")
+        page.wait_for_selector("form.reply")
+        _axe(page, "game")
+        for width in (390, 360):
+            page.set_viewport_size({"width": width, "height": 844})
+            assert _wide(page) <= width, f"the game is {_wide(page)} px wide at {width}"
+        assert _ratio(_style(page, "#send", "color"), _style(page, "#send", "backgroundColor")) >= 4.5
+        assert _ratio(_style(page, ".progress", "color"), _style(page, "html", "backgroundColor")) >= 4.5
+        assert (
+            _ratio(_style(page, "#reply", "borderTopColor"), _style(page, ".reply", "backgroundColor")) >= 3
+        )
+        assert page.locator("[aria-live]").count() == 1
+        said = page.locator(".said").inner_text()
+        assert page.locator("#announce").inner_text() == f"Robot: {said}"
+        page.focus("#reply")
+        page.keyboard.press("Tab")
+        assert page.evaluate("document.activeElement.getAttribute('role')") == "radio"
+        page.keyboard.press("ArrowRight")
+        chosen = page.evaluate("document.activeElement.dataset.gesture")
+        assert (
+            chosen
+            and page.locator(f'button.gesture[data-gesture="{chosen}"]').get_attribute("aria-checked")
+            == "true"
+        )
+        page.keyboard.press("Tab")
+        assert page.evaluate("document.activeElement.id") == "send"
+        names = page.eval_on_selector_all("button.gesture", "bs => bs.map(b => b.innerText.trim())")
+        assert len(names) == len(set(names))  # one accessible name per gesture, none twice
+        assert page.locator("button.gesture img[alt='']").count() == len(names)
+        announced = []
+        typed: list[tuple[str, str]] = []
+        for _ in range(3):
+            if page.locator("#reply").count():
+                page.fill("#reply", REPLIES[len(typed)])
+            with page.expect_response(lambda r: r.url.endswith("/reply")):
+                page.click("#send")
+            page.wait_for_selector("#send:enabled, form.questionnaire")
+            typed.append(("", ""))
+            announced.append(page.locator("#announce").inner_text())
+            assert announced[-1] == f"Robot: {page.locator('.said').inner_text()}"
+        _play_game(page, typed)
+        page.wait_for_selector("form.questionnaire")
+        _axe(page, "questionnaire")
+        for width in (390, 360):
+            page.set_viewport_size({"width": width, "height": 844})
+            assert _wide(page) <= width, f"the questionnaire is {_wide(page)} px wide at {width}"
+            for box in page.eval_on_selector_all(
+                ".scale .end", "es => es.map(e => e.getBoundingClientRect().right)"
+            ):
+                assert box <= width
+        for scale in page.eval_on_selector_all(
+            ".scale",
+            "ss => ss.map(s => [...s.querySelectorAll('input')]"
+            ".map(i => i.getAttribute('aria-describedby')))",
+        ):
+            ends = page.eval_on_selector_all(".scale .end", "es => es.map(e => e.id)")
+            assert scale[0] in ends and scale[-1] in ends and all(d is None for d in scale[1:-1])
+        _answer(page, {"performance": 4, "check": 3})
+        _play_game(page, typed)
+        _answer(page, {"performance": 3, "check": 3})
+        page.wait_for_selector(".code")
+        _axe(page, "done")
+        assert _wide(page) <= 360
+        browser.close()

@@ -6,6 +6,7 @@ withdrawal."""
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 from typing import Any
 
@@ -55,6 +56,7 @@ questionnaire:
     - {{name: check, text: "Choose 4.", low: a, high: b, expect: 4}}
 completion_code: DONE-1
 idle_minutes: 10
+return_code: BACK-1
 """
 
 
@@ -87,7 +89,7 @@ def _play(conductor: Conductor, token: str, start: int = 0, limit: int = 200) ->
     view = conductor.view(token)
     sent = 0
     while view["phase"] == "game" and sent < limit:
-        gestures = view["gestures"]
+        gestures = [g["name"] for g in view["gestures"]]
         k = start + sent
         view = conductor.reply(
             token, REPLIES[k % len(REPLIES)], gestures[(3 * k) % len(gestures)] if k % 4 else ""
@@ -117,7 +119,9 @@ def test_a_participant_plays_every_game_answers_after_each_and_gets_the_code(tmp
         assert view["phase"] == "questionnaire" and view["game"]["number"] == number and sent > 5
         assert [i["name"] for i in view["items"]] == ["performance", "check"]
         view = conductor.answer(token, {"performance": 3, "check": 4})
-    assert view == {"phase": "done", "completion_code": "DONE-1"}
+    check = conductor.store.participants()[0].check_code
+    assert view == {"phase": "done", "completion_code": "DONE-1", "check_code": check, "completion_url": None}
+    assert re.fullmatch(r"[0-9A-F]{8}", check)
     games = conductor.store.rows("games")
     assert [g["condition"] for g in games] == ["learnt", "silent"] and all(g["ended"] for g in games)
     exchanges = conductor.store.rows("exchanges")
@@ -178,20 +182,28 @@ def test_an_idle_session_expires(tmp_path: Path) -> None:
     conductor = _conductor(tmp_path, clock)
     token = conductor.arrive()
     conductor.view(token)
-    clock.now += 11 * 60
+    clock.now += 11 * 60  # idle past idle_minutes (10), within the grace (30): the link resumes it
+    assert conductor.view(token)["phase"] == "game"
+    clock.now += 41 * 60  # past both: expired, with the study's return code
     with pytest.raises(Refused) as raised:
         conductor.view(token)
-    assert raised.value.status == 410
+    assert raised.value.status == 410 and raised.value.extra == {"return_code": "BACK-1"}
 
 
-def test_a_link_brings_a_participant_back_to_their_session(tmp_path: Path) -> None:
+def test_a_platform_id_alone_never_opens_resets_or_withdraws_a_session(tmp_path: Path) -> None:
+    """The hijack: a known PROLIFIC_PID from another browser gets a refusal and the owner's session is
+    untouched; the owner's own token (their cookie) opens it again."""
     conductor = _conductor(tmp_path, Clock(), STUDY + "arrival: link\nlink_parameter: PROLIFIC_PID\n")
-    first = conductor.arrive("P-17")
+    first = conductor.arrive("P-17", platform={"STUDY_ID": "S1"})
     _play(conductor, first, limit=3)
-    again = conductor.arrive("P-17")
-    assert again != first and conductor.view(again)["lines"] and len(conductor.store.participants()) == 1
-    with pytest.raises(Refused):
-        conductor.view(first)
+    before = conductor.view(first)
+    for holding in (None, "", "x" * 30, conductor.arrive("P-18")):
+        with pytest.raises(Refused) as raised:
+            conductor.arrive("P-17", holding=holding)
+        assert raised.value.status == 409
+    assert conductor.view(first) == before  # the owner is not locked out, and nothing of theirs changed
+    assert conductor.arrive("P-17", holding=first) == first
+    assert len(conductor.store.participants()) == 2
 
 
 ONLINE = STUDY.replace("games: 2\norder: fixed", "games: 1\norder: fixed").replace(
@@ -268,7 +280,7 @@ def test_a_reply_whose_commit_fails_leaves_nothing_played_past_the_store(
         raise OSError("disk full")
 
     monkeypatch.setattr(conductor.store, "commit_exchange", refused)
-    gestures = conductor.view(token)["gestures"]
+    gestures = [g["name"] for g in conductor.view(token)["gestures"]]
     with pytest.raises(OSError, match="disk full"):
         conductor.reply(token, REPLIES[5], gestures[15])
     monkeypatch.setattr(conductor.store, "commit_exchange", commit)
@@ -307,7 +319,7 @@ def test_what_the_store_keeps_in_memory_is_what_a_fresh_store_reads(
             view, _ = _play(conductor, token, start=5 * i + round_, limit=3 + i)
             if view["phase"] == "questionnaire":
                 conductor.answer(token, {"performance": 1 + i, "check": 4})
-    tokens[1] = conductor.arrive("person-1")  # back with their link: a new token
+    assert conductor.arrive("person-1", holding=tokens[1]) == tokens[1]  # back with their link and cookie
     _play(conductor, tokens[1], limit=2)
     conductor.withdraw(tokens[3])
     fresh = Store(conductor.store.url, conductor.study)
@@ -371,3 +383,81 @@ def test_a_restarted_neural_online_learner_equals_one_never_stopped(tmp_path: Pa
     assert _same(
         stopped.online["online"].robot.learner.state_dict(), whole.online["online"].robot.learner.state_dict()
     )
+
+
+def test_the_page_offers_a_made_up_name_hides_the_notes_and_continues_acknowledgements(
+    tmp_path: Path,
+) -> None:
+    """Where the robot asks for a name, a made-up one of the study's is offered; what it understood (the
+    confidence, the reward) is not shown; a line that expects only an acknowledgement gets Continue, which
+    sends the empty reply the person's acknowledgement is."""
+    conductor = _conductor(tmp_path, Clock(), STUDY + "made_up_names: [Robin, Kim]\n")
+    token = conductor.arrive()
+    view = conductor.view(token)
+    assert "name" in view["shown"]["said"] and view["made_up_name"] in ("Robin", "Kim")
+    assert view["instructions"] and not view["acknowledge"]
+    assert {g["name"]: g["description"] for g in view["gestures"]}["NodYes"] == "nods yes"
+    seen_acknowledge = False
+    for _ in range(60):
+        if view["phase"] != "game":
+            break
+        assert not any(n.startswith(("understood:", "reward")) for n in view["shown"]["notes"])
+        if view["acknowledge"]:
+            seen_acknowledge = True
+            before = len(conductor.store.rows("exchanges"))
+            view = conductor.reply(token, "", "")
+            outcome = json.loads(conductor.store.rows("exchanges")[-1]["outcome"])
+            assert len(conductor.store.rows("exchanges")) == before + 1 and outcome["understood"] == "ack"
+        else:
+            view = conductor.reply(token, "My name is Robin" if view["made_up_name"] else "yes", "")
+    assert seen_acknowledge
+    (tmp_path / "notes").mkdir()
+    shown = _conductor(tmp_path / "notes", Clock(), STUDY + "show_notes: true\n")
+    noted = shown.reply(shown.arrive(), "My name is Kim", "")
+    assert any(n.startswith("understood:") for n in noted["shown"]["notes"])
+
+
+def test_a_checkpoint_is_never_written_while_the_conditions_lock_is_held(
+    tmp_path: Path, monkeypatch: Any
+) -> None:
+    """Every `every` inputs the online learner's checkpoint is written by its writer thread, not by the
+    request that holds the condition's lock; the checkpoints come in the order of learning."""
+    import threading
+
+    from hmarl.runs import checkpoints
+
+    conductor = _conductor(tmp_path, Clock(), ONLINE, every=2)
+    online = conductor.online["online"]
+
+    class Owned:
+        """The condition's lock, knowing which thread holds it."""
+
+        def __init__(self) -> None:
+            self.lock = threading.Lock()
+            self.owner: int | None = None
+
+        def __enter__(self) -> None:
+            self.lock.acquire()
+            self.owner = threading.get_ident()
+
+        def __exit__(self, *_: Any) -> None:
+            self.owner = None
+            self.lock.release()
+
+    owned = Owned()
+    online.lock = owned  # type: ignore[assignment]
+    written: list[int] = []
+    write = checkpoints.write
+
+    def recording(run: Path, payload: dict[str, Any], **kwargs: Any) -> Path:
+        assert owned.owner != threading.get_ident(), "a checkpoint was written under the condition's lock"
+        written.append(payload["last_exchange"])
+        return write(run, payload, **kwargs)
+
+    monkeypatch.setattr(checkpoints, "write", recording)
+    token = conductor.arrive()
+    _play(conductor, token, limit=9)
+    online.flush()
+    assert len(written) == 4 and written == sorted(written)
+    conductor.stop()
+    assert len(written) == 5

@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import os
 import random
 import threading
 import time
@@ -111,3 +112,52 @@ def test_a_server_killed_mid_game_continues_and_its_online_learner_equals_one_ne
         found[0]["learner"] == found[1]["learner"] and found[0]["last_exchange"] == found[1]["last_exchange"]
     )
     assert found[0]["episode"] == found[1]["episode"] == sent  # every reply learnt from, once
+
+
+def test_a_second_server_on_the_same_database_exits_2_naming_the_first(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    (tmp_path / "study.yaml").write_text(study_text(f"  learnt: {{run: {RUN}}}\n"), encoding="utf-8")
+    first = Server(tmp_path).start()
+    try:
+        assert first.process is not None
+        second = subprocess.run(
+            [sys.executable, "-m", "hmarl", "serve", "study.yaml", "--port", str(first.port + 1)],
+            cwd=tmp_path, env={**os.environ, "HMARL_SECRET": "s" * 40}, capture_output=True, text=True,
+            timeout=120,
+        )  # fmt: skip
+        assert second.returncode == 2
+        assert f"pid {first.process.pid}" in second.stderr and len(second.stderr.strip().splitlines()) == 1
+        assert "Traceback" not in second.stderr
+    finally:
+        first.stop()
+
+
+@pytest.mark.parametrize(("secret", "said"), [("a", "has 1 characters"), ("", "has 0 characters")])
+def test_a_weak_secret_is_one_line_and_exit_2(tmp_path: Path, secret: str, said: str) -> None:
+    import subprocess
+    import sys
+
+    (tmp_path / "study.yaml").write_text(study_text(f"  learnt: {{run: {RUN}}}\n"), encoding="utf-8")
+    done = subprocess.run(
+        [sys.executable, "-m", "hmarl", "serve", "study.yaml"], cwd=tmp_path,
+        env={**os.environ, "HMARL_SECRET": secret}, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert done.returncode == 2 and "HMARL_SECRET" in done.stderr and said in done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1
+
+
+def test_a_default_path_that_cannot_be_made_is_one_line_and_exit_2(tmp_path: Path) -> None:
+    """runs/ is a file here, as a read-only working directory would refuse it too (root writes anywhere)."""
+    import subprocess
+    import sys
+
+    (tmp_path / "study.yaml").write_text(study_text(f"  learnt: {{run: {RUN}}}\n"), encoding="utf-8")
+    (tmp_path / "runs").write_text("a file in the way")
+    done = subprocess.run(
+        [sys.executable, "-m", "hmarl", "serve", "study.yaml"], cwd=tmp_path,
+        env={**os.environ, "HMARL_SECRET": "s" * 40}, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert done.returncode == 2 and "--db" in done.stderr and len(done.stderr.strip().splitlines()) == 1
+    assert "Traceback" not in done.stderr

@@ -58,10 +58,14 @@ def test_a_new_store_is_sqlite_in_wal_with_full_sync_and_keeps_the_studys_hash(t
     with sqlite3.connect(file) as db:
         assert db.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
         meta = dict(db.execute("SELECT key, value FROM meta").fetchall())
-    assert meta["study_digest"] == study.digest and meta["schema"] == "1"
+    assert meta["study_digest"] == study.digest and meta["schema"] == "2"
+    assert file.stat().st_mode & 0o777 == 0o600  # its owner's only; its log and index take its mode
     store = Store(url, study)  # the same study continues
     with store.engine.connect() as db:
         assert db.exec_driver_sql("PRAGMA synchronous").scalar() == 2  # FULL
+        assert db.exec_driver_sql("PRAGMA secure_delete").scalar() == 1  # whatever SQLite's build says
+    for path in tmp_path.glob("study.db*"):
+        assert path.stat().st_mode & 0o077 == 0, path
     store.close()
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
@@ -74,7 +78,8 @@ def test_a_new_store_is_sqlite_in_wal_with_full_sync_and_keeps_the_studys_hash(t
 
 def test_a_bad_database_url_is_one_line_naming_it(tmp_path: Path) -> None:
     study = _study(tmp_path)
-    for url in ("nonsense://x", f"sqlite:///{tmp_path / 'no' / 'such' / 'dir' / 'x.db'}"):
+    (tmp_path / "a-file").write_text("not a directory")
+    for url in ("nonsense://x", f"sqlite:///{tmp_path / 'a-file' / 'dir' / 'x.db'}"):
         with pytest.raises(ConfigError) as raised:
             Store(url, study)
         assert raised.value.key == "--db" and raised.value.file == url

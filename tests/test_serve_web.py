@@ -35,7 +35,7 @@ questionnaire:
     - {{name: performance, text: "How well did it play?", low: badly, high: well}}
 completion_code: DONE-1
 """
-SECRET = "s3cret-for-the-test"
+SECRET = "s3cret-for-the-test-of-32-characters-at-least"
 
 
 @pytest.fixture
@@ -150,7 +150,10 @@ def test_the_export_is_pseudonymous_and_a_withdrawal_empties_it(client: TestClie
     _post(client, f"/api/s/{token}/reply", {"text": "My name is Ana", "gesture": ""}, csrf)
     export = client.get("/admin/export.jsonl", headers={"Authorization": f"Bearer {SECRET}"}).text
     assert token not in export and "participant" in export and "My name is Ana" in export
-    assert _post(client, f"/api/s/{token}/withdraw", {}, csrf).json() == {"phase": "withdrawn"}
+    assert _post(client, f"/api/s/{token}/withdraw", {}, csrf).json() == {
+        "phase": "withdrawn",
+        "return_code": None,
+    }
     assert client.get("/admin/export.jsonl", headers={"Authorization": f"Bearer {SECRET}"}).text == ""
     assert client.get(f"/api/s/{token}/view").status_code == 403
 
@@ -217,11 +220,12 @@ def test_a_study_of_another_dialogue_domain_is_played_and_drawn(tmp_path: Path) 
     csrf = _csrf(web)
     token = _post(web, "/api/arrive", {}, csrf).json()["token"]
     view = web.get(f"/api/s/{token}/view").json()
-    assert view["phase"] == "game" and view["shown"]["said"] and "Wave" in view["gestures"]
+    names = [g["name"] for g in view["gestures"]]
+    assert view["phase"] == "game" and view["shown"]["said"] and "Wave" in names
     assert "quiz" not in json.dumps(view).lower()
     view = _post(web, f"/api/s/{token}/reply", {"text": "yes", "gesture": "Wave"}, csrf).json()
     assert view["lines"][0]["their_gesture"] == "Wave"
-    for name in view["gestures"]:
+    for name in names:
         assert web.get(f"/gestures/{name}.svg").status_code == 200
 
 

@@ -10,9 +10,11 @@ consent: |
   simulated robot: it speaks and gestures, you type your replies and pick a gesture of your own. After each game
   you answer a few questions about it.
 
-  We store what you type, the gestures you pick, your answers and their times, under a random token; nothing
-  else about you. Do not type your name or anything else that identifies you. You can withdraw at any time
-  with the button at the bottom of every page: everything you gave is then deleted.
+  We store what you type, the gestures you pick, your answers and their times (to the second), under a random
+  token; nothing else about you. The robot will ask for your name: give a made-up first name, which the page
+  offers, and type nothing else that identifies you (e-mail addresses and phone numbers are removed from the
+  data in any case). You can withdraw at any time with the button at the bottom of every page: everything you
+  gave is then deleted.
 conditions:
   learnt: {run: ../../checkpoints/quiz_joint}
   handcoded: {run: ../../checkpoints/quiz_joint, gestures: handcoded}
@@ -38,7 +40,9 @@ questionnaire:
   attention:
     - {name: attention, text: "To show that you read this, choose the middle point.", low: first, high: last, expect: 3}
 completion_code: HMARL-QUIZ-PILOT
-arrival: token            # or link, with link_parameter: PROLIFIC_PID
+return_code: HMARL-QUIZ-RETURN  # shown to one who withdraws or whose session expired
+collect: [replies, gestures, answers, times]  # what the study keeps (docs/user-study.md, "Data protection")
+arrival: token            # or, recruited on Prolific: arrival: link and platform: prolific
 idle_minutes: 60
 seed: 0
 speech: true

@@ -17,6 +17,7 @@ its learner's lock, so that it learns in the order of commits.
 
 from __future__ import annotations
 
+import re
 import secrets
 import threading
 import time
@@ -49,13 +50,21 @@ LIVE = 500
 """
 
 
+KEY = re.compile(r"[A-Za-z0-9_-]{8,64}")
+"""An idempotency key, as the page makes one per reply."""
+NAME_ACT = "name"
+"""The user act of telling one's name: where the robot expects it, the page offers a made-up first name."""
+HIDDEN_NOTES = ("understood:", "reward")
+"""The notes the participant is not shown unless the study file asks (`show_notes`)."""
+
+
 class Refused(Exception):
     """A request that is not valid: `status` is the HTTP status it gets (400 malformed, 403 no such session,
     409 not now, 410 expired), `message` what it says. Nothing of it is stored."""
 
-    def __init__(self, status: int, message: str) -> None:
+    def __init__(self, status: int, message: str, **extra: Any) -> None:
         super().__init__(message)
-        self.status, self.message = status, message
+        self.status, self.message, self.extra = status, message, extra
 
 
 @dataclass(frozen=True)
@@ -92,6 +101,8 @@ class Conductor:
                 self.online[c.name] = Online(c.name, robot, online_root / c.name, source=c.run)
         first = self.robots[study.conditions[0].name]
         self.gestures = first.gestures
+        self.descriptions = {g.name: g.description for g in first.domain.nonverbal}
+        self.acknowledgements = first.domain.acknowledgements
         self.none_gesture = first.domain.nonverbal[first.domain.none_gesture].name
         self._locks: dict[int, threading.Lock] = {}
         self._guard = threading.Lock()
@@ -102,18 +113,31 @@ class Conductor:
 
     # Arriving and leaving
 
-    def arrive(self, external_id: str | None = None) -> str:
-        """A new participant who agreed to the consent text (or, with `external_id` from their link, the
-        participant of that id, coming back): their token, the only key to their session."""
-        token = secrets.token_urlsafe(24)
+    def arrive(
+        self,
+        external_id: str | None = None,
+        *,
+        platform: dict[str, str] | None = None,
+        holding: str | None = None,
+    ) -> str:
+        """A participant who agreed to the consent text: their token, the only key to their session. A new
+        one, unless `external_id` (from their link) is known: then only the token they already hold
+        (`holding`, from their cookie) opens it again, and any other arrival with that id is refused (409),
+        the session untouched. A platform id is no secret: it never opens, resets or withdraws a session."""
         now = self.clock()
         if external_id is not None:
             external_id = _external(external_id)
             known = self.store.participant_by_external(external_id)
             if known is not None:
-                self.store.retoken(known.id, token, now)
-                return token
-        self.store.add_participant(token=token, external_id=external_id, now=now, plan=self._plan)
+                held = self.store.participant(holding) if isinstance(holding, str) and holding else None
+                if held is not None and held.id == known.id:
+                    return str(holding)
+                raise Refused(409, "this study was already started with this id, in another browser")
+        token = secrets.token_urlsafe(24)
+        kept = platform if "platform_ids" in self.study.collect else None
+        self.store.add_participant(
+            token=token, external_id=external_id, now=now, plan=self._plan, platform=kept
+        )
         return token
 
     def _plan(self, number: int) -> list[PlannedGame]:
@@ -128,7 +152,7 @@ class Conductor:
             for position, condition in enumerate(conditions)
         ]
 
-    def withdraw(self, token: str) -> None:
+    def withdraw(self, token: str) -> dict[str, Any]:
         """Delete everything of the participant. An online learner keeps what it learnt from them (it cannot
         unlearn, and their words are not in it): it is checkpointed first, so that a restart does not replay
         their exchanges, which are gone, into a learner that differs from the one that ran."""
@@ -139,9 +163,12 @@ class Conductor:
                 self._set_aside(game.id)
             played = {g.condition for g in games if g.started_at is not None}
             for name in sorted(played & set(self.online)):
-                with self.online[name].lock:
-                    self.online[name].checkpoint()
+                online = self.online[name]
+                with online.lock:
+                    taken = online.snapshot()
+                online.write(taken)  # on disk before their exchanges are deleted
             self.store.withdraw(participant.id)
+        return {"phase": "withdrawn", "return_code": self.study.return_code}
 
     def stop(self) -> None:
         """Checkpoint every online learner and end the live games' threads (the server is stopping)."""
@@ -151,7 +178,9 @@ class Conductor:
             game.close()
         for online in self.online.values():
             with online.lock:
-                online.checkpoint()
+                taken = online.snapshot()
+            online.write(taken)
+            online.close()
 
     # Where a participant is
 
@@ -169,7 +198,8 @@ class Conductor:
             if game.ended is None:
                 if game.started_at is None:
                     self._start(game)
-                return {"phase": "game", "game": place, **self._game_view(self.store.game(game.id))}
+                view = self._game_view(self.store.game(game.id), participant)
+                return {"phase": "game", "game": place, **view}
             if not self.store.answers(game.id):
                 questionnaire = self.study.questionnaire
                 items = [
@@ -185,7 +215,9 @@ class Conductor:
                 }
         if participant.finished_at is None:
             self.store.touch(participant.id, self.clock(), finished=True)
-        return {"phase": "done", "completion_code": self.study.completion_code}
+        code, url = self.study.completion_code, self.study.completion_url
+        return {"phase": "done", "completion_code": code, "check_code": participant.check_code,
+                "completion_url": None if url is None else url.replace("{code}", code)}  # fmt: skip
 
     def _start(self, game: Game) -> None:
         robot = self.robots[game.condition]
@@ -203,30 +235,49 @@ class Conductor:
                 raise
             self._keep_live(game.id, live)
 
-    def _game_view(self, game: Game) -> dict[str, Any]:
+    def _game_view(self, game: Game, participant: Participant) -> dict[str, Any]:
+        study = self.study
         moves = self.store.moves(game.id)
         exchanges = self.store.exchanges(game.id)
         lines = [
             asdict(Line(m.shown.get("said"), m.shown.get("gesture"), e.text, e.gesture))
             for m, e in zip(moves, exchanges, strict=False)
         ]
+        shown = dict(moves[-1].shown)
+        expects = tuple(shown.pop("expects", ()) or ())
+        if not study.show_notes:  # what it understood and the reward are the study's, not the participant's
+            shown["notes"] = [n for n in shown.get("notes", ()) if not n.startswith(HIDDEN_NOTES)]
+        names = study.made_up_names
         return {
-            "shown": moves[-1].shown,
+            "shown": shown,
             "lines": lines,
             "turns": game.turns,
-            "gestures": list(self.gestures),
+            "gestures": [{"name": name, "description": self.descriptions[name]} for name in self.gestures],
             "none_gesture": self.none_gesture,
+            "acknowledge": bool(expects) and set(expects) <= set(self.acknowledgements),
+            "made_up_name": names[participant.number % len(names)] if NAME_ACT in expects else None,
+            "instructions": study.instructions if game.position == 0 else None,
         }
 
     # Playing and answering
 
-    def reply(self, token: str, text: Any, gesture: Any) -> dict[str, Any]:
+    def reply(self, token: str, text: Any, gesture: Any, key: Any = None) -> dict[str, Any]:
         """The participant's line and gesture in their current game: checked, played, committed; their
-        view."""
+        view. `key` is the page's idempotency key of this reply: a resend of a reply already committed (its
+        answer was lost) is recognised by it, and gets the view without being stored twice."""
         line, made = self._line(text), self._gesture(gesture)
+        if key is not None and (not isinstance(key, str) or not KEY.fullmatch(key)):
+            raise Refused(400, "key: expected 8-64 letters, digits, '-' or '_'")
         participant = self._participant(token)
         with self._lock(participant.id):
             games = self.store.games(participant.id)
+            if key is not None and any(
+                e.request_key == key
+                for g in games
+                if g.started_at is not None
+                for e in self.store.exchanges(g.id)
+            ):
+                return self._view(participant)
             game = next((g for g in games if g.ended is None), None)
             if game is None or any(not self.store.answers(g.id) for g in games if g.position < game.position):
                 phase = self._view(participant)["phase"]
@@ -235,16 +286,16 @@ class Conductor:
                 self._start(game)
             online = self.online.get(game.condition)
             with online.lock if online is not None else nullcontext():
-                self._play(game, Input(line, made), online)
+                self._play(game, Input(line, made), online, key)
             return self._view(participant)
 
-    def _play(self, game: Game, new: Input, online: Online | None) -> None:
+    def _play(self, game: Game, new: Input, online: Online | None, key: str | None) -> None:
         moves = self.store.moves(game.id)
         live = self._live_game(game, moves, online)
         decisions = live.played.decisions
         try:
             played = live.send(new, learn=online is not None, rng=online.rng if online else None)
-            self._commit(game, new, played, decisions, moves[-1], online)
+            self._commit(game, new, played, decisions, moves[-1], online, key)
         except BaseException:
             self._set_aside(game.id)  # memory never runs ahead of the store: the next reply rebuilds the game
             raise
@@ -286,6 +337,7 @@ class Conductor:
         decisions: tuple[Any, ...],
         last: Move,
         online: Online | None,
+        key: str | None,
     ) -> None:
         """Store the input `new` and what the game did after it (`played`; `decisions` were made before it,
         `last` the move it answered)."""
@@ -299,7 +351,7 @@ class Conductor:
             shown = _carried(played.shown, last.shown)
             following = Move(seq, [list(d) for d in played.decisions[len(decisions) :]], asdict(shown), now)
         exchange = {"seq": seq, "turn": turn, "text": new.text, "gesture": new.gesture, "outcome": outcome,
-                    "shown_at": last.chosen_at, "replied_at": now}  # fmt: skip
+                    "shown_at": last.chosen_at, "replied_at": now, "request_key": key}  # fmt: skip
         exchange_id = self.store.commit_exchange(
             game.id, exchange, following, ended=played.ended, turns=len(played.outcomes),
             reward=played.reward, imitations=played.imitations,
@@ -339,15 +391,28 @@ class Conductor:
 
     # Checks
 
+    def opens(self, token: Any) -> bool:
+        """Whether `token` opens a session now (it is one's, and not expired)."""
+        try:
+            self._participant(token)
+        except Refused:
+            return False
+        return True
+
     def _participant(self, token: Any) -> Participant:
         if not isinstance(token, str) or not 16 <= len(token) <= 64:
             raise Refused(403, "no such session")
         participant = self.store.participant(token)
         if participant is None:
             raise Refused(403, "no such session")
-        now = self.clock()
-        if now - participant.last_seen > self.study.idle_minutes * 60 and participant.finished_at is None:
-            raise Refused(410, f"this session expired after {self.study.idle_minutes:g} idle minutes")
+        now, study = self.clock(), self.study
+        idle = now - participant.last_seen
+        if idle > (study.idle_minutes + study.grace_minutes) * 60 and participant.finished_at is None:
+            raise Refused(
+                410, f"this session expired after {study.idle_minutes:g} idle minutes",
+                return_code=study.return_code,
+            )  # fmt: skip
+        # idle longer than idle_minutes but within the grace: the link resumes the session
         if now - participant.last_seen >= TOUCH_EVERY:
             self.store.touch(participant.id, now)
         return participant
@@ -378,7 +443,9 @@ def _external(external_id: str) -> str:
 
 
 def _carried(shown: Shown, before: dict[str, Any] | None) -> Shown:
-    """What the page shows: a line the robot did not understand leaves its words and gesture on the page."""
+    """What the page shows: a line the robot did not understand leaves its words, gesture and what it expects
+    on the page."""
     if shown.said is None and before is not None:
-        return Shown(before.get("said"), before.get("gesture"), shown.notes)
+        expects = tuple(before.get("expects", ()))
+        return Shown(before.get("said"), before.get("gesture"), shown.notes, expects)
     return shown

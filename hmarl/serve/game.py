@@ -63,6 +63,8 @@ class Shown:
     said: str | None = None
     gesture: str | None = None
     notes: tuple[str, ...] = ()
+    expects: tuple[str, ...] = ()
+    """The user acts the robot's line expects in reply (its own, the person's initiatives aside)."""
 
 
 @dataclass(frozen=True)
@@ -383,6 +385,9 @@ class _Shown:
     def note(self, text: str) -> None:
         self._add("note", text)
 
+    def expect(self, acts: tuple[str, ...]) -> None:
+        self._add("expect", "|".join(acts))
+
     def _add(self, kind: str, text: str) -> None:
         self.events.append((kind, text))
         self.at.append(self.person.read)
@@ -391,6 +396,7 @@ class _Shown:
         """What happened after the `read`-th input (the page's view while it waits for the next)."""
         said = gesture = None
         notes = []
+        expects: tuple[str, ...] = ()
         for (kind, text), at in zip(self.events, self.at, strict=True):
             if at < read:
                 continue
@@ -398,9 +404,11 @@ class _Shown:
                 said = text
             elif kind == "gesture":
                 gesture = text
+            elif kind == "expect":
+                expects = tuple(text.split("|")) if text else ()
             else:
                 notes.append(text)
-        return Shown(said, gesture, tuple(notes))
+        return Shown(said, gesture, tuple(notes), expects)
 
 
 class _Forced:

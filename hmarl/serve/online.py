@@ -5,7 +5,12 @@ Its updates are serialised (`lock`: a request of the condition rebuilds its game
 while holding it), so the order of commits is the order of learning. It is kept as a run directory,
 `DIR/config.yaml`, `run.json` and the learner's file, so that `hmarl evaluate DIR` and `hmarl play DIR` work
 on it, with a checkpoint (`DIR/checkpoints/`, the format of a training run's) every `every` inputs and when
-the server stops; the checkpoint names the last exchange it holds. After a restart the learner loads that
+the server stops; the checkpoint names the last exchange it holds.
+
+Writing a checkpoint is off the request path: under the lock a request only takes a snapshot of the learner's
+state (`state_dict`, a copy, about 13 ms for the Quiz's table), which a writer thread of its own then writes,
+snapshots in the order taken, through a shadow learner that loads each one, so that the condition's other
+participants never wait behind a file being written. After a restart the learner loads that
 checkpoint and replays, in the order committed, every exchange of the condition since: each game is rebuilt up
 to that input, the learner learns from the step it completed and decides again, and its decisions must be the
 ones stored (else the store and the checkpoint do not belong together, and it says so). The learner comes out
@@ -16,6 +21,8 @@ CPU kernels are deterministic, not across builds.
 
 from __future__ import annotations
 
+import copy
+import queue
 import threading
 from pathlib import Path
 from typing import Any
@@ -23,6 +30,7 @@ from typing import Any
 from hmarl.errors import ConfigError
 from hmarl.play.session import save_run
 from hmarl.runs import checkpoints
+from hmarl.runs.evaluation import load_run
 from hmarl.seeding import fixed
 from hmarl.serve.game import Input, Robot
 from hmarl.serve.store import Store
@@ -41,6 +49,14 @@ class Online:
         """The id of the last exchange it has learnt from."""
         self.learnt = 0
         """Inputs learnt from, over every restart."""
+        self._shadow = load_run(source).learner
+        """The writer's learner: each snapshot is loaded into it to be written as the run's learner file."""
+        self._snapshots: queue.Queue[dict[str, Any] | None] = queue.Queue()
+        self._writing = threading.Lock()
+        self._writer = threading.Thread(
+            target=self._write_in_turn, name=f"checkpoints {condition}", daemon=True
+        )
+        self._writer.start()
 
     def resume(self, store: Store) -> int:
         """Load the last checkpoint, if any, and replay every exchange of the condition committed after it;
@@ -78,29 +94,64 @@ class Online:
             self.done(exchange.id, checkpoint=False)
             replayed += 1
         if replayed:
-            self.checkpoint()
+            self.write(self.snapshot())
         return replayed
 
     def done(self, exchange: int, *, checkpoint: bool = True) -> None:
-        """The learner has learnt from the committed exchange `exchange` (call it holding `lock`)."""
+        """The learner has learnt from the committed exchange `exchange` (call it holding `lock`); every
+        `every` inputs, a snapshot goes to the writer."""
         self.last, self.learnt = exchange, self.learnt + 1
         if checkpoint and self.learnt % self.every == 0:
-            self.checkpoint()
+            self._snapshots.put(self.snapshot())
 
-    def checkpoint(self) -> Path:
-        """The run directory as it is now (config, run info, learner) and a checkpoint of every state."""
+    def snapshot(self) -> dict[str, Any]:
+        """The checkpoint's payload as the learner is now: a copy (call it holding `lock`)."""
         config, learner = self.robot.config, self.robot.learner
-        self.run.mkdir(parents=True, exist_ok=True)
-        learnt = {"from": str(self.source), "inputs": self.learnt, "condition": self.condition}
-        save_run(self.run, config, self.robot.domain, 0, learner, learnt)
-        payload = {
+        return {
             "experiment": config.as_dict(relative_to=self.run),
             "seed": 0,
             "episode": self.learnt,
             "learner_kind": learner.kind,
             "learner": learner.state_dict(),
-            "executor_rng": self.rng.bit_generator.state,
+            "executor_rng": copy.deepcopy(self.rng.bit_generator.state),
             "env": None,
             "last_exchange": self.last,
         }
-        return checkpoints.write(self.run, payload, torch_format=learner.state_format == "torch", keep=2)
+
+    def write(self, payload: dict[str, Any]) -> Path:
+        """The run directory (config, run info, learner) and a checkpoint as `payload` has them, after every
+        snapshot taken before it (call it without holding `lock`)."""
+        self.flush()
+        with self._writing:
+            return self._write(payload)
+
+    def flush(self) -> None:
+        """Wait until the writer has written every snapshot given to it."""
+        self._snapshots.join()
+
+    def close(self) -> None:
+        """Write what is queued and end the writer."""
+        self.flush()
+        self._snapshots.put(None)
+        self._writer.join(timeout=60)
+
+    def _write_in_turn(self) -> None:
+        while True:
+            payload = self._snapshots.get()
+            try:
+                if payload is None:
+                    return
+                with self._writing:
+                    self._write(payload)
+            except Exception as error:  # a full disk: the next snapshot, or the stop's, tries again
+                print(f"hmarl serve: {self.condition}'s checkpoint was not written ({error})", flush=True)
+            finally:
+                self._snapshots.task_done()
+
+    def _write(self, payload: dict[str, Any]) -> Path:
+        config, shadow = self.robot.config, self._shadow
+        shadow.load_state_dict(payload["learner"])
+        self.run.mkdir(parents=True, exist_ok=True)
+        learnt = {"from": str(self.source), "inputs": payload["episode"], "condition": self.condition}
+        save_run(self.run, config, self.robot.domain, 0, shadow, learnt)
+        return checkpoints.write(self.run, payload, torch_format=shadow.state_format == "torch", keep=2)

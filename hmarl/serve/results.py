@@ -174,7 +174,8 @@ def write(study: StudyFile, store: Store, out: Path) -> dict[str, Any]:
     """Every file of the module docstring into `out`; the report's numbers."""
     rows = records(store)
     out.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(out / "records.jsonl", "".join(json.dumps(r, ensure_ascii=False) + "\n" for r in rows))
+    text = "".join(json.dumps(r, ensure_ascii=False) + "\n" for r in rows)
+    write_text_atomic(out / "records.jsonl", text, private=True)
     for kind in ("game", "exchange", "answer"):
         _csv(out / f"{kind}s.csv", [r for r in rows if r["kind"] == kind])
     results = analyse(study, rows)
@@ -191,8 +192,19 @@ def _csv(path: Path, rows: list[dict[str, Any]]) -> None:
     writer = csv.DictWriter(buffer, fieldnames=columns, extrasaction="ignore")
     writer.writeheader()
     for r in rows:
-        writer.writerow({k: json.dumps(v) if isinstance(v, dict | list) else v for k, v in r.items()})
-    write_text_atomic(path, buffer.getvalue())
+        writer.writerow({k: _cell(json.dumps(v) if isinstance(v, dict | list) else v) for k, v in r.items()})
+    write_text_atomic(path, buffer.getvalue(), private=True)
+
+
+FORMULA = ("=", "+", "-", "@", "\t", "\r")
+"""What a spreadsheet takes as the start of a formula (OWASP's list)."""
+
+
+def _cell(value: Any) -> Any:
+    """A cell a spreadsheet shows as text: a text that would start a formula gets a leading `'`."""
+    if isinstance(value, str) and value.startswith(FORMULA):
+        return "'" + value
+    return value
 
 
 def _figure(results: dict[str, Any], path: Path) -> None:

@@ -23,8 +23,11 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import secrets
+import socket
 import threading
+import time
 from collections import OrderedDict
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
@@ -39,8 +42,9 @@ from hmarl.serve.studyfile import StudyFile
 Row = TypeVar("Row", "Participant", "Game")
 Found = TypeVar("Found")
 
-SCHEMA = 1
-"""The version of the tables below; a store of another version is refused."""
+SCHEMA = 2
+"""The version of the tables below; a store of another version is refused (2: a participant's check code and
+platform ids, an exchange's idempotency key)."""
 
 KEEP = 1000
 """Participants whose records the store keeps in memory, the most recently seen (see the module docstring)."""
@@ -64,6 +68,8 @@ def _tables() -> Any:
         sa.Column("pseudonym", sa.String(32), nullable=False, unique=True),
         sa.Column("token_hash", sa.String(64), nullable=False, unique=True),
         sa.Column("external_id", sa.String(128), nullable=True, unique=True),
+        sa.Column("platform", sa.Text, nullable=True),
+        sa.Column("check_code", sa.String(16), nullable=False),
         sa.Column("created_at", sa.Float, nullable=False),
         sa.Column("last_seen", sa.Float, nullable=False),
         sa.Column("finished_at", sa.Float, nullable=True),
@@ -108,6 +114,7 @@ def _tables() -> Any:
         sa.Column("outcome", sa.Text, nullable=False),
         sa.Column("shown_at", sa.Float, nullable=False),
         sa.Column("replied_at", sa.Float, nullable=False),
+        sa.Column("request_key", sa.String(64), nullable=True),
         sa.UniqueConstraint("game_id", "seq"),
     )
     sa.Table(
@@ -129,6 +136,9 @@ class Participant:
     """Its place in the order of arrival (0, 1, ...), never reused: the row of its order of games."""
     pseudonym: str
     external_id: str | None
+    check_code: str
+    """A code of their own, shown beside the study's completion code and listed in the export: a code
+    submitted to the platform belongs to one who finished."""
     created_at: float
     last_seen: float
     finished_at: float | None
@@ -180,6 +190,8 @@ class Exchange:
     """What the robot understood, the reward and its components (empty for a line it did not understand)."""
     shown_at: float
     replied_at: float
+    request_key: str | None = None
+    """The page's idempotency key of the request that sent it: a resend with it is recognised."""
 
 
 @dataclass(frozen=True)
@@ -227,6 +239,9 @@ class Store:
 
         self.url, self.study = url, study
         self._sa = sa
+        database = sqlite_file(url)
+        if database is not None:
+            _private(database, url)
         try:
             self.engine = sa.create_engine(url)
         except (sa.exc.ArgumentError, ImportError) as error:
@@ -276,6 +291,32 @@ class Store:
     def close(self) -> None:
         self.engine.dispose()
 
+    # The lease of a database other than SQLite (`hmarl.serve.claim`)
+
+    def take_lease(self, holder: str, now: float, seconds: float) -> dict[str, Any] | None:
+        """Take or renew the lease of the database for `holder` until `now + seconds`, in one transaction:
+        None if taken, else the other holder's lease, which has not lapsed."""
+        sa, meta = self._sa, self.tables.tables["meta"]
+        value = json.dumps({"holder": holder, "pid": os.getpid(), "host": socket.gethostname(),
+                            "until": now + seconds})  # fmt: skip
+        with self._writing() as db:
+            found = db.execute(sa.select(meta.c.value).where(meta.c.key == "lease")).scalar_one_or_none()
+            if found is None:
+                db.execute(meta.insert().values(key="lease", value=value))
+                return None
+            held: dict[str, Any] = json.loads(found)
+            if held["holder"] != holder and held["until"] > now:
+                return held
+            db.execute(meta.update().where(meta.c.key == "lease").values(value=value))
+            return None
+
+    def drop_lease(self, holder: str) -> None:
+        sa, meta = self._sa, self.tables.tables["meta"]
+        with self._writing() as db:
+            found = db.execute(sa.select(meta.c.value).where(meta.c.key == "lease")).scalar_one_or_none()
+            if found is not None and json.loads(found)["holder"] == holder:
+                db.execute(meta.delete().where(meta.c.key == "lease"))
+
     # What is kept in memory
 
     def _keep(self, participant: Participant, hashed: str) -> None:
@@ -310,7 +351,13 @@ class Store:
     # Participants
 
     def add_participant(
-        self, *, token: str, external_id: str | None, now: float, plan: Any
+        self,
+        *,
+        token: str,
+        external_id: str | None,
+        now: float,
+        plan: Any,
+        platform: dict[str, str] | None = None,
     ) -> tuple[Participant, list[Game]]:
         """A new participant, numbered next in the order of arrival, and their games as `plan(number)` lays
         them out (a list of `PlannedGame`), in one transaction."""
@@ -322,7 +369,9 @@ class Store:
             )
             db.execute(t["meta"].update().where(counter.key == "participants").values(value=str(number + 1)))
             row = {"number": number, "pseudonym": secrets.token_hex(8), "token_hash": token_hash(token),
-                   "external_id": external_id, "created_at": now, "last_seen": now}  # fmt: skip
+                   "external_id": external_id, "created_at": now, "last_seen": now,
+                   "platform": json.dumps(platform) if platform else None,
+                   "check_code": secrets.token_hex(4).upper()}  # fmt: skip
             participant_id = db.execute(t["participants"].insert().values(**row)).inserted_primary_key[0]
             planned: Sequence[PlannedGame] = plan(number)
             db.execute(
@@ -373,17 +422,6 @@ class Store:
         if kept is not None:
             kept.participant = replace(kept.participant, **values)
 
-    def retoken(self, participant_id: int, token: str, now: float) -> None:
-        """A new token for a participant who came back with their link (the old one no longer opens it)."""
-        table = self.tables.tables["participants"]
-        with self._writing() as db:
-            db.execute(
-                table.update()
-                .where(table.c.id == participant_id)
-                .values(token_hash=token_hash(token), last_seen=now)
-            )
-        self._forget(participant_id)
-
     def withdraw(self, participant_id: int) -> None:
         """Delete every row of the participant: answers, exchanges, moves, games and the participant."""
         t, sa = self.tables.tables, self._sa
@@ -394,6 +432,21 @@ class Store:
             db.execute(t["games"].delete().where(t["games"].c.participant_id == participant_id))
             db.execute(t["participants"].delete().where(t["participants"].c.id == participant_id))
         self._forget(participant_id)
+        self.purge()
+
+    def purge(self) -> None:
+        """Leave nothing deleted in any file: on SQLite, whose deleted rows are zeroed in the database file
+        (`secure_delete`), the write-ahead log is copied into it and truncated, so that the log holds no
+        page of a deleted row either. A reader holding an old snapshot delays it: it is tried for a while."""
+        if self.engine.dialect.name != "sqlite":
+            return
+        for _ in range(50):
+            with self._write, self.engine.connect() as db:
+                busy = db.exec_driver_sql("PRAGMA wal_checkpoint(TRUNCATE)").first()
+            if busy is None or not busy[0]:
+                return
+            time.sleep(0.1)
+        raise RuntimeError(f"{self.url}: the write-ahead log could not be emptied (a reader holds it)")
 
     # Games
 
@@ -560,10 +613,26 @@ def _move_row(game_id: int, move: Move) -> dict[str, Any]:
             "shown": json.dumps(move.shown, ensure_ascii=False), "chosen_at": move.chosen_at}  # fmt: skip
 
 
+def _private(database: Path, url: str) -> None:
+    """The SQLite file, created readable by its owner only (its write-ahead log and index take its mode)."""
+    if database.name == ":memory:":
+        return
+    try:
+        database.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
+        if database.exists():
+            if database.stat().st_mode & 0o077:
+                os.chmod(database, 0o600)
+        else:
+            os.close(os.open(database, os.O_CREAT | os.O_WRONLY, 0o600))
+    except OSError as error:
+        raise ConfigError(url, "--db", f"cannot be created: {error.strerror} ({database})") from None
+
+
 def _sqlite_pragmas(connection: Any, _: Any) -> None:
     cursor = connection.cursor()
     cursor.execute("PRAGMA journal_mode=WAL")
     cursor.execute("PRAGMA synchronous=FULL")
+    cursor.execute("PRAGMA secure_delete=ON")  # deleted rows are zeroed, whatever SQLite's build says
     cursor.execute("PRAGMA foreign_keys=ON")
     cursor.execute("PRAGMA busy_timeout=10000")
     cursor.close()

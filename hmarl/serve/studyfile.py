@@ -31,9 +31,32 @@ once, a balanced random order otherwise (`hmarl.serve.order`); `fixed`: the cond
 Arrival = Literal["token", "link"]
 """`token`: the server mints an unguessable token at the consent page; `link`: the participant's id comes in
 the link's query parameter `link_parameter`, as recruiting platforms pass one."""
+Platform = Literal["none", "prolific"]
+"""Where participants are recruited: `prolific` reads Prolific's link (`PROLIFIC_PID`, `STUDY_ID`,
+`SESSION_ID`) and sends those who finish to its completion URL with the study's code."""
 Gestures = Literal["verbal_only", "handcoded"]
 """A baseline's gestures in place of the run's own: none, or the hand-coded mapping."""
 
+PROLIFIC = (
+    "PROLIFIC_PID",
+    ("STUDY_ID", "SESSION_ID"),
+    "https://app.prolific.com/submissions/complete?cc={code}",
+)
+"""Prolific's participant parameter, the parameters it adds to the link, and its completion URL."""
+COLLECTABLE = ("replies", "gestures", "answers", "times", "platform_ids")
+"""What a study may collect: the lines typed, the gestures picked, the questionnaire's answers (the three a
+study needs), when each was shown and sent (to the second in exports), and the platform's ids of the study and
+session beside the participant's."""
+NEEDED = ("replies", "gestures", "answers")
+MADE_UP_NAMES = ("Alex", "Robin", "Sam", "Kim", "Jo", "Charlie", "Max", "Lee")
+"""The first names offered where the dialogue asks for one, unless the study file lists its own."""
+INSTRUCTIONS = (
+    "You will play short games with a robot: first a practice game, then the games of the study. The "
+    "robot speaks and makes a gesture. Reply to every line: type what you would say and press Send. Where "
+    "the robot only tells you something, press Continue. A gesture of your own is optional. If the robot "
+    "asks for your name, give a made-up first name: the page offers one."
+)
+"""What the page says before the practice game, unless the study file says otherwise."""
 NAME = re.compile(r"^[a-z][a-z0-9_]{0,39}$")
 """A condition's or an item's name: it is a column of the exports."""
 TEXT_LIMIT = 4_000
@@ -93,6 +116,16 @@ class StudySettings(Settings):
     """Minutes before an idle session expires (at most a week)."""
     seed: int = setting(0, low=0, high=2**31 - 1)
     speech: bool = True
+    platform: Platform = "none"
+    grace_minutes: float = setting(30.0, low=0.0, high=7 * 24 * 60)
+    """Minutes after a session expired in which its link still resumes it; after them it offers the return
+    code."""
+    arrivals_per_hour: int = setting(60, low=1, high=1_000_000)
+    """Arrivals accepted from one address in an hour (each uses up a row of the counterbalancing): bots are
+    held off, a lab behind one address is not."""
+    show_notes: bool = False
+    """Show the participant what the robot understood of each reply (the confidence): off in a study, since it
+    tells them the answer was wrong before the robot does."""
 
     def check(self) -> None:
         if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]{0,39}", self.link_parameter):
@@ -119,6 +152,16 @@ class StudyFile(StudySettings):
     """The condition of a practice game played first (its answers are kept, and marked practice), or None."""
     questionnaire: Questionnaire
     completion_code: str
+    return_code: str | None
+    """The code shown to one who withdraws or whose session expired (a platform's return code), or None."""
+    completion_url: str | None
+    """Where one who finished is sent, `{code}` the completion code (Prolific's with `platform: prolific`)."""
+    link_keeps: tuple[str, ...]
+    """The link's parameters stored beside the participant's id (with `platform_ids` collected)."""
+    collect: tuple[str, ...]
+    """What the study collects (`COLLECTABLE`)."""
+    made_up_names: tuple[str, ...]
+    instructions: str
 
     def condition(self, name: str) -> Condition:
         return next(c for c in self.conditions if c.name == name)
@@ -126,7 +169,8 @@ class StudyFile(StudySettings):
 
 SCALARS = tuple(field.name for field in dataclasses.fields(StudySettings))
 """The keys `StudySettings` reads."""
-_KEYS = {"title", "consent", "conditions", "practice", "questionnaire", "completion_code", *SCALARS}
+_KEYS = {"title", "consent", "conditions", "practice", "questionnaire", "completion_code", "return_code",
+         "completion_url", "link_keeps", "collect", "made_up_names", "instructions", *SCALARS}  # fmt: skip
 _REQUIRED = ("title", "consent", "conditions", "questionnaire", "completion_code")
 
 
@@ -153,6 +197,12 @@ def read_study(path: str | Path) -> StudyFile:
         ("title", lambda v, k: _text(reader, v, k, limit=200)),
         ("consent", lambda v, k: _text(reader, v, k)),
         ("completion_code", lambda v, k: _code(reader, v, k)),
+        ("return_code", lambda v, k: _code(reader, v, k)),
+        ("completion_url", lambda v, k: _url(reader, v, k)),
+        ("instructions", lambda v, k: _text(reader, v, k)),
+        ("link_keeps", lambda v, k: _parameters(reader, v, k)),
+        ("collect", lambda v, k: _collect(reader, v, k)),
+        ("made_up_names", lambda v, k: _names(reader, v, k)),
         ("conditions", lambda v, k: _conditions(reader, v, k, base)),
         ("questionnaire", lambda v, k: _questionnaire(reader, v, k)),
     ):
@@ -172,7 +222,17 @@ def read_study(path: str | Path) -> StudyFile:
             found["practice"] = practice
     mistakes.check()
     settings: StudySettings = found["settings"]
-    if settings.arrival == "link" and "link_parameter" not in given:
+    prolific = settings.platform == "prolific"
+    if prolific:
+        if settings.arrival != "link":
+            raise reader.fail("arrival", f"platform: prolific comes through its link: give arrival: link, "
+                                         f"not {settings.arrival}")  # fmt: skip
+        if "link_parameter" in given and settings.link_parameter != PROLIFIC[0]:
+            raise reader.fail(
+                "link_parameter", f"Prolific's is {PROLIFIC[0]}, got {settings.link_parameter!r}"
+            )
+        settings = dataclasses.replace(settings, link_parameter=PROLIFIC[0])
+    elif settings.arrival == "link" and "link_parameter" not in given:
         raise reader.fail("link_parameter", "missing: arrival: link names the link's query parameter")
     return StudyFile(
         **{**dataclasses.asdict(settings), "games": settings.games or len(found["conditions"])},
@@ -184,6 +244,12 @@ def read_study(path: str | Path) -> StudyFile:
         practice=found.get("practice"),
         questionnaire=found["questionnaire"],
         completion_code=found["completion_code"],
+        return_code=found.get("return_code"),
+        completion_url=found.get("completion_url", PROLIFIC[2] if prolific else None),
+        link_keeps=found.get("link_keeps", PROLIFIC[1] if prolific else ()),
+        collect=found.get("collect", COLLECTABLE),
+        made_up_names=found.get("made_up_names", MADE_UP_NAMES),
+        instructions=found.get("instructions", INSTRUCTIONS),
     )
 
 
@@ -201,6 +267,48 @@ def _code(reader: Reader, raw: Any, key: str) -> str:
     if not re.fullmatch(r"[A-Za-z0-9_-]{1,64}", text):
         raise reader.fail(key, f"expected 1-64 letters, digits, '-' or '_', got {shown(raw)}")
     return text
+
+
+def _url(reader: Reader, raw: Any, key: str) -> str:
+    text = reader.text(raw, key)
+    if not re.fullmatch(r"https://[^\s<>\"']{1,500}", text) or "{code}" not in text:
+        raise reader.fail(key, f"expected an https:// address with {{code}} in it, got {shown(raw)}")
+    return text
+
+
+def _parameters(reader: Reader, raw: Any, key: str) -> tuple[str, ...]:
+    found = tuple(reader.listing(raw, key))
+    for i, name in enumerate(found):
+        if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]{0,39}", name):
+            raise reader.fail(f"{key}[{i}]", f"expected a query parameter's name, got {shown(name)}")
+    return found
+
+
+def _collect(reader: Reader, raw: Any, key: str) -> tuple[str, ...]:
+    found = tuple(reader.listing(raw, key))
+    for i, name in enumerate(found):
+        if name not in COLLECTABLE:
+            raise reader.fail(f"{key}[{i}]", f"expected one of {', '.join(COLLECTABLE)}, got {shown(name)}")
+    missing = [n for n in NEEDED if n not in found]
+    if missing:
+        raise reader.fail(
+            key,
+            f"a study of the robot needs {', '.join(missing)}: the games are replayed "
+            "from the replies and gestures, and the analysis reads the answers",
+        )
+    return found
+
+
+def _names(reader: Reader, raw: Any, key: str) -> tuple[str, ...]:
+    found = tuple(reader.listing(raw, key))
+    if not found:
+        raise reader.fail(key, "expected at least one name")
+    for i, name in enumerate(found):
+        if not isinstance(name, str) or not re.fullmatch(r"[A-Z][a-z]{1,19}", name):
+            raise reader.fail(
+                f"{key}[{i}]", f"expected a first name (a capital, then 1-19 letters), got {shown(name)}"
+            )
+    return found
 
 
 def _name(reader: Reader, raw: Any, key: str) -> str:
