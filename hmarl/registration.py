@@ -167,11 +167,13 @@ def confirm(
     tested: dict[str, dict[str, Any]] = {}
     for name, hypothesis in registration.hypotheses.items():
         first, second = paired(hypothesis)
-        if hypothesis.kind == "equivalent":
+        if len(first) < 2:
+            p = math.nan  # nothing to test yet (a user study's first participants)
+        elif hypothesis.kind == "equivalent":
             p = tost_p(first, second, hypothesis.margin)
         else:
             p = one_sided(first, second, hypothesis.kind, test=hypothesis.test)
-        p = p if math.isfinite(p) else 1.0  # no spread at all: no evidence either way
+        p = p if math.isfinite(p) else 1.0  # no spread at all, or no pairs: no evidence either way
         tested[name] = {
             "claim": hypothesis.claim,
             "kind": hypothesis.kind,
@@ -180,8 +182,10 @@ def confirm(
             "test": hypothesis.test,
             **({"margin": hypothesis.margin} if hypothesis.kind == "equivalent" else {}),
             "seeds": len(first),
-            "difference": float((first - second).mean()),
-            "gain": float(100.0 * (first.mean() - second.mean()) / abs(second.mean())),
+            "difference": float((first - second).mean()) if len(first) else math.nan,
+            "gain": float(100.0 * (first.mean() - second.mean()) / abs(second.mean()))
+            if len(first)
+            else math.nan,
             "p": p,
         }
     for family, members in registration.families.items():

@@ -252,3 +252,66 @@ def holm(p_values: Sequence[float]) -> list[float]:
         running = max(running, min(1.0, (len(p_values) - rank) * p_values[index]))
         adjusted[index] = running
     return adjusted
+
+
+# A user study's effect sizes, reliability and power (hmarl.serve.results, docs/user-study.md)
+
+
+def cohens_dz(first: np.ndarray, second: np.ndarray) -> float:
+    """Cohen's d_z of paired numbers: the mean difference over the differences' standard deviation (ddof 1);
+    nan with fewer than two pairs or no spread."""
+    differences = np.asarray(first, dtype=float) - np.asarray(second, dtype=float)
+    if len(differences) < 2:
+        return math.nan
+    spread = float(differences.std(ddof=1))
+    return float(differences.mean()) / spread if spread > 0 else math.nan
+
+
+def rank_biserial(first: np.ndarray, second: np.ndarray) -> float:
+    """The matched-pairs rank-biserial correlation (Kerby 2014): the share of the signed-rank sum on the
+    first's side minus the share on the second's, ties (zero differences) dropped as Wilcoxon drops them; from
+    -1 to 1, nan where every pair ties."""
+    from scipy import stats
+
+    differences = np.asarray(first, dtype=float) - np.asarray(second, dtype=float)
+    differences = differences[differences != 0]
+    if len(differences) == 0:
+        return math.nan
+    ranks = stats.rankdata(np.abs(differences))
+    total = float(ranks.sum())
+    return float(ranks[differences > 0].sum() - ranks[differences < 0].sum()) / total
+
+
+def cronbach_alpha(items_NK: np.ndarray) -> float:
+    """Cronbach's alpha of K items answered by N people (rows): K/(K-1) (1 - sum of the items' variances over
+    the variance of their sum); nan with fewer than two people or two items, or no spread in the sums."""
+    items = np.asarray(items_NK, dtype=float)
+    people, k = items.shape
+    if people < 2 or k < 2:
+        return math.nan
+    total = float(items.sum(axis=1).var(ddof=1))
+    if total == 0:
+        return math.nan
+    return k / (k - 1) * (1 - float(items.var(axis=0, ddof=1).sum()) / total)
+
+
+def paired_power(d: float, n: int, alpha: float) -> float:
+    """The power of a one-sided paired t-test at level `alpha` with `n` pairs against a true d_z of `d`:
+    P(T > t_{1-alpha, n-1}) where T is noncentral t with n - 1 degrees of freedom and noncentrality
+    d sqrt(n)."""
+    from scipy import stats
+
+    if n < 2:
+        return math.nan
+    critical = stats.t.ppf(1 - alpha, n - 1)
+    return float(stats.nct.sf(critical, n - 1, d * math.sqrt(n)))
+
+
+def paired_n(d: float, power: float, alpha: float) -> int:
+    """The fewest pairs for which `paired_power(d, n, alpha)` reaches `power`."""
+    n = 2
+    while paired_power(d, n, alpha) < power:
+        n += 1
+        if n > 100_000:
+            raise ValueError(f"no n up to 100000 reaches power {power} at d {d}")
+    return n

@@ -2,9 +2,12 @@
 noisy, so compare only rows of one run).
 
     python scripts/bench_serve.py [--participants 50] [--replies 40] [--pauses 0.5,1.5 0,0]
+                                  [--conditions pilot]
 
-For each pause range, `hmarl serve` is started on a fresh study (the shipped policy, learnt gestures, two
-games each) and every participant arrives, then sends `--replies` replies, waiting a random time in the range
+For each pause range, `hmarl serve` is started on a fresh study (the shipped policy; `--conditions two`:
+learnt and verbal-only gestures, two games each; `pilot`, the default: the pilot study's four, learnt,
+hand-coded, verbal-only and online, four games each) and every participant arrives, then sends `--replies`
+replies, waiting a random time in the range
 before each (0,0: back to back, which measures the server's throughput more than what a participant waits).
 The replies are a game's (the lines of the tests, which the robot understands, each with a gesture), so that
 the games go on as a person's would: 40 is about both games. A participant whose game ends answers its
@@ -30,10 +33,20 @@ from tests.serving import REPLIES, RUN, Participant, Server, study_text
 ANSWERS = {"performance": 4, "check": 3}
 
 
-def measure(participants: int, replies: int, pauses: tuple[float, float]) -> dict[str, float]:
+CONDITIONS = {
+    "two": f"  learnt: {{run: {RUN}}}\n  silent: {{run: {RUN}, gestures: verbal_only}}\n",
+    "pilot": f"  learnt: {{run: {RUN}}}\n  handcoded: {{run: {RUN}, gestures: handcoded}}\n"
+    f"  verbal_only: {{run: {RUN}, gestures: verbal_only}}\n  online: {{run: {RUN}, online: true}}\n",
+}
+"""The studies measured: the conditions of configs/studies/quiz_pilot.yaml, or two without an online one."""
+
+
+def measure(
+    participants: int, replies: int, pauses: tuple[float, float], conditions: str
+) -> dict[str, float]:
     with tempfile.TemporaryDirectory() as home:
         (Path(home) / "study.yaml").write_text(
-            study_text(f"  learnt: {{run: {RUN}}}\n  silent: {{run: {RUN}, gestures: verbal_only}}\n"),
+            study_text(CONDITIONS[conditions], f"arrivals_per_hour: {max(60, participants)}\n"),
             encoding="utf-8",
         )
         server = Server(Path(home)).start()
@@ -50,7 +63,7 @@ def measure(participants: int, replies: int, pauses: tuple[float, float]) -> dic
                     assert status == 200, view
                 if view["phase"] != "game":
                     break
-                gestures = view["gestures"]
+                gestures = [g["name"] for g in view["gestures"]]
                 time.sleep(wait.uniform(*pauses))
                 began = time.perf_counter()
                 view = person.reply(REPLIES[(i + k) % len(REPLIES)], gestures[(3 * k) % len(gestures)])
@@ -82,14 +95,17 @@ def main() -> None:
     parser.add_argument(
         "--pauses", nargs="+", default=["0.5,1.5", "0,0"], help="pause ranges LOW,HIGH (seconds)"
     )
+    parser.add_argument("--conditions", choices=sorted(CONDITIONS), default="pilot")
     args = parser.parse_args()
+    names = [line.split(":")[0].strip() for line in CONDITIONS[args.conditions].splitlines()]
+    print(f"conditions: {args.conditions} ({', '.join(names)})")
     print(
         "| participants at once | pause before a reply (s) | replies | median (ms) | 95th percentile (ms) | "
         "worst (ms) | replies/s |\n|---|---|---|---|---|---|---|"
     )
     for text in args.pauses:
         low, high = (float(x) for x in text.split(","))
-        row = measure(args.participants, args.replies, (low, high))
+        row = measure(args.participants, args.replies, (low, high), args.conditions)
         print(
             f"| {args.participants} | {low:g} to {high:g} | {row['replies']} | {row['median'] * 1e3:.0f} | "
             f"{row['p95'] * 1e3:.0f} | {row['worst'] * 1e3:.0f} | {row['per_second']:.1f} |",

@@ -76,7 +76,7 @@ def test_the_analysis_holds_to_hand_computed_numbers_and_leaves_out_whom_it_says
         3.182 * a.std(ddof=1) / 2.0
     )  # Student's t at 3 degrees of freedom, as tables print it (hmarl.stats)
     assert shown["mean"] == pytest.approx(4.5) and shown["interval"] == pytest.approx(
-        [4.5 - half, 4.5 + half]
+        [4.5 - half, min(5.0, 4.5 + half)]  # clipped to the 5-point scale
     )
     assert found["conditions"]["b"]["measures"]["reward"]["mean"] == pytest.approx(10.0 * b.mean())
     assert found["conditions"]["c"]["measures"]["turns"]["mean"] == pytest.approx(20 + c.mean())
