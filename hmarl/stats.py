@@ -292,7 +292,7 @@ def cronbach_alpha(items_NK: np.ndarray) -> float:
     total = float(items.sum(axis=1).var(ddof=1))
     if total == 0:
         return math.nan
-    return k / (k - 1) * (1 - float(items.var(axis=0, ddof=1).sum()) / total)
+    return float(k / (k - 1) * (1 - float(items.var(axis=0, ddof=1).sum()) / total))
 
 
 def paired_power(d: float, n: int, alpha: float) -> float:
