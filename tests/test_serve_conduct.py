@@ -12,6 +12,7 @@ from typing import Any
 
 import pytest
 
+from hmarl.errors import ConfigError
 from hmarl.paths import ROOT
 from hmarl.serve import store as store_module
 from hmarl.serve.conduct import MAX_TEXT, Conductor, Refused
@@ -461,3 +462,31 @@ def test_a_checkpoint_is_never_written_while_the_conditions_lock_is_held(
     assert len(written) == 4 and written == sorted(written)
     conductor.stop()
     assert len(written) == 5
+
+
+@pytest.mark.parametrize(
+    ("extra", "key", "said"),
+    [
+        ("length: {rounds: 1, questions: 2}\n", "conditions.learnt.run", "plays rounds 2"),
+        ("length: {laps: 1}\n", "length.laps", "no such length"),
+        ("reading: response\n", "conditions.learnt.run", "not the study's reading 'response'"),
+    ],
+)
+def test_a_condition_not_of_the_studys_length_or_reading_is_refused(
+    tmp_path: Path, extra: str, key: str, said: str
+) -> None:
+    """The shipped full-length Quiz table cannot serve a study of the short Quiz, nor one that says it was
+    trained under another reading: the policy is played on the problem it learnt."""
+    with pytest.raises(ConfigError) as raised:
+        _conductor(tmp_path, Clock(), STUDY + extra)
+    assert raised.value.key == key and said in raised.value.message
+
+
+def test_the_pilot_plays_the_short_quiz_under_its_reading(tmp_path: Path) -> None:
+    from hmarl.paths import CONFIGS
+
+    study = read_study(CONFIGS / "studies" / "quiz_pilot.yaml")
+    conductor = Conductor(study, Store(f"sqlite:///{tmp_path / 's.db'}", study), online_root=tmp_path / "o")
+    assert study.length == {"rounds": 1, "questions": 2} and study.reading == "default"
+    assert all(r.domain.name == "quiz_short" for r in conductor.robots.values())
+    conductor.stop()

@@ -44,7 +44,7 @@ def test_the_shipped_study_reads_with_its_conditions_and_questionnaire() -> None
     assert study.condition("handcoded").gestures == "handcoded"
     assert study.condition("verbal_only").gestures == "verbal_only"
     assert study.condition("online").online and not study.condition("learnt").online
-    assert all(c.run == ROOT / "checkpoints" / "quiz_joint" for c in study.conditions)
+    assert all(c.run == ROOT / "checkpoints" / "quiz_short_joint" for c in study.conditions)
     assert study.games == 4 and study.order == "counterbalanced" and study.practice == "learnt"
     assert study.questionnaire.points == 5 and "Godspeed" in study.questionnaire.source
     assert [i.name for i in study.questionnaire.items][:2] == ["performance", "fit"]

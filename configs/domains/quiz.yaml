@@ -34,6 +34,11 @@ variables:
 confidence: ConfScore
 no_gesture: None
 
+# What a domain file that extends this one may shorten (`length`, docs/domain-format.md): two rounds of a game,
+# three questions a round. Both counters are hidden, so a shorter game changes no subtask's state, only how many
+# steps are left before the limit (configs/domains/quiz_short.yaml).
+lengths: {rounds: Rounds, questions: Asked}
+
 nonverbal_actions:
   Hello: waves hello with the right hand
   Bye: waves goodbye

@@ -3,7 +3,11 @@
 # The paper's two hypotheses (section 5): a robot that only speaks is perceived as performing worse than one that
 # also gestures, and one that does not learn to coordinate speech and gesture worse than one that learns. The
 # conditions share one verbal policy, the shipped joint learner's, so that they differ in their gestures alone.
-# Paths are relative to this file.
+# The game is the Quiz shortened to one round of two questions (configs/domains/quiz_short.yaml), so that a whole
+# participant takes about a quarter of an hour, and the policy was trained under it (checkpoints/quiz_short_joint)
+# with the paper's reading. In simulation under that reading, the joint table does not beat the hand-coded
+# gestures (-31.8 %, docs/user-study.md, "The conditions in simulation"): hypothesis 2 is tested with a learner
+# not shown to be better. Paths are relative to this file.
 title: Play a quiz with a robot
 consent: |
   This study is about how robots should combine speech and gestures. You will play short quiz games with a
@@ -16,10 +20,12 @@ consent: |
   data in any case). You can withdraw at any time with the button at the bottom of every page: everything you
   gave is then deleted.
 conditions:
-  learnt: {run: ../../checkpoints/quiz_joint}
-  handcoded: {run: ../../checkpoints/quiz_joint, gestures: handcoded}
-  verbal_only: {run: ../../checkpoints/quiz_joint, gestures: verbal_only}
-  online: {run: ../../checkpoints/quiz_joint, online: true}
+  learnt: {run: ../../checkpoints/quiz_short_joint}
+  handcoded: {run: ../../checkpoints/quiz_short_joint, gestures: handcoded, handcoded: ../baselines/quiz_handcoded_gestures.yaml}
+  verbal_only: {run: ../../checkpoints/quiz_short_joint, gestures: verbal_only}
+  online: {run: ../../checkpoints/quiz_short_joint, online: true}
+length: {rounds: 1, questions: 2}   # checked against each condition's domain
+reading: default                    # checked against each condition's run
 # games: 4                # per participant; by default one per condition
 order: counterbalanced    # a balanced Latin square over the conditions
 practice: learnt          # one practice game first, marked practice in the data

@@ -209,7 +209,8 @@ def analyse(domain: Domain, *, progress: Callable[[int, int], None] | None = Non
                 queue.append(successor)
     for subtask in domain.subtasks:
         for rule in subtask.rules:
-            if rule.key not in matched:
+            # a shortened domain keeps its base's rules, some for steps it no longer reaches
+            if rule.key not in matched and not domain.shortened:
                 raise DomainError(
                     domain.file, f"{rule.key}.when", f"matches no reachable state ({rule.when.text})"
                 )

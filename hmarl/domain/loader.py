@@ -36,7 +36,7 @@ from hmarl.yamlio import load_yaml
 
 _TOP_KEYS = {"domain", "description", "variables", "verbal_actions", "nonverbal_actions", "nonverbal_groups",
              "no_gesture", "user_acts", "user_initiatives", "confidence", "subtasks", "transitions", "reward",
-             "environment", "extends", "seen_gesture", "acknowledgements"}  # fmt: skip
+             "environment", "extends", "seen_gesture", "acknowledgements", "lengths", "length"}  # fmt: skip
 _REQUIRED = ("domain", "variables", "verbal_actions", "nonverbal_actions", "subtasks", "reward")
 _ACTION_NAME = re.compile(r"^(?P<act>[A-Za-z][A-Za-z0-9_]*)(?:\((?P<param>[A-Za-z][A-Za-z0-9_]*)\))?$")
 
@@ -229,6 +229,12 @@ def parse_domain(raw: Any, *, file: str) -> Domain:
         lambda: _initiatives(reader, top.get("user_initiatives", {}), part["user_acts"]),
     )
     read("confidence", ("variables",), lambda: _confidence(reader, top.get("confidence")))
+    read("lengths", ("variables",), lambda: _lengths(reader, top.get("lengths"), part["variables"]))
+    read(
+        "length",
+        ("lengths", "variables"),
+        lambda: _length(reader, top.get("length"), part["lengths"], part["variables"]),
+    )
     read("reward", ("variables",), lambda: _reward(reader, top["reward"]))
     read("environment", ("verbal",), lambda: _environment(reader, top.get("environment"), part["verbal"]))
     read(
@@ -254,7 +260,7 @@ def parse_domain(raw: Any, *, file: str) -> Domain:
     )
     mistakes.check()
     (nonverbal, _), (subtasks, root) = part["gestures"], part["subtasks"]
-    return Domain(
+    domain = Domain(
         name=part["name"],
         file=file,
         variables=part["variables"],
@@ -273,6 +279,80 @@ def parse_domain(raw: Any, *, file: str) -> Domain:
         parents=parents,
         environment=part["environment"],
         gesture_variable=None if seen_gesture is None else reader.variable_index[seen_gesture],
+        lengths={
+            name: (index, len(part["variables"][index].values) - 1) for name, index in part["lengths"].items()
+        },
+    )
+    return shortened(domain, part["length"])
+
+
+def _lengths(reader: _Reader, raw: Any, variables: tuple[Variable, ...]) -> dict[str, int]:
+    """The domain's lengths a study may shorten: name: a hidden variable that counts to its last value."""
+    found: dict[str, int] = {}
+    names = {v.name: i for i, v in enumerate(variables)}
+    for name, variable in reader.mapping(raw or {}, "lengths").items():
+        key = f"lengths.{name}"
+        index = reader.known(value_text(variable), names, key, "variable")
+        if not variables[index].hidden or len(variables[index].values) < 2:
+            raise reader.fail(
+                key, f"{variable!r} must be a hidden variable of two values or more (a counter)"
+            )
+        found[reader.text(name, key)] = index
+    return found
+
+
+def _length(
+    reader: _Reader, raw: Any, lengths: Mapping[str, int], variables: tuple[Variable, ...]
+) -> dict[int, int]:
+    """The length a file sets (`length: {name: steps}`): each counter's new first value, so that `steps` of
+    its steps are left before its last value."""
+    starts: dict[int, int] = {}
+    for name, steps in reader.mapping(raw or {}, "length").items():
+        key = f"length.{name}"
+        index = reader.known(str(name), lengths, key, "length (one of the domain's lengths)")
+        most = len(variables[index].values) - 1
+        if isinstance(steps, bool) or not isinstance(steps, int) or not 1 <= steps <= most:
+            raise reader.fail(key, f"expected a whole number from 1 to {most}, got {shown(steps)}")
+        starts[index] = most - steps
+    return starts
+
+
+def shortened(domain: Domain, starts: Mapping[int, int]) -> Domain:
+    """`domain` with each counter of `starts` counting from a later value: its initial value and every
+    effect that sets it to its first value set it to the new first value instead. Counters are hidden, so no
+    subtask's state changes; only how many steps are left before their limit."""
+    if not starts:
+        return domain
+
+    def effect(found: Effect) -> Effect:
+        cases = tuple(
+            (condition, tuple((i, starts[i] if i in starts and v == 0 else v) for i, v in assignment))
+            for condition, assignment in found.cases
+        )
+        return Effect(cases)
+
+    variables = tuple(
+        dataclasses.replace(v, initial=starts[i]) if i in starts and v.initial == 0 else v
+        for i, v in enumerate(domain.variables)
+    )
+    verbal = tuple(
+        dataclasses.replace(
+            a, effect=effect(a.effect), responses=tuple((act, effect(e)) for act, e in a.responses)
+        )
+        for a in domain.verbal
+    )
+    initiatives = tuple(dataclasses.replace(i, effect=effect(i.effect)) for i in domain.user_initiatives)
+    lengths = {
+        name: (index, len(domain.variables[index].values) - 1 - starts.get(index, 0))
+        for name, (index, _) in domain.lengths.items()
+    }
+    return dataclasses.replace(
+        domain,
+        variables=variables,
+        verbal=verbal,
+        user_initiatives=initiatives,
+        lengths=lengths,
+        shortened=any(start > 0 for start in starts.values()),
     )
 
 

@@ -331,6 +331,11 @@ class Domain:
     reward: RewardSpec
     parents: dict[int, tuple[int, ...]] = field(default_factory=dict)
     environment: EnvironmentBinding | None = None
+    lengths: dict[str, tuple[int, int]] = field(default_factory=dict)
+    """The lengths a file may shorten (`lengths`, `length`): name: (its counter variable, the steps it counts
+    to its last value), e.g. the Quiz's `rounds` and `questions`."""
+    shortened: bool = False
+    """Its file sets a `length` shorter than its counters': some of its base's rules may never apply."""
     acknowledgements: tuple[str, ...] = ()
     """The user acts that only acknowledge what the robot said (`ack`): a person's empty reply is one, and a
     robot line that expects nothing else is answered by a Continue button in `hmarl serve`."""

@@ -96,6 +96,8 @@ class Conductor:
                                                         f"{domain[1]!r}, "
                                   f"condition {domain[0]}'s: a study plays one domain")  # fmt: skip
             domain = domain or (c.name, robot.domain.name)
+            _plays_length(robot, study, key)
+            _trained_under(robot, study, key)
             self.robots[c.name] = robot
             if c.online:
                 self.online[c.name] = Online(c.name, robot, online_root / c.name, source=c.run)
@@ -434,6 +436,35 @@ class Conductor:
     def _lock(self, participant_id: int) -> threading.Lock:
         with self._guard:
             return self._locks.setdefault(participant_id, threading.Lock())
+
+
+def _plays_length(robot: Robot, study: StudyFile, key: str) -> None:
+    """Refuse a condition whose domain does not play the study's `length`."""
+    played = {name: steps for name, (_, steps) in robot.domain.lengths.items()}
+    for name, steps in study.length.items():
+        if name not in played:
+            raise ConfigError(str(study.file), f"length.{name}", f"{robot.domain.name!r} has no such length "
+                              f"(its lengths: {', '.join(played) or 'none'})")  # fmt: skip
+        if played[name] != steps:
+            raise ConfigError(
+                str(study.file), key, f"its domain {robot.domain.name!r} plays {name} {played[name]}, the "
+                f"study's length is {steps}: train the condition's run under a domain of that length (e.g. "
+                "configs/domains/quiz_short.yaml, the Quiz with length: {rounds: 1, questions: 2})"
+            )  # fmt: skip
+
+
+def _trained_under(robot: Robot, study: StudyFile, key: str) -> None:
+    """Refuse a condition whose run was not trained under the study's `reading`."""
+    from hmarl.sim.readings import READINGS
+
+    if study.reading is None:
+        return
+    named, env = READINGS[study.reading], robot.config.env
+    if env.reading != named.reading or env.users != named.users:
+        raise ConfigError(
+            str(study.file), key, f"its run was trained under {env.reading} with {env.users} users, not the "
+            f"study's reading {study.reading!r} ({named.reading}, {named.users} users)"
+        )  # fmt: skip
 
 
 def _external(external_id: str) -> str:

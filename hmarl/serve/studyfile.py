@@ -162,6 +162,12 @@ class StudyFile(StudySettings):
     """What the study collects (`COLLECTABLE`)."""
     made_up_names: tuple[str, ...]
     instructions: str
+    reading: str | None
+    """The reading (`hmarl.sim.readings.READINGS`) the conditions' runs were trained under, checked against
+    each run's settings (None: not said)."""
+    length: dict[str, int]
+    """The game's length the study asks for (`length: {rounds: 1, questions: 2}`, within the domain's
+    `lengths`): every condition's domain must play it, so that a policy is played on the problem it learnt."""
 
     def condition(self, name: str) -> Condition:
         return next(c for c in self.conditions if c.name == name)
@@ -170,7 +176,8 @@ class StudyFile(StudySettings):
 SCALARS = tuple(field.name for field in dataclasses.fields(StudySettings))
 """The keys `StudySettings` reads."""
 _KEYS = {"title", "consent", "conditions", "practice", "questionnaire", "completion_code", "return_code",
-         "completion_url", "link_keeps", "collect", "made_up_names", "instructions", *SCALARS}  # fmt: skip
+         "completion_url", "link_keeps", "collect", "made_up_names", "instructions", "length",
+         "reading", *SCALARS}  # fmt: skip
 _REQUIRED = ("title", "consent", "conditions", "questionnaire", "completion_code")
 
 
@@ -203,6 +210,8 @@ def read_study(path: str | Path) -> StudyFile:
         ("link_keeps", lambda v, k: _parameters(reader, v, k)),
         ("collect", lambda v, k: _collect(reader, v, k)),
         ("made_up_names", lambda v, k: _names(reader, v, k)),
+        ("length", lambda v, k: _lengths(reader, v, k)),
+        ("reading", lambda v, k: _reading(reader, v, k)),
         ("conditions", lambda v, k: _conditions(reader, v, k, base)),
         ("questionnaire", lambda v, k: _questionnaire(reader, v, k)),
     ):
@@ -250,6 +259,8 @@ def read_study(path: str | Path) -> StudyFile:
         collect=found.get("collect", COLLECTABLE),
         made_up_names=found.get("made_up_names", MADE_UP_NAMES),
         instructions=found.get("instructions", INSTRUCTIONS),
+        length=found.get("length", {}),
+        reading=found.get("reading"),
     )
 
 
@@ -308,6 +319,22 @@ def _names(reader: Reader, raw: Any, key: str) -> tuple[str, ...]:
             raise reader.fail(
                 f"{key}[{i}]", f"expected a first name (a capital, then 1-19 letters), got {shown(name)}"
             )
+    return found
+
+
+def _reading(reader: Reader, raw: Any, key: str) -> str:
+    from hmarl.sim.readings import READINGS
+
+    return str(_choice(reader, raw, key, tuple(READINGS)))
+
+
+def _lengths(reader: Reader, raw: Any, key: str) -> dict[str, int]:
+    found: dict[str, int] = {}
+    for name, steps in reader.mapping(raw, key).items():
+        if not isinstance(name, str) or isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
+            raise reader.fail(f"{key}.{name}", f"expected a length's name and a whole number of steps, got "
+                                                f"{shown(steps)}")  # fmt: skip
+        found[name] = steps
     return found
 
 

@@ -1,0 +1,23 @@
+# The Quiz of one round of two questions, a user study's length (configs/domains/quiz_short.yaml). The paper's
+# two cooperating learners per subtask as tables: Q(s, v, nv) = Q_v(s, v) + Q_nv(s, nv) (docs/learning.md).
+experiment: quiz_short_factored_tabular
+env:
+  domain: ../domains/quiz_short.yaml
+  sim: ../sim/quiz_users.yaml
+  users: fixed          # one user per run (each seed its own), as in the paper's per-user adaptation
+  max_steps: 200
+agent:
+  kind: tabular
+  nonverbal: joint
+  tabular:
+    gamma: 0.99           # Figure 2's settings
+    epsilon: 0.01
+    initial_q: 0.01
+    alpha_schedule: visits   # alpha = 100 / (100 + tau), tau = the earlier updates of the same (s, a): docs/learning.md
+    head: factored        # a verbal table and a non-verbal table, one shared SMDP target
+train:
+  episodes: 10000
+  seed: 0
+  checkpoint_every: 1000   # episodes between checkpoints (hmarl train --resume continues from the last)
+  keep_checkpoints: 3
+  log_every: 50            # at most this many episodes per TensorBoard point
