@@ -108,3 +108,25 @@ def test_results_power_prints_the_table(capsys: pytest.CaptureFixture[str], tmp_
 
     assert main(["results", str(PILOT), "--power"]) == 0
     assert "| 0.5 | 80% | 34 | 36 |" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_simulated_participants_through_the_http_api_reach_the_planned_analysis() -> None:
+    """scripts/check_analysis.py in small: two studies of 8 participants through a real server's API, at a
+    planted d_z of 2 (the registered test rejects both) and under the null; every interval of a study at the
+    effect covers the true difference or not, and the rates are shares of the studies."""
+    import importlib.util
+
+    from hmarl.paths import ROOT
+
+    spec = importlib.util.spec_from_file_location("check_analysis", ROOT / "scripts" / "check_analysis.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    rows = module.check(2, 8, 2.0, 0)
+    effect = {r["hypothesis"]: r for r in rows if r["scenario"] == "effect"}
+    null = {r["hypothesis"]: r for r in rows if r["scenario"] == "null"}
+    assert effect["H1"]["rejected"] == effect["H2"]["rejected"] == 1.0
+    assert effect["H1"]["true_difference"] > 0 and null["H1"]["true_difference"] == 0
+    assert all(r["rejected"] in (0.0, 0.5, 1.0) and r["covered"] in (0.0, 0.5, 1.0) for r in rows)
+    assert effect["H1"]["power_analysis"] > 0.9 and null["H1"]["power_analysis"] is None
