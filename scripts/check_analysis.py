@@ -72,7 +72,7 @@ def true_effect(s: float, people: int = 400_000, seed: int = 12345) -> tuple[flo
 
     def score(shift: float) -> np.ndarray:
         raw = 3.0 + level[:, None] + shift + rng.normal(0.0, ITEM, (people, len(SCALE)))
-        return np.clip(np.round(raw), 1, 5).mean(axis=1)
+        return np.asarray(np.clip(np.round(raw), 1, 5).mean(axis=1))
 
     difference = score(s) - score(0.0)
     return float(difference.mean()), float(difference.mean() / difference.std(ddof=1))
