@@ -7,16 +7,20 @@ while holding it), so the order of commits is the order of learning. It is kept 
 on it, with a checkpoint (`DIR/checkpoints/`, the format of a training run's) every `every` inputs and when
 the server stops; the checkpoint names the last exchange it holds.
 
+After a restart the learner loads the latest checkpoint and replays, in the order committed, every exchange of
+the condition since: each game is rebuilt up to that input, the learner learns from the step it completed and
+decides again, and its decisions must be the ones stored (else the store and the checkpoint do not belong
+together, and it says so). The learner comes out bit for bit as one never stopped, the tabular and the neural
+one (tested, tensor for tensor, replay buffers, optimisers and their generators included); for the neural one
+this holds on one machine and torch build, whose CPU kernels are deterministic, not across builds.
+
 Writing a checkpoint is off the request path: under the lock a request only takes a snapshot of the learner's
-state (`state_dict`, a copy, about 13 ms for the Quiz's table), which a writer thread of its own then writes,
-snapshots in the order taken, through a shadow learner that loads each one, so that the condition's other
-participants never wait behind a file being written. After a restart the learner loads that
-checkpoint and replays, in the order committed, every exchange of the condition since: each game is rebuilt up
-to that input, the learner learns from the step it completed and decides again, and its decisions must be the
-ones stored (else the store and the checkpoint do not belong together, and it says so). The learner comes out
-bit for bit as one never stopped, the tabular and the neural one (tested, tensor for tensor, replay buffers,
-optimisers and their generators included); for the neural one this holds on one machine and torch build, whose
-CPU kernels are deterministic, not across builds.
+state (`state_dict`, a copy, about 11 ms for the short Quiz's table), which a writer thread of its own then
+writes, snapshots in the order taken. The periodic checkpoints are the checkpoint file alone (about 15 ms);
+the run directory's config, run info and learner file (about 110 ms of Python, which would hold the
+interpreter's lock from every request) are written with the checkpoint at the start, at a withdrawal and at
+the stop, through a shadow learner that loads the snapshot. Between those, the run directory's learner is the
+one of the last of them, and the latest checkpoint holds the learner as it is.
 """
 
 from __future__ import annotations
@@ -49,7 +53,8 @@ class Online:
         """The id of the last exchange it has learnt from."""
         self.learnt = 0
         """Inputs learnt from, over every restart."""
-        self._shadow = load_run(source).learner
+        self._shadow: Any = None
+        """The learner the run directory's file is written from (loaded at its first whole write)."""
         """The writer's learner: each snapshot is loaded into it to be written as the run's learner file."""
         self._snapshots: queue.Queue[dict[str, Any] | None] = queue.Queue()
         self._writing = threading.Lock()
@@ -123,7 +128,7 @@ class Online:
         snapshot taken before it (call it without holding `lock`)."""
         self.flush()
         with self._writing:
-            return self._write(payload)
+            return self._write(payload, whole=True)
 
     def flush(self) -> None:
         """Wait until the writer has written every snapshot given to it."""
@@ -142,16 +147,20 @@ class Online:
                 if payload is None:
                     return
                 with self._writing:
-                    self._write(payload)
+                    self._write(payload, whole=False)
             except Exception as error:  # a full disk: the next snapshot, or the stop's, tries again
                 print(f"hmarl serve: {self.condition}'s checkpoint was not written ({error})", flush=True)
             finally:
                 self._snapshots.task_done()
 
-    def _write(self, payload: dict[str, Any]) -> Path:
-        config, shadow = self.robot.config, self._shadow
-        shadow.load_state_dict(payload["learner"])
+    def _write(self, payload: dict[str, Any], *, whole: bool) -> Path:
+        """The checkpoint of `payload`, and with `whole` the run directory as it has it."""
+        learner = self.robot.learner
         self.run.mkdir(parents=True, exist_ok=True)
-        learnt = {"from": str(self.source), "inputs": payload["episode"], "condition": self.condition}
-        save_run(self.run, config, self.robot.domain, 0, shadow, learnt)
-        return checkpoints.write(self.run, payload, torch_format=shadow.state_format == "torch", keep=2)
+        if whole:
+            if self._shadow is None:
+                self._shadow = load_run(self.source).learner
+            self._shadow.load_state_dict(payload["learner"])
+            learnt = {"from": str(self.source), "inputs": payload["episode"], "condition": self.condition}
+            save_run(self.run, self.robot.config, self.robot.domain, 0, self._shadow, learnt)
+        return checkpoints.write(self.run, payload, torch_format=learner.state_format == "torch", keep=2)
