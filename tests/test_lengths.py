@@ -19,12 +19,12 @@ def test_the_short_quiz_counts_its_round_and_questions_from_later_values() -> No
     quiz, short = load_domain(DOMAINS / "quiz.yaml"), load_domain(DOMAINS / "quiz_short.yaml")
     rounds, asked = quiz.variable("Rounds"), quiz.variable("Asked")
     assert quiz.lengths == {"rounds": (rounds, 2), "questions": (asked, 3)} and not quiz.shortened
-    assert short.lengths == {"rounds": (rounds, 1), "questions": (asked, 2)} and short.shortened
+    assert short.lengths == {"rounds": (rounds, 1), "questions": (asked, 1)} and short.shortened
     assert short.initial_state()[rounds] == 1 and quiz.initial_state()[rounds] == 0
     start = quiz.verbal_index("Provide(StartGame)")
     state = quiz.initial_state()
     assert quiz.verbal[start].effect.apply(state)[asked] == 0
-    assert short.verbal[start].effect.apply(short.initial_state())[asked] == 1  # two questions left
+    assert short.verbal[start].effect.apply(short.initial_state())[asked] == 2  # one question left
     for a, b in zip(quiz.verbal, short.verbal, strict=True):  # only the counters' first values moved
         assert (a.name, a.utterance) == (b.name, b.utterance)
     assert [s.name for s in quiz.subtasks] == [s.name for s in short.subtasks]

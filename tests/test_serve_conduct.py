@@ -467,7 +467,7 @@ def test_a_checkpoint_is_never_written_while_the_conditions_lock_is_held(
 @pytest.mark.parametrize(
     ("extra", "key", "said"),
     [
-        ("length: {rounds: 1, questions: 2}\n", "conditions.learnt.run", "plays rounds 2"),
+        ("length: {rounds: 1, questions: 1}\n", "conditions.learnt.run", "plays rounds 2"),
         ("length: {laps: 1}\n", "length.laps", "no such length"),
         ("reading: response\n", "conditions.learnt.run", "not the study's reading 'response'"),
     ],
@@ -487,6 +487,6 @@ def test_the_pilot_plays_the_short_quiz_under_its_reading(tmp_path: Path) -> Non
 
     study = read_study(CONFIGS / "studies" / "quiz_pilot.yaml")
     conductor = Conductor(study, Store(f"sqlite:///{tmp_path / 's.db'}", study), online_root=tmp_path / "o")
-    assert study.length == {"rounds": 1, "questions": 2} and study.reading == "default"
+    assert study.length == {"rounds": 1, "questions": 1} and study.reading == "default"
     assert all(r.domain.name == "quiz_short" for r in conductor.robots.values())
     conductor.stop()

@@ -1,4 +1,4 @@
-# The Quiz of one round of two questions, a user study's length (configs/domains/quiz_short.yaml). The paper's
+# The Quiz of one round of one question, a user study's length (configs/domains/quiz_short.yaml). The paper's
 # two cooperating learners per subtask as tables: Q(s, v, nv) = Q_v(s, v) + Q_nv(s, nv) (docs/learning.md).
 experiment: quiz_short_factored_tabular
 env:

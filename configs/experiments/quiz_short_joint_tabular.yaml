@@ -1,4 +1,4 @@
-# The Quiz of one round of two questions, a user study's length (configs/domains/quiz_short.yaml). The paper's
+# The Quiz of one round of one question, a user study's length (configs/domains/quiz_short.yaml). The paper's
 # multiagent learner: per subtask, joint (verbal, non-verbal) actions learnt together.
 experiment: quiz_short_joint_tabular
 env:

@@ -1,4 +1,4 @@
-# The Quiz of one round of two questions, a user study's length (configs/domains/quiz_short.yaml). Baseline 1
+# The Quiz of one round of one question, a user study's length (configs/domains/quiz_short.yaml). Baseline 1
 # of section 4: learnt verbal actions without non-verbal ones.
 experiment: quiz_short_verbal_only
 env:

@@ -3,10 +3,10 @@
 # The paper's two hypotheses (section 5): a robot that only speaks is perceived as performing worse than one that
 # also gestures, and one that does not learn to coordinate speech and gesture worse than one that learns. The
 # conditions share one verbal policy, the shipped joint learner's, so that they differ in their gestures alone.
-# The game is the Quiz shortened to one round of two questions (configs/domains/quiz_short.yaml), so that a whole
-# participant takes about a quarter of an hour, and the policy was trained under it (checkpoints/quiz_short_joint)
+# The game is the Quiz shortened to one round of one question (configs/domains/quiz_short.yaml), so that a whole
+# participant takes about 13 minutes, and the policy was trained under it (checkpoints/quiz_short_joint)
 # with the paper's reading. In simulation under that reading, the joint table does not beat the hand-coded
-# gestures (-31.8 %, docs/user-study.md, "The conditions in simulation"): hypothesis 2 is tested with a learner
+# gestures (-33.4 %, docs/user-study.md, "The conditions in simulation"): hypothesis 2 is tested with a learner
 # not shown to be better. Paths are relative to this file.
 title: Play a quiz with a robot
 consent: |
@@ -24,7 +24,7 @@ conditions:
   handcoded: {run: ../../checkpoints/quiz_short_joint, gestures: handcoded, handcoded: ../baselines/quiz_handcoded_gestures.yaml}
   verbal_only: {run: ../../checkpoints/quiz_short_joint, gestures: verbal_only}
   online: {run: ../../checkpoints/quiz_short_joint, online: true}
-length: {rounds: 1, questions: 2}   # checked against each condition's domain
+length: {rounds: 1, questions: 1}   # checked against each condition's domain
 reading: default                    # checked against each condition's run
 # games: 4                # per participant; by default one per condition
 order: counterbalanced    # a balanced Latin square over the conditions

@@ -449,7 +449,7 @@ def _plays_length(robot: Robot, study: StudyFile, key: str) -> None:
             raise ConfigError(
                 str(study.file), key, f"its domain {robot.domain.name!r} plays {name} {played[name]}, the "
                 f"study's length is {steps}: train the condition's run under a domain of that length (e.g. "
-                "configs/domains/quiz_short.yaml, the Quiz with length: {rounds: 1, questions: 2})"
+                "configs/domains/quiz_short.yaml, the Quiz with length: {rounds: 1, questions: 1})"
             )  # fmt: skip
 
 

@@ -166,7 +166,7 @@ class StudyFile(StudySettings):
     """The reading (`hmarl.sim.readings.READINGS`) the conditions' runs were trained under, checked against
     each run's settings (None: not said)."""
     length: dict[str, int]
-    """The game's length the study asks for (`length: {rounds: 1, questions: 2}`, within the domain's
+    """The game's length the study asks for (`length: {rounds: 1, questions: 1}`, within the domain's
     `lengths`): every condition's domain must play it, so that a policy is played on the problem it learnt."""
 
     def condition(self, name: str) -> Condition:
