@@ -228,6 +228,12 @@ def test_on_a_phone_every_page_fits_and_passes_axe_core_and_the_direct_checks(se
             typed.append(("", ""))
             announced.append(page.locator("#announce").inner_text())
             assert announced[-1] == f"Robot: {page.locator('.said').inner_text()}"
+        page.set_viewport_size({"width": 390, "height": 844})
+        if page.locator(
+            "#send"
+        ).count():  # past the instructions: the robot, the reply and Send in one screen
+            bottom = page.eval_on_selector("#send", "e => e.getBoundingClientRect().bottom + window.scrollY")
+            assert bottom <= 844, f"Send is {bottom:.0f} px down"
         _play_game(page, typed)
         page.wait_for_selector("form.questionnaire")
         _axe(page, "questionnaire")

@@ -10,6 +10,7 @@ import subprocess
 import sys
 import textwrap
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -26,6 +27,7 @@ def _study(tmp_path: Path, extra: str = "") -> StudyFile:
     text = SHIPPED.read_text(encoding="utf-8").replace(
         "../../checkpoints", str(CONFIGS.parent / "checkpoints")
     )
+    text = text.replace("../baselines/", f"{CONFIGS / 'baselines'}/")
     path.write_text(text + extra, encoding="utf-8")
     return read_study(path)
 
@@ -177,3 +179,33 @@ def test_what_was_committed_survives_a_sigkill(tmp_path: Path) -> None:
     with sqlite3.connect(tmp_path / "study.db") as db:
         assert db.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
     store.close()
+
+
+def test_one_server_per_database_a_lock_beside_sqlite_a_lease_elsewhere(
+    tmp_path: Path, monkeypatch: Any
+) -> None:
+    import os
+
+    from hmarl.serve import claim
+
+    study = _study(tmp_path)
+    url = f"sqlite:///{tmp_path / 'study.db'}"
+    first = claim.Claim(Store(url, study))
+    with pytest.raises(ConfigError) as raised:
+        claim.Claim(Store(url, study))
+    assert raised.value.key == "lock" and f"pid {os.getpid()}" in raised.value.message
+    first.release()
+    claim.Claim(Store(url, study)).release()  # released, it can be taken again
+    monkeypatch.setattr(claim, "sqlite_file", lambda url: None)  # as another database would be: a lease row
+    now = [1000.0]
+    holder = claim.Claim(Store(url, study), clock=lambda: now[0])
+    with pytest.raises(ConfigError) as raised:
+        claim.Claim(Store(url, study), clock=lambda: now[0])
+    assert raised.value.key == "meta.lease" and f"pid {os.getpid()}" in raised.value.message
+    now[0] += claim.LEASE + 1  # its holder was killed: the lease lapsed without renewal
+    taker = claim.Claim(Store(url, study), clock=lambda: now[0])
+    holder.release()  # a lapsed holder's release leaves the taker's lease alone
+    with pytest.raises(ConfigError):
+        claim.Claim(Store(url, study), clock=lambda: now[0])
+    taker.release()
+    claim.Claim(Store(url, study), clock=lambda: now[0]).release()

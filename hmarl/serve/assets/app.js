@@ -165,14 +165,15 @@ function renderGame(view) {
   }
   if (!acknowledge) form.append(text);
   form.append(el("p", { class: "label", id: "gesture-label", text: "and you make the gesture (optional)" }), choices, send);
+  // The instructions open the first game; once it has begun they stay below, folded, out of the way of Send.
+  const how = view.instructions ? el("p", { text: view.instructions }) : null;
   const parts = [heading(view)];
-  if (view.instructions) {
-    const how = el("p", { text: view.instructions });
-    parts.push(view.lines.length ? el("details", { class: "card" }, el("summary", { text: "How to play" }), how)
-      : el("section", { class: "card instructions" }, el("h2", { text: "How to play" }), how));
+  if (how && !view.lines.length) {
+    parts.push(el("section", { class: "card instructions" }, el("h2", { text: "How to play" }), how));
   }
   parts.push(robot, form);
   if (history.children.length) parts.push(el("details", {}, el("summary", { text: "The dialogue so far" }), history));
+  if (how && view.lines.length) parts.push(el("details", {}, el("summary", { text: "How to play" }), how));
   main.replaceChildren(...parts);
   (acknowledge ? send : text).focus();
   announce(shown.said ? `Robot: ${shown.said}` : null);
