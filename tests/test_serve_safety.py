@@ -253,3 +253,11 @@ def test_a_database_that_cannot_be_written_says_try_again(tmp_path: Path, monkey
     monkeypatch.setattr(store, "commit_exchange", full)
     response = _post(client, f"/api/s/{token}/reply", {"text": "yes", "gesture": ""})
     assert response.status_code == 503 and "try again in a minute" in response.json()["error"]
+
+
+def test_serve_help_names_the_default_database_where_it_is(capsys: pytest.CaptureFixture[str]) -> None:
+    from hmarl.cli import main
+
+    assert main(["serve", "--help"]) == 0
+    said = "".join(capsys.readouterr().out.split())  # as wrapped at any width
+    assert "runs/STUDY-serve/study.db" in said and "besidethestudyfile" not in said
