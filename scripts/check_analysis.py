@@ -99,19 +99,22 @@ class Arrivals:
     def __init__(self) -> None:
         self.lock, self.count = threading.Lock(), 0
 
-    def arrive(self, person: Participant) -> tuple[dict[str, Any], list[str]]:
+    def arrive(self, person: Participant) -> tuple[dict[str, Any], int, list[str]]:
         study = read_study(PILOT)
         with self.lock:
             view, number = person.arrive(), self.count
             self.count += 1
         names = [c.name for c in study.conditions]
         practice = [study.practice] if study.practice else []
-        return view, practice + games_of(names, study.games, study.order, number, study.seed)
+        return view, number, practice + games_of(names, study.games, study.order, number, study.seed)
 
 
-def run_participant(url: str, shift_unit: float, rng: np.random.Generator, arrivals: Arrivals) -> None:
+def run_participant(url: str, shift_unit: float, seed: int, arrivals: Arrivals) -> None:
+    """One simulated participant, whose answers come from a generator of their number's: the same whatever
+    the threads' order, so that a seeded check is reproducible."""
     person = Participant(url)
-    view, conditions = arrivals.arrive(person)
+    view, number, conditions = arrivals.arrive(person)
+    rng = np.random.default_rng([seed, number])
     level = rng.normal(0.0, PERSON)
     answered = 0
     while view["phase"] != "done":
@@ -132,7 +135,6 @@ def run_participant(url: str, shift_unit: float, rng: np.random.Generator, arriv
 
 def scenario(url: str, studies: int, n: int, shift: float, seed: int, workers: int = 6) -> None:
     people = studies * n
-    rngs = [np.random.default_rng([seed, k]) for k in range(people)]
     queue = list(range(people))
     lock = threading.Lock()
     arrivals = Arrivals()
@@ -142,8 +144,8 @@ def scenario(url: str, studies: int, n: int, shift: float, seed: int, workers: i
             with lock:
                 if not queue:
                     return
-                k = queue.pop(0)
-            run_participant(url, shift, rngs[k], arrivals)
+                queue.pop(0)
+            run_participant(url, shift, seed, arrivals)
 
     threads = [threading.Thread(target=work) for _ in range(workers)]
     for thread in threads:
