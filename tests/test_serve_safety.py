@@ -166,6 +166,9 @@ def test_the_export_scrubs_addresses_keeps_seconds_and_escapes_formulas(tmp_path
     with open(out / "exchanges.csv", encoding="utf-8", newline="") as stream:
         texts = [row["text"] for row in csv.DictReader(stream)]
     assert texts == ['\'=HYPERLINK("http://evil","x") [email]']
+    results.write(study, store, tmp_path / "verbatim", scrubbed=False)  # hmarl results --no-scrub
+    with open(tmp_path / "verbatim" / "exchanges.csv", encoding="utf-8", newline="") as stream:
+        assert [row["text"] for row in csv.DictReader(stream)] == ['\'=HYPERLINK("http://evil","x") a@b.org']
     for path in out.iterdir():
         if path.suffix in (".csv", ".jsonl"):
             assert path.stat().st_mode & 0o077 == 0, path.name

@@ -42,6 +42,11 @@ def add(commands: Commands) -> None:
         "one): its primary tests come first, with d_z, rank-biserial r and Holm-adjusted p",
     )
     results.add_argument(
+        "--no-scrub",
+        action="store_true",
+        help="keep e-mail addresses and phone numbers in what participants typed (scrubbed by default)",
+    )
+    results.add_argument(
         "--power",
         action="store_true",
         help="print the plan's power table (participants per effect size and power) and stop",
@@ -80,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(url, "--db", "no such database: has hmarl serve run this study here?")
     store = Store(url, study)
     out = Path(args.out) if args.out else default_home(study) / "results"
-    found = results.write(study, store, out, plan)
+    found = results.write(study, store, out, plan, scrubbed=not args.no_scrub)
     store.close()
     print((out / "report.md").read_text(encoding="utf-8"))
     print(

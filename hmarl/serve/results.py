@@ -347,9 +347,12 @@ def _shown(found: dict[str, Any]) -> str:
     return f"{found['mean']:.2f} ({low:.2f} to {high:.2f})"
 
 
-def write(study: StudyFile, store: Store, out: Path, plan: Registration | None = None) -> dict[str, Any]:
-    """Every file of the module docstring into `out`; the report's numbers."""
-    rows = records(store)
+def write(
+    study: StudyFile, store: Store, out: Path, plan: Registration | None = None, *, scrubbed: bool = True
+) -> dict[str, Any]:
+    """Every file of the module docstring into `out`; the report's numbers. What was typed is scrubbed of
+    e-mail addresses and phone numbers unless `scrubbed` is False (`hmarl.serve.export.scrub`)."""
+    rows = records(store, scrubbed=scrubbed)
     out.mkdir(mode=0o700, parents=True, exist_ok=True)
     text = "".join(json.dumps(r, ensure_ascii=False) + "\n" for r in rows)
     write_text_atomic(out / "records.jsonl", text, private=True)
