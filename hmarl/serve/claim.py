@@ -72,13 +72,10 @@ class Claim:
         self._renewer = threading.Thread(target=self._renew, name="lease", daemon=True)
         self._renewer.start()
 
-    def _take(self) -> bool:
-        return self.store.take_lease(self.holder, self.clock(), LEASE) is None
-
     def _renew(self) -> None:
         while not self._stop.wait(RENEW):
             try:
-                self._take()
+                self.store.take_lease(self.holder, self.clock(), LEASE)
             except Exception as error:  # a database that is briefly away: the next renewal tries again
                 print(f"hmarl serve: the lease was not renewed ({type(error).__name__})", flush=True)
 

@@ -55,7 +55,6 @@ class Online:
         """Inputs learnt from, over every restart."""
         self._shadow: Any = None
         """The learner the run directory's file is written from (loaded at its first whole write)."""
-        """The writer's learner: each snapshot is loaded into it to be written as the run's learner file."""
         self._snapshots: queue.Queue[dict[str, Any] | None] = queue.Queue()
         self._writing = threading.Lock()
         self._writer = threading.Thread(

@@ -190,14 +190,13 @@ def _planned(
             mean_difference=_mean(list(first - second), (1 - points, points - 1)),
         )
     conditions = [c.name for c in study.conditions]
-    reliability = {
-        scale: {
-            c: cronbach_alpha(np.array([[rating[c][m][p] for m in members] for p in score(c, scale)]))
-            if len(score(c, scale)) >= 2 else None
-            for c in conditions
-        }
-        for scale, members in defined.items()
-    }  # fmt: skip
+    reliability: dict[str, dict[str, float | None]] = {}
+    for scale, members in defined.items():
+        reliability[scale] = {}
+        for c in conditions:
+            people = score(c, scale)  # who answered every item of the scale
+            items = np.array([[rating[c][m][p] for m in members] for p in people])
+            reliability[scale][c] = cronbach_alpha(items) if len(people) >= 2 else None
     primary = next(iter(plan.hypotheses.values())).under
     position: dict[int, list[float]] = {}
     after: dict[tuple[str, str], list[float]] = {}

@@ -11,9 +11,9 @@ refused gets a 4xx with `{"error": ...}` and stores nothing. A POST must carry t
 (`X-CSRF-Token`, equal to the `hmarl_csrf` cookie, which is SameSite=Strict) and a JSON body of at most
 `MAX_BODY` bytes nested at most `MAX_DEPTH` deep. Every response, pages, assets and errors alike, forbids
 scripts but the page's own (a Content-Security-Policy), sends no referrer (the token is in the address) and is
-never cached. Arrivals and the export are rate-limited per client (`ADMIN_LIMIT`, the study's
-`arrivals_per_hour`); with `allowed_hosts`, a request
-for another host is refused (Starlette's TrustedHostMiddleware).
+never cached (`HEADERS`, which `_Headers` sets on every response that has not set its own). Arrivals and the
+export are rate-limited per client (`ADMIN_LIMIT`, the study's `arrivals_per_hour`); with `allowed_hosts`, a
+request for another host is refused (Starlette's TrustedHostMiddleware).
 
 Arriving: the token is also set as the `hmarl_session` cookie (HttpOnly, SameSite=Lax, so that it comes back
 with a link from the recruiting platform). With `arrival: link`, the consent page carries a ticket, the HMAC
@@ -111,7 +111,7 @@ def create_app(
             f'rel="stylesheet" href="/assets/style.css"></head><body><header><h1>{title}</h1></header><main '
             f'id="main">{body}</main><script src="/assets/app.js"></script></body></html>'
         )
-        response = HTMLResponse(text, headers=HEADERS)
+        response = HTMLResponse(text)
         secure = request.url.scheme == "https"  # behind a TLS proxy that says so (docs/user-study.md)
         response.set_cookie(CSRF, csrf, httponly=True, samesite="strict", path="/", secure=secure)
         return response
@@ -133,7 +133,7 @@ def create_app(
         held = request.cookies.get(SESSION, "")
         resumed = await run_in_threadpool(_resumable, conductor, held, external or None)
         if resumed == "theirs":
-            return RedirectResponse(f"/s/{held}", status_code=303, headers=HEADERS)
+            return RedirectResponse(f"/s/{held}", status_code=303)
         if resumed == "taken":
             return _error_page(409, ALREADY_STARTED)
         paragraphs = "".join(
@@ -190,7 +190,7 @@ def create_app(
             )
         except Refused as refused_now:
             return _refusal(refused_now)
-        response = JSONResponse({"token": token, "url": f"/s/{token}"}, headers=HEADERS)
+        response = JSONResponse({"token": token, "url": f"/s/{token}"})
         age = int((study.idle_minutes + study.grace_minutes) * 60)
         response.set_cookie(SESSION, token, max_age=age, httponly=True, samesite="lax", path="/",
                             secure=request.url.scheme == "https")  # fmt: skip
@@ -208,7 +208,7 @@ def create_app(
                 view = await run_in_threadpool(call, token, body)
             except Refused as refused:
                 return _refusal(refused)
-            return JSONResponse(view, headers=HEADERS)
+            return JSONResponse(view)
 
         return endpoint
 
@@ -228,9 +228,9 @@ def create_app(
     async def gesture(request: Request) -> Response:
         name = request.path_params["name"]
         if name not in descriptions:
-            return PlainTextResponse("no such gesture", status_code=404, headers=HEADERS)
+            return PlainTextResponse("no such gesture", status_code=404)
         svg = drawing(name, descriptions[name], own=pictograms)
-        return Response(svg, media_type="image/svg+xml", headers={**HEADERS, "Cache-Control": "max-age=3600"})
+        return Response(svg, media_type="image/svg+xml", headers={"Cache-Control": "max-age=3600"})
 
     async def export(request: Request) -> Response:
         refused = limiter.refuse("admin", request)
@@ -238,14 +238,12 @@ def create_app(
             return refused
         given = request.headers.get("authorization", "")
         if not hmac.compare_digest(given.encode(), f"Bearer {secret}".encode()):
-            return JSONResponse(
-                {"error": "the results need the secret given at start-up"}, status_code=401, headers=HEADERS
-            )
+            return JSONResponse({"error": "the results need the secret given at start-up"}, status_code=401)
         from hmarl.serve.export import records
 
         rows = await run_in_threadpool(records, conductor.store)
         text = "".join(json.dumps(row, ensure_ascii=False) + "\n" for row in rows)
-        return Response(text, media_type="application/x-ndjson", headers=HEADERS)
+        return Response(text, media_type="application/x-ndjson")
 
     routes = [
         Route("/", consent),
@@ -275,7 +273,7 @@ def create_app(
         routes=routes,
         lifespan=lifespan,
         middleware=middleware,
-        exception_handlers={sa.exc.OperationalError: _unavailable, 404: _not_found, 405: _not_allowed},
+        exception_handlers={sa.exc.OperationalError: _unavailable},
     )
     app.state.conductor = conductor
     return app
@@ -297,9 +295,9 @@ def _resumable(conductor: Conductor, held: str, external: str | None) -> str:
     link's id's, if there is one), another browser's (`taken`: the link's id is known, the cookie is not
     its), or a new arrival (`new`)."""
     store = conductor.store
-    mine = store.participant(held) if 16 <= len(held) <= 64 else None
     if external is None:
-        return "theirs" if mine is not None and conductor.opens(held) else "new"
+        return "theirs" if conductor.opens(held) else "new"
+    mine = store.participant(held) if 16 <= len(held) <= 64 else None
     known = store.participant_by_external(external)
     if known is None:
         return "new"
@@ -329,7 +327,7 @@ class _Limiter:
                 wait = int(seen[0] + window - now) + 1
                 return JSONResponse(
                     {"error": f"too many requests from this address: try again in {wait} s"},
-                    status_code=429, headers={**HEADERS, "Retry-After": str(wait)},
+                    status_code=429, headers={"Retry-After": str(wait)},
                 )  # fmt: skip
             seen.append(now)
         return None
@@ -365,16 +363,8 @@ async def _unavailable(request: Request, error: Exception) -> Response:
     print(f"hmarl serve: the database cannot be written ({str(error).splitlines()[0][:200]}): "
           f"answered {request.url.path} with 503", file=sys.stderr, flush=True)  # fmt: skip
     if request.url.path.startswith("/api/"):
-        return JSONResponse({"error": UNAVAILABLE}, status_code=503, headers={**HEADERS, "Retry-After": "60"})
+        return JSONResponse({"error": UNAVAILABLE}, status_code=503, headers={"Retry-After": "60"})
     return _error_page(503, UNAVAILABLE)
-
-
-async def _not_found(request: Request, error: Exception) -> Response:
-    return PlainTextResponse("not found", status_code=404, headers=HEADERS)
-
-
-async def _not_allowed(request: Request, error: Exception) -> Response:
-    return PlainTextResponse("method not allowed", status_code=405, headers=HEADERS)
 
 
 async def _json_body(request: Request) -> Any:
@@ -435,7 +425,7 @@ def _depth(text: str) -> int:
 
 def _refusal(refused: Refused) -> JSONResponse:
     body = {"error": refused.message, **refused.extra}
-    return JSONResponse(body, status_code=refused.status, headers=HEADERS)
+    return JSONResponse(body, status_code=refused.status)
 
 
 def _why(refused: Refused) -> str:
@@ -452,4 +442,4 @@ def _error_page(status: int, message: str) -> HTMLResponse:
         f'<link rel="stylesheet" href="/assets/style.css"></head><body><main><section class="card">'
         f"<p>{html.escape(message)}</p></section></main></body></html>"
     )
-    return HTMLResponse(text, status_code=status, headers=HEADERS)
+    return HTMLResponse(text, status_code=status)
